@@ -1,0 +1,117 @@
+# hexbl -- all-hexahedral boundary layers.  C11, libc and libm only.
+#
+# Targets
+#   all       build/libhexbl.a and build/hexbl (default)
+#   check     build, then run every test (tests/t_*.c programs and tests/t_*.sh scripts)
+#   demo      run build/hexbl on a mesh shipped in tests/data and show what it did
+#   bench     build -O2 -DNDEBUG and run the benchmarks of bench/ (reports, not tests)
+#   tables    regenerate tables/ with the generator in scripts/ (the build never does)
+#   fuzz      libFuzzer targets per reader (clang), 60 s each on tests/data seeds
+#   install   PREFIX=/usr/local: binary, static library, hexbl.h, pkg-config file
+#   clean     remove build/
+#
+# Variables
+#   CC=gcc|clang   compiler (both must build with the warnings below as errors)
+#   SANITIZE=1     -fsanitize=address,undefined (objects go to build/sanitize/)
+#   STATIC=1       link build/hexbl fully statically
+#   PREFIX, DESTDIR  for install
+#   FUZZ_SECONDS   seconds per fuzz target (default 60)
+
+CC       ?= cc
+PREFIX   ?= /usr/local
+WARN     := -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Werror
+OPT      ?= -O2 -g
+CFLAGS   ?=
+ALLCFLAGS = -std=c11 $(OPT) $(WARN) -ffp-contract=off -Isrc -Itables $(CFLAGS)
+LDLIBS   := -lm
+
+ifeq ($(SANITIZE),1)
+  B := build/sanitize
+  ALLCFLAGS += -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
+  LDFLAGS   += -fsanitize=address,undefined
+else
+  B := build
+endif
+ifeq ($(STATIC),1)
+  LDFLAGS += -static
+endif
+
+LIB_SRC  := $(sort $(filter-out src/cli%.c,$(wildcard src/*.c)) $(wildcard tables/*.c))
+CLI_SRC  := $(sort $(wildcard src/cli*.c))
+TEST_SRC := $(sort $(wildcard tests/t_*.c))
+BENCH_SRC:= $(sort $(wildcard bench/*.c))
+
+LIB_OBJ  := $(patsubst %.c,$(B)/obj/%.o,$(LIB_SRC))
+CLI_OBJ  := $(patsubst %.c,$(B)/obj/%.o,$(CLI_SRC))
+TEST_BIN := $(patsubst tests/%.c,$(B)/tests/%,$(TEST_SRC))
+BENCH_BIN:= $(patsubst bench/%.c,build/bench/%,$(BENCH_SRC))
+
+LIB := $(B)/libhexbl.a
+BIN := $(B)/hexbl
+
+.PHONY: all check demo bench tables fuzz install clean
+all: $(LIB) $(BIN)
+
+$(B)/obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(ALLCFLAGS) -MMD -MP -c $< -o $@
+
+$(LIB): $(LIB_OBJ)
+	@mkdir -p $(dir $@)
+	rm -f $@
+	ar rcs $@ $^
+
+$(BIN): $(CLI_OBJ) $(LIB)
+	$(CC) $(LDFLAGS) -o $@ $(CLI_OBJ) $(LIB) $(LDLIBS)
+
+$(B)/tests/%: tests/%.c tests/test.h $(LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(ALLCFLAGS) -D_POSIX_C_SOURCE=200809L -Itests -MMD -MP $(LDFLAGS) -o $@ $< $(LIB) $(LDLIBS)
+
+check: all $(TEST_BIN)
+	@sh tests/run.sh $(B)
+
+demo: all
+	@sh tests/demo.sh $(B)
+
+# Benchmarks always use an optimised, assertion-free build of their own.
+build/bench/obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) -std=c11 -O2 -DNDEBUG $(WARN) -ffp-contract=off -Isrc -Itables $(CFLAGS) -MMD -MP -c $< -o $@
+
+BENCH_LIB_OBJ := $(patsubst %.c,build/bench/obj/%.o,$(LIB_SRC))
+BENCH_CLI_OBJ := $(patsubst %.c,build/bench/obj/%.o,$(CLI_SRC))
+build/bench/libhexbl.a: $(BENCH_LIB_OBJ)
+	rm -f $@
+	ar rcs $@ $^
+build/bench/hexbl: $(BENCH_CLI_OBJ) build/bench/libhexbl.a
+	$(CC) -o $@ $(BENCH_CLI_OBJ) build/bench/libhexbl.a $(LDLIBS)
+build/bench/%: bench/%.c build/bench/libhexbl.a
+	$(CC) -std=c11 -O2 -DNDEBUG $(WARN) -ffp-contract=off -D_POSIX_C_SOURCE=200809L -Isrc -Itables $(CFLAGS) -o $@ $< build/bench/libhexbl.a $(LDLIBS)
+
+bench: build/bench/hexbl $(BENCH_BIN)
+	@sh bench/run.sh build/bench
+
+# The generator is a developer program: `make tables` rebuilds tables/ from scratch.
+tables:
+	@mkdir -p build/scripts
+	$(CC) -std=c11 -O2 $(WARN) -o build/scripts/gen_disk_tables scripts/gen_disk_tables.c $(LDLIBS)
+	./build/scripts/gen_disk_tables tables
+
+FUZZ_SECONDS ?= 60
+fuzz:
+	@sh tests/fuzz/run.sh $(FUZZ_SECONDS)
+
+install: all
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/lib $(DESTDIR)$(PREFIX)/include \
+	  $(DESTDIR)$(PREFIX)/lib/pkgconfig
+	install -m 755 $(BIN) $(DESTDIR)$(PREFIX)/bin/hexbl
+	install -m 644 $(LIB) $(DESTDIR)$(PREFIX)/lib/libhexbl.a
+	install -m 644 src/hexbl.h $(DESTDIR)$(PREFIX)/include/hexbl.h
+	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|'"$$(sed -n 's/^#define HBL_VERSION_STRING "\(.*\)"/\1/p' src/hexbl.h)"'|' \
+	  scripts/hexbl.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/hexbl.pc
+
+clean:
+	rm -rf build
+
+-include $(shell find build -name '*.d' 2>/dev/null)

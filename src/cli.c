@@ -1,0 +1,52 @@
+/*
+ * cli.c -- the `hexbl` command: subcommand dispatch, --help, --version.
+ * Each subcommand lives in its own cli_<name>.c and uses only hexbl.h and cli.h.
+ *
+ * Exit codes: 0 ok, 1 usage, 2 bad input, 3 internal error.
+ */
+#include "cli.h"
+
+#include <stdio.h>
+#include <string.h>
+
+typedef struct subcommand {
+    const char *name;
+    int (*run)(int argc, char **argv);
+    const char *summary;
+} subcommand;
+
+static const subcommand commands[] = {
+    {"info", hbl_cli_info, "statistics, validation and ideal valences of a surface mesh"},
+};
+
+static void usage(FILE *f)
+{
+    fprintf(f, "usage: hexbl COMMAND [ARGS]   (hexbl COMMAND --help for details)\n\n"
+               "hexbl builds all-hexahedral boundary layers on watertight surface meshes\n"
+               "(Reberol et al., \"Robust topological construction of all-hexahedral\n"
+               "boundary layer meshes\").\n\ncommands:\n");
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        fprintf(f, "  %-10s %s\n", commands[i].name, commands[i].summary);
+    fprintf(f, "\noptions:\n  --help     this text\n  --version  print the version\n\n"
+               "exit codes: 0 ok, 1 usage, 2 bad input, 3 internal error\n");
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        usage(stderr);
+        return HBL_EXIT_USAGE;
+    }
+    if (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h") || !strcmp(argv[1], "help")) {
+        usage(stdout);
+        return HBL_EXIT_OK;
+    }
+    if (!strcmp(argv[1], "--version")) {
+        printf("hexbl %s\n", hbl_version());
+        return HBL_EXIT_OK;
+    }
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
+        if (!strcmp(argv[1], commands[i].name)) return commands[i].run(argc - 1, argv + 1);
+    fprintf(stderr, "error: unknown command '%s' (hexbl --help lists them)\n", argv[1]);
+    return HBL_EXIT_USAGE;
+}

@@ -1,0 +1,37 @@
+/*
+ * cli.h -- shared pieces of the hexbl command (not part of the library).
+ */
+#ifndef HBL_CLI_H
+#define HBL_CLI_H
+
+#include "hexbl.h"
+
+#include <stdio.h>
+
+enum { HBL_EXIT_OK = 0, HBL_EXIT_USAGE = 1, HBL_EXIT_INPUT = 2, HBL_EXIT_INTERNAL = 3 };
+
+/* Subcommands: argv[0] is the subcommand name. Return an exit code. */
+int hbl_cli_info(int argc, char **argv);
+
+/* ---- helpers (cli_util.c) ---- */
+
+/* Log callback that prints "warning: ..." / info lines to stderr. */
+void hbl_cli_log_stderr(void *user, int level, const char *line);
+
+/* Print "error: <kind>: <message>" for a failed diag and map its status to an exit
+ * code (format/input -> 2, usage -> 1, others -> 3). */
+int hbl_cli_report(const hbl_diag *d);
+
+/* Read a mesh file with warnings to stderr; on failure prints the error and returns the
+ * exit code, else 0. fmt_name may be NULL (from the extension). */
+int hbl_cli_read(const char *path, const char *fmt_name, hbl_soup *soup, hbl_diag *d);
+
+/* Parse "--name VALUE" style options: returns 1 if argv[*i] is `name` and a value follows
+ * (stored in *val, *i advanced), -1 if it is `name` with no value, 0 otherwise. */
+int hbl_cli_opt(int argc, char **argv, int *i, const char *name, const char **val);
+
+/* Strict number parsing for options: 0 ok, -1 bad. */
+int hbl_cli_parse_double(const char *s, double *out);
+int hbl_cli_parse_long(const char *s, long *out);
+
+#endif

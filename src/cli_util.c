@@ -1,0 +1,73 @@
+/*
+ * cli_util.c -- helpers shared by the hexbl subcommands.
+ */
+#include "cli.h"
+
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+
+void hbl_cli_log_stderr(void *user, int level, const char *line)
+{
+    (void)user;
+    if (level == 0) fprintf(stderr, "warning: %s\n", line);
+    else if (level == 1) fprintf(stderr, "%s\n", line);
+    else if (getenv("HEXBL_VERBOSE")) fprintf(stderr, "  %s\n", line);
+}
+
+int hbl_cli_report(const hbl_diag *d)
+{
+    fprintf(stderr, "error: %s: %s\n", d->kind[0] ? d->kind : "error", d->message);
+    switch (d->status) {
+    case HBL_OK: return HBL_EXIT_OK;
+    case HBL_ERR_FORMAT:
+    case HBL_ERR_INPUT:
+    case HBL_ERR_IO:
+    case HBL_ERR_INFEASIBLE: return HBL_EXIT_INPUT;
+    case HBL_ERR_USAGE: return HBL_EXIT_USAGE;
+    default: return HBL_EXIT_INTERNAL;
+    }
+}
+
+int hbl_cli_read(const char *path, const char *fmt_name, hbl_soup *soup, hbl_diag *d)
+{
+    hbl_format fmt = HBL_FMT_AUTO;
+    if (fmt_name) {
+        fmt = hbl_format_from_name(fmt_name);
+        if (fmt == HBL_FMT_AUTO) {
+            fprintf(stderr, "error: unknown format '%s' (msh, msh22, obj, off, mesh, vtk)\n",
+                    fmt_name);
+            return HBL_EXIT_USAGE;
+        }
+    }
+    if (hbl_read(path, fmt, soup, d) != HBL_OK) return hbl_cli_report(d);
+    return 0;
+}
+
+int hbl_cli_opt(int argc, char **argv, int *i, const char *name, const char **val)
+{
+    if (strcmp(argv[*i], name) != 0) return 0;
+    if (*i + 1 >= argc) return -1;
+    *val = argv[++*i];
+    return 1;
+}
+
+int hbl_cli_parse_double(const char *s, double *out)
+{
+    char *end = NULL;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (end == s || *end != '\0' || errno) return -1;
+    *out = v;
+    return 0;
+}
+
+int hbl_cli_parse_long(const char *s, long *out)
+{
+    char *end = NULL;
+    errno = 0;
+    long v = strtol(s, &end, 10);
+    if (end == s || *end != '\0' || errno) return -1;
+    *out = v;
+    return 0;
+}

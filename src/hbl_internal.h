@@ -1,0 +1,97 @@
+/*
+ * hbl_internal.h -- declarations shared between the library's own files. Never installed.
+ * Cross-file internal names start with hbli_; everything else in a .c file is static.
+ */
+#ifndef HBL_INTERNAL_H
+#define HBL_INTERNAL_H
+
+#include "hexbl.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#if defined(__GNUC__) || defined(__clang__)
+#define HBLI_PRINTF(a, b) __attribute__((format(printf, a, b)))
+#else
+#define HBLI_PRINTF(a, b)
+#endif
+
+/* ---- diagnostics (core.c) ----------------------------------------------------------- */
+
+/* Record an error (only the first one is kept) and return its status, so that a caller
+ * can write `return hbli_fail(d, HBL_ERR_INPUT, "open-edge", line, elem, "...", ...)`.
+ * d may be NULL. line/element: 0 when unknown. */
+hbl_status hbli_fail(hbl_diag *d, hbl_status st, const char *kind, int64_t line,
+                     int64_t element, const char *fmt, ...) HBLI_PRINTF(6, 7);
+
+/* Send one warning line to the log callback (if any) and count it. */
+void hbli_warn(hbl_diag *d, const char *fmt, ...) HBLI_PRINTF(2, 3);
+/* Info (level 1) or progress (level 2) line to the log callback, not counted. */
+void hbli_info(hbl_diag *d, int level, const char *fmt, ...) HBLI_PRINTF(3, 4);
+
+/* Shorthand for allocation failures. */
+hbl_status hbli_nomem(hbl_diag *d, const char *what);
+
+/* Overflow-checked allocation helpers: NULL on overflow or failure. n may be 0 (then a
+ * non-NULL 1-byte block is returned so that callers can treat NULL as failure). */
+void *hbli_malloc(size_t n, size_t size);
+void *hbli_calloc(size_t n, size_t size);
+void *hbli_realloc(void *p, size_t n, size_t size);
+
+/* Monotonic wall clock in seconds. */
+double hbli_now(void);
+
+/* ---- growable arrays ---------------------------------------------------------------- */
+
+/* Grow *p (of element size `size`, current capacity *cap) to hold at least `need`
+ * elements, doubling. Returns 0 on success, -1 on failure (then *p is unchanged). */
+int hbli_grow(void **p, int64_t *cap, int64_t need, size_t size);
+
+/* ---- number parsing (locale-independent, core.c) ------------------------------------ */
+
+/* Parse a double from [s, end) as C's strtod would in the "C" locale, without depending
+ * on LC_NUMERIC. Returns the number of characters consumed, 0 if none. */
+size_t hbli_parse_double(const char *s, const char *end, double *out);
+
+/* ---- readers and writers (io_*.c), dispatched by io.c ------------------------------- */
+
+/* Readers parse the whole buffer data[0..size) (data[size] is a NUL) into an empty soup.
+ * name is the file name used in messages. On failure the soup may hold partial data;
+ * io.c frees it. Every count in a header is checked against the bytes that remain before
+ * anything is allocated for it. */
+hbl_status hbli_read_msh(const char *data, size_t size, const char *name, hbl_soup *out,
+                         hbl_diag *d);
+hbl_status hbli_read_obj(const char *data, size_t size, const char *name, hbl_soup *out,
+                         hbl_diag *d);
+hbl_status hbli_read_off(const char *data, size_t size, const char *name, hbl_soup *out,
+                         hbl_diag *d);
+hbl_status hbli_read_medit(const char *data, size_t size, const char *name, hbl_soup *out,
+                           hbl_diag *d);
+hbl_status hbli_read_vtk(const char *data, size_t size, const char *name, hbl_soup *out,
+                         hbl_diag *d);
+
+/* Writers write the whole soup to an open stream (io.c handles the temporary file). */
+hbl_status hbli_write_msh41(FILE *f, const hbl_soup *s, const hbl_write_options *o,
+                            hbl_diag *d);
+hbl_status hbli_write_msh22(FILE *f, const hbl_soup *s, const hbl_write_options *o,
+                            hbl_diag *d);
+hbl_status hbli_write_medit(FILE *f, const hbl_soup *s, const hbl_write_options *o,
+                            hbl_diag *d);
+hbl_status hbli_write_vtk(FILE *f, const hbl_soup *s, const hbl_write_options *o,
+                          hbl_diag *d);
+hbl_status hbli_write_obj(FILE *f, const hbl_soup *s, const hbl_write_options *o,
+                          hbl_diag *d);
+hbl_status hbli_write_off(FILE *f, const hbl_soup *s, const hbl_write_options *o,
+                          hbl_diag *d);
+
+/* ---- disk triangulations (disk.c, prop1.c) ------------------------------------------ */
+
+/* ---- solver (cp.c, decompose.c, solve.c) -------------------------------------------- */
+
+/* ---- layer (layer.c) ---------------------------------------------------------------- */
+
+/* ---- geometry (quality.c, place.c, untangle.c) -------------------------------------- */
+
+#endif /* HBL_INTERNAL_H */

@@ -1,0 +1,223 @@
+/*
+ * hexbl.h -- the one public header of hexbl.
+ *
+ * hexbl builds an all-hexahedral boundary layer on a watertight surface mesh, following
+ * Reberol et al., "Robust topological construction of all-hexahedral boundary layer
+ * meshes" (section numbers below are the paper's).
+ *
+ * Conventions of the whole API:
+ *  - C11, libc and libm only; no global mutable state: two meshes can be processed at once.
+ *  - Errors are values: a function that can fail returns an hbl_status and, when given a
+ *    non-NULL hbl_diag, fills it with the fault kind and a message naming the place
+ *    (file, line, element or vertex id). The library never exits and never prints;
+ *    warnings and progress lines go to the diag's log callback if one is set.
+ *  - Memory: the caller owns what it passes in; every object the library returns has one
+ *    *_free function, which accepts NULL and zeroed objects.
+ *  - Indices are int32_t (0-based inside the library), offsets and counts int64_t.
+ *
+ * MIT licence, see LICENSE.
+ */
+#ifndef HEXBL_H
+#define HEXBL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define HBL_VERSION_STRING "0.1.0"
+
+/* ------------------------------------------------------------------------------------ */
+/* Status and diagnostics                                                               */
+/* ------------------------------------------------------------------------------------ */
+
+typedef enum hbl_status {
+    HBL_OK = 0,
+    HBL_ERR_NOMEM = -1,      /* allocation failed */
+    HBL_ERR_IO = -2,         /* cannot open / read / write / rename a file */
+    HBL_ERR_FORMAT = -3,     /* malformed file: bad token, wrong count, truncated */
+    HBL_ERR_INPUT = -4,      /* well-formed file, unusable mesh: open, non-manifold, ... */
+    HBL_ERR_INFEASIBLE = -5, /* user constraints leave no integer solution */
+    HBL_ERR_BUDGET = -6,     /* a time / node budget ended the work */
+    HBL_ERR_USAGE = -7,      /* bad arguments to a library call */
+    HBL_ERR_INTERNAL = -8    /* a bug: an invariant of the library does not hold */
+} hbl_status;
+
+/* Text of a status, e.g. "bad input". Never NULL. */
+const char *hbl_status_string(hbl_status s);
+
+/* Log callback: one line of text without the trailing newline. level: 0 warning,
+ * 1 info, 2 progress/detail. */
+typedef void (*hbl_log_fn)(void *user, int level, const char *line);
+
+/*
+ * Diagnostics of one call (or of a chain of calls: the first error is kept).
+ * Zero-initialise it ({0}); set log/log_user to receive warnings. [in,out]
+ */
+typedef struct hbl_diag {
+    hbl_status status;  /* first error seen, HBL_OK if none */
+    char kind[48];      /* short fault kind, e.g. "open-edge", "non-manifold-vertex" */
+    char message[1024]; /* "file:line: ..." human-readable, names the element */
+    int64_t line;       /* file line of the fault when known, else 0 */
+    int64_t element;    /* 1-based element / vertex id as in the input when known, else 0 */
+    int64_t n_warnings; /* warnings issued so far */
+    hbl_log_fn log;     /* may be NULL: then the library is silent */
+    void *log_user;
+} hbl_diag;
+
+const char *hbl_version(void);
+
+/* ------------------------------------------------------------------------------------ */
+/* Polygon soup: what readers produce and writers consume                               */
+/* ------------------------------------------------------------------------------------ */
+
+/* Cell kinds for volume elements (only hexahedra for now). */
+#define HBL_HEX_NODES 8
+
+/* A named group (Gmsh physical group / entity name): dim 2 for faces, 3 for cells. */
+typedef struct hbl_group {
+    int32_t dim;
+    int32_t tag;
+    char name[64];
+} hbl_group;
+
+/*
+ * Points, faces of any size (CSR), optional hexahedra, per-face and per-cell integer tags.
+ * Every pointer is owned by the soup and released by hbl_soup_free. Arrays that are
+ * optional may be NULL (then absent from the file).
+ */
+typedef struct hbl_soup {
+    int64_t n_points;
+    double *xyz;            /* [3*n_points] */
+    int32_t *point_tag;     /* [n_points] or NULL: entity / reference of each point */
+    uint8_t *point_fixed;   /* [n_points] or NULL: 1 = vertex that must not move */
+
+    int64_t n_faces;
+    int64_t *face_off;      /* [n_faces+1] offsets into face_vtx */
+    int32_t *face_vtx;      /* 0-based point indices, face corners in file order */
+    int32_t *face_tag;      /* [n_faces]: entity tag (CAD surface id), 0 if none */
+    int64_t *face_line;     /* [n_faces] or NULL: file line of each face (1-based) */
+
+    int64_t n_hexes;
+    int32_t *hex_vtx;       /* [8*n_hexes], Gmsh/VTK/MEDIT node order */
+    int32_t *hex_tag;       /* [n_hexes]: entity tag / class */
+
+    int32_t n_groups;
+    hbl_group *groups;      /* [n_groups] or NULL */
+
+    int64_t skipped_elements; /* elements of other types the reader skipped */
+} hbl_soup;
+
+void hbl_soup_free(hbl_soup *s);
+
+/* File formats. HBL_FMT_AUTO picks from the file extension. */
+typedef enum hbl_format {
+    HBL_FMT_AUTO = 0,
+    HBL_FMT_MSH41,  /* Gmsh MSH 4.1 (.msh); reader also accepts 2.2 and binary */
+    HBL_FMT_MSH22,  /* Gmsh MSH 2.2 */
+    HBL_FMT_OBJ,    /* Wavefront OBJ (.obj) */
+    HBL_FMT_OFF,    /* OFF (.off) */
+    HBL_FMT_MEDIT,  /* MEDIT ASCII (.mesh) */
+    HBL_FMT_VTK     /* VTK legacy ASCII unstructured grid (.vtk) */
+} hbl_format;
+
+/* "msh", "msh41", "msh22", "obj", "off", "mesh"/"medit", "vtk" -> format; AUTO if unknown. */
+hbl_format hbl_format_from_name(const char *name);
+/* Format from a path's extension (".msh.gz" is not handled: unpack first). */
+hbl_format hbl_format_from_path(const char *path);
+
+/* Read a file into a soup. fmt = HBL_FMT_AUTO: from the extension. */
+hbl_status hbl_read(const char *path, hbl_format fmt, hbl_soup *out, hbl_diag *d);
+/* Read from a memory buffer (used by fuzzers and tests); name is used in messages. */
+hbl_status hbl_read_buffer(const char *data, size_t size, hbl_format fmt, const char *name,
+                           hbl_soup *out, hbl_diag *d);
+
+typedef struct hbl_write_options {
+    int binary;            /* MSH 4.1 only: write binary */
+    const char *cell_data_name; /* VTK cell array name for tags, default "class" */
+} hbl_write_options;
+
+/* Write a soup. Written to a temporary file in the target folder, renamed at the end:
+ * on failure no partial file is left. opts may be NULL. */
+hbl_status hbl_write(const char *path, hbl_format fmt, const hbl_soup *s,
+                     const hbl_write_options *opts, hbl_diag *d);
+
+/* ------------------------------------------------------------------------------------ */
+/* Validated surface (surface.c)                                                        */
+/* ------------------------------------------------------------------------------------ */
+
+/*
+ * A closed, manifold, consistently and outward oriented polygonal surface.
+ *
+ * Faces are oriented counter-clockwise seen from outside the volume. The star of vertex
+ * v is the cycle e_1, f_1, e_2, f_2, ..., e_m, f_m counter-clockwise seen from outside,
+ * with f_k between e_k and e_{k+1}: if f_k has corners (..., p, v, q, ...) in its own
+ * order, then e_k = (v, q) and e_{k+1} = (v, p). The star is stored from
+ * star_off[v] to star_off[v+1]-1 in star_edge[] and star_face[] (star_face[k] lies between
+ * star_edge[k] and star_edge[k+1], cyclically).
+ */
+typedef struct hbl_surface {
+    int32_t nv, ne, nf;
+    double *xyz;            /* [3*nv] */
+    int32_t *v_input;       /* [nv] first input point index (0-based) merged into v */
+
+    int64_t *f_off;         /* [nf+1] */
+    int32_t *f_vtx;         /* corners, counter-clockwise seen from outside */
+    int32_t *f_edge;        /* same layout: edge from corner k to corner k+1 */
+    int32_t *f_tag;         /* [nf] entity tag from the input */
+    int32_t *f_input;       /* [nf] input face index (0-based) */
+
+    int32_t *e_vtx;         /* [2*ne] a < b */
+    int32_t *e_face;        /* [2*ne] the two faces; e_face[2e] has the edge as a->b */
+
+    int64_t *star_off;      /* [nv+1] */
+    int32_t *star_edge;
+    int32_t *star_face;
+
+    int32_t n_comp;
+    int32_t *v_comp;        /* [nv] component id */
+    int32_t *f_comp;        /* [nf] */
+
+    int64_t n_merged;       /* input points merged (exactly equal coordinates) */
+    int64_t n_flipped;      /* faces whose orientation was reversed */
+    int64_t n_unused;       /* input points used by no face (dropped) */
+} hbl_surface;
+
+/* Build and validate the surface from a soup (faces only; hexes are ignored).
+ * name: file name used in messages (may be NULL). */
+hbl_status hbl_surface_build(const hbl_soup *s, const char *name, hbl_surface *out,
+                             hbl_diag *d);
+void hbl_surface_free(hbl_surface *s);
+
+/* ------------------------------------------------------------------------------------ */
+/* Ideal valences (ideal.c, paper section 3 and 4.3)                                    */
+/* ------------------------------------------------------------------------------------ */
+
+typedef struct hbl_ideal {
+    double *alpha;   /* [ne] dihedral angle inside the volume, radians (pi = flat) */
+    double *x;       /* [ne] ideal valence alpha / (pi/2) */
+    int8_t *lo;      /* [ne] domain of n_e: {1,2}, {2,3} or {2,3,4} */
+    int8_t *hi;
+    int8_t *nstar;   /* [ne] round(x) clamped to [lo, hi] */
+    double *omega;   /* [nv] solid angle inside the volume, steradians (2 pi = flat) */
+    double *w;       /* [nv] ideal hex count 8 omega / 4 pi */
+} hbl_ideal;
+
+hbl_status hbl_ideal_compute(const hbl_surface *s, hbl_ideal *out, hbl_diag *d);
+void hbl_ideal_free(hbl_ideal *id);
+
+/* ------------------------------------------------------------------------------------ */
+/* Quality (quality.c, paper section 5.1)                                               */
+/* ------------------------------------------------------------------------------------ */
+
+/* SICN of a bilinear quad as Gmsh reports it: min over the 4 corners of the signed
+ * inverse condition number of the corner Jacobian (square = 1). The sign is taken
+ * against the face normal n (e.g. the quad's own average normal); NULL: own normal. */
+double hbl_quad_sicn(const double p[4][3], const double *n);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* HEXBL_H */

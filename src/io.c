@@ -1,0 +1,194 @@
+/*
+ * io.c -- format dispatch for readers and writers, whole-file loading, atomic output.
+ *
+ * Readers work on a memory buffer (the whole file), which keeps them simple, lets the
+ * fuzzers call them directly, and lets every count be checked against the bytes that
+ * are actually there. Writers write to a temporary file in the target folder that is
+ * renamed over the target only when everything succeeded.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include "hbl_internal.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <unistd.h>
+
+void hbl_soup_free(hbl_soup *s)
+{
+    if (!s) return;
+    free(s->xyz);
+    free(s->point_tag);
+    free(s->point_fixed);
+    free(s->face_off);
+    free(s->face_vtx);
+    free(s->face_tag);
+    free(s->face_line);
+    free(s->hex_vtx);
+    free(s->hex_tag);
+    free(s->groups);
+    memset(s, 0, sizeof *s);
+}
+
+hbl_format hbl_format_from_name(const char *name)
+{
+    static const struct { const char *name; hbl_format fmt; } names[] = {
+        {"msh", HBL_FMT_MSH41},  {"msh4", HBL_FMT_MSH41}, {"msh41", HBL_FMT_MSH41},
+        {"msh2", HBL_FMT_MSH22}, {"msh22", HBL_FMT_MSH22}, {"obj", HBL_FMT_OBJ},
+        {"off", HBL_FMT_OFF},    {"mesh", HBL_FMT_MEDIT},  {"medit", HBL_FMT_MEDIT},
+        {"vtk", HBL_FMT_VTK},
+    };
+    if (!name) return HBL_FMT_AUTO;
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
+        if (!strcasecmp(name, names[i].name)) return names[i].fmt;
+    return HBL_FMT_AUTO;
+}
+
+hbl_format hbl_format_from_path(const char *path)
+{
+    const char *dot = path ? strrchr(path, '.') : NULL;
+    const char *slash = path ? strrchr(path, '/') : NULL;
+    if (!dot || (slash && dot < slash)) return HBL_FMT_AUTO;
+    return hbl_format_from_name(dot + 1);
+}
+
+static const char *format_label(hbl_format f)
+{
+    switch (f) {
+    case HBL_FMT_MSH41: return "MSH 4.1";
+    case HBL_FMT_MSH22: return "MSH 2.2";
+    case HBL_FMT_OBJ: return "OBJ";
+    case HBL_FMT_OFF: return "OFF";
+    case HBL_FMT_MEDIT: return "MEDIT";
+    case HBL_FMT_VTK: return "VTK";
+    case HBL_FMT_AUTO: break;
+    }
+    return "unknown";
+}
+
+hbl_status hbl_read_buffer(const char *data, size_t size, hbl_format fmt, const char *name,
+                           hbl_soup *out, hbl_diag *d)
+{
+    memset(out, 0, sizeof *out);
+    if (!name) name = "<buffer>";
+    if (fmt == HBL_FMT_AUTO) fmt = hbl_format_from_path(name);
+    hbl_status st;
+    switch (fmt) {
+    case HBL_FMT_MSH41:
+    case HBL_FMT_MSH22: st = hbli_read_msh(data, size, name, out, d); break;
+    case HBL_FMT_OBJ: st = hbli_read_obj(data, size, name, out, d); break;
+    case HBL_FMT_OFF: st = hbli_read_off(data, size, name, out, d); break;
+    case HBL_FMT_MEDIT: st = hbli_read_medit(data, size, name, out, d); break;
+    case HBL_FMT_VTK: st = hbli_read_vtk(data, size, name, out, d); break;
+    default:
+        return hbli_fail(d, HBL_ERR_USAGE, "unknown-format", 0, 0,
+                         "%s: cannot tell the format from the extension (use --format)",
+                         name);
+    }
+    if (st != HBL_OK) hbl_soup_free(out);
+    return st;
+}
+
+/* Load a whole file. The buffer gets a terminating NUL (not counted in *size) so that
+ * readers can stop on it safely. */
+static hbl_status load_file(const char *path, char **data, size_t *size, hbl_diag *d)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return hbli_fail(d, HBL_ERR_IO, "cannot-open", 0, 0, "%s: cannot open: %s", path,
+                         strerror(errno));
+    char *buf = NULL;
+    size_t len = 0, cap = 0;
+    for (;;) {
+        if (cap - len < 65536) {
+            size_t nc = cap ? cap * 2 : 1 << 20;
+            char *nb = realloc(buf, nc + 1);
+            if (!nb) {
+                free(buf);
+                fclose(f);
+                return hbli_nomem(d, path);
+            }
+            buf = nb;
+            cap = nc;
+        }
+        size_t got = fread(buf + len, 1, cap - len, f);
+        len += got;
+        if (got == 0) break;
+    }
+    int err = ferror(f);
+    fclose(f);
+    if (err) {
+        free(buf);
+        return hbli_fail(d, HBL_ERR_IO, "read-error", 0, 0, "%s: read error", path);
+    }
+    buf[len] = '\0';
+    *data = buf;
+    *size = len;
+    return HBL_OK;
+}
+
+hbl_status hbl_read(const char *path, hbl_format fmt, hbl_soup *out, hbl_diag *d)
+{
+    memset(out, 0, sizeof *out);
+    if (fmt == HBL_FMT_AUTO) fmt = hbl_format_from_path(path);
+    if (fmt == HBL_FMT_AUTO)
+        return hbli_fail(d, HBL_ERR_USAGE, "unknown-format", 0, 0,
+                         "%s: cannot tell the format from the extension (use --format)",
+                         path);
+    char *data = NULL;
+    size_t size = 0;
+    hbl_status st = load_file(path, &data, &size, d);
+    if (st != HBL_OK) return st;
+    st = hbl_read_buffer(data, size, fmt, path, out, d);
+    free(data);
+    return st;
+}
+
+hbl_status hbl_write(const char *path, hbl_format fmt, const hbl_soup *s,
+                     const hbl_write_options *opts, hbl_diag *d)
+{
+    static const hbl_write_options defaults = {0, NULL};
+    if (!opts) opts = &defaults;
+    if (fmt == HBL_FMT_AUTO) fmt = hbl_format_from_path(path);
+    if (fmt == HBL_FMT_AUTO)
+        return hbli_fail(d, HBL_ERR_USAGE, "unknown-format", 0, 0,
+                         "%s: cannot tell the output format from the extension", path);
+
+    /* temporary name in the same folder, so that rename() is atomic */
+    size_t n = strlen(path) + 32;
+    char *tmp = malloc(n);
+    if (!tmp) return hbli_nomem(d, "file name");
+    snprintf(tmp, n, "%s.tmp.%ld", path, (long)getpid());
+    FILE *f = fopen(tmp, "wb");
+    if (!f) {
+        hbl_status st = hbli_fail(d, HBL_ERR_IO, "cannot-write", 0, 0,
+                                  "%s: cannot create: %s", tmp, strerror(errno));
+        free(tmp);
+        return st;
+    }
+    hbl_status st;
+    switch (fmt) {
+    case HBL_FMT_MSH41: st = hbli_write_msh41(f, s, opts, d); break;
+    case HBL_FMT_MSH22: st = hbli_write_msh22(f, s, opts, d); break;
+    case HBL_FMT_MEDIT: st = hbli_write_medit(f, s, opts, d); break;
+    case HBL_FMT_VTK: st = hbli_write_vtk(f, s, opts, d); break;
+    case HBL_FMT_OBJ: st = hbli_write_obj(f, s, opts, d); break;
+    case HBL_FMT_OFF: st = hbli_write_off(f, s, opts, d); break;
+    default:
+        st = hbli_fail(d, HBL_ERR_USAGE, "unsupported-format", 0, 0,
+                       "%s: cannot write %s files", path, format_label(fmt));
+    }
+    if (ferror(f) && st == HBL_OK)
+        st = hbli_fail(d, HBL_ERR_IO, "write-error", 0, 0, "%s: write error", tmp);
+    if (fclose(f) != 0 && st == HBL_OK)
+        st = hbli_fail(d, HBL_ERR_IO, "write-error", 0, 0, "%s: write error: %s", tmp,
+                       strerror(errno));
+    if (st == HBL_OK && rename(tmp, path) != 0)
+        st = hbli_fail(d, HBL_ERR_IO, "cannot-rename", 0, 0, "cannot rename %s to %s: %s",
+                       tmp, path, strerror(errno));
+    if (st != HBL_OK) remove(tmp);
+    free(tmp);
+    return st;
+}
