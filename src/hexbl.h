@@ -209,6 +209,45 @@ hbl_status hbl_ideal_compute(const hbl_surface *s, hbl_ideal *out, hbl_diag *d);
 void hbl_ideal_free(hbl_ideal *id);
 
 /* ------------------------------------------------------------------------------------ */
+/* Disk triangulations (disk.c + tables/, paper 3.1-3.3) and Proposition 1 (prop1.c)    */
+/* ------------------------------------------------------------------------------------ */
+
+/* Largest boundary size and valence covered by the generated tables. */
+#define HBL_DISK_TABLE_MAX_M 8
+#define HBL_DISK_TABLE_MAX_N 4
+
+/*
+ * A triangulation of the disk expressed in the caller's cyclic order: vertices 0..m-1 are
+ * the boundary vertices, vertex k dual to the caller's k-th entry; m..nv-1 are interior.
+ * Orientation: the boundary cycle 0 -> 1 -> ... -> m-1 -> 0 and every triangle run the
+ * same way round (counter-clockwise), so the triangle on boundary edge (k, k+1 mod m) is
+ * listed as a cyclic rotation of (k, k+1, x).
+ */
+typedef struct hbl_disk {
+    int32_t m;      /* boundary vertices */
+    int32_t nv;     /* all vertices */
+    int32_t nt;     /* triangles; boundary valence of k = triangles containing k */
+    int32_t *tri;   /* [3*nt] vertex ids, owned */
+} hbl_disk;
+
+/* Does a disk triangulation with boundary valences n[0..m-1] (cyclic, m >= 3) exist?
+ * Tables for m <= HBL_DISK_TABLE_MAX_M and n_i <= HBL_DISK_TABLE_MAX_N, the on-the-fly
+ * construction beyond. Returns 1 yes, 0 no. Pure function, thread-safe. */
+int hbl_disk_realizable(int m, const int n[]);
+
+/* One triangulation with these boundary valences, in the caller's order (rotation and
+ * reflection of the canonical entry mapped back), with the triangle count closest to
+ * w_target (ties: fewer triangles). *realizable is set to 0 or 1; when 0, out is empty and
+ * the status is HBL_OK. out is freed with hbl_disk_free. */
+hbl_status hbl_disk_lookup(int m, const int n[], double w_target, hbl_disk *out,
+                           int *realizable, hbl_diag *d);
+void hbl_disk_free(hbl_disk *t);
+
+/* Proposition 1 alone (recursive ablation of valence-one vertices, Appendix A), without
+ * the tables: 1 if every reduced polygon satisfies the counting conditions. */
+int hbl_prop1_realizable(int m, const int n[]);
+
+/* ------------------------------------------------------------------------------------ */
 /* Quality (quality.c, paper section 5.1)                                               */
 /* ------------------------------------------------------------------------------------ */
 
