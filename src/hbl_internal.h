@@ -94,4 +94,9 @@ hbl_status hbli_write_off(FILE *f, const hbl_soup *s, const hbl_write_options *o
 
 /* ---- geometry (quality.c, place.c, untangle.c) -------------------------------------- */
 
+/* Corner c of a hex as (c, n1, n2, n3): edges e_k = P[n_k] - P[c], right-handed (B.8). */
+extern const int8_t hbli_hex_corner[8][4];
+/* Copy the 8 points of hex v8 (0-based indices into xyz) into p. */
+void hbli_hex_gather(const double *xyz, const int32_t *v8, double p[8][3]);
+
 #endif /* HBL_INTERNAL_H */

@@ -256,6 +256,39 @@ int hbl_prop1_realizable(int m, const int n[]);
  * against the face normal n (e.g. the quad's own average normal); NULL: own normal. */
 double hbl_quad_sicn(const double p[4][3], const double *n);
 
+/*
+ * Linear hexahedra, nodes in Gmsh/VTK/MEDIT order (0-3 bottom counter-clockwise seen from
+ * the top, 4-7 above them). Corner c's matrix is the three edges leaving it in the
+ * right-handed order of CONVENTIONS.md B.8, so a unit cube has every corner det = 1.
+ */
+/* The 8 corner Jacobian determinants det[e1 e2 e3]. */
+void hbl_hex_corner_dets(const double p[8][3], double det[8]);
+/* Scaled Jacobian: min over the 8 corners of det / (|e1||e2||e3|), in [-1, 1]; a corner
+ * with a zero-length edge counts as -1 (degenerate is bad, not perfect). */
+double hbl_hex_scaled_jacobian(const double p[8][3]);
+/* SICN as Gmsh 4.x mesh statistics report it for a linear hex: min over the 8 corners of
+ * 3 det(J) / (|J|_F |adj J|_F); 1 for a cube, 0.404 for a 1x1x0.2 box, < 0 if inverted. */
+double hbl_hex_sicn(const double p[8][3]);
+
+typedef struct hbl_hex_quality_info {
+    double det[8];   /* corner determinants */
+    double min_det;  /* min of det[] */
+    double min_sj;   /* hbl_hex_scaled_jacobian */
+    double min_sicn; /* hbl_hex_sicn */
+} hbl_hex_quality_info;
+/* All of the above in one pass. */
+void hbl_hex_quality(const double p[8][3], hbl_hex_quality_info *out);
+
+typedef struct hbl_mesh_quality {
+    int64_t n_hexes;
+    int64_t n_inverted;  /* hexes with a corner det <= 0 */
+    double min_sj, mean_sj;     /* of the per-hex minima; 1 when there are no hexes */
+    double min_sicn, mean_sicn;
+} hbl_mesh_quality;
+/* Statistics over hexes given by 8 0-based point indices each into xyz[3*n]. */
+void hbl_mesh_hex_quality(const double *xyz, int64_t n_hexes, const int32_t *hex_vtx,
+                          hbl_mesh_quality *out);
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,0 +1,200 @@
+/*
+ * quality.c -- element quality: corner Jacobian determinants, scaled Jacobian and SICN of
+ * linear hexahedra and quadrangles (paper section 5.1 reports SICN; CONVENTIONS.md B.8 has
+ * the definitions and the Gmsh values these functions reproduce).
+ *
+ * Everything is sampled at the element corners, which is what Gmsh's mesh statistics do
+ * for linear elements (and what the untangler of untangle.c makes positive): a corner
+ * matrix is the three edges leaving the corner in the right-handed order of B.8.
+ */
+#include "hbl_internal.h"
+
+#include <math.h>
+
+/* Corner c of a hex: (c; n1, n2, n3) with e_k = P[n_k] - P[c] right-handed (B.8). */
+const int8_t hbli_hex_corner[8][4] = {
+    {0, 1, 3, 4}, {1, 2, 0, 5}, {2, 3, 1, 6}, {3, 0, 2, 7},
+    {4, 7, 5, 0}, {5, 4, 6, 1}, {6, 5, 7, 2}, {7, 6, 4, 3},
+};
+
+static void sub3(const double a[3], const double b[3], double out[3])
+{
+    out[0] = a[0] - b[0];
+    out[1] = a[1] - b[1];
+    out[2] = a[2] - b[2];
+}
+
+static void cross3(const double a[3], const double b[3], double out[3])
+{
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static double dot3(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static void corner_edges(const double p[8][3], int c, double e[3][3])
+{
+    for (int k = 0; k < 3; k++) sub3(p[hbli_hex_corner[c][k + 1]], p[c], e[k]);
+}
+
+static double det_of_edges(double e[3][3])
+{
+    double n[3];
+    cross3(e[0], e[1], n);
+    return dot3(n, e[2]);
+}
+
+void hbl_hex_corner_dets(const double p[8][3], double det[8])
+{
+    for (int c = 0; c < 8; c++) {
+        double e[3][3];
+        corner_edges(p, c, e);
+        det[c] = det_of_edges(e);
+    }
+}
+
+/* Scaled Jacobian of one corner; a zero-length edge makes the corner degenerate, and a
+ * degenerate corner must look bad (-1) in a min-reduction, not perfect as Verdict's
+ * DBL_MAX would. */
+static double corner_sj(double e[3][3])
+{
+    double l = sqrt(dot3(e[0], e[0])) * sqrt(dot3(e[1], e[1])) * sqrt(dot3(e[2], e[2]));
+    if (!(l > 0) || !isfinite(l)) return -1.0;
+    double q = det_of_edges(e) / l;
+    if (!isfinite(q)) return -1.0;
+    return q > 1 ? 1 : (q < -1 ? -1 : q); /* rounding only */
+}
+
+double hbl_hex_scaled_jacobian(const double p[8][3])
+{
+    double q = 1.0;
+    for (int c = 0; c < 8; c++) {
+        double e[3][3];
+        corner_edges(p, c, e);
+        double s = corner_sj(e);
+        if (s < q) q = s;
+    }
+    return q;
+}
+
+/* 3 det(J) / (|J|_F |adj J|_F) (Gmsh CondNumBasis); the rows of adj J are the cross
+ * products of the columns, so the edges serve directly as J's columns. A singular corner
+ * gives 0, as in Gmsh. */
+static double corner_sicn(double e[3][3])
+{
+    double a[3][3];
+    cross3(e[1], e[2], a[0]);
+    cross3(e[2], e[0], a[1]);
+    cross3(e[0], e[1], a[2]);
+    double det = dot3(a[2], e[2]);
+    if (det == 0) return 0.0;
+    double nj = dot3(e[0], e[0]) + dot3(e[1], e[1]) + dot3(e[2], e[2]);
+    double na = dot3(a[0], a[0]) + dot3(a[1], a[1]) + dot3(a[2], a[2]);
+    double q = 3.0 * det / sqrt(nj * na);
+    if (!isfinite(q)) return -1.0;
+    return q > 1 ? 1 : (q < -1 ? -1 : q);
+}
+
+double hbl_hex_sicn(const double p[8][3])
+{
+    double q = 1.0;
+    for (int c = 0; c < 8; c++) {
+        double e[3][3];
+        corner_edges(p, c, e);
+        double s = corner_sicn(e);
+        if (s < q) q = s;
+    }
+    return q;
+}
+
+/* Quad corner k: J = [P(k+1)-P(k), P(k-1)-P(k)] in the tangent plane. Gmsh's 2D inverse
+ * condition number is 2 sigma1 sigma2 / (sigma1^2 + sigma2^2) = 2 |e1 x e2| / |J|_F^2,
+ * signed by the local normal e1 x e2 against the reference normal. */
+double hbl_quad_sicn(const double p[4][3], const double *n)
+{
+    double nn[3];
+    if (n) {
+        nn[0] = n[0];
+        nn[1] = n[1];
+        nn[2] = n[2];
+    } else {
+        double d0[3], d1[3];
+        sub3(p[2], p[0], d0);
+        sub3(p[3], p[1], d1);
+        cross3(d0, d1, nn); /* twice the vector area of the quad */
+    }
+    double q = 1.0;
+    for (int k = 0; k < 4; k++) {
+        double e1[3], e2[3], ln[3];
+        sub3(p[(k + 1) & 3], p[k], e1);
+        sub3(p[(k + 3) & 3], p[k], e2);
+        cross3(e1, e2, ln);
+        double nf = dot3(e1, e1) + dot3(e2, e2);
+        double s;
+        if (!(nf > 0)) s = 0.0; /* collapsed corner */
+        else {
+            s = 2.0 * sqrt(dot3(ln, ln)) / nf;
+            if (dot3(ln, nn) < 0) s = -s;
+            if (!isfinite(s)) s = -1.0;
+        }
+        if (s < q) q = s;
+    }
+    return q;
+}
+
+void hbl_hex_quality(const double p[8][3], hbl_hex_quality_info *out)
+{
+    out->min_det = INFINITY;
+    out->min_sj = 1.0;
+    out->min_sicn = 1.0;
+    for (int c = 0; c < 8; c++) {
+        double e[3][3];
+        corner_edges(p, c, e);
+        double det = det_of_edges(e), sj = corner_sj(e), si = corner_sicn(e);
+        out->det[c] = det;
+        if (det < out->min_det) out->min_det = det;
+        if (sj < out->min_sj) out->min_sj = sj;
+        if (si < out->min_sicn) out->min_sicn = si;
+    }
+}
+
+void hbli_hex_gather(const double *xyz, const int32_t *v8, double p[8][3])
+{
+    for (int i = 0; i < 8; i++) {
+        const double *s = xyz + 3 * (int64_t)v8[i];
+        p[i][0] = s[0];
+        p[i][1] = s[1];
+        p[i][2] = s[2];
+    }
+}
+
+void hbl_mesh_hex_quality(const double *xyz, int64_t n_hexes, const int32_t *hex_vtx,
+                          hbl_mesh_quality *out)
+{
+    out->n_hexes = n_hexes;
+    out->n_inverted = 0;
+    out->min_sj = 1.0;
+    out->min_sicn = 1.0;
+    out->mean_sj = 0.0;
+    out->mean_sicn = 0.0;
+    double ssj = 0, ssi = 0;
+    for (int64_t h = 0; h < n_hexes; h++) {
+        double p[8][3];
+        hbl_hex_quality_info q;
+        hbli_hex_gather(xyz, hex_vtx + 8 * h, p);
+        hbl_hex_quality((const double(*)[3])p, &q);
+        if (!(q.min_det > 0)) out->n_inverted++;
+        if (q.min_sj < out->min_sj) out->min_sj = q.min_sj;
+        if (q.min_sicn < out->min_sicn) out->min_sicn = q.min_sicn;
+        ssj += q.min_sj;
+        ssi += q.min_sicn;
+    }
+    if (n_hexes > 0) {
+        out->mean_sj = ssj / (double)n_hexes;
+        out->mean_sicn = ssi / (double)n_hexes;
+    }
+}
