@@ -99,4 +99,45 @@ extern const int8_t hbli_hex_corner[8][4];
 /* Copy the 8 points of hex v8 (0-based indices into xyz) into p. */
 void hbli_hex_gather(const double *xyz, const int32_t *v8, double p[8][3]);
 
+/* L-BFGS with a More-Thuente line search (lbfgs.c). fg returns f(x) and writes the
+ * gradient into g; a non-finite value counts as +inf. */
+typedef double (*hbli_fg_fn)(void *user, const double *x, double *g);
+typedef struct hbli_lbfgs_params {
+    int m;           /* stored pairs (default 8) */
+    int max_iter;    /* iterations (line searches) */
+    double gtol;     /* stop when max |g_i| <= gtol (absolute) */
+    double ftol;     /* stop when f_prev - f <= ftol max(|f|, 1) */
+    double c1, c2;   /* Wolfe constants (1e-4, 0.9) */
+    int max_ls;      /* evaluations per line search (20) */
+    double deadline; /* hbli_now() time to stop at, 0 = none */
+} hbli_lbfgs_params;
+typedef struct hbli_lbfgs_stats {
+    int64_t iterations, evaluations;
+} hbli_lbfgs_stats;
+enum {
+    HBLI_LBFGS_CONVERGED = 0, /* gtol or ftol met */
+    HBLI_LBFGS_MAXITER = 1,
+    HBLI_LBFGS_DEADLINE = 2,
+    HBLI_LBFGS_LINESEARCH = 3, /* no decrease along steepest descent: at a (numerical) min */
+    HBLI_LBFGS_BAD_VALUE = 4   /* f(x) at the start is not finite */
+};
+void hbli_lbfgs_defaults(hbli_lbfgs_params *p);
+/* Doubles of workspace for n unknowns and m pairs. */
+size_t hbli_lbfgs_work_size(int64_t n, int m);
+/* Minimise from x (in/out); *f receives f(x). work: hbli_lbfgs_work_size(n, m) doubles,
+ * hist: 2 m doubles. Returns an HBLI_LBFGS_* reason. */
+int hbli_lbfgs_minimize(int64_t n, double *x, double *f, double *work, double *hist,
+                        const hbli_lbfgs_params *p, hbli_fg_fn fg, void *user,
+                        hbli_lbfgs_stats *st);
+
+/* The regularised determinant of UNTANGLE.md 2 and its derivative (untangle.c). */
+double hbli_chi(double D, double eps);
+double hbli_chi_deriv(double D, double eps);
+/* Untangling energy of the whole mesh (every non-fixed vertex free, targets as in
+ * hbl_untangle) at fixed eps and theta, gradient into grad [3 n_points] (0 at fixed
+ * vertices). NAN on failure. For tests. */
+double hbli_untangle_energy(int64_t n_points, const double *xyz, const uint8_t *fixed,
+                            int64_t n_hexes, const int32_t *hex_vtx, const double *ref,
+                            double eps, double theta, double *grad);
+
 #endif /* HBL_INTERNAL_H */

@@ -289,6 +289,66 @@ typedef struct hbl_mesh_quality {
 void hbl_mesh_hex_quality(const double *xyz, int64_t n_hexes, const int32_t *hex_vtx,
                           hbl_mesh_quality *out);
 
+/* ------------------------------------------------------------------------------------ */
+/* Untangling and smoothing (untangle.c, lbfgs.c; paper section 4.5, UNTANGLE.md)        */
+/* ------------------------------------------------------------------------------------ */
+
+typedef struct hbl_untangle_options {
+    double theta;        /* weight of the volume term (1+D^2)/chi against the shape term,
+                            in [0, 1] (default 0.5, the paper's reference code) */
+    double sj_threshold; /* hexes below this scaled Jacobian also seed cavities (0.3) */
+    int cavity_layers;   /* k: seeds grown by k layers of neighbours (2); 0 = the whole
+                            mesh is one problem from the start */
+    int max_rounds;      /* cavity rounds; k doubles after a round that left inverted
+                            hexes, the last possible round is the whole mesh (8) */
+    int max_outer;       /* outer (epsilon) iterations per problem (100) */
+    int max_inner;       /* L-BFGS iterations per outer iteration (1000) */
+    int lbfgs_m;         /* L-BFGS memory (8) */
+    double inner_gtol;   /* L-BFGS stops at max |grad| <= inner_gtol / h (1e-6) */
+    double outer_ftol;   /* outer loop stops once valid and |dE|/E < outer_ftol (1e-5) */
+    double time_limit;   /* seconds for the whole call, 0 = none */
+} hbl_untangle_options;
+
+void hbl_untangle_default_options(hbl_untangle_options *o);
+
+typedef struct hbl_untangle_result {
+    int64_t inverted_before, inverted_after; /* hexes with a corner det <= 0 */
+    int64_t inverted_locked;  /* of inverted_after: hexes with an inverted corner whose four
+                                 vertices are all fixed (no motion can repair it) */
+    double min_sj_before, min_sj_after;      /* min over hexes of the scaled Jacobian */
+    int64_t n_problems;       /* cavity problems solved */
+    int64_t max_free;         /* free vertices of the largest problem */
+    int rounds;               /* cavity rounds run */
+    int whole_mesh;           /* 1 if a round covered every hex */
+    int budget_hit;           /* 1 if a time / iteration budget stopped a problem */
+    int64_t outer_iterations, inner_iterations, evaluations; /* summed over problems */
+    double seconds;
+} hbl_untangle_result;
+
+/*
+ * Move the non-fixed vertices of a hex mesh so that every hex corner gets a positive
+ * Jacobian determinant, and smooth towards the target shapes, by minimising the
+ * regularised Winslow energy of Garanzha et al. 2021 on the 8 corner tets of each hex,
+ * in cavities around the inverted and poor hexes.
+ *
+ *  xyz [3 n_points] in/out; fixed [n_points] 1 = must not move (may be NULL: none);
+ *  hex_vtx [8 n_hexes] 0-based, Gmsh/VTK/MEDIT order;
+ *  ref: NULL, or [72 n_hexes] target edge vectors: ref[72 h + 9 c + 3 k + i] is coordinate
+ *       i of the target of edge e_k at corner c (corner edges as in hbl_hex_corner_dets),
+ *       each corner's target positively oriented. NULL: a cube of the mean size of the
+ *       hexes of each cavity (from their total volume, which the cavity's fixed boundary
+ *       determines).
+ *  o may be NULL (defaults); r receives what was reached (always filled).
+ *
+ * Returns HBL_OK only if no hex is left inverted; HBL_ERR_BUDGET if the time limit ended
+ * the work first, HBL_ERR_INFEASIBLE if the rounds ran out (a hex whose inverted corner
+ * is all fixed can never be repaired), HBL_ERR_USAGE / HBL_ERR_NOMEM. In every case xyz
+ * holds the best positions reached; fixed vertices are never written.
+ */
+hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int64_t n_hexes,
+                        const int32_t *hex_vtx, const double *ref,
+                        const hbl_untangle_options *o, hbl_untangle_result *r, hbl_diag *d);
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,0 +1,754 @@
+/*
+ * untangle.c -- foldover-free untangling and smoothing of hex meshes (paper section 4.5:
+ * "minimization of the Winslow functional with a special regularization for inverted
+ * elements [Garanzha et al. 2021]", "small cavities are iteratively built around low
+ * quality elements"). The method is the one of /work/shared/UNTANGLE.md:
+ *
+ *  - every hex gives its 8 corner tets; corner c has J = E S^-1 with E the three edges
+ *    leaving c (the order of quality.c) and S the target edges of that corner;
+ *  - energy sum_t w_t [(1-theta) |J|^2 / chi(D,eps)^(2/3) + theta (1+D^2) / chi(D,eps)],
+ *    D = det J, chi(D,eps) = (D + sqrt(eps^2 + D^2)) / 2 (UNTANGLE.md 2);
+ *  - eps decreased by the rule of the paper (UNTANGLE.md 3, rule A), each fixed-eps
+ *    problem minimised by L-BFGS (lbfgs.c);
+ *  - problems are cavities: the bad hexes grown by k layers, one connected component at
+ *    a time, everything outside locked; k grows when a cavity stays tangled, and the
+ *    last resort is the whole mesh.
+ *
+ * A problem owns all its arrays (no shared mutable state), so independent cavities could
+ * be solved by different threads; here they run one after the other, in hex order, which
+ * keeps the result deterministic.
+ */
+#include "hbl_internal.h"
+
+#include <float.h>
+#include <math.h>
+
+void hbl_untangle_default_options(hbl_untangle_options *o)
+{
+    o->theta = 0.5;
+    o->sj_threshold = 0.3;
+    o->cavity_layers = 2;
+    o->max_rounds = 8;
+    o->max_outer = 100;
+    o->max_inner = 1000;
+    o->lbfgs_m = 8;
+    o->inner_gtol = 1e-6;
+    o->outer_ftol = 1e-5;
+    o->time_limit = 0;
+}
+
+/* ---- the regularised determinant ---------------------------------------------------- */
+
+/* chi(D, eps) = (D + sqrt(eps^2 + D^2)) / 2, for D <= 0 in the form without cancellation
+ * eps^2 / (2 (sqrt(eps^2 + D^2) - D)). */
+double hbli_chi(double D, double eps)
+{
+    double r = sqrt(eps * eps + D * D);
+    return D > 0 ? 0.5 * (D + r) : eps * eps / (2.0 * (r - D));
+}
+
+/* d chi / dD = 1/2 + D / (2 sqrt(eps^2 + D^2)) = chi / sqrt(eps^2 + D^2). */
+double hbli_chi_deriv(double D, double eps)
+{
+    return hbli_chi(D, eps) / sqrt(eps * eps + D * D);
+}
+
+/* ---- one problem: free vertices, the hexes around them, their targets --------------- */
+
+typedef struct problem {
+    const double *xyz;   /* global coordinates, read for the locked vertices */
+    int64_t nf;          /* free vertices */
+    int32_t *free_vtx;   /* [nf] global ids */
+    int64_t nh;          /* hexes touching a free vertex */
+    int32_t *hex;        /* [nh] global hex ids */
+    int32_t *hv;         /* [8 nh] local free id >= 0, or ~global id of a locked vertex */
+    uint8_t *active;     /* [nh] bit c: corner tet c has a free vertex */
+    double *sinv;        /* [72 nh] S^-1 per corner (row-major), or NULL: sinv_scalar I */
+    double *w;           /* [8 nh] weights, or NULL: 1 */
+    double sinv_scalar;
+    double h;            /* length scale of the targets */
+    double eps, theta;
+    double dmin;         /* min det J over active corners at the last evaluation */
+} problem;
+
+static void problem_free(problem *P)
+{
+    free(P->free_vtx);
+    free(P->hex);
+    free(P->hv);
+    free(P->active);
+    free(P->sinv);
+    free(P->w);
+    memset(P, 0, sizeof *P);
+}
+
+/* Energy of one corner with J given; writes G = dE/dJ (rows d) and returns the term. */
+static double corner_energy(const double J[3][3], double eps, double theta, double w,
+                            double G[3][3], double *Dout)
+{
+    double K[3][3];
+    K[0][0] = J[1][1] * J[2][2] - J[1][2] * J[2][1];
+    K[0][1] = J[1][2] * J[2][0] - J[1][0] * J[2][2];
+    K[0][2] = J[1][0] * J[2][1] - J[1][1] * J[2][0];
+    K[1][0] = J[2][1] * J[0][2] - J[2][2] * J[0][1];
+    K[1][1] = J[2][2] * J[0][0] - J[2][0] * J[0][2];
+    K[1][2] = J[2][0] * J[0][1] - J[2][1] * J[0][0];
+    K[2][0] = J[0][1] * J[1][2] - J[0][2] * J[1][1];
+    K[2][1] = J[0][2] * J[1][0] - J[0][0] * J[1][2];
+    K[2][2] = J[0][0] * J[1][1] - J[0][1] * J[1][0];
+    double D = J[0][0] * K[0][0] + J[0][1] * K[0][1] + J[0][2] * K[0][2];
+    double r = sqrt(eps * eps + D * D);
+    double chi = D > 0 ? 0.5 * (D + r) : eps * eps / (2.0 * (r - D));
+    double chip = chi / r;
+    double c2 = cbrt(chi * chi);
+    double fro = 0;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) fro += J[i][j] * J[i][j];
+    double f = fro / c2, g = (1.0 + D * D) / chi;
+    double a = w * (1 - theta) * 2.0 / c2;
+    double b = w * ((1 - theta) * (-2.0 * f * chip / (3.0 * chi)) +
+                    theta * (2.0 * D - g * chip) / chi);
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) G[i][j] = a * J[i][j] + b * K[i][j];
+    *Dout = D;
+    return w * ((1 - theta) * f + theta * g);
+}
+
+/* E(x) and its gradient over the free coordinates x [3 nf] (hbli_fg_fn). */
+static double problem_energy(void *user, const double *x, double *grad)
+{
+    problem *P = user;
+    memset(grad, 0, sizeof(double) * 3 * (size_t)P->nf);
+    double E = 0, dmin = DBL_MAX;
+    for (int64_t h = 0; h < P->nh; h++) {
+        const int32_t *v = P->hv + 8 * h;
+        double p[8][3], gl[8][3];
+        for (int i = 0; i < 8; i++) {
+            const double *s = v[i] >= 0 ? x + 3 * (int64_t)v[i] : P->xyz + 3 * (int64_t)~v[i];
+            p[i][0] = s[0];
+            p[i][1] = s[1];
+            p[i][2] = s[2];
+            gl[i][0] = gl[i][1] = gl[i][2] = 0;
+        }
+        unsigned act = P->active[h];
+        for (int c = 0; c < 8; c++) {
+            if (!(act & (1u << c))) continue;
+            const int8_t *cn = hbli_hex_corner[c];
+            double Em[3][3], J[3][3], G[3][3], D;
+            for (int k = 0; k < 3; k++)
+                for (int i = 0; i < 3; i++) Em[i][k] = p[cn[k + 1]][i] - p[c][i];
+            const double *Si = P->sinv ? P->sinv + 72 * h + 9 * c : NULL;
+            if (Si) {
+                for (int i = 0; i < 3; i++)
+                    for (int j = 0; j < 3; j++)
+                        J[i][j] = Em[i][0] * Si[j] + Em[i][1] * Si[3 + j] + Em[i][2] * Si[6 + j];
+            } else {
+                for (int i = 0; i < 3; i++)
+                    for (int j = 0; j < 3; j++) J[i][j] = Em[i][j] * P->sinv_scalar;
+            }
+            double w = P->w ? P->w[8 * h + c] : 1.0;
+            E += corner_energy((const double(*)[3])J, P->eps, P->theta, w, G, &D);
+            if (D < dmin) dmin = D;
+            /* dE/dEm = G S^-T; column k goes to vertex n_k, minus their sum to c */
+            for (int k = 0; k < 3; k++) {
+                double col[3];
+                for (int i = 0; i < 3; i++)
+                    col[i] = Si ? G[i][0] * Si[3 * k] + G[i][1] * Si[3 * k + 1] +
+                                      G[i][2] * Si[3 * k + 2]
+                                : G[i][k] * P->sinv_scalar;
+                for (int i = 0; i < 3; i++) {
+                    gl[cn[k + 1]][i] += col[i];
+                    gl[c][i] -= col[i];
+                }
+            }
+        }
+        for (int i = 0; i < 8; i++)
+            if (v[i] >= 0) {
+                double *gd = grad + 3 * (int64_t)v[i];
+                gd[0] += gl[i][0];
+                gd[1] += gl[i][1];
+                gd[2] += gl[i][2];
+            }
+    }
+    P->dmin = dmin;
+    return E;
+}
+
+/* Signed volume of a hex with bilinear faces by the divergence theorem from origin o,
+ * each face split both ways and averaged so that a face shared by two hexes contributes
+ * exactly opposite amounts: the total over a set of hexes depends only on its boundary. */
+static double hex_volume(const double p[8][3], const double o[3])
+{
+    static const int8_t F[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4},
+                                   {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
+    double v = 0;
+    for (int f = 0; f < 6; f++) {
+        double q[4][3];
+        for (int i = 0; i < 4; i++)
+            for (int k = 0; k < 3; k++) q[i][k] = p[F[f][i]][k] - o[k];
+        for (int t = 0; t < 4; t++) { /* triangles (t, t+1, t+2) of both splits */
+            const double *a = q[t], *b = q[(t + 1) & 3], *c = q[(t + 2) & 3];
+            v += a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2]) +
+                 a[2] * (b[0] * c[1] - b[1] * c[0]);
+        }
+    }
+    return v / 12.0; /* 1/6 per tet, 1/2 for the two splits */
+}
+
+/* Target: inverse of the corner's target edge matrix and its volume. */
+static int target_inverse(const double *t, double Si[9], double *det)
+{
+    /* S[i][k] = t[3k + i]: columns are the target edges */
+    double S[3][3];
+    for (int k = 0; k < 3; k++)
+        for (int i = 0; i < 3; i++) S[i][k] = t[3 * k + i];
+    double c00 = S[1][1] * S[2][2] - S[1][2] * S[2][1];
+    double c01 = S[1][2] * S[2][0] - S[1][0] * S[2][2];
+    double c02 = S[1][0] * S[2][1] - S[1][1] * S[2][0];
+    double dt = S[0][0] * c00 + S[0][1] * c01 + S[0][2] * c02;
+    if (!(dt > 0) || !isfinite(dt)) return -1;
+    Si[0] = c00 / dt;
+    Si[3] = c01 / dt;
+    Si[6] = c02 / dt;
+    Si[1] = (S[0][2] * S[2][1] - S[0][1] * S[2][2]) / dt;
+    Si[4] = (S[0][0] * S[2][2] - S[0][2] * S[2][0]) / dt;
+    Si[7] = (S[0][1] * S[2][0] - S[0][0] * S[2][1]) / dt;
+    Si[2] = (S[0][1] * S[1][2] - S[0][2] * S[1][1]) / dt;
+    Si[5] = (S[0][2] * S[1][0] - S[0][0] * S[1][2]) / dt;
+    Si[8] = (S[0][0] * S[1][1] - S[0][1] * S[1][0]) / dt;
+    *det = dt;
+    return 0;
+}
+
+/* ---- the mesh: vertex-to-hex adjacency and per-hex state ----------------------------- */
+
+typedef struct mesh {
+    int64_t np, nh;
+    double *xyz;
+    const uint8_t *fixed;
+    const int32_t *hv;
+    const double *ref;
+    int64_t *vh_off; /* [np+1] */
+    int32_t *vh;     /* [8 nh] hexes around each vertex */
+} mesh;
+
+static int is_fixed(const mesh *M, int32_t v) { return M->fixed && M->fixed[v]; }
+
+static hbl_status build_adjacency(mesh *M, hbl_diag *d)
+{
+    M->vh_off = hbli_calloc((size_t)M->np + 1, sizeof(int64_t));
+    M->vh = hbli_malloc((size_t)(8 * M->nh), sizeof(int32_t));
+    if (!M->vh_off || !M->vh) return hbli_nomem(d, "vertex-to-hex adjacency");
+    for (int64_t i = 0; i < 8 * M->nh; i++) M->vh_off[M->hv[i] + 1]++;
+    for (int64_t v = 0; v < M->np; v++) M->vh_off[v + 1] += M->vh_off[v];
+    int64_t *pos = hbli_malloc((size_t)M->np + 1, sizeof(int64_t));
+    if (!pos) return hbli_nomem(d, "vertex-to-hex adjacency");
+    memcpy(pos, M->vh_off, sizeof(int64_t) * ((size_t)M->np + 1));
+    for (int64_t h = 0; h < M->nh; h++)
+        for (int i = 0; i < 8; i++) {
+            int32_t v = M->hv[8 * h + i];
+            /* a vertex repeated in one hex is listed once */
+            int dup = 0;
+            for (int j = 0; j < i; j++) dup |= M->hv[8 * h + j] == v;
+            if (!dup) M->vh[pos[v]++] = (int32_t)h;
+        }
+    /* close the gaps left by repeated vertices: keep offsets exact */
+    int64_t w = 0;
+    for (int64_t v = 0; v < M->np; v++) {
+        int64_t b = M->vh_off[v], e = pos[v];
+        M->vh_off[v] = w;
+        for (int64_t k = b; k < e; k++) M->vh[w++] = M->vh[k];
+    }
+    M->vh_off[M->np] = w;
+    free(pos);
+    return HBL_OK;
+}
+
+static void hex_points(const mesh *M, int64_t h, double p[8][3])
+{
+    hbli_hex_gather(M->xyz, M->hv + 8 * h, p);
+}
+
+/* Bit c set: corner c has det <= 0. Bit 8 + c: and that corner's 4 vertices are fixed. */
+static unsigned hex_inversion(const mesh *M, int64_t h)
+{
+    double p[8][3], det[8];
+    hex_points(M, h, p);
+    hbl_hex_corner_dets((const double(*)[3])p, det);
+    unsigned bits = 0;
+    const int32_t *v = M->hv + 8 * h;
+    for (int c = 0; c < 8; c++) {
+        if (det[c] > 0) continue;
+        bits |= 1u << c;
+        const int8_t *cn = hbli_hex_corner[c];
+        if (is_fixed(M, v[cn[0]]) && is_fixed(M, v[cn[1]]) && is_fixed(M, v[cn[2]]) &&
+            is_fixed(M, v[cn[3]]))
+            bits |= 1u << (8 + c);
+    }
+    return bits;
+}
+
+/* An inverted hex some motion could repair: one of its inverted corners has a free vertex. */
+static int repairable(unsigned bits) { return (bits & 0xFFu & ~(bits >> 8)) != 0; }
+
+static double hex_sj(const mesh *M, int64_t h)
+{
+    double p[8][3];
+    hex_points(M, h, p);
+    return hbl_hex_scaled_jacobian((const double(*)[3])p);
+}
+
+/* ---- building one problem from a set of hexes ---------------------------------------- */
+
+/* Work arrays shared by the problems of one call, sized once. */
+typedef struct scratch {
+    int32_t *local;  /* [np] local free id or -1 */
+    int32_t *comp;   /* [nh] component id of a marked hex, -1 */
+    int32_t *queue;  /* [nh] */
+    int32_t *list;   /* [nh] hexes of the current component */
+    uint8_t *mark;   /* [nh] */
+} scratch;
+
+/* Free vertices: not fixed and every hex around them in component c. Problem hexes: the
+ * component's hexes with a free vertex. */
+static hbl_status problem_build(const mesh *M, scratch *W, const int32_t *hexes, int64_t n,
+                                int32_t c, problem *P, hbl_diag *d)
+{
+    memset(P, 0, sizeof *P);
+    P->xyz = M->xyz;
+    int64_t nf = 0, nh = 0;
+    for (int64_t t = 0; t < n; t++) {
+        const int32_t *v = M->hv + 8 * (int64_t)hexes[t];
+        for (int i = 0; i < 8; i++) {
+            int32_t u = v[i];
+            if (W->local[u] != -1 || is_fixed(M, u)) continue;
+            int inside = 1;
+            for (int64_t k = M->vh_off[u]; k < M->vh_off[u + 1] && inside; k++)
+                inside = W->comp[M->vh[k]] == c;
+            W->local[u] = inside ? (int32_t)nf++ : -2; /* -2: seen, locked */
+        }
+    }
+    P->nf = nf;
+    P->free_vtx = hbli_malloc((size_t)nf, sizeof(int32_t));
+    P->hex = hbli_malloc((size_t)n, sizeof(int32_t));
+    P->hv = hbli_malloc((size_t)(8 * n), sizeof(int32_t));
+    P->active = hbli_malloc((size_t)n, 1);
+    if (!P->free_vtx || !P->hex || !P->hv || !P->active) goto nomem;
+    for (int64_t t = 0; t < n; t++) {
+        const int32_t *v = M->hv + 8 * (int64_t)hexes[t];
+        int32_t *pv = P->hv + 8 * nh;
+        unsigned act = 0;
+        for (int i = 0; i < 8; i++) {
+            int32_t l = W->local[v[i]];
+            pv[i] = l >= 0 ? l : ~v[i];
+            if (l >= 0) P->free_vtx[l] = v[i];
+        }
+        for (int cc = 0; cc < 8; cc++) {
+            const int8_t *cn = hbli_hex_corner[cc];
+            if (pv[cn[0]] >= 0 || pv[cn[1]] >= 0 || pv[cn[2]] >= 0 || pv[cn[3]] >= 0)
+                act |= 1u << cc;
+        }
+        if (!act) continue;
+        P->active[nh] = (uint8_t)act;
+        P->hex[nh++] = hexes[t];
+    }
+    P->nh = nh;
+    for (int64_t t = 0; t < n; t++) /* reset the shared map for the next problem */
+        for (int i = 0; i < 8; i++) W->local[M->hv[8 * (int64_t)hexes[t] + i]] = -1;
+    return HBL_OK;
+nomem:
+    for (int64_t t = 0; t < n; t++)
+        for (int i = 0; i < 8; i++) W->local[M->hv[8 * (int64_t)hexes[t] + i]] = -1;
+    problem_free(P);
+    return hbli_nomem(d, "an untangling problem");
+}
+
+/* Targets of the problem's hexes: the given ones, or a cube of the problem's mean hex
+ * size (cube root of its volume per hex; mean edge length if that volume is not
+ * positive). Weights: target volume over its mean, so E is about 3 per corner. */
+static hbl_status problem_targets(const mesh *M, problem *P, hbl_diag *d)
+{
+    if (P->nh == 0) return HBL_OK;
+    if (!M->ref) {
+        double o[3] = {0, 0, 0}, vol = 0, len = 0;
+        if (P->nh > 0) memcpy(o, M->xyz + 3 * (int64_t)M->hv[8 * (int64_t)P->hex[0]], sizeof o);
+        for (int64_t t = 0; t < P->nh; t++) {
+            double p[8][3];
+            hex_points(M, P->hex[t], p);
+            vol += hex_volume((const double(*)[3])p, o);
+            for (int c = 0; c < 8; c++)
+                for (int k = 1; k < 4; k++) {
+                    const double *a = p[c], *b = p[hbli_hex_corner[c][k]];
+                    len += sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+                                (a[2] - b[2]) * (a[2] - b[2]));
+                }
+        }
+        double h = vol > 0 ? cbrt(vol / (double)P->nh) : len / (24.0 * (double)P->nh);
+        if (!(h > 0) || !isfinite(h))
+            return hbli_fail(d, HBL_ERR_INPUT, "degenerate-mesh", 0, P->hex[0] + 1,
+                             "hexes around hex %d have no size: cannot untangle",
+                             P->hex[0] + 1);
+        P->h = h;
+        P->sinv_scalar = 1.0 / h;
+        return HBL_OK;
+    }
+    P->sinv = hbli_malloc((size_t)(72 * P->nh), sizeof(double));
+    P->w = hbli_malloc((size_t)(8 * P->nh), sizeof(double));
+    if (!P->sinv || !P->w) return hbli_nomem(d, "untangling targets");
+    double vsum = 0;
+    int64_t na = 0;
+    for (int64_t t = 0; t < P->nh; t++)
+        for (int c = 0; c < 8; c++) {
+            double det;
+            const double *rt = M->ref + 72 * (int64_t)P->hex[t] + 9 * c;
+            if (target_inverse(rt, P->sinv + 72 * t + 9 * c, &det) != 0)
+                return hbli_fail(d, HBL_ERR_USAGE, "bad-target", 0, P->hex[t] + 1,
+                                 "target of hex %d corner %d is not positively oriented",
+                                 P->hex[t] + 1, c);
+            P->w[8 * t + c] = det;
+            if (P->active[t] & (1u << c)) {
+                vsum += det;
+                na++;
+            }
+        }
+    double mean = na ? vsum / (double)na : 1.0;
+    for (int64_t i = 0; i < 8 * P->nh; i++) P->w[i] /= mean;
+    P->h = cbrt(mean);
+    return HBL_OK;
+}
+
+/* ---- solving one problem --------------------------------------------------------------- */
+
+typedef struct solve_stats {
+    int64_t outer, inner, evals;
+    int budget_hit;
+} solve_stats;
+
+static int64_t count_inverted(const mesh *M, const problem *P)
+{
+    int64_t n = 0;
+    for (int64_t t = 0; t < P->nh; t++) n += hex_inversion(M, P->hex[t]) != 0;
+    return n;
+}
+
+static void scatter(const problem *P, const double *x, double *xyz)
+{
+    for (int64_t i = 0; i < P->nf; i++)
+        memcpy(xyz + 3 * (int64_t)P->free_vtx[i], x + 3 * i, 3 * sizeof(double));
+}
+
+/* Rule A of UNTANGLE.md 3 around L-BFGS. Keeps the result only if it has no more
+ * inverted hexes than the start (the mesh never gets worse by our hand). */
+static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options *o,
+                                double deadline, solve_stats *st, hbl_diag *d)
+{
+    if (P->nf == 0) return HBL_OK;
+    int m = o->lbfgs_m > 0 ? o->lbfgs_m : 8;
+    int64_t n = 3 * P->nf;
+    double *x = hbli_malloc((size_t)n, sizeof(double));
+    double *x_start = hbli_malloc((size_t)n, sizeof(double));
+    double *work = hbli_malloc(hbli_lbfgs_work_size(n, m), sizeof(double));
+    double *hist = hbli_malloc((size_t)(2 * m), sizeof(double));
+    if (!x || !x_start || !work || !hist) {
+        free(x), free(x_start), free(work), free(hist);
+        return hbli_nomem(d, "untangling workspace");
+    }
+    for (int64_t i = 0; i < P->nf; i++)
+        memcpy(x + 3 * i, M->xyz + 3 * (int64_t)P->free_vtx[i], 3 * sizeof(double));
+    memcpy(x_start, x, sizeof(double) * (size_t)n);
+    int64_t inv_before = count_inverted(M, P);
+
+    hbli_lbfgs_params lp;
+    hbli_lbfgs_defaults(&lp);
+    lp.m = m;
+    lp.max_iter = o->max_inner;
+    lp.gtol = o->inner_gtol / P->h;
+    lp.deadline = deadline;
+    double *g = work + 2 * (size_t)m * (size_t)n; /* lbfgs's gradient slot, free here */
+
+    P->theta = o->theta;
+    P->eps = 1.0; /* D is about 1 for a good corner: IM's start */
+    for (int k = 0; k < o->max_outer; k++) {
+        double Eprev = problem_energy(P, x, g);
+        st->evals++;
+        double E1;
+        hbli_lbfgs_stats ls;
+        int why = hbli_lbfgs_minimize(n, x, &E1, work, hist, &lp, problem_energy, P, &ls);
+        if (getenv("HBL_DEBUG")) fprintf(stderr, "outer %d eps %g why %d it %lld ev %lld E %.12g\n", k, P->eps, why, (long long)ls.iterations, (long long)ls.evaluations, E1);
+        st->outer++;
+        st->inner += ls.iterations;
+        st->evals += ls.evaluations;
+        E1 = problem_energy(P, x, g); /* also sets dmin at the new x */
+        st->evals++;
+        double dmin = P->dmin;
+        if (why == HBLI_LBFGS_DEADLINE) {
+            st->budget_hit = 1;
+            break;
+        }
+        double sigma = 1.0 - E1 / Eprev;
+        if (!(sigma > 0.1)) sigma = 0.1;
+        double mu = (1.0 - sigma) * hbli_chi(dmin, P->eps);
+        P->eps = dmin < mu ? 2.0 * sqrt(mu * (mu - dmin)) : 1e-10;
+        if (dmin > 0 && fabs(Eprev - E1) / E1 < o->outer_ftol) break;
+        if (k + 1 == o->max_outer && !(dmin > 0)) st->budget_hit = 1;
+        if (deadline > 0 && hbli_now() > deadline) {
+            st->budget_hit = 1;
+            break;
+        }
+    }
+    /* accept the result unless it inverted more hexes than it started with */
+    scatter(P, x, M->xyz);
+    if (count_inverted(M, P) > inv_before) scatter(P, x_start, M->xyz);
+    free(x), free(x_start), free(work), free(hist);
+    return HBL_OK;
+}
+
+/* ---- cavities -------------------------------------------------------------------------- */
+
+/* Grow the marked set by k layers of hexes sharing a vertex. */
+static void grow(const mesh *M, scratch *W, int k)
+{
+    int64_t nq = 0;
+    for (int64_t h = 0; h < M->nh; h++)
+        if (W->mark[h]) W->queue[nq++] = (int32_t)h;
+    int64_t b = 0;
+    for (int layer = 0; layer < k; layer++) {
+        int64_t e = nq;
+        for (int64_t q = b; q < e; q++) {
+            const int32_t *v = M->hv + 8 * (int64_t)W->queue[q];
+            for (int i = 0; i < 8; i++)
+                for (int64_t a = M->vh_off[v[i]]; a < M->vh_off[v[i] + 1]; a++) {
+                    int32_t n = M->vh[a];
+                    if (!W->mark[n]) {
+                        W->mark[n] = 1;
+                        W->queue[nq++] = n;
+                    }
+                }
+        }
+        b = e;
+        if (b == nq) break;
+    }
+}
+
+/* Solve every connected component (hexes sharing a vertex) of the marked set. */
+static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_options *o,
+                                   double deadline, hbl_untangle_result *r, hbl_diag *d)
+{
+    for (int64_t h = 0; h < M->nh; h++) W->comp[h] = -1;
+    int32_t nc = 0;
+    for (int64_t s = 0; s < M->nh; s++) {
+        if (!W->mark[s] || W->comp[s] != -1) continue;
+        int64_t n = 0;
+        W->comp[s] = nc;
+        W->list[n++] = (int32_t)s;
+        for (int64_t q = 0; q < n; q++) {
+            const int32_t *v = M->hv + 8 * (int64_t)W->list[q];
+            for (int i = 0; i < 8; i++)
+                for (int64_t a = M->vh_off[v[i]]; a < M->vh_off[v[i] + 1]; a++) {
+                    int32_t u = M->vh[a];
+                    if (W->mark[u] && W->comp[u] == -1) {
+                        W->comp[u] = nc;
+                        W->list[n++] = u;
+                    }
+                }
+        }
+        problem P;
+        hbl_status st = problem_build(M, W, W->list, n, nc, &P, d);
+        if (st == HBL_OK) st = problem_targets(M, &P, d);
+        if (st == HBL_OK) {
+            solve_stats ss = {0, 0, 0, 0};
+            st = problem_solve(M, &P, o, deadline, &ss, d);
+            r->n_problems++;
+            if (P.nf > r->max_free) r->max_free = P.nf;
+            r->outer_iterations += ss.outer;
+            r->inner_iterations += ss.inner;
+            r->evaluations += ss.evals;
+            r->budget_hit |= ss.budget_hit;
+        }
+        problem_free(&P);
+        if (st != HBL_OK) return st;
+        nc++;
+        if (deadline > 0 && hbli_now() > deadline) break;
+    }
+    return HBL_OK;
+}
+
+static void measure(const mesh *M, int64_t *inverted, int64_t *locked, double *min_sj)
+{
+    *inverted = 0;
+    *locked = 0;
+    *min_sj = 1.0;
+    for (int64_t h = 0; h < M->nh; h++) {
+        unsigned b = hex_inversion(M, h);
+        if (b) {
+            (*inverted)++;
+            if (!repairable(b)) (*locked)++;
+        }
+        double s = hex_sj(M, h);
+        if (s < *min_sj) *min_sj = s;
+    }
+}
+
+static hbl_status check_input(int64_t np, const double *xyz, int64_t nh, const int32_t *hv,
+                              const hbl_untangle_options *o, hbl_diag *d)
+{
+    if (np < 0 || nh < 0 || (np > 0 && !xyz) || (nh > 0 && !hv) || np > INT32_MAX ||
+        nh > INT32_MAX / 8)
+        return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0,
+                         "hbl_untangle: bad counts or NULL arrays");
+    if (!(o->theta >= 0 && o->theta <= 1) || o->max_outer < 1 || o->max_inner < 1 ||
+        o->cavity_layers < 0 || o->max_rounds < 1)
+        return hbli_fail(d, HBL_ERR_USAGE, "bad-option", 0, 0,
+                         "hbl_untangle: theta must be in [0,1], iteration counts >= 1, "
+                         "cavity_layers >= 0");
+    for (int64_t i = 0; i < 8 * nh; i++)
+        if (hv[i] < 0 || hv[i] >= np)
+            return hbli_fail(d, HBL_ERR_INPUT, "bad-vertex-index", 0, i / 8 + 1,
+                             "hex %lld refers to vertex %lld of %lld", (long long)(i / 8 + 1),
+                             (long long)hv[i] + 1, (long long)np);
+    for (int64_t i = 0; i < 3 * np; i++)
+        if (!isfinite(xyz[i]))
+            return hbli_fail(d, HBL_ERR_INPUT, "bad-coordinate", 0, i / 3 + 1,
+                             "vertex %lld has a non-finite coordinate", (long long)(i / 3 + 1));
+    return HBL_OK;
+}
+
+hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int64_t n_hexes,
+                        const int32_t *hex_vtx, const double *ref,
+                        const hbl_untangle_options *opts, hbl_untangle_result *r,
+                        hbl_diag *d)
+{
+    double t0 = hbli_now();
+    hbl_untangle_options o;
+    if (opts) o = *opts;
+    else hbl_untangle_default_options(&o);
+    hbl_untangle_result dummy;
+    if (!r) r = &dummy;
+    memset(r, 0, sizeof *r);
+    hbl_status st = check_input(n_points, xyz, n_hexes, hex_vtx, &o, d);
+    if (st != HBL_OK) return st;
+
+    mesh M = {n_points, n_hexes, xyz, fixed, hex_vtx, ref, NULL, NULL};
+    scratch W = {0};
+    st = build_adjacency(&M, d);
+    if (st != HBL_OK) goto done;
+    W.local = hbli_malloc((size_t)n_points, sizeof(int32_t));
+    W.comp = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
+    W.queue = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
+    W.list = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
+    W.mark = hbli_calloc((size_t)n_hexes, 1);
+    if (!W.local || !W.comp || !W.queue || !W.list || !W.mark) {
+        st = hbli_nomem(d, "untangling scratch");
+        goto done;
+    }
+    for (int64_t v = 0; v < n_points; v++) W.local[v] = -1;
+    double deadline = o.time_limit > 0 ? t0 + o.time_limit : 0;
+
+    measure(&M, &r->inverted_before, &r->inverted_after, &r->min_sj_before);
+    /* seeds: inverted or poor hexes that some free vertex can change */
+    int64_t n_seed = 0;
+    for (int64_t h = 0; h < n_hexes; h++) {
+        unsigned b = hex_inversion(&M, h);
+        int bad = b ? repairable(b) : hex_sj(&M, h) < o.sj_threshold;
+        if (bad) {
+            const int32_t *v = hex_vtx + 8 * h;
+            int movable = 0;
+            for (int i = 0; i < 8; i++) movable |= !is_fixed(&M, v[i]);
+            bad = movable;
+        }
+        W.mark[h] = (uint8_t)bad;
+        n_seed += bad;
+    }
+    int k = o.cavity_layers;
+    if (k == 0 && n_seed > 0) memset(W.mark, 1, (size_t)n_hexes);
+    while (n_seed > 0 && r->rounds < o.max_rounds) {
+        if (k > 0) grow(&M, &W, k);
+        int64_t nm = 0;
+        for (int64_t h = 0; h < n_hexes; h++) nm += W.mark[h];
+        r->whole_mesh |= nm == n_hexes;
+        st = solve_components(&M, &W, &o, deadline, r, d);
+        r->rounds++;
+        if (st != HBL_OK) goto done;
+        if (deadline > 0 && hbli_now() > deadline) {
+            r->budget_hit = 1;
+            break;
+        }
+        /* next round: only the hexes still inverted, with a larger neighbourhood */
+        n_seed = 0;
+        for (int64_t h = 0; h < n_hexes; h++) {
+            unsigned b = hex_inversion(&M, h);
+            W.mark[h] = (uint8_t)(b && repairable(b));
+            n_seed += W.mark[h];
+        }
+        if (n_seed == 0 || nm == n_hexes) break;
+        k = k > 0 ? 2 * k : 1;
+    }
+    measure(&M, &r->inverted_after, &r->inverted_locked, &r->min_sj_after);
+    r->seconds = hbli_now() - t0;
+    if (r->inverted_after > 0) {
+        int64_t first = 0;
+        while (first < n_hexes && !hex_inversion(&M, first)) first++;
+        st = hbli_fail(d, r->budget_hit ? HBL_ERR_BUDGET : HBL_ERR_INFEASIBLE,
+                       r->budget_hit ? "untangle-budget" : "still-tangled", 0, first + 1,
+                       "%lld hexes still inverted after untangling (first: hex %lld; %lld "
+                       "with an inverted corner of fixed vertices only)%s",
+                       (long long)r->inverted_after, (long long)(first + 1),
+                       (long long)r->inverted_locked,
+                       r->budget_hit ? "; the time or iteration budget ended the work" : "");
+    }
+done:
+    r->seconds = hbli_now() - t0;
+    free(M.vh_off);
+    free(M.vh);
+    free(W.local);
+    free(W.comp);
+    free(W.queue);
+    free(W.list);
+    free(W.mark);
+    return st;
+}
+
+/* Energy and gradient of the whole mesh with every non-fixed vertex free and targets as in
+ * hbl_untangle (tests compare it with finite differences). grad: [3 n_points], zero at
+ * fixed vertices. Returns NAN on failure. */
+double hbli_untangle_energy(int64_t n_points, const double *xyz, const uint8_t *fixed,
+                            int64_t n_hexes, const int32_t *hex_vtx, const double *ref,
+                            double eps, double theta, double *grad)
+{
+    mesh M = {n_points, n_hexes, (double *)(uintptr_t)xyz, fixed, hex_vtx, ref, NULL, NULL};
+    scratch W = {0};
+    problem P;
+    double E = NAN;
+    memset(&P, 0, sizeof P);
+    if (build_adjacency(&M, NULL) != HBL_OK) goto out;
+    W.local = hbli_malloc((size_t)n_points, sizeof(int32_t));
+    W.comp = hbli_calloc((size_t)n_hexes, sizeof(int32_t)); /* everything component 0 */
+    W.list = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
+    if (!W.local || !W.comp || !W.list) goto out;
+    for (int64_t v = 0; v < n_points; v++) W.local[v] = -1;
+    for (int64_t h = 0; h < n_hexes; h++) W.list[h] = (int32_t)h;
+    if (problem_build(&M, &W, W.list, n_hexes, 0, &P, NULL) != HBL_OK) goto out;
+    if (problem_targets(&M, &P, NULL) != HBL_OK) goto out;
+    P.eps = eps;
+    P.theta = theta;
+    double *x = hbli_malloc((size_t)(3 * P.nf), sizeof(double));
+    double *g = hbli_malloc((size_t)(3 * P.nf), sizeof(double));
+    if (x && g) {
+        for (int64_t i = 0; i < P.nf; i++)
+            memcpy(x + 3 * i, xyz + 3 * (int64_t)P.free_vtx[i], 3 * sizeof(double));
+        E = problem_energy(&P, x, g);
+        memset(grad, 0, sizeof(double) * 3 * (size_t)n_points);
+        for (int64_t i = 0; i < P.nf; i++)
+            memcpy(grad + 3 * (int64_t)P.free_vtx[i], g + 3 * i, 3 * sizeof(double));
+    }
+    free(x);
+    free(g);
+out:
+    problem_free(&P);
+    free(M.vh_off);
+    free(M.vh);
+    free(W.local);
+    free(W.comp);
+    free(W.list);
+    return E;
+}

@@ -1,0 +1,501 @@
+/* t_untangle.c -- the regularised determinant, the energy gradient against finite
+ * differences, L-BFGS on a known minimum, and untangling of generated tangled grids
+ * (0 inverted after, fixed vertices bit for bit, honest failure reports). */
+#include "test.h"
+
+#include "hbl_internal.h"
+
+#include <float.h>
+#include <stdint.h>
+
+static uint64_t rng_next(uint64_t *s)
+{
+    *s ^= *s << 13;
+    *s ^= *s >> 7;
+    *s ^= *s << 17;
+    return *s;
+}
+
+static double rng_uniform(uint64_t *s) /* in [-1, 1) */
+{
+    return (double)(rng_next(s) >> 11) / 4503599627370496.0 - 1.0;
+}
+
+/* ---- chi ------------------------------------------------------------------------------ */
+
+TEST(chi_closed_forms)
+{
+    /* D = 0: chi = eps/2, chi' = 1/2, for any eps */
+    const double eps_list[] = {1e-12, 1e-6, 1.0, 1e3};
+    for (int i = 0; i < 4; i++) {
+        double e = eps_list[i];
+        CHECK_NEAR(hbli_chi(0, e), e / 2, e * 1e-16);
+        CHECK_NEAR(hbli_chi_deriv(0, e), 0.5, 1e-16);
+    }
+    /* D > 0: the plain formula has no cancellation; long double as reference */
+    const double Dp[] = {1e-8, 0.3, 1.0, 7.5, 1e6};
+    for (int i = 0; i < 5; i++)
+        for (int j = 0; j < 4; j++) {
+            long double D = Dp[i], e = eps_list[j];
+            long double r = sqrtl(e * e + D * D);
+            double chi = (double)((D + r) / 2), der = (double)(0.5L + D / (2 * r));
+            CHECK_NEAR(hbli_chi(Dp[i], eps_list[j]), chi, 4e-16 * chi);
+            CHECK_NEAR(hbli_chi_deriv(Dp[i], eps_list[j]), der, 4e-16 * der);
+        }
+    /* D < 0 and tiny eps: the plain formula cancels to 0; the asymptotic closed form is
+     * chi = eps^2 / (4|D|) (1 - eps^2/(4 D^2) + ...), chi' = eps^2 / (4 D^2) (...) */
+    const double Dn[] = {-1e-3, -1.0, -50.0};
+    for (int i = 0; i < 3; i++) {
+        double D = Dn[i], e = 1e-12;
+        double chi = e * e / (4 * fabs(D)), der = e * e / (4 * D * D);
+        CHECK(hbli_chi(D, e) > 0);
+        CHECK_NEAR(hbli_chi(D, e), chi, 1e-14 * chi);
+        CHECK_NEAR(hbli_chi_deriv(D, e), der, 1e-14 * der);
+        CHECK(0.5 * (D + sqrt(e * e + D * D)) == 0.0); /* why the rewritten form exists */
+    }
+    /* D < 0 and large eps: no cancellation either way, compare in long double */
+    for (int i = 0; i < 3; i++) {
+        long double D = Dn[i], e = 1e3L;
+        long double r = sqrtl(e * e + D * D);
+        double chi = (double)((D + r) / 2), der = (double)(0.5L + D / (2 * r));
+        CHECK_NEAR(hbli_chi(Dn[i], 1e3), chi, 1e-15 * chi);
+        CHECK_NEAR(hbli_chi_deriv(Dn[i], 1e3), der, 1e-15 * der);
+    }
+    /* the derivative is the derivative: central differences of chi */
+    const double Dm[] = {-2.0, -0.01, 0.0, 0.02, 3.0};
+    for (int i = 0; i < 5; i++) {
+        double e = 0.05, hh = 1e-6;
+        double fd = (hbli_chi(Dm[i] + hh, e) - hbli_chi(Dm[i] - hh, e)) / (2 * hh);
+        CHECK_NEAR(hbli_chi_deriv(Dm[i], e), fd, 1e-7);
+    }
+}
+
+/* ---- generated grids ------------------------------------------------------------------- */
+
+typedef struct grid {
+    int n;
+    int64_t np, nh;
+    double *xyz;
+    uint8_t *fixed;
+    int32_t *hv;
+} grid;
+
+static int32_t gid(int n, int i, int j, int k) { return i + (n + 1) * (j + (n + 1) * k); }
+
+/* n^3 cells on the unit cube, boundary fixed. */
+static void grid_make(grid *g, int n)
+{
+    g->n = n;
+    g->np = (int64_t)(n + 1) * (n + 1) * (n + 1);
+    g->nh = (int64_t)n * n * n;
+    g->xyz = malloc(sizeof(double) * 3 * (size_t)g->np);
+    g->fixed = malloc((size_t)g->np);
+    g->hv = malloc(sizeof(int32_t) * 8 * (size_t)g->nh);
+    for (int k = 0; k <= n; k++)
+        for (int j = 0; j <= n; j++)
+            for (int i = 0; i <= n; i++) {
+                int32_t v = gid(n, i, j, k);
+                g->xyz[3 * v] = (double)i / n;
+                g->xyz[3 * v + 1] = (double)j / n;
+                g->xyz[3 * v + 2] = (double)k / n;
+                g->fixed[v] = (uint8_t)(i == 0 || j == 0 || k == 0 || i == n || j == n || k == n);
+            }
+    int64_t h = 0;
+    for (int k = 0; k < n; k++)
+        for (int j = 0; j < n; j++)
+            for (int i = 0; i < n; i++) {
+                int32_t *v = g->hv + 8 * h++;
+                v[0] = gid(n, i, j, k);
+                v[1] = gid(n, i + 1, j, k);
+                v[2] = gid(n, i + 1, j + 1, k);
+                v[3] = gid(n, i, j + 1, k);
+                for (int c = 0; c < 4; c++) v[4 + c] = v[c] + (n + 1) * (n + 1);
+            }
+}
+
+static void grid_free(grid *g)
+{
+    free(g->xyz);
+    free(g->fixed);
+    free(g->hv);
+}
+
+/* Interior vertices moved by up to a * cell size along each axis. */
+static void grid_perturb(grid *g, double a, uint64_t seed)
+{
+    for (int64_t v = 0; v < g->np; v++)
+        if (!g->fixed[v])
+            for (int c = 0; c < 3; c++) g->xyz[3 * v + c] += a / g->n * rng_uniform(&seed);
+}
+
+/* Boundary twisted about the z axis through the centre by angle*z, interior straight:
+ * the tangled hexes sit along the boundary, as in the shared twist case. */
+static void grid_twist_boundary(grid *g, double angle)
+{
+    for (int64_t v = 0; v < g->np; v++) {
+        if (!g->fixed[v]) continue;
+        double *p = g->xyz + 3 * v, t = angle * p[2];
+        double x = p[0] - 0.5, y = p[1] - 0.5;
+        p[0] = 0.5 + cos(t) * x - sin(t) * y;
+        p[1] = 0.5 + sin(t) * x + cos(t) * y;
+    }
+}
+
+static int64_t count_inverted(const grid *g)
+{
+    hbl_mesh_quality q;
+    hbl_mesh_hex_quality(g->xyz, g->nh, g->hv, &q);
+    return q.n_inverted;
+}
+
+static double min_sj(const grid *g)
+{
+    hbl_mesh_quality q;
+    hbl_mesh_hex_quality(g->xyz, g->nh, g->hv, &q);
+    return q.min_sj;
+}
+
+/* ---- gradient against finite differences ------------------------------------------------ */
+
+static void check_gradient(grid *g, const double *ref, double eps, double theta)
+{
+    double *grad = malloc(sizeof(double) * 3 * (size_t)g->np);
+    double *dummy = malloc(sizeof(double) * 3 * (size_t)g->np);
+    double E = hbli_untangle_energy(g->np, g->xyz, g->fixed, g->nh, g->hv, ref, eps, theta,
+                                    grad);
+    CHECK(isfinite(E));
+    double worst = 0, gmax = 0;
+    for (int64_t i = 0; i < 3 * g->np; i++) {
+        if (g->fixed[i / 3]) {
+            CHECK(grad[i] == 0.0);
+            continue;
+        }
+        double x0 = g->xyz[i], hh = 1e-6 / g->n;
+        g->xyz[i] = x0 + hh;
+        double Ep = hbli_untangle_energy(g->np, g->xyz, g->fixed, g->nh, g->hv, ref, eps,
+                                         theta, dummy);
+        g->xyz[i] = x0 - hh;
+        double Em = hbli_untangle_energy(g->np, g->xyz, g->fixed, g->nh, g->hv, ref, eps,
+                                         theta, dummy);
+        g->xyz[i] = x0;
+        double fd = (Ep - Em) / (2 * hh);
+        double err = fabs(fd - grad[i]) / (1.0 + fabs(grad[i]));
+        if (err > worst) worst = err;
+        if (fabs(grad[i]) > gmax) gmax = fabs(grad[i]);
+    }
+    CHECKF(worst < 1e-5, "worst relative gradient error %g (eps %g theta %g)", worst, eps,
+           theta);
+    CHECK(gmax > 1.0); /* the test point is far from a minimum: the check is not vacuous */
+    free(grad);
+    free(dummy);
+}
+
+TEST(gradient_matches_finite_differences)
+{
+    grid g;
+    grid_make(&g, 3);
+    grid_perturb(&g, 0.9, 12345);
+    CHECK(count_inverted(&g) > 0); /* so the D < 0 branch of chi is exercised */
+    const double eps_list[] = {1e-3, 0.1, 1.0};
+    const double theta_list[] = {0.0, 0.5, 1.0};
+    for (int i = 0; i < 3; i++) check_gradient(&g, NULL, eps_list[i], theta_list[i]);
+
+    /* explicit targets: random positively oriented corner frames, thin in z */
+    double *ref = malloc(sizeof(double) * 72 * (size_t)g.nh);
+    uint64_t s = 99;
+    for (int64_t h = 0; h < g.nh; h++)
+        for (int c = 0; c < 8; c++) {
+            double *t = ref + 72 * h + 9 * c;
+            double a[9] = {1, 0, 0, 0, 1, 0, 0, 0, 0.2};
+            for (int k = 0; k < 9; k++) t[k] = (a[k] + 0.2 * rng_uniform(&s)) / g.n;
+            double det = t[0] * (t[4] * t[8] - t[5] * t[7]) - t[1] * (t[3] * t[8] - t[5] * t[6]) +
+                         t[2] * (t[3] * t[7] - t[4] * t[6]);
+            if (det < 0)
+                for (int k = 6; k < 9; k++) t[k] = -t[k];
+        }
+    check_gradient(&g, ref, 0.05, 0.3);
+    free(ref);
+    grid_free(&g);
+}
+
+/* ---- L-BFGS on a function with a known minimum ------------------------------------------ */
+
+typedef struct rosen {
+    int calls;
+} rosen;
+
+/* Extended Rosenbrock: minimum 0 at (1, ..., 1). */
+static double rosen_fg(void *user, const double *x, double *g)
+{
+    ((rosen *)user)->calls++;
+    double f = 0;
+    for (int i = 0; i < 10; i++) g[i] = 0;
+    for (int i = 0; i < 10; i += 2) {
+        double a = x[i + 1] - x[i] * x[i], b = 1 - x[i];
+        f += 100 * a * a + b * b;
+        g[i] += -400 * a * x[i] - 2 * b;
+        g[i + 1] += 200 * a;
+    }
+    return f;
+}
+
+TEST(lbfgs_finds_rosenbrock_minimum)
+{
+    double x[10], f = 0;
+    for (int i = 0; i < 10; i++) x[i] = i % 2 ? 1.0 : -1.2;
+    hbli_lbfgs_params p;
+    hbli_lbfgs_defaults(&p);
+    p.max_iter = 1000;
+    p.gtol = 1e-10;
+    p.ftol = 0;
+    double *work = malloc(sizeof(double) * hbli_lbfgs_work_size(10, p.m));
+    double hist[64];
+    rosen R = {0};
+    hbli_lbfgs_stats st;
+    int why = hbli_lbfgs_minimize(10, x, &f, work, hist, &p, rosen_fg, &R, &st);
+    CHECK(why == HBLI_LBFGS_CONVERGED || why == HBLI_LBFGS_LINESEARCH);
+    for (int i = 0; i < 10; i++) CHECK_NEAR(x[i], 1.0, 1e-6);
+    CHECK(f < 1e-12);
+    CHECK(st.evaluations == R.calls);
+    CHECK(st.iterations < 200); /* quasi-Newton, not steepest descent */
+    free(work);
+}
+
+/* ---- untangling --------------------------------------------------------------------------- */
+
+static int fixed_unchanged(const grid *a, const double *before)
+{
+    for (int64_t v = 0; v < a->np; v++)
+        if (a->fixed[v] && memcmp(a->xyz + 3 * v, before + 3 * v, 3 * sizeof(double)))
+            return 0;
+    return 1;
+}
+
+static void untangle_case(grid *g, int cavity_layers, double min_sj_wanted)
+{
+    double *before = malloc(sizeof(double) * 3 * (size_t)g->np);
+    memcpy(before, g->xyz, sizeof(double) * 3 * (size_t)g->np);
+    int64_t inv0 = count_inverted(g);
+    CHECK(inv0 > 0);
+    hbl_untangle_options o;
+    hbl_untangle_default_options(&o);
+    o.cavity_layers = cavity_layers;
+    hbl_untangle_result r;
+    hbl_diag d = {0};
+    hbl_status st = hbl_untangle(g->np, g->xyz, g->fixed, g->nh, g->hv, NULL, &o, &r, &d);
+    CHECKF(st == HBL_OK, "%s", d.message);
+    CHECK(r.inverted_before == inv0);
+    CHECK(count_inverted(g) == 0);
+    CHECK(r.inverted_after == 0);
+    CHECK(fixed_unchanged(g, before));
+    CHECKF(min_sj(g) >= min_sj_wanted, "min SJ %g", min_sj(g));
+    CHECK_NEAR(r.min_sj_after, min_sj(g), 0);
+    free(before);
+}
+
+TEST(untangles_perturbed_grid)
+{
+    grid g;
+    grid_make(&g, 6);
+    grid_perturb(&g, 1.0, 7);
+    untangle_case(&g, 2, 0.95); /* the rest shape is the uniform grid: SJ -> 1 */
+    grid_free(&g);
+}
+
+TEST(untangles_perturbed_grid_whole_mesh)
+{
+    grid g;
+    grid_make(&g, 6);
+    grid_perturb(&g, 1.0, 8);
+    untangle_case(&g, 0, 0.95);
+    grid_free(&g);
+}
+
+TEST(untangles_twisted_boundary)
+{
+    grid g;
+    grid_make(&g, 8);
+    grid_twist_boundary(&g, 2.0944); /* 120 degrees over the height */
+    untangle_case(&g, 2, 0.2);
+    grid_free(&g);
+}
+
+TEST(small_cavity_leaves_the_rest_alone)
+{
+    grid g;
+    grid_make(&g, 8);
+    /* one interior vertex pushed through its neighbours: a local tangle */
+    int32_t v = gid(8, 4, 4, 4);
+    g.xyz[3 * v] += 1.6 / 8;
+    double *before = malloc(sizeof(double) * 3 * (size_t)g.np);
+    memcpy(before, g.xyz, sizeof(double) * 3 * (size_t)g.np);
+    hbl_untangle_result r;
+    hbl_diag d = {0};
+    CHECK(count_inverted(&g) > 0);
+    CHECK(hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, NULL, &r, &d) == HBL_OK);
+    CHECK(count_inverted(&g) == 0);
+    CHECK(!r.whole_mesh);
+    CHECK(r.max_free < g.np / 4);
+    /* a vertex far from the tangle has not moved */
+    int32_t far = gid(8, 1, 1, 1);
+    CHECK(!memcmp(g.xyz + 3 * far, before + 3 * far, 3 * sizeof(double)));
+    CHECKF(min_sj(&g) > 0.9, "min SJ %g", min_sj(&g));
+    free(before);
+    grid_free(&g);
+}
+
+TEST(deterministic)
+{
+    grid a, b;
+    grid_make(&a, 5);
+    grid_make(&b, 5);
+    grid_perturb(&a, 1.0, 3);
+    grid_perturb(&b, 1.0, 3);
+    CHECK(hbl_untangle(a.np, a.xyz, a.fixed, a.nh, a.hv, NULL, NULL, NULL, NULL) == HBL_OK);
+    CHECK(hbl_untangle(b.np, b.xyz, b.fixed, b.nh, b.hv, NULL, NULL, NULL, NULL) == HBL_OK);
+    CHECK(!memcmp(a.xyz, b.xyz, sizeof(double) * 3 * (size_t)a.np));
+    grid_free(&a);
+    grid_free(&b);
+}
+
+/* Targets drive the shape: two layers between fixed planes z = 0 and z = 1 (the rim of
+ * the middle plane fixed at z = 0.2), targets of thickness 0.2 below and 0.8 above, the
+ * inner middle vertices free and tangled around z = 0.5: the only exact fit, the global
+ * minimum, puts them back on the grid at z = 0.2. */
+TEST(targets_set_the_layer_thickness)
+{
+    const int nx = 3;
+    int64_t np = (nx + 1) * (nx + 1) * 3, nh = nx * nx * 2;
+    double *xyz = malloc(sizeof(double) * 3 * (size_t)np);
+    uint8_t *fixed = malloc((size_t)np);
+    int32_t *hv = malloc(sizeof(int32_t) * 8 * (size_t)nh);
+    double *ref = malloc(sizeof(double) * 72 * (size_t)nh);
+    const double zs[3] = {0.0, 0.2, 1.0}; /* the fixed rim of the middle layer fits */
+    for (int k = 0; k < 3; k++)
+        for (int j = 0; j <= nx; j++)
+            for (int i = 0; i <= nx; i++) {
+                int64_t v = i + (nx + 1) * (j + (nx + 1) * k);
+                xyz[3 * v] = i;
+                xyz[3 * v + 1] = j;
+                xyz[3 * v + 2] = zs[k];
+                fixed[v] = (uint8_t)(k != 1 || i == 0 || j == 0 || i == nx || j == nx);
+            }
+    uint64_t s = 5;
+    for (int64_t v = 0; v < np; v++)
+        if (!fixed[v]) {
+            xyz[3 * v] += 0.9 * rng_uniform(&s);
+            xyz[3 * v + 1] += 0.9 * rng_uniform(&s);
+            xyz[3 * v + 2] = 0.5 + 0.45 * rng_uniform(&s);
+        }
+    int64_t h = 0;
+    for (int k = 0; k < 2; k++)
+        for (int j = 0; j < nx; j++)
+            for (int i = 0; i < nx; i++, h++) {
+                int32_t *v = hv + 8 * h;
+                v[0] = (int32_t)(i + (nx + 1) * (j + (nx + 1) * k));
+                v[1] = v[0] + 1;
+                v[2] = v[0] + 1 + (nx + 1);
+                v[3] = v[0] + (nx + 1);
+                for (int c = 0; c < 4; c++) v[4 + c] = v[c] + (nx + 1) * (nx + 1);
+                /* corner frames of an axis-aligned box 1 x 1 x t: the corner edges of
+                 * hbl_hex_corner_dets on that box */
+                double t = k == 0 ? 0.2 : 0.8;
+                double box[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
+                                    {0, 0, t}, {1, 0, t}, {1, 1, t}, {0, 1, t}};
+                for (int c = 0; c < 8; c++)
+                    for (int e = 0; e < 3; e++)
+                        for (int q = 0; q < 3; q++)
+                            ref[72 * h + 9 * c + 3 * e + q] =
+                                box[hbli_hex_corner[c][e + 1]][q] - box[c][q];
+            }
+    hbl_diag d = {0};
+    hbl_untangle_result r;
+    hbl_untangle_options o;
+    hbl_untangle_default_options(&o);
+    o.sj_threshold = 1.01; /* every hex is a seed, valid or not */
+    CHECKF(hbl_untangle(np, xyz, fixed, nh, hv, ref, &o, &r, &d) == HBL_OK, "%s", d.message);
+    double worst = 0;
+    for (int64_t v = 0; v < np; v++)
+        if (!fixed[v]) {
+            int i = (int)(v % (nx + 1)), j = (int)(v / (nx + 1) % (nx + 1));
+            double e = fabs(xyz[3 * v + 2] - 0.2) + fabs(xyz[3 * v] - i) + fabs(xyz[3 * v + 1] - j);
+            if (e > worst) worst = e;
+        }
+    CHECKF(worst < 1e-3, "middle layer off its target by %g (outer %lld inner %lld evals %lld problems %lld)", worst, (long long)r.outer_iterations, (long long)r.inner_iterations, (long long)r.evaluations, (long long)r.n_problems);
+    free(xyz);
+    free(fixed);
+    free(hv);
+    free(ref);
+}
+
+/* A hex whose vertices are all fixed cannot be repaired: reported, never claimed fixed. */
+TEST(reports_unrepairable_hex)
+{
+    grid g;
+    grid_make(&g, 2);
+    for (int64_t v = 0; v < g.np; v++) g.fixed[v] = 1;
+    int32_t v = gid(2, 1, 1, 1);
+    g.xyz[3 * v] += 0.9; /* the centre, now fixed, pushed out */
+    hbl_untangle_result r;
+    hbl_diag d = {0};
+    hbl_status st = hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, NULL, &r, &d);
+    CHECK(st == HBL_ERR_INFEASIBLE);
+    CHECK(r.inverted_after > 0 && r.inverted_after == count_inverted(&g));
+    CHECK(r.inverted_locked == r.inverted_after);
+    CHECK(strstr(d.message, "still inverted") != NULL);
+    grid_free(&g);
+}
+
+TEST(budget_is_reported)
+{
+    grid g;
+    grid_make(&g, 8);
+    grid_perturb(&g, 1.0, 11);
+    hbl_untangle_options o;
+    hbl_untangle_default_options(&o);
+    o.time_limit = 1e-9;
+    hbl_untangle_result r;
+    hbl_diag d = {0};
+    hbl_status st = hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, &o, &r, &d);
+    CHECK(st == HBL_ERR_BUDGET);
+    CHECK(r.budget_hit);
+    CHECK(r.inverted_after > 0 && r.inverted_after == count_inverted(&g));
+    grid_free(&g);
+}
+
+TEST(rejects_bad_arguments)
+{
+    grid g;
+    grid_make(&g, 2);
+    hbl_diag d = {0};
+    g.hv[5] = (int32_t)g.np;
+    CHECK(hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, NULL, NULL, &d) ==
+          HBL_ERR_INPUT);
+    CHECK(d.element == 1);
+    g.hv[5] = 0;
+    hbl_untangle_options o;
+    hbl_untangle_default_options(&o);
+    o.theta = 2;
+    hbl_diag d2 = {0};
+    CHECK(hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, &o, NULL, &d2) ==
+          HBL_ERR_USAGE);
+    grid_free(&g);
+}
+
+int main(int argc, char **argv)
+{
+    TEST_MAIN_BEGIN(argc, argv);
+    RUN(chi_closed_forms);
+    RUN(gradient_matches_finite_differences);
+    RUN(lbfgs_finds_rosenbrock_minimum);
+    RUN(untangles_perturbed_grid);
+    RUN(untangles_perturbed_grid_whole_mesh);
+    RUN(untangles_twisted_boundary);
+    RUN(small_cavity_leaves_the_rest_alone);
+    RUN(deterministic);
+    RUN(targets_set_the_layer_thickness);
+    RUN(reports_unrepairable_hex);
+    RUN(budget_is_reported);
+    RUN(rejects_bad_arguments);
+    TEST_MAIN_END();
+}
