@@ -302,6 +302,10 @@ typedef struct hbl_untangle_options {
     int max_rounds;      /* cavity rounds; k doubles after a round that left inverted
                             hexes, the last possible round is the whole mesh (8) */
     int max_outer;       /* outer (epsilon) iterations per problem (100) */
+    int cavity_outer;    /* outer iterations a cavity may stay tangled before it is
+                            given up and grown (5); the whole mesh gets max_outer */
+    double eps0;         /* first epsilon; 0: 1e-3 updated once from the worst corner
+                            (UNTANGLE.md 3, HS's start); IM starts at 1 */
     int max_inner;       /* L-BFGS iterations per outer iteration (1000) */
     int lbfgs_m;         /* L-BFGS memory (8) */
     double inner_gtol;   /* L-BFGS stops at max |grad| <= inner_gtol / h (1e-6) */

@@ -30,6 +30,8 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     o->cavity_layers = 2;
     o->max_rounds = 8;
     o->max_outer = 100;
+    o->cavity_outer = 5;
+    o->eps0 = 0;
     o->max_inner = 1000;
     o->lbfgs_m = 8;
     o->inner_gtol = 1e-6;
@@ -82,6 +84,22 @@ static void problem_free(problem *P)
     memset(P, 0, sizeof *P);
 }
 
+/* x^(-1/3) for x > 0: an exponent-thirds first guess from the bit pattern (relative
+ * error < 3.5%) and four Newton steps y <- y (4 - x y^3) / 3 (error < 1e-15, measured
+ * over 1e-30..1e30); libm's cbrt was a third of the energy's time. Outside the normal
+ * range, cbrt. */
+static double inv_cbrt(double x)
+{
+    if (!(x >= DBL_MIN && x <= DBL_MAX)) return 1.0 / cbrt(x);
+    uint64_t i;
+    double y;
+    memcpy(&i, &x, sizeof i);
+    i = UINT64_C(0x553EF0FF289DD796) - i / 3;
+    memcpy(&y, &i, sizeof y);
+    for (int k = 0; k < 4; k++) y = y * (4.0 - x * y * y * y) * (1.0 / 3.0);
+    return y;
+}
+
 /* Energy of one corner with J given; writes G = dE/dJ (rows d) and returns the term. */
 static double corner_energy(const double J[3][3], double eps, double theta, double w,
                             double G[3][3], double *Dout)
@@ -97,17 +115,24 @@ static double corner_energy(const double J[3][3], double eps, double theta, doub
     K[2][1] = J[0][2] * J[1][0] - J[0][0] * J[1][2];
     K[2][2] = J[0][0] * J[1][1] - J[0][1] * J[1][0];
     double D = J[0][0] * K[0][0] + J[0][1] * K[0][1] + J[0][2] * K[0][2];
+    /* divisions and roots are most of the cost: one of each kind */
     double r = sqrt(eps * eps + D * D);
-    double chi = D > 0 ? 0.5 * (D + r) : eps * eps / (2.0 * (r - D));
+    double chi, ichi;
+    if (D > 0) {
+        chi = 0.5 * (D + r);
+        ichi = 1.0 / chi;
+    } else {
+        ichi = 2.0 * (r - D) / (eps * eps); /* the cancellation-free branch */
+        chi = 1.0 / ichi;
+    }
     double chip = chi / r;
-    double c2 = cbrt(chi * chi);
+    double y = inv_cbrt(chi), ic2 = y * y; /* chi^(-2/3) */
     double fro = 0;
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++) fro += J[i][j] * J[i][j];
-    double f = fro / c2, g = (1.0 + D * D) / chi;
-    double a = w * (1 - theta) * 2.0 / c2;
-    double b = w * ((1 - theta) * (-2.0 * f * chip / (3.0 * chi)) +
-                    theta * (2.0 * D - g * chip) / chi);
+    double f = fro * ic2, g = (1.0 + D * D) * ichi;
+    double a = w * (1 - theta) * 2.0 * ic2;
+    double b = w * ichi * ((1 - theta) * (-2.0 / 3.0) * f * chip + theta * (2.0 * D - g * chip));
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++) G[i][j] = a * J[i][j] + b * K[i][j];
     *Dout = D;
@@ -118,49 +143,57 @@ static double corner_energy(const double J[3][3], double eps, double theta, doub
 static double problem_energy(void *user, const double *x, double *grad)
 {
     problem *P = user;
+    /* locals: the gradient stores below could otherwise alias them */
+    const double eps = P->eps, theta = P->theta, sc = P->sinv_scalar;
+    const double *sinv = P->sinv, *wt = P->w, *xyz = P->xyz;
+    const int32_t *hv = P->hv;
+    const uint8_t *active = P->active;
     memset(grad, 0, sizeof(double) * 3 * (size_t)P->nf);
     double E = 0, dmin = DBL_MAX;
     for (int64_t h = 0; h < P->nh; h++) {
-        const int32_t *v = P->hv + 8 * h;
+        const int32_t *v = hv + 8 * h;
         double p[8][3], gl[8][3];
         for (int i = 0; i < 8; i++) {
-            const double *s = v[i] >= 0 ? x + 3 * (int64_t)v[i] : P->xyz + 3 * (int64_t)~v[i];
+            const double *s = v[i] >= 0 ? x + 3 * (int64_t)v[i] : xyz + 3 * (int64_t)~v[i];
             p[i][0] = s[0];
             p[i][1] = s[1];
             p[i][2] = s[2];
             gl[i][0] = gl[i][1] = gl[i][2] = 0;
         }
-        unsigned act = P->active[h];
+        unsigned act = active[h];
         for (int c = 0; c < 8; c++) {
             if (!(act & (1u << c))) continue;
             const int8_t *cn = hbli_hex_corner[c];
-            double Em[3][3], J[3][3], G[3][3], D;
-            for (int k = 0; k < 3; k++)
-                for (int i = 0; i < 3; i++) Em[i][k] = p[cn[k + 1]][i] - p[c][i];
-            const double *Si = P->sinv ? P->sinv + 72 * h + 9 * c : NULL;
-            if (Si) {
+            double J[3][3], G[3][3], D, dE[3][3];
+            if (sinv) {
+                /* J = Em S^-1 with Em[i][k] = coordinate i of edge k */
+                const double *Si = sinv + 72 * h + 9 * c;
+                double Em[3][3];
+                for (int k = 0; k < 3; k++)
+                    for (int i = 0; i < 3; i++) Em[i][k] = p[cn[k + 1]][i] - p[c][i];
                 for (int i = 0; i < 3; i++)
                     for (int j = 0; j < 3; j++)
                         J[i][j] = Em[i][0] * Si[j] + Em[i][1] * Si[3 + j] + Em[i][2] * Si[6 + j];
+                E += corner_energy((const double(*)[3])J, eps, theta, wt[8 * h + c], G, &D);
+                /* dE/dEm = G S^-T */
+                for (int k = 0; k < 3; k++)
+                    for (int i = 0; i < 3; i++)
+                        dE[k][i] = G[i][0] * Si[3 * k] + G[i][1] * Si[3 * k + 1] +
+                                   G[i][2] * Si[3 * k + 2];
             } else {
-                for (int i = 0; i < 3; i++)
-                    for (int j = 0; j < 3; j++) J[i][j] = Em[i][j] * P->sinv_scalar;
+                for (int k = 0; k < 3; k++)
+                    for (int i = 0; i < 3; i++) J[i][k] = (p[cn[k + 1]][i] - p[c][i]) * sc;
+                E += corner_energy((const double(*)[3])J, eps, theta, 1.0, G, &D);
+                for (int k = 0; k < 3; k++)
+                    for (int i = 0; i < 3; i++) dE[k][i] = G[i][k] * sc;
             }
-            double w = P->w ? P->w[8 * h + c] : 1.0;
-            E += corner_energy((const double(*)[3])J, P->eps, P->theta, w, G, &D);
             if (D < dmin) dmin = D;
-            /* dE/dEm = G S^-T; column k goes to vertex n_k, minus their sum to c */
-            for (int k = 0; k < 3; k++) {
-                double col[3];
-                for (int i = 0; i < 3; i++)
-                    col[i] = Si ? G[i][0] * Si[3 * k] + G[i][1] * Si[3 * k + 1] +
-                                      G[i][2] * Si[3 * k + 2]
-                                : G[i][k] * P->sinv_scalar;
+            /* edge k's derivative goes to vertex n_k, minus their sum to the corner */
+            for (int k = 0; k < 3; k++)
                 for (int i = 0; i < 3; i++) {
-                    gl[cn[k + 1]][i] += col[i];
-                    gl[c][i] -= col[i];
+                    gl[cn[k + 1]][i] += dE[k][i];
+                    gl[c][i] -= dE[k][i];
                 }
-            }
         }
         for (int i = 0; i < 8; i++)
             if (v[i] >= 0) {
@@ -440,7 +473,8 @@ static void scatter(const problem *P, const double *x, double *xyz)
 /* Rule A of UNTANGLE.md 3 around L-BFGS. Keeps the result only if it has no more
  * inverted hexes than the start (the mesh never gets worse by our hand). */
 static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options *o,
-                                double deadline, solve_stats *st, hbl_diag *d)
+                                int last_resort, double deadline, solve_stats *st,
+                                hbl_diag *d)
 {
     if (P->nf == 0) return HBL_OK;
     int m = o->lbfgs_m > 0 ? o->lbfgs_m : 8;
@@ -467,20 +501,31 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
     double *g = work + 2 * (size_t)m * (size_t)n; /* lbfgs's gradient slot, free here */
 
     P->theta = o->theta;
-    P->eps = 1.0; /* D is about 1 for a good corner: IM's start */
+    if (o->eps0 > 0) P->eps = o->eps0; /* IM starts at 1, D being about 1 when good */
+    else {
+        /* HS's start: eps 1e-3 and one update with sigma = 1/2 from the actual D- */
+        P->eps = 1e-3;
+        problem_energy(P, x, g);
+        st->evals++;
+        double mu = 0.5 * hbli_chi(P->dmin, P->eps);
+        P->eps = P->dmin < mu ? 2.0 * sqrt(mu * (mu - P->dmin)) : 1e-10;
+    }
+    double dmin_prev = -DBL_MAX;
     for (int k = 0; k < o->max_outer; k++) {
         double Eprev = problem_energy(P, x, g);
         st->evals++;
         double E1;
         hbli_lbfgs_stats ls;
         int why = hbli_lbfgs_minimize(n, x, &E1, work, hist, &lp, problem_energy, P, &ls);
-        if (getenv("HBL_DEBUG")) fprintf(stderr, "outer %d eps %g why %d it %lld ev %lld E %.12g\n", k, P->eps, why, (long long)ls.iterations, (long long)ls.evaluations, E1);
         st->outer++;
         st->inner += ls.iterations;
         st->evals += ls.evaluations;
         E1 = problem_energy(P, x, g); /* also sets dmin at the new x */
         st->evals++;
         double dmin = P->dmin;
+        hbli_info(d, 2, "untangle: %lld free, outer %d: eps %.3g, L-BFGS %lld it (stop %d), "
+                  "E %.10g, min det J %.4g", (long long)P->nf, k, P->eps,
+                  (long long)ls.iterations, why, E1, dmin);
         if (why == HBLI_LBFGS_DEADLINE) {
             st->budget_hit = 1;
             break;
@@ -490,6 +535,12 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
         double mu = (1.0 - sigma) * hbli_chi(dmin, P->eps);
         P->eps = dmin < mu ? 2.0 * sqrt(mu * (mu - dmin)) : 1e-10;
         if (dmin > 0 && fabs(Eprev - E1) / E1 < o->outer_ftol) break;
+        /* a cavity still tangled after a few rounds of eps is usually too small to
+         * absorb the motion (its locked rim is in the way): let the caller grow it */
+        if (!last_resort && !(dmin > 0) &&
+            (k + 1 >= o->cavity_outer || (k > 0 && dmin - dmin_prev < 0.1 * -dmin_prev)))
+            break;
+        dmin_prev = dmin;
         if (k + 1 == o->max_outer && !(dmin > 0)) st->budget_hit = 1;
         if (deadline > 0 && hbli_now() > deadline) {
             st->budget_hit = 1;
@@ -532,7 +583,8 @@ static void grow(const mesh *M, scratch *W, int k)
 
 /* Solve every connected component (hexes sharing a vertex) of the marked set. */
 static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_options *o,
-                                   double deadline, hbl_untangle_result *r, hbl_diag *d)
+                                   int last_resort, double deadline, hbl_untangle_result *r,
+                                   hbl_diag *d)
 {
     for (int64_t h = 0; h < M->nh; h++) W->comp[h] = -1;
     int32_t nc = 0;
@@ -557,7 +609,7 @@ static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_optio
         if (st == HBL_OK) st = problem_targets(M, &P, d);
         if (st == HBL_OK) {
             solve_stats ss = {0, 0, 0, 0};
-            st = problem_solve(M, &P, o, deadline, &ss, d);
+            st = problem_solve(M, &P, o, last_resort || n == M->nh, deadline, &ss, d);
             r->n_problems++;
             if (P.nf > r->max_free) r->max_free = P.nf;
             r->outer_iterations += ss.outer;
@@ -596,7 +648,7 @@ static hbl_status check_input(int64_t np, const double *xyz, int64_t nh, const i
         nh > INT32_MAX / 8)
         return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0,
                          "hbl_untangle: bad counts or NULL arrays");
-    if (!(o->theta >= 0 && o->theta <= 1) || o->max_outer < 1 || o->max_inner < 1 ||
+    if (!(o->theta >= 0 && o->theta <= 1) || o->max_outer < 1 || o->max_inner < 1 || o->cavity_outer < 1 ||
         o->cavity_layers < 0 || o->max_rounds < 1)
         return hbli_fail(d, HBL_ERR_USAGE, "bad-option", 0, 0,
                          "hbl_untangle: theta must be in [0,1], iteration counts >= 1, "
@@ -666,7 +718,7 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
         int64_t nm = 0;
         for (int64_t h = 0; h < n_hexes; h++) nm += W.mark[h];
         r->whole_mesh |= nm == n_hexes;
-        st = solve_components(&M, &W, &o, deadline, r, d);
+        st = solve_components(&M, &W, &o, r->rounds + 1 == o.max_rounds, deadline, r, d);
         r->rounds++;
         if (st != HBL_OK) goto done;
         if (deadline > 0 && hbli_now() > deadline) {

@@ -1,0 +1,118 @@
+/*
+ * bench_untangle.c -- time hbl_untangle on one MEDIT hex mesh (fixed vertices: its
+ * RequiredVertices list, which is required) and print one line of figures:
+ *   name hexes inverted_before seconds outer inner evals inverted_after min_sj peak_MB
+ * Peak memory is the process's maximum resident set size (getrusage), mesh included.
+ *
+ * It parses the few MEDIT sections it needs itself, so that it measures the untangler
+ * alone. Usage: bench_untangle FILE.mesh [NAME] [--theta T] [--layers K]
+ */
+#include "hexbl.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <time.h>
+
+static double now(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static void log_line(void *user, int level, const char *line)
+{
+    (void)user;
+    fprintf(stderr, "[%d] %s\n", level, line);
+}
+
+static int read_count(FILE *f, long *n) { return fscanf(f, "%ld", n) == 1 && *n >= 0 ? 0 : -1; }
+
+int main(int argc, char **argv)
+{
+    if (argc < 2) {
+        fprintf(stderr, "usage: bench_untangle FILE.mesh [NAME] [--theta T] [--layers K]\n");
+        return 1;
+    }
+    const char *name = argc > 2 && argv[2][0] != '-' ? argv[2] : argv[1];
+    hbl_untangle_options o;
+    hbl_untangle_default_options(&o);
+    for (int i = 2; i + 1 < argc; i++) {
+        if (!strcmp(argv[i], "--theta")) o.theta = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--layers")) o.cavity_layers = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--eps0")) o.eps0 = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--sj")) o.sj_threshold = atof(argv[++i]);
+    }
+    FILE *f = fopen(argv[1], "r");
+    if (!f) {
+        perror(argv[1]);
+        return 1;
+    }
+    long np = 0, nh = 0, nr = 0;
+    double *xyz = NULL;
+    int32_t *hv = NULL;
+    uint8_t *fixed = NULL;
+    char word[256];
+    while (fscanf(f, "%255s", word) == 1) {
+        if (!strcmp(word, "Vertices")) {
+            if (read_count(f, &np)) return 1;
+            xyz = malloc(sizeof(double) * 3 * (size_t)np);
+            fixed = calloc((size_t)np, 1);
+            for (long v = 0; v < np; v++) {
+                int ref;
+                if (fscanf(f, "%lf %lf %lf %d", &xyz[3 * v], &xyz[3 * v + 1], &xyz[3 * v + 2],
+                           &ref) != 4)
+                    return 1;
+            }
+        } else if (!strcmp(word, "Hexahedra")) {
+            if (read_count(f, &nh)) return 1;
+            hv = malloc(sizeof(int32_t) * 8 * (size_t)nh);
+            for (long h = 0; h < nh; h++) {
+                int ref;
+                for (int k = 0; k < 8; k++) {
+                    if (fscanf(f, "%d", &hv[8 * h + k]) != 1) return 1;
+                    hv[8 * h + k]--;
+                }
+                if (fscanf(f, "%d", &ref) != 1) return 1;
+            }
+        } else if (!strcmp(word, "RequiredVertices")) {
+            if (read_count(f, &nr) || !fixed) return 1;
+            for (long i = 0; i < nr; i++) {
+                long v;
+                if (fscanf(f, "%ld", &v) != 1 || v < 1 || v > np) return 1;
+                fixed[v - 1] = 1;
+            }
+        }
+    }
+    fclose(f);
+    if (!xyz || !hv || !nr) {
+        fprintf(stderr, "%s: needs Vertices, Hexahedra and RequiredVertices\n", argv[1]);
+        return 1;
+    }
+    double *before = malloc(sizeof(double) * 3 * (size_t)np);
+    memcpy(before, xyz, sizeof(double) * 3 * (size_t)np);
+    hbl_untangle_result r;
+    hbl_diag d = {0};
+    if (getenv("HEXBL_VERBOSE")) d.log = log_line;
+    double t0 = now();
+    hbl_status st = hbl_untangle(np, xyz, fixed, nh, hv, NULL, &o, &r, &d);
+    double t = now() - t0;
+    int moved = 0;
+    for (long v = 0; v < np; v++)
+        if (fixed[v] && memcmp(xyz + 3 * v, before + 3 * v, 3 * sizeof(double))) moved++;
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    printf("%-24s %7ld %7lld %8.3f %5lld %6lld %6lld %7lld %7.3f %7.1f%s%s\n", name, nh,
+           (long long)r.inverted_before, t, (long long)r.outer_iterations,
+           (long long)r.inner_iterations, (long long)r.evaluations,
+           (long long)r.inverted_after, r.min_sj_after, (double)ru.ru_maxrss / 1024.0,
+           moved ? "  FIXED VERTICES MOVED" : "", st != HBL_OK ? "  (not untangled)" : "");
+    free(xyz);
+    free(before);
+    free(hv);
+    free(fixed);
+    return st == HBL_OK && !moved ? 0 : 2;
+}
