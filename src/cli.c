@@ -17,6 +17,7 @@ typedef struct subcommand {
 
 static const subcommand commands[] = {
     {"info", hbl_cli_info, "statistics, validation and ideal valences of a surface mesh"},
+    {"untangle", hbl_cli_untangle, "untangle and smooth a hex mesh (fixed boundary or tagged vertices)"},
 };
 
 static void usage(FILE *f)
