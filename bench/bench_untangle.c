@@ -1,7 +1,7 @@
 /*
  * bench_untangle.c -- time hbl_untangle on one MEDIT hex mesh (fixed vertices: its
  * RequiredVertices list, which is required) and print one line of figures:
- *   name hexes inverted_before seconds outer inner evals inverted_after min_sj peak_MB
+ *   name hexes inverted_before wall_s cpu_s outer inner evals inverted_after min_sj peak_MB
  * Peak memory is the process's maximum resident set size (getrusage), mesh included.
  *
  * It parses the few MEDIT sections it needs itself, so that it measures the untangler
@@ -98,15 +98,16 @@ int main(int argc, char **argv)
     hbl_diag d = {0};
     if (getenv("HEXBL_VERBOSE")) d.log = log_line;
     double t0 = now();
+    clock_t c0 = clock();
     hbl_status st = hbl_untangle(np, xyz, fixed, nh, hv, NULL, &o, &r, &d);
-    double t = now() - t0;
+    double t = now() - t0, cpu = (double)(clock() - c0) / CLOCKS_PER_SEC;
     int moved = 0;
     for (long v = 0; v < np; v++)
         if (fixed[v] && memcmp(xyz + 3 * v, before + 3 * v, 3 * sizeof(double))) moved++;
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
-    printf("%-24s %7ld %7lld %8.3f %5lld %6lld %6lld %7lld %7.3f %7.1f%s%s\n", name, nh,
-           (long long)r.inverted_before, t, (long long)r.outer_iterations,
+    printf("%-18s %6ld %6lld %7.3f %7.3f %5lld %6lld %6lld %6lld %7.3f %7.1f%s%s\n", name, nh,
+           (long long)r.inverted_before, t, cpu, (long long)r.outer_iterations,
            (long long)r.inner_iterations, (long long)r.evaluations,
            (long long)r.inverted_after, r.min_sj_after, (double)ru.ru_maxrss / 1024.0,
            moved ? "  FIXED VERTICES MOVED" : "", st != HBL_OK ? "  (not untangled)" : "");

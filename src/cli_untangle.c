@@ -26,7 +26,7 @@ static void usage(FILE *f)
             "                    Gmsh entity or physical group named \"fixed\"\n"
             "  --theta T         weight of the volume term in [0,1] (default 0.5)\n"
             "  --layers K        cavity growth (default 2); 0: the whole mesh at once\n"
-            "  --sj S            hexes with scaled Jacobian below S are improved too (0.3)\n"
+            "  --sj S            hexes with scaled Jacobian below S are improved too (0.5)\n"
             "  --time-limit S    stop after S seconds (reports what it reached)\n"
             "  --format FMT      input format (default: from the extension)\n"
             "  --out-format FMT  output format (default: from the extension)\n");

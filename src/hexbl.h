@@ -296,7 +296,9 @@ void hbl_mesh_hex_quality(const double *xyz, int64_t n_hexes, const int32_t *hex
 typedef struct hbl_untangle_options {
     double theta;        /* weight of the volume term (1+D^2)/chi against the shape term,
                             in [0, 1] (default 0.5, the paper's reference code) */
-    double sj_threshold; /* hexes below this scaled Jacobian also seed cavities (0.3) */
+    double sj_threshold; /* hexes below this scaled Jacobian also seed cavities (0.5) */
+    double whole_fraction; /* a round whose cavities hold more than this fraction of the
+                              hexes solves the whole mesh instead (0.5) */
     int cavity_layers;   /* k: seeds grown by k layers of neighbours (2); 0 = the whole
                             mesh is one problem from the start */
     int max_rounds;      /* cavity rounds; k doubles after a round that left inverted
@@ -304,8 +306,8 @@ typedef struct hbl_untangle_options {
     int max_outer;       /* outer (epsilon) iterations per problem (100) */
     int cavity_outer;    /* outer iterations a cavity may stay tangled before it is
                             given up and grown (5); the whole mesh gets max_outer */
-    double eps0;         /* first epsilon; 0: 1e-3 updated once from the worst corner
-                            (UNTANGLE.md 3, HS's start); IM starts at 1 */
+    double eps0;         /* first epsilon (1, IM's start: D is about 1 when good); 0:
+                            1e-3 updated once from the worst corner (HS's start) */
     int max_inner;       /* L-BFGS iterations per outer iteration (1000) */
     int lbfgs_m;         /* L-BFGS memory (8) */
     double inner_gtol;   /* L-BFGS stops at max |grad| <= inner_gtol / h (1e-6) */

@@ -26,12 +26,13 @@
 void hbl_untangle_default_options(hbl_untangle_options *o)
 {
     o->theta = 0.5;
-    o->sj_threshold = 0.3;
+    o->sj_threshold = 0.5;
     o->cavity_layers = 2;
     o->max_rounds = 8;
     o->max_outer = 100;
     o->cavity_outer = 5;
-    o->eps0 = 0;
+    o->eps0 = 1.0;
+    o->whole_fraction = 0.5;
     o->max_inner = 1000;
     o->lbfgs_m = 8;
     o->inner_gtol = 1e-6;
@@ -329,6 +330,50 @@ static double hex_sj(const mesh *M, int64_t h)
     double p[8][3];
     hex_points(M, h, p);
     return hbl_hex_scaled_jacobian((const double(*)[3])p);
+}
+
+/* A hex worth a cavity: inverted with a repairable corner, or below the quality
+ * threshold with a free vertex at its worst corner (else no motion can improve it). */
+static int needs_work(const mesh *M, int64_t h, double sj_threshold)
+{
+    unsigned b = hex_inversion(M, h);
+    if (b) return repairable(b);
+    double p[8][3], det[8];
+    hex_points(M, h, p);
+    if (hbl_hex_scaled_jacobian((const double(*)[3])p) >= sj_threshold) return 0;
+    hbl_hex_corner_dets((const double(*)[3])p, det);
+    int worst = 0;
+    double q = DBL_MAX;
+    for (int c = 0; c < 8; c++) {
+        const int8_t *cn = hbli_hex_corner[c];
+        double l = 1;
+        for (int k = 1; k < 4; k++) {
+            const double *a = p[c], *e = p[cn[k]];
+            l *= sqrt((a[0] - e[0]) * (a[0] - e[0]) + (a[1] - e[1]) * (a[1] - e[1]) +
+                      (a[2] - e[2]) * (a[2] - e[2]));
+        }
+        double sj = l > 0 ? det[c] / l : -1;
+        if (sj < q) {
+            q = sj;
+            worst = c;
+        }
+    }
+    const int32_t *v = M->hv + 8 * h;
+    const int8_t *cn = hbli_hex_corner[worst];
+    for (int k = 0; k < 4; k++)
+        if (!is_fixed(M, v[cn[k]])) return 1;
+    return 0;
+}
+
+/* Mark the hexes that need work; returns how many. */
+static int64_t mark_seeds(const mesh *M, uint8_t *mark, double sj_threshold)
+{
+    int64_t n = 0;
+    for (int64_t h = 0; h < M->nh; h++) {
+        mark[h] = (uint8_t)needs_work(M, h, sj_threshold);
+        n += mark[h];
+    }
+    return n;
 }
 
 /* ---- building one problem from a set of hexes ---------------------------------------- */
@@ -697,26 +742,18 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
     double deadline = o.time_limit > 0 ? t0 + o.time_limit : 0;
 
     measure(&M, &r->inverted_before, &r->inverted_after, &r->min_sj_before);
-    /* seeds: inverted or poor hexes that some free vertex can change */
-    int64_t n_seed = 0;
-    for (int64_t h = 0; h < n_hexes; h++) {
-        unsigned b = hex_inversion(&M, h);
-        int bad = b ? repairable(b) : hex_sj(&M, h) < o.sj_threshold;
-        if (bad) {
-            const int32_t *v = hex_vtx + 8 * h;
-            int movable = 0;
-            for (int i = 0; i < 8; i++) movable |= !is_fixed(&M, v[i]);
-            bad = movable;
-        }
-        W.mark[h] = (uint8_t)bad;
-        n_seed += bad;
-    }
+    int64_t n_seed = mark_seeds(&M, W.mark, o.sj_threshold);
     int k = o.cavity_layers;
     if (k == 0 && n_seed > 0) memset(W.mark, 1, (size_t)n_hexes);
     while (n_seed > 0 && r->rounds < o.max_rounds) {
         if (k > 0) grow(&M, &W, k);
         int64_t nm = 0;
         for (int64_t h = 0; h < n_hexes; h++) nm += W.mark[h];
+        if ((double)nm > o.whole_fraction * (double)n_hexes && nm < n_hexes) {
+            /* cavities this large save little and their rims get in the way */
+            memset(W.mark, 1, (size_t)n_hexes);
+            nm = n_hexes;
+        }
         r->whole_mesh |= nm == n_hexes;
         st = solve_components(&M, &W, &o, r->rounds + 1 == o.max_rounds, deadline, r, d);
         r->rounds++;
@@ -725,13 +762,9 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
             r->budget_hit = 1;
             break;
         }
-        /* next round: only the hexes still inverted, with a larger neighbourhood */
-        n_seed = 0;
-        for (int64_t h = 0; h < n_hexes; h++) {
-            unsigned b = hex_inversion(&M, h);
-            W.mark[h] = (uint8_t)(b && repairable(b));
-            n_seed += W.mark[h];
-        }
+        /* next round: the hexes still inverted or poor (a cavity's locked rim can leave
+         * poor hexes just inside it), with a larger neighbourhood */
+        n_seed = mark_seeds(&M, W.mark, o.sj_threshold);
         if (n_seed == 0 || nm == n_hexes) break;
         k = k > 0 ? 2 * k : 1;
     }
