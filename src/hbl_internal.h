@@ -18,6 +18,8 @@
 #define HBLI_PRINTF(a, b)
 #endif
 
+#define HBL_PI 3.14159265358979323846
+
 /* ---- diagnostics (core.c) ----------------------------------------------------------- */
 
 /* Record an error (only the first one is kept) and return its status, so that a caller

@@ -1,0 +1,211 @@
+/*
+ * ideal.c -- ideal hexahedral valences from the geometry (paper section 3 and 4.3).
+ *
+ * For an edge e: alpha_e, the dihedral angle measured inside the volume (pi flat, pi/2 a
+ * cube ridge, 3pi/2 a concave ridge), x_e = alpha_e / (pi/2), the domain of n_e
+ * ({1,2} below 135 degrees, {2,3} up to 225, {2,3,4} above) and n*_e = round(x_e)
+ * clamped to it. For a vertex v: omega_v, the solid angle inside the volume, and
+ * w_v = 8 omega_v / 4 pi (the ideal number of hexahedra at v).
+ *
+ * Robustness for non-planar polygons: the normal of a face "near an edge" is the average
+ * of the unit normals of its two corners on that edge, and the solid angle at a vertex
+ * is that of the polyhedral cone spanned by the edge rays, from the spherical polygon's
+ * interior angles (Gauss-Bonnet: omega = sum beta_k - (m - 2) pi), each beta_k measured
+ * with the planes of the two corners at v. This is exact for a polyhedral cone: a flat
+ * vertex gives 2 pi, a cube corner pi/2, a concave cube corner 3 pi / 2.
+ */
+#include "hbl_internal.h"
+
+#include <math.h>
+
+static void sub3(const double *a, const double *b, double *r)
+{
+    r[0] = a[0] - b[0];
+    r[1] = a[1] - b[1];
+    r[2] = a[2] - b[2];
+}
+
+static void cross3(const double *a, const double *b, double *r)
+{
+    r[0] = a[1] * b[2] - a[2] * b[1];
+    r[1] = a[2] * b[0] - a[0] * b[2];
+    r[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+static int normalise3(double *a)
+{
+    double l = sqrt(dot3(a, a));
+    if (!(l > 0)) return -1;
+    a[0] /= l;
+    a[1] /= l;
+    a[2] /= l;
+    return 0;
+}
+
+/* Newell normal of face f (unit), the fallback when a corner is straight. */
+static void face_normal(const hbl_surface *s, int32_t f, double *n)
+{
+    n[0] = n[1] = n[2] = 0;
+    int64_t o = s->f_off[f], m = s->f_off[f + 1] - o;
+    for (int64_t k = 0; k < m; k++) {
+        const double *a = s->xyz + 3 * (int64_t)s->f_vtx[o + k];
+        const double *b = s->xyz + 3 * (int64_t)s->f_vtx[o + (k + 1) % m];
+        n[0] += (a[1] - b[1]) * (a[2] + b[2]);
+        n[1] += (a[2] - b[2]) * (a[0] + b[0]);
+        n[2] += (a[0] - b[0]) * (a[1] + b[1]);
+    }
+    normalise3(n);
+}
+
+/* Unit outward normal of the plane of face f's corner c (spanned by its two edges):
+ * (next - v) x (prev - v) for a face counter-clockwise seen from outside. A straight or
+ * degenerate corner falls back to the face normal. */
+static void corner_normal(const hbl_surface *s, int32_t f, int64_t c, double *n)
+{
+    int64_t o = s->f_off[f], m = s->f_off[f + 1] - o, k = c - o;
+    const double *v = s->xyz + 3 * (int64_t)s->f_vtx[c];
+    const double *nx = s->xyz + 3 * (int64_t)s->f_vtx[o + (k + 1) % m];
+    const double *pv = s->xyz + 3 * (int64_t)s->f_vtx[o + (k + m - 1) % m];
+    double a[3], b[3];
+    sub3(nx, v, a);
+    sub3(pv, v, b);
+    cross3(a, b, n);
+    double la = sqrt(dot3(a, a)), lb = sqrt(dot3(b, b)), ln = sqrt(dot3(n, n));
+    if (!(ln > 1e-8 * la * lb)) {
+        face_normal(s, f, n);
+        return;
+    }
+    n[0] /= ln;
+    n[1] /= ln;
+    n[2] /= ln;
+}
+
+/*
+ * Interior dihedral angle in [0, 2 pi) at an edge with unit direction t, between face 1
+ * (unit outward normal n1, traversing the edge along t, so lying to the left of t seen
+ * from outside) and face 2 (normal n2, on the other side). In the plane orthogonal to t,
+ * u1 = n1 x t points into face 1 and u2 = t x n2 into face 2; the angle from u1 to u2 is
+ * measured turning towards -n1, i.e. through the inside of the volume.
+ */
+static double interior_angle(const double *t, const double *n1, const double *n2)
+{
+    double u1[3], u2[3], w[3];
+    cross3(n1, t, u1);
+    cross3(t, n2, u2);
+    if (normalise3(u1) || normalise3(u2)) return HBL_PI; /* normal along the edge: no information */
+    cross3(u1, t, w); /* = -(n1 projected orthogonally to t), unit */
+    double c = dot3(u2, u1), sn = dot3(u2, w);
+    double a = atan2(sn, c);
+    return a >= 0 ? a : a + 2.0 * HBL_PI;
+}
+
+/* Corner index of face f at vertex v. */
+static int64_t corner_at(const hbl_surface *s, int32_t f, int32_t v)
+{
+    for (int64_t c = s->f_off[f]; c < s->f_off[f + 1]; c++)
+        if (s->f_vtx[c] == v) return c;
+    return -1;
+}
+
+/* alpha_e: face 1 = e_face[2e] traverses a -> b (a < b); normals near the edge. */
+static double edge_dihedral(const hbl_surface *s, int32_t e)
+{
+    int32_t a = s->e_vtx[2 * e], b = s->e_vtx[2 * e + 1];
+    double t[3];
+    sub3(s->xyz + 3 * (int64_t)b, s->xyz + 3 * (int64_t)a, t);
+    if (normalise3(t)) return HBL_PI;
+    double n[2][3];
+    for (int k = 0; k < 2; k++) {
+        int32_t f = s->e_face[2 * e + k];
+        double na[3], nb[3];
+        corner_normal(s, f, corner_at(s, f, a), na);
+        corner_normal(s, f, corner_at(s, f, b), nb);
+        for (int c = 0; c < 3; c++) n[k][c] = na[c] + nb[c];
+        if (normalise3(n[k])) face_normal(s, f, n[k]);
+    }
+    return interior_angle(t, n[0], n[1]);
+}
+
+/*
+ * omega_v from the star e_1, f_1, ..., e_m, f_m (counter-clockwise seen from outside, f_k
+ * between e_k and e_{k+1}). At ray e_k the two sectors are f_k (traversing e_k away from
+ * v, i.e. along t) and f_{k-1}.
+ */
+static double vertex_solid_angle(const hbl_surface *s, int32_t v)
+{
+    int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
+    double sum = 0;
+    for (int64_t k = 0; k < m; k++) {
+        int32_t e = s->star_edge[o + k];
+        int32_t f1 = s->star_face[o + k], f2 = s->star_face[o + (k + m - 1) % m];
+        int32_t q = s->e_vtx[2 * e] == v ? s->e_vtx[2 * e + 1] : s->e_vtx[2 * e];
+        double t[3], n1[3], n2[3];
+        sub3(s->xyz + 3 * (int64_t)q, s->xyz + 3 * (int64_t)v, t);
+        if (normalise3(t)) {
+            sum += HBL_PI;
+            continue;
+        }
+        corner_normal(s, f1, corner_at(s, f1, v), n1);
+        corner_normal(s, f2, corner_at(s, f2, v), n2);
+        sum += interior_angle(t, n1, n2);
+    }
+    double omega = sum - (double)(m - 2) * HBL_PI;
+    if (omega < 0) omega = 0; /* only a self-intersecting star can leave [0, 4 pi] */
+    if (omega > 4 * HBL_PI) omega = 4 * HBL_PI;
+    return omega;
+}
+
+/* Domain of n_e from alpha (section 4.3): convex {1,2}, flat {2,3}, concave {2,3,4}. */
+static void edge_domain(double alpha, int8_t *lo, int8_t *hi)
+{
+    const double deg = 180.0 / HBL_PI * alpha;
+    if (deg < 135.0) { *lo = 1; *hi = 2; }
+    else if (deg <= 225.0) { *lo = 2; *hi = 3; }
+    else { *lo = 2; *hi = 4; }
+}
+
+hbl_status hbl_ideal_compute(const hbl_surface *s, hbl_ideal *out, hbl_diag *d)
+{
+    memset(out, 0, sizeof *out);
+    out->alpha = hbli_malloc((size_t)s->ne, sizeof(double));
+    out->x = hbli_malloc((size_t)s->ne, sizeof(double));
+    out->lo = hbli_malloc((size_t)s->ne, 1);
+    out->hi = hbli_malloc((size_t)s->ne, 1);
+    out->nstar = hbli_malloc((size_t)s->ne, 1);
+    out->omega = hbli_malloc((size_t)s->nv, sizeof(double));
+    out->w = hbli_malloc((size_t)s->nv, sizeof(double));
+    if (!out->alpha || !out->x || !out->lo || !out->hi || !out->nstar || !out->omega || !out->w) {
+        hbl_ideal_free(out);
+        return hbli_nomem(d, "ideal valences");
+    }
+    for (int32_t e = 0; e < s->ne; e++) {
+        double a = edge_dihedral(s, e);
+        out->alpha[e] = a;
+        out->x[e] = a / (0.5 * HBL_PI);
+        edge_domain(a, &out->lo[e], &out->hi[e]);
+        double r = floor(out->x[e] + 0.5);
+        if (r < out->lo[e]) r = out->lo[e];
+        if (r > out->hi[e]) r = out->hi[e];
+        out->nstar[e] = (int8_t)r;
+    }
+    for (int32_t v = 0; v < s->nv; v++) {
+        out->omega[v] = vertex_solid_angle(s, v);
+        out->w[v] = 8.0 * out->omega[v] / (4.0 * HBL_PI);
+    }
+    return HBL_OK;
+}
+
+void hbl_ideal_free(hbl_ideal *id)
+{
+    if (!id) return;
+    free(id->alpha);
+    free(id->x);
+    free(id->lo);
+    free(id->hi);
+    free(id->nstar);
+    free(id->omega);
+    free(id->w);
+    memset(id, 0, sizeof *id);
+}
