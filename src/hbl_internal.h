@@ -88,6 +88,37 @@ hbl_status hbli_write_off(FILE *f, const hbl_soup *s, const hbl_write_options *o
 
 /* ---- disk triangulations (disk.c, prop1.c) ------------------------------------------ */
 
+/* Largest polygon (vertex valence) for which the solver builds Proposition 1 reductions. */
+#define HBLI_P1_MAX_M 64
+
+/*
+ * The reduced polygons of Appendix A for one polygon of m positions whose values lie in
+ * [lo[i], hi[i]]. Entry 0 is the polygon itself (no guard). Entry e stands for the
+ * guarded constraint
+ *     AND_j ( n[g_pos[j]] == g_val[j] )  =>  body(reduced polygon e)
+ * with j over g_off[e] .. g_off[e+1]-1 (positions ablated, sorted by position, and the
+ * original value that made each one equal to 1 when it was cut), and the reduced polygon
+ * made of the k[e] positions r_pos[r_off[e] ..] in cyclic order, each shifted by
+ * r_shift[..] (<= 0): its shifted values s_i = n[r_pos] + r_shift. The body is
+ * Proposition 1's counting part: every s_i >= 1, #(s_i == 2) != k-1, and for k == 3
+ * #(s_i == 1) is 0 or 3. Duplicates (commuting ablation orders) are listed once.
+ */
+typedef struct hbli_p1_reductions {
+    int32_t m;
+    int64_t count;
+    int32_t *k;
+    int32_t *n_guard;
+    int64_t *g_off; /* [count+1] */
+    int32_t *g_pos, *g_val;
+    int64_t *r_off; /* [count+1] */
+    int32_t *r_pos, *r_shift;
+} hbli_p1_reductions;
+
+/* Build the reductions. Returns 0, or -1 on allocation failure or m outside
+ * 3..HBLI_P1_MAX_M (then *out is empty). Free with hbli_p1_reductions_free. */
+int hbli_p1_reduce(int m, const int lo[], const int hi[], hbli_p1_reductions *out);
+void hbli_p1_reductions_free(hbli_p1_reductions *r);
+
 /* ---- solver (cp.c, decompose.c, solve.c) -------------------------------------------- */
 
 /* ---- layer (layer.c) ---------------------------------------------------------------- */
