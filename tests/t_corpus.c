@@ -57,7 +57,7 @@ static int corpus_path(const char *dir, const char *tmp, const row *r, char *out
     size_t len = strlen(r->file);
     if (len > 3 && !strcmp(r->file + len - 3, ".gz")) {
         snprintf(out, n, "%s/%.*s", tmp, (int)(len - 3), r->file);
-        char cmd[2048];
+        char cmd[4400];
         snprintf(cmd, sizeof cmd, "gzip -dc '%s/%s' > '%s'", dir, r->file, out);
         return system(cmd) == 0 ? 0 : -1;
     }
