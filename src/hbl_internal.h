@@ -72,6 +72,76 @@ hbl_status hbli_read_medit(const char *data, size_t size, const char *name, hbl_
 hbl_status hbli_read_vtk(const char *data, size_t size, const char *name, hbl_soup *out,
                          hbl_diag *d);
 
+/* Shared scanning and soup-building helpers of the readers (io_common.c).
+ *
+ * hbli_scan walks a NUL-terminated buffer in place (no line copies, no per-token
+ * allocation) and tracks the 1-based line of its position. Token functions return
+ * HBLI_TOK_OK, HBLI_TOK_END (no token before the end of the data) or HBLI_TOK_BAD (the
+ * token at s->p is not what was asked for; p is left on it so the message can quote it). */
+enum { HBLI_TOK_OK = 0, HBLI_TOK_END = -1, HBLI_TOK_BAD = -2 };
+
+typedef struct hbli_scan {
+    const char *p, *end; /* current position and end of data */
+    const char *name;    /* file name for messages */
+    int64_t line;        /* 1-based line of p */
+    hbl_diag *d;
+} hbli_scan;
+
+void hbli_scan_init(hbli_scan *s, const char *data, size_t size, const char *name,
+                    hbl_diag *d);
+/* Skip blanks and newlines; 1 if a token follows, 0 at the end of the data. */
+int hbli_scan_skip(hbli_scan *s);
+/* Skip blanks on the current line only; 1 if a token follows on this line. */
+int hbli_scan_skip_inline(hbli_scan *s);
+/* Move past the next newline (or to the end). */
+void hbli_scan_next_line(hbli_scan *s);
+/* Next whitespace-delimited token (skipping newlines): its start in *w, its length
+ * returned, 0 at the end of the data. */
+size_t hbli_scan_word(hbli_scan *s, const char **w);
+/* Is the token at *w (length n) exactly the NUL-terminated string lit? */
+int hbli_word_is(const char *w, size_t n, const char *lit);
+/* Strict decimal integer (optional sign, at most 18 digits, whitespace after it). */
+int hbli_scan_int(hbli_scan *s, int64_t *v);
+/* Real number (as strtod in the C locale, whitespace after it). */
+int hbli_scan_real(hbli_scan *s, double *v);
+/* Turn a failed token read into an error: HBLI_TOK_END -> "truncated", HBLI_TOK_BAD ->
+ * bad_kind, quoting the token. `what` names the thing being read ("node 12 x"). */
+hbl_status hbli_scan_fail(hbli_scan *s, int rc, const char *bad_kind, int64_t element,
+                          const char *fmt, ...) HBLI_PRINTF(5, 6);
+/* Lower bound of the bytes n items of at least `min_bytes` each need: a header count is
+ * accepted only if it fits into the bytes that remain. */
+int hbli_count_fits(int64_t n, int64_t min_bytes, size_t remaining);
+
+/* Soup under construction: capacities of the growable arrays of an hbl_soup. */
+typedef struct hbli_builder {
+    hbl_soup *s;
+    int64_t cap_points, cap_faces, cap_fvtx, cap_hexes, cap_groups;
+    int with_point_tag;   /* keep point_tag */
+} hbli_builder;
+
+void hbli_builder_init(hbli_builder *b, hbl_soup *s);
+/* Make room for that many more items (counts already checked against the file size). */
+hbl_status hbli_builder_reserve(hbli_builder *b, int64_t points, int64_t faces,
+                                int64_t fvtx, int64_t hexes, hbl_diag *d);
+hbl_status hbli_add_point(hbli_builder *b, double x, double y, double z, int32_t tag,
+                          hbl_diag *d);
+hbl_status hbli_add_face(hbli_builder *b, const int32_t *v, int n, int32_t tag,
+                         int64_t line, hbl_diag *d);
+hbl_status hbli_add_hex(hbli_builder *b, const int32_t *v, int32_t tag, hbl_diag *d);
+/* Add group (dim, tag, name) unless that (dim, tag) already has one. */
+hbl_status hbli_add_group(hbli_builder *b, int32_t dim, int32_t tag, const char *name,
+                          size_t name_len, hbl_diag *d);
+/* Close the arrays (face_off always non-NULL) and give back unused capacity. */
+hbl_status hbli_builder_finish(hbli_builder *b, hbl_diag *d);
+
+/* Shared writer helpers (io_common.c). */
+/* Name of group (dim, tag) in the soup, NULL if none. */
+const char *hbli_group_name(const hbl_soup *s, int32_t dim, int32_t tag);
+/* Check that every face has 3 or 4 corners (formats without polygons). */
+hbl_status hbli_check_tri_quad(const hbl_soup *s, const char *format, hbl_diag *d);
+/* Check the soup's arrays before writing (indices in range, offsets increasing). */
+hbl_status hbli_check_soup(const hbl_soup *s, hbl_diag *d);
+
 /* Writers write the whole soup to an open stream (io.c handles the temporary file). */
 hbl_status hbli_write_msh41(FILE *f, const hbl_soup *s, const hbl_write_options *o,
                             hbl_diag *d);

@@ -5,5 +5,5 @@
   { (void)data; (void)size; (void)out; return hbli_fail(d, HBL_ERR_INTERNAL, "not-implemented", 0, 0, "%s: reader not implemented yet", name); }
 #define STUB_W(fn) hbl_status fn(FILE *f, const hbl_soup *s, const hbl_write_options *o, hbl_diag *d) \
   { (void)f; (void)s; (void)o; return hbli_fail(d, HBL_ERR_INTERNAL, "not-implemented", 0, 0, "writer not implemented yet"); }
-STUB_R(hbli_read_msh) STUB_R(hbli_read_obj) STUB_R(hbli_read_off) STUB_R(hbli_read_medit) STUB_R(hbli_read_vtk)
-STUB_W(hbli_write_msh41) STUB_W(hbli_write_msh22) STUB_W(hbli_write_medit) STUB_W(hbli_write_vtk) STUB_W(hbli_write_obj) STUB_W(hbli_write_off)
+STUB_R(hbli_read_obj) STUB_R(hbli_read_off) STUB_R(hbli_read_vtk)
+STUB_W(hbli_write_vtk) STUB_W(hbli_write_obj) STUB_W(hbli_write_off)
