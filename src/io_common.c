@@ -115,10 +115,14 @@ hbl_status hbli_scan_fail(hbli_scan *s, int rc, const char *bad_kind, int64_t el
     va_start(ap, fmt);
     vsnprintf(what, sizeof what, fmt, ap);
     va_end(ap);
-    if (rc == HBLI_TOK_END)
-        return hbli_fail(s->d, HBL_ERR_FORMAT, "truncated", s->line, element,
-                         "%s:%lld: file ends while reading %s", s->name, (long long)s->line,
+    if (rc == HBLI_TOK_END) {
+        /* name the last line that has data, not the empty one after the final newline */
+        int64_t line = s->line;
+        if (line > 1 && s->p == s->end && s->p[-1] == '\n') line--;
+        return hbli_fail(s->d, HBL_ERR_FORMAT, "truncated", line, element,
+                         "%s:%lld: file ends while reading %s", s->name, (long long)line,
                          what);
+    }
     /* quote the offending token, printable characters only, at most 24 of them */
     char tok[32];
     size_t n = 0;

@@ -51,7 +51,7 @@ static hbl_status rd_count(medit_reader *r, int64_t *n, const char *section, int
     if (!hbli_count_fits(*n, min_bytes, left(r)))
         return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-count", r->sc.line, 0,
                          "%s:%lld: %s count %lld is impossible (negative, or more than the "
-                         "%zu bytes left in the file can hold)",
+                         "%zu bytes left in the file can hold; truncated?)",
                          r->sc.name, (long long)r->sc.line, section, (long long)*n, left(r));
     return HBL_OK;
 }

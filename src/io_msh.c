@@ -108,7 +108,7 @@ static hbl_status bad_count(msh_reader *r, const char *what, int64_t n)
 {
     return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-count", r->sc.line, 0,
                      "%s:%lld: %s %lld is impossible (negative, or more than the %zu bytes "
-                     "left in the file can hold)",
+                     "left in the file can hold; truncated?)",
                      r->sc.name, (long long)r->sc.line, what, (long long)n, remaining(r));
 }
 

@@ -56,7 +56,7 @@ static void cube_face(int a, int b, int c, int d, double out[4][3])
 }
 
 /* The six outward quads of the MSH cube files in file order (bottom, top, 4 sides). */
-static void check_msh_cube(const hbl_soup *s)
+static void check_msh_cube(const hbl_soup *s, int64_t skipped)
 {
     static const int q[6][4] = {{1, 4, 3, 2}, {5, 6, 7, 8}, {1, 2, 6, 5},
                                 {3, 4, 8, 7}, {1, 5, 8, 4}, {2, 3, 7, 6}};
@@ -69,7 +69,7 @@ static void check_msh_cube(const hbl_soup *s)
         CHECKF(face_is(s, f, 4, (const double(*)[3])w), "face %d", f);
         CHECKF(s->face_tag[f] == (f < 2 ? 1 : 2), "face %d tag %d", f, s->face_tag[f]);
     }
-    CHECK(s->skipped_elements == 3);
+    CHECK(s->skipped_elements == skipped);
 }
 
 static void count_warning(void *user, int level, const char *line)
@@ -89,7 +89,7 @@ TEST(msh41_ascii_cube)
         CHECKF(0, "%s", d.message);
         return;
     }
-    check_msh_cube(&s);
+    check_msh_cube(&s, 3);
     CHECK(warnings == 1); /* one line for all skipped types */
     CHECK(s.point_tag != NULL);
     for (int64_t i = 0; s.point_tag && i < s.n_points; i++) CHECK(s.point_tag[i] == 1);
@@ -110,7 +110,7 @@ TEST(msh22_ascii_cube)
         CHECKF(0, "%s", d.message);
         return;
     }
-    check_msh_cube(&s);
+    check_msh_cube(&s, 3);
     CHECK(d.n_warnings == 1);
     const hbl_group *g1 = find_group(&s, 2, 1);
     CHECK(g1 && !strcmp(g1->name, "walls"));
@@ -146,6 +146,412 @@ TEST(medit_cube)
     hbl_soup_free(&s);
 }
 
+static int read_ok(const char *path, hbl_format fmt, hbl_soup *s)
+{
+    hbl_diag d = {0};
+    if (hbl_read(path, fmt, s, &d) == HBL_OK) return 1;
+    CHECKF(0, "%s: %s", path, d.message);
+    return 0;
+}
+
+TEST(msh41_binary_cube)
+{
+    hbl_soup s;
+    if (!read_ok(DATA "cube41_bin.msh", HBL_FMT_AUTO, &s)) return;
+    check_msh_cube(&s, 1);
+    const hbl_group *g1 = find_group(&s, 2, 1), *g2 = find_group(&s, 2, 2);
+    CHECK(g1 && !strcmp(g1->name, "walls"));
+    CHECK(g2 && !strcmp(g2->name, "sides"));
+    CHECK(s.face_line && s.face_line[0] == 0); /* no lines in binary files */
+    hbl_soup_free(&s);
+}
+
+TEST(msh22_binary_cube)
+{
+    hbl_soup s;
+    if (!read_ok(DATA "cube22_bin.msh", HBL_FMT_AUTO, &s)) return;
+    check_msh_cube(&s, 1);
+    const hbl_group *g1 = find_group(&s, 2, 1);
+    CHECK(g1 && !strcmp(g1->name, "walls"));
+    hbl_soup_free(&s);
+}
+
+TEST(obj_cube)
+{
+    hbl_soup s;
+    if (!read_ok(DATA "cube.obj", HBL_FMT_AUTO, &s)) return;
+    static const int q[6][4] = {{1, 4, 3, 2}, {5, 6, 7, 8}, {1, 2, 6, 5},
+                                {3, 4, 8, 7}, {1, 5, 8, 4}, {2, 3, 7, 6}};
+    static const int tag[6] = {0, 1, 2, 2, 1, 2};
+    CHECK(s.n_points == 8 && s.n_faces == 6);
+    for (int f = 0; f < 6 && f < s.n_faces; f++) {
+        double w[4][3];
+        cube_face(q[f][0], q[f][1], q[f][2], q[f][3], w);
+        CHECKF(face_is(&s, f, 4, (const double(*)[3])w), "face %d", f);
+        CHECKF(s.face_tag[f] == tag[f], "face %d tag %d", f, s.face_tag[f]);
+    }
+    const hbl_group *g1 = find_group(&s, 2, 1), *g2 = find_group(&s, 2, 2);
+    CHECK(g1 && !strcmp(g1->name, "top"));
+    CHECK(g2 && !strcmp(g2->name, "sides"));
+    CHECK(s.skipped_elements == 1);
+    CHECK(s.face_line && line_starts_with(DATA "cube.obj", s.face_line[2], "f -8//1"));
+    hbl_soup_free(&s);
+}
+
+TEST(off_cube)
+{
+    hbl_soup s;
+    if (!read_ok(DATA "cube.off", HBL_FMT_AUTO, &s)) return;
+    CHECK(s.n_points == 8 && s.n_faces == 7);
+    double w[4][3];
+    cube_face(1, 4, 3, 2, w);
+    CHECK(face_is(&s, 0, 4, (const double(*)[3])w));
+    cube_face(2, 3, 7, 7, w);
+    CHECK(face_is(&s, 5, 3, (const double(*)[3])w));
+    for (int f = 0; f < s.n_faces; f++) CHECK(s.face_tag[f] == 0);
+    CHECK(s.face_line && line_starts_with(DATA "cube.off", s.face_line[1], "4 4 5 6 7"));
+    hbl_soup_free(&s);
+}
+
+static void check_vtk_cube(const hbl_soup *s, int with_hex)
+{
+    static const int tag[7] = {1, 2, 3, 3, 3, 4, 4};
+    CHECK(s->n_points == 8 && s->n_faces == 7);
+    double w[4][3];
+    cube_face(1, 4, 3, 2, w);
+    CHECK(face_is(s, 0, 4, (const double(*)[3])w));
+    cube_face(2, 7, 6, 6, w);
+    CHECK(face_is(s, 6, 3, (const double(*)[3])w));
+    for (int f = 0; f < 7 && f < s->n_faces; f++) CHECKF(s->face_tag[f] == tag[f], "face %d", f);
+    CHECK(s->n_hexes == with_hex);
+    if (with_hex && s->n_hexes == 1) {
+        for (int j = 0; j < 8; j++) CHECK(s->hex_vtx[j] == j);
+        CHECK(s->hex_tag[0] == 9);
+    }
+}
+
+TEST(vtk_legacy_cube)
+{
+    hbl_soup s;
+    if (!read_ok(DATA "cube42.vtk", HBL_FMT_AUTO, &s)) return;
+    check_vtk_cube(&s, 1);
+    CHECK(s.skipped_elements == 1); /* the vertex cell */
+    CHECK(s.face_line && line_starts_with(DATA "cube42.vtk", s.face_line[5], "3 1 2 6"));
+    hbl_soup_free(&s);
+}
+
+TEST(vtk51_cube)
+{
+    hbl_soup s;
+    if (!read_ok(DATA "cube51.vtk", HBL_FMT_AUTO, &s)) return;
+    check_vtk_cube(&s, 0);
+    CHECK(s.face_line && line_starts_with(DATA "cube51.vtk", s.face_line[1], "4 5 6 7"));
+    hbl_soup_free(&s);
+}
+
+TEST(format_override)
+{
+    /* an OFF file under a name that says nothing: --format decides */
+    hbl_soup s;
+    char *dir = test_tmpdir();
+    if (!dir) SKIP("no temporary directory");
+    char path[4096];
+    snprintf(path, sizeof path, "%s/cube.data", dir);
+    hbl_diag d = {0};
+    CHECK(hbl_read(path, HBL_FMT_AUTO, &s, &d) == HBL_ERR_USAGE);
+    CHECK(!strcmp(d.kind, "unknown-format"));
+    FILE *in = fopen(DATA "cube.off", "rb"), *out = fopen(path, "wb");
+    int c;
+    while (in && out && (c = fgetc(in)) != EOF) fputc(c, out);
+    if (in) fclose(in);
+    if (out) fclose(out);
+    if (read_ok(path, hbl_format_from_name("off"), &s)) {
+        CHECK(s.n_faces == 7);
+        hbl_soup_free(&s);
+    }
+    CHECK(hbl_format_from_path("a/b.c/x.MSH") == HBL_FMT_MSH41);
+    CHECK(hbl_format_from_path("a.b/x") == HBL_FMT_AUTO);
+    test_rmdir_rf(dir);
+}
+
+/* ---- crafted bad files ---------------------------------------------------------------- */
+
+TEST(bad_files_fail_with_place)
+{
+    static const struct { const char *file, *kind; int line; } cases[] = {
+        {"trunc_nodes.msh", "truncated", 12},   {"count_nodes.msh", "bad-count", 12},
+        {"absurd_nodes.msh", "bad-count", 5},   {"badnum.msh", "bad-number", 10},
+        {"unknown_node.msh", "unknown-node", 17}, {"nan.msh", "nan-coordinate", 11},
+        {"version.msh", "unsupported-version", 2}, {"short_block.msh", "bad-number", 18},
+        {"unknown_node22.msh", "unknown-node", 12}, {"garbage.msh", "bad-header", 1},
+        {"inf.obj", "nan-coordinate", 3},       {"index.obj", "bad-index", 5},
+        {"zero.obj", "bad-index", 4},           {"short_face.obj", "bad-face", 4},
+        {"index.off", "bad-index", 6},          {"absurd.off", "bad-count", 2},
+        {"trunc.off", "truncated", 5},          {"index.mesh", "bad-index", 11},
+        {"absurd.mesh", "bad-count", 4},        {"trunc.mesh", "truncated", 12},
+        {"index.vtk", "bad-index", 8},          {"counts.vtk", "bad-number", 9},
+        {"nan.mesh", "nan-coordinate", 6},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        char path[256], where[300];
+        snprintf(path, sizeof path, DATA "bad/%s", cases[i].file);
+        snprintf(where, sizeof where, "%s:%d:", path, cases[i].line);
+        hbl_soup s;
+        hbl_diag d = {0};
+        hbl_status st = hbl_read(path, HBL_FMT_AUTO, &s, &d);
+        CHECKF(st == HBL_ERR_FORMAT, "%s: status %d", cases[i].file, (int)st);
+        CHECKF(!strcmp(d.kind, cases[i].kind), "%s: kind %s, expected %s (%s)", cases[i].file,
+               d.kind, cases[i].kind, d.message);
+        CHECKF(strstr(d.message, where) != NULL && d.line == cases[i].line,
+               "%s: message '%s' line %lld, expected %s", cases[i].file, d.message,
+               (long long)d.line, where);
+        CHECK(s.n_points == 0 && s.xyz == NULL); /* a failed read leaves an empty soup */
+    }
+}
+
+/* ---- round trips ------------------------------------------------------------------ */
+
+/* A soup exercising every field: coordinates that need 17 digits, triangles first then
+ * quads (MEDIT groups faces by kind), tags in order of first appearance (OBJ numbers its
+ * groups that way), one hexahedron, fixed points, group names. */
+static void make_soup(hbl_soup *s, int with_polygon)
+{
+    memset(s, 0, sizeof *s);
+    s->n_points = 9;
+    s->xyz = malloc(27 * sizeof(double));
+    for (int i = 0; i < 8; i++)
+        for (int k = 0; k < 3; k++)
+            s->xyz[3 * i + k] = C[i][k] * (1.0 / 3.0) + 0.1 * (k + 1) - (i == 5 ? 1e-300 : 0);
+    s->xyz[24] = -2.5e17;
+    s->xyz[25] = 4.9406564584124654e-324;
+    s->xyz[26] = 0.30000000000000004;
+    static const int32_t tri[2][3] = {{0, 3, 2}, {0, 2, 1}};
+    static const int32_t quad[5][4] = {{4, 5, 6, 7}, {0, 1, 5, 4}, {2, 3, 7, 6},
+                                       {0, 4, 7, 3}, {1, 2, 6, 5}};
+    s->n_faces = 7 + with_polygon;
+    s->face_off = malloc((size_t)(s->n_faces + 1) * sizeof(int64_t));
+    s->face_vtx = malloc(40 * sizeof(int32_t));
+    s->face_tag = malloc((size_t)s->n_faces * sizeof(int32_t));
+    static const int32_t tags[8] = {1, 1, 2, 2, 3, 3, 3, 4};
+    int64_t o = 0;
+    s->face_off[0] = 0;
+    for (int f = 0; f < s->n_faces; f++) {
+        int k = f < 2 ? 3 : f < 7 ? 4 : 5;
+        for (int j = 0; j < k; j++)
+            s->face_vtx[o++] = f < 2 ? tri[f][j] : f < 7 ? quad[f - 2][j] : (int32_t)(j + 4);
+        s->face_off[f + 1] = o;
+        s->face_tag[f] = tags[f];
+    }
+    s->n_hexes = 1;
+    s->hex_vtx = malloc(8 * sizeof(int32_t));
+    s->hex_tag = malloc(sizeof(int32_t));
+    for (int j = 0; j < 8; j++) s->hex_vtx[j] = j;
+    s->hex_tag[0] = 7;
+    s->point_fixed = calloc(9, 1);
+    s->point_fixed[2] = s->point_fixed[8] = 1;
+    s->n_groups = 2;
+    s->groups = calloc(2, sizeof(hbl_group));
+    s->groups[0] = (hbl_group){2, 2, "wall"};
+    s->groups[1] = (hbl_group){3, 7, "boundary_layer"};
+}
+
+enum { KEEP_TAGS = 1, KEEP_HEX = 2, KEEP_GROUPS = 4, KEEP_FIXED = 8 };
+
+static void compare_soups(const hbl_soup *a, const hbl_soup *b, int keep, const char *what)
+{
+    CHECKF(a->n_points == b->n_points, "%s: %lld points", what, (long long)b->n_points);
+    if (a->n_points == b->n_points)
+        CHECKF(!memcmp(a->xyz, b->xyz, (size_t)(3 * a->n_points) * sizeof(double)),
+               "%s: coordinates differ", what);
+    CHECKF(a->n_faces == b->n_faces, "%s: %lld faces", what, (long long)b->n_faces);
+    if (a->n_faces != b->n_faces) return;
+    CHECKF(!memcmp(a->face_off, b->face_off, (size_t)(a->n_faces + 1) * sizeof(int64_t)) &&
+               !memcmp(a->face_vtx, b->face_vtx,
+                       (size_t)a->face_off[a->n_faces] * sizeof(int32_t)),
+           "%s: face corners differ", what);
+    for (int64_t f = 0; f < a->n_faces; f++)
+        CHECKF(b->face_tag[f] == ((keep & KEEP_TAGS) ? a->face_tag[f] : 0), "%s: face %lld tag %d",
+               what, (long long)f, b->face_tag[f]);
+    if (keep & KEEP_HEX) {
+        CHECKF(b->n_hexes == a->n_hexes, "%s: %lld hexes", what, (long long)b->n_hexes);
+        if (b->n_hexes == a->n_hexes) {
+            CHECKF(!memcmp(a->hex_vtx, b->hex_vtx, (size_t)(8 * a->n_hexes) * sizeof(int32_t)),
+                   "%s: hex corners differ", what);
+            for (int64_t h = 0; h < a->n_hexes; h++) CHECK(a->hex_tag[h] == b->hex_tag[h]);
+        }
+    } else {
+        CHECKF(b->n_hexes == 0, "%s: hexes appeared", what);
+    }
+    if (keep & KEEP_GROUPS) {
+        const hbl_group *g = find_group(b, 2, 2), *h = find_group(b, 3, 7);
+        CHECKF(g && !strcmp(g->name, "wall"), "%s: face group name lost", what);
+        if (keep & KEEP_HEX) CHECKF(h && !strcmp(h->name, "boundary_layer"), "%s: cell group", what);
+    }
+    if (keep & KEEP_FIXED) {
+        CHECKF(b->point_fixed != NULL, "%s: no fixed points", what);
+        for (int64_t i = 0; b->point_fixed && i < b->n_points; i++)
+            CHECK(!a->point_fixed[i] == !b->point_fixed[i]);
+    }
+}
+
+static void round_trip(const char *dir, const char *file, hbl_format fmt, int binary,
+                       const hbl_soup *s, int keep)
+{
+    char path[4096];
+    snprintf(path, sizeof path, "%s/%s", dir, file);
+    hbl_write_options o = {binary, NULL};
+    hbl_diag d = {0};
+    hbl_status st = hbl_write(path, fmt, s, &o, &d);
+    CHECKF(st == HBL_OK, "write %s: %s", file, d.message);
+    if (st != HBL_OK) return;
+    hbl_soup r;
+    if (!read_ok(path, HBL_FMT_AUTO, &r)) return;
+    compare_soups(s, &r, keep, file);
+    hbl_soup_free(&r);
+}
+
+TEST(round_trips)
+{
+    char *dir = test_tmpdir();
+    if (!dir) SKIP("no temporary directory");
+    hbl_soup s;
+    make_soup(&s, 0);
+    round_trip(dir, "a.msh", HBL_FMT_MSH41, 0, &s, KEEP_TAGS | KEEP_HEX | KEEP_GROUPS);
+    round_trip(dir, "b.msh", HBL_FMT_MSH41, 1, &s, KEEP_TAGS | KEEP_HEX | KEEP_GROUPS);
+    round_trip(dir, "c.msh", HBL_FMT_MSH22, 0, &s, KEEP_TAGS | KEEP_HEX | KEEP_GROUPS);
+    round_trip(dir, "d.mesh", HBL_FMT_MEDIT, 0, &s, KEEP_TAGS | KEEP_HEX | KEEP_FIXED);
+    round_trip(dir, "e.vtk", HBL_FMT_VTK, 0, &s, KEEP_TAGS | KEEP_HEX);
+    round_trip(dir, "f.obj", HBL_FMT_OBJ, 0, &s, KEEP_TAGS);
+    round_trip(dir, "g.off", HBL_FMT_OFF, 0, &s, 0);
+    hbl_soup_free(&s);
+    /* polygons: VTK, OBJ, OFF keep them; MSH and MEDIT refuse them and leave no file */
+    make_soup(&s, 1);
+    round_trip(dir, "p.vtk", HBL_FMT_VTK, 0, &s, KEEP_TAGS | KEEP_HEX);
+    round_trip(dir, "p.obj", HBL_FMT_OBJ, 0, &s, KEEP_TAGS);
+    round_trip(dir, "p.off", HBL_FMT_OFF, 0, &s, 0);
+    static const char *refuse[] = {"p.msh", "p.mesh"};
+    for (int i = 0; i < 2; i++) {
+        char path[4096];
+        snprintf(path, sizeof path, "%s/%s", dir, refuse[i]);
+        hbl_diag d = {0};
+        CHECK(hbl_write(path, HBL_FMT_AUTO, &s, NULL, &d) == HBL_ERR_INPUT);
+        CHECK(!strcmp(d.kind, "polygon") && strstr(d.message, "face 8") != NULL);
+        CHECK(!test_file_exists(path));
+    }
+    hbl_soup_free(&s);
+    /* nothing but the written files is left in the folder (no temporary files) */
+    char cmd[4200];
+    snprintf(cmd, sizeof cmd, "test $(ls -A '%s' | wc -l) -eq 10", dir);
+    CHECK(system(cmd) == 0);
+    test_rmdir_rf(dir);
+}
+
+TEST(write_is_deterministic)
+{
+    char *dir = test_tmpdir();
+    if (!dir) SKIP("no temporary directory");
+    hbl_soup s;
+    make_soup(&s, 0);
+    char a[4096], b[4096], cmd[8300];
+    snprintf(a, sizeof a, "%s/a.msh", dir);
+    snprintf(b, sizeof b, "%s/b.msh", dir);
+    CHECK(hbl_write(a, HBL_FMT_AUTO, &s, NULL, NULL) == HBL_OK);
+    CHECK(hbl_write(b, HBL_FMT_AUTO, &s, NULL, NULL) == HBL_OK);
+    snprintf(cmd, sizeof cmd, "cmp -s '%s' '%s'", a, b);
+    CHECK(system(cmd) == 0);
+    /* a folder that does not exist: a clean I/O error */
+    snprintf(a, sizeof a, "%s/no/such/dir/x.vtk", dir);
+    hbl_diag d = {0};
+    CHECK(hbl_write(a, HBL_FMT_AUTO, &s, NULL, &d) == HBL_ERR_IO);
+    hbl_soup_free(&s);
+    test_rmdir_rf(dir);
+}
+
+/* Every proper prefix of an MSH file lacks its last $End line: each must fail cleanly. */
+TEST(msh_prefixes_fail)
+{
+    char *dir = test_tmpdir();
+    if (!dir) SKIP("no temporary directory");
+    hbl_soup s;
+    make_soup(&s, 0);
+    for (int binary = 0; binary < 2; binary++) {
+        char path[4096];
+        snprintf(path, sizeof path, "%s/x.msh", dir);
+        hbl_write_options o = {binary, NULL};
+        CHECK(hbl_write(path, HBL_FMT_MSH41, &s, &o, NULL) == HBL_OK);
+        FILE *f = fopen(path, "rb");
+        char buf[1 << 16];
+        size_t n = f ? fread(buf, 1, sizeof buf - 1, f) : 0;
+        if (f) fclose(f);
+        CHECK(n > 100 && n < sizeof buf - 1);
+        int bad = 0;
+        for (size_t len = 0; len + 1 < n; len++) { /* the last byte is the final newline */
+            char *copy = malloc(len + 1);
+            memcpy(copy, buf, len);
+            copy[len] = '\0';
+            hbl_soup r;
+            hbl_diag d = {0};
+            if (hbl_read_buffer(copy, len, HBL_FMT_MSH41, "prefix.msh", &r, &d) != HBL_ERR_FORMAT)
+                bad++;
+            hbl_soup_free(&r);
+            free(copy);
+        }
+        CHECKF(bad == 0, "binary=%d: %d prefixes did not fail", binary, bad);
+    }
+    hbl_soup_free(&s);
+    test_rmdir_rf(dir);
+}
+
+/* ---- untangler inputs: fixed vertices in both formats ------------------------------ */
+
+TEST(untangle_inputs_fixed_vertices)
+{
+    char src[1024];
+    snprintf(src, sizeof src, "%s/untangle/hex_n10_perturb_init.msh.gz", test_shared_dir());
+    if (!test_file_exists(src)) SKIP("../shared/untangle not found");
+    if (system("gzip --version >/dev/null 2>&1") != 0) SKIP("gzip not available");
+    char *dir = test_tmpdir();
+    if (!dir) SKIP("no temporary directory");
+    char cmd[4096];
+    snprintf(cmd, sizeof cmd,
+             "gzip -dc '%s/untangle/hex_n10_perturb_init.msh.gz' > '%s/u.msh' && "
+             "gzip -dc '%s/untangle/hex_n10_perturb_init.mesh.gz' > '%s/u.mesh'",
+             test_shared_dir(), dir, test_shared_dir(), dir);
+    CHECK(system(cmd) == 0);
+    hbl_soup a, b;
+    char pa[4096], pb[4096];
+    snprintf(pa, sizeof pa, "%s/u.msh", dir);
+    snprintf(pb, sizeof pb, "%s/u.mesh", dir);
+    if (read_ok(pa, HBL_FMT_AUTO, &a)) {
+        if (read_ok(pb, HBL_FMT_AUTO, &b)) {
+            /* README: 1,000 hexes, boundary vertices fixed (11^3 - 9^3 = 602 of 1331) */
+            CHECK(a.n_hexes == 1000 && b.n_hexes == 1000);
+            CHECK(a.n_points == 1331 && b.n_points == 1331);
+            int64_t fa = 0, fb = 0, same = 1;
+            for (int64_t i = 0; a.point_fixed && b.point_fixed && i < a.n_points; i++) {
+                fa += a.point_fixed[i];
+                fb += b.point_fixed[i];
+            }
+            CHECKF(fa == 602 && fb == 602, "fixed: msh %lld, mesh %lld", (long long)fa,
+                   (long long)fb);
+            /* a fixed point lies on the boundary of the unit cube */
+            for (int64_t i = 0; a.point_fixed && i < a.n_points; i++) {
+                if (!a.point_fixed[i]) continue;
+                const double *p = a.xyz + 3 * i;
+                int on = 0;
+                for (int k = 0; k < 3; k++) on |= fabs(p[k]) < 1e-9 || fabs(p[k] - 1) < 1e-9;
+                if (!on) same = 0;
+            }
+            CHECK(same);
+            const hbl_group *g = find_group(&a, 3, 1);
+            CHECK(g && !strcmp(g->name, "domain"));
+            hbl_soup_free(&b);
+        }
+        hbl_soup_free(&a);
+    }
+    test_rmdir_rf(dir);
+}
+
 /* ---- shared corpus ----------------------------------------------------------------- */
 
 TEST(corpus_files_read)
@@ -169,7 +575,6 @@ TEST(corpus_files_read)
         const char *file = cols[0];
         size_t fl = strlen(file);
         if (fl > 3 && !strcmp(file + fl - 3, ".gz")) continue;
-        if (fl > 4 && (!strcmp(file + fl - 4, ".obj") || !strcmp(file + fl - 4, ".off"))) continue; /* TODO */
         long nv = atol(cols[3]), nq = atol(cols[4]), nt = atol(cols[5]);
         snprintf(path, sizeof path, "%s/corpus/%s", test_shared_dir(), file);
         hbl_soup s;
@@ -199,6 +604,18 @@ int main(int argc, char **argv)
     RUN(msh41_ascii_cube);
     RUN(msh22_ascii_cube);
     RUN(medit_cube);
+    RUN(msh41_binary_cube);
+    RUN(msh22_binary_cube);
+    RUN(obj_cube);
+    RUN(off_cube);
+    RUN(vtk_legacy_cube);
+    RUN(vtk51_cube);
+    RUN(format_override);
+    RUN(bad_files_fail_with_place);
+    RUN(round_trips);
+    RUN(write_is_deterministic);
+    RUN(msh_prefixes_fail);
+    RUN(untangle_inputs_fixed_vertices);
     RUN(corpus_files_read);
     TEST_MAIN_END();
 }
