@@ -48,8 +48,9 @@ check_refusal surf_zero_area.obj zero-area-face
 check_refusal surf_nan.obj nan-coordinate
 check_refusal surf_bad_index.obj bad-index
 check_refusal surf_duplicate_face.obj duplicate-face
-# the refusal names the file line of the face
-grep -q "surf_open.obj:\|surf_open.obj" "$T_TMP/err" && ok || bad "file named"
+# the refusal names the file line of the face (line 10 holds face 1 of surf_open.obj)
+expect_rc 2 "open edge line" -- "$HEXBL" info $D/surf_open.obj
+grep -q "surf_open.obj:10: face 1" "$T_TMP/err" && ok || bad "open edge place: $(cat "$T_TMP/err")"
 expect_rc 2 "missing file" -- "$HEXBL" info $D/does_not_exist.obj
 grep -q "^error: cannot-open:" "$T_TMP/err" && ok || bad "missing file message: $(cat "$T_TMP/err")"
 expect_rc 1 "unknown extension" -- "$HEXBL" info README.md
