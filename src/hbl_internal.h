@@ -88,6 +88,14 @@ hbl_status hbli_write_off(FILE *f, const hbl_soup *s, const hbl_write_options *o
 
 /* ---- disk triangulations (disk.c, prop1.c) ------------------------------------------ */
 
+/* The on-the-fly construction of disk.c (ear ablation + strip around a ring or a one-edge
+ * tree), used beyond the tables; exposed so that tests can check it inside the table range
+ * too. Any m >= 3 and valences; out is zeroed and *realizable set as in hbl_disk_lookup. */
+hbl_status hbli_disk_construct(int m, const int n[], hbl_disk *out, int *realizable,
+                               hbl_diag *d);
+/* The decision of that construction alone (no allocation of a triangulation). */
+int hbli_disk_construct_realizable(int m, const int n[]);
+
 /* ---- solver (cp.c, decompose.c, solve.c) -------------------------------------------- */
 
 /* ---- layer (layer.c) ---------------------------------------------------------------- */

@@ -1,0 +1,336 @@
+/*
+ * disk.c -- disk triangulations with prescribed boundary valences (paper 3.1-3.3).
+ *
+ * Within the tables (m <= HBL_DISK_TABLE_MAX_M, every n_i <= HBL_DISK_TABLE_MAX_N) the
+ * answer comes from tables/disk_tables.c, an exhaustive enumeration (see the generator,
+ * scripts/gen_disk_tables.c). Beyond them a triangulation is built on the fly:
+ *
+ * 1. Ears. If n_i = 1 (and the polygon has more than 3 vertices) the only triangle at i is
+ *    (i-1, i, i+1): removing it leaves a disk with i gone and both neighbours one lower
+ *    (paper Fig. 6a). Conversely any realization of that smaller sequence plus the ear is
+ *    a realization. So realizability is unchanged by ablating any ear, in any order; a
+ *    neighbour falling to 0 (two consecutive 1s) means "not realizable". A triangle
+ *    (m = 3) with a 1 is realizable only as (1,1,1), the single triangle.
+ *
+ * 2. Core: all n_i >= 2 on k >= 3 vertices. Realizable iff #(n_i = 2) != k - 1.
+ *    Necessity is the paper's Condition 2. Sufficiency, by construction: boundary vertex
+ *    b_i gets n_i - 1 inner neighbours, consecutive ones forming a ring walk, the last of
+ *    b_i equal to the first of b_{i+1} (the apex of the triangle on edge b_i b_{i+1}).
+ *    Vertex b_i owns n_i - 2 edges of the walk, so it has length L = sum (n_i - 2).
+ *      L = 0 (all 2): one centre vertex, the wheel. T = k.
+ *      L = 1: exactly one n_i = 3, the others 2: excluded by the count.
+ *      L = 2: the walk goes u -> u' -> u around a single interior edge (a one-edge tree);
+ *         the two owners are the two vertices with n_i = 3 (an n_i = 4 with all others
+ *         2 is excluded). Edge uu' is used once in each direction. T = k + 2.
+ *      L >= 3: the walk is a simple cycle of L new vertices, and the inner L-gon gets a
+ *         fan from its first vertex. b_i's n_i - 1 inner neighbours are distinct because
+ *         n_i - 1 <= L: at least two vertices have n >= 3 (else #2 = k - 1), so some other
+ *         vertex owns a walk edge. Ring vertices are adjacent only to boundary vertices
+ *         and to their ring neighbours, so the fan diagonals are new edges; each boundary
+ *         vertex meets a contiguous arc, so all links are paths or cycles.
+ *         T = k + 2L - 2, with L interior vertices.
+ *    The triangulations produced have T = (number of ears) + core T; tests check each one
+ *    with an independent disk validator.
+ *
+ * Orientation (hexbl.h): boundary 0..m-1 counter-clockwise, every triangle the same way,
+ * the triangle on boundary edge (k, k+1) stored as a rotation of (k, k+1, x).
+ */
+#include "hbl_internal.h"
+
+#include "disk_tables.h"
+
+#include <math.h>
+
+/* ---- tables --------------------------------------------------------------------------- */
+
+static int in_table_range(int m, const int n[])
+{
+    if (m < 3 || m > HBL_DISK_TABLE_MAX_M) return 0;
+    for (int i = 0; i < m; i++)
+        if (n[i] < 1 || n[i] > HBL_DISK_TABLE_MAX_N) return 0;
+    return 1;
+}
+
+/* Rotation r whose sequence n[r], n[r+1], ... is lexicographically smallest (first on
+ * ties): the key of the tables. */
+static int smallest_rotation(int m, const int n[])
+{
+    int best = 0;
+    for (int r = 1; r < m; r++)
+        for (int i = 0; i < m; i++) {
+            int a = n[(r + i) % m], b = n[(best + i) % m];
+            if (a != b) {
+                if (a < b) best = r;
+                break;
+            }
+        }
+    return best;
+}
+
+static uint32_t table_key(int m, const int n[], int rot)
+{
+    uint32_t k = 0;
+    for (int i = 0; i < HBL_DISK_TABLE_MAX_M; i++)
+        k = (k << 2) | (uint32_t)(i < m ? n[(rot + i) % m] - 1 : 0);
+    return ((uint32_t)m << 16) | k;
+}
+
+/* Index of the entry with this key, -1 if the sequence is not realizable. */
+static int table_find(uint32_t key)
+{
+    int lo = 0, hi = HBLI_DISK_N_ENTRIES - 1;
+    while (lo <= hi) {
+        int mid = lo + (hi - lo) / 2;
+        if (hbli_disk_keys[mid] == key) return mid;
+        if (hbli_disk_keys[mid] < key) lo = mid + 1;
+        else hi = mid - 1;
+    }
+    return -1;
+}
+
+/* Variant with the triangle count closest to w (ties: fewer triangles, the variants being
+ * sorted by count). */
+static uint32_t closest_variant(int entry, double w)
+{
+    uint32_t best = hbli_disk_var_off[entry];
+    double bd = fabs((double)hbli_disk_var_nt[best] - w);
+    for (uint32_t v = best + 1; v < hbli_disk_var_off[entry + 1]; v++) {
+        double dv = fabs((double)hbli_disk_var_nt[v] - w);
+        if (dv < bd) {
+            bd = dv;
+            best = v;
+        }
+    }
+    return best;
+}
+
+static hbl_status table_lookup(int m, const int n[], double w, hbl_disk *out,
+                               int *realizable, hbl_diag *d)
+{
+    int rot = smallest_rotation(m, n);
+    int e = table_find(table_key(m, n, rot));
+    if (e < 0) return HBL_OK;
+    uint32_t v = closest_variant(e, w);
+    int32_t nt = hbli_disk_var_nt[v];
+    out->tri = hbli_malloc((size_t)nt * 3, sizeof *out->tri);
+    if (!out->tri) return hbli_nomem(d, "disk triangulation");
+    const uint8_t *src = hbli_disk_tri + 3 * (size_t)hbli_disk_var_tri[v];
+    /* table boundary vertex i is the caller's (i + rot) mod m; interior ids stay */
+    for (int32_t k = 0; k < 3 * nt; k++) {
+        int32_t x = src[k];
+        out->tri[k] = x < m ? (x + rot) % m : x;
+    }
+    out->m = m;
+    out->nv = hbli_disk_var_nv[v];
+    out->nt = nt;
+    *realizable = 1;
+    return HBL_OK;
+}
+
+/* ---- construction beyond the tables --------------------------------------------------- */
+
+/* Working state of the ear ablation: a doubly linked cycle over the caller's indices. */
+typedef struct ear_state {
+    int m, size;
+    int *val, *prev, *next, *stack, *ears; /* ears: removal order */
+    int nears;
+} ear_state;
+
+static void ear_state_free(ear_state *s)
+{
+    free(s->val);
+    free(s->prev);
+    free(s->next);
+    free(s->stack);
+    free(s->ears);
+}
+
+static int ear_state_init(ear_state *s, int m, const int n[])
+{
+    memset(s, 0, sizeof *s);
+    s->m = s->size = m;
+    size_t um = (size_t)m;
+    s->val = hbli_malloc(um, sizeof(int));
+    s->prev = hbli_malloc(um, sizeof(int));
+    s->next = hbli_malloc(um, sizeof(int));
+    s->stack = hbli_malloc(um, sizeof(int));
+    s->ears = hbli_malloc(um, sizeof(int));
+    if (!s->val || !s->prev || !s->next || !s->stack || !s->ears) {
+        ear_state_free(s);
+        return -1;
+    }
+    for (int i = 0; i < m; i++) {
+        s->val[i] = n[i];
+        s->prev[i] = (i + m - 1) % m;
+        s->next[i] = (i + 1) % m;
+    }
+    return 0;
+}
+
+/* Ablate valence-one vertices while more than 3 remain. Returns 0 if a contradiction
+ * (a valence below 1) shows the sequence is not realizable, else 1 (undecided yet). */
+static int ablate_ears(ear_state *s)
+{
+    int top = 0;
+    for (int i = 0; i < s->m; i++) {
+        if (s->val[i] < 1) return 0;
+        if (s->val[i] == 1) s->stack[top++] = i;
+    }
+    while (top > 0 && s->size > 3) {
+        int i = s->stack[--top];
+        int p = s->prev[i], q = s->next[i];
+        if (--s->val[p] < 1 || --s->val[q] < 1) return 0; /* two consecutive ones */
+        s->next[p] = q;
+        s->prev[q] = p;
+        s->prev[i] = p; /* kept so that the ear can be rebuilt: (p, i, q) */
+        s->next[i] = q;
+        s->val[i] = 0;
+        s->ears[s->nears++] = i;
+        s->size--;
+        if (s->val[p] == 1) s->stack[top++] = p;
+        if (s->val[q] == 1) s->stack[top++] = q;
+    }
+    return 1;
+}
+
+/* First vertex still in the polygon after ablation. */
+static int core_start(const ear_state *s)
+{
+    for (int i = 0; i < s->m; i++)
+        if (s->val[i] > 0) return i;
+    return -1;
+}
+
+/* Realizability of the ablated core (see the file comment). */
+static int core_realizable(const ear_state *s)
+{
+    int k = s->size, ones = 0, twos = 0, start = core_start(s), v = start;
+    do {
+        if (s->val[v] == 1) ones++;
+        if (s->val[v] == 2) twos++;
+        v = s->next[v];
+    } while (v != start);
+    if (ones) return k == 3 && ones == 3; /* ones remain only when k == 3 */
+    return twos != k - 1;
+}
+
+static int construct_decide(int m, const int n[])
+{
+    ear_state s;
+    if (ear_state_init(&s, m, n) != 0) return 0;
+    int ok = ablate_ears(&s) && core_realizable(&s);
+    ear_state_free(&s);
+    return ok;
+}
+
+static void put_tri(int32_t *t, int32_t *nt, int32_t a, int32_t b, int32_t c)
+{
+    t[3 * *nt] = a;
+    t[3 * *nt + 1] = b;
+    t[3 * *nt + 2] = c;
+    (*nt)++;
+}
+
+/* Build the core strip and the ears into out (the sequence is known realizable). */
+static hbl_status build(const ear_state *s, hbl_disk *out, hbl_diag *d)
+{
+    int k = s->size, start = core_start(s);
+    int64_t L = 0;
+    int v = start;
+    do {
+        L += s->val[v] - 2;
+        v = s->next[v];
+    } while (v != start);
+    if (s->val[start] == 1) L = -1; /* the single triangle (1,1,1) */
+    int64_t interior = L < 0 ? 0 : (L == 0 ? 1 : (L == 2 ? 2 : L));
+    int64_t core_t = L < 0 ? 1 : (L == 0 ? k : (L == 2 ? k + 2 : k + 2 * L - 2));
+    int64_t total_t = core_t + s->nears;
+    if (total_t > INT32_MAX / 3 || (int64_t)s->m + interior > INT32_MAX)
+        return hbli_fail(d, HBL_ERR_USAGE, "disk-too-large", 0, 0,
+                         "disk.c: boundary valences too large for a triangulation");
+    out->tri = hbli_malloc((size_t)total_t * 3, sizeof *out->tri);
+    if (!out->tri) return hbli_nomem(d, "disk triangulation");
+    int32_t *t = out->tri, nt = 0, m = s->m;
+    if (L < 0) {
+        put_tri(t, &nt, start, s->next[start], s->next[s->next[start]]);
+    } else {
+        /* ring position p is vertex m + (p mod R), R = number of ring vertices */
+        int64_t R = interior, a = 0; /* a: first walk position of the current b */
+        v = start;
+        do {
+            int w = s->next[v];
+            int64_t last = a + s->val[v] - 2;
+            for (int64_t p = a; p < last; p++)
+                put_tri(t, &nt, v, (int32_t)(m + (p + 1) % R), (int32_t)(m + p % R));
+            put_tri(t, &nt, v, w, (int32_t)(m + last % R));
+            a = last;
+            v = w;
+        } while (v != start);
+        if (L >= 3)
+            for (int64_t q = 1; q + 1 < L; q++)
+                put_tri(t, &nt, m, (int32_t)(m + q), (int32_t)(m + q + 1));
+    }
+    /* ears back in reverse order of removal, each on its then-boundary edge (p, q) */
+    for (int e = s->nears - 1; e >= 0; e--) {
+        int i = s->ears[e];
+        put_tri(t, &nt, s->prev[i], i, s->next[i]);
+    }
+    out->m = m;
+    out->nv = (int32_t)(m + interior);
+    out->nt = nt;
+    return HBL_OK;
+}
+
+hbl_status hbli_disk_construct(int m, const int n[], hbl_disk *out, int *realizable,
+                               hbl_diag *d)
+{
+    memset(out, 0, sizeof *out);
+    *realizable = 0;
+    ear_state s;
+    if (ear_state_init(&s, m, n) != 0) return hbli_nomem(d, "disk construction");
+    hbl_status st = HBL_OK;
+    if (ablate_ears(&s) && core_realizable(&s)) {
+        st = build(&s, out, d);
+        if (st == HBL_OK) *realizable = 1;
+    }
+    ear_state_free(&s);
+    return st;
+}
+
+int hbli_disk_construct_realizable(int m, const int n[])
+{
+    if (m < 3 || !n) return 0;
+    return construct_decide(m, n);
+}
+
+/* ---- public ------------------------------------------------------------------------------ */
+
+int hbl_disk_realizable(int m, const int n[])
+{
+    if (m < 3 || !n) return 0;
+    if (in_table_range(m, n)) return table_find(table_key(m, n, smallest_rotation(m, n))) >= 0;
+    return construct_decide(m, n);
+}
+
+hbl_status hbl_disk_lookup(int m, const int n[], double w_target, hbl_disk *out,
+                           int *realizable, hbl_diag *d)
+{
+    if (!out || !realizable || !n || m < 3)
+        return hbli_fail(d, HBL_ERR_USAGE, "disk-usage", 0, 0,
+                         "hbl_disk_lookup: need m >= 3 and non-NULL n, out, realizable "
+                         "(m = %d)", m);
+    memset(out, 0, sizeof *out);
+    *realizable = 0;
+    for (int i = 0; i < m; i++)
+        if (n[i] < 1) return HBL_OK; /* a boundary vertex is in at least one triangle */
+    if (isnan(w_target)) w_target = 0;
+    if (in_table_range(m, n)) return table_lookup(m, n, w_target, out, realizable, d);
+    return hbli_disk_construct(m, n, out, realizable, d);
+}
+
+void hbl_disk_free(hbl_disk *t)
+{
+    if (!t) return;
+    free(t->tri);
+    memset(t, 0, sizeof *t);
+}
