@@ -486,6 +486,48 @@ TEST(construction_beyond_tables)
     CHECK(bad == 0);
 }
 
+/* ---- Proposition 1 (prop1.c, the solver's) against the tables and the construction ------ */
+
+/* Proposition 2 extended: for every cyclic sequence in [1..4]^m, m = 3..8, Proposition 1
+ * says "realizable" exactly when the tables contain it; for m = 9, 10 exactly when the
+ * construction builds one (the construction is then checked as a disk above). */
+TEST(prop1_equals_tables_and_construction)
+{
+    int bad = 0;
+    for (int m = 3; m <= 10; m++) {
+        int n[10], classes = 0, yes = 0;
+        for (int i = 0; i < m; i++) n[i] = 1;
+        do {
+            if (!is_canonical(m, n)) continue;
+            classes++;
+            int p = hbl_prop1_realizable(m, n);
+            int ref = m <= 8 ? table_has(key_of(m, n)) >= 0 : hbli_disk_construct_realizable(m, n);
+            yes += p;
+            if (p != ref && bad++ < 5) {
+                char str[64];
+                int w = 0;
+                for (int i = 0; i < m; i++) w += snprintf(str + w, sizeof str - (size_t)w, "%d,", n[i]);
+                CHECKF(0, "m=%d %s: Prop. 1 says %d, %s %d", m, str, p,
+                       m <= 8 ? "tables" : "construction", ref);
+            }
+        } while (next_seq(m, n, 4));
+        printf("m=%d: Prop. 1 realizable %d of %d rotation classes\n", m, yes, classes);
+    }
+    /* beyond valence 4: larger values, pseudo-random */
+    uint64_t s = 0x9E3779B97F4A7C15u;
+    for (int it = 0; it < 3000; it++) {
+        s ^= s << 13, s ^= s >> 7, s ^= s << 17;
+        int m = 3 + (int)(s % 12), n[16];
+        for (int i = 0; i < m; i++) {
+            s ^= s << 13, s ^= s >> 7, s ^= s << 17;
+            n[i] = 1 + (int)(s % 7);
+        }
+        int p = hbl_prop1_realizable(m, n), c = hbl_disk_realizable(m, n);
+        if (p != c && bad++ < 5) CHECKF(0, "random m=%d: Prop. 1 %d, disk %d", m, p, c);
+    }
+    CHECK(bad == 0);
+}
+
 /* ---- lookup ------------------------------------------------------------------------------ */
 
 TEST(lookup_every_rotation_and_reflection)
@@ -582,6 +624,7 @@ int main(int argc, char **argv)
     RUN(tables_match_brute_force_small_m);
     RUN(construction_matches_tables_and_is_valid);
     RUN(construction_beyond_tables);
+    RUN(prop1_equals_tables_and_construction);
     RUN(lookup_every_rotation_and_reflection);
     RUN(lookup_takes_triangle_count_closest_to_w);
     TEST_MAIN_END();
