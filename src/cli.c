@@ -17,6 +17,7 @@ typedef struct subcommand {
 
 static const subcommand commands[] = {
     {"info", hbl_cli_info, "statistics, validation and ideal valences of a surface mesh"},
+    {"disk", hbl_cli_disk, "disk triangulations with given boundary valences (tables, Prop. 1)"},
 };
 
 static void usage(FILE *f)
