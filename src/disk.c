@@ -130,35 +130,37 @@ static hbl_status table_lookup(int m, const int n[], double w, hbl_disk *out,
 /* ---- construction beyond the tables --------------------------------------------------- */
 
 /* Working state of the ear ablation: a doubly linked cycle over the caller's indices. */
+/* Polygons up to this size are worked on in a stack buffer: hbl_disk_realizable, which
+ * cannot report an allocation failure, allocates only beyond it (and answers 0 if that
+ * allocation fails). */
+enum { EAR_STACK_M = 64 };
+
 typedef struct ear_state {
     int m, size;
     int *val, *prev, *next, *stack, *ears; /* ears: removal order */
     int nears;
+    int *heap;                             /* the five arrays when not on the stack */
+    int local[5 * EAR_STACK_M];
 } ear_state;
 
-static void ear_state_free(ear_state *s)
-{
-    free(s->val);
-    free(s->prev);
-    free(s->next);
-    free(s->stack);
-    free(s->ears);
-}
+static void ear_state_free(ear_state *s) { free(s->heap); }
 
 static int ear_state_init(ear_state *s, int m, const int n[])
 {
-    memset(s, 0, sizeof *s);
     s->m = s->size = m;
-    size_t um = (size_t)m;
-    s->val = hbli_malloc(um, sizeof(int));
-    s->prev = hbli_malloc(um, sizeof(int));
-    s->next = hbli_malloc(um, sizeof(int));
-    s->stack = hbli_malloc(um, sizeof(int));
-    s->ears = hbli_malloc(um, sizeof(int));
-    if (!s->val || !s->prev || !s->next || !s->stack || !s->ears) {
-        ear_state_free(s);
-        return -1;
+    s->nears = 0;
+    s->heap = NULL;
+    int *buf = s->local;
+    if (m > EAR_STACK_M) {
+        buf = s->heap = hbli_malloc((size_t)m * 5, sizeof(int));
+        if (!buf) return -1;
     }
+    size_t um = (size_t)m;
+    s->val = buf;
+    s->prev = buf + um;
+    s->next = buf + 2 * um;
+    s->stack = buf + 3 * um;
+    s->ears = buf + 4 * um;
     for (int i = 0; i < m; i++) {
         s->val[i] = n[i];
         s->prev[i] = (i + m - 1) % m;

@@ -109,6 +109,39 @@ out:
     return res;
 }
 
+/* The validator itself must reject broken triangulations, or every test above is void. */
+TEST(validator_rejects_broken_disks)
+{
+    /* the wheel on 4: centre 4 */
+    int32_t good[12] = {0, 1, 4, 1, 2, 4, 2, 3, 4, 3, 0, 4};
+    int n[4] = {2, 2, 2, 2};
+    int32_t b[16];
+    hbl_disk t = {4, 5, 4, b};
+    memcpy(b, good, sizeof good);
+    CHECK(disk_check(&t, 4, n) == NULL);
+    int wrong[4] = {2, 2, 2, 3};
+    CHECK(disk_check(&t, 4, wrong) != NULL);               /* valence */
+    b[0] = 1, b[1] = 0;                                     /* one triangle flipped */
+    CHECK(disk_check(&t, 4, n) != NULL);
+    memcpy(b, good, sizeof good);
+    b[2] = 2;                                               /* (0,1,2): 0-2 a chord, 4 off */
+    CHECK(disk_check(&t, 4, n) != NULL);
+    memcpy(b, good, sizeof good);
+    t.nv = 6;                                               /* an unused vertex */
+    CHECK(disk_check(&t, 4, n) != NULL);
+    t.nv = 5;
+    /* the octahedron, a sphere: its boundary edges are used in both directions */
+    int32_t sph[24] = {0, 1, 4, 1, 2, 4, 2, 3, 4, 3, 0, 4, 1, 0, 5, 2, 1, 5, 3, 2, 5, 0, 3, 5};
+    hbl_disk s6 = {4, 6, 8, sph};
+    int n4[4] = {4, 4, 4, 4};
+    CHECK(disk_check(&s6, 4, n4) != NULL);
+    /* a bow-tie: two triangles meeting only at vertex 0, boundary edges 2-3, 4-0 absent */
+    int32_t bow[6] = {0, 1, 2, 0, 3, 4};
+    hbl_disk bt = {5, 5, 2, bow};
+    int n5[5] = {2, 1, 1, 1, 1};
+    CHECK(disk_check(&bt, 5, n5) != NULL);
+}
+
 /* ---- helpers ---------------------------------------------------------------------------- */
 
 static void key_unpack(uint32_t key, int *m, int n[8])
@@ -304,7 +337,8 @@ typedef struct bf {
     int m, nv, cap;
     unsigned char adj[24][24];
     int cnt[24], nt;
-    int *min_t; /* [65536] by key low bits, 0 = not found */
+    int *min_t;         /* [65536] by key low bits, 0 = not found */
+    unsigned *t_mask;   /* [65536] bit T set when a triangulation with T <= 12 exists */
 } bf;
 
 static void bf_fill(bf *B, const unsigned char *hv, const int *hs, int nh)
@@ -314,6 +348,7 @@ static void bf_fill(bf *B, const unsigned char *hv, const int *hs, int nh)
             if (B->cnt[k] > 4) return;
         uint32_t key = key_of(B->m, B->cnt) & 0xFFFFu;
         if (!B->min_t[key] || B->nt < B->min_t[key]) B->min_t[key] = B->nt;
+        if (B->nt <= 12) B->t_mask[key] |= 1u << B->nt;
         return;
     }
     unsigned char c[32], nvbuf[64];
@@ -382,6 +417,7 @@ TEST(tables_match_brute_force_small_m)
     for (int m = 3; m <= 8; m++) {
         bf *B = calloc(1, sizeof *B);
         B->min_t = calloc(65536, sizeof *B->min_t);
+        B->t_mask = calloc(65536, sizeof *B->t_mask);
         B->m = B->nv = m;
         B->cap = caps[m];
         for (int i = 0; i < m; i++) B->adj[i][(i + 1) % m] = B->adj[(i + 1) % m][i] = 1;
@@ -404,6 +440,14 @@ TEST(tables_match_brute_force_small_m)
                        hbli_disk_keys[e], got, tmin);
                 beyond++;
             }
+            /* T <= 12 needs at most 5 interior vertices (T = m + 2I - 2): within every
+             * cap here, so the stored variants must be exactly the counts that exist */
+            unsigned stored = 0;
+            for (uint32_t v = hbli_disk_var_off[e]; v < hbli_disk_var_off[e + 1]; v++)
+                if (hbli_disk_var_nt[v] <= 12) stored |= 1u << hbli_disk_var_nt[v];
+            CHECKF(stored == B->t_mask[hbli_disk_keys[e] & 0xFFFFu],
+                   "m=%d key %06x: variants T mask %#x, brute force %#x", m, hbli_disk_keys[e],
+                   stored, B->t_mask[hbli_disk_keys[e] & 0xFFFFu]);
             B->min_t[hbli_disk_keys[e] & 0xFFFFu] = -1;
         }
         for (int k = 0; k < 65536; k++)
@@ -411,6 +455,7 @@ TEST(tables_match_brute_force_small_m)
         printf("m=%d brute force (<= %d interior vertices): %d sequences agree, %d need more\n",
                m, B->cap, agree, beyond);
         free(B->min_t);
+        free(B->t_mask);
         free(B);
     }
 }
@@ -474,15 +519,23 @@ TEST(construction_beyond_tables)
     }
     /* larger valences and sizes: deterministic pseudo-random sequences */
     uint64_t s = 0x2545F4914F6CDD1Du;
+    int built = 0;
     for (int it = 0; it < 3000; it++) {
         s ^= s << 13, s ^= s >> 7, s ^= s << 17;
-        int m = 3 + (int)(s % 40), n[64];
+        /* every 50th beyond 64 vertices: the construction's heap path */
+        int m = it % 50 ? 3 + (int)(s % 40) : 65 + (int)(s % 200), n[300];
         for (int i = 0; i < m; i++) {
             s ^= s << 13, s ^= s >> 7, s ^= s << 17;
-            n[i] = 1 + (int)(s % (it % 3 == 0 ? 9 : 4));
+            /* thirds: values 1..4, 1..9, and 2..9 with a few isolated ones (mostly
+             * realizable, so that many constructions are checked) */
+            int kind = it % 3;
+            n[i] = kind == 0 ? 1 + (int)(s % 4) : kind == 1 ? 1 + (int)(s % 9)
+                 : (i % 5 == 0 ? 1 : 2 + (int)(s % 8));
         }
-        construct_and_check(m, n, &bad);
+        built += construct_and_check(m, n, &bad) == 1;
     }
+    printf("random sequences: %d of 3000 realizable, each construction validated\n", built);
+    CHECK(built > 800);
     CHECK(bad == 0);
 }
 
@@ -616,6 +669,7 @@ TEST(lookup_takes_triangle_count_closest_to_w)
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
+    RUN(validator_rejects_broken_disks);
     RUN(tables_checksum);
     RUN(every_stored_triangulation_is_a_disk);
     RUN(tables_closed_under_reflection);
