@@ -32,6 +32,11 @@
  *    The triangulations produced have T = (number of ears) + core T; tests check each one
  *    with an independent disk validator.
  *
+ * 3. hbl_disk_lookup beyond the tables: when the core left by the ears fits the tables
+ *    (k <= 8, values <= 4), the core comes from the tables (T closest to w_target minus
+ *    the ears) and only the ears are added; otherwise the strip of step 2 is used, whose
+ *    T is fixed (w_target is not used there).
+ *
  * Orientation (hexbl.h): boundary 0..m-1 counter-clockwise, every triangle the same way,
  * the triangle on boundary edge (k, k+1) stored as a rotation of (k, k+1, x).
  */
@@ -305,6 +310,76 @@ int hbli_disk_construct_realizable(int m, const int n[])
     return construct_decide(m, n);
 }
 
+/* Beyond the tables, when the ablated core fits them: the table's triangulation of the
+ * core (T closest to w minus the ears) with the ears around it. Returns 0 when the core
+ * does not fit (the caller then builds the strip). */
+static int core_from_tables(const ear_state *s, double w, hbl_disk *out, hbl_status *st,
+                            hbl_diag *d)
+{
+    int k = s->size, c[HBL_DISK_TABLE_MAX_M], val[HBL_DISK_TABLE_MAX_M];
+    if (k > HBL_DISK_TABLE_MAX_M) return 0;
+    int v = core_start(s);
+    for (int j = 0; j < k; j++, v = s->next[v]) {
+        c[j] = v;
+        val[j] = s->val[v];
+    }
+    if (!in_table_range(k, val)) return 0;
+    hbl_disk core;
+    int yes = 0;
+    memset(&core, 0, sizeof core);
+    *st = table_lookup(k, val, w - s->nears, &core, &yes, d);
+    if (*st != HBL_OK) return 1;
+    if (!yes) {
+        *st = hbli_fail(d, HBL_ERR_INTERNAL, "disk-tables", 0, 0,
+                        "disk.c: ablated core on %d vertices realizable by count but absent "
+                        "from the tables", k);
+        return 1;
+    }
+    int m = s->m;
+    out->tri = hbli_malloc((size_t)(core.nt + s->nears) * 3, sizeof *out->tri);
+    if (!out->tri) {
+        hbl_disk_free(&core);
+        *st = hbli_nomem(d, "disk triangulation");
+        return 1;
+    }
+    int32_t nt = 0;
+    /* core boundary j is the caller's c[j]; core interior x becomes m + (x - k) */
+    for (int32_t i = 0; i < core.nt; i++) {
+        int32_t x[3];
+        for (int q = 0; q < 3; q++) {
+            int32_t y = core.tri[3 * i + q];
+            x[q] = y < k ? c[y] : m + (y - k);
+        }
+        put_tri(out->tri, &nt, x[0], x[1], x[2]);
+    }
+    for (int e = s->nears - 1; e >= 0; e--) {
+        int i = s->ears[e];
+        put_tri(out->tri, &nt, s->prev[i], i, s->next[i]);
+    }
+    out->m = m;
+    out->nv = m + (core.nv - k);
+    out->nt = nt;
+    hbl_disk_free(&core);
+    *st = HBL_OK;
+    return 1;
+}
+
+/* hbl_disk_lookup beyond the tables: ears, then the tables for a small core or the strip. */
+static hbl_status lookup_beyond(int m, const int n[], double w, hbl_disk *out,
+                                int *realizable, hbl_diag *d)
+{
+    ear_state s;
+    if (ear_state_init(&s, m, n) != 0) return hbli_nomem(d, "disk construction");
+    hbl_status st = HBL_OK;
+    if (ablate_ears(&s) && core_realizable(&s)) {
+        if (!core_from_tables(&s, w, out, &st, d)) st = build(&s, out, d);
+        if (st == HBL_OK) *realizable = 1;
+        else hbl_disk_free(out);
+    }
+    ear_state_free(&s);
+    return st;
+}
+
 /* ---- public ------------------------------------------------------------------------------ */
 
 int hbl_disk_realizable(int m, const int n[])
@@ -327,7 +402,7 @@ hbl_status hbl_disk_lookup(int m, const int n[], double w_target, hbl_disk *out,
         if (n[i] < 1) return HBL_OK; /* a boundary vertex is in at least one triangle */
     if (isnan(w_target)) w_target = 0;
     if (in_table_range(m, n)) return table_lookup(m, n, w_target, out, realizable, d);
-    return hbli_disk_construct(m, n, out, realizable, d);
+    return lookup_beyond(m, n, w_target, out, realizable, d);
 }
 
 void hbl_disk_free(hbl_disk *t)

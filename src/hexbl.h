@@ -237,8 +237,10 @@ int hbl_disk_realizable(int m, const int n[]);
 
 /* One triangulation with these boundary valences, in the caller's order (rotation and
  * reflection of the canonical entry mapped back), with the triangle count closest to
- * w_target (ties: fewer triangles). *realizable is set to 0 or 1; when 0, out is empty and
- * the status is HBL_OK. out is freed with hbl_disk_free. */
+ * w_target (ties: fewer triangles). Beyond the tables the count is what the construction
+ * of disk.c gives (w_target is used only when the polygon left after removing valence-one
+ * ears fits the tables). *realizable is set to 0 or 1; when 0, out is empty and the status
+ * is HBL_OK. out is freed with hbl_disk_free. */
 hbl_status hbl_disk_lookup(int m, const int n[], double w_target, hbl_disk *out,
                            int *realizable, hbl_diag *d);
 void hbl_disk_free(hbl_disk *t);

@@ -666,6 +666,41 @@ TEST(lookup_takes_triangle_count_closest_to_w)
     }
 }
 
+/* Beyond the tables by size, hbl_disk_lookup takes the ablated core from the tables when
+ * it fits: every answer is a valid disk, and with w = 0 never has more triangles than the
+ * plain construction (the table core has the fewest). */
+TEST(lookup_beyond_tables_m9_m10)
+{
+    int bad = 0;
+    for (int m = 9; m <= 10; m++) {
+        int n[10], fewer = 0, same = 0;
+        for (int i = 0; i < m; i++) n[i] = 1;
+        do {
+            if (!is_canonical(m, n)) continue;
+            hbl_disk a, b;
+            int ya = 0, yb = 0;
+            if (hbl_disk_lookup(m, n, 0.0, &a, &ya, NULL) != HBL_OK ||
+                hbli_disk_construct(m, n, &b, &yb, NULL) != HBL_OK) {
+                if (bad++ < 5) CHECKF(0, "m=%d: lookup or construct failed", m);
+                continue;
+            }
+            if (ya != yb && bad++ < 5) CHECKF(0, "m=%d: lookup %d, construct %d", m, ya, yb);
+            if (ya) {
+                const char *why = disk_check(&a, m, n);
+                if (why && bad++ < 5) CHECKF(0, "m=%d lookup: %s", m, why);
+                if (a.nt > b.nt && bad++ < 5) CHECKF(0, "m=%d: lookup T=%d > construct T=%d", m, a.nt, b.nt);
+                fewer += a.nt < b.nt;
+                same += a.nt == b.nt;
+            }
+            hbl_disk_free(&a);
+            hbl_disk_free(&b);
+        } while (next_seq(m, n, 4));
+        printf("m=%d lookup: %d with fewer triangles than the strip, %d the same\n", m, fewer, same);
+        CHECK(fewer > 0);
+    }
+    CHECK(bad == 0);
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
@@ -681,5 +716,6 @@ int main(int argc, char **argv)
     RUN(prop1_equals_tables_and_construction);
     RUN(lookup_every_rotation_and_reflection);
     RUN(lookup_takes_triangle_count_closest_to_w);
+    RUN(lookup_beyond_tables_m9_m10);
     TEST_MAIN_END();
 }
