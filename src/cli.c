@@ -17,6 +17,7 @@ typedef struct subcommand {
 
 static const subcommand commands[] = {
     {"info", hbl_cli_info, "statistics, validation and ideal valences of a surface mesh"},
+    {"solve", hbl_cli_solve, "solve one .hblp integer sub-problem (branch and bound)"},
 };
 
 static void usage(FILE *f)

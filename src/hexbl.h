@@ -248,6 +248,96 @@ void hbl_disk_free(hbl_disk *t);
 int hbl_prop1_realizable(int m, const int n[]);
 
 /* ------------------------------------------------------------------------------------ */
+/* Solver (cp.c, hblp.c; paper 4.2-4.4): one integer sub-problem of Eq. 3                */
+/* ------------------------------------------------------------------------------------ */
+
+/* Largest valence a solver variable can take (domains are bitmasks of 1..this). */
+#define HBL_CP_MAX_VALUE 4
+
+/*
+ * An integer problem of Eq. 3, as in a .hblp file (../shared/formats/hblp.md): variables
+ * with ranges [lo, hi], ideal values and branching priorities; polygons (one per surface
+ * vertex) listing variables in cyclic order, each requiring a disk triangulation.
+ * All arrays are owned and released by hbl_problem_free.
+ */
+typedef struct hbl_problem {
+    int32_t n_vars;
+    int8_t *lo, *hi;     /* [n_vars], 1 <= lo <= hi <= HBL_CP_MAX_VALUE */
+    double *ideal;       /* [n_vars] */
+    int32_t *priority;   /* [n_vars] larger first */
+    int32_t n_polys;
+    int64_t *poly_off;   /* [n_polys+1] */
+    int32_t *poly_var;   /* variables of polygon p: poly_var[poly_off[p] .. poly_off[p+1]) */
+} hbl_problem;
+
+void hbl_problem_free(hbl_problem *p);
+
+/* Read / write a .hblp file. Every fault is reported with the line (see the format page).
+ * The writer writes `comment` (may be NULL, may hold several lines) as '#' lines, and
+ * prints ideals with 17 significant digits so that a file read back is the same problem. */
+hbl_status hbl_problem_read(const char *path, hbl_problem *out, hbl_diag *d);
+hbl_status hbl_problem_read_buffer(const char *data, size_t size, const char *name,
+                                   hbl_problem *out, hbl_diag *d);
+hbl_status hbl_problem_write(const char *path, const hbl_problem *p, const char *comment,
+                             hbl_diag *d);
+
+typedef enum hbl_propagation {
+    HBL_PROP_TABLE = 0, /* extensional constraints from the disk tables (GAC), Prop. 1
+                           guarded constraints for polygons the tables do not cover */
+    HBL_PROP_PROP1 = 1  /* Proposition 1 guarded counting constraints everywhere */
+} hbl_propagation;
+
+typedef enum hbl_stop {
+    HBL_STOP_NONE = 0,     /* the search completed */
+    HBL_STOP_TIME_INIT,    /* no solution within time_init */
+    HBL_STOP_TIME_IMPROVE, /* time_improve ran out after the first solution */
+    HBL_STOP_NODES,
+    HBL_STOP_FAILS
+} hbl_stop;
+
+/* "none", "time-init", "time-improve", "nodes", "fails". */
+const char *hbl_stop_string(hbl_stop s);
+
+typedef enum hbl_cp_bound {
+    HBL_BOUND_POLY = 0, /* each variable's cost shared among its polygons, minimum over
+                           each polygon's allowed tuples (and reduced-cost filtering) */
+    HBL_BOUND_VAR = 1   /* sum of per-variable minima only */
+} hbl_cp_bound;
+
+/* Zero-initialise, then set what differs from the defaults. */
+typedef struct hbl_cp_options {
+    double time_init;    /* s to the first solution; 0: 30 s; < 0: no limit */
+    double time_improve; /* s for improvements after the first solution; 0: 3 s; < 0: none */
+    int64_t max_nodes;   /* 0: no limit (reproducible runs use this, not time) */
+    int64_t max_fails;   /* 0: no limit */
+    hbl_propagation propagation;
+    hbl_cp_bound bound;
+    int all_solutions;   /* no objective: visit and count every feasible assignment */
+    const int8_t *incumbent; /* [n_vars] or NULL: a known feasible assignment to beat */
+} hbl_cp_options;
+
+typedef struct hbl_cp_result {
+    int found;           /* a solution is in values[] */
+    int proved;          /* the search completed: values optimal (or none exists) */
+    hbl_stop stopped;
+    double t_first, t_last, t_total; /* s from the start of the search (after setup) */
+    double t_setup;      /* s to build the tables and propagate at the root */
+    int64_t nodes, fails;
+    int64_t n_solutions; /* solutions visited (all of them with all_solutions) */
+    double cost;         /* exact sum of (n_i - ideal_i)^2 in index order */
+    int8_t *values;      /* [n_vars] owned, NULL if !found */
+    int64_t n_constraints; /* table constraints + Prop. 1 guarded constraints built */
+    int64_t peak_bytes;  /* memory the solver allocated for this problem */
+} hbl_cp_result;
+
+/* Solve by depth-first branch and bound (4.3). HBL_OK whenever the search ran, even if
+ * nothing was found (see found/stopped/proved); an error only for a bad problem or
+ * allocation failure. The incumbent, if given and feasible, counts as found at t = 0. */
+hbl_status hbl_problem_solve(const hbl_problem *p, const hbl_cp_options *opt,
+                             hbl_cp_result *res, hbl_diag *d);
+void hbl_cp_result_free(hbl_cp_result *r);
+
+/* ------------------------------------------------------------------------------------ */
 /* Quality (quality.c, paper section 5.1)                                               */
 /* ------------------------------------------------------------------------------------ */
 

@@ -1,0 +1,106 @@
+/*
+ * cli_solve.c -- `hexbl solve FILE.hblp`: run the integer solver (cp.c, paper 4.3) on one
+ * sub-problem and print one result line.
+ */
+#include "cli.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+static void solve_usage(FILE *f)
+{
+    fprintf(f, "usage: hexbl solve FILE.hblp [--time-init S] [--time-improve S] [--nodes N]\n"
+               "                  [--fails N] [--propagation prop1|table] [--bound poly|var]\n"
+               "                  [--all-solutions] [--values]\n"
+               "Solves one .hblp sub-problem by branch and bound and prints\n"
+               "  found= stopped= proved= t_first_ms= t_last_ms= t_total_ms= nodes= fails= cost= n=...\n"
+               "(n= the values in variable order; --values puts them one per line instead).\n"
+               "Defaults: --time-init 30 --time-improve 3, no node limit, table propagation.\n"
+               "A negative time means no limit.\n");
+}
+
+int hbl_cli_solve(int argc, char **argv)
+{
+    const char *path = NULL, *val = NULL;
+    hbl_cp_options o;
+    memset(&o, 0, sizeof o);
+    int values_lines = 0;
+    for (int i = 1; i < argc; i++) {
+        int rc;
+        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+            solve_usage(stdout);
+            return HBL_EXIT_OK;
+        }
+        if (!strcmp(argv[i], "--all-solutions")) {
+            o.all_solutions = 1;
+            continue;
+        }
+        if (!strcmp(argv[i], "--values")) {
+            values_lines = 1;
+            continue;
+        }
+        if ((rc = hbl_cli_opt(argc, argv, &i, "--time-init", &val)) != 0 ||
+            (rc = hbl_cli_opt(argc, argv, &i, "--time-improve", &val)) != 0) {
+            double t;
+            if (rc < 0 || hbl_cli_parse_double(val, &t)) goto bad;
+            if (!strcmp(argv[i - 1], "--time-init")) o.time_init = t == 0 ? 1e-9 : t;
+            else o.time_improve = t == 0 ? 1e-9 : t;
+            continue;
+        }
+        if ((rc = hbl_cli_opt(argc, argv, &i, "--nodes", &val)) != 0 ||
+            (rc = hbl_cli_opt(argc, argv, &i, "--fails", &val)) != 0) {
+            long n;
+            if (rc < 0 || hbl_cli_parse_long(val, &n) || n < 0) goto bad;
+            if (!strcmp(argv[i - 1], "--nodes")) o.max_nodes = n;
+            else o.max_fails = n;
+            continue;
+        }
+        if ((rc = hbl_cli_opt(argc, argv, &i, "--propagation", &val)) != 0) {
+            if (rc < 0) goto bad;
+            if (!strcmp(val, "prop1")) o.propagation = HBL_PROP_PROP1;
+            else if (!strcmp(val, "table")) o.propagation = HBL_PROP_TABLE;
+            else goto bad;
+            continue;
+        }
+        if ((rc = hbl_cli_opt(argc, argv, &i, "--bound", &val)) != 0) {
+            if (rc < 0) goto bad;
+            if (!strcmp(val, "poly")) o.bound = HBL_BOUND_POLY;
+            else if (!strcmp(val, "var")) o.bound = HBL_BOUND_VAR;
+            else goto bad;
+            continue;
+        }
+        if (argv[i][0] == '-' || path) goto bad;
+        path = argv[i];
+    }
+    if (!path) goto bad;
+
+    hbl_diag d;
+    memset(&d, 0, sizeof d);
+    d.log = hbl_cli_log_stderr;
+    hbl_problem p;
+    if (hbl_problem_read(path, &p, &d) != HBL_OK) return hbl_cli_report(&d);
+    hbl_cp_result r;
+    if (hbl_problem_solve(&p, &o, &r, &d) != HBL_OK) {
+        hbl_problem_free(&p);
+        return hbl_cli_report(&d);
+    }
+    printf("found=%d stopped=%s proved=%d t_first_ms=%.3f t_last_ms=%.3f t_total_ms=%.3f "
+           "nodes=%lld fails=%lld cost=%.6f",
+           r.found, hbl_stop_string(r.stopped), r.proved, r.t_first * 1e3, r.t_last * 1e3,
+           r.t_total * 1e3, (long long)r.nodes, (long long)r.fails, r.found ? r.cost : -1.0);
+    if (o.all_solutions) printf(" solutions=%lld", (long long)r.n_solutions);
+    if (!values_lines) {
+        printf(" n=");
+        for (int32_t v = 0; r.values && v < p.n_vars; v++) printf("%s%d", v ? "," : "", r.values[v]);
+        printf("\n");
+    } else {
+        printf("\n");
+        for (int32_t v = 0; r.values && v < p.n_vars; v++) printf("%d %d\n", v, r.values[v]);
+    }
+    hbl_cp_result_free(&r);
+    hbl_problem_free(&p);
+    return HBL_EXIT_OK;
+bad:
+    solve_usage(stderr);
+    return HBL_EXIT_USAGE;
+}
