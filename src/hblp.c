@@ -112,8 +112,8 @@ static hbl_status line_done(lines *L, hbl_diag *d)
     return HBL_OK;
 }
 
-/* "KEYWORD count" line; the count must fit in what is left of the file (each item takes
- * at least min_bytes) so that nothing is allocated for a lie. */
+/* "KEYWORD count" line; the count must fit in what is left of the file (each item is a
+ * line of at least min_bytes) so that nothing is allocated for a lie. */
 static hbl_status count_line(lines *L, hbl_diag *d, const char *kw, int min_bytes, int32_t *out)
 {
     const char *s, *e;
@@ -217,7 +217,7 @@ static hbl_status parse(lines *L, hbl_problem *P, hbl_diag *d)
     if (ver != 1)
         return BAD(L, "%s:%lld: version %lld not supported (1)", L->name, (long long)L->line, ver);
     if ((st = line_done(L, d)) != HBL_OK) return st;
-    if ((st = count_line(L, d, "vars", 12, &P->n_vars)) != HBL_OK) return st;
+    if ((st = count_line(L, d, "vars", 2, &P->n_vars)) != HBL_OK) return st;
     size_t n = (size_t)P->n_vars + 1;
     P->lo = hbli_calloc(n, 1);
     P->hi = hbli_calloc(n, 1);
@@ -226,7 +226,7 @@ static hbl_status parse(lines *L, hbl_problem *P, hbl_diag *d)
     if (!P->lo || !P->hi || !P->ideal || !P->priority) return hbli_nomem(d, "hblp variables");
     for (int32_t i = 0; i < P->n_vars; i++)
         if ((st = read_var(L, d, P, i)) != HBL_OK) return st;
-    if ((st = count_line(L, d, "polys", 8, &P->n_polys)) != HBL_OK) return st;
+    if ((st = count_line(L, d, "polys", 2, &P->n_polys)) != HBL_OK) return st;
     P->poly_off = hbli_calloc((size_t)P->n_polys + 1, sizeof *P->poly_off);
     unsigned char *seen = hbli_calloc(n, 1);
     int64_t cap = 0;

@@ -1,0 +1,38 @@
+#!/bin/sh
+# t_solve.sh -- `hexbl solve`: result line, options, refusal of malformed files.
+. tests/sh_harness.sh
+P="$T_TMP/apex.hblp"
+# pyramid apex: four convex edges, ideal 1 each: (1,1,1,1) has no disk triangulation
+cat >"$P" <<'X'
+hblp 1
+vars 4
+v 0 1 2 1.0 0
+v 1 1 2 1.0 0
+v 2 1 2 1.0 0
+v 3 1 2 1.0 0
+polys 1
+p 4 0 1 2 3
+end
+X
+for prop in table prop1; do
+  expect_rc 0 "solve $prop" -- "$HEXBL" solve "$P" --propagation $prop
+  line=$(cat "$T_TMP/out")
+  case "$line" in
+    "found=1 stopped=none proved=1 "*"cost=2.000000 n="*) ok ;;
+    *) bad "solve $prop: unexpected line '$line'" ;;
+  esac
+  # the optimum alternates 1 and 2 around the apex (cost 2 = two edges off by one)
+  case "$line" in *"n=1,2,1,2"|*"n=2,1,2,1") ok ;; *) bad "solve $prop values: $line" ;; esac
+done
+expect_rc 0 "all solutions" -- "$HEXBL" solve "$P" --all-solutions
+# realizable in {1,2}^4: (1,2,1,2), (2,1,2,1), (2,2,2,2)
+grep -q "solutions=3 " "$T_TMP/out" && ok || bad "all solutions: $(cat "$T_TMP/out")"
+expect_rc 0 "node budget" -- "$HEXBL" solve "$P" --nodes 1
+grep -q "stopped=nodes proved=0" "$T_TMP/out" && ok || bad "node budget: $(cat "$T_TMP/out")"
+sed 's/^v 2 1 2/v 2 2 1/' "$P" >"$T_TMP/bad.hblp"
+expect_rc 2 "lo > hi refused" -- "$HEXBL" solve "$T_TMP/bad.hblp"
+grep -q "bad.hblp:5:" "$T_TMP/err" && ok || bad "error names the line: $(cat "$T_TMP/err")"
+expect_rc 1 "unknown option" -- "$HEXBL" solve "$P" --frobnicate
+expect_rc 1 "bad propagation" -- "$HEXBL" solve "$P" --propagation gecode
+expect_rc 2 "missing file" -- "$HEXBL" solve "$T_TMP/none.hblp"
+done_tests
