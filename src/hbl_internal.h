@@ -18,6 +18,8 @@
 #define HBLI_PRINTF(a, b)
 #endif
 
+#define HBL_PI 3.14159265358979323846
+
 /* ---- diagnostics (core.c) ----------------------------------------------------------- */
 
 /* Record an error (only the first one is kept) and return its status, so that a caller
@@ -124,5 +126,10 @@ void hbli_p1_reductions_free(hbli_p1_reductions *r);
 /* ---- layer (layer.c) ---------------------------------------------------------------- */
 
 /* ---- geometry (quality.c, place.c, untangle.c) -------------------------------------- */
+
+/* Corner c of a hex as (c, n1, n2, n3): edges e_k = P[n_k] - P[c], right-handed (B.8). */
+extern const int8_t hbli_hex_corner[8][4];
+/* Copy the 8 points of hex v8 (0-based indices into xyz) into p. */
+void hbli_hex_gather(const double *xyz, const int32_t *v8, double p[8][3]);
 
 #endif /* HBL_INTERNAL_H */
