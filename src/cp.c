@@ -39,6 +39,9 @@
 /* Largest product of initial domain sizes turned into a tuple table. */
 #define CP_TABLE_MAX_TUPLES 8192
 #define CP_CLOCK_EVERY 64
+#define CP_STOP_FIRST 100
+/* Rounds of min-sum diffusion at the root (it stops earlier once the bound is flat). */
+#define CP_DIFFUSION_ROUNDS 200
 
 typedef uint8_t dom_t;
 _Static_assert(NVAL <= 8, "domains are 8-bit masks");
@@ -143,7 +146,8 @@ typedef struct solver {
     int8_t *best;
 
     double t0, deadline_init, deadline_improve;
-    int stop;
+    int stop;          /* an hbl_stop, or CP_STOP_FIRST */
+    int stop_at_first; /* the first solution ends this search */
     hbl_cp_result *r;
     int64_t bytes;
     int nomem;
@@ -498,6 +502,80 @@ static int fixpoint(solver *s)
     }
 }
 
+/* ---- root reparametrisation of the bound (min-sum diffusion) ------------------------ */
+
+/* Minimum tuple cost of table c among its valid tuples with value a at position i. */
+static double table_min_with(const solver *s, const table_con *c, int i, int a)
+{
+    const uint64_t *valid = tab_valid(s->arena, c);
+    const uint64_t *sup = c->sup + ((size_t)i * NVAL + (size_t)(a - 1)) * (size_t)c->nw;
+    double m = HUGE_VAL;
+    for (int w = 0; w < c->nw; w++)
+        for (uint64_t bits = valid[w] & sup[w]; bits; bits &= bits - 1) {
+            int64_t t = (int64_t)w * 64 + ctz64(bits);
+            if (c->tc[t] < m) m = c->tc[t];
+        }
+    return m;
+}
+
+/* Recompute every table's bound state from its tuple costs (root only: not trailed). */
+static int refresh_tables(solver *s)
+{
+    for (int32_t t = 0; t < s->ntab; t++) {
+        memset(tab_last(s->arena, &s->tab[t]), 0, (size_t)s->tab[t].m);
+        if (table_propagate(s, t) < 0) return -1;
+    }
+    return 0;
+}
+
+/*
+ * The split of each variable's cost among its polygons is arbitrary: any per-value
+ * transfer between the polygons of a variable leaves every assignment's total unchanged
+ * and keeps the bound valid. Min-sum diffusion moves, for each variable and value, the
+ * polygons' minima with that value to their mean; each step can only raise the sum of
+ * the polygon minima (block coordinate ascent on the LP dual). Done once at the root.
+ */
+static int diffuse(solver *s, int rounds)
+{
+    enum { MAXP = 16 };
+    for (int round = 0; round < rounds; round++) {
+        double before = lower_bound(s);
+        for (int32_t v = 0; v < s->nv; v++) {
+            if (popcount8(s->dom[v]) < 2) continue;
+            int32_t tj[MAXP], pos[MAXP];
+            int k = 0;
+            for (int64_t j = s->vp_off[v]; j < s->vp_off[v + 1] && k < MAXP; j++)
+                if (s->p_tab[s->vp[j]] >= 0) {
+                    tj[k] = s->p_tab[s->vp[j]];
+                    pos[k++] = s->vp_pos[j];
+                }
+            if (k < 2) continue;
+            for (int a = 1; a <= NVAL; a++) {
+                if (!(s->dom[v] & BIT(a))) continue;
+                double mv[MAXP], mean = 0;
+                int finite = 1;
+                for (int j = 0; j < k; j++) {
+                    mv[j] = table_min_with(s, &s->tab[tj[j]], pos[j], a);
+                    if (mv[j] == HUGE_VAL) finite = 0;
+                    mean += mv[j];
+                }
+                if (!finite) continue;
+                mean /= k;
+                for (int j = 0; j < k; j++) {
+                    double shift = mean - mv[j];
+                    if (shift == 0) continue;
+                    table_con *c = &s->tab[tj[j]];
+                    for (int64_t t = 0; t < c->nt; t++)
+                        if ((int)((c->tup[t] >> (4 * pos[j])) & 15u) == a) c->tc[t] += shift;
+                }
+            }
+        }
+        if (refresh_tables(s) < 0 || run_queue(s) < 0) return -1;
+        if (lower_bound(s) - before < 1e-7) break;
+    }
+    return 0;
+}
+
 /* ---- search ------------------------------------------------------------------------- */
 
 static int32_t select_var(const solver *s)
@@ -550,6 +628,7 @@ static void record_solution(solver *s)
     r->found = 1;
     r->t_last = now;
     r->cost = c;
+    if (s->stop_at_first) s->stop = CP_STOP_FIRST;
 }
 
 static void check_budgets(solver *s)
@@ -592,6 +671,31 @@ static void search(solver *s)
             return;
         }
     }
+}
+
+/*
+ * The bound only matters once there is an incumbent, and its reparametrisation costs
+ * some milliseconds: search first without it, and at the first solution go back to the
+ * root, diffuse, and search again against that incumbent.
+ */
+static void run_search(solver *s)
+{
+    int tighten = s->o.bound == HBL_BOUND_POLY && !s->o.all_solutions && s->ntab > 0;
+    if (tighten && !s->have_best) {
+        mark root = take_mark(s);
+        s->stop_at_first = 1;
+        search(s);
+        s->stop_at_first = 0;
+        undo_to(s, root);
+        s->cur_stamp = 0;
+        if (s->stop != CP_STOP_FIRST) return; /* done: proved, infeasible or out of budget */
+        s->stop = HBL_STOP_NONE;
+    }
+    if (tighten && (diffuse(s, CP_DIFFUSION_ROUNDS) < 0 || fixpoint(s) < 0)) {
+        s->r->fails++;
+        return;
+    }
+    search(s);
 }
 
 /* ---- setup -------------------------------------------------------------------------- */
@@ -938,7 +1042,6 @@ hbl_status hbl_problem_solve(const hbl_problem *P, const hbl_cp_options *opt,
         solver_free(&s);
         return hbli_nomem(d, "solver tables");
     }
-    s.t0 = hbli_now();
     s.deadline_init = s.o.time_init < 0 ? HUGE_VAL : s.o.time_init;
     s.deadline_improve = HUGE_VAL;
     if (s.o.incumbent && !s.o.all_solutions && incumbent_ok(&s, s.o.incumbent)) {
@@ -957,7 +1060,8 @@ hbl_status hbl_problem_solve(const hbl_problem *P, const hbl_cp_options *opt,
     for (int32_t p = 0; p < s.np; p++) enqueue(&s, p);
     int root = fixpoint(&s);
     res->t_setup = hbli_now() - start;
-    if (root == 0) search(&s);
+    s.t0 = hbli_now();
+    if (root == 0) run_search(&s);
     else res->fails++;
     res->t_total = hbli_now() - s.t0;
     if (s.nomem) {
