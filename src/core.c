@@ -161,6 +161,36 @@ static size_t parse_double_slow(const char *s, size_t len, double *out)
     return (size_t)(ep - buf);
 }
 
+/*
+ * Second fast path, for the 16 to 19 significant digits that mesh writers print (%.16g,
+ * %.17g), where m no longer fits a double's 53 bits. With the x87 80-bit long double, m
+ * (< 10^19 < 2^64) and 10^k (k <= 27, since 5^27 < 2^64) are exact, so r = m * 10^k or
+ * m / 10^k is the true value correctly rounded to 64 bits. Rounding r to 53 bits then gives
+ * the correctly rounded double unless r itself lies exactly on a midpoint between two
+ * doubles (its 11 low mantissa bits are 10000000000): r and the true value are within half
+ * a 64-bit ulp, and the midpoints are 64-bit grid points, so they can only straddle one by
+ * being equal to it. That single ambiguous pattern goes to strtod.
+ */
+#if defined(__x86_64__) && LDBL_MANT_DIG == 64
+#define HBLI_X87_LONG_DOUBLE 1
+static const long double pow10_ld[28] = {
+    1e0L,  1e1L,  1e2L,  1e3L,  1e4L,  1e5L,  1e6L,  1e7L,  1e8L,  1e9L,
+    1e10L, 1e11L, 1e12L, 1e13L, 1e14L, 1e15L, 1e16L, 1e17L, 1e18L, 1e19L,
+    1e20L, 1e21L, 1e22L, 1e23L, 1e24L, 1e25L, 1e26L, 1e27L};
+
+static int long_double_path(uint64_t m, int exp10, double *out)
+{
+    long double r = exp10 < 0 ? (long double)m / pow10_ld[-exp10] : (long double)m * pow10_ld[exp10];
+    uint64_t mant; /* x87 extended: the explicit 64-bit significand comes first */
+    memcpy(&mant, &r, sizeof mant);
+    if ((mant & 0x7FF) == 0x400) return 0;
+    *out = (double)r;
+    return 1;
+}
+#else
+#define HBLI_X87_LONG_DOUBLE 0
+#endif
+
 size_t hbli_parse_double(const char *s, const char *end, double *out)
 {
     size_t len = (size_t)(end - s), i = 0;
@@ -203,6 +233,15 @@ size_t hbli_parse_double(const char *s, const char *end, double *out)
         *out = neg ? -v : v;
         return i;
     }
+#if HBLI_X87_LONG_DOUBLE
+    if (ndig <= 19 && exp10 >= -27 && exp10 <= 27 && m != 0) {
+        double v;
+        if (long_double_path(m, exp10, &v)) {
+            *out = neg ? -v : v;
+            return i;
+        }
+    }
+#endif
     size_t k = parse_double_slow(s, len, out);
     return k ? k : i;
 }

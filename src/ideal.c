@@ -101,60 +101,59 @@ static double interior_angle(const double *t, const double *n1, const double *n2
     return a >= 0 ? a : a + 2.0 * HBL_PI;
 }
 
-/* Corner index of face f at vertex v. */
-static int64_t corner_at(const hbl_surface *s, int32_t f, int32_t v)
+/* The corner of face f where it leaves edge e's endpoint first, i.e. f_edge[c] == e. */
+static int64_t corner_of_edge(const hbl_surface *s, int32_t f, int32_t e)
 {
     for (int64_t c = s->f_off[f]; c < s->f_off[f + 1]; c++)
-        if (s->f_vtx[c] == v) return c;
-    return -1;
+        if (s->f_edge[c] == e) return c;
+    return s->f_off[f]; /* unreachable on a validated surface */
 }
 
-/* alpha_e: face 1 = e_face[2e] traverses a -> b (a < b); normals near the edge. */
-static double edge_dihedral(const hbl_surface *s, int32_t e)
+static int64_t next_corner(const hbl_surface *s, int32_t f, int64_t c)
 {
-    int32_t a = s->e_vtx[2 * e], b = s->e_vtx[2 * e + 1];
-    double t[3];
-    sub3(s->xyz + 3 * (int64_t)b, s->xyz + 3 * (int64_t)a, t);
-    if (normalise3(t)) return HBL_PI;
-    double n[2][3];
-    for (int k = 0; k < 2; k++) {
-        int32_t f = s->e_face[2 * e + k];
-        double na[3], nb[3];
-        corner_normal(s, f, corner_at(s, f, a), na);
-        corner_normal(s, f, corner_at(s, f, b), nb);
-        for (int c = 0; c < 3; c++) n[k][c] = na[c] + nb[c];
-        if (normalise3(n[k])) face_normal(s, f, n[k]);
-    }
-    return interior_angle(t, n[0], n[1]);
+    return c + 1 < s->f_off[f + 1] ? c + 1 : s->f_off[f];
 }
 
 /*
- * omega_v from the star e_1, f_1, ..., e_m, f_m (counter-clockwise seen from outside, f_k
- * between e_k and e_{k+1}). At ray e_k the two sectors are f_k (traversing e_k away from
- * v, i.e. along t) and f_{k-1}.
+ * One pass over the edges computes everything: at edge e = (a, b), face 1 = e_face[2e]
+ * traverses a -> b and face 2 the other way. Their four corner normals at a and b give
+ *  - alpha_e, from the average normal of each face near the edge;
+ *  - the interior angle beta of the cone of a at its ray towards b (the sector of face 1
+ *    lies to the left of that ray seen from outside) and of b at its ray towards a (there
+ *    face 2 is the left one).
+ * omega_v = sum of its betas - (m - 2) pi (Gauss-Bonnet on the spherical polygon of the
+ * edge rays); the betas are summed into omega as they come and corrected at the end.
  */
-static double vertex_solid_angle(const hbl_surface *s, int32_t v)
+static void edge_and_cone_angles(const hbl_surface *s, int32_t e, double *alpha,
+                                 double *omega)
 {
-    int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
-    double sum = 0;
-    for (int64_t k = 0; k < m; k++) {
-        int32_t e = s->star_edge[o + k];
-        int32_t f1 = s->star_face[o + k], f2 = s->star_face[o + (k + m - 1) % m];
-        int32_t q = s->e_vtx[2 * e] == v ? s->e_vtx[2 * e + 1] : s->e_vtx[2 * e];
-        double t[3], n1[3], n2[3];
-        sub3(s->xyz + 3 * (int64_t)q, s->xyz + 3 * (int64_t)v, t);
-        if (normalise3(t)) {
-            sum += HBL_PI;
-            continue;
-        }
-        corner_normal(s, f1, corner_at(s, f1, v), n1);
-        corner_normal(s, f2, corner_at(s, f2, v), n2);
-        sum += interior_angle(t, n1, n2);
+    int32_t a = s->e_vtx[2 * e], b = s->e_vtx[2 * e + 1];
+    int32_t f1 = s->e_face[2 * e], f2 = s->e_face[2 * e + 1];
+    int64_t c1a = corner_of_edge(s, f1, e), c1b = next_corner(s, f1, c1a);
+    int64_t c2b = corner_of_edge(s, f2, e), c2a = next_corner(s, f2, c2b);
+    double n1a[3], n1b[3], n2a[3], n2b[3], t[3];
+    corner_normal(s, f1, c1a, n1a);
+    corner_normal(s, f1, c1b, n1b);
+    corner_normal(s, f2, c2a, n2a);
+    corner_normal(s, f2, c2b, n2b);
+    sub3(s->xyz + 3 * (int64_t)b, s->xyz + 3 * (int64_t)a, t);
+    if (normalise3(t)) { /* cannot happen: zero-length edges are zero-area faces */
+        *alpha = HBL_PI;
+        omega[a] += HBL_PI;
+        omega[b] += HBL_PI;
+        return;
     }
-    double omega = sum - (double)(m - 2) * HBL_PI;
-    if (omega < 0) omega = 0; /* only a self-intersecting star can leave [0, 4 pi] */
-    if (omega > 4 * HBL_PI) omega = 4 * HBL_PI;
-    return omega;
+    double m1[3], m2[3];
+    for (int c = 0; c < 3; c++) {
+        m1[c] = n1a[c] + n1b[c];
+        m2[c] = n2a[c] + n2b[c];
+    }
+    if (normalise3(m1)) face_normal(s, f1, m1);
+    if (normalise3(m2)) face_normal(s, f2, m2);
+    *alpha = interior_angle(t, m1, m2);
+    omega[a] += interior_angle(t, n1a, n2a);
+    double tb[3] = {-t[0], -t[1], -t[2]};
+    omega[b] += interior_angle(tb, n2b, n1b);
 }
 
 /* Domain of n_e from alpha (section 4.3): convex {1,2}, flat {2,3}, concave {2,3,4}. */
@@ -180,8 +179,10 @@ hbl_status hbl_ideal_compute(const hbl_surface *s, hbl_ideal *out, hbl_diag *d)
         hbl_ideal_free(out);
         return hbli_nomem(d, "ideal valences");
     }
+    for (int32_t v = 0; v < s->nv; v++) out->omega[v] = 0;
     for (int32_t e = 0; e < s->ne; e++) {
-        double a = edge_dihedral(s, e);
+        double a;
+        edge_and_cone_angles(s, e, &a, out->omega);
         out->alpha[e] = a;
         out->x[e] = a / (0.5 * HBL_PI);
         edge_domain(a, &out->lo[e], &out->hi[e]);
@@ -191,8 +192,12 @@ hbl_status hbl_ideal_compute(const hbl_surface *s, hbl_ideal *out, hbl_diag *d)
         out->nstar[e] = (int8_t)r;
     }
     for (int32_t v = 0; v < s->nv; v++) {
-        out->omega[v] = vertex_solid_angle(s, v);
-        out->w[v] = 8.0 * out->omega[v] / (4.0 * HBL_PI);
+        double m = (double)(s->star_off[v + 1] - s->star_off[v]);
+        double omega = out->omega[v] - (m - 2.0) * HBL_PI;
+        if (omega < 0) omega = 0; /* only a self-intersecting star can leave [0, 4 pi] */
+        if (omega > 4 * HBL_PI) omega = 4 * HBL_PI;
+        out->omega[v] = omega;
+        out->w[v] = 8.0 * omega / (4.0 * HBL_PI);
     }
     return HBL_OK;
 }

@@ -99,10 +99,25 @@ static hbl_status load_file(const char *path, char **data, size_t *size, hbl_dia
     if (!f)
         return hbli_fail(d, HBL_ERR_IO, "cannot-open", 0, 0, "%s: cannot open: %s", path,
                          strerror(errno));
+    /* one allocation of the file's size when it can be known (a regular file); a pipe or
+     * a file that grows meanwhile falls back to doubling */
+    size_t cap = 0;
+    if (fseek(f, 0, SEEK_END) == 0) {
+        long n = ftell(f);
+        if (n > 0 && (unsigned long)n < SIZE_MAX - 65536) cap = (size_t)n + 1;
+        rewind(f);
+    }
     char *buf = NULL;
-    size_t len = 0, cap = 0;
+    size_t len = 0;
+    if (cap) {
+        buf = malloc(cap + 1);
+        if (!buf) {
+            fclose(f);
+            return hbli_nomem(d, path);
+        }
+    }
     for (;;) {
-        if (cap - len < 65536) {
+        if (cap - len == 0 || !buf) {
             size_t nc = cap ? cap * 2 : 1 << 20;
             char *nb = realloc(buf, nc + 1);
             if (!nb) {

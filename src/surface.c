@@ -304,7 +304,7 @@ static hbl_status build_edges(builder *b)
     int64_t *boff = hbli_calloc((size_t)s->nv + 1, sizeof(int64_t));
     int32_t *bucket = hbli_malloc((size_t)nc, sizeof(int32_t));
     int32_t *cend = hbli_malloc((size_t)nc, sizeof(int32_t)); /* vertex at the next corner */
-    int32_t *ecount = NULL;
+    int32_t *ecount = NULL, *evtx = NULL;
     hbl_status st = HBL_OK;
     if (!boff || !bucket || !cend) {
         st = hbli_nomem(b->d, "edge buckets");
@@ -335,7 +335,6 @@ static hbl_status build_edges(builder *b)
      * count as we go since a bad input may have more */
     int64_t ne = 0, ecap = 0;
     for (int64_t i = 0; i < nc; i++) s->f_edge[i] = -1;
-    int32_t *evtx = NULL;
     for (int32_t v = 0; v < s->nv; v++) {
         for (int64_t i = boff[v]; i < boff[v + 1]; i++) {
             int32_t c = bucket[i];
@@ -469,7 +468,7 @@ static hbl_status orient_components(builder *b)
             for (int64_t c = s->f_off[f]; c < s->f_off[f + 1]; c++) {
                 int32_t e = s->f_edge[c];
                 int32_t g = s->e_face[2 * e] == f ? s->e_face[2 * e + 1] : s->e_face[2 * e];
-                int up_f = traverses_up(s, f, e), up_g = traverses_up(s, g, e);
+                int up_f = s->f_vtx[c] == s->e_vtx[2 * e], up_g = traverses_up(s, g, e);
                 if (s->f_comp[g] < 0) {
                     if (up_f == up_g) {
                         flip_face(s, g);

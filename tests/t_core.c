@@ -47,6 +47,31 @@ TEST(parse_double_matches_strtod)
     CHECK(bad == 0);
 }
 
+/* 16-19 significant digits (the long-double fast path), including decimal strings just
+ * around the midpoint of two neighbouring doubles, where double rounding would show. */
+TEST(parse_double_long_mantissas_exact)
+{
+    uint64_t s = 0x2545F4914F6CDD1Du;
+    int bad = 0;
+    for (int i = 0; i < 300000; i++) {
+        uint64_t r = rng_next(&s);
+        double x = (double)(r >> 11) / 9007199254740992.0 * pow(10.0, (double)((int)(r % 31) - 15));
+        if (x == 0) continue;
+        char buf[64];
+        if (i % 3 == 2) {
+            /* a point within 1e-19 relative of the midpoint of x and its successor */
+            long double mid = ((long double)x + (long double)nextafter(x, INFINITY)) / 2;
+            snprintf(buf, sizeof buf, "%.*Lg", 17 + (int)(r >> 40) % 3, mid);
+        } else
+            snprintf(buf, sizeof buf, "%.*g", 16 + (int)((r >> 5) % 4), x);
+        double a = 0, b = strtod(buf, NULL);
+        size_t n = hbli_parse_double(buf, buf + strlen(buf), &a);
+        if ((n != strlen(buf) || !same_bits(a, b)) && bad++ < 5)
+            CHECKF(0, "%s -> %.17g, strtod %.17g", buf, a, b);
+    }
+    CHECK(bad == 0);
+}
+
 TEST(parse_double_rejects_garbage)
 {
     double v = 42;
@@ -90,6 +115,7 @@ int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
     RUN(parse_double_matches_strtod);
+    RUN(parse_double_long_mantissas_exact);
     RUN(parse_double_rejects_garbage);
     RUN(parse_double_ignores_locale);
     RUN(diag_keeps_first_error);
