@@ -88,9 +88,9 @@ int hbli_scan_int(hbli_scan *s, int64_t *v)
     const char *digits = p;
     int64_t x = 0;
     while (p < e && *p >= '0' && *p <= '9') {
+        if (p - digits >= 18) return HBLI_TOK_BAD; /* a 19th digit could overflow int64 */
         x = x * 10 + (*p - '0');
         p++;
-        if (p - digits > 18) return HBLI_TOK_BAD; /* would overflow int64 */
     }
     if (p == digits || (p < e && !is_space(*p))) return HBLI_TOK_BAD;
     *v = neg ? -x : x;

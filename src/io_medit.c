@@ -20,7 +20,20 @@ typedef struct medit_reader {
     hbl_diag *d;
     int dim;
     int64_t skipped_kinds; /* element sections of other kinds seen */
+    int32_t *required;     /* RequiredVertices, 0-based */
+    int64_t n_required, cap_required;
+    int has_required;
 } medit_reader;
+
+static hbl_status apply_required(medit_reader *r)
+{
+    hbl_soup *s = r->b.s;
+    if (!r->has_required) return HBL_OK;
+    s->point_fixed = hbli_calloc((size_t)s->n_points, 1);
+    if (!s->point_fixed) return hbli_nomem(r->d, "fixed vertices");
+    for (int64_t i = 0; i < r->n_required; i++) s->point_fixed[r->required[i]] = 1;
+    return HBL_OK;
+}
 
 static int ieq(const char *w, size_t n, const char *lit)
 {
@@ -140,15 +153,14 @@ static hbl_status read_required(medit_reader *r)
     int64_t n;
     hbl_status st = rd_count(r, &n, "RequiredVertices", 2);
     if (st != HBL_OK) return st;
-    hbl_soup *s = r->b.s;
-    if (!s->point_fixed && s->n_points > 0) {
-        s->point_fixed = hbli_calloc((size_t)s->n_points, 1);
-        if (!s->point_fixed) return hbli_nomem(r->d, "fixed vertices");
-    }
+    /* kept aside until the end: a later Vertices section may still add points */
+    if (hbli_grow((void **)&r->required, &r->cap_required, r->n_required + n, sizeof(int32_t)))
+        return hbli_nomem(r->d, "required vertices");
+    r->has_required = 1;
     for (int64_t i = 0; i < n; i++) {
         int32_t v;
         if ((st = rd_vertices_of(r, &v, 1, "required vertex", i + 1)) != HBL_OK) return st;
-        s->point_fixed[v] = 1;
+        r->required[r->n_required++] = v;
     }
     return HBL_OK;
 }
@@ -266,6 +278,8 @@ hbl_status hbli_read_medit(const char *data, size_t size, const char *name, hbl_
     r.b.with_point_tag = 1;
     hbl_status st = read_keywords(&r);
     if (st == HBL_OK) st = hbli_builder_finish(&r.b, d);
+    if (st == HBL_OK) st = apply_required(&r);
+    free(r.required);
     if (st == HBL_OK && out->skipped_elements)
         hbli_warn(d, "%s: skipped %lld elements that are not triangles, quadrilaterals or "
                      "hexahedra (%lld sections)",

@@ -354,7 +354,7 @@ static hbl_status read_entities(msh_reader *r)
             for (int64_t k = 0; k < np; k++) {
                 int32_t ph;
                 if ((st = rd_int32(r, &ph, "physical tag")) != HBL_OK) return st;
-                r->phys[r->n_phys++] = ph < 0 ? -ph : ph;
+                r->phys[r->n_phys++] = ph < 0 && ph != INT32_MIN ? -ph : ph; /* sign = orientation */
             }
             if (dim == 0) continue;
             if ((st = rd_size(r, &nbnd, "number of bounding entities")) != HBL_OK) return st;
@@ -422,6 +422,7 @@ static hbl_status read_nodes41_block(msh_reader *r)
     if (hbli_grow((void **)&r->nb, &r->cap_nb, r->n_nb + 1, sizeof *r->nb) != 0)
         return hbli_nomem(r->d, "node blocks");
     r->nb[r->n_nb++] = (msh_nodeblock){dim, etag, first, n};
+    if (n == 0) return HBL_OK;
     if ((st = hbli_builder_reserve(&r->b, n, 0, 0, 0, r->d)) != HBL_OK) return st;
     /* the block lists all its tags first, then all coordinates: keep the tags in the
      * node_tag slots the points will use */

@@ -232,6 +232,10 @@ static hbl_status read_types(vtk_reader *r)
     int64_t n;
     hbl_status st = rd_count(r, &n, "number of cell types", 2);
     if (st != HBL_OK) return st;
+    if (r->have_types)
+        return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-header", r->sc.line, 0,
+                         "%s:%lld: second CELL_TYPES section", r->sc.name,
+                         (long long)r->sc.line);
     if (!r->have_cells || n != r->n_cells)
         return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-count", r->sc.line, 0,
                          "%s:%lld: CELL_TYPES %lld does not match the %lld cells of CELLS",

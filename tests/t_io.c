@@ -309,6 +309,40 @@ TEST(bad_files_fail_with_place)
     }
 }
 
+/* Inputs the fuzzers found (each once crashed or tripped a sanitizer), kept as tests. */
+TEST(fuzz_regressions)
+{
+    static const struct { const char *name, *text; hbl_status want; } cases[] = {
+        /* a 19-digit count overflowed the integer parser */
+        {"a.off", "OFF\n9999999999999999999 1 0\n", HBL_ERR_FORMAT},
+        /* RequiredVertices before a second Vertices section wrote past point_fixed */
+        {"b.mesh", "MeshVersionFormatted 2\nDimension 3\nVertices\n1\n0 0 0 0\n"
+                   "RequiredVertices\n1\n1\nVertices\n2\n1 0 0 0\n0 1 0 0\nEnd\n", HBL_OK},
+        /* a second CELL_TYPES leaked the first */
+        {"c.vtk", "# vtk DataFile Version 2.0\nt\nASCII\nDATASET UNSTRUCTURED_GRID\n"
+                  "POINTS 3 double\n0 0 0 1 0 0 0 1 0\nCELLS 1 4\n3 0 1 2\nCELL_TYPES 1\n5\n"
+                  "CELL_TYPES 1\n5\n", HBL_ERR_FORMAT},
+        /* physical tag INT32_MIN in $Entities was negated */
+        {"d.msh", "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Entities\n0 0 1 0\n"
+                  "1 0 0 0 1 1 1 1 -2147483648 0\n$EndEntities\n$Nodes\n0 0 0 0\n$EndNodes\n"
+                  "$Elements\n0 0 0 0\n$EndElements\n", HBL_OK},
+        /* an empty node block indexed a NULL array */
+        {"e.msh", "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 0 0 0\n2 1 0 0\n$EndNodes\n"
+                  "$Elements\n0 0 0 0\n$EndElements\n", HBL_OK},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        hbl_soup s;
+        hbl_diag d = {0};
+        hbl_status st = hbl_read_buffer(cases[i].text, strlen(cases[i].text), HBL_FMT_AUTO,
+                                        cases[i].name, &s, &d);
+        CHECKF(st == cases[i].want, "%s: status %d (%s)", cases[i].name, (int)st, d.message);
+        if (st == HBL_OK && !strcmp(cases[i].name, "b.mesh"))
+            CHECK(s.n_points == 3 && s.point_fixed && s.point_fixed[0] == 1 &&
+                  s.point_fixed[1] == 0 && s.point_fixed[2] == 0);
+        hbl_soup_free(&s);
+    }
+}
+
 /* ---- round trips ------------------------------------------------------------------ */
 
 /* A soup exercising every field: coordinates that need 17 digits, triangles first then
@@ -612,6 +646,7 @@ int main(int argc, char **argv)
     RUN(vtk51_cube);
     RUN(format_override);
     RUN(bad_files_fail_with_place);
+    RUN(fuzz_regressions);
     RUN(round_trips);
     RUN(write_is_deterministic);
     RUN(msh_prefixes_fail);
