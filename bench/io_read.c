@@ -1,0 +1,196 @@
+/*
+ * io_read.c -- reader benchmark (make bench): a 1M-quad MSH 4.1 ASCII file, read with
+ * hbl_read_buffer, against a bare strtod/strtol pass over the same tokens of the same
+ * buffer (the goal is within 2x), and the peak memory of a process that only reads the
+ * file (goal: under 300 bytes per quad for read + validate; validation is not part of
+ * this benchmark, the soup's own bytes per quad are printed too).
+ *
+ * Usage: io_read [N]   (an N x N grid of quads, default 1000; the file goes to $TMPDIR)
+ * Output: TSV rows "name value unit".
+ */
+#include "hexbl.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* A gently curved N x N quad sheet with coordinates printed with 16 digits, as Gmsh does. */
+static int write_grid(const char *path, long n)
+{
+    FILE *f = fopen(path, "w");
+    if (!f) return -1;
+    long nv = (n + 1) * (n + 1), nq = n * n;
+    fprintf(f, "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Entities\n0 0 1 0\n"
+               "1 0 0 0 1 1 1 0 0\n$EndEntities\n$Nodes\n1 %ld 1 %ld\n2 1 0 %ld\n",
+            nv, nv, nv);
+    for (long i = 1; i <= nv; i++) fprintf(f, "%ld\n", i);
+    for (long j = 0; j <= n; j++)
+        for (long i = 0; i <= n; i++) {
+            double x = (double)i / (double)n, y = (double)j / (double)n;
+            fprintf(f, "%.16g %.16g %.16g\n", x + 1e-3 * y * y, y, 0.1 * x * y + 1.0 / 3.0);
+        }
+    fprintf(f, "$EndNodes\n$Elements\n1 %ld 1 %ld\n2 1 3 %ld\n", nq, nq, nq);
+    long t = 1;
+    for (long j = 0; j < n; j++)
+        for (long i = 0; i < n; i++) {
+            long a = j * (n + 1) + i + 1;
+            fprintf(f, "%ld %ld %ld %ld %ld\n", t++, a, a + 1, a + n + 2, a + n + 1);
+        }
+    fputs("$EndElements\n", f);
+    return fclose(f);
+}
+
+static char *load(const char *path, size_t *size)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *b = malloc((size_t)n + 1);
+    if (b && fread(b, 1, (size_t)n, f) != (size_t)n) {
+        free(b);
+        b = NULL;
+    }
+    fclose(f);
+    if (b) b[n] = '\0';
+    *size = (size_t)n;
+    return b;
+}
+
+/* The baseline: every token of the file, strtod for those with a '.', 'e' or 'E',
+ * strtol for the others, '$' lines skipped. The sums keep the compiler honest. */
+static double bare_pass(const char *b, size_t n, long *ntok)
+{
+    const char *p = b, *e = b + n;
+    double sum = 0;
+    long k = 0;
+    while (p < e) {
+        while (p < e && (*p == ' ' || *p == '\n' || *p == '\r' || *p == '\t')) p++;
+        if (p >= e) break;
+        if (*p == '$') {
+            while (p < e && *p != '\n') p++;
+            continue;
+        }
+        const char *q = p;
+        int real = 0;
+        while (q < e && *q != ' ' && *q != '\n' && *q != '\r' && *q != '\t') {
+            if (*q == '.' || *q == 'e' || *q == 'E') real = 1;
+            q++;
+        }
+        char *end;
+        if (real) sum += strtod(p, &end);
+        else sum += (double)strtol(p, &end, 10);
+        k++;
+        p = end > p ? end : q;
+    }
+    *ntok = k;
+    return sum;
+}
+
+static long vm_hwm_kb(void)
+{
+    FILE *f = fopen("/proc/self/status", "r");
+    if (!f) return -1;
+    char line[256];
+    long v = -1;
+    while (fgets(line, sizeof line, f))
+        if (!strncmp(line, "VmHWM:", 6)) v = atol(line + 6);
+    fclose(f);
+    return v;
+}
+
+/* Peak memory of a fresh process that reads the file (hbl_read: file buffer + soup). */
+static long child_peak_kb(const char *path, long *base_kb)
+{
+    int fd[2];
+    if (pipe(fd) != 0) return -1;
+    pid_t pid = fork();
+    if (pid == 0) {
+        long res[2] = {vm_hwm_kb(), -1};
+        hbl_soup s;
+        if (hbl_read(path, HBL_FMT_AUTO, &s, NULL) == HBL_OK) res[1] = vm_hwm_kb();
+        hbl_soup_free(&s);
+        if (write(fd[1], res, sizeof res) != (ssize_t)sizeof res) _exit(1);
+        _exit(0);
+    }
+    long res[2] = {-1, -1};
+    close(fd[1]);
+    if (read(fd[0], res, sizeof res) != (ssize_t)sizeof res) res[1] = -1;
+    close(fd[0]);
+    waitpid(pid, NULL, 0);
+    *base_kb = res[0];
+    return res[1];
+}
+
+int main(int argc, char **argv)
+{
+    long n = argc > 1 ? atol(argv[1]) : 1000;
+    const char *tmp = getenv("TMPDIR");
+    char dir[512], path[600];
+    snprintf(dir, sizeof dir, "%s/hexbl-bench-XXXXXX", tmp && *tmp ? tmp : "/tmp");
+    if (!mkdtemp(dir)) {
+        fprintf(stderr, "cannot create a temporary folder: %s\n", strerror(errno));
+        return 1;
+    }
+    snprintf(path, sizeof path, "%s/grid.msh", dir);
+    if (write_grid(path, n) != 0) {
+        fprintf(stderr, "cannot write %s\n", path);
+        return 1;
+    }
+    size_t size = 0;
+    char *buf = load(path, &size);
+    if (!buf) return 1;
+    long nq = n * n;
+    printf("quads\t%ld\nfile_bytes\t%zu\n", nq, size);
+
+    double best_read = 1e30, best_bare = 1e30, best_file = 1e30, chk = 0;
+    long ntok = 0;
+    hbl_soup s;
+    size_t soup_bytes = 0;
+    for (int rep = 0; rep < 3; rep++) {
+        double t0 = now();
+        hbl_diag d = {0};
+        if (hbl_read_buffer(buf, size, HBL_FMT_MSH41, path, &s, &d) != HBL_OK) {
+            fprintf(stderr, "read failed: %s\n", d.message);
+            return 1;
+        }
+        double t1 = now();
+        soup_bytes = (size_t)s.n_points * (24 + 4) + (size_t)s.n_faces * (8 + 4 + 8) +
+                     (size_t)s.face_off[s.n_faces] * 4;
+        if (s.n_faces != nq) return 1;
+        hbl_soup_free(&s);
+        chk += bare_pass(buf, size, &ntok);
+        double t2 = now();
+        if (hbl_read(path, HBL_FMT_AUTO, &s, NULL) != HBL_OK) return 1;
+        double t3 = now();
+        hbl_soup_free(&s);
+        if (t1 - t0 < best_read) best_read = t1 - t0;
+        if (t2 - t1 < best_bare) best_bare = t2 - t1;
+        if (t3 - t2 < best_file) best_file = t3 - t2;
+    }
+    printf("read_buffer_s\t%.3f\nbare_strtod_strtol_s\t%.3f\tover %ld tokens (checksum %.6g)\n"
+           "read_vs_bare\t%.2f\tx (goal <= 2)\nread_file_s\t%.3f\tincluding loading the file\n",
+           best_read, best_bare, ntok, chk, best_read / best_bare, best_file);
+    long base = 0, peak = child_peak_kb(path, &base);
+    printf("soup_bytes_per_quad\t%.1f\n", (double)soup_bytes / (double)nq);
+    if (peak > 0)
+        printf("read_peak_rss_bytes_per_quad\t%.1f\t(peak %ld kB - start %ld kB, file buffer "
+               "included)\n",
+               (double)(peak - base) * 1024.0 / (double)nq, peak, base);
+    free(buf);
+    remove(path);
+    rmdir(dir);
+    return 0;
+}
