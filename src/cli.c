@@ -17,6 +17,7 @@ typedef struct subcommand {
 
 static const subcommand commands[] = {
     {"info", hbl_cli_info, "statistics, validation and ideal valences of a surface mesh"},
+    {"convert", hbl_cli_convert, "read a mesh file and write it in another format"},
 };
 
 static void usage(FILE *f)

@@ -87,6 +87,21 @@ typedef struct hbl_group {
  * Points, faces of any size (CSR), optional hexahedra, per-face and per-cell integer tags.
  * Every pointer is owned by the soup and released by hbl_soup_free. Arrays that are
  * optional may be NULL (then absent from the file).
+ *
+ * What the readers put in it:
+ *  - points in file order, 0-based; points used by no face are kept (the surface stage
+ *    drops them). MSH node tags (sparse, unordered) are mapped to these indices.
+ *  - face_tag: MSH elementary entity tag (4.1: the block's entityTag; 2.x: the 2nd tag),
+ *    OBJ: 1-based index of the current g/o name in order of first appearance (0 before
+ *    any), MEDIT: the ref, VTK: the "class" cell array or else the first integer
+ *    one-component cell array (0 if none), OFF: 0. hex_tag likewise.
+ *  - face_line: 1-based file line of each face in ASCII files, 0 in binary files.
+ *  - point_tag: MSH 4.1 entity tag of the node block, MEDIT vertex ref; NULL otherwise.
+ *  - point_fixed: MEDIT RequiredVertices; MSH 4.1 nodes of a block whose entity belongs
+ *    to a physical group named "fixed"; NULL when the file has neither.
+ *  - groups: (dim, entity tag, name): MSH physical names of the entities (4.1 through
+ *    $Entities, 2.x through the element tags), OBJ group names (tag = face_tag).
+ * What the writers do with it: see hbl_write.
  */
 typedef struct hbl_soup {
     int64_t n_points;
@@ -95,7 +110,7 @@ typedef struct hbl_soup {
     uint8_t *point_fixed;   /* [n_points] or NULL: 1 = vertex that must not move */
 
     int64_t n_faces;
-    int64_t *face_off;      /* [n_faces+1] offsets into face_vtx */
+    int64_t *face_off;      /* [n_faces+1] offsets into face_vtx (never NULL after a read) */
     int32_t *face_vtx;      /* 0-based point indices, face corners in file order */
     int32_t *face_tag;      /* [n_faces]: entity tag (CAD surface id), 0 if none */
     int64_t *face_line;     /* [n_faces] or NULL: file line of each face (1-based) */
@@ -107,7 +122,7 @@ typedef struct hbl_soup {
     int32_t n_groups;
     hbl_group *groups;      /* [n_groups] or NULL */
 
-    int64_t skipped_elements; /* elements of other types the reader skipped */
+    int64_t skipped_elements; /* elements of other types the reader skipped (one warning) */
 } hbl_soup;
 
 void hbl_soup_free(hbl_soup *s);
@@ -140,7 +155,20 @@ typedef struct hbl_write_options {
 } hbl_write_options;
 
 /* Write a soup. Written to a temporary file in the target folder, renamed at the end:
- * on failure no partial file is left. opts may be NULL. */
+ * on failure no partial file is left. opts may be NULL. Doubles are written with %.17g,
+ * so reading the file back gives the same bits.
+ *  - MSH 4.1 (binary with opts->binary) and 2.2: one entity per distinct face_tag
+ *    (surfaces) and hex_tag (volumes), each its own physical group, named after the
+ *    soup's group for that (dim, tag) if any; all nodes in one block; element blocks are
+ *    runs of faces with the same tag and type, so faces keep their order. Tags <= 0 are
+ *    not valid in MSH: tag t <= 0 is written as (largest tag + 1 - t).
+ *  - MEDIT: Vertices (ref = point_tag), Triangles then Quadrilaterals (a soup mixing
+ *    them comes back grouped by kind), Hexahedra, RequiredVertices if any point is fixed.
+ *  - MSH and MEDIT store only triangles and quads: a larger face fails with kind
+ *    "polygon" naming the face. VTK writes it as a polygon (cell 7), OBJ and OFF as is.
+ *  - VTK legacy 2.0 layout: faces then hexes, tags as cell array opts->cell_data_name
+ *    (default "class"). OBJ: a `g` line whenever the face tag changes (the group's name,
+ *    or surface_<tag>). OBJ and OFF cannot store hexahedra (a warning says so). */
 hbl_status hbl_write(const char *path, hbl_format fmt, const hbl_soup *s,
                      const hbl_write_options *opts, hbl_diag *d);
 
