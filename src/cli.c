@@ -19,6 +19,7 @@ static const subcommand commands[] = {
     {"info", hbl_cli_info, "statistics, validation and ideal valences of a surface mesh"},
     {"disk", hbl_cli_disk, "disk triangulations with given boundary valences (tables, Prop. 1)"},
     {"solve", hbl_cli_solve, "solve one .hblp integer sub-problem (branch and bound)"},
+    {"convert", hbl_cli_convert, "read a mesh file and write it in another format"},
 };
 
 static void usage(FILE *f)
