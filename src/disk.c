@@ -19,16 +19,17 @@
  *    Vertex b_i owns n_i - 2 edges of the walk, so it has length L = sum (n_i - 2).
  *      L = 0 (all 2): one centre vertex, the wheel. T = k.
  *      L = 1: exactly one n_i = 3, the others 2: excluded by the count.
- *      L = 2: the walk goes u -> u' -> u around a single interior edge (a one-edge tree);
- *         the two owners are the two vertices with n_i = 3 (an n_i = 4 with all others
- *         2 is excluded). Edge uu' is used once in each direction. T = k + 2.
- *      L >= 3: the walk is a simple cycle of L new vertices, and the inner L-gon gets a
- *         fan from its first vertex. b_i's n_i - 1 inner neighbours are distinct because
- *         n_i - 1 <= L: at least two vertices have n >= 3 (else #2 = k - 1), so some other
- *         vertex owns a walk edge. Ring vertices are adjacent only to boundary vertices
- *         and to their ring neighbours, so the fan diagonals are new edges; each boundary
- *         vertex meets a contiguous arc, so all links are paths or cycles.
- *         T = k + 2L - 2, with L interior vertices.
+ *      L even, L >= 2, and a "tree plan" exists (see tree_plan; always for L = 2, where
+ *         the two owners are the two vertices with n_i = 3): the walk goes around a plane
+ *         tree of L/2 edges, each tree edge used once in each direction. T = k + L, the
+ *         fewest a chordless core can have (every triangle holds a boundary vertex).
+ *      Otherwise L >= 3 (L = 2 always has a plan): the walk is a simple cycle of L new
+ *         vertices, and the inner L-gon gets a fan from its first vertex. b_i's n_i - 1
+ *         inner neighbours are distinct because n_i - 1 <= L: at least two vertices have
+ *         n >= 3 (else #2 = k - 1), so some other vertex owns a walk edge. Ring vertices
+ *         are adjacent only to boundary vertices and to their ring neighbours, so the fan
+ *         diagonals are new edges; each boundary vertex meets a contiguous arc, so all
+ *         links are paths or cycles. T = k + 2L - 2, with L interior vertices.
  *    The triangulations produced have T = (number of ears) + core T; tests check each one
  *    with an independent disk validator.
  *
@@ -238,6 +239,86 @@ static void put_tri(int32_t *t, int32_t *nt, int32_t a, int32_t b, int32_t c)
     (*nt)++;
 }
 
+/*
+ * Tree plan for an even walk length L >= 2: the walk around a plane tree with L/2 edges,
+ * read as heights h(p) (distance to the root). Vertex b's n_b - 2 walk steps are taken as
+ * "up" steps (towards the root) followed by "down" steps, so the walk turns back (a leaf)
+ * only between two boundary vertices' steps; the root is placed where the first
+ * nonempty step block starts, so a root with one child turns back there too. Inside a
+ * block the walk never turns back, so b's inner neighbours are distinct (a walk on a tree
+ * without backtracking is a simple path), every tree edge is walked once each way by two
+ * different boundary vertices, and every corner of a tree vertex holds boundary vertices:
+ * all links are cycles. The root block goes all down, the last block all up; a middle
+ * block of s steps moves the height from h to any of |h - s|, |h - s| + 2, ..., h + s,
+ * so the heights reachable after each block form a parity interval and one pass per
+ * choice of root block decides. T = k + L, with L/2 + 1 interior vertices.
+ * Fills P[0..L-1] (tree vertex of each walk position, 0 = root) and *first (the boundary
+ * vertex whose block starts at position 0). Returns 1, 0 if no plan exists, -1 on NOMEM.
+ */
+static int tree_plan(const ear_state *s, int64_t L, int *first, int32_t *P)
+{
+    int k = s->size, r = 0, v = core_start(s);
+    int *arc = hbli_malloc((size_t)k, sizeof *arc);
+    int64_t *lo = hbli_malloc((size_t)k, sizeof *lo), *hi = hbli_malloc((size_t)k, sizeof *hi);
+    int64_t *up = hbli_malloc((size_t)k, sizeof *up);
+    int found = -1;
+    if (!arc || !lo || !hi || !up) goto done;
+    for (int j = 0; j < k; j++, v = s->next[v])
+        if (s->val[v] > 2) arc[r++] = v;
+    found = 0;
+    if (r < 2) goto done; /* one block alone would turn back inside it */
+    for (int rho = 0; rho < r && !found; rho++) {
+#define STEPS(i) ((int64_t)s->val[arc[(rho + (i)) % r]] - 2)
+        lo[1] = hi[1] = STEPS(0);
+        for (int i = 1; i + 1 < r; i++) {
+            int64_t st = STEPS(i);
+            lo[i + 1] = st < lo[i] ? lo[i] - st : (st > hi[i] ? st - hi[i] : (st - lo[i]) % 2);
+            hi[i + 1] = hi[i] + st;
+        }
+        int64_t last = STEPS(r - 1);
+        if (last < lo[r - 1] || last > hi[r - 1] || (last - lo[r - 1]) % 2) continue;
+        /* back from the last block: a height in each interval that reaches the next one */
+        int64_t t = last;
+        int consistent = 1;
+        for (int i = r - 2; i >= 1 && consistent; i--) {
+            /* h with |h - st| <= t <= h + st, i.e. h >= |t - st|, and h in [lo, hi] */
+            int64_t st = STEPS(i), h = t > st ? t - st : st - t;
+            if (h < lo[i]) h = lo[i];
+            if (h > hi[i] || h > t + st) consistent = 0; /* cannot happen: t came from [lo, hi] */
+            up[i] = (h + st - t) / 2;
+            t = h;
+        }
+        if (!consistent || t != STEPS(0)) continue;
+        /* the walk: heights give tree vertices through a stack of ancestors */
+        int64_t p = 0, depth = 0;
+        int32_t next_id = 1;
+        int32_t *anc = hbli_malloc((size_t)(L / 2 + 1), sizeof *anc);
+        if (!anc) {
+            found = -1;
+            break;
+        }
+        anc[0] = 0;
+        for (int i = 0; i < r; i++) {
+            int64_t st = STEPS(i), u = i == 0 ? 0 : (i == r - 1 ? st : up[i]);
+            for (int64_t q = 0; q < st; q++) {
+                P[p++] = anc[depth];
+                if (q < u) depth--;
+                else anc[++depth] = next_id++;
+            }
+        }
+        free(anc);
+        *first = arc[rho];
+        found = 1;
+#undef STEPS
+    }
+done:
+    free(arc);
+    free(lo);
+    free(hi);
+    free(up);
+    return found;
+}
+
 /* Build the core strip and the ears into out (the sequence is known realizable). */
 static hbl_status build(const ear_state *s, hbl_disk *out, hbl_diag *d)
 {
@@ -249,34 +330,56 @@ static hbl_status build(const ear_state *s, hbl_disk *out, hbl_diag *d)
         v = s->next[v];
     } while (v != start);
     if (s->val[start] == 1) L = -1; /* the single triangle (1,1,1) */
-    int64_t interior = L < 0 ? 0 : (L == 0 ? 1 : (L == 2 ? 2 : L));
-    int64_t core_t = L < 0 ? 1 : (L == 0 ? k : (L == 2 ? k + 2 : k + 2 * L - 2));
-    int64_t total_t = core_t + s->nears;
-    if (total_t > INT32_MAX / 3 || (int64_t)s->m + interior > INT32_MAX)
+    if (L > INT32_MAX / 4)
         return hbli_fail(d, HBL_ERR_USAGE, "disk-too-large", 0, 0,
                          "disk.c: boundary valences too large for a triangulation");
+    /* walk position -> interior vertex offset; the ring uses position p itself */
+    int32_t *P = hbli_malloc(L > 0 ? (size_t)L : 1, sizeof *P);
+    if (!P) return hbli_nomem(d, "disk construction");
+    int tree = 0;
+    if (L >= 2 && L % 2 == 0) {
+        tree = tree_plan(s, L, &start, P);
+        if (tree < 0) {
+            free(P);
+            return hbli_nomem(d, "disk construction");
+        }
+    }
+    if (!tree)
+        for (int64_t p = 0; p < L; p++) P[p] = (int32_t)p;
+    int64_t interior = L < 0 ? 0 : (L == 0 ? 1 : (tree ? L / 2 + 1 : L));
+    int64_t core_t = L < 0 ? 1 : (L == 0 ? k : (tree ? k + L : k + 2 * L - 2));
+    int64_t total_t = core_t + s->nears;
     out->tri = hbli_malloc((size_t)total_t * 3, sizeof *out->tri);
-    if (!out->tri) return hbli_nomem(d, "disk triangulation");
+    if (!out->tri) {
+        free(P);
+        return hbli_nomem(d, "disk triangulation");
+    }
     int32_t *t = out->tri, nt = 0, m = s->m;
     if (L < 0) {
         put_tri(t, &nt, start, s->next[start], s->next[s->next[start]]);
+    } else if (L == 0) {
+        v = start;
+        do {
+            put_tri(t, &nt, v, s->next[v], m);
+            v = s->next[v];
+        } while (v != start);
     } else {
-        /* ring position p is vertex m + (p mod R), R = number of ring vertices */
-        int64_t R = interior, a = 0; /* a: first walk position of the current b */
+        int64_t a = 0; /* a: first walk position of the current boundary vertex */
         v = start;
         do {
             int w = s->next[v];
             int64_t last = a + s->val[v] - 2;
             for (int64_t p = a; p < last; p++)
-                put_tri(t, &nt, v, (int32_t)(m + (p + 1) % R), (int32_t)(m + p % R));
-            put_tri(t, &nt, v, w, (int32_t)(m + last % R));
+                put_tri(t, &nt, v, m + P[(p + 1) % L], m + P[p % L]);
+            put_tri(t, &nt, v, w, m + P[last % L]);
             a = last;
             v = w;
         } while (v != start);
-        if (L >= 3)
+        if (!tree) /* the ring's inner L-gon, a fan from its first vertex */
             for (int64_t q = 1; q + 1 < L; q++)
                 put_tri(t, &nt, m, (int32_t)(m + q), (int32_t)(m + q + 1));
     }
+    free(P);
     /* ears back in reverse order of removal, each on its then-boundary edge (p, q) */
     for (int e = s->nears - 1; e >= 0; e--) {
         int i = s->ears[e];

@@ -462,6 +462,8 @@ TEST(tables_match_brute_force_small_m)
 
 /* ---- construction ------------------------------------------------------------------------ */
 
+static int last_construct_t; /* T of the last successful construct_and_check */
+
 static int construct_and_check(int m, const int *n, int *bad)
 {
     hbl_disk t;
@@ -473,6 +475,7 @@ static int construct_and_check(int m, const int *n, int *bad)
         return -1;
     }
     if (yes) {
+        last_construct_t = t.nt;
         const char *why = disk_check(&t, m, n);
         if (why && (*bad)++ < 5) {
             char s[256];
@@ -491,14 +494,25 @@ TEST(construction_matches_tables_and_is_valid)
 {
     int bad = 0;
     for (int m = 3; m <= 8; m++) {
-        int n[8];
+        int n[8], at_min = 0, yes_count = 0;
         for (int i = 0; i < m; i++) n[i] = 1;
         do {
             int yes = construct_and_check(m, n, &bad);
-            int tab = table_has(key_of(m, n)) >= 0;
-            if (yes != tab && bad++ < 5)
-                CHECKF(0, "m=%d key %06x: construction %d, tables %d", m, key_of(m, n), yes, tab);
+            int e = table_has(key_of(m, n));
+            if (yes != (e >= 0) && bad++ < 5)
+                CHECKF(0, "m=%d key %06x: construction %d, tables %d", m, key_of(m, n), yes, e >= 0);
+            if (yes == 1 && e >= 0) {
+                /* the tables hold the fewest triangles: the construction cannot beat them */
+                int tmin = hbli_disk_var_nt[hbli_disk_var_off[e]];
+                if (last_construct_t < tmin && bad++ < 5)
+                    CHECKF(0, "m=%d key %06x: construction T=%d below table minimum %d", m,
+                           key_of(m, n), last_construct_t, tmin);
+                at_min += last_construct_t == tmin;
+                yes_count++;
+            }
         } while (next_seq(m, n, 4));
+        printf("m=%d: construction reaches the table minimum T for %d of %d sequences\n", m,
+               at_min, yes_count);
     }
     CHECK(bad == 0);
 }
