@@ -135,8 +135,8 @@ static hbl_status table_lookup(int m, const int n[], double w, hbl_disk *out,
 
 /* ---- construction beyond the tables --------------------------------------------------- */
 
-/* Working state of the ear ablation: a doubly linked cycle over the caller's indices. */
-/* Polygons up to this size are worked on in a stack buffer: hbl_disk_realizable, which
+/* Working state of the ear ablation: a doubly linked cycle over the caller's indices.
+ * Polygons up to this size are worked on in a stack buffer: hbl_disk_realizable, which
  * cannot report an allocation failure, allocates only beyond it (and answers 0 if that
  * allocation fails). */
 enum { EAR_STACK_M = 64 };
@@ -188,10 +188,8 @@ static int ablate_ears(ear_state *s)
         int i = s->stack[--top];
         int p = s->prev[i], q = s->next[i];
         if (--s->val[p] < 1 || --s->val[q] < 1) return 0; /* two consecutive ones */
-        s->next[p] = q;
+        s->next[p] = q; /* prev[i], next[i] still name p, q: the ear is rebuilt from them */
         s->prev[q] = p;
-        s->prev[i] = p; /* kept so that the ear can be rebuilt: (p, i, q) */
-        s->next[i] = q;
         s->val[i] = 0;
         s->ears[s->nears++] = i;
         s->size--;
