@@ -209,6 +209,87 @@ hbl_status hbl_ideal_compute(const hbl_surface *s, hbl_ideal *out, hbl_diag *d);
 void hbl_ideal_free(hbl_ideal *id);
 
 /* ------------------------------------------------------------------------------------ */
+/* Layer (layer.c, validate.c; paper 3.1, 3.4 Algorithm 1, 4.1)                          */
+/* ------------------------------------------------------------------------------------ */
+
+/* Class of a surface vertex and of every hex at it (DESIGN.md "Colours"): irregular if an
+ * incident edge has n_e != nstar_e (round(x_e) within the edge's domain), ideal feature if
+ * not and some incident n_e != 2, else extrusion. */
+enum { HBL_CLASS_EXTRUSION = 1, HBL_CLASS_IDEAL_FEATURE = 2, HBL_CLASS_IRREGULAR = 3 };
+
+/*
+ * The hex boundary layer, conformal with the midpoint subdivision Q_s of the surface.
+ * Node numbering: node v (0 <= v < nv) is surface vertex v, node nv + e is mid(e), node
+ * nv + ne + f is ctr(f); nodes from nv + ne + nf on are inside the volume.
+ * Hexes are in Gmsh/VTK order (0-3 bottom, 4-7 above them, positive volume): hex h's corner
+ * 0 is its surface vertex hex_vertex[h]. Q_s (wall) and Q_I (inner) quads are oriented
+ * outward from the layer: wall quads like the surface faces, inner quads towards the
+ * volume the layer leaves free. The disk triangulation D_v chosen at each vertex is kept:
+ * triangles disk_off[v] .. disk_off[v+1]-1 of disk_tri (3 ids each, counter-clockwise
+ * seen from outside as in hbl_disk; ids < star size of v are the boundary vertices, dual
+ * to v's star edges in star order), disk_nv[v] vertices in all.
+ */
+typedef struct hbl_layer {
+    int32_t nv, ne, nf;     /* sizes of the surface it was built on */
+    int64_t n_nodes;
+    double *xyz;            /* [3*n_nodes] */
+    int64_t n_hexes;
+    int32_t *hex_vtx;       /* [8*n_hexes] */
+    int8_t *hex_class;      /* [n_hexes] HBL_CLASS_* */
+    int32_t *hex_vertex;    /* [n_hexes] surface vertex of each hex */
+    int64_t n_wall;         /* = number of face corners of the surface */
+    int32_t *wall_vtx;      /* [4*n_wall] Q_s: (v, mid e_k, ctr f_k, mid e_k+1) */
+    int64_t n_inner;
+    int32_t *inner_vtx;     /* [4*n_inner] Q_I */
+    int32_t *inner_hex;     /* [n_inner] the hex each inner quad bounds */
+    int64_t *disk_off;      /* [nv+1] */
+    int32_t *disk_nv;       /* [nv] */
+    int32_t *disk_tri;      /* [3*disk_off[nv]] */
+    int8_t *v_class;        /* [nv] HBL_CLASS_* */
+    int64_t n_class[4];     /* hexes per class (index HBL_CLASS_*) */
+} hbl_layer;
+
+typedef struct hbl_layer_options {
+    /* Inner node placement (until the geometry stage): distance along the averaged inward
+     * normal as a fraction of the mean incident edge length. 0 means the default 0.3. */
+    double inner_fraction;
+} hbl_layer_options;
+
+/*
+ * Build the layer for valences n_e[ne] (1..4; every vertex's cyclic sequence must be
+ * realizable). id: ideal valences of s (w_v picks among triangulations, nstar the
+ * classes); NULL: computed here. At each vertex the disk triangulation comes from
+ * hbl_disk_lookup (a fan when all its n_e are 2). opts may be NULL.
+ */
+hbl_status hbl_layer_build(const hbl_surface *s, const int8_t *n_e, const hbl_ideal *id,
+                           const hbl_layer_options *opts, hbl_layer *out, hbl_diag *d);
+/* The same with the disk triangulation of every vertex given by the caller: disks[v] in
+ * v's star order (boundary valences must equal the n_e of v's star edges). */
+struct hbl_disk; /* below, with the disk triangulations */
+hbl_status hbl_layer_build_disks(const hbl_surface *s, const int8_t *n_e,
+                                 const struct hbl_disk *disks, const hbl_ideal *id,
+                                 const hbl_layer_options *opts, hbl_layer *out,
+                                 hbl_diag *d);
+void hbl_layer_free(hbl_layer *l);
+
+/*
+ * Check a layer against the surface and the valences, recomputing everything from the
+ * hex list (validate.c): proper hexes; faces in one or two hexes, the single ones exactly
+ * Q_s plus Q_I; n_e hexes around every layer edge (v, mid e); as many hexes at v as
+ * triangles in D_v; every layer edge inside a single cycle or fan of hexes; Q_I a closed,
+ * consistently oriented 2-manifold with the Euler characteristic of Q per component; node
+ * and hex counts as the triangulations predict. Fails (HBL_ERR_INTERNAL, kind
+ * "layer-<check>") naming the first offending element; HBL_OK if all hold.
+ */
+hbl_status hbl_layer_validate(const hbl_surface *s, const int8_t *n_e, const hbl_layer *l,
+                              hbl_diag *d);
+
+/* The layer as a soup for hbl_write: points = nodes, faces = Q_s (tag 1, group "wall")
+ * then Q_I (tag 2, "bl_top"), hexes grouped by class with hex_tag = class (groups
+ * "extrusion", "ideal_feature", "irregular"). */
+hbl_status hbl_layer_to_soup(const hbl_layer *l, hbl_soup *out, hbl_diag *d);
+
+/* ------------------------------------------------------------------------------------ */
 /* Disk triangulations (disk.c + tables/, paper 3.1-3.3) and Proposition 1 (prop1.c)    */
 /* ------------------------------------------------------------------------------------ */
 

@@ -164,4 +164,108 @@ static void tm_flip(hbl_soup *s, int64_t f)
     }
 }
 
+
+/* Split every quad of a soup into two triangles along its 0-2 diagonal (same orientation):
+ * a triangle-only surface. Other polygons are kept. */
+static inline void tm_triangulate(hbl_soup *s)
+{
+    hbl_soup t;
+    memset(&t, 0, sizeof t);
+    tm_builder b = {&t, 0, 0, 0, 0};
+    for (int64_t i = 0; i < s->n_points; i++)
+        tm_point(&b, s->xyz[3 * i], s->xyz[3 * i + 1], s->xyz[3 * i + 2]);
+    for (int64_t f = 0; f < s->n_faces; f++) {
+        int64_t o = s->face_off[f], n = s->face_off[f + 1] - o;
+        const int32_t *v = s->face_vtx + o;
+        int32_t tag = s->face_tag ? s->face_tag[f] : 0;
+        if (n == 4) {
+            int32_t a[3] = {v[0], v[1], v[2]}, c[3] = {v[0], v[2], v[3]};
+            tm_face(&b, 3, a, tag);
+            tm_face(&b, 3, c, tag);
+        } else {
+            tm_face(&b, (int)n, v, tag);
+        }
+    }
+    hbl_soup_free(s);
+    *s = t;
+}
+
+/* Square pyramid (base [-a/2,a/2]^2 at z=0, apex at height h) with every triangle split
+ * into 3 quads (corner, edge midpoints, centroid) and the base into 4: 16 quads, the
+ * Schneiders-pyramid surface. */
+static inline void tm_pyramid_split(hbl_soup *out, double a, double h)
+{
+    memset(out, 0, sizeof *out);
+    tm_builder b = {out, 0, 0, 0, 0};
+    double r = a / 2;
+    double P[5][3] = {{-r, -r, 0}, {r, -r, 0}, {r, r, 0}, {-r, r, 0}, {0, 0, h}};
+    int32_t id[5];
+    for (int i = 0; i < 5; i++) id[i] = tm_point(&b, P[i][0], P[i][1], P[i][2]);
+    /* points of a triangle (i, j, k) split: its corners, midpoints, centroid */
+    const int tri[4][3] = {{0, 1, 4}, {1, 2, 4}, {2, 3, 4}, {3, 0, 4}};
+    int32_t mid[5][5];
+    for (int i = 0; i < 5; i++)
+        for (int j = 0; j < 5; j++) mid[i][j] = -1;
+    for (int i = 0; i < 5; i++)
+        for (int j = i + 1; j < 5; j++) {
+            int used = (j == 4) || (j == i + 1) || (i == 0 && j == 3);
+            if (!used) continue;
+            mid[i][j] = mid[j][i] = tm_point(&b, (P[i][0] + P[j][0]) / 2, (P[i][1] + P[j][1]) / 2,
+                                             (P[i][2] + P[j][2]) / 2);
+        }
+    for (int t = 0; t < 4; t++) {
+        const int *c = tri[t];
+        double g[3];
+        for (int k = 0; k < 3; k++) g[k] = (P[c[0]][k] + P[c[1]][k] + P[c[2]][k]) / 3;
+        int32_t ctr = tm_point(&b, g[0], g[1], g[2]);
+        for (int k = 0; k < 3; k++) {
+            int p = c[(k + 2) % 3], v = c[k], q = c[(k + 1) % 3];
+            int32_t quad[4] = {id[v], mid[v][q], ctr, mid[p][v]};
+            tm_face(&b, 4, quad, 2);
+        }
+    }
+    /* base, seen from below: corners 0, 3, 2, 1 counter-clockwise */
+    int32_t o = tm_point(&b, 0, 0, 0);
+    const int base[4] = {0, 3, 2, 1};
+    for (int k = 0; k < 4; k++) {
+        int p = base[(k + 3) % 4], v = base[k], q = base[(k + 1) % 4];
+        int32_t quad[4] = {id[v], mid[v][q], o, mid[p][v]};
+        tm_face(&b, 4, quad, 1);
+    }
+}
+
+/* Ring of 8 voxels around a hole (a genus-1 solid), each voxel side split sub x sub. */
+static inline void tm_torus(hbl_soup *out, int sub)
+{
+    unsigned char f[9] = {1, 1, 1, 1, 0, 1, 1, 1, 1};
+    voxel_soup(out, 3, 3, 1, f, sub);
+}
+
+/* 3x3x3 voxels minus the centre: an outer shell and a cavity shell (two components). */
+static inline void tm_cavity_box(hbl_soup *out, int sub)
+{
+    unsigned char f[27];
+    for (int i = 0; i < 27; i++) f[i] = i != 13;
+    voxel_soup(out, 3, 3, 3, f, sub);
+}
+
+
+/* Regular octahedron with vertices at +-r on the axes: 8 triangles, every dihedral angle
+ * 109.5 degrees. */
+static inline void tm_octahedron(hbl_soup *out, double r)
+{
+    memset(out, 0, sizeof *out);
+    tm_builder b = {out, 0, 0, 0, 0};
+    int32_t px = tm_point(&b, r, 0, 0), nx = tm_point(&b, -r, 0, 0);
+    int32_t py = tm_point(&b, 0, r, 0), ny = tm_point(&b, 0, -r, 0);
+    int32_t pz = tm_point(&b, 0, 0, r), nz = tm_point(&b, 0, 0, -r);
+    int32_t ring[4] = {px, py, nx, ny}; /* counter-clockwise about +z */
+    for (int k = 0; k < 4; k++) {
+        int32_t up[3] = {ring[k], ring[(k + 1) % 4], pz};
+        int32_t dn[3] = {ring[(k + 1) % 4], ring[k], nz};
+        tm_face(&b, 3, up, 1);
+        tm_face(&b, 3, dn, 1);
+    }
+}
+
 #endif
