@@ -19,6 +19,7 @@ static const subcommand commands[] = {
     {"info", hbl_cli_info, "statistics, validation and ideal valences of a surface mesh"},
     {"disk", hbl_cli_disk, "disk triangulations with given boundary valences (tables, Prop. 1)"},
     {"solve", hbl_cli_solve, "solve one .hblp integer sub-problem (branch and bound)"},
+    {"layer", hbl_cli_layer, "hex boundary layer topology on a surface mesh (--check validates)"},
 };
 
 static void usage(FILE *f)

@@ -14,6 +14,7 @@ enum { HBL_EXIT_OK = 0, HBL_EXIT_USAGE = 1, HBL_EXIT_INPUT = 2, HBL_EXIT_INTERNA
 int hbl_cli_info(int argc, char **argv);
 int hbl_cli_disk(int argc, char **argv);
 int hbl_cli_solve(int argc, char **argv);
+int hbl_cli_layer(int argc, char **argv);
 
 /* ---- helpers (cli_util.c) ---- */
 

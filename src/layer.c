@@ -96,18 +96,23 @@ static hbl_status lookup_disk(lbuild *b, int32_t v, double w, hbl_disk *out)
     for (int32_t k = 0; k < m; k++) all2 &= n[k] == 2;
     hbl_status st;
     if (all2) {
+        /* the extrusion needs no table: the fan is the only triangulation of (2,...,2) */
         st = fan_disk(m, out, b->d);
     } else {
-        /* hbl_disk_lookup lands with the disk work; until then only the extrusion and
-         * caller-given triangulations (hbl_layer_build_disks) are available. */
-        (void)w;
-        char seq[256];
-        size_t p = 0;
-        for (int32_t k = 0; k < m && p + 8 < sizeof seq; k++)
-            p += (size_t)snprintf(seq + p, sizeof seq - p, "%s%d", k ? "," : "", n[k]);
-        st = hbli_fail(b->d, HBL_ERR_INTERNAL, "disk-lookup-missing", 0, b->s->v_input[v] + 1,
-                       "vertex %d: no disk triangulation lookup in this build for the "
-                       "valences (%s)", b->s->v_input[v] + 1, seq);
+        int ok = 0;
+        st = hbl_disk_lookup(m, n, w, out, &ok, b->d);
+        if (st == HBL_OK && !ok) {
+            char seq[256];
+            size_t p = 0;
+            for (int32_t k = 0; k < m && p + 8 < sizeof seq; k++)
+                p += (size_t)snprintf(seq + p, sizeof seq - p, "%s%d", k ? "," : "", n[k]);
+            const double *x = b->s->xyz + 3 * (int64_t)v;
+            st = hbli_fail(b->d, HBL_ERR_INFEASIBLE, "no-disk-triangulation", 0,
+                           b->s->v_input[v] + 1,
+                           "vertex %d (%g %g %g): no disk triangulation has the boundary "
+                           "valences (%s) of its edges in star order", b->s->v_input[v] + 1,
+                           x[0], x[1], x[2], seq);
+        }
     }
     free(n);
     return st;

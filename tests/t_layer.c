@@ -608,6 +608,69 @@ TEST(triangle_surface_all_irregular)
     hbl_surface_free(&s);
 }
 
+/* The same hand-chosen valences with the library's own lookup (hbl_disk_lookup). */
+static void check_lookup(const hbl_surface *s, const int8_t *n, const char *what)
+{
+    hbl_layer l;
+    hbl_diag d = {0};
+    hbl_status st = hbl_layer_build(s, n, NULL, NULL, &l, &d);
+    CHECKF(st == HBL_OK, "%s: %s: %s", what, d.kind, d.message);
+    if (st == HBL_OK) {
+        CHECKF(validate_ok(s, n, &l), "%s", what);
+        int64_t *tc = tri_counts(&l);
+        check_classes(s, n, &l, tc);
+        free(tc);
+    }
+    hbl_layer_free(&l);
+}
+
+TEST(library_lookup_hand_valences)
+{
+    hbl_soup soup;
+    hbl_surface s;
+    tm_cube(&soup, 3);
+    if (make_surface(&soup, &s)) {
+        int8_t *n = valences_ideal(&s);
+        check_lookup(&s, n, "cube ridges");
+        free(n);
+        hbl_surface_free(&s);
+    }
+    tm_lblock(&soup, 2);
+    if (make_surface(&soup, &s)) {
+        int8_t *n = valences_ideal(&s);
+        check_lookup(&s, n, "lblock");
+        free(n);
+        hbl_surface_free(&s);
+    }
+    tm_pyramid_split(&soup, 2.0, 1.5);
+    if (make_surface(&soup, &s)) {
+        int8_t *n = malloc((size_t)s.ne);
+        for (int32_t e = 0; e < s.ne; e++) n[e] = pyramid_valence(&s, e, 1.5);
+        check_lookup(&s, n, "pyramid");
+        free(n);
+        hbl_surface_free(&s);
+    }
+}
+
+/* nstar on the triangulated cube puts (1,2,1,2,1,2) at some corners, which no disk
+ * triangulation has (ablating a 1 leaves two adjacent 1s): refused, naming the vertex. */
+TEST(refuses_unrealizable_sequence)
+{
+    hbl_soup soup;
+    tm_cube(&soup, 2);
+    tm_triangulate(&soup);
+    hbl_surface s;
+    if (!make_surface(&soup, &s)) return;
+    int8_t *n = valences_ideal(&s);
+    hbl_layer l;
+    hbl_diag d = {0};
+    CHECK(hbl_layer_build(&s, n, NULL, NULL, &l, &d) == HBL_ERR_INFEASIBLE);
+    CHECK(!strcmp(d.kind, "no-disk-triangulation") && d.element > 0);
+    CHECK(strstr(d.message, "1,2,1,2,1,2") || strstr(d.message, "2,1,2,1,2,1"));
+    free(n);
+    hbl_surface_free(&s);
+}
+
 /* ---- the validator catches broken layers ------------------------------------------------------- */
 
 static uint64_t rng_next(uint64_t *x)
@@ -794,6 +857,8 @@ int main(int argc, char **argv)
     RUN(lblock_valence_three_on_concave_ridge);
     RUN(pyramid_apex_transition);
     RUN(triangle_surface_all_irregular);
+    RUN(library_lookup_hand_valences);
+    RUN(refuses_unrealizable_sequence);
     RUN(validator_catches_mutations);
     RUN(refuses_bad_valences_and_disks);
     RUN(deterministic);

@@ -1,0 +1,384 @@
+/*
+ * cli_layer.c -- `hexbl layer IN -o OUT`: the hex boundary layer topology (layer.c, paper
+ * 3.4 Algorithm 1 and 4.1) on a surface mesh, with the extrusion, solver or given
+ * valences, written in any writer format; --check runs the validator (validate.c).
+ */
+#include "cli.h"
+
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+static void layer_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: hexbl layer IN -o OUT [--valences extrude|solve|FILE] [--inner INNER_OUT]\n"
+            "                  [--check] [--fraction F] [--format FMT] [--out-format FMT]\n"
+            "Builds the all-hex boundary layer on the surface IN, conformal with its\n"
+            "midpoint subdivision, and writes it to OUT (format from the extension):\n"
+            "hexahedra with their class (extrusion / ideal_feature / irregular), the wall\n"
+            "quads Q_s and the inner boundary quads Q_I.\n"
+            "  --valences extrude  n_e = 2 on every edge (default): the inward extrusion\n"
+            "  --valences solve    one branch-and-bound problem over the whole surface,\n"
+            "                      starting from the extrusion (fine for small meshes)\n"
+            "  --valences FILE     one line per surface edge 'a b n', 1-based vertex ids of\n"
+            "                      IN, n in 1..4; '#' starts a comment\n"
+            "  --inner INNER_OUT   also write Q_I alone, oriented outward from the volume\n"
+            "                      the layer leaves free (input convention)\n"
+            "  --check             validate the layer before writing (exit 3 if invalid)\n"
+            "  --fraction F        inner nodes at F x the local edge length (default 0.3);\n"
+            "                      positions are provisional until the geometry stage\n");
+}
+
+/* ---- valences from a file ----------------------------------------------------------------- */
+
+typedef struct vkey {
+    double x[3];
+    int32_t v;
+} vkey;
+
+static int vkey_cmp(const void *pa, const void *pb)
+{
+    const vkey *a = pa, *b = pb;
+    for (int c = 0; c < 3; c++)
+        if (a->x[c] != b->x[c]) return a->x[c] < b->x[c] ? -1 : 1;
+    return 0;
+}
+
+/* Input point (0-based) -> surface vertex, -1 for points no face uses. Points merged by
+ * position map to the vertex at that position. */
+static int32_t *point_to_vertex(const hbl_soup *soup, const hbl_surface *s)
+{
+    int32_t *map = malloc((size_t)(soup->n_points > 0 ? soup->n_points : 1) * sizeof(int32_t));
+    vkey *keys = malloc((size_t)(s->nv > 0 ? s->nv : 1) * sizeof(vkey));
+    if (!map || !keys) {
+        free(map);
+        free(keys);
+        return NULL;
+    }
+    for (int64_t p = 0; p < soup->n_points; p++) map[p] = -1;
+    for (int32_t v = 0; v < s->nv; v++) {
+        memcpy(keys[v].x, s->xyz + 3 * (int64_t)v, sizeof keys[v].x);
+        keys[v].v = v;
+    }
+    qsort(keys, (size_t)s->nv, sizeof(vkey), vkey_cmp);
+    for (int64_t p = 0; p < soup->n_points; p++) {
+        vkey k;
+        memcpy(k.x, soup->xyz + 3 * p, sizeof k.x);
+        for (int c = 0; c < 3; c++) k.x[c] += 0.0; /* -0 and +0 are one position */
+        vkey *hit = bsearch(&k, keys, (size_t)s->nv, sizeof(vkey), vkey_cmp);
+        if (hit) map[p] = hit->v;
+    }
+    free(keys);
+    return map;
+}
+
+static int32_t edge_between(const hbl_surface *s, int32_t a, int32_t b)
+{
+    for (int64_t k = s->star_off[a]; k < s->star_off[a + 1]; k++) {
+        int32_t e = s->star_edge[k];
+        if ((s->e_vtx[2 * e] == a && s->e_vtx[2 * e + 1] == b) ||
+            (s->e_vtx[2 * e] == b && s->e_vtx[2 * e + 1] == a))
+            return e;
+    }
+    return -1;
+}
+
+static int read_valence_file(const char *path, const hbl_soup *soup, const hbl_surface *s,
+                             int8_t *n)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        fprintf(stderr, "error: cannot open valence file %s\n", path);
+        return HBL_EXIT_INPUT;
+    }
+    int32_t *map = point_to_vertex(soup, s);
+    if (!map) {
+        fclose(f);
+        fprintf(stderr, "error: out of memory\n");
+        return HBL_EXIT_INTERNAL;
+    }
+    memset(n, 0, (size_t)s->ne);
+    char line[512];
+    long lineno = 0;
+    int rc = 0;
+    while (!rc && fgets(line, sizeof line, f)) {
+        lineno++;
+        char *hash = strchr(line, '#');
+        if (hash) *hash = '\0';
+        char *p = line;
+        while (*p == ' ' || *p == '\t' || *p == '\r' || *p == '\n') p++;
+        if (!*p) continue;
+        long a, b, v;
+        char extra;
+        if (sscanf(p, "%ld %ld %ld %c", &a, &b, &v, &extra) != 3) {
+            fprintf(stderr, "error: %s:%ld: expected 'a b n'\n", path, lineno);
+            rc = HBL_EXIT_INPUT;
+            break;
+        }
+        if (a < 1 || b < 1 || a > soup->n_points || b > soup->n_points || map[a - 1] < 0 ||
+            map[b - 1] < 0) {
+            fprintf(stderr, "error: %s:%ld: vertex %ld or %ld is not a vertex of the surface\n",
+                    path, lineno, a, b);
+            rc = HBL_EXIT_INPUT;
+            break;
+        }
+        int32_t e = edge_between(s, map[a - 1], map[b - 1]);
+        if (e < 0 || v < 1 || v > 4 || n[e]) {
+            fprintf(stderr, "error: %s:%ld: %s\n", path, lineno,
+                    e < 0 ? "no surface edge joins these vertices"
+                    : n[e] ? "this edge was given before"
+                           : "the valence must be 1..4");
+            rc = HBL_EXIT_INPUT;
+            break;
+        }
+        n[e] = (int8_t)v;
+    }
+    for (int32_t e = 0; e < s->ne && !rc; e++)
+        if (!n[e]) {
+            fprintf(stderr, "error: %s: no valence for the edge %d %d\n", path,
+                    s->v_input[s->e_vtx[2 * e]] + 1, s->v_input[s->e_vtx[2 * e + 1]] + 1);
+            rc = HBL_EXIT_INPUT;
+        }
+    free(map);
+    fclose(f);
+    return rc;
+}
+
+/* ---- valences from the solver ---------------------------------------------------------------- */
+
+/* The whole surface as one problem of Eq. 3 (variables = edges, polygons = vertex stars),
+ * with the extrusion as incumbent, so that a solution always comes back. */
+static int solve_valences(const hbl_surface *s, const hbl_ideal *id, int8_t *n, hbl_diag *d)
+{
+    hbl_problem p;
+    memset(&p, 0, sizeof p);
+    p.n_vars = s->ne;
+    p.lo = malloc((size_t)s->ne);
+    p.hi = malloc((size_t)s->ne);
+    p.ideal = malloc((size_t)s->ne * sizeof(double));
+    p.priority = calloc((size_t)s->ne, sizeof(int32_t));
+    p.n_polys = s->nv;
+    p.poly_off = malloc(((size_t)s->nv + 1) * sizeof(int64_t));
+    p.poly_var = malloc((size_t)s->star_off[s->nv] * sizeof(int32_t) + 1);
+    int8_t *inc = malloc((size_t)s->ne + 1);
+    if (!p.lo || !p.hi || !p.ideal || !p.priority || !p.poly_off || !p.poly_var || !inc) {
+        hbl_problem_free(&p);
+        free(inc);
+        fprintf(stderr, "error: out of memory\n");
+        return HBL_EXIT_INTERNAL;
+    }
+    for (int32_t e = 0; e < s->ne; e++) {
+        p.lo[e] = id->lo[e];
+        p.hi[e] = id->hi[e];
+        p.ideal[e] = id->x[e];
+        inc[e] = 2;
+    }
+    memcpy(p.poly_off, s->star_off, ((size_t)s->nv + 1) * sizeof(int64_t));
+    memcpy(p.poly_var, s->star_edge, (size_t)s->star_off[s->nv] * sizeof(int32_t));
+    hbl_cp_options o;
+    memset(&o, 0, sizeof o);
+    o.incumbent = inc;
+    hbl_cp_result r;
+    memset(&r, 0, sizeof r);
+    int rc = 0;
+    if (hbl_problem_solve(&p, &o, &r, d) != HBL_OK) {
+        rc = hbl_cli_report(d);
+    } else if (!r.found) {
+        fprintf(stderr, "error: the solver found no valences\n");
+        rc = HBL_EXIT_INTERNAL;
+    } else {
+        memcpy(n, r.values, (size_t)s->ne);
+        fprintf(stderr, "valences: solver cost %.6g, %s, %lld nodes, %.3f s\n", r.cost,
+                r.proved ? "proved optimal" : hbl_stop_string(r.stopped), (long long)r.nodes,
+                r.t_total);
+    }
+    hbl_cp_result_free(&r);
+    hbl_problem_free(&p);
+    free(inc);
+    return rc;
+}
+
+/* ---- outputs --------------------------------------------------------------------------------- */
+
+/* Q_I alone as a quad surface, nodes renumbered, faces reversed so that they point out of
+ * the volume the layer leaves free. */
+static int write_inner(const char *path, const char *fmt_name, const hbl_layer *l, hbl_diag *d)
+{
+    hbl_soup o;
+    memset(&o, 0, sizeof o);
+    int32_t *map = malloc((size_t)l->n_nodes * sizeof(int32_t));
+    if (!map) return HBL_EXIT_INTERNAL;
+    for (int64_t i = 0; i < l->n_nodes; i++) map[i] = -1;
+    int32_t np = 0;
+    for (int64_t i = 0; i < 4 * l->n_inner; i++)
+        if (map[l->inner_vtx[i]] < 0) map[l->inner_vtx[i]] = np++;
+    o.n_points = np;
+    o.xyz = malloc((size_t)(np > 0 ? np : 1) * 3 * sizeof(double));
+    o.n_faces = l->n_inner;
+    o.face_off = malloc(((size_t)l->n_inner + 1) * sizeof(int64_t));
+    o.face_vtx = malloc((size_t)(l->n_inner > 0 ? l->n_inner : 1) * 4 * sizeof(int32_t));
+    o.face_tag = malloc((size_t)(l->n_inner > 0 ? l->n_inner : 1) * sizeof(int32_t));
+    o.groups = calloc(1, sizeof(hbl_group));
+    int rc = 0;
+    if (!o.xyz || !o.face_off || !o.face_vtx || !o.face_tag || !o.groups) {
+        fprintf(stderr, "error: out of memory\n");
+        rc = HBL_EXIT_INTERNAL;
+        goto done;
+    }
+    for (int64_t i = 0; i < l->n_nodes; i++)
+        if (map[i] >= 0) memcpy(o.xyz + 3 * (int64_t)map[i], l->xyz + 3 * i, 3 * sizeof(double));
+    for (int64_t q = 0; q < l->n_inner; q++) {
+        o.face_off[q] = 4 * q;
+        for (int c = 0; c < 4; c++) o.face_vtx[4 * q + c] = map[l->inner_vtx[4 * q + 3 - c]];
+        o.face_tag[q] = 1;
+    }
+    o.face_off[l->n_inner] = 4 * l->n_inner;
+    o.n_groups = 1;
+    o.groups[0].dim = 2;
+    o.groups[0].tag = 1;
+    snprintf(o.groups[0].name, sizeof o.groups[0].name, "bl_top");
+    hbl_format fmt = fmt_name ? hbl_format_from_name(fmt_name) : HBL_FMT_AUTO;
+    if (hbl_write(path, fmt, &o, NULL, d) != HBL_OK) rc = hbl_cli_report(d);
+done:
+    free(map);
+    hbl_soup_free(&o);
+    return rc;
+}
+
+static int parse_args(int argc, char **argv, const char **in, const char **out,
+                      const char **valences, const char **inner, int *check, double *frac,
+                      const char **fmt, const char **ofmt)
+{
+    for (int i = 1; i < argc; i++) {
+        const char *val = NULL;
+        int rc;
+        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
+            layer_usage(stdout);
+            return -1;
+        }
+        if (!strcmp(argv[i], "--check")) {
+            *check = 1;
+            continue;
+        }
+        if ((rc = hbl_cli_opt(argc, argv, &i, "-o", &val)) != 0) {
+            if (rc < 0) return 1;
+            *out = val;
+            continue;
+        }
+        if ((rc = hbl_cli_opt(argc, argv, &i, "--valences", &val)) != 0) {
+            if (rc < 0) return 1;
+            *valences = val;
+            continue;
+        }
+        if ((rc = hbl_cli_opt(argc, argv, &i, "--inner", &val)) != 0) {
+            if (rc < 0) return 1;
+            *inner = val;
+            continue;
+        }
+        if ((rc = hbl_cli_opt(argc, argv, &i, "--format", &val)) != 0) {
+            if (rc < 0) return 1;
+            *fmt = val;
+            continue;
+        }
+        if ((rc = hbl_cli_opt(argc, argv, &i, "--out-format", &val)) != 0) {
+            if (rc < 0) return 1;
+            *ofmt = val;
+            continue;
+        }
+        if ((rc = hbl_cli_opt(argc, argv, &i, "--fraction", &val)) != 0) {
+            if (rc < 0 || hbl_cli_parse_double(val, frac) || !(*frac > 0) || *frac > 10) return 1;
+            continue;
+        }
+        if (argv[i][0] == '-' || *in) return 1;
+        *in = argv[i];
+    }
+    return *in && *out ? 0 : 1;
+}
+
+int hbl_cli_layer(int argc, char **argv)
+{
+    const char *in = NULL, *out = NULL, *valences = "extrude", *inner = NULL, *fmt = NULL,
+               *ofmt = NULL;
+    int check = 0;
+    double frac = 0.3;
+    int pa = parse_args(argc, argv, &in, &out, &valences, &inner, &check, &frac, &fmt, &ofmt);
+    if (pa < 0) return HBL_EXIT_OK;
+    if (pa > 0) {
+        layer_usage(stderr);
+        return HBL_EXIT_USAGE;
+    }
+    hbl_format out_fmt = ofmt ? hbl_format_from_name(ofmt) : hbl_format_from_path(out);
+    if (out_fmt == HBL_FMT_AUTO) {
+        fprintf(stderr, "error: cannot tell the output format of %s (use --out-format)\n", out);
+        return HBL_EXIT_USAGE;
+    }
+    hbl_diag d;
+    memset(&d, 0, sizeof d);
+    d.log = hbl_cli_log_stderr;
+    hbl_soup soup;
+    hbl_surface s;
+    hbl_ideal id;
+    hbl_layer l;
+    memset(&s, 0, sizeof s);
+    memset(&id, 0, sizeof id);
+    memset(&l, 0, sizeof l);
+    int8_t *n = NULL;
+    int rc = hbl_cli_read(in, fmt, &soup, &d);
+    if (rc) return rc;
+    double t0 = 0, t_build = 0, t_check = 0;
+    if (hbl_surface_build(&soup, in, &s, &d) != HBL_OK || hbl_ideal_compute(&s, &id, &d) != HBL_OK) {
+        rc = hbl_cli_report(&d);
+        goto done;
+    }
+    n = malloc((size_t)s.ne + 1);
+    if (!n) {
+        rc = HBL_EXIT_INTERNAL;
+        goto done;
+    }
+    if (!strcmp(valences, "extrude")) memset(n, 2, (size_t)s.ne);
+    else if (!strcmp(valences, "solve")) rc = solve_valences(&s, &id, n, &d);
+    else rc = read_valence_file(valences, &soup, &s, n);
+    if (rc) goto done;
+    hbl_layer_options lo = {frac};
+    t0 = (double)clock();
+    if (hbl_layer_build(&s, n, &id, &lo, &l, &d) != HBL_OK) {
+        rc = hbl_cli_report(&d);
+        goto done;
+    }
+    t_build = ((double)clock() - t0) / CLOCKS_PER_SEC;
+    if (check) {
+        t0 = (double)clock();
+        if (hbl_layer_validate(&s, n, &l, &d) != HBL_OK) {
+            rc = hbl_cli_report(&d);
+            goto done;
+        }
+        t_check = ((double)clock() - t0) / CLOCKS_PER_SEC;
+    }
+    hbl_soup o;
+    if (hbl_layer_to_soup(&l, &o, &d) != HBL_OK) {
+        rc = hbl_cli_report(&d);
+        goto done;
+    }
+    if (hbl_write(out, out_fmt, &o, NULL, &d) != HBL_OK) rc = hbl_cli_report(&d);
+    hbl_soup_free(&o);
+    if (!rc && inner) rc = write_inner(inner, NULL, &l, &d);
+    if (!rc) {
+        printf("layer: %lld nodes, %lld hexes (extrusion %lld, ideal_feature %lld, irregular "
+               "%lld), %lld wall quads, %lld inner quads, built in %.3f s",
+               (long long)l.n_nodes, (long long)l.n_hexes,
+               (long long)l.n_class[HBL_CLASS_EXTRUSION],
+               (long long)l.n_class[HBL_CLASS_IDEAL_FEATURE],
+               (long long)l.n_class[HBL_CLASS_IRREGULAR], (long long)l.n_wall,
+               (long long)l.n_inner, t_build);
+        if (check) printf(", check ok in %.3f s", t_check);
+        printf("\n");
+    }
+done:
+    free(n);
+    hbl_layer_free(&l);
+    hbl_ideal_free(&id);
+    hbl_surface_free(&s);
+    hbl_soup_free(&soup);
+    return rc;
+}
