@@ -1,6 +1,20 @@
 #!/bin/sh
 # make demo: run hexbl on a mesh shipped in tests/data and show what it did.
+# The Schneiders pyramid (64 quads): its apex is a non-grid-like corner (four convex ridges
+# meet, and no disk triangulation has boundary valences 1,1,1,1), so the layer needs the
+# integer solver. Output goes to a temporary folder that is printed, then removed.
 B=${1:-build}
 set -e
-echo "\$ $B/hexbl info tests/data/tiny_schneiders_pyramid_64q.msh"
-"$B/hexbl" info tests/data/tiny_schneiders_pyramid_64q.msh
+M=tests/data/tiny_schneiders_pyramid_64q.msh
+out=$(mktemp -d "${TMPDIR:-/tmp}/hexbl-demo-XXXXXX")
+trap 'rm -rf "$out"' EXIT
+echo "\$ hexbl info $M"
+"$B/hexbl" info "$M"
+echo
+echo "\$ hexbl layer $M -o $out/pyramid_layer.msh --valences solve --check --inner $out/inner.msh"
+"$B/hexbl" layer "$M" -o "$out/pyramid_layer.msh" --valences solve --check --inner "$out/inner.msh"
+echo
+echo "\$ hexbl info $out/inner.msh   (the inner surface Q_I, to be filled with tets)"
+"$B/hexbl" info "$out/inner.msh" | head -6
+echo
+ls -l "$out"
