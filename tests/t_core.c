@@ -75,9 +75,10 @@ TEST(parse_double_long_mantissas_exact)
 TEST(parse_double_rejects_garbage)
 {
     double v = 42;
-    CHECK(hbli_parse_double("abc", "abc" + 3, &v) == 0);
-    CHECK(hbli_parse_double("", "", &v) == 0);
-    CHECK(hbli_parse_double("-", "-" + 1, &v) == 0);
+    const char *abc = "abc", *empty = "", *minus = "-";
+    CHECK(hbli_parse_double(abc, abc + 3, &v) == 0);
+    CHECK(hbli_parse_double(empty, empty, &v) == 0);
+    CHECK(hbli_parse_double(minus, minus + 1, &v) == 0);
     CHECK(v == 42);
     const char *t = "12x";
     CHECK(hbli_parse_double(t, t + 3, &v) == 2 && v == 12);
