@@ -17,6 +17,10 @@ typedef struct subcommand {
 
 static const subcommand commands[] = {
     {"info", hbl_cli_info, "statistics, validation and ideal valences of a surface mesh"},
+    {"disk", hbl_cli_disk, "disk triangulations with given boundary valences (tables, Prop. 1)"},
+    {"solve", hbl_cli_solve, "solve one .hblp integer sub-problem (branch and bound)"},
+    {"convert", hbl_cli_convert, "read a mesh file and write it in another format"},
+    {"layer", hbl_cli_layer, "hex boundary layer topology on a surface mesh (--check validates)"},
     {"untangle", hbl_cli_untangle, "untangle and smooth a hex mesh (fixed boundary or tagged vertices)"},
 };
 

@@ -18,6 +18,8 @@
 #define HBLI_PRINTF(a, b)
 #endif
 
+#define HBL_PI 3.14159265358979323846
+
 /* ---- diagnostics (core.c) ----------------------------------------------------------- */
 
 /* Record an error (only the first one is kept) and return its status, so that a caller
@@ -72,6 +74,76 @@ hbl_status hbli_read_medit(const char *data, size_t size, const char *name, hbl_
 hbl_status hbli_read_vtk(const char *data, size_t size, const char *name, hbl_soup *out,
                          hbl_diag *d);
 
+/* Shared scanning and soup-building helpers of the readers (io_common.c).
+ *
+ * hbli_scan walks a NUL-terminated buffer in place (no line copies, no per-token
+ * allocation) and tracks the 1-based line of its position. Token functions return
+ * HBLI_TOK_OK, HBLI_TOK_END (no token before the end of the data) or HBLI_TOK_BAD (the
+ * token at s->p is not what was asked for; p is left on it so the message can quote it). */
+enum { HBLI_TOK_OK = 0, HBLI_TOK_END = -1, HBLI_TOK_BAD = -2 };
+
+typedef struct hbli_scan {
+    const char *p, *end; /* current position and end of data */
+    const char *name;    /* file name for messages */
+    int64_t line;        /* 1-based line of p */
+    hbl_diag *d;
+} hbli_scan;
+
+void hbli_scan_init(hbli_scan *s, const char *data, size_t size, const char *name,
+                    hbl_diag *d);
+/* Skip blanks and newlines; 1 if a token follows, 0 at the end of the data. */
+int hbli_scan_skip(hbli_scan *s);
+/* Skip blanks on the current line only; 1 if a token follows on this line. */
+int hbli_scan_skip_inline(hbli_scan *s);
+/* Move past the next newline (or to the end). */
+void hbli_scan_next_line(hbli_scan *s);
+/* Next whitespace-delimited token (skipping newlines): its start in *w, its length
+ * returned, 0 at the end of the data. */
+size_t hbli_scan_word(hbli_scan *s, const char **w);
+/* Is the token at *w (length n) exactly the NUL-terminated string lit? */
+int hbli_word_is(const char *w, size_t n, const char *lit);
+/* Strict decimal integer (optional sign, at most 18 digits, whitespace after it). */
+int hbli_scan_int(hbli_scan *s, int64_t *v);
+/* Real number (as strtod in the C locale, whitespace after it). */
+int hbli_scan_real(hbli_scan *s, double *v);
+/* Turn a failed token read into an error: HBLI_TOK_END -> "truncated", HBLI_TOK_BAD ->
+ * bad_kind, quoting the token. `what` names the thing being read ("node 12 x"). */
+hbl_status hbli_scan_fail(hbli_scan *s, int rc, const char *bad_kind, int64_t element,
+                          const char *fmt, ...) HBLI_PRINTF(5, 6);
+/* Lower bound of the bytes n items of at least `min_bytes` each need: a header count is
+ * accepted only if it fits into the bytes that remain. */
+int hbli_count_fits(int64_t n, int64_t min_bytes, size_t remaining);
+
+/* Soup under construction: capacities of the growable arrays of an hbl_soup. */
+typedef struct hbli_builder {
+    hbl_soup *s;
+    int64_t cap_points, cap_faces, cap_fvtx, cap_hexes, cap_groups;
+    int with_point_tag;   /* keep point_tag */
+} hbli_builder;
+
+void hbli_builder_init(hbli_builder *b, hbl_soup *s);
+/* Make room for that many more items (counts already checked against the file size). */
+hbl_status hbli_builder_reserve(hbli_builder *b, int64_t points, int64_t faces,
+                                int64_t fvtx, int64_t hexes, hbl_diag *d);
+hbl_status hbli_add_point(hbli_builder *b, double x, double y, double z, int32_t tag,
+                          hbl_diag *d);
+hbl_status hbli_add_face(hbli_builder *b, const int32_t *v, int n, int32_t tag,
+                         int64_t line, hbl_diag *d);
+hbl_status hbli_add_hex(hbli_builder *b, const int32_t *v, int32_t tag, hbl_diag *d);
+/* Add group (dim, tag, name) unless that (dim, tag) already has one. */
+hbl_status hbli_add_group(hbli_builder *b, int32_t dim, int32_t tag, const char *name,
+                          size_t name_len, hbl_diag *d);
+/* Close the arrays (face_off always non-NULL) and give back unused capacity. */
+hbl_status hbli_builder_finish(hbli_builder *b, hbl_diag *d);
+
+/* Shared writer helpers (io_common.c). */
+/* Name of group (dim, tag) in the soup, NULL if none. */
+const char *hbli_group_name(const hbl_soup *s, int32_t dim, int32_t tag);
+/* Check that every face has 3 or 4 corners (formats without polygons). */
+hbl_status hbli_check_tri_quad(const hbl_soup *s, const char *format, hbl_diag *d);
+/* Check the soup's arrays before writing (indices in range, offsets increasing). */
+hbl_status hbli_check_soup(const hbl_soup *s, hbl_diag *d);
+
 /* Writers write the whole soup to an open stream (io.c handles the temporary file). */
 hbl_status hbli_write_msh41(FILE *f, const hbl_soup *s, const hbl_write_options *o,
                             hbl_diag *d);
@@ -87,6 +159,45 @@ hbl_status hbli_write_off(FILE *f, const hbl_soup *s, const hbl_write_options *o
                           hbl_diag *d);
 
 /* ---- disk triangulations (disk.c, prop1.c) ------------------------------------------ */
+
+/* The on-the-fly construction of disk.c (ear ablation + strip around a ring or a one-edge
+ * tree), used beyond the tables; exposed so that tests can check it inside the table range
+ * too. Any m >= 3 and valences; out is zeroed and *realizable set as in hbl_disk_lookup. */
+hbl_status hbli_disk_construct(int m, const int n[], hbl_disk *out, int *realizable,
+                               hbl_diag *d);
+/* The decision of that construction alone (no allocation of a triangulation). */
+int hbli_disk_construct_realizable(int m, const int n[]);
+
+/* Largest polygon (vertex valence) for which the solver builds Proposition 1 reductions. */
+#define HBLI_P1_MAX_M 64
+
+/*
+ * The reduced polygons of Appendix A for one polygon of m positions whose values lie in
+ * [lo[i], hi[i]]. Entry 0 is the polygon itself (no guard). Entry e stands for the
+ * guarded constraint
+ *     AND_j ( n[g_pos[j]] == g_val[j] )  =>  body(reduced polygon e)
+ * with j over g_off[e] .. g_off[e+1]-1 (positions ablated, sorted by position, and the
+ * original value that made each one equal to 1 when it was cut), and the reduced polygon
+ * made of the k[e] positions r_pos[r_off[e] ..] in cyclic order, each shifted by
+ * r_shift[..] (<= 0): its shifted values s_i = n[r_pos] + r_shift. The body is
+ * Proposition 1's counting part: every s_i >= 1, #(s_i == 2) != k-1, and for k == 3
+ * #(s_i == 1) is 0 or 3. Duplicates (commuting ablation orders) are listed once.
+ */
+typedef struct hbli_p1_reductions {
+    int32_t m;
+    int64_t count;
+    int32_t *k;
+    int32_t *n_guard;
+    int64_t *g_off; /* [count+1] */
+    int32_t *g_pos, *g_val;
+    int64_t *r_off; /* [count+1] */
+    int32_t *r_pos, *r_shift;
+} hbli_p1_reductions;
+
+/* Build the reductions. Returns 0, or -1 on allocation failure or m outside
+ * 3..HBLI_P1_MAX_M (then *out is empty). Free with hbli_p1_reductions_free. */
+int hbli_p1_reduce(int m, const int lo[], const int hi[], hbli_p1_reductions *out);
+void hbli_p1_reductions_free(hbli_p1_reductions *r);
 
 /* ---- solver (cp.c, decompose.c, solve.c) -------------------------------------------- */
 

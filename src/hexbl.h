@@ -87,6 +87,21 @@ typedef struct hbl_group {
  * Points, faces of any size (CSR), optional hexahedra, per-face and per-cell integer tags.
  * Every pointer is owned by the soup and released by hbl_soup_free. Arrays that are
  * optional may be NULL (then absent from the file).
+ *
+ * What the readers put in it:
+ *  - points in file order, 0-based; points used by no face are kept (the surface stage
+ *    drops them). MSH node tags (sparse, unordered) are mapped to these indices.
+ *  - face_tag: MSH elementary entity tag (4.1: the block's entityTag; 2.x: the 2nd tag),
+ *    OBJ: 1-based index of the current g/o name in order of first appearance (0 before
+ *    any), MEDIT: the ref, VTK: the "class" cell array or else the first integer
+ *    one-component cell array (0 if none), OFF: 0. hex_tag likewise.
+ *  - face_line: 1-based file line of each face in ASCII files, 0 in binary files.
+ *  - point_tag: MSH 4.1 entity tag of the node block, MEDIT vertex ref; NULL otherwise.
+ *  - point_fixed: MEDIT RequiredVertices; MSH 4.1 nodes of a block whose entity belongs
+ *    to a physical group named "fixed"; NULL when the file has neither.
+ *  - groups: (dim, entity tag, name): MSH physical names of the entities (4.1 through
+ *    $Entities, 2.x through the element tags), OBJ group names (tag = face_tag).
+ * What the writers do with it: see hbl_write.
  */
 typedef struct hbl_soup {
     int64_t n_points;
@@ -95,7 +110,7 @@ typedef struct hbl_soup {
     uint8_t *point_fixed;   /* [n_points] or NULL: 1 = vertex that must not move */
 
     int64_t n_faces;
-    int64_t *face_off;      /* [n_faces+1] offsets into face_vtx */
+    int64_t *face_off;      /* [n_faces+1] offsets into face_vtx (never NULL after a read) */
     int32_t *face_vtx;      /* 0-based point indices, face corners in file order */
     int32_t *face_tag;      /* [n_faces]: entity tag (CAD surface id), 0 if none */
     int64_t *face_line;     /* [n_faces] or NULL: file line of each face (1-based) */
@@ -107,7 +122,7 @@ typedef struct hbl_soup {
     int32_t n_groups;
     hbl_group *groups;      /* [n_groups] or NULL */
 
-    int64_t skipped_elements; /* elements of other types the reader skipped */
+    int64_t skipped_elements; /* elements of other types the reader skipped (one warning) */
 } hbl_soup;
 
 void hbl_soup_free(hbl_soup *s);
@@ -140,7 +155,20 @@ typedef struct hbl_write_options {
 } hbl_write_options;
 
 /* Write a soup. Written to a temporary file in the target folder, renamed at the end:
- * on failure no partial file is left. opts may be NULL. */
+ * on failure no partial file is left. opts may be NULL. Doubles are written with %.17g,
+ * so reading the file back gives the same bits.
+ *  - MSH 4.1 (binary with opts->binary) and 2.2: one entity per distinct face_tag
+ *    (surfaces) and hex_tag (volumes), each its own physical group, named after the
+ *    soup's group for that (dim, tag) if any; all nodes in one block; element blocks are
+ *    runs of faces with the same tag and type, so faces keep their order. Tags <= 0 are
+ *    not valid in MSH: tag t <= 0 is written as (largest tag + 1 - t).
+ *  - MEDIT: Vertices (ref = point_tag), Triangles then Quadrilaterals (a soup mixing
+ *    them comes back grouped by kind), Hexahedra, RequiredVertices if any point is fixed.
+ *  - MSH and MEDIT store only triangles and quads: a larger face fails with kind
+ *    "polygon" naming the face. VTK writes it as a polygon (cell 7), OBJ and OFF as is.
+ *  - VTK legacy 2.0 layout: faces then hexes, tags as cell array opts->cell_data_name
+ *    (default "class"). OBJ: a `g` line whenever the face tag changes (the group's name,
+ *    or surface_<tag>). OBJ and OFF cannot store hexahedra (a warning says so). */
 hbl_status hbl_write(const char *path, hbl_format fmt, const hbl_soup *s,
                      const hbl_write_options *opts, hbl_diag *d);
 
@@ -209,6 +237,87 @@ hbl_status hbl_ideal_compute(const hbl_surface *s, hbl_ideal *out, hbl_diag *d);
 void hbl_ideal_free(hbl_ideal *id);
 
 /* ------------------------------------------------------------------------------------ */
+/* Layer (layer.c, validate.c; paper 3.1, 3.4 Algorithm 1, 4.1)                          */
+/* ------------------------------------------------------------------------------------ */
+
+/* Class of a surface vertex and of every hex at it (DESIGN.md "Colours"): irregular if an
+ * incident edge has n_e != nstar_e (round(x_e) within the edge's domain), ideal feature if
+ * not and some incident n_e != 2, else extrusion. */
+enum { HBL_CLASS_EXTRUSION = 1, HBL_CLASS_IDEAL_FEATURE = 2, HBL_CLASS_IRREGULAR = 3 };
+
+/*
+ * The hex boundary layer, conformal with the midpoint subdivision Q_s of the surface.
+ * Node numbering: node v (0 <= v < nv) is surface vertex v, node nv + e is mid(e), node
+ * nv + ne + f is ctr(f); nodes from nv + ne + nf on are inside the volume.
+ * Hexes are in Gmsh/VTK order (0-3 bottom, 4-7 above them, positive volume): hex h's corner
+ * 0 is its surface vertex hex_vertex[h]. Q_s (wall) and Q_I (inner) quads are oriented
+ * outward from the layer: wall quads like the surface faces, inner quads towards the
+ * volume the layer leaves free. The disk triangulation D_v chosen at each vertex is kept:
+ * triangles disk_off[v] .. disk_off[v+1]-1 of disk_tri (3 ids each, counter-clockwise
+ * seen from outside as in hbl_disk; ids < star size of v are the boundary vertices, dual
+ * to v's star edges in star order), disk_nv[v] vertices in all.
+ */
+typedef struct hbl_layer {
+    int32_t nv, ne, nf;     /* sizes of the surface it was built on */
+    int64_t n_nodes;
+    double *xyz;            /* [3*n_nodes] */
+    int64_t n_hexes;
+    int32_t *hex_vtx;       /* [8*n_hexes] */
+    int8_t *hex_class;      /* [n_hexes] HBL_CLASS_* */
+    int32_t *hex_vertex;    /* [n_hexes] surface vertex of each hex */
+    int64_t n_wall;         /* = number of face corners of the surface */
+    int32_t *wall_vtx;      /* [4*n_wall] Q_s: (v, mid e_k, ctr f_k, mid e_k+1) */
+    int64_t n_inner;
+    int32_t *inner_vtx;     /* [4*n_inner] Q_I */
+    int32_t *inner_hex;     /* [n_inner] the hex each inner quad bounds */
+    int64_t *disk_off;      /* [nv+1] */
+    int32_t *disk_nv;       /* [nv] */
+    int32_t *disk_tri;      /* [3*disk_off[nv]] */
+    int8_t *v_class;        /* [nv] HBL_CLASS_* */
+    int64_t n_class[4];     /* hexes per class (index HBL_CLASS_*) */
+} hbl_layer;
+
+typedef struct hbl_layer_options {
+    /* Inner node placement (until the geometry stage): distance along the averaged inward
+     * normal as a fraction of the mean incident edge length. 0 means the default 0.3. */
+    double inner_fraction;
+} hbl_layer_options;
+
+/*
+ * Build the layer for valences n_e[ne] (1..4; every vertex's cyclic sequence must be
+ * realizable). id: ideal valences of s (w_v picks among triangulations, nstar the
+ * classes); NULL: computed here. At each vertex the disk triangulation comes from
+ * hbl_disk_lookup (a fan when all its n_e are 2). opts may be NULL.
+ */
+hbl_status hbl_layer_build(const hbl_surface *s, const int8_t *n_e, const hbl_ideal *id,
+                           const hbl_layer_options *opts, hbl_layer *out, hbl_diag *d);
+/* The same with the disk triangulation of every vertex given by the caller: disks[v] in
+ * v's star order (boundary valences must equal the n_e of v's star edges). */
+struct hbl_disk; /* below, with the disk triangulations */
+hbl_status hbl_layer_build_disks(const hbl_surface *s, const int8_t *n_e,
+                                 const struct hbl_disk *disks, const hbl_ideal *id,
+                                 const hbl_layer_options *opts, hbl_layer *out,
+                                 hbl_diag *d);
+void hbl_layer_free(hbl_layer *l);
+
+/*
+ * Check a layer against the surface and the valences, recomputing everything from the
+ * hex list (validate.c): proper hexes; faces in one or two hexes, the single ones exactly
+ * Q_s plus Q_I; n_e hexes around every layer edge (v, mid e); as many hexes at v as
+ * triangles in D_v; every layer edge inside a single cycle or fan of hexes; Q_I a closed,
+ * consistently oriented 2-manifold with the Euler characteristic of Q per component; node
+ * and hex counts as the triangulations predict. Fails (HBL_ERR_INTERNAL, kind
+ * "layer-<check>") naming the first offending element; HBL_OK if all hold.
+ */
+hbl_status hbl_layer_validate(const hbl_surface *s, const int8_t *n_e, const hbl_layer *l,
+                              hbl_diag *d);
+
+/* The layer as a soup for hbl_write: points = nodes, faces = Q_s (tag 1, group "wall")
+ * then Q_I (tag 2, "bl_top"), hexes grouped by class with hex_tag = class (groups
+ * "extrusion", "ideal_feature", "irregular"). */
+hbl_status hbl_layer_to_soup(const hbl_layer *l, hbl_soup *out, hbl_diag *d);
+
+/* ------------------------------------------------------------------------------------ */
 /* Disk triangulations (disk.c + tables/, paper 3.1-3.3) and Proposition 1 (prop1.c)    */
 /* ------------------------------------------------------------------------------------ */
 
@@ -237,8 +346,10 @@ int hbl_disk_realizable(int m, const int n[]);
 
 /* One triangulation with these boundary valences, in the caller's order (rotation and
  * reflection of the canonical entry mapped back), with the triangle count closest to
- * w_target (ties: fewer triangles). *realizable is set to 0 or 1; when 0, out is empty and
- * the status is HBL_OK. out is freed with hbl_disk_free. */
+ * w_target (ties: fewer triangles). Beyond the tables the count is what the construction
+ * of disk.c gives (w_target is used only when the polygon left after removing valence-one
+ * ears fits the tables). *realizable is set to 0 or 1; when 0, out is empty and the status
+ * is HBL_OK. out is freed with hbl_disk_free. */
 hbl_status hbl_disk_lookup(int m, const int n[], double w_target, hbl_disk *out,
                            int *realizable, hbl_diag *d);
 void hbl_disk_free(hbl_disk *t);
@@ -246,6 +357,96 @@ void hbl_disk_free(hbl_disk *t);
 /* Proposition 1 alone (recursive ablation of valence-one vertices, Appendix A), without
  * the tables: 1 if every reduced polygon satisfies the counting conditions. */
 int hbl_prop1_realizable(int m, const int n[]);
+
+/* ------------------------------------------------------------------------------------ */
+/* Solver (cp.c, hblp.c; paper 4.2-4.4): one integer sub-problem of Eq. 3                */
+/* ------------------------------------------------------------------------------------ */
+
+/* Largest valence a solver variable can take (domains are bitmasks of 1..this). */
+#define HBL_CP_MAX_VALUE 4
+
+/*
+ * An integer problem of Eq. 3, as in a .hblp file (../shared/formats/hblp.md): variables
+ * with ranges [lo, hi], ideal values and branching priorities; polygons (one per surface
+ * vertex) listing variables in cyclic order, each requiring a disk triangulation.
+ * All arrays are owned and released by hbl_problem_free.
+ */
+typedef struct hbl_problem {
+    int32_t n_vars;
+    int8_t *lo, *hi;     /* [n_vars], 1 <= lo <= hi <= HBL_CP_MAX_VALUE */
+    double *ideal;       /* [n_vars] */
+    int32_t *priority;   /* [n_vars] larger first */
+    int32_t n_polys;
+    int64_t *poly_off;   /* [n_polys+1] */
+    int32_t *poly_var;   /* variables of polygon p: poly_var[poly_off[p] .. poly_off[p+1]) */
+} hbl_problem;
+
+void hbl_problem_free(hbl_problem *p);
+
+/* Read / write a .hblp file. Every fault is reported with the line (see the format page).
+ * The writer writes `comment` (may be NULL, may hold several lines) as '#' lines, and
+ * prints ideals with 17 significant digits so that a file read back is the same problem. */
+hbl_status hbl_problem_read(const char *path, hbl_problem *out, hbl_diag *d);
+hbl_status hbl_problem_read_buffer(const char *data, size_t size, const char *name,
+                                   hbl_problem *out, hbl_diag *d);
+hbl_status hbl_problem_write(const char *path, const hbl_problem *p, const char *comment,
+                             hbl_diag *d);
+
+typedef enum hbl_propagation {
+    HBL_PROP_TABLE = 0, /* extensional constraints from the disk tables (GAC), Prop. 1
+                           guarded constraints for polygons the tables do not cover */
+    HBL_PROP_PROP1 = 1  /* Proposition 1 guarded counting constraints everywhere */
+} hbl_propagation;
+
+typedef enum hbl_stop {
+    HBL_STOP_NONE = 0,     /* the search completed */
+    HBL_STOP_TIME_INIT,    /* no solution within time_init */
+    HBL_STOP_TIME_IMPROVE, /* time_improve ran out after the first solution */
+    HBL_STOP_NODES,
+    HBL_STOP_FAILS
+} hbl_stop;
+
+/* "none", "time-init", "time-improve", "nodes", "fails". */
+const char *hbl_stop_string(hbl_stop s);
+
+typedef enum hbl_cp_bound {
+    HBL_BOUND_POLY = 0, /* each variable's cost shared among its polygons, minimum over
+                           each polygon's allowed tuples (and reduced-cost filtering) */
+    HBL_BOUND_VAR = 1   /* sum of per-variable minima only */
+} hbl_cp_bound;
+
+/* Zero-initialise, then set what differs from the defaults. */
+typedef struct hbl_cp_options {
+    double time_init;    /* s to the first solution; 0: 30 s; < 0: no limit */
+    double time_improve; /* s for improvements after the first solution; 0: 3 s; < 0: none */
+    int64_t max_nodes;   /* 0: no limit (reproducible runs use this, not time) */
+    int64_t max_fails;   /* 0: no limit */
+    hbl_propagation propagation;
+    hbl_cp_bound bound;
+    int all_solutions;   /* no objective: visit and count every feasible assignment */
+    const int8_t *incumbent; /* [n_vars] or NULL: a known feasible assignment to beat */
+} hbl_cp_options;
+
+typedef struct hbl_cp_result {
+    int found;           /* a solution is in values[] */
+    int proved;          /* the search completed: values optimal (or none exists) */
+    hbl_stop stopped;
+    double t_first, t_last, t_total; /* s from the start of the search (after setup) */
+    double t_setup;      /* s to build the tables and propagate at the root */
+    int64_t nodes, fails;
+    int64_t n_solutions; /* solutions visited (all of them with all_solutions) */
+    double cost;         /* exact sum of (n_i - ideal_i)^2 in index order */
+    int8_t *values;      /* [n_vars] owned, NULL if !found */
+    int64_t n_constraints; /* table constraints + Prop. 1 guarded constraints built */
+    int64_t peak_bytes;  /* memory the solver allocated for this problem */
+} hbl_cp_result;
+
+/* Solve by depth-first branch and bound (4.3). HBL_OK whenever the search ran, even if
+ * nothing was found (see found/stopped/proved); an error only for a bad problem or
+ * allocation failure. The incumbent, if given and feasible, counts as found at t = 0. */
+hbl_status hbl_problem_solve(const hbl_problem *p, const hbl_cp_options *opt,
+                             hbl_cp_result *res, hbl_diag *d);
+void hbl_cp_result_free(hbl_cp_result *r);
 
 /* ------------------------------------------------------------------------------------ */
 /* Quality (quality.c, paper section 5.1)                                               */

@@ -1,0 +1,271 @@
+/*
+ * testmesh.h -- surfaces built in code for tests (no files needed).
+ *
+ * voxel_soup: the boundary of a union of unit voxels on an integer grid, each voxel face
+ * subdivided into s x s quads, oriented outward (counter-clockwise seen from outside).
+ * Points are emitted per face (duplicated along face borders), so building a surface also
+ * exercises the exact-position merge. With the right voxel sets this gives a cube, an
+ * L-block, a box with an inner cavity (two nested components), a torus (genus 1), two
+ * cubes touching at a vertex (non-manifold vertex) or along an edge (non-manifold edge).
+ */
+#ifndef HBL_TESTMESH_H
+#define HBL_TESTMESH_H
+
+#include "hexbl.h"
+
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct tm_builder {
+    hbl_soup *s;
+    int64_t pcap, fcap, ccap, tcap;
+} tm_builder;
+
+static int tm_grow(void **p, int64_t *cap, int64_t need, size_t size)
+{
+    if (need <= *cap) return 0;
+    int64_t nc = *cap ? *cap : 64;
+    while (nc < need) nc *= 2;
+    void *q = realloc(*p, (size_t)nc * size);
+    if (!q) return -1;
+    *p = q;
+    *cap = nc;
+    return 0;
+}
+
+static int32_t tm_point(tm_builder *b, double x, double y, double z)
+{
+    hbl_soup *s = b->s;
+    if (tm_grow((void **)&s->xyz, &b->pcap, 3 * (s->n_points + 1), sizeof(double))) abort();
+    s->xyz[3 * s->n_points] = x;
+    s->xyz[3 * s->n_points + 1] = y;
+    s->xyz[3 * s->n_points + 2] = z;
+    return (int32_t)s->n_points++;
+}
+
+/* Append a face with n corners given as point ids, tag t. */
+static void tm_face(tm_builder *b, int n, const int32_t *v, int32_t tag)
+{
+    hbl_soup *s = b->s;
+    if (tm_grow((void **)&s->face_tag, &b->tcap, s->n_faces + 1, sizeof(int32_t))) abort();
+    if (tm_grow((void **)&s->face_off, &b->fcap, s->n_faces + 2, sizeof(int64_t))) abort();
+    if (s->n_faces == 0) s->face_off[0] = 0;
+    int64_t o = s->face_off[s->n_faces];
+    if (tm_grow((void **)&s->face_vtx, &b->ccap, o + n, sizeof(int32_t))) abort();
+    for (int k = 0; k < n; k++) s->face_vtx[o + k] = v[k];
+    s->face_tag[s->n_faces] = tag;
+    s->face_off[s->n_faces + 1] = o + n;
+    s->n_faces++;
+}
+
+/* Emit the s x s subdivided unit square at origin o spanned by unit axes u, w (counter-
+ * clockwise about u x w). */
+static void tm_square(tm_builder *b, const double *o, const double *u, const double *w, int sub,
+                      int32_t tag)
+{
+    for (int i = 0; i < sub; i++)
+        for (int j = 0; j < sub; j++) {
+            int32_t v[4];
+            const int di[4] = {0, 1, 1, 0}, dj[4] = {0, 0, 1, 1};
+            for (int k = 0; k < 4; k++) {
+                double a = (double)(i + di[k]) / sub, c = (double)(j + dj[k]) / sub;
+                v[k] = tm_point(b, o[0] + a * u[0] + c * w[0], o[1] + a * u[1] + c * w[1],
+                                o[2] + a * u[2] + c * w[2]);
+            }
+            tm_face(b, 4, v, tag);
+        }
+}
+
+/* filled(x,y,z) over [0,nx)x[0,ny)x[0,nz); faces between filled and empty cells. */
+static void voxel_soup(hbl_soup *out, int nx, int ny, int nz, const unsigned char *filled, int sub)
+{
+    memset(out, 0, sizeof *out);
+    tm_builder b = {out, 0, 0, 0, 0};
+#define TM_FILLED(x, y, z)                                                                   \
+    ((x) >= 0 && (y) >= 0 && (z) >= 0 && (x) < nx && (y) < ny && (z) < nz &&                 \
+     filled[((z) * ny + (y)) * nx + (x)])
+    for (int z = 0; z < nz; z++)
+        for (int y = 0; y < ny; y++)
+            for (int x = 0; x < nx; x++) {
+                if (!TM_FILLED(x, y, z)) continue;
+                double X = x, Y = y, Z = z;
+                /* for each of the 6 directions: origin and in-plane axes with u x w outward */
+                if (!TM_FILLED(x - 1, y, z)) {
+                    double o[3] = {X, Y, Z}, u[3] = {0, 0, 1}, w[3] = {0, 1, 0};
+                    tm_square(&b, o, u, w, sub, 1);
+                }
+                if (!TM_FILLED(x + 1, y, z)) {
+                    double o[3] = {X + 1, Y, Z}, u[3] = {0, 1, 0}, w[3] = {0, 0, 1};
+                    tm_square(&b, o, u, w, sub, 2);
+                }
+                if (!TM_FILLED(x, y - 1, z)) {
+                    double o[3] = {X, Y, Z}, u[3] = {1, 0, 0}, w[3] = {0, 0, 1};
+                    tm_square(&b, o, u, w, sub, 3);
+                }
+                if (!TM_FILLED(x, y + 1, z)) {
+                    double o[3] = {X, Y + 1, Z}, u[3] = {0, 0, 1}, w[3] = {1, 0, 0};
+                    tm_square(&b, o, u, w, sub, 4);
+                }
+                if (!TM_FILLED(x, y, z - 1)) {
+                    double o[3] = {X, Y, Z}, u[3] = {0, 1, 0}, w[3] = {1, 0, 0};
+                    tm_square(&b, o, u, w, sub, 5);
+                }
+                if (!TM_FILLED(x, y, z + 1)) {
+                    double o[3] = {X, Y, Z + 1}, u[3] = {1, 0, 0}, w[3] = {0, 1, 0};
+                    tm_square(&b, o, u, w, sub, 6);
+                }
+            }
+#undef TM_FILLED
+    if (out->n_faces == 0) {
+        out->face_off = calloc(1, sizeof(int64_t));
+    }
+}
+
+static void tm_cube(hbl_soup *out, int sub)
+{
+    unsigned char f[1] = {1};
+    voxel_soup(out, 1, 1, 1, f, sub);
+}
+
+/* L-block: 2x2x1 voxels minus one, extruded in z. Concave vertical edge at (1,1,z). */
+static void tm_lblock(hbl_soup *out, int sub)
+{
+    unsigned char f[4] = {1, 1, 1, 0};
+    voxel_soup(out, 2, 2, 1, f, sub);
+}
+
+/* Square pyramid: base [-a/2,a/2]^2 at z=0 as one quad, apex (0,0,h), 4 triangles. */
+static void tm_pyramid(hbl_soup *out, double a, double h)
+{
+    memset(out, 0, sizeof *out);
+    tm_builder b = {out, 0, 0, 0, 0};
+    double r = a / 2;
+    int32_t p0 = tm_point(&b, -r, -r, 0), p1 = tm_point(&b, r, -r, 0);
+    int32_t p2 = tm_point(&b, r, r, 0), p3 = tm_point(&b, -r, r, 0);
+    int32_t ap = tm_point(&b, 0, 0, h);
+    int32_t base[4] = {p0, p3, p2, p1}; /* seen from below (outside): counter-clockwise */
+    tm_face(&b, 4, base, 1);
+    int32_t t0[3] = {p0, p1, ap}, t1[3] = {p1, p2, ap}, t2[3] = {p2, p3, ap}, t3[3] = {p3, p0, ap};
+    tm_face(&b, 3, t0, 2);
+    tm_face(&b, 3, t1, 2);
+    tm_face(&b, 3, t2, 2);
+    tm_face(&b, 3, t3, 2);
+}
+
+/* Reverse the corner order of face f of a soup (to test orientation repair). */
+static void tm_flip(hbl_soup *s, int64_t f)
+{
+    int64_t o = s->face_off[f], n = s->face_off[f + 1] - o;
+    for (int64_t i = 0, j = n - 1; i < j; i++, j--) {
+        int32_t t = s->face_vtx[o + i];
+        s->face_vtx[o + i] = s->face_vtx[o + j];
+        s->face_vtx[o + j] = t;
+    }
+}
+
+
+/* Split every quad of a soup into two triangles along its 0-2 diagonal (same orientation):
+ * a triangle-only surface. Other polygons are kept. */
+static inline void tm_triangulate(hbl_soup *s)
+{
+    hbl_soup t;
+    memset(&t, 0, sizeof t);
+    tm_builder b = {&t, 0, 0, 0, 0};
+    for (int64_t i = 0; i < s->n_points; i++)
+        tm_point(&b, s->xyz[3 * i], s->xyz[3 * i + 1], s->xyz[3 * i + 2]);
+    for (int64_t f = 0; f < s->n_faces; f++) {
+        int64_t o = s->face_off[f], n = s->face_off[f + 1] - o;
+        const int32_t *v = s->face_vtx + o;
+        int32_t tag = s->face_tag ? s->face_tag[f] : 0;
+        if (n == 4) {
+            int32_t a[3] = {v[0], v[1], v[2]}, c[3] = {v[0], v[2], v[3]};
+            tm_face(&b, 3, a, tag);
+            tm_face(&b, 3, c, tag);
+        } else {
+            tm_face(&b, (int)n, v, tag);
+        }
+    }
+    hbl_soup_free(s);
+    *s = t;
+}
+
+/* Square pyramid (base [-a/2,a/2]^2 at z=0, apex at height h) with every triangle split
+ * into 3 quads (corner, edge midpoints, centroid) and the base into 4: 16 quads, the
+ * Schneiders-pyramid surface. */
+static inline void tm_pyramid_split(hbl_soup *out, double a, double h)
+{
+    memset(out, 0, sizeof *out);
+    tm_builder b = {out, 0, 0, 0, 0};
+    double r = a / 2;
+    double P[5][3] = {{-r, -r, 0}, {r, -r, 0}, {r, r, 0}, {-r, r, 0}, {0, 0, h}};
+    int32_t id[5];
+    for (int i = 0; i < 5; i++) id[i] = tm_point(&b, P[i][0], P[i][1], P[i][2]);
+    /* points of a triangle (i, j, k) split: its corners, midpoints, centroid */
+    const int tri[4][3] = {{0, 1, 4}, {1, 2, 4}, {2, 3, 4}, {3, 0, 4}};
+    int32_t mid[5][5];
+    for (int i = 0; i < 5; i++)
+        for (int j = 0; j < 5; j++) mid[i][j] = -1;
+    for (int i = 0; i < 5; i++)
+        for (int j = i + 1; j < 5; j++) {
+            int used = (j == 4) || (j == i + 1) || (i == 0 && j == 3);
+            if (!used) continue;
+            mid[i][j] = mid[j][i] = tm_point(&b, (P[i][0] + P[j][0]) / 2, (P[i][1] + P[j][1]) / 2,
+                                             (P[i][2] + P[j][2]) / 2);
+        }
+    for (int t = 0; t < 4; t++) {
+        const int *c = tri[t];
+        double g[3];
+        for (int k = 0; k < 3; k++) g[k] = (P[c[0]][k] + P[c[1]][k] + P[c[2]][k]) / 3;
+        int32_t ctr = tm_point(&b, g[0], g[1], g[2]);
+        for (int k = 0; k < 3; k++) {
+            int p = c[(k + 2) % 3], v = c[k], q = c[(k + 1) % 3];
+            int32_t quad[4] = {id[v], mid[v][q], ctr, mid[p][v]};
+            tm_face(&b, 4, quad, 2);
+        }
+    }
+    /* base, seen from below: corners 0, 3, 2, 1 counter-clockwise */
+    int32_t o = tm_point(&b, 0, 0, 0);
+    const int base[4] = {0, 3, 2, 1};
+    for (int k = 0; k < 4; k++) {
+        int p = base[(k + 3) % 4], v = base[k], q = base[(k + 1) % 4];
+        int32_t quad[4] = {id[v], mid[v][q], o, mid[p][v]};
+        tm_face(&b, 4, quad, 1);
+    }
+}
+
+/* Ring of 8 voxels around a hole (a genus-1 solid), each voxel side split sub x sub. */
+static inline void tm_torus(hbl_soup *out, int sub)
+{
+    unsigned char f[9] = {1, 1, 1, 1, 0, 1, 1, 1, 1};
+    voxel_soup(out, 3, 3, 1, f, sub);
+}
+
+/* 3x3x3 voxels minus the centre: an outer shell and a cavity shell (two components). */
+static inline void tm_cavity_box(hbl_soup *out, int sub)
+{
+    unsigned char f[27];
+    for (int i = 0; i < 27; i++) f[i] = i != 13;
+    voxel_soup(out, 3, 3, 3, f, sub);
+}
+
+
+/* Regular octahedron with vertices at +-r on the axes: 8 triangles, every dihedral angle
+ * 109.5 degrees. */
+static inline void tm_octahedron(hbl_soup *out, double r)
+{
+    memset(out, 0, sizeof *out);
+    tm_builder b = {out, 0, 0, 0, 0};
+    int32_t px = tm_point(&b, r, 0, 0), nx = tm_point(&b, -r, 0, 0);
+    int32_t py = tm_point(&b, 0, r, 0), ny = tm_point(&b, 0, -r, 0);
+    int32_t pz = tm_point(&b, 0, 0, r), nz = tm_point(&b, 0, 0, -r);
+    int32_t ring[4] = {px, py, nx, ny}; /* counter-clockwise about +z */
+    for (int k = 0; k < 4; k++) {
+        int32_t up[3] = {ring[k], ring[(k + 1) % 4], pz};
+        int32_t dn[3] = {ring[(k + 1) % 4], ring[k], nz};
+        tm_face(&b, 3, up, 1);
+        tm_face(&b, 3, dn, 1);
+    }
+}
+
+#endif
