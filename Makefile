@@ -3,6 +3,7 @@
 # Targets
 #   all       build/libhexbl.a and build/hexbl (default)
 #   check     build, then run every test (tests/t_*.c programs and tests/t_*.sh scripts)
+#   check-long  check plus the long cases (HBL_LONG=1: 10k-hex untangling grids)
 #   demo      run build/hexbl on a mesh shipped in tests/data and show what it did
 #   bench     build -O2 -DNDEBUG and run the benchmarks of bench/ (reports, not tests)
 #   tables    regenerate tables/ with the generator in scripts/ (the build never does)
@@ -49,7 +50,7 @@ BENCH_BIN:= $(patsubst bench/%.c,build/bench/%,$(BENCH_SRC))
 LIB := $(B)/libhexbl.a
 BIN := $(B)/hexbl
 
-.PHONY: all check demo bench tables fuzz install clean
+.PHONY: all check check-long demo bench tables fuzz install clean
 all: $(LIB) $(BIN)
 
 $(B)/obj/%.o: %.c
@@ -70,6 +71,10 @@ $(B)/tests/%: tests/%.c tests/test.h $(LIB)
 
 check: all $(TEST_BIN)
 	@sh tests/run.sh $(B)
+
+# check plus the longer cases (the 10k-hex untangling grids of ../shared/untangle).
+check-long: all $(TEST_BIN)
+	@HBL_LONG=1 sh tests/run.sh $(B)
 
 demo: all
 	@sh tests/demo.sh $(B)

@@ -482,6 +482,74 @@ TEST(rejects_bad_arguments)
     grid_free(&g);
 }
 
+/* ---- the shared grids ----------------------------------------------------------------- */
+
+/* Untangle ../shared/untangle/NAME (gzip) read with hbl_read: 0 inverted after, fixed
+ * vertices bit for bit, min SJ within 0.01 of the best anchor of its README. */
+static void shared_case(const char *name, double anchor_sj)
+{
+    char path[1024], cmd[2600];
+    snprintf(path, sizeof path, "%s/untangle/%s.gz", test_shared_dir(), name);
+    if (!test_file_exists(path)) SKIP("../shared/untangle not found");
+    char *dir = test_tmpdir();
+    CHECK(dir != NULL);
+    if (!dir) return;
+    char out[1100];
+    snprintf(out, sizeof out, "%s/%s", dir, name);
+    snprintf(cmd, sizeof cmd, "gzip -dc '%s' > '%s'", path, out);
+    CHECK(system(cmd) == 0);
+    hbl_soup s = {0};
+    hbl_diag d = {0};
+    CHECKF(hbl_read(out, HBL_FMT_AUTO, &s, &d) == HBL_OK, "%s", d.message);
+    CHECK(s.n_hexes > 0 && s.point_fixed != NULL);
+    if (s.n_hexes > 0 && s.point_fixed) {
+        double *before = malloc(sizeof(double) * 3 * (size_t)s.n_points);
+        memcpy(before, s.xyz, sizeof(double) * 3 * (size_t)s.n_points);
+        hbl_mesh_quality q0, q1;
+        hbl_mesh_hex_quality(s.xyz, s.n_hexes, s.hex_vtx, &q0);
+        CHECK(q0.n_inverted > 0);
+        hbl_untangle_result r;
+        hbl_diag du = {0};
+        hbl_status st = hbl_untangle(s.n_points, s.xyz, s.point_fixed, s.n_hexes, s.hex_vtx,
+                                     NULL, NULL, &r, &du);
+        CHECKF(st == HBL_OK, "%s: %s", name, du.message);
+        hbl_mesh_hex_quality(s.xyz, s.n_hexes, s.hex_vtx, &q1);
+        CHECKF(q1.n_inverted == 0, "%s: %lld inverted after", name, (long long)q1.n_inverted);
+        CHECK(r.inverted_before == q0.n_inverted && r.inverted_after == q1.n_inverted);
+        int64_t moved = 0;
+        for (int64_t v = 0; v < s.n_points; v++)
+            if (s.point_fixed[v] && memcmp(s.xyz + 3 * v, before + 3 * v, 3 * sizeof(double)))
+                moved++;
+        CHECKF(moved == 0, "%s: %lld fixed vertices moved", name, (long long)moved);
+        CHECKF(q1.min_sj >= anchor_sj - 0.01, "%s: min SJ %.4f, best anchor %.3f", name,
+               q1.min_sj, anchor_sj);
+        free(before);
+    }
+    hbl_soup_free(&s);
+    test_rmdir_rf(dir);
+}
+
+static int long_tests(void) { return getenv("HBL_LONG") != NULL; }
+
+TEST(shared_n10_perturb) { shared_case("hex_n10_perturb_init.mesh", 1.000); }
+TEST(shared_n10_twist120) { shared_case("hex_n10_twist120_init.mesh", 0.560); }
+TEST(shared_n10_twist120_msh) { shared_case("hex_n10_twist120_init.msh", 0.560); }
+TEST(shared_n22_perturb)
+{
+    if (!long_tests()) SKIP("n22 grids run in make check-long");
+    shared_case("hex_n22_perturb_init.mesh", 1.000);
+}
+TEST(shared_n22_collapse)
+{
+    if (!long_tests()) SKIP("n22 grids run in make check-long");
+    shared_case("hex_n22_collapse_init.mesh", 1.000);
+}
+TEST(shared_n22_twist120)
+{
+    if (!long_tests()) SKIP("n22 grids run in make check-long");
+    shared_case("hex_n22_twist120_init.mesh", 0.560);
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
@@ -497,5 +565,11 @@ int main(int argc, char **argv)
     RUN(reports_unrepairable_hex);
     RUN(budget_is_reported);
     RUN(rejects_bad_arguments);
+    RUN(shared_n10_perturb);
+    RUN(shared_n10_twist120);
+    RUN(shared_n10_twist120_msh);
+    RUN(shared_n22_perturb);
+    RUN(shared_n22_collapse);
+    RUN(shared_n22_twist120);
     TEST_MAIN_END();
 }

@@ -1,0 +1,43 @@
+#!/bin/sh
+# bench_untangle.sh -- hbl_untangle on the tangled grids of ../shared/untangle/, one core,
+# side by side with the best anchor of ../shared/untangle/README.md (its table, copied
+# below as the reference). Reports; never fails on timing.
+# Usage: sh bench/bench_untangle.sh BUILD_BENCH_DIR   (make bench passes build/bench)
+B=${1:-build/bench}
+SHARED=${HBL_SHARED:-../shared}
+DIR="$SHARED/untangle"
+if [ ! -d "$DIR" ]; then
+  echo "SKIP bench_untangle: $DIR not found"
+  exit 0
+fi
+if [ ! -x "$B/bench_untangle" ]; then
+  echo "SKIP bench_untangle: $B/bench_untangle not built"
+  exit 0
+fi
+T=$(mktemp -d "${TMPDIR:-/tmp}/hexbl-bench-XXXXXX") || exit 1
+trap 'rm -rf "$T"' EXIT
+
+# case, best anchor: seconds, min SJ after, peak MB (README.md of ../shared/untangle)
+anchors="hex_n10_perturb 0.20 1.000 8
+hex_n10_twist120 0.29 0.560 8
+hex_n22_perturb 1.22 1.000 47
+hex_n22_collapse 3.01 1.000 47
+hex_n22_twist120 2.41 0.560 47"
+
+printf '%-18s %6s %6s %7s %7s %5s %6s %6s %6s %7s %7s | %7s %7s %6s | %6s %6s\n' \
+  case hexes inv0 wall_s cpu_s outer inner evals inv1 minSJ peakMB \
+  anc_s anc_SJ anc_MB speedup mem%
+echo "$anchors" | while read -r c at asj amb; do
+  f="$DIR/${c}_init.mesh.gz"
+  [ -f "$f" ] || { echo "$c: missing"; continue; }
+  gzip -dc "$f" >"$T/$c.mesh" || continue
+  line=$(taskset -c 0 "$B/bench_untangle" "$T/$c.mesh" "$c" 2>/dev/null ||
+         "$B/bench_untangle" "$T/$c.mesh" "$c")
+  rm -f "$T/$c.mesh"
+  # speed-up against the anchor on CPU time (the machine is shared: wall time is noisy)
+  cpu=$(echo "$line" | awk '{print $5}')
+  mb=$(echo "$line" | awk '{print $11}')
+  su=$(awk -v a="$at" -v b="$cpu" 'BEGIN { if (b > 0) printf "%.1fx", a / b; else print "-" }')
+  mp=$(awk -v a="$amb" -v b="$mb" 'BEGIN { printf "%.0f%%", 100 * b / a }')
+  printf '%s | %7s %7s %6s | %6s %6s\n' "$line" "$at" "$asj" "$amb" "$su" "$mp"
+done
