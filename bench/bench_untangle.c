@@ -43,6 +43,7 @@ int main(int argc, char **argv)
     for (int i = 2; i + 1 < argc; i++) {
         if (!strcmp(argv[i], "--theta")) o.theta = atof(argv[++i]);
         else if (!strcmp(argv[i], "--layers")) o.cavity_layers = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--harmonic")) o.harmonic_start = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--eps0")) o.eps0 = atof(argv[++i]);
         else if (!strcmp(argv[i], "--sj")) o.sj_threshold = atof(argv[++i]);
     }

@@ -507,6 +507,10 @@ typedef struct hbl_untangle_options {
     int max_outer;       /* outer (epsilon) iterations per problem (100) */
     int cavity_outer;    /* outer iterations a cavity may stay tangled before it is
                             given up and grown (5); the whole mesh gets max_outer */
+    int harmonic_start;  /* 1: also try the free vertices at their harmonic positions
+                            (graph Laplacian of the hex edges, locked vertices as
+                            boundary values) and start from whichever of the two has the
+                            lower energy (default 1); only for tangled problems */
     double eps0;         /* first epsilon (1, IM's start: D is about 1 when good); 0:
                             1e-3 updated once from the worst corner (HS's start) */
     int max_inner;       /* L-BFGS iterations per outer iteration (1000) */

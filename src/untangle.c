@@ -33,6 +33,7 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     o->cavity_outer = 5;
     o->eps0 = 1.0;
     o->whole_fraction = 0.5;
+    o->harmonic_start = 1;
     o->max_inner = 1000;
     o->lbfgs_m = 8;
     o->inner_gtol = 1e-6;
@@ -515,6 +516,117 @@ static void scatter(const problem *P, const double *x, double *xyz)
         memcpy(xyz + 3 * (int64_t)P->free_vtx[i], x + 3 * i, 3 * sizeof(double));
 }
 
+/* ---- harmonic start ---------------------------------------------------------------- */
+
+typedef struct nbr_pair {
+    int32_t a; /* free local id */
+    int32_t b; /* free local id >= 0 or ~global locked id */
+} nbr_pair;
+
+static int cmp_pair(const void *x, const void *y)
+{
+    const nbr_pair *p = x, *q = y;
+    if (p->a != q->a) return p->a < q->a ? -1 : 1;
+    return p->b < q->b ? -1 : p->b > q->b;
+}
+
+/* y = A x for the graph Laplacian of the free vertices (unit edge weights), locked
+ * neighbours dropped (they are in the right-hand side). */
+static void laplacian_apply(int64_t nf, const int64_t *off, const nbr_pair *e,
+                            const double *x, double *y)
+{
+    for (int64_t i = 0; i < nf; i++) {
+        double d = (double)(off[i + 1] - off[i]);
+        double s0 = d * x[3 * i], s1 = d * x[3 * i + 1], s2 = d * x[3 * i + 2];
+        for (int64_t k = off[i]; k < off[i + 1]; k++) {
+            int32_t j = e[k].b;
+            if (j < 0) continue;
+            s0 -= x[3 * (int64_t)j];
+            s1 -= x[3 * (int64_t)j + 1];
+            s2 -= x[3 * (int64_t)j + 2];
+        }
+        y[3 * i] = s0;
+        y[3 * i + 1] = s1;
+        y[3 * i + 2] = s2;
+    }
+}
+
+/* Free vertices at the discrete harmonic positions given the locked ones (each vertex the
+ * average of its hex-edge neighbours), by conjugate gradients from x. The structured
+ * answer of a Laplace problem undoes smooth, large displacements (a collapse, a twist)
+ * that a first-order optimiser of the Winslow energy needs hundreds of steps for; the
+ * caller keeps it only if its energy is lower. Returns 0 if it converged. */
+static int harmonic_start(const mesh *M, const problem *P, double *x, double *work)
+{
+    static const int8_t edge[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
+                                       {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+    int64_t nf = P->nf, n = 3 * nf, ne = 0;
+    nbr_pair *e = hbli_malloc((size_t)(24 * P->nh), sizeof *e);
+    int64_t *off = hbli_calloc((size_t)nf + 1, sizeof *off);
+    int rc = -1;
+    if (!e || !off) goto out;
+    for (int64_t t = 0; t < P->nh; t++) {
+        const int32_t *v = P->hv + 8 * t;
+        for (int k = 0; k < 12; k++) {
+            int32_t a = v[edge[k][0]], b = v[edge[k][1]];
+            if (a >= 0) e[ne++] = (nbr_pair){a, b};
+            if (b >= 0) e[ne++] = (nbr_pair){b, a};
+        }
+    }
+    qsort(e, (size_t)ne, sizeof *e, cmp_pair);
+    int64_t w = 0, locked_edges = 0;
+    for (int64_t k = 0; k < ne; k++) {
+        if (w > 0 && e[k].a == e[w - 1].a && e[k].b == e[w - 1].b) continue;
+        e[w++] = e[k];
+        off[e[k].a + 1]++;
+        locked_edges += e[k].b < 0;
+    }
+    if (locked_edges == 0) goto out; /* no boundary values: the Laplacian is singular */
+    for (int64_t i = 0; i < nf; i++) off[i + 1] += off[i];
+    double *b = work, *r = b + n, *p = r + n, *q = p + n;
+    for (int64_t i = 0; i < n; i++) b[i] = 0;
+    for (int64_t i = 0; i < nf; i++)
+        for (int64_t k = off[i]; k < off[i + 1]; k++)
+            if (e[k].b < 0) {
+                const double *X = M->xyz + 3 * (int64_t)~e[k].b;
+                b[3 * i] += X[0];
+                b[3 * i + 1] += X[1];
+                b[3 * i + 2] += X[2];
+            }
+    laplacian_apply(nf, off, e, x, q);
+    double rr = 0, bb = 0;
+    for (int64_t i = 0; i < n; i++) {
+        r[i] = b[i] - q[i];
+        p[i] = r[i];
+        rr += r[i] * r[i];
+        bb += b[i] * b[i];
+    }
+    double tol = 1e-20 * (bb > 0 ? bb : 1); /* relative residual 1e-10 */
+    for (int it = 0; it < 10 * (int)(nf < 100 ? 100 : (nf < 100000 ? nf : 100000)); it++) {
+        if (rr <= tol) {
+            rc = 0;
+            break;
+        }
+        laplacian_apply(nf, off, e, p, q);
+        double pq = 0;
+        for (int64_t i = 0; i < n; i++) pq += p[i] * q[i];
+        if (!(pq > 0)) break;
+        double alpha = rr / pq, rr1 = 0;
+        for (int64_t i = 0; i < n; i++) {
+            x[i] += alpha * p[i];
+            r[i] -= alpha * q[i];
+            rr1 += r[i] * r[i];
+        }
+        double beta = rr1 / rr;
+        rr = rr1;
+        for (int64_t i = 0; i < n; i++) p[i] = r[i] + beta * p[i];
+    }
+out:
+    free(e);
+    free(off);
+    return rc;
+}
+
 /* Rule A of UNTANGLE.md 3 around L-BFGS. Keeps the result only if it has no more
  * inverted hexes than the start (the mesh never gets worse by our hand). */
 static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options *o,
@@ -536,6 +648,20 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
         memcpy(x + 3 * i, M->xyz + 3 * (int64_t)P->free_vtx[i], 3 * sizeof(double));
     memcpy(x_start, x, sizeof(double) * (size_t)n);
     int64_t inv_before = count_inverted(M, P);
+    double *g = work + 2 * (size_t)m * (size_t)n; /* lbfgs's gradient slot, free here */
+
+    P->theta = o->theta;
+    P->eps = o->eps0 > 0 ? o->eps0 : 1.0;
+    if (o->harmonic_start && inv_before > 0) {
+        /* work's S/Y area serves as CG scratch (4 n doubles; 2 m n >= 4 n for m >= 2) */
+        double *xh = work + 4 * (size_t)n;
+        memcpy(xh, x, sizeof(double) * (size_t)n);
+        if (m >= 4 && harmonic_start(M, P, xh, work) == 0) {
+            double e_in = problem_energy(P, x, g), e_h = problem_energy(P, xh, g);
+            st->evals += 2;
+            if (e_h < e_in) memcpy(x, xh, sizeof(double) * (size_t)n);
+        }
+    }
 
     hbli_lbfgs_params lp;
     hbli_lbfgs_defaults(&lp);
@@ -543,11 +669,14 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
     lp.max_iter = o->max_inner;
     lp.gtol = o->inner_gtol / P->h;
     lp.deadline = deadline;
-    double *g = work + 2 * (size_t)m * (size_t)n; /* lbfgs's gradient slot, free here */
-
-    P->theta = o->theta;
-    if (o->eps0 > 0) P->eps = o->eps0; /* IM starts at 1, D being about 1 when good */
-    else {
+    if (o->eps0 > 0) {
+        P->eps = o->eps0; /* IM starts at 1, D being about 1 when good */
+        problem_energy(P, x, g);
+        st->evals++;
+        /* a valid start needs no regularisation: rule A would only walk eps down from
+         * eps0 over several outer iterations to the value it reaches at once here */
+        if (P->dmin > 0) P->eps = 1e-10;
+    } else {
         /* HS's start: eps 1e-3 and one update with sigma = 1/2 from the actual D- */
         P->eps = 1e-3;
         problem_energy(P, x, g);

@@ -271,7 +271,7 @@ static int fixed_unchanged(const grid *a, const double *before)
     return 1;
 }
 
-static void untangle_case(grid *g, int cavity_layers, double min_sj_wanted)
+static void untangle_case(grid *g, int cavity_layers, int harmonic, double min_sj_wanted)
 {
     double *before = malloc(sizeof(double) * 3 * (size_t)g->np);
     memcpy(before, g->xyz, sizeof(double) * 3 * (size_t)g->np);
@@ -280,6 +280,7 @@ static void untangle_case(grid *g, int cavity_layers, double min_sj_wanted)
     hbl_untangle_options o;
     hbl_untangle_default_options(&o);
     o.cavity_layers = cavity_layers;
+    o.harmonic_start = harmonic;
     hbl_untangle_result r;
     hbl_diag d = {0};
     hbl_status st = hbl_untangle(g->np, g->xyz, g->fixed, g->nh, g->hv, NULL, &o, &r, &d);
@@ -298,7 +299,8 @@ TEST(untangles_perturbed_grid)
     grid g;
     grid_make(&g, 6);
     grid_perturb(&g, 1.0, 7);
-    untangle_case(&g, 2, 0.95); /* the rest shape is the uniform grid: SJ -> 1 */
+    /* without the Laplace start, so that the optimiser does all the work */
+    untangle_case(&g, 2, 0, 0.95); /* the rest shape is the uniform grid: SJ -> 1 */
     grid_free(&g);
 }
 
@@ -307,7 +309,7 @@ TEST(untangles_perturbed_grid_whole_mesh)
     grid g;
     grid_make(&g, 6);
     grid_perturb(&g, 1.0, 8);
-    untangle_case(&g, 0, 0.95);
+    untangle_case(&g, 0, 1, 0.95);
     grid_free(&g);
 }
 
@@ -316,7 +318,11 @@ TEST(untangles_twisted_boundary)
     grid g;
     grid_make(&g, 8);
     grid_twist_boundary(&g, 2.0944); /* 120 degrees over the height */
-    untangle_case(&g, 2, 0.2);
+    untangle_case(&g, 2, 1, 0.2);
+    grid_free(&g);
+    grid_make(&g, 8);
+    grid_twist_boundary(&g, 2.0944);
+    untangle_case(&g, 2, 0, 0.2);
     grid_free(&g);
 }
 
@@ -332,7 +338,10 @@ TEST(small_cavity_leaves_the_rest_alone)
     hbl_untangle_result r;
     hbl_diag d = {0};
     CHECK(count_inverted(&g) > 0);
-    CHECK(hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, NULL, &r, &d) == HBL_OK);
+    hbl_untangle_options o;
+    hbl_untangle_default_options(&o);
+    o.harmonic_start = 0; /* the optimiser, not the Laplace start, repairs it */
+    CHECK(hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, &o, &r, &d) == HBL_OK);
     CHECK(count_inverted(&g) == 0);
     CHECK(!r.whole_mesh);
     CHECK(r.max_free < g.np / 4);
@@ -454,6 +463,7 @@ TEST(budget_is_reported)
     hbl_untangle_options o;
     hbl_untangle_default_options(&o);
     o.time_limit = 1e-9;
+    o.harmonic_start = 0; /* the Laplace start alone would untangle this grid */
     hbl_untangle_result r;
     hbl_diag d = {0};
     hbl_status st = hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, &o, &r, &d);
