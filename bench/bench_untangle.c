@@ -44,6 +44,9 @@ int main(int argc, char **argv)
         if (!strcmp(argv[i], "--theta")) o.theta = atof(argv[++i]);
         else if (!strcmp(argv[i], "--layers")) o.cavity_layers = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--harmonic")) o.harmonic_start = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--m")) o.lbfgs_m = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--gtol")) o.inner_gtol = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--ftol")) o.inner_ftol = atof(argv[++i]);
         else if (!strcmp(argv[i], "--eps0")) o.eps0 = atof(argv[++i]);
         else if (!strcmp(argv[i], "--sj")) o.sj_threshold = atof(argv[++i]);
     }

@@ -24,6 +24,7 @@ hex_n22_perturb 1.22 1.000 47
 hex_n22_collapse 3.01 1.000 47
 hex_n22_twist120 2.41 0.560 47"
 
+run_table() { # extra options for the driver, e.g. --harmonic 0
 printf '%-18s %6s %6s %7s %7s %5s %6s %6s %6s %7s %7s | %7s %7s %6s | %6s %6s\n' \
   case hexes inv0 wall_s cpu_s outer inner evals inv1 minSJ peakMB \
   anc_s anc_SJ anc_MB speedup mem%
@@ -31,8 +32,8 @@ echo "$anchors" | while read -r c at asj amb; do
   f="$DIR/${c}_init.mesh.gz"
   [ -f "$f" ] || { echo "$c: missing"; continue; }
   gzip -dc "$f" >"$T/$c.mesh" || continue
-  line=$(taskset -c 0 "$B/bench_untangle" "$T/$c.mesh" "$c" 2>/dev/null ||
-         "$B/bench_untangle" "$T/$c.mesh" "$c")
+  line=$(taskset -c 0 "$B/bench_untangle" "$T/$c.mesh" "$c" "$@" 2>/dev/null ||
+         "$B/bench_untangle" "$T/$c.mesh" "$c" "$@")
   rm -f "$T/$c.mesh"
   # speed-up against the anchor on CPU time (the machine is shared: wall time is noisy)
   cpu=$(echo "$line" | awk '{print $5}')
@@ -41,3 +42,10 @@ echo "$anchors" | while read -r c at asj amb; do
   mp=$(awk -v a="$amb" -v b="$mb" 'BEGIN { printf "%.0f%%", 100 * b / a }')
   printf '%s | %7s %7s %6s | %6s %6s\n' "$line" "$at" "$asj" "$amb" "$su" "$mp"
 done
+}
+
+echo "# defaults (harmonic start on: on these structured grids the Laplace solution is the"
+echo "# rest grid for perturb and collapse, so those rows measure mostly the CG start)"
+run_table
+echo "# the optimiser alone (--harmonic 0): L-BFGS on the regularised energy from the input"
+run_table --harmonic 0

@@ -516,6 +516,7 @@ typedef struct hbl_untangle_options {
     int max_inner;       /* L-BFGS iterations per outer iteration (1000) */
     int lbfgs_m;         /* L-BFGS memory (8) */
     double inner_gtol;   /* L-BFGS stops at max |grad| <= inner_gtol / h (1e-6) */
+    double inner_ftol;   /* or when an iteration lowers E by <= inner_ftol |E| (1e-7) */
     double outer_ftol;   /* outer loop stops once valid and |dE|/E < outer_ftol (1e-5) */
     double time_limit;   /* seconds for the whole call, 0 = none */
 } hbl_untangle_options;

@@ -12,7 +12,11 @@
  *    problem minimised by L-BFGS (lbfgs.c);
  *  - problems are cavities: the bad hexes grown by k layers, one connected component at
  *    a time, everything outside locked; k grows when a cavity stays tangled, and the
- *    last resort is the whole mesh.
+ *    last resort is the whole mesh;
+ *  - a tangled problem may start from the harmonic positions of its free vertices (graph
+ *    Laplacian of the hex edges solved by CG, the locked vertices as boundary values; the
+ *    paper's placement uses Laplacian smoothing the same way), kept only when its energy
+ *    is lower than that of the input positions.
  *
  * A problem owns all its arrays (no shared mutable state), so independent cavities could
  * be solved by different threads; here they run one after the other, in hex order, which
@@ -37,6 +41,7 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     o->max_inner = 1000;
     o->lbfgs_m = 8;
     o->inner_gtol = 1e-6;
+    o->inner_ftol = 1e-7;
     o->outer_ftol = 1e-5;
     o->time_limit = 0;
 }
@@ -668,6 +673,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
     lp.m = m;
     lp.max_iter = o->max_inner;
     lp.gtol = o->inner_gtol / P->h;
+    lp.ftol = o->inner_ftol;
     lp.deadline = deadline;
     if (o->eps0 > 0) {
         P->eps = o->eps0; /* IM starts at 1, D being about 1 when good */
