@@ -437,6 +437,22 @@ TEST(targets_set_the_layer_thickness)
     free(ref);
 }
 
+/* Nothing fixed (fixed = NULL): every vertex may move; still untangled, and the harmonic
+ * start, which needs boundary values, is skipped rather than solved singular. */
+TEST(untangles_with_nothing_fixed)
+{
+    grid g;
+    grid_make(&g, 4);
+    grid_perturb(&g, 1.0, 21);
+    CHECK(count_inverted(&g) > 0);
+    hbl_diag d = {0};
+    hbl_untangle_result r;
+    CHECKF(hbl_untangle(g.np, g.xyz, NULL, g.nh, g.hv, NULL, NULL, &r, &d) == HBL_OK, "%s",
+           d.message);
+    CHECK(count_inverted(&g) == 0 && r.inverted_after == 0);
+    grid_free(&g);
+}
+
 /* A hex whose vertices are all fixed cannot be repaired: reported, never claimed fixed. */
 TEST(reports_unrepairable_hex)
 {
@@ -572,6 +588,7 @@ int main(int argc, char **argv)
     RUN(small_cavity_leaves_the_rest_alone);
     RUN(deterministic);
     RUN(targets_set_the_layer_thickness);
+    RUN(untangles_with_nothing_fixed);
     RUN(reports_unrepairable_hex);
     RUN(budget_is_reported);
     RUN(rejects_bad_arguments);
