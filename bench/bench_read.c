@@ -26,6 +26,15 @@ static double now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* user + system CPU seconds of this process: steadier than wall time on a shared machine */
+static double cpu_seconds(void)
+{
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
+           (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
+}
+
 static double peak_rss_mb(void)
 {
     struct rusage ru;
@@ -110,7 +119,8 @@ static int bare(const char *path)
     }
     double t = now() - t0;
     free(b);
-    printf("bare  tokens=%ld checksum=%.6g seconds=%.3f peak_rss_mb=%.1f\n", tokens, sum, t, peak_rss_mb());
+    printf("bare  tokens=%ld checksum=%.6g seconds=%.3f cpu=%.3f peak_rss_mb=%.1f\n", tokens, sum, t,
+           cpu_seconds(), peak_rss_mb());
     return 0;
 }
 
@@ -125,20 +135,19 @@ static int full(const char *path)
     }
     double t1 = now();
     hbl_surface s;
-    if (hbl_surface_build(&soup, path, &s, &d) != HBL_OK) {
+    int64_t nq = soup.n_faces;
+    if (hbl_surface_build_take(&soup, path, &s, &d) != HBL_OK) {
         fprintf(stderr, "error: %s\n", d.message);
         return 1;
     }
-    int64_t nq = soup.n_faces;
-    hbl_soup_free(&soup);
     double t2 = now();
     hbl_ideal id;
     if (hbl_ideal_compute(&s, &id, &d) != HBL_OK) return 1;
     double t3 = now();
     double rss = peak_rss_mb();
-    printf("full  quads=%lld read=%.3f surface=%.3f ideal=%.3f seconds=%.3f quads_per_s=%.3g "
+    printf("full  quads=%lld read=%.3f surface=%.3f ideal=%.3f seconds=%.3f cpu=%.3f quads_per_s=%.3g "
            "peak_rss_mb=%.1f bytes_per_quad=%.0f\n",
-           (long long)nq, t1 - t0, t2 - t1, t3 - t2, t3 - t0, (double)nq / (t3 - t0), rss,
+           (long long)nq, t1 - t0, t2 - t1, t3 - t2, t3 - t0, cpu_seconds(), (double)nq / (t3 - t0), rss,
            rss * 1024 * 1024 / (double)nq);
     hbl_ideal_free(&id);
     hbl_surface_free(&s);

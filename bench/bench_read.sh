@@ -9,6 +9,7 @@ trap 'rm -rf "$tmp"' EXIT
 echo "file: $(du -m "$tmp/torus.msh" | cut -f1) MB, about $N quads"
 for i in 1 2 3; do "$B/bench_read" bare "$tmp/torus.msh"; "$B/bench_read" full "$tmp/torus.msh"; done |
 awk '
-  /^bare/ { for (i = 2; i <= NF; i++) { split($i, kv, "="); if (kv[1] == "seconds" && (bt == "" || kv[2] < bt)) bt = kv[2] } print }
-  /^full/ { for (i = 2; i <= NF; i++) { split($i, kv, "="); if (kv[1] == "seconds" && (ft == "" || kv[2] < ft)) ft = kv[2] } print }
-  END { if (bt > 0) printf("summary: best full %.3f s vs best bare pass %.3f s: ratio %.2f (goal <= 2)\n", ft, bt, ft / bt) }'
+  function best(name, cur,   i, kv) { for (i = 2; i <= NF; i++) { split($i, kv, "="); if (kv[1] == name && (cur == "" || kv[2] + 0 < cur + 0)) cur = kv[2] } return cur }
+  /^bare/ { bt = best("seconds", bt); bc = best("cpu", bc); print }
+  /^full/ { ft = best("seconds", ft); fc = best("cpu", fc); print }
+  END { if (bt > 0) printf("summary: best full %.3f s (cpu %.3f) vs best bare pass %.3f s (cpu %.3f): ratio %.2f wall, %.2f cpu (goal <= 2)\n", ft, fc, bt, bc, ft / bt, fc / bc) }'

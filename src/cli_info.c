@@ -205,12 +205,8 @@ int hbl_cli_info(int argc, char **argv)
     int rc = hbl_cli_read(path, fmt, &soup, &d);
     if (rc) return rc;
     hbl_surface s;
-    if (hbl_surface_build(&soup, path, &s, &d) != HBL_OK) {
-        hbl_soup_free(&soup);
-        return hbl_cli_report(&d);
-    }
     int64_t skipped = soup.skipped_elements;
-    hbl_soup_free(&soup);
+    if (hbl_surface_build_take(&soup, path, &s, &d) != HBL_OK) return hbl_cli_report(&d);
     hbl_ideal id;
     if (hbl_ideal_compute(&s, &id, &d) != HBL_OK) {
         hbl_surface_free(&s);

@@ -217,6 +217,10 @@ typedef struct hbl_surface {
  * name: file name used in messages (may be NULL). */
 hbl_status hbl_surface_build(const hbl_soup *s, const char *name, hbl_surface *out,
                              hbl_diag *d);
+/* The same, consuming the soup: its point and face arrays move into the surface instead
+ * of being copied (less memory, faster), and the soup is freed whatever the outcome. */
+hbl_status hbl_surface_build_take(hbl_soup *soup, const char *name, hbl_surface *out,
+                                  hbl_diag *d);
 void hbl_surface_free(hbl_surface *s);
 
 /* ------------------------------------------------------------------------------------ */

@@ -29,11 +29,12 @@
 
 /* Working state of one build: the input, the output being filled, and where to report. */
 typedef struct builder {
-    const hbl_soup *soup;
+    hbl_soup *soup;   /* consumed: its point and face arrays move into the surface */
     const char *name;
     hbl_surface *s;
     hbl_diag *d;
-    int32_t *pmap; /* input point -> surface vertex, -1 if unused */
+    int32_t *pmap;    /* input point -> surface vertex, -1 if unused */
+    uint8_t *flipped; /* per face: orientation parity against the input */
 } builder;
 
 /* "file:line: " prefix for messages about input face f. */
@@ -159,12 +160,18 @@ static hbl_status merge_points(builder *b)
     s->nv = nv;
     s->n_merged = merged;
     s->n_unused = unused;
-    s->xyz = hbli_malloc((size_t)nv * 3, sizeof(double));
     s->v_input = hbli_malloc((size_t)nv, sizeof(int32_t));
-    if (!s->xyz || !s->v_input) return hbli_nomem(b->d, "vertices");
+    if (!s->v_input) return hbli_nomem(b->d, "vertices");
     for (int64_t i = np - 1; i >= 0; i--) /* last write wins: the first input index */
         if (b->pmap[i] >= 0) s->v_input[b->pmap[i]] = (int32_t)i;
-    for (int32_t v = 0; v < nv; v++) memcpy(s->xyz + 3 * v, p->xyz + 3 * (int64_t)s->v_input[v], 3 * sizeof(double));
+    /* compact the points in place: v <= v_input[v], so ascending order never overwrites a
+     * point that is still to be read */
+    double *xyz = b->soup->xyz;
+    for (int32_t v = 0; v < nv; v++)
+        if (s->v_input[v] != v) memmove(xyz + 3 * v, xyz + 3 * (int64_t)s->v_input[v], 3 * sizeof(double));
+    double *shrunk = realloc(xyz, (size_t)(nv > 0 ? nv : 1) * 3 * sizeof(double));
+    s->xyz = shrunk ? shrunk : xyz;
+    b->soup->xyz = NULL;
     return HBL_OK;
 }
 
@@ -213,25 +220,27 @@ static int zero_area(const hbl_surface *s, int64_t f)
 
 static hbl_status copy_faces(builder *b)
 {
-    const hbl_soup *p = b->soup;
+    hbl_soup *p = b->soup;
     hbl_surface *s = b->s;
     int64_t nf = p->n_faces, nc = p->face_off[nf];
     s->nf = (int32_t)nf;
-    s->f_off = hbli_malloc((size_t)nf + 1, sizeof(int64_t));
-    s->f_vtx = hbli_malloc((size_t)nc, sizeof(int32_t));
+    /* the soup's face arrays become the surface's; corners are renumbered in place */
+    s->f_off = p->face_off;
+    p->face_off = NULL;
+    s->f_vtx = p->face_vtx;
+    p->face_vtx = NULL;
+    s->f_tag = p->face_tag ? p->face_tag : hbli_calloc((size_t)nf, sizeof(int32_t));
+    p->face_tag = NULL;
     s->f_edge = hbli_malloc((size_t)nc, sizeof(int32_t));
-    s->f_tag = hbli_malloc((size_t)nf, sizeof(int32_t));
     s->f_input = hbli_malloc((size_t)nf, sizeof(int32_t));
-    if (!s->f_off || !s->f_vtx || !s->f_edge || !s->f_tag || !s->f_input)
-        return hbli_nomem(b->d, "faces");
-    memcpy(s->f_off, p->face_off, ((size_t)nf + 1) * sizeof(int64_t));
+    b->flipped = hbli_calloc((size_t)nf, 1);
+    if (!s->f_tag || !s->f_edge || !s->f_input || !b->flipped) return hbli_nomem(b->d, "faces");
     for (int64_t f = 0; f < nf; f++) {
-        int64_t o = p->face_off[f], n = p->face_off[f + 1] - o;
-        s->f_tag[f] = p->face_tag ? p->face_tag[f] : 0;
+        int64_t o = s->f_off[f], n = s->f_off[f + 1] - o;
         s->f_input[f] = (int32_t)f;
         int distinct = 0, repeated = 0;
         for (int64_t k = 0; k < n; k++) {
-            int32_t v = b->pmap[p->face_vtx[o + k]];
+            int32_t v = b->pmap[s->f_vtx[o + k]];
             s->f_vtx[o + k] = v;
             int seen = 0;
             for (int64_t j = 0; j < k; j++) seen |= s->f_vtx[o + j] == v;
@@ -317,19 +326,14 @@ static hbl_status build_edges(builder *b)
             boff[(a < e ? a : e) + 1]++;
         }
     for (int32_t v = 0; v < s->nv; v++) boff[v + 1] += boff[v];
-    {
-        int64_t *fill = hbli_malloc((size_t)s->nv, sizeof(int64_t));
-        if (!fill) {
-            st = hbli_nomem(b->d, "edge buckets");
-            goto done;
-        }
-        memcpy(fill, boff, (size_t)s->nv * sizeof(int64_t));
-        for (int64_t c = 0; c < nc; c++) {
-            int32_t a = s->f_vtx[c], e = cend[c];
-            bucket[fill[a < e ? a : e]++] = (int32_t)c;
-        }
-        free(fill);
+    /* counting sort: place each corner at boff[lo]++, which leaves boff[v] at the end of
+     * bucket v, i.e. the start of bucket v+1; shift back afterwards */
+    for (int64_t c = 0; c < nc; c++) {
+        int32_t a = s->f_vtx[c], e = cend[c];
+        bucket[boff[a < e ? a : e]++] = (int32_t)c;
     }
+    for (int32_t v = s->nv; v > 0; v--) boff[v] = boff[v - 1];
+    boff[0] = 0;
 
     /* number edges: f_edge[c] for every corner; at most nc/2 edges if all is well, but
      * count as we go since a bad input may have more */
@@ -365,9 +369,12 @@ static hbl_status build_edges(builder *b)
     evtx = NULL;
 
     /* incidences: exactly two faces per edge */
-    ecount = hbli_calloc((size_t)ne, sizeof(int32_t));
+    /* cend is not needed any more: its memory counts the incidences (ne <= nc) */
+    ecount = cend;
+    cend = NULL;
+    memset(ecount, 0, (size_t)ne * sizeof(int32_t));
     s->e_face = hbli_malloc((size_t)ne * 2, sizeof(int32_t));
-    if (!ecount || !s->e_face) {
+    if (!s->e_face) {
         st = hbli_nomem(b->d, "edge faces");
         goto done;
     }
@@ -472,6 +479,7 @@ static hbl_status orient_components(builder *b)
                 if (s->f_comp[g] < 0) {
                     if (up_f == up_g) {
                         flip_face(s, g);
+                        b->flipped[g] ^= 1;
                         flipped++;
                     }
                     s->f_comp[g] = nc;
@@ -581,21 +589,21 @@ static hbl_status orient_outward(builder *b)
         int want_positive = depth % 2 == 0;
         if ((v6 > 0) != want_positive)
             for (int32_t f = 0; f < s->nf; f++)
-                if (s->f_comp[f] == k) flip_face(s, f);
+                if (s->f_comp[f] == k) {
+                    flip_face(s, f);
+                    b->flipped[f] ^= 1;
+                }
     }
     free(bbox);
     free(rep);
     return HBL_OK;
 }
 
-/* Faces whose final orientation differs from the input's (what the user is told): corner
- * 0 never moves, so the orientation is the input's iff corner 1 is the input's corner 1. */
+/* Faces whose final orientation differs from the input's (what the user is told). */
 static int64_t count_flipped_against_input(const builder *b)
 {
-    const hbl_surface *s = b->s;
     int64_t n = 0;
-    for (int32_t f = 0; f < s->nf; f++)
-        n += s->f_vtx[s->f_off[f] + 1] != b->pmap[b->soup->face_vtx[s->f_off[f] + 1]];
+    for (int32_t f = 0; f < b->s->nf; f++) n += b->flipped[f];
     return n;
 }
 
@@ -681,11 +689,11 @@ static void normalise_edges(hbl_surface *s)
         }
 }
 
-hbl_status hbl_surface_build(const hbl_soup *soup, const char *name, hbl_surface *out,
-                             hbl_diag *d)
+hbl_status hbl_surface_build_take(hbl_soup *soup, const char *name, hbl_surface *out,
+                                  hbl_diag *d)
 {
     memset(out, 0, sizeof *out);
-    builder b = {soup, name ? name : "<surface>", out, d, NULL};
+    builder b = {soup, name ? name : "<surface>", out, d, NULL, NULL};
     hbl_status st = check_points(&b);
     if (st == HBL_OK) st = merge_points(&b);
     if (st == HBL_OK) st = copy_faces(&b);
@@ -698,8 +706,38 @@ hbl_status hbl_surface_build(const hbl_soup *soup, const char *name, hbl_surface
         st = build_stars(&b);
     }
     free(b.pmap);
+    free(b.flipped);
+    hbl_soup_free(soup);
     if (st != HBL_OK) hbl_surface_free(out);
     return st;
+}
+
+/* The const form: copy what the build consumes, borrow the rest. */
+hbl_status hbl_surface_build(const hbl_soup *soup, const char *name, hbl_surface *out,
+                             hbl_diag *d)
+{
+    memset(out, 0, sizeof *out);
+    hbl_soup tmp;
+    memset(&tmp, 0, sizeof tmp);
+    tmp.n_points = soup->n_points;
+    tmp.n_faces = soup->n_faces;
+    int64_t nc = soup->face_off ? soup->face_off[soup->n_faces] : 0;
+    tmp.xyz = hbli_malloc((size_t)soup->n_points * 3, sizeof(double));
+    tmp.face_off = hbli_malloc((size_t)soup->n_faces + 1, sizeof(int64_t));
+    tmp.face_vtx = hbli_malloc((size_t)nc, sizeof(int32_t));
+    tmp.face_tag = soup->face_tag ? hbli_malloc((size_t)soup->n_faces, sizeof(int32_t)) : NULL;
+    tmp.face_line = soup->face_line ? hbli_malloc((size_t)soup->n_faces, sizeof(int64_t)) : NULL;
+    if (!tmp.xyz || !tmp.face_off || !tmp.face_vtx || (soup->face_tag && !tmp.face_tag) ||
+        (soup->face_line && !tmp.face_line)) {
+        hbl_soup_free(&tmp);
+        return hbli_nomem(d, "surface copy");
+    }
+    memcpy(tmp.xyz, soup->xyz, (size_t)soup->n_points * 3 * sizeof(double));
+    memcpy(tmp.face_off, soup->face_off, ((size_t)soup->n_faces + 1) * sizeof(int64_t));
+    memcpy(tmp.face_vtx, soup->face_vtx, (size_t)nc * sizeof(int32_t));
+    if (tmp.face_tag) memcpy(tmp.face_tag, soup->face_tag, (size_t)soup->n_faces * sizeof(int32_t));
+    if (tmp.face_line) memcpy(tmp.face_line, soup->face_line, (size_t)soup->n_faces * sizeof(int64_t));
+    return hbl_surface_build_take(&tmp, name, out, d);
 }
 
 void hbl_surface_free(hbl_surface *s)
