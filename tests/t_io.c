@@ -274,6 +274,62 @@ TEST(format_override)
     test_rmdir_rf(dir);
 }
 
+/* Windows line ends must not matter: cube41.msh with CRLF reads the same. */
+TEST(crlf_line_ends)
+{
+    FILE *f = fopen(DATA "cube41.msh", "rb");
+    if (!f) {
+        CHECK(0);
+        return;
+    }
+    char in[4096], out[8192];
+    size_t n = fread(in, 1, sizeof in, f), m = 0;
+    fclose(f);
+    for (size_t i = 0; i < n; i++) {
+        if (in[i] == '\n') out[m++] = '\r';
+        out[m++] = in[i];
+    }
+    out[m] = '\0';
+    hbl_soup s;
+    hbl_diag d = {0};
+    CHECKF(hbl_read_buffer(out, m, HBL_FMT_MSH41, "crlf.msh", &s, &d) == HBL_OK, "%s", d.message);
+    if (d.status == HBL_OK) {
+        check_msh_cube(&s, 3);
+        const hbl_group *g1 = find_group(&s, 2, 1);
+        CHECK(g1 && !strcmp(g1->name, "walls"));
+        hbl_soup_free(&s);
+    }
+}
+
+/* Node tags far apart take the sorted-pairs map; a repeated tag is an error. */
+TEST(msh_sparse_and_duplicate_tags)
+{
+    const char *ok = "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n3\n"
+                     "1000000000000 0 0 0\n5 1 0 0\n77 0 1 0\n$EndNodes\n"
+                     "$Elements\n1\n1 2 2 0 4 77 1000000000000 5\n$EndElements\n";
+    hbl_soup s;
+    hbl_diag d = {0};
+    CHECKF(hbl_read_buffer(ok, strlen(ok), HBL_FMT_AUTO, "sparse.msh", &s, &d) == HBL_OK, "%s",
+           d.message);
+    if (d.status == HBL_OK) {
+        static const double w[3][3] = {{0, 1, 0}, {0, 0, 0}, {1, 0, 0}};
+        CHECK(face_is(&s, 0, 3, w));
+        CHECK(s.face_tag[0] == 4);
+        hbl_soup_free(&s);
+    }
+    const char *dup = "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n3\n"
+                      "1000000000000 0 0 0\n5 1 0 0\n5 0 1 0\n$EndNodes\n"
+                      "$Elements\n0\n$EndElements\n";
+    hbl_diag e = {0};
+    CHECK(hbl_read_buffer(dup, strlen(dup), HBL_FMT_AUTO, "dup.msh", &s, &e) == HBL_ERR_FORMAT);
+    CHECK(!strcmp(e.kind, "duplicate-node") && strstr(e.message, "node tag 5") != NULL);
+    const char *dup2 = "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n2\n"
+                       "3 0 0 0\n3 1 0 0\n$EndNodes\n$Elements\n0\n$EndElements\n";
+    hbl_diag e2 = {0};
+    CHECK(hbl_read_buffer(dup2, strlen(dup2), HBL_FMT_AUTO, "dup2.msh", &s, &e2) == HBL_ERR_FORMAT);
+    CHECK(!strcmp(e2.kind, "duplicate-node"));
+}
+
 /* ---- crafted bad files ---------------------------------------------------------------- */
 
 TEST(bad_files_fail_with_place)
@@ -645,6 +701,8 @@ int main(int argc, char **argv)
     RUN(vtk_legacy_cube);
     RUN(vtk51_cube);
     RUN(format_override);
+    RUN(crlf_line_ends);
+    RUN(msh_sparse_and_duplicate_tags);
     RUN(bad_files_fail_with_place);
     RUN(fuzz_regressions);
     RUN(round_trips);

@@ -1,8 +1,9 @@
 /*
  * fuzz_read.c -- libFuzzer target for one reader, chosen at build time with
  * -DFUZZ_FORMAT=HBL_FMT_MSH41 (or _OBJ, _OFF, _MEDIT, _VTK); tests/fuzz/run.sh builds
- * one binary per reader. The readers' contract is that data[size] is a NUL, so the
- * input is copied into a buffer one byte longer. Any crash, sanitizer report, leak or
+ * one binary per reader. io.c guarantees the readers a NUL at data[size], but they do not
+ * rely on it: the input is copied into a buffer of exactly `size` bytes so that
+ * AddressSanitizer reports any read past the end. Any crash, sanitizer report, leak or
  * a status that is neither OK nor an error of the input is a bug.
  */
 #include "hexbl.h"
@@ -19,10 +20,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
-    char *buf = malloc(size + 1);
+    char *buf = malloc(size ? size : 1);
     if (!buf) return 0;
-    memcpy(buf, data, size);
-    buf[size] = '\0';
+    if (size) memcpy(buf, data, size);
     hbl_soup s;
     hbl_diag d = {0};
     hbl_status st = hbl_read_buffer(buf, size, FUZZ_FORMAT, "fuzz", &s, &d);
