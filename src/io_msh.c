@@ -50,6 +50,9 @@ typedef struct msh_entity {
     int32_t dim, tag;
     int64_t phys_first; /* into phys[] */
     int64_t n_phys;
+    int64_t bnd_first;  /* into bnd[]: tags of the entities of dim-1 that bound it */
+    int64_t n_bnd;
+    int fixed;          /* in a physical group "fixed", or on the boundary of one */
 } msh_entity;
 
 typedef struct msh_nodeblock {
@@ -71,11 +74,15 @@ typedef struct msh_reader {
     int64_t n_ent, cap_ent;
     int32_t *phys;
     int64_t n_phys, cap_phys;
+    int32_t *bnd;
+    int64_t n_bnd, cap_bnd;
     msh_nodeblock *nb;
     int64_t n_nb, cap_nb;
 
     int64_t *node_tag; /* file tag of each point, while reading */
     int64_t cap_node_tag;
+    int64_t *node_line; /* file line of each node tag (ASCII), for duplicate messages */
+    int64_t cap_node_line;
     int32_t *dense;    /* tag - dense_min -> index, or -1 */
     int64_t dense_min, dense_n;
     int64_t *pairs;    /* sorted (tag, index) pairs when tags are too sparse */
@@ -89,7 +96,9 @@ static void reader_free(msh_reader *r)
     free(r->pn);
     free(r->ent);
     free(r->phys);
+    free(r->bnd);
     free(r->nb);
+    free(r->node_line);
     free(r->node_tag);
     free(r->dense);
     free(r->pairs);
@@ -351,6 +360,9 @@ static hbl_status read_entities(msh_reader *r)
             e->tag = tag;
             e->phys_first = r->n_phys;
             e->n_phys = np;
+            e->bnd_first = r->n_bnd;
+            e->n_bnd = 0;
+            e->fixed = 0;
             for (int64_t k = 0; k < np; k++) {
                 int32_t ph;
                 if ((st = rd_int32(r, &ph, "physical tag")) != HBL_OK) return st;
@@ -360,16 +372,30 @@ static hbl_status read_entities(msh_reader *r)
             if ((st = rd_size(r, &nbnd, "number of bounding entities")) != HBL_OK) return st;
             if (!hbli_count_fits(nbnd, r->binary ? 4 : 2, remaining(r)))
                 return bad_count(r, "number of bounding entities", nbnd);
+            if (hbli_grow((void **)&r->bnd, &r->cap_bnd, r->n_bnd + nbnd, sizeof *r->bnd) != 0)
+                return hbli_nomem(r->d, "entities");
             for (int64_t k = 0; k < nbnd; k++) {
                 int32_t bt;
                 if ((st = rd_int32(r, &bt, "bounding entity tag")) != HBL_OK) return st;
+                r->bnd[r->n_bnd++] = bt < 0 && bt != INT32_MIN ? -bt : bt; /* sign = orientation */
             }
+            r->ent[r->n_ent - 1].n_bnd = nbnd;
         }
     }
     return expect_end(r, "Entities");
 }
 
 /* ---- nodes ------------------------------------------------------------------------- */
+
+/* Remember the line of node idx's tag (ASCII only) for duplicate-tag messages. */
+static hbl_status set_node_line(msh_reader *r, int64_t idx, int64_t line)
+{
+    if (r->binary) return HBL_OK;
+    if (hbli_grow((void **)&r->node_line, &r->cap_node_line, idx + 1, sizeof(int64_t)))
+        return hbli_nomem(r->d, "node lines");
+    r->node_line[idx] = line;
+    return HBL_OK;
+}
 
 static hbl_status add_node(msh_reader *r, int64_t tag, const double x[3], int32_t etag,
                            int64_t line)
@@ -429,8 +455,10 @@ static hbl_status read_nodes41_block(msh_reader *r)
     if (hbli_grow((void **)&r->node_tag, &r->cap_node_tag, first + n, sizeof(int64_t)))
         return hbli_nomem(r->d, "node tags");
     int64_t *tags = r->node_tag + first;
-    for (int64_t i = 0; i < n; i++)
+    for (int64_t i = 0; i < n; i++) {
         if ((st = rd_size(r, &tags[i], "node tag")) != HBL_OK) return st;
+        if ((st = set_node_line(r, first + i, r->sc.line)) != HBL_OK) return st;
+    }
     for (int64_t i = 0; i < n; i++) {
         double x[3];
         int64_t tag = r->node_tag[first + i];
@@ -481,16 +509,31 @@ static hbl_status read_nodes22(msh_reader *r)
         int64_t tag;
         double x[3];
         if ((st = rd_int(r, &tag, "node tag")) != HBL_OK) return st;
+        if ((st = set_node_line(r, r->b.s->n_points, r->sc.line)) != HBL_OK) return st;
         if ((st = read_xyz(r, x, 0, tag)) != HBL_OK) return st;
         if ((st = add_node(r, tag, x, 0, r->binary ? 0 : r->sc.line)) != HBL_OK) return st;
     }
     return HBL_OK;
 }
 
+/* (tag, index) pairs: a total order, so that the result never depends on qsort. */
 static int cmp_pair(const void *a, const void *b)
 {
     const int64_t *x = a, *y = b;
-    return (x[0] > y[0]) - (x[0] < y[0]);
+    if (x[0] != y[0]) return (x[0] > y[0]) - (x[0] < y[0]);
+    return (x[1] > y[1]) - (x[1] < y[1]);
+}
+
+/* Node `second` (0-based, in file order) repeats the tag of node `first`. */
+static hbl_status duplicate_node(const msh_reader *r, int64_t first, int64_t second)
+{
+    int64_t l1 = r->node_line ? r->node_line[first] : 0;
+    int64_t l2 = r->node_line ? r->node_line[second] : 0;
+    return hbli_fail(r->d, HBL_ERR_FORMAT, "duplicate-node", l2, r->node_tag[second],
+                     "%s:%lld: node tag %lld appears twice (nodes %lld and %lld of $Nodes, "
+                     "the first on line %lld)",
+                     r->sc.name, (long long)l2, (long long)r->node_tag[second],
+                     (long long)(first + 1), (long long)(second + 1), (long long)l1);
 }
 
 /* Map node tags to indices: a dense table when the tags are compact (the usual case,
@@ -512,10 +555,7 @@ static hbl_status build_node_map(msh_reader *r)
         memset(r->dense, 0xff, (size_t)r->dense_n * sizeof(int32_t));
         for (int64_t i = 0; i < n; i++) {
             int32_t *slot = &r->dense[r->node_tag[i] - tmin];
-            if (*slot >= 0)
-                return hbli_fail(r->d, HBL_ERR_FORMAT, "duplicate-node", 0, r->node_tag[i],
-                                 "%s: node tag %lld appears twice", r->sc.name,
-                                 (long long)r->node_tag[i]);
+            if (*slot >= 0) return duplicate_node(r, *slot, i);
             *slot = (int32_t)i;
         }
         return HBL_OK;
@@ -529,9 +569,7 @@ static hbl_status build_node_map(msh_reader *r)
     qsort(r->pairs, (size_t)n, 2 * sizeof(int64_t), cmp_pair);
     for (int64_t i = 1; i < n; i++)
         if (r->pairs[2 * i] == r->pairs[2 * i - 2])
-            return hbli_fail(r->d, HBL_ERR_FORMAT, "duplicate-node", 0, r->pairs[2 * i],
-                             "%s: node tag %lld appears twice", r->sc.name,
-                             (long long)r->pairs[2 * i]);
+            return duplicate_node(r, r->pairs[2 * i - 1], r->pairs[2 * i + 1]);
     return HBL_OK;
 }
 
@@ -560,6 +598,9 @@ static hbl_status read_nodes(msh_reader *r)
     hbl_status st = r->version == 41 ? read_nodes41(r) : read_nodes22(r);
     if (st != HBL_OK) return st;
     if ((st = build_node_map(r)) != HBL_OK) return st;
+    free(r->node_line); /* only needed for the duplicate check */
+    r->node_line = NULL;
+    r->cap_node_line = 0;
     return expect_end(r, "Nodes");
 }
 
@@ -769,6 +810,31 @@ static int entity_has_phys_named(const msh_reader *r, const msh_entity *e, const
     return 0;
 }
 
+static msh_entity *find_entity(msh_reader *r, int32_t dim, int32_t tag)
+{
+    for (int64_t i = 0; i < r->n_ent; i++)
+        if (r->ent[i].dim == dim && r->ent[i].tag == tag) return &r->ent[i];
+    return NULL;
+}
+
+/* Fixed entities: those of a physical group named "fixed" and, since Gmsh puts each node
+ * on the lowest-dimensional entity that holds it, everything on their boundary (the
+ * curves and points of a fixed surface), from volumes down to points. */
+static void mark_fixed_closure(msh_reader *r)
+{
+    for (int64_t i = 0; i < r->n_ent; i++)
+        r->ent[i].fixed = entity_has_phys_named(r, &r->ent[i], "fixed", NULL, NULL);
+    for (int32_t dim = 3; dim >= 1; dim--)
+        for (int64_t i = 0; i < r->n_ent; i++) {
+            const msh_entity *e = &r->ent[i];
+            if (e->dim != dim || !e->fixed) continue;
+            for (int64_t k = 0; k < e->n_bnd; k++) {
+                msh_entity *b = find_entity(r, dim - 1, r->bnd[e->bnd_first + k]);
+                if (b) b->fixed = 1;
+            }
+        }
+}
+
 static hbl_status finish_entities(msh_reader *r)
 {
     hbl_soup *s = r->b.s;
@@ -781,13 +847,11 @@ static hbl_status finish_entities(msh_reader *r)
             (st = hbli_add_group(&r->b, e->dim, e->tag, nm, len, r->d)) != HBL_OK)
             return st;
     }
+    mark_fixed_closure(r);
     for (int64_t b = 0; b < r->n_nb; b++) {
         const msh_nodeblock *nb = &r->nb[b];
-        int fixed = 0;
-        for (int64_t i = 0; i < r->n_ent && !fixed; i++)
-            fixed = r->ent[i].dim == nb->dim && r->ent[i].tag == nb->tag &&
-                    entity_has_phys_named(r, &r->ent[i], "fixed", NULL, NULL);
-        if (!fixed) continue;
+        const msh_entity *e = find_entity(r, nb->dim, nb->tag);
+        if (!e || !e->fixed) continue;
         if (!s->point_fixed) {
             s->point_fixed = hbli_calloc((size_t)s->n_points, 1);
             if (!s->point_fixed) return hbli_nomem(r->d, "fixed points");

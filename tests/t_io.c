@@ -323,11 +323,13 @@ TEST(msh_sparse_and_duplicate_tags)
     hbl_diag e = {0};
     CHECK(hbl_read_buffer(dup, strlen(dup), HBL_FMT_AUTO, "dup.msh", &s, &e) == HBL_ERR_FORMAT);
     CHECK(!strcmp(e.kind, "duplicate-node") && strstr(e.message, "node tag 5") != NULL);
+    CHECKF(strstr(e.message, "dup.msh:8:") != NULL && e.line == 8, "%s", e.message);
     const char *dup2 = "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n2\n"
                        "3 0 0 0\n3 1 0 0\n$EndNodes\n$Elements\n0\n$EndElements\n";
     hbl_diag e2 = {0};
     CHECK(hbl_read_buffer(dup2, strlen(dup2), HBL_FMT_AUTO, "dup2.msh", &s, &e2) == HBL_ERR_FORMAT);
-    CHECK(!strcmp(e2.kind, "duplicate-node"));
+    CHECKF(!strcmp(e2.kind, "duplicate-node") && strstr(e2.message, "dup2.msh:7:") &&
+               strstr(e2.message, "first on line 6"), "%s", e2.message);
 }
 
 /* ---- crafted bad files ---------------------------------------------------------------- */
@@ -592,6 +594,25 @@ TEST(msh_prefixes_fail)
     test_rmdir_rf(dir);
 }
 
+/* Nodes on the curves and points of a surface in group "fixed" are fixed too (Gmsh
+ * classifies each node on the lowest-dimensional entity); nodes elsewhere are not. */
+TEST(msh41_fixed_closure)
+{
+    hbl_soup s;
+    if (!read_ok(DATA "fixed41.msh", HBL_FMT_AUTO, &s)) return;
+    static const uint8_t want[5] = {1, 1, 1, 0, 0};
+    CHECK(s.n_points == 5 && s.point_fixed != NULL);
+    for (int i = 0; s.point_fixed && i < 5 && i < s.n_points; i++)
+        CHECKF(s.point_fixed[i] == want[i], "node %d fixed %d", i + 1, s.point_fixed[i]);
+    static const int32_t ptag[5] = {1, 1, 1, 2, 1};
+    for (int i = 0; s.point_tag && i < 5 && i < s.n_points; i++) CHECK(s.point_tag[i] == ptag[i]);
+    const hbl_group *g = find_group(&s, 2, 1), *v = find_group(&s, 3, 1);
+    CHECK(g && !strcmp(g->name, "fixed"));
+    CHECK(v && !strcmp(v->name, "domain"));
+    CHECK(find_group(&s, 2, 2) == NULL);
+    hbl_soup_free(&s);
+}
+
 /* ---- untangler inputs: fixed vertices in both formats ------------------------------ */
 
 TEST(untangle_inputs_fixed_vertices)
@@ -708,6 +729,7 @@ int main(int argc, char **argv)
     RUN(round_trips);
     RUN(write_is_deterministic);
     RUN(msh_prefixes_fail);
+    RUN(msh41_fixed_closure);
     RUN(untangle_inputs_fixed_vertices);
     RUN(corpus_files_read);
     TEST_MAIN_END();
