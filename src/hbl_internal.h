@@ -18,6 +18,8 @@
 #define HBLI_PRINTF(a, b)
 #endif
 
+#define HBL_PI 3.14159265358979323846
+
 /* ---- diagnostics (core.c) ----------------------------------------------------------- */
 
 /* Record an error (only the first one is kept) and return its status, so that a caller
@@ -158,10 +160,95 @@ hbl_status hbli_write_off(FILE *f, const hbl_soup *s, const hbl_write_options *o
 
 /* ---- disk triangulations (disk.c, prop1.c) ------------------------------------------ */
 
+/* The on-the-fly construction of disk.c (ear ablation + strip around a ring or a one-edge
+ * tree), used beyond the tables; exposed so that tests can check it inside the table range
+ * too. Any m >= 3 and valences; out is zeroed and *realizable set as in hbl_disk_lookup. */
+hbl_status hbli_disk_construct(int m, const int n[], hbl_disk *out, int *realizable,
+                               hbl_diag *d);
+/* The decision of that construction alone (no allocation of a triangulation). */
+int hbli_disk_construct_realizable(int m, const int n[]);
+
+/* Largest polygon (vertex valence) for which the solver builds Proposition 1 reductions. */
+#define HBLI_P1_MAX_M 64
+
+/*
+ * The reduced polygons of Appendix A for one polygon of m positions whose values lie in
+ * [lo[i], hi[i]]. Entry 0 is the polygon itself (no guard). Entry e stands for the
+ * guarded constraint
+ *     AND_j ( n[g_pos[j]] == g_val[j] )  =>  body(reduced polygon e)
+ * with j over g_off[e] .. g_off[e+1]-1 (positions ablated, sorted by position, and the
+ * original value that made each one equal to 1 when it was cut), and the reduced polygon
+ * made of the k[e] positions r_pos[r_off[e] ..] in cyclic order, each shifted by
+ * r_shift[..] (<= 0): its shifted values s_i = n[r_pos] + r_shift. The body is
+ * Proposition 1's counting part: every s_i >= 1, #(s_i == 2) != k-1, and for k == 3
+ * #(s_i == 1) is 0 or 3. Duplicates (commuting ablation orders) are listed once.
+ */
+typedef struct hbli_p1_reductions {
+    int32_t m;
+    int64_t count;
+    int32_t *k;
+    int32_t *n_guard;
+    int64_t *g_off; /* [count+1] */
+    int32_t *g_pos, *g_val;
+    int64_t *r_off; /* [count+1] */
+    int32_t *r_pos, *r_shift;
+} hbli_p1_reductions;
+
+/* Build the reductions. Returns 0, or -1 on allocation failure or m outside
+ * 3..HBLI_P1_MAX_M (then *out is empty). Free with hbli_p1_reductions_free. */
+int hbli_p1_reduce(int m, const int lo[], const int hi[], hbli_p1_reductions *out);
+void hbli_p1_reductions_free(hbli_p1_reductions *r);
+
 /* ---- solver (cp.c, decompose.c, solve.c) -------------------------------------------- */
 
 /* ---- layer (layer.c) ---------------------------------------------------------------- */
 
 /* ---- geometry (quality.c, place.c, untangle.c) -------------------------------------- */
+
+/* Corner c of a hex as (c, n1, n2, n3): edges e_k = P[n_k] - P[c], right-handed (B.8). */
+extern const int8_t hbli_hex_corner[8][4];
+/* Copy the 8 points of hex v8 (0-based indices into xyz) into p. */
+void hbli_hex_gather(const double *xyz, const int32_t *v8, double p[8][3]);
+
+/* L-BFGS with a More-Thuente line search (lbfgs.c). fg returns f(x) and writes the
+ * gradient into g; a non-finite value counts as +inf. */
+typedef double (*hbli_fg_fn)(void *user, const double *x, double *g);
+typedef struct hbli_lbfgs_params {
+    int m;           /* stored pairs (default 8) */
+    int max_iter;    /* iterations (line searches) */
+    double gtol;     /* stop when max |g_i| <= gtol (absolute) */
+    double ftol;     /* stop when f_prev - f <= ftol max(|f|, 1) */
+    double c1, c2;   /* Wolfe constants (1e-4, 0.9) */
+    int max_ls;      /* evaluations per line search (20) */
+    double deadline; /* hbli_now() time to stop at, 0 = none */
+} hbli_lbfgs_params;
+typedef struct hbli_lbfgs_stats {
+    int64_t iterations, evaluations;
+} hbli_lbfgs_stats;
+enum {
+    HBLI_LBFGS_CONVERGED = 0, /* gtol or ftol met */
+    HBLI_LBFGS_MAXITER = 1,
+    HBLI_LBFGS_DEADLINE = 2,
+    HBLI_LBFGS_LINESEARCH = 3, /* no decrease along steepest descent: at a (numerical) min */
+    HBLI_LBFGS_BAD_VALUE = 4   /* f(x) at the start is not finite */
+};
+void hbli_lbfgs_defaults(hbli_lbfgs_params *p);
+/* Doubles of workspace for n unknowns and m pairs. */
+size_t hbli_lbfgs_work_size(int64_t n, int m);
+/* Minimise from x (in/out); *f receives f(x). work: hbli_lbfgs_work_size(n, m) doubles,
+ * hist: 2 m doubles. Returns an HBLI_LBFGS_* reason. */
+int hbli_lbfgs_minimize(int64_t n, double *x, double *f, double *work, double *hist,
+                        const hbli_lbfgs_params *p, hbli_fg_fn fg, void *user,
+                        hbli_lbfgs_stats *st);
+
+/* The regularised determinant of UNTANGLE.md 2 and its derivative (untangle.c). */
+double hbli_chi(double D, double eps);
+double hbli_chi_deriv(double D, double eps);
+/* Untangling energy of the whole mesh (every non-fixed vertex free, targets as in
+ * hbl_untangle) at fixed eps and theta, gradient into grad [3 n_points] (0 at fixed
+ * vertices). NAN on failure. For tests. */
+double hbli_untangle_energy(int64_t n_points, const double *xyz, const uint8_t *fixed,
+                            int64_t n_hexes, const int32_t *hex_vtx, const double *ref,
+                            double eps, double theta, double *grad);
 
 #endif /* HBL_INTERNAL_H */

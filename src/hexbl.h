@@ -237,6 +237,87 @@ hbl_status hbl_ideal_compute(const hbl_surface *s, hbl_ideal *out, hbl_diag *d);
 void hbl_ideal_free(hbl_ideal *id);
 
 /* ------------------------------------------------------------------------------------ */
+/* Layer (layer.c, validate.c; paper 3.1, 3.4 Algorithm 1, 4.1)                          */
+/* ------------------------------------------------------------------------------------ */
+
+/* Class of a surface vertex and of every hex at it (DESIGN.md "Colours"): irregular if an
+ * incident edge has n_e != nstar_e (round(x_e) within the edge's domain), ideal feature if
+ * not and some incident n_e != 2, else extrusion. */
+enum { HBL_CLASS_EXTRUSION = 1, HBL_CLASS_IDEAL_FEATURE = 2, HBL_CLASS_IRREGULAR = 3 };
+
+/*
+ * The hex boundary layer, conformal with the midpoint subdivision Q_s of the surface.
+ * Node numbering: node v (0 <= v < nv) is surface vertex v, node nv + e is mid(e), node
+ * nv + ne + f is ctr(f); nodes from nv + ne + nf on are inside the volume.
+ * Hexes are in Gmsh/VTK order (0-3 bottom, 4-7 above them, positive volume): hex h's corner
+ * 0 is its surface vertex hex_vertex[h]. Q_s (wall) and Q_I (inner) quads are oriented
+ * outward from the layer: wall quads like the surface faces, inner quads towards the
+ * volume the layer leaves free. The disk triangulation D_v chosen at each vertex is kept:
+ * triangles disk_off[v] .. disk_off[v+1]-1 of disk_tri (3 ids each, counter-clockwise
+ * seen from outside as in hbl_disk; ids < star size of v are the boundary vertices, dual
+ * to v's star edges in star order), disk_nv[v] vertices in all.
+ */
+typedef struct hbl_layer {
+    int32_t nv, ne, nf;     /* sizes of the surface it was built on */
+    int64_t n_nodes;
+    double *xyz;            /* [3*n_nodes] */
+    int64_t n_hexes;
+    int32_t *hex_vtx;       /* [8*n_hexes] */
+    int8_t *hex_class;      /* [n_hexes] HBL_CLASS_* */
+    int32_t *hex_vertex;    /* [n_hexes] surface vertex of each hex */
+    int64_t n_wall;         /* = number of face corners of the surface */
+    int32_t *wall_vtx;      /* [4*n_wall] Q_s: (v, mid e_k, ctr f_k, mid e_k+1) */
+    int64_t n_inner;
+    int32_t *inner_vtx;     /* [4*n_inner] Q_I */
+    int32_t *inner_hex;     /* [n_inner] the hex each inner quad bounds */
+    int64_t *disk_off;      /* [nv+1] */
+    int32_t *disk_nv;       /* [nv] */
+    int32_t *disk_tri;      /* [3*disk_off[nv]] */
+    int8_t *v_class;        /* [nv] HBL_CLASS_* */
+    int64_t n_class[4];     /* hexes per class (index HBL_CLASS_*) */
+} hbl_layer;
+
+typedef struct hbl_layer_options {
+    /* Inner node placement (until the geometry stage): distance along the averaged inward
+     * normal as a fraction of the mean incident edge length. 0 means the default 0.3. */
+    double inner_fraction;
+} hbl_layer_options;
+
+/*
+ * Build the layer for valences n_e[ne] (1..4; every vertex's cyclic sequence must be
+ * realizable). id: ideal valences of s (w_v picks among triangulations, nstar the
+ * classes); NULL: computed here. At each vertex the disk triangulation comes from
+ * hbl_disk_lookup (a fan when all its n_e are 2). opts may be NULL.
+ */
+hbl_status hbl_layer_build(const hbl_surface *s, const int8_t *n_e, const hbl_ideal *id,
+                           const hbl_layer_options *opts, hbl_layer *out, hbl_diag *d);
+/* The same with the disk triangulation of every vertex given by the caller: disks[v] in
+ * v's star order (boundary valences must equal the n_e of v's star edges). */
+struct hbl_disk; /* below, with the disk triangulations */
+hbl_status hbl_layer_build_disks(const hbl_surface *s, const int8_t *n_e,
+                                 const struct hbl_disk *disks, const hbl_ideal *id,
+                                 const hbl_layer_options *opts, hbl_layer *out,
+                                 hbl_diag *d);
+void hbl_layer_free(hbl_layer *l);
+
+/*
+ * Check a layer against the surface and the valences, recomputing everything from the
+ * hex list (validate.c): proper hexes; faces in one or two hexes, the single ones exactly
+ * Q_s plus Q_I; n_e hexes around every layer edge (v, mid e); as many hexes at v as
+ * triangles in D_v; every layer edge inside a single cycle or fan of hexes; Q_I a closed,
+ * consistently oriented 2-manifold with the Euler characteristic of Q per component; node
+ * and hex counts as the triangulations predict. Fails (HBL_ERR_INTERNAL, kind
+ * "layer-<check>") naming the first offending element; HBL_OK if all hold.
+ */
+hbl_status hbl_layer_validate(const hbl_surface *s, const int8_t *n_e, const hbl_layer *l,
+                              hbl_diag *d);
+
+/* The layer as a soup for hbl_write: points = nodes, faces = Q_s (tag 1, group "wall")
+ * then Q_I (tag 2, "bl_top"), hexes grouped by class with hex_tag = class (groups
+ * "extrusion", "ideal_feature", "irregular"). */
+hbl_status hbl_layer_to_soup(const hbl_layer *l, hbl_soup *out, hbl_diag *d);
+
+/* ------------------------------------------------------------------------------------ */
 /* Disk triangulations (disk.c + tables/, paper 3.1-3.3) and Proposition 1 (prop1.c)    */
 /* ------------------------------------------------------------------------------------ */
 
@@ -265,8 +346,10 @@ int hbl_disk_realizable(int m, const int n[]);
 
 /* One triangulation with these boundary valences, in the caller's order (rotation and
  * reflection of the canonical entry mapped back), with the triangle count closest to
- * w_target (ties: fewer triangles). *realizable is set to 0 or 1; when 0, out is empty and
- * the status is HBL_OK. out is freed with hbl_disk_free. */
+ * w_target (ties: fewer triangles). Beyond the tables the count is what the construction
+ * of disk.c gives (w_target is used only when the polygon left after removing valence-one
+ * ears fits the tables). *realizable is set to 0 or 1; when 0, out is empty and the status
+ * is HBL_OK. out is freed with hbl_disk_free. */
 hbl_status hbl_disk_lookup(int m, const int n[], double w_target, hbl_disk *out,
                            int *realizable, hbl_diag *d);
 void hbl_disk_free(hbl_disk *t);
@@ -276,6 +359,96 @@ void hbl_disk_free(hbl_disk *t);
 int hbl_prop1_realizable(int m, const int n[]);
 
 /* ------------------------------------------------------------------------------------ */
+/* Solver (cp.c, hblp.c; paper 4.2-4.4): one integer sub-problem of Eq. 3                */
+/* ------------------------------------------------------------------------------------ */
+
+/* Largest valence a solver variable can take (domains are bitmasks of 1..this). */
+#define HBL_CP_MAX_VALUE 4
+
+/*
+ * An integer problem of Eq. 3, as in a .hblp file (../shared/formats/hblp.md): variables
+ * with ranges [lo, hi], ideal values and branching priorities; polygons (one per surface
+ * vertex) listing variables in cyclic order, each requiring a disk triangulation.
+ * All arrays are owned and released by hbl_problem_free.
+ */
+typedef struct hbl_problem {
+    int32_t n_vars;
+    int8_t *lo, *hi;     /* [n_vars], 1 <= lo <= hi <= HBL_CP_MAX_VALUE */
+    double *ideal;       /* [n_vars] */
+    int32_t *priority;   /* [n_vars] larger first */
+    int32_t n_polys;
+    int64_t *poly_off;   /* [n_polys+1] */
+    int32_t *poly_var;   /* variables of polygon p: poly_var[poly_off[p] .. poly_off[p+1]) */
+} hbl_problem;
+
+void hbl_problem_free(hbl_problem *p);
+
+/* Read / write a .hblp file. Every fault is reported with the line (see the format page).
+ * The writer writes `comment` (may be NULL, may hold several lines) as '#' lines, and
+ * prints ideals with 17 significant digits so that a file read back is the same problem. */
+hbl_status hbl_problem_read(const char *path, hbl_problem *out, hbl_diag *d);
+hbl_status hbl_problem_read_buffer(const char *data, size_t size, const char *name,
+                                   hbl_problem *out, hbl_diag *d);
+hbl_status hbl_problem_write(const char *path, const hbl_problem *p, const char *comment,
+                             hbl_diag *d);
+
+typedef enum hbl_propagation {
+    HBL_PROP_TABLE = 0, /* extensional constraints from the disk tables (GAC), Prop. 1
+                           guarded constraints for polygons the tables do not cover */
+    HBL_PROP_PROP1 = 1  /* Proposition 1 guarded counting constraints everywhere */
+} hbl_propagation;
+
+typedef enum hbl_stop {
+    HBL_STOP_NONE = 0,     /* the search completed */
+    HBL_STOP_TIME_INIT,    /* no solution within time_init */
+    HBL_STOP_TIME_IMPROVE, /* time_improve ran out after the first solution */
+    HBL_STOP_NODES,
+    HBL_STOP_FAILS
+} hbl_stop;
+
+/* "none", "time-init", "time-improve", "nodes", "fails". */
+const char *hbl_stop_string(hbl_stop s);
+
+typedef enum hbl_cp_bound {
+    HBL_BOUND_POLY = 0, /* each variable's cost shared among its polygons, minimum over
+                           each polygon's allowed tuples (and reduced-cost filtering) */
+    HBL_BOUND_VAR = 1   /* sum of per-variable minima only */
+} hbl_cp_bound;
+
+/* Zero-initialise, then set what differs from the defaults. */
+typedef struct hbl_cp_options {
+    double time_init;    /* s to the first solution; 0: 30 s; < 0: no limit */
+    double time_improve; /* s for improvements after the first solution; 0: 3 s; < 0: none */
+    int64_t max_nodes;   /* 0: no limit (reproducible runs use this, not time) */
+    int64_t max_fails;   /* 0: no limit */
+    hbl_propagation propagation;
+    hbl_cp_bound bound;
+    int all_solutions;   /* no objective: visit and count every feasible assignment */
+    const int8_t *incumbent; /* [n_vars] or NULL: a known feasible assignment to beat */
+} hbl_cp_options;
+
+typedef struct hbl_cp_result {
+    int found;           /* a solution is in values[] */
+    int proved;          /* the search completed: values optimal (or none exists) */
+    hbl_stop stopped;
+    double t_first, t_last, t_total; /* s from the start of the search (after setup) */
+    double t_setup;      /* s to build the tables and propagate at the root */
+    int64_t nodes, fails;
+    int64_t n_solutions; /* solutions visited (all of them with all_solutions) */
+    double cost;         /* exact sum of (n_i - ideal_i)^2 in index order */
+    int8_t *values;      /* [n_vars] owned, NULL if !found */
+    int64_t n_constraints; /* table constraints + Prop. 1 guarded constraints built */
+    int64_t peak_bytes;  /* memory the solver allocated for this problem */
+} hbl_cp_result;
+
+/* Solve by depth-first branch and bound (4.3). HBL_OK whenever the search ran, even if
+ * nothing was found (see found/stopped/proved); an error only for a bad problem or
+ * allocation failure. The incumbent, if given and feasible, counts as found at t = 0. */
+hbl_status hbl_problem_solve(const hbl_problem *p, const hbl_cp_options *opt,
+                             hbl_cp_result *res, hbl_diag *d);
+void hbl_cp_result_free(hbl_cp_result *r);
+
+/* ------------------------------------------------------------------------------------ */
 /* Quality (quality.c, paper section 5.1)                                               */
 /* ------------------------------------------------------------------------------------ */
 
@@ -283,6 +456,99 @@ int hbl_prop1_realizable(int m, const int n[]);
  * inverse condition number of the corner Jacobian (square = 1). The sign is taken
  * against the face normal n (e.g. the quad's own average normal); NULL: own normal. */
 double hbl_quad_sicn(const double p[4][3], const double *n);
+
+/*
+ * Linear hexahedra, nodes in Gmsh/VTK/MEDIT order (0-3 bottom counter-clockwise seen from
+ * the top, 4-7 above them). Corner c's matrix is the three edges leaving it in the
+ * right-handed order of CONVENTIONS.md B.8, so a unit cube has every corner det = 1.
+ */
+/* The 8 corner Jacobian determinants det[e1 e2 e3]. */
+void hbl_hex_corner_dets(const double p[8][3], double det[8]);
+/* Scaled Jacobian: min over the 8 corners of det / (|e1||e2||e3|), in [-1, 1]; a corner
+ * with a zero-length edge counts as -1 (degenerate is bad, not perfect). */
+double hbl_hex_scaled_jacobian(const double p[8][3]);
+/* SICN as Gmsh 4.x mesh statistics report it for a linear hex: min over the 8 corners of
+ * 3 det(J) / (|J|_F |adj J|_F); 1 for a cube, 0.404 for a 1x1x0.2 box, < 0 if inverted. */
+double hbl_hex_sicn(const double p[8][3]);
+
+typedef struct hbl_hex_quality_info {
+    double det[8];   /* corner determinants */
+    double min_det;  /* min of det[] */
+    double min_sj;   /* hbl_hex_scaled_jacobian */
+    double min_sicn; /* hbl_hex_sicn */
+} hbl_hex_quality_info;
+/* All of the above in one pass. */
+void hbl_hex_quality(const double p[8][3], hbl_hex_quality_info *out);
+
+typedef struct hbl_mesh_quality {
+    int64_t n_hexes;
+    int64_t n_inverted;  /* hexes with a corner det <= 0 */
+    double min_sj, mean_sj;     /* of the per-hex minima; 1 when there are no hexes */
+    double min_sicn, mean_sicn;
+} hbl_mesh_quality;
+/* Statistics over hexes given by 8 0-based point indices each into xyz[3*n]. */
+void hbl_mesh_hex_quality(const double *xyz, int64_t n_hexes, const int32_t *hex_vtx,
+                          hbl_mesh_quality *out);
+
+/* ------------------------------------------------------------------------------------ */
+/* Untangling and smoothing (untangle.c, lbfgs.c; paper section 4.5, UNTANGLE.md)        */
+/* ------------------------------------------------------------------------------------ */
+
+typedef struct hbl_untangle_options {
+    double theta;        /* weight of the volume term (1+D^2)/chi against the shape term,
+                            in [0, 1] (default 0.5, the paper's reference code) */
+    double sj_threshold; /* hexes below this scaled Jacobian also seed cavities (0.3) */
+    int cavity_layers;   /* k: seeds grown by k layers of neighbours (2); 0 = the whole
+                            mesh is one problem from the start */
+    int max_rounds;      /* cavity rounds; k doubles after a round that left inverted
+                            hexes, the last possible round is the whole mesh (8) */
+    int max_outer;       /* outer (epsilon) iterations per problem (100) */
+    int max_inner;       /* L-BFGS iterations per outer iteration (1000) */
+    int lbfgs_m;         /* L-BFGS memory (8) */
+    double inner_gtol;   /* L-BFGS stops at max |grad| <= inner_gtol / h (1e-6) */
+    double outer_ftol;   /* outer loop stops once valid and |dE|/E < outer_ftol (1e-5) */
+    double time_limit;   /* seconds for the whole call, 0 = none */
+} hbl_untangle_options;
+
+void hbl_untangle_default_options(hbl_untangle_options *o);
+
+typedef struct hbl_untangle_result {
+    int64_t inverted_before, inverted_after; /* hexes with a corner det <= 0 */
+    int64_t inverted_locked;  /* of inverted_after: hexes with an inverted corner whose four
+                                 vertices are all fixed (no motion can repair it) */
+    double min_sj_before, min_sj_after;      /* min over hexes of the scaled Jacobian */
+    int64_t n_problems;       /* cavity problems solved */
+    int64_t max_free;         /* free vertices of the largest problem */
+    int rounds;               /* cavity rounds run */
+    int whole_mesh;           /* 1 if a round covered every hex */
+    int budget_hit;           /* 1 if a time / iteration budget stopped a problem */
+    int64_t outer_iterations, inner_iterations, evaluations; /* summed over problems */
+    double seconds;
+} hbl_untangle_result;
+
+/*
+ * Move the non-fixed vertices of a hex mesh so that every hex corner gets a positive
+ * Jacobian determinant, and smooth towards the target shapes, by minimising the
+ * regularised Winslow energy of Garanzha et al. 2021 on the 8 corner tets of each hex,
+ * in cavities around the inverted and poor hexes.
+ *
+ *  xyz [3 n_points] in/out; fixed [n_points] 1 = must not move (may be NULL: none);
+ *  hex_vtx [8 n_hexes] 0-based, Gmsh/VTK/MEDIT order;
+ *  ref: NULL, or [72 n_hexes] target edge vectors: ref[72 h + 9 c + 3 k + i] is coordinate
+ *       i of the target of edge e_k at corner c (corner edges as in hbl_hex_corner_dets),
+ *       each corner's target positively oriented. NULL: a cube of the mean size of the
+ *       hexes of each cavity (from their total volume, which the cavity's fixed boundary
+ *       determines).
+ *  o may be NULL (defaults); r receives what was reached (always filled).
+ *
+ * Returns HBL_OK only if no hex is left inverted; HBL_ERR_BUDGET if the time limit ended
+ * the work first, HBL_ERR_INFEASIBLE if the rounds ran out (a hex whose inverted corner
+ * is all fixed can never be repaired), HBL_ERR_USAGE / HBL_ERR_NOMEM. In every case xyz
+ * holds the best positions reached; fixed vertices are never written.
+ */
+hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int64_t n_hexes,
+                        const int32_t *hex_vtx, const double *ref,
+                        const hbl_untangle_options *o, hbl_untangle_result *r, hbl_diag *d);
 
 #ifdef __cplusplus
 }
