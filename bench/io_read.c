@@ -1,16 +1,17 @@
 /*
- * io_read.c -- reader benchmark (make bench): a 1M-quad MSH 4.1 ASCII file, read with
- * hbl_read_buffer, against a bare strtod/strtol pass over the same tokens of the same
- * buffer (the goal is within 2x), and the peak memory of a process that only reads the
- * file (goal: under 300 bytes per quad for read + validate; validation is not part of
- * this benchmark, the soup's own bytes per quad are printed too).
+ * io_read.c -- reader benchmark (make bench): a 1M-quad MSH 4.1 ASCII file (a closed
+ * torus), read with hbl_read_buffer, against a bare strtod/strtol pass over the same
+ * tokens of the same buffer (the goal is within 2x), and the peak memory of a fresh
+ * process that reads the file and validates the surface with hbl_surface_build (goal:
+ * under 300 bytes per quad).
  *
- * Usage: io_read [N]   (an N x N grid of quads, default 1000; the file goes to $TMPDIR)
+ * Usage: io_read [N]   (an N x N torus of quads, default 1000; the file goes to $TMPDIR)
  * Output: TSV rows "name value unit".
  */
 #include "hexbl.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -25,27 +26,31 @@ static double now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* A gently curved N x N quad sheet with coordinates printed with 16 digits, as Gmsh does. */
-static int write_grid(const char *path, long n)
+/* An N x N quad torus (closed, so that it validates) with coordinates printed with 16
+ * digits, as Gmsh does. */
+static int write_torus(const char *path, long n)
 {
     FILE *f = fopen(path, "w");
     if (!f) return -1;
-    long nv = (n + 1) * (n + 1), nq = n * n;
+    long nv = n * n, nq = n * n;
+    const double pi = 3.14159265358979323846;
     fprintf(f, "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Entities\n0 0 1 0\n"
-               "1 0 0 0 1 1 1 0 0\n$EndEntities\n$Nodes\n1 %ld 1 %ld\n2 1 0 %ld\n",
+               "1 -3 -3 -1 3 3 1 0 0\n$EndEntities\n$Nodes\n1 %ld 1 %ld\n2 1 0 %ld\n",
             nv, nv, nv);
     for (long i = 1; i <= nv; i++) fprintf(f, "%ld\n", i);
-    for (long j = 0; j <= n; j++)
-        for (long i = 0; i <= n; i++) {
-            double x = (double)i / (double)n, y = (double)j / (double)n;
-            fprintf(f, "%.16g %.16g %.16g\n", x + 1e-3 * y * y, y, 0.1 * x * y + 1.0 / 3.0);
+    for (long j = 0; j < n; j++)
+        for (long i = 0; i < n; i++) {
+            double u = 2 * pi * (double)i / (double)n, v = 2 * pi * (double)j / (double)n;
+            fprintf(f, "%.16g %.16g %.16g\n", (2 + cos(v)) * cos(u), (2 + cos(v)) * sin(u),
+                    sin(v));
         }
     fprintf(f, "$EndNodes\n$Elements\n1 %ld 1 %ld\n2 1 3 %ld\n", nq, nq, nq);
     long t = 1;
     for (long j = 0; j < n; j++)
         for (long i = 0; i < n; i++) {
-            long a = j * (n + 1) + i + 1;
-            fprintf(f, "%ld %ld %ld %ld %ld\n", t++, a, a + 1, a + n + 2, a + n + 1);
+            long a = j * n + i + 1, b = j * n + (i + 1) % n + 1;
+            long c = ((j + 1) % n) * n + (i + 1) % n + 1, d = ((j + 1) % n) * n + i + 1;
+            fprintf(f, "%ld %ld %ld %ld %ld\n", t++, a, b, c, d);
         }
     fputs("$EndElements\n", f);
     return fclose(f);
@@ -111,27 +116,33 @@ static long vm_hwm_kb(void)
     return v;
 }
 
-/* Peak memory of a fresh process that reads the file (hbl_read: file buffer + soup). */
-static long child_peak_kb(const char *path, long *base_kb)
+/* Peak memory of a fresh process that reads the file (hbl_read: file buffer + soup) and
+ * then validates the surface; res = {start, after read, after validation} in kB. */
+static int child_peaks_kb(const char *path, long res[3])
 {
     int fd[2];
     if (pipe(fd) != 0) return -1;
     pid_t pid = fork();
     if (pid == 0) {
-        long res[2] = {vm_hwm_kb(), -1};
+        long r[3] = {vm_hwm_kb(), -1, -1};
         hbl_soup s;
-        if (hbl_read(path, HBL_FMT_AUTO, &s, NULL) == HBL_OK) res[1] = vm_hwm_kb();
+        hbl_surface surf;
+        hbl_diag d = {0};
+        if (hbl_read(path, HBL_FMT_AUTO, &s, &d) == HBL_OK) {
+            r[1] = vm_hwm_kb();
+            if (hbl_surface_build(&s, path, &surf, &d) == HBL_OK) r[2] = vm_hwm_kb();
+            else fprintf(stderr, "validation failed: %s\n", d.message);
+            hbl_surface_free(&surf);
+        }
         hbl_soup_free(&s);
-        if (write(fd[1], res, sizeof res) != (ssize_t)sizeof res) _exit(1);
+        if (write(fd[1], r, sizeof r) != (ssize_t)sizeof r) _exit(1);
         _exit(0);
     }
-    long res[2] = {-1, -1};
     close(fd[1]);
-    if (read(fd[0], res, sizeof res) != (ssize_t)sizeof res) res[1] = -1;
+    int ok = read(fd[0], res, 3 * sizeof(long)) == (ssize_t)(3 * sizeof(long));
     close(fd[0]);
     waitpid(pid, NULL, 0);
-    *base_kb = res[0];
-    return res[1];
+    return ok ? 0 : -1;
 }
 
 int main(int argc, char **argv)
@@ -144,8 +155,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "cannot create a temporary folder: %s\n", strerror(errno));
         return 1;
     }
-    snprintf(path, sizeof path, "%s/grid.msh", dir);
-    if (write_grid(path, n) != 0) {
+    snprintf(path, sizeof path, "%s/torus.msh", dir);
+    if (write_torus(path, n) != 0) {
         fprintf(stderr, "cannot write %s\n", path);
         return 1;
     }
@@ -183,12 +194,19 @@ int main(int argc, char **argv)
     printf("read_buffer_s\t%.3f\nbare_strtod_strtol_s\t%.3f\tover %ld tokens (checksum %.6g)\n"
            "read_vs_bare\t%.2f\tx (goal <= 2)\nread_file_s\t%.3f\tincluding loading the file\n",
            best_read, best_bare, ntok, chk, best_read / best_bare, best_file);
-    long base = 0, peak = child_peak_kb(path, &base);
+    long res[3] = {-1, -1, -1};
     printf("soup_bytes_per_quad\t%.1f\n", (double)soup_bytes / (double)nq);
-    if (peak > 0)
-        printf("read_peak_rss_bytes_per_quad\t%.1f\t(peak %ld kB - start %ld kB, file buffer "
-               "included)\n",
-               (double)(peak - base) * 1024.0 / (double)nq, peak, base);
+    /* the parent's file buffer is freed first so that the child starts small */
+    free(buf);
+    buf = NULL;
+    if (child_peaks_kb(path, res) == 0 && res[1] > 0) {
+        printf("read_peak_bytes_per_quad\t%.1f\t(peak RSS %ld kB - start %ld kB, file "
+               "buffer included)\n",
+               (double)(res[1] - res[0]) * 1024.0 / (double)nq, res[1], res[0]);
+        if (res[2] > 0)
+            printf("read_validate_peak_bytes_per_quad\t%.1f\t(goal < 300; peak %ld kB)\n",
+                   (double)(res[2] - res[0]) * 1024.0 / (double)nq, res[2]);
+    }
     free(buf);
     remove(path);
     rmdir(dir);
