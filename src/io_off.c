@@ -82,13 +82,13 @@ static hbl_status read_vertices(off_reader *r, int64_t nv)
         for (int k = 0; k < 3; k++) {
             int rc = skip_comments(&r->sc) ? hbli_scan_real(&r->sc, &x[k]) : HBLI_TOK_END;
             if (rc != HBLI_TOK_OK)
-                return hbli_scan_fail(&r->sc, rc, "bad-number", i, "coordinate of vertex %lld",
-                                      (long long)i);
+                return hbli_scan_fail(&r->sc, rc, "bad-number", i + 1,
+                                      "coordinate of vertex %lld (0-based)", (long long)i);
         }
         if (!isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[2]))
-            return hbli_fail(r->d, HBL_ERR_FORMAT, "nan-coordinate", r->sc.line, i,
-                             "%s:%lld: vertex %lld has a coordinate that is not a finite "
-                             "number",
+            return hbli_fail(r->d, HBL_ERR_FORMAT, "nan-coordinate", r->sc.line, i + 1,
+                             "%s:%lld: vertex %lld (0-based) has a coordinate that is not a "
+                             "finite number",
                              r->sc.name, (long long)r->sc.line, (long long)i);
         rest_of_line(&r->sc);
         st = hbli_add_point(&r->b, x[0], x[1], x[2], 0, r->d);
@@ -102,23 +102,23 @@ static hbl_status read_faces(off_reader *r, int64_t nf)
     int64_t nv = r->b.s->n_points;
     for (int64_t i = 0; i < nf && st == HBL_OK; i++) {
         int64_t k;
-        if ((st = rd_int(r, &k, i, "corner count of a face")) != HBL_OK) return st;
+        if ((st = rd_int(r, &k, i + 1, "corner count of a face")) != HBL_OK) return st;
         int64_t line = r->sc.line;
         if (k < 3 || !hbli_count_fits(k, 2, (size_t)(r->sc.end - r->sc.p)))
-            return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-face", line, i,
+            return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-face", line, i + 1,
                              "%s:%lld: face %lld has %lld corners (at least 3, and no more "
                              "than the file can hold)",
-                             r->sc.name, (long long)line, (long long)i, (long long)k);
+                             r->sc.name, (long long)line, (long long)(i + 1), (long long)k);
         if (hbli_grow((void **)&r->corner, &r->cap_corner, k, sizeof(int32_t)) != 0)
             return hbli_nomem(r->d, "face corners");
         for (int64_t j = 0; j < k; j++) {
             int64_t v;
-            if ((st = rd_int(r, &v, i, "vertex index")) != HBL_OK) return st;
+            if ((st = rd_int(r, &v, i + 1, "vertex index")) != HBL_OK) return st;
             if (v < 0 || v >= nv)
-                return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-index", r->sc.line, i,
+                return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-index", r->sc.line, i + 1,
                                  "%s:%lld: face %lld uses vertex %lld, but there are %lld "
                                  "vertices (0-based)",
-                                 r->sc.name, (long long)r->sc.line, (long long)i, (long long)v,
+                                 r->sc.name, (long long)r->sc.line, (long long)(i + 1), (long long)v,
                                  (long long)nv);
             r->corner[j] = (int32_t)v;
         }

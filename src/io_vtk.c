@@ -99,11 +99,11 @@ static hbl_status read_points(vtk_reader *r)
         for (int k = 0; k < 3; k++) {
             int rc = hbli_scan_real(&r->sc, &x[k]);
             if (rc != HBLI_TOK_OK)
-                return hbli_scan_fail(&r->sc, rc, "bad-number", i, "coordinate of point %lld",
+                return hbli_scan_fail(&r->sc, rc, "bad-number", i + 1, "coordinate of point %lld",
                                       (long long)i);
         }
         if (!isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[2]))
-            return hbli_fail(r->d, HBL_ERR_FORMAT, "nan-coordinate", r->sc.line, i,
+            return hbli_fail(r->d, HBL_ERR_FORMAT, "nan-coordinate", r->sc.line, i + 1,
                              "%s:%lld: point %lld has a coordinate that is not a finite number",
                              r->sc.name, (long long)r->sc.line, (long long)i);
         st = hbli_add_point(&r->b, x[0], x[1], x[2], 0, r->d);
@@ -127,10 +127,10 @@ static hbl_status rd_id(vtk_reader *r, int32_t *out, int64_t cell)
     int64_t v;
     int rc = hbli_scan_int(&r->sc, &v);
     if (rc != HBLI_TOK_OK)
-        return hbli_scan_fail(&r->sc, rc, "bad-number", cell, "point id of cell %lld",
+        return hbli_scan_fail(&r->sc, rc, "bad-number", cell + 1, "point id of cell %lld",
                               (long long)cell);
     if (v < 0 || v > INT32_MAX)
-        return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-index", r->sc.line, cell,
+        return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-index", r->sc.line, cell + 1,
                          "%s:%lld: cell %lld uses point %lld", r->sc.name, (long long)r->sc.line,
                          (long long)cell, (long long)v);
     *out = (int32_t)v;
@@ -149,7 +149,7 @@ static hbl_status read_cells_legacy(vtk_reader *r, int64_t n, int64_t size)
         if ((st = rd_int(r, &k, "cell size")) != HBL_OK) return st;
         r->cline[c] = r->sc.line;
         if (k < 0 || k > size - n - used)
-            return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-count", r->sc.line, c,
+            return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-count", r->sc.line, c + 1,
                              "%s:%lld: cell %lld has %lld points, more than CELLS %lld %lld "
                              "leaves room for",
                              r->sc.name, (long long)r->sc.line, (long long)c, (long long)k,
@@ -390,7 +390,7 @@ static hbl_status build(vtk_reader *r)
         const int32_t *v = r->conn + r->off[c];
         for (int64_t j = 0; j < k; j++)
             if (v[j] >= s->n_points)
-                return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-index", r->cline[c], c,
+                return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-index", r->cline[c], c + 1,
                                  "%s:%lld: cell %lld (0-based) uses point %d, but there are "
                                  "%lld points",
                                  r->sc.name, (long long)r->cline[c], (long long)c, v[j],
@@ -402,7 +402,7 @@ static hbl_status build(vtk_reader *r)
             continue;
         }
         if ((want > 0 && k != want) || (want < 0 && (k < 3 || k > INT32_MAX / 2)))
-            return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-cell", r->cline[c], c,
+            return hbli_fail(r->d, HBL_ERR_FORMAT, "bad-cell", r->cline[c], c + 1,
                              "%s:%lld: cell %lld of type %d has %lld points", r->sc.name,
                              (long long)r->cline[c], (long long)c, t, (long long)k);
         st = t == 12 ? hbli_add_hex(&r->b, v, tag, r->d)

@@ -336,19 +336,20 @@ TEST(msh_sparse_and_duplicate_tags)
 
 TEST(bad_files_fail_with_place)
 {
-    static const struct { const char *file, *kind; int line; } cases[] = {
-        {"trunc_nodes.msh", "truncated", 12},   {"count_nodes.msh", "bad-count", 12},
-        {"absurd_nodes.msh", "bad-count", 5},   {"badnum.msh", "bad-number", 10},
-        {"unknown_node.msh", "unknown-node", 17}, {"nan.msh", "nan-coordinate", 11},
-        {"version.msh", "unsupported-version", 2}, {"short_block.msh", "bad-number", 18},
-        {"unknown_node22.msh", "unknown-node", 12}, {"garbage.msh", "bad-header", 1},
-        {"inf.obj", "nan-coordinate", 3},       {"index.obj", "bad-index", 5},
-        {"zero.obj", "bad-index", 4},           {"short_face.obj", "bad-face", 4},
-        {"index.off", "bad-index", 6},          {"absurd.off", "bad-count", 2},
-        {"trunc.off", "truncated", 5},          {"index.mesh", "bad-index", 11},
-        {"absurd.mesh", "bad-count", 4},        {"trunc.mesh", "truncated", 12},
-        {"index.vtk", "bad-index", 8},          {"counts.vtk", "bad-number", 9},
-        {"nan.mesh", "nan-coordinate", 6},
+    /* elem: the 1-based element / vertex the diag names (0: not checked) */
+    static const struct { const char *file, *kind; int line, elem; } cases[] = {
+        {"trunc_nodes.msh", "truncated", 12, 0},    {"count_nodes.msh", "bad-count", 12, 0},
+        {"absurd_nodes.msh", "bad-count", 5, 0},    {"badnum.msh", "bad-number", 10, 1},
+        {"unknown_node.msh", "unknown-node", 17, 7}, {"nan.msh", "nan-coordinate", 11, 2},
+        {"version.msh", "unsupported-version", 2, 0}, {"short_block.msh", "bad-number", 18, 0},
+        {"unknown_node22.msh", "unknown-node", 12, 1}, {"garbage.msh", "bad-header", 1, 0},
+        {"inf.obj", "nan-coordinate", 3, 3},        {"index.obj", "bad-index", 5, 1},
+        {"zero.obj", "bad-index", 4, 1},            {"short_face.obj", "bad-face", 4, 1},
+        {"index.off", "bad-index", 6, 1},           {"absurd.off", "bad-count", 2, 0},
+        {"trunc.off", "truncated", 5, 0},           {"index.mesh", "bad-index", 11, 1},
+        {"absurd.mesh", "bad-count", 4, 0},         {"trunc.mesh", "truncated", 12, 2},
+        {"index.vtk", "bad-index", 8, 1},           {"counts.vtk", "bad-number", 9, 0},
+        {"nan.mesh", "nan-coordinate", 6, 2},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         char path[256], where[300];
@@ -363,6 +364,8 @@ TEST(bad_files_fail_with_place)
         CHECKF(strstr(d.message, where) != NULL && d.line == cases[i].line,
                "%s: message '%s' line %lld, expected %s", cases[i].file, d.message,
                (long long)d.line, where);
+        CHECKF(!cases[i].elem || d.element == cases[i].elem, "%s: element %lld, expected %d",
+               cases[i].file, (long long)d.element, cases[i].elem);
         CHECK(s.n_points == 0 && s.xyz == NULL); /* a failed read leaves an empty soup */
     }
 }
