@@ -160,10 +160,20 @@ int main(int argc, char **argv)
         fprintf(stderr, "cannot write %s\n", path);
         return 1;
     }
+    long nq = n * n;
+    /* memory first, while this process is still small: the child inherits its pages */
+    long res[3] = {-1, -1, -1};
+    if (child_peaks_kb(path, res) == 0 && res[1] > 0) {
+        printf("read_peak_bytes_per_quad\t%.1f\t(peak RSS %ld kB - start %ld kB, file "
+               "buffer included)\n",
+               (double)(res[1] - res[0]) * 1024.0 / (double)nq, res[1], res[0]);
+        if (res[2] > 0)
+            printf("read_validate_peak_bytes_per_quad\t%.1f\t(goal < 300; peak %ld kB)\n",
+                   (double)(res[2] - res[0]) * 1024.0 / (double)nq, res[2]);
+    }
     size_t size = 0;
     char *buf = load(path, &size);
     if (!buf) return 1;
-    long nq = n * n;
     printf("quads\t%ld\nfile_bytes\t%zu\n", nq, size);
 
     double best_read = 1e30, best_bare = 1e30, best_file = 1e30, chk = 0;
@@ -194,19 +204,23 @@ int main(int argc, char **argv)
     printf("read_buffer_s\t%.3f\nbare_strtod_strtol_s\t%.3f\tover %ld tokens (checksum %.6g)\n"
            "read_vs_bare\t%.2f\tx (goal <= 2)\nread_file_s\t%.3f\tincluding loading the file\n",
            best_read, best_bare, ntok, chk, best_read / best_bare, best_file);
-    long res[3] = {-1, -1, -1};
-    printf("soup_bytes_per_quad\t%.1f\n", (double)soup_bytes / (double)nq);
-    /* the parent's file buffer is freed first so that the child starts small */
-    free(buf);
-    buf = NULL;
-    if (child_peaks_kb(path, res) == 0 && res[1] > 0) {
-        printf("read_peak_bytes_per_quad\t%.1f\t(peak RSS %ld kB - start %ld kB, file "
-               "buffer included)\n",
-               (double)(res[1] - res[0]) * 1024.0 / (double)nq, res[1], res[0]);
-        if (res[2] > 0)
-            printf("read_validate_peak_bytes_per_quad\t%.1f\t(goal < 300; peak %ld kB)\n",
-                   (double)(res[2] - res[0]) * 1024.0 / (double)nq, res[2]);
+    /* writers, on the soup just read: ASCII and binary MSH 4.1, VTK */
+    if (hbl_read_buffer(buf, size, HBL_FMT_MSH41, path, &s, NULL) == HBL_OK) {
+        static const struct { const char *file; hbl_format fmt; int binary; } w[] = {
+            {"out.msh", HBL_FMT_MSH41, 0}, {"outb.msh", HBL_FMT_MSH41, 1}, {"out.vtk", HBL_FMT_VTK, 0}};
+        for (int i = 0; i < 3; i++) {
+            char out[700];
+            snprintf(out, sizeof out, "%s/%s", dir, w[i].file);
+            hbl_write_options o = {w[i].binary, NULL};
+            double t0 = now();
+            hbl_status st = hbl_write(out, w[i].fmt, &s, &o, NULL);
+            double t1 = now();
+            printf("write_%s_s\t%.3f%s\n", w[i].file, t1 - t0, st == HBL_OK ? "" : "\tFAILED");
+            remove(out);
+        }
+        hbl_soup_free(&s);
     }
+    printf("soup_bytes_per_quad\t%.1f\n", (double)soup_bytes / (double)nq);
     free(buf);
     remove(path);
     rmdir(dir);

@@ -598,9 +598,12 @@ static hbl_status read_nodes(msh_reader *r)
     hbl_status st = r->version == 41 ? read_nodes41(r) : read_nodes22(r);
     if (st != HBL_OK) return st;
     if ((st = build_node_map(r)) != HBL_OK) return st;
-    free(r->node_line); /* only needed for the duplicate check */
+    free(r->node_line); /* tags and lines are only needed to build the map */
     r->node_line = NULL;
     r->cap_node_line = 0;
+    free(r->node_tag);
+    r->node_tag = NULL;
+    r->cap_node_tag = 0;
     return expect_end(r, "Nodes");
 }
 
