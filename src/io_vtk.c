@@ -257,8 +257,8 @@ static hbl_status read_types(vtk_reader *r)
 static hbl_status read_array(vtk_reader *r, const char *name, size_t name_len, int64_t ncomp,
                              int64_t nitems)
 {
-    if (ncomp < 1 || ncomp > 16 || !hbli_count_fits(nitems * ncomp, 2, left(r)))
-        return bad_count(r, "attribute size", nitems * ncomp);
+    if (ncomp < 1 || ncomp > 16 || !hbli_count_fits(nitems, 2 * ncomp, left(r)))
+        return bad_count(r, "attribute size", nitems);
     int named = hbli_word_is(name, name_len, "class");
     int want = r->attr_cells == 1 && ncomp == 1 && nitems == r->n_cells && r->have_cells &&
                (!r->tag || (named && !r->tag_named));

@@ -387,6 +387,10 @@ TEST(fuzz_regressions)
         {"d.msh", "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Entities\n0 0 1 0\n"
                   "1 0 0 0 1 1 1 1 -2147483648 0\n$EndEntities\n$Nodes\n0 0 0 0\n$EndNodes\n"
                   "$Elements\n0 0 0 0\n$EndElements\n", HBL_OK},
+        /* a FIELD array of 10^18 tuples (x 16 components) overflowed the size check */
+        {"f.vtk", "# vtk DataFile Version 2.0\nt\nASCII\nDATASET UNSTRUCTURED_GRID\n"
+                  "POINTS 0 double\nCELL_DATA 0\nFIELD f 1\na 16 999999999999999999 int\n1\n",
+         HBL_ERR_FORMAT},
         /* an empty node block indexed a NULL array */
         {"e.msh", "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 0 0 0\n2 1 0 0\n$EndNodes\n"
                   "$Elements\n0 0 0 0\n$EndElements\n", HBL_OK},

@@ -17,8 +17,18 @@ if ! "$CLANG" -fsanitize=fuzzer -o "$OUT/probe" "$OUT/probe.c" >/dev/null 2>&1; 
   echo "make fuzz: the libFuzzer runtime is missing (Debian: apt-get install libclang-rt-14-dev)"
   exit 1
 fi
-LIB_SRC=$(ls src/*.c | grep -v '^src/cli')
-FLAGS="-std=c11 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -Isrc -Itables"
+# The readers need only core.c and the io files: compile those once, instrumented
+# (fuzzer-no-link), and link each target against them.
+FLAGS="-std=c11 -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -Isrc -Itables"
+OBJS=""
+for src in src/core.c src/io.c src/io_*.c; do
+  obj="$OUT/$(basename "$src" .c).o"
+  # shellcheck disable=SC2086
+  if ! "$CLANG" $FLAGS -fsanitize=fuzzer-no-link -c "$src" -o "$obj"; then
+    echo "make fuzz: cannot compile $src"; exit 1
+  fi
+  OBJS="$OBJS $obj"
+done
 status=0
 for fmt in msh obj off medit vtk; do
   case $fmt in
@@ -31,7 +41,7 @@ for fmt in msh obj off medit vtk; do
   bin="$OUT/fuzz_$fmt"
   echo "== $bin"
   # shellcheck disable=SC2086
-  if ! "$CLANG" $FLAGS -DFUZZ_FORMAT=$F -o "$bin" tests/fuzz/fuzz_read.c $LIB_SRC -lm; then
+  if ! "$CLANG" $FLAGS -fsanitize=fuzzer -DFUZZ_FORMAT=$F -o "$bin" tests/fuzz/fuzz_read.c $OBJS -lm; then
     echo "make fuzz: cannot build $bin"; status=1; continue
   fi
   corpus="$OUT/corpus_$fmt"
