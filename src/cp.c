@@ -70,6 +70,7 @@ typedef struct table_con {
     double *tc;         /* [nt] sum of the positions' cost shares */
     uint64_t *sup;      /* [m][NVAL][nw] tuples with value a at position i */
     size_t off;         /* of the dynamic state in the solver's arena */
+    int prunes;         /* filters domains (table mode, and digons in every mode) */
     size_t size;
 } table_con;
 
@@ -298,7 +299,7 @@ static int table_propagate(solver *s, int32_t ti)
     }
     *pm = best;
     if (best == HUGE_VAL) return -1;
-    if (!s->tab_prunes) return 0;
+    if (!c->prunes) return 0;
     for (int i = 0; i < c->m; i++) {
         int rc = set_dom(s, c->var[i], supp[i]);
         if (rc < 0) return -1;
@@ -614,7 +615,7 @@ static void record_solution(solver *s)
     double c = 0;
     for (int32_t v = 0; v < s->nv; v++) {
         double dx = (double)value_of(s->dom[v]) - s->P->ideal[v];
-        c += dx * dx;
+        c += s->P->weight ? s->P->weight[v] * (dx * dx) : dx * dx;
     }
     if (s->have_best && !(c < s->best_cost)) return;
     double now = hbli_now() - s->t0;
@@ -705,7 +706,7 @@ static int oracle(hbl_propagation mode, int m, const int *n)
     /* TODO(disk): the table mode must use hbl_disk_realizable once the tables land, so
      * that the two modes stay independent; Proposition 1 stands in until then. */
     (void)mode;
-    return hbl_prop1_realizable(m, n);
+    return hbli_realizable(m, n);
 }
 
 static void *track(solver *s, void *p, size_t n, size_t size)
@@ -727,8 +728,18 @@ static int build_table(solver *s, int32_t p, table_con *c, int64_t product)
     int n[HBL_DISK_TABLE_MAX_M];
     for (int i = 0; i < m; i++) n[i] = P->lo[c->var[i]];
     int64_t nt = 0;
+    /* a variable listed twice (edges of a group sharing one valence) takes one value */
+    int same[HBL_DISK_TABLE_MAX_M];
+    for (int i = 0; i < m; i++) {
+        same[i] = -1;
+        for (int j = 0; j < i; j++)
+            if (c->var[j] == c->var[i]) same[i] = j;
+    }
     for (;;) {
-        if (oracle(s->o.propagation, m, n)) {
+        int agree = 1;
+        for (int i = 0; i < m; i++)
+            if (same[i] >= 0 && n[same[i]] != n[i]) agree = 0;
+        if (agree && oracle(s->o.propagation, m, n)) {
             uint32_t tv = 0;
             double tc = 0;
             for (int i = 0; i < m; i++) {
@@ -847,15 +858,16 @@ static hbl_status check_problem(const hbl_problem *P, hbl_diag *d)
         !P->poly_off)
         return hbli_fail(d, HBL_ERR_USAGE, "bad-problem", 0, 0, "hbl_problem_solve: incomplete problem");
     for (int32_t v = 0; v < P->n_vars; v++)
-        if (P->lo[v] < 1 || P->hi[v] > NVAL || P->lo[v] > P->hi[v] || !isfinite(P->ideal[v]))
+        if (P->lo[v] < 1 || P->hi[v] > NVAL || P->lo[v] > P->hi[v] || !isfinite(P->ideal[v]) ||
+            (P->weight && !(P->weight[v] >= 0 && isfinite(P->weight[v]))))
             return hbli_fail(d, HBL_ERR_USAGE, "bad-problem", 0, v + 1,
                              "hbl_problem_solve: variable %d has range %d..%d (allowed 1..%d)", v,
                              P->lo[v], P->hi[v], NVAL);
     for (int32_t p = 0; p < P->n_polys; p++) {
         int64_t m = P->poly_off[p + 1] - P->poly_off[p];
-        if (m < 3 || m > HBLI_P1_MAX_M)
+        if (m < 2 || m > HBLI_P1_MAX_M)
             return hbli_fail(d, HBL_ERR_USAGE, "bad-problem", 0, p + 1,
-                             "hbl_problem_solve: polygon %d has %lld variables (3..%d)", p,
+                             "hbl_problem_solve: polygon %d has %lld variables (2..%d)", p,
                              (long long)m, HBLI_P1_MAX_M);
         for (int64_t j = P->poly_off[p]; j < P->poly_off[p + 1]; j++)
             if (P->poly_var[j] < 0 || P->poly_var[j] >= P->n_vars)
@@ -928,9 +940,10 @@ static int setup(solver *s)
         for (int a = P->lo[v]; a <= P->hi[v]; a++) d |= BIT(a);
         s->dom[v] = s->init[v] = d;
         s->order[v] = v;
+        double wt = P->weight ? P->weight[v] : 1.0;
         for (int a = 1; a <= NVAL; a++) {
             double dx = (double)a - P->ideal[v];
-            s->cost[(size_t)v * NVAL + (size_t)(a - 1)] = dx * dx;
+            s->cost[(size_t)v * NVAL + (size_t)(a - 1)] = wt * (dx * dx);
         }
         /* values of the domain by distance to the ideal, ties to the smaller value */
         int j = 0;
@@ -977,15 +990,17 @@ static int setup(solver *s)
         for (int64_t j = P->poly_off[p]; j < P->poly_off[p + 1] && product <= CP_TABLE_MAX_TUPLES; j++)
             product *= P->hi[P->poly_var[j]] - P->lo[P->poly_var[j]] + 1;
         int fits = m <= HBL_DISK_TABLE_MAX_M && product <= CP_TABLE_MAX_TUPLES;
+        int digon = m == 2; /* no Proposition 1 form: the table is the constraint */
         s->p_tab[p] = s->p_p1[p] = -1;
-        if (want_tables && fits) {
+        if ((want_tables || digon) && fits) {
             table_con *c = &s->tab[s->ntab];
             if (build_table(s, p, c, product)) return -1;
             c->off = arena;
+            c->prunes = s->tab_prunes || digon;
             arena += c->size;
             s->p_tab[p] = s->ntab++;
         }
-        if (s->o.propagation == HBL_PROP_PROP1 || !fits) {
+        if (!digon && (s->o.propagation == HBL_PROP_PROP1 || !fits)) {
             if (build_p1(s, p, &s->p1[s->np1])) return -1;
             s->p_p1[p] = s->np1++;
         }
@@ -1018,7 +1033,7 @@ static int incumbent_ok(const solver *s, const int8_t *x)
     for (int32_t p = 0; p < P->n_polys; p++) {
         int m = (int)(P->poly_off[p + 1] - P->poly_off[p]);
         for (int i = 0; i < m; i++) n[i] = x[P->poly_var[P->poly_off[p] + i]];
-        if (!hbl_prop1_realizable(m, n)) return 0;
+        if (!hbli_realizable(m, n)) return 0;
     }
     return 1;
 }
@@ -1048,7 +1063,7 @@ hbl_status hbl_problem_solve(const hbl_problem *P, const hbl_cp_options *opt,
         double c = 0;
         for (int32_t v = 0; v < s.nv; v++) {
             double dx = (double)s.o.incumbent[v] - P->ideal[v];
-            c += dx * dx;
+            c += P->weight ? P->weight[v] * (dx * dx) : dx * dx;
             s.best[v] = s.o.incumbent[v];
         }
         s.have_best = 1;

@@ -123,6 +123,33 @@ void hbli_p1_reductions_free(hbli_p1_reductions *r);
 
 /* ---- solver (cp.c, decompose.c, solve.c) -------------------------------------------- */
 
+/* Disk-triangulation existence used by the solver, the decomposition and its final
+ * check; m == 2 (a digon) is accepted: n[0] == n[1] >= 2. */
+int hbli_realizable(int m, const int *n);
+/* Vertex v's star sequence of n[] (edge valences) realizable? */
+int hbli_vertex_realizable(const hbl_surface *s, const int8_t *n, int32_t v);
+/* Vertices whose sequence is not realizable, into seeds[] (room for nv); their count. */
+int32_t hbli_find_seeds(const hbl_surface *s, const int8_t *n, int32_t *seeds);
+/* Edge distance to the nearest seed's star edges (-1: unreachable). 0 or -1 (memory). */
+int hbli_edge_distances(const hbl_surface *s, const int32_t *seeds, int32_t ns, int32_t *dist);
+/* Sub-domains for per-seed radii: e_comp[e] = component (numbered by smallest edge) or
+ * -1 outside. Returns the number of components, -1 on allocation failure. */
+int32_t hbli_subdomains(const hbl_surface *s, const int32_t *seeds, int32_t ns,
+                        const int32_t *radius, int32_t *e_comp);
+
+/* One sub-problem: the integer problem and the surface edge of each variable. */
+typedef struct hbli_subproblem {
+    hbl_problem p;
+    int32_t *var_edge;
+    int32_t n_unknowns;
+} hbli_subproblem;
+
+/* Build the sub-problem of a sub-domain (edges sorted); see decompose.c. 0 or -1. */
+int hbli_build_subproblem(const hbl_surface *s, const hbl_ideal *id, const int8_t *n_out,
+                          const int32_t *edges, int32_t n_edges, const int32_t *group,
+                          const int8_t *fixed, const int32_t *dist, hbli_subproblem *sp);
+void hbli_subproblem_free(hbli_subproblem *sp);
+
 /* ---- layer (layer.c) ---------------------------------------------------------------- */
 
 /* ---- geometry (quality.c, place.c, untangle.c) -------------------------------------- */

@@ -19,6 +19,7 @@ void hbl_problem_free(hbl_problem *p)
     free(p->hi);
     free(p->ideal);
     free(p->priority);
+    free(p->weight);
     free(p->poly_off);
     free(p->poly_var);
     memset(p, 0, sizeof *p);
@@ -322,6 +323,11 @@ hbl_status hbl_problem_write(const char *path, const hbl_problem *P, const char 
                              hbl_diag *d)
 {
     if (!path || !P) return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0, "hbl_problem_write: NULL");
+    for (int32_t q = 0; q < P->n_polys; q++)
+        if (P->poly_off[q + 1] - P->poly_off[q] < 3)
+            return hbli_fail(d, HBL_ERR_USAGE, "not-expressible", 0, q + 1,
+                             "%s: polygon %d has fewer than 3 variables (a two-edge vertex): "
+                             ".hblp version 1 cannot hold it", path, q);
     size_t n = strlen(path) + 16;
     char *tmp = malloc(n);
     if (!tmp) return hbli_nomem(d, "file name");

@@ -265,6 +265,9 @@ typedef struct hbl_problem {
     int8_t *lo, *hi;     /* [n_vars], 1 <= lo <= hi <= HBL_CP_MAX_VALUE */
     double *ideal;       /* [n_vars] */
     int32_t *priority;   /* [n_vars] larger first */
+    double *weight;      /* [n_vars] or NULL (all 1): cost weight * (n - ideal)^2; set by
+                            the decomposition for a group of edges with one valence; not
+                            part of the .hblp format */
     int32_t n_polys;
     int64_t *poly_off;   /* [n_polys+1] */
     int32_t *poly_var;   /* variables of polygon p: poly_var[poly_off[p] .. poly_off[p+1]) */
@@ -336,6 +339,68 @@ typedef struct hbl_cp_result {
 hbl_status hbl_problem_solve(const hbl_problem *p, const hbl_cp_options *opt,
                              hbl_cp_result *res, hbl_diag *d);
 void hbl_cp_result_free(hbl_cp_result *r);
+
+/* ---- the global problem: decomposition into sub-problems (decompose.c, solve.c, 4.4) */
+
+/* Called for every sub-problem before it is solved (attempt 0, 1, ... as its domain
+ * grows). var_edge[i] is the surface edge of variable i (fixed variables, the edges of
+ * its polygons outside the sub-domain, included); for a group of edges sharing one
+ * variable, the group's first edge. */
+typedef void (*hbl_subproblem_fn)(void *user, int32_t index, int32_t attempt, int32_t radius,
+                                  const hbl_problem *p, const int32_t *var_edge);
+
+typedef struct hbl_valence_options {
+    int32_t dt;          /* distance threshold d_t of 4.4; 0: 2 */
+    hbl_cp_options cp;   /* budgets and propagation of each sub-problem (incumbent unused) */
+    /* user constraints of 4.2 */
+    int64_t n_fixed;     /* edges with a prescribed valence */
+    const int32_t *fixed_edge;
+    const int8_t *fixed_value; /* 1..HBL_CP_MAX_VALUE */
+    int32_t n_groups;    /* groups of edges that must share one valence */
+    const int64_t *group_off;  /* [n_groups+1] */
+    const int32_t *group_edge;
+    hbl_subproblem_fn on_subproblem; /* may be NULL */
+    void *user;
+} hbl_valence_options;
+
+typedef struct hbl_subproblem_stats {
+    int32_t n_unknowns, n_vars, n_polys;
+    int32_t radius;      /* largest seed radius d_t used for it */
+    int32_t attempts;    /* times its seeds' domains were grown before it was solved */
+    int whole_component; /* the last resort: the whole surface component */
+    int found, proved;
+    hbl_stop stopped;
+    double cost;         /* Eq. 3 cost of the sub-problem's variables */
+    double t_first, t_last, t_total;
+    int64_t nodes, fails;
+} hbl_subproblem_stats;
+
+typedef struct hbl_valences {
+    int32_t ne;
+    int8_t *n;           /* [ne] final hexahedral valence of every edge */
+    int8_t *n0;          /* [ne] starting guess: n* with the user's fixed values */
+    int32_t *dist;       /* [ne] edge distance to the nearest seed (-1: none reachable) */
+    int32_t n_seeds;
+    int32_t *seeds;      /* vertices whose n0 sequence has no disk triangulation */
+    int32_t n_sub;
+    hbl_subproblem_stats *sub; /* the sub-problems of the final decomposition */
+    int32_t n_solved;    /* sub-problem solves, retries included */
+    double energy;       /* Eq. 4 of the final valences */
+    double energy_all2;  /* Eq. 4 of the pure extrusion (all 2) */
+    double t_total;
+} hbl_valences;
+
+/* Seeds, distances, sub-domains, branch and bound on each, retries with a larger radius
+ * (last resort: the whole component, all-2 as incumbent). Never "no solution" unless the
+ * user constraints leave none (HBL_ERR_INFEASIBLE, naming the constraint). Every final
+ * vertex sequence is checked realizable before returning. opt may be NULL. */
+hbl_status hbl_valences_compute(const hbl_surface *s, const hbl_ideal *id,
+                                const hbl_valence_options *opt, hbl_valences *out,
+                                hbl_diag *d);
+void hbl_valences_free(hbl_valences *v);
+
+/* Eq. 4: sum (n_e - x*_e)^2 with x* = 2 where round(x) = 2, x elsewhere. */
+double hbl_valence_energy(int32_t ne, const double *x, const int8_t *n);
 
 /* ------------------------------------------------------------------------------------ */
 /* Quality (quality.c, paper section 5.1)                                               */

@@ -1,0 +1,421 @@
+/*
+ * solve.c -- the global integer problem of Eq. 3 by decomposition (paper 4.2, 4.4):
+ * starting guess n* (with the user's fixed valences and groups), seeds, sub-domains of
+ * radius d_t around them, one branch-and-bound solve per sub-domain (cp.c); a sub-domain
+ * without a solution grows its seeds' radius and is rebuilt (merging with neighbours as
+ * it touches them), the last resort being the whole surface component with the all-2
+ * extrusion as incumbent. The result is checked vertex by vertex before it is returned.
+ *
+ * Sub-problems are solved one after the other in the order of their smallest edge; each
+ * solve only reads shared data, so they could run in threads.
+ */
+#include "hbl_internal.h"
+
+#include <math.h>
+#include <stdint.h>
+
+double hbl_valence_energy(int32_t ne, const double *x, const int8_t *n)
+{
+    double E = 0;
+    for (int32_t e = 0; e < ne; e++) {
+        double xs = lround(x[e]) == 2 ? 2.0 : x[e];
+        double dx = (double)n[e] - xs;
+        E += dx * dx;
+    }
+    return E;
+}
+
+void hbl_valences_free(hbl_valences *v)
+{
+    if (!v) return;
+    free(v->n);
+    free(v->n0);
+    free(v->dist);
+    free(v->seeds);
+    free(v->sub);
+    memset(v, 0, sizeof *v);
+}
+
+/* A sub-domain solved in an earlier round, kept while its edge set stays the same. */
+typedef struct solved_dom {
+    int32_t first, count;
+    uint64_t hash;
+    hbl_subproblem_stats st;
+} solved_dom;
+
+typedef struct gctx {
+    const hbl_surface *s;
+    const hbl_ideal *id;
+    hbl_valence_options o;
+    hbl_diag *d;
+    int8_t *n0, *n, *fixed, *gval;
+    int32_t *group, *dist, *seeds, *radius, *e_comp, *comp_edges, *comp_off, *seed_of_v;
+    int32_t *surf_comp_edges; /* edges per surface component */
+    int32_t ns;
+    solved_dom *done;
+    int64_t n_done, cap_done;
+    int32_t n_solved;
+    int user_constraints;
+} gctx;
+
+static uint64_t edges_hash(const int32_t *e, int32_t n)
+{
+    uint64_t h = 1469598103934665603u;
+    for (int32_t i = 0; i < n; i++) h = (h ^ (uint64_t)(uint32_t)e[i]) * 1099511628211u;
+    return h;
+}
+
+static const solved_dom *find_done(const gctx *g, const int32_t *e, int32_t n, uint64_t h)
+{
+    for (int64_t i = 0; i < g->n_done; i++)
+        if (g->done[i].first == e[0] && g->done[i].count == n && g->done[i].hash == h)
+            return &g->done[i];
+    return NULL;
+}
+
+/* User constraints -> per-edge fixed values and groups, and the starting guess n0. */
+static hbl_status apply_user_constraints(gctx *g)
+{
+    const hbl_surface *s = g->s;
+    const hbl_valence_options *o = &g->o;
+    for (int32_t e = 0; e < s->ne; e++) {
+        g->n0[e] = g->id->nstar[e];
+        g->group[e] = -1;
+    }
+    for (int64_t i = 0; i < o->n_fixed; i++) {
+        int32_t e = o->fixed_edge[i];
+        int8_t v = o->fixed_value[i];
+        if (e < 0 || e >= s->ne || v < 1 || v > HBL_CP_MAX_VALUE)
+            return hbli_fail(g->d, HBL_ERR_USAGE, "bad-constraint", 0, i + 1,
+                             "fixed valence %lld: edge %d value %d (edges 0..%d, values 1..%d)",
+                             (long long)i + 1, e, v, s->ne - 1, HBL_CP_MAX_VALUE);
+        if (g->fixed[e] && g->fixed[e] != v)
+            return hbli_fail(g->d, HBL_ERR_INFEASIBLE, "conflicting-constraints", 0, e + 1,
+                             "edge %d (%d-%d) is fixed both to %d and to %d", e,
+                             s->e_vtx[2 * e] + 1, s->e_vtx[2 * e + 1] + 1, g->fixed[e], v);
+        g->fixed[e] = v;
+        g->n0[e] = v;
+    }
+    for (int32_t k = 0; k < o->n_groups; k++) {
+        double sum = 0;
+        int8_t fv = 0;
+        for (int64_t j = o->group_off[k]; j < o->group_off[k + 1]; j++) {
+            int32_t e = o->group_edge[j];
+            if (e < 0 || e >= s->ne)
+                return hbli_fail(g->d, HBL_ERR_USAGE, "bad-constraint", 0, k + 1,
+                                 "group %d names edge %d (edges 0..%d)", k + 1, e, s->ne - 1);
+            if (g->group[e] >= 0 && g->group[e] != k)
+                return hbli_fail(g->d, HBL_ERR_USAGE, "bad-constraint", 0, k + 1,
+                                 "edge %d is in groups %d and %d: merge them", e,
+                                 g->group[e] + 1, k + 1);
+            g->group[e] = k;
+            sum += g->id->x[e];
+            if (g->fixed[e]) {
+                if (fv && fv != g->fixed[e])
+                    return hbli_fail(g->d, HBL_ERR_INFEASIBLE, "conflicting-constraints", 0, e + 1,
+                                     "group %d has edges fixed to %d and to %d", k + 1, fv,
+                                     g->fixed[e]);
+                fv = g->fixed[e];
+            }
+        }
+        int64_t cnt = o->group_off[k + 1] - o->group_off[k];
+        if (!cnt) continue;
+        long r = lround(sum / (double)cnt);
+        int8_t v = fv ? fv : (int8_t)(r < 1 ? 1 : r > HBL_CP_MAX_VALUE ? HBL_CP_MAX_VALUE : r);
+        for (int64_t j = o->group_off[k]; j < o->group_off[k + 1]; j++) g->n0[o->group_edge[j]] = v;
+    }
+    return HBL_OK;
+}
+
+/* Seeds also include the vertices of user-constrained edges whose value differs from n*:
+ * their neighbourhood has to adapt even if the new sequence happens to be realizable. */
+static int32_t collect_seeds(gctx *g)
+{
+    const hbl_surface *s = g->s;
+    unsigned char *is = hbli_calloc((size_t)s->nv + 1, 1);
+    if (!is) return -1;
+    for (int32_t v = 0; v < s->nv; v++)
+        if (!hbli_vertex_realizable(s, g->n0, v)) is[v] = 1;
+    for (int32_t e = 0; e < s->ne; e++)
+        if ((g->fixed[e] || g->group[e] >= 0) && g->n0[e] != g->id->nstar[e])
+            is[s->e_vtx[2 * e]] = is[s->e_vtx[2 * e + 1]] = 1;
+    int32_t k = 0;
+    for (int32_t v = 0; v < s->nv; v++)
+        if (is[v]) g->seeds[k++] = v;
+    free(is);
+    return k;
+}
+
+static int grow_done(gctx *g)
+{
+    return hbli_grow((void **)&g->done, &g->cap_done, g->n_done + 1, sizeof *g->done);
+}
+
+/* Solve one sub-domain; 1 solved (values written to g->n), 0 not solved, <0 error. */
+static int solve_domain(gctx *g, int32_t comp, const int32_t *edges, int32_t ne_dom,
+                        int32_t radius, int32_t attempt, int whole, hbl_subproblem_stats *st)
+{
+    hbli_subproblem sp;
+    if (hbli_build_subproblem(g->s, g->id, g->n, edges, ne_dom, g->user_constraints ? g->group : NULL,
+                              g->user_constraints ? g->fixed : NULL, g->dist, &sp))
+        return -1;
+    if (g->o.on_subproblem) g->o.on_subproblem(g->o.user, comp, attempt, radius, &sp.p, sp.var_edge);
+    hbl_cp_options co = g->o.cp;
+    co.all_solutions = 0;
+    co.incumbent = NULL;
+    int8_t *two = NULL;
+    if (whole) {
+        two = hbli_malloc((size_t)sp.p.n_vars + 1, 1);
+        if (!two) {
+            hbli_subproblem_free(&sp);
+            return -1;
+        }
+        for (int32_t v = 0; v < sp.p.n_vars; v++)
+            two[v] = (int8_t)(sp.p.lo[v] == sp.p.hi[v] ? sp.p.lo[v] : 2);
+        co.incumbent = two;
+    }
+    hbl_cp_result r;
+    hbl_diag d2 = {0};
+    hbl_status stt = hbl_problem_solve(&sp.p, &co, &r, &d2);
+    free(two);
+    g->n_solved++;
+    if (stt != HBL_OK) {
+        hbli_fail(g->d, stt, d2.kind, 0, 0, "%s", d2.message);
+        hbli_subproblem_free(&sp);
+        return -2;
+    }
+    memset(st, 0, sizeof *st);
+    st->n_unknowns = sp.n_unknowns;
+    st->n_vars = sp.p.n_vars;
+    st->n_polys = sp.p.n_polys;
+    st->radius = radius;
+    st->attempts = attempt;
+    st->whole_component = whole;
+    st->found = r.found;
+    st->proved = r.proved;
+    st->stopped = r.stopped;
+    st->cost = r.cost;
+    st->t_first = r.t_first;
+    st->t_last = r.t_last;
+    st->t_total = r.t_total;
+    st->nodes = r.nodes;
+    st->fails = r.fails;
+    hbli_info(g->d, 2, "sub-problem %d: %d unknowns, %d polygons, radius %d%s: %s%s, %.1f ms, %lld nodes",
+              comp, sp.n_unknowns, sp.p.n_polys, radius, whole ? " (whole component)" : "",
+              r.found ? "found" : "not found", r.proved ? " proved" : "", r.t_total * 1e3,
+              (long long)r.nodes);
+    if (r.found) {
+        /* every edge of the sub-domain is a variable or in a group that has one */
+        for (int32_t v = 0; v < sp.p.n_vars; v++) {
+            int32_t e = sp.var_edge[v];
+            if (g->e_comp[e] == comp) g->n[e] = r.values[v];
+            if (g->user_constraints && g->group[e] >= 0) g->gval[g->group[e]] = r.values[v];
+        }
+        if (g->user_constraints)
+            for (int32_t i = 0; i < ne_dom; i++)
+                if (g->group[edges[i]] >= 0) g->n[edges[i]] = g->gval[g->group[edges[i]]];
+    }
+    hbl_cp_result_free(&r);
+    hbli_subproblem_free(&sp);
+    return st->found ? 1 : 0;
+}
+
+static hbl_status check_result(gctx *g)
+{
+    const hbl_surface *s = g->s;
+    for (int32_t v = 0; v < s->nv; v++)
+        if (!hbli_vertex_realizable(s, g->n, v))
+            return hbli_fail(g->d, HBL_ERR_INTERNAL, "unrealizable-vertex", 0, v + 1,
+                             "vertex %d: final valences have no disk triangulation", v + 1);
+    for (int32_t e = 0; e < s->ne; e++) {
+        if (g->fixed[e] && g->n[e] != g->fixed[e])
+            return hbli_fail(g->d, HBL_ERR_INTERNAL, "constraint-lost", 0, e + 1,
+                             "edge %d: fixed to %d, got %d", e, g->fixed[e], g->n[e]);
+        if (g->n[e] < 1 || g->n[e] > HBL_CP_MAX_VALUE)
+            return hbli_fail(g->d, HBL_ERR_INTERNAL, "bad-valence", 0, e + 1, "edge %d: %d", e, g->n[e]);
+    }
+    return HBL_OK;
+}
+
+/* One round over the current sub-domains. Returns the number that failed, <0 on error. */
+static int run_round(gctx *g, int32_t nc, int final, hbl_valences *out)
+{
+    const hbl_surface *s = g->s;
+    int32_t ne = s->ne;
+    /* edges of each component, in edge order */
+    for (int32_t c = 0; c <= nc; c++) g->comp_off[c] = 0;
+    for (int32_t e = 0; e < ne; e++)
+        if (g->e_comp[e] >= 0) g->comp_off[g->e_comp[e] + 1]++;
+    for (int32_t c = 0; c < nc; c++) g->comp_off[c + 1] += g->comp_off[c];
+    {
+        int32_t *fill = hbli_calloc((size_t)nc + 1, sizeof *fill);
+        if (!fill) return -1;
+        for (int32_t e = 0; e < ne; e++)
+            if (g->e_comp[e] >= 0) g->comp_edges[g->comp_off[g->e_comp[e]] + fill[g->e_comp[e]]++] = e;
+        free(fill);
+    }
+    int failed = 0;
+    if (final) {
+        out->sub = hbli_calloc((size_t)nc + 1, sizeof *out->sub);
+        if (!out->sub) return -1;
+        out->n_sub = nc;
+    }
+    for (int32_t c = 0; c < nc; c++) {
+        const int32_t *E = g->comp_edges + g->comp_off[c];
+        int32_t n = g->comp_off[c + 1] - g->comp_off[c];
+        uint64_t h = edges_hash(E, n);
+        const solved_dom *sd = find_done(g, E, n, h);
+        if (sd) {
+            if (final) out->sub[c] = sd->st;
+            continue;
+        }
+        if (final) return -3; /* cannot happen: the final round only has solved domains */
+        int32_t radius = 0, attempt = 0;
+        for (int32_t i = 0; i < g->ns; i++) {
+            int32_t v = g->seeds[i];
+            int64_t k = s->star_off[v];
+            if (g->e_comp[s->star_edge[k]] != c) continue;
+            if (g->radius[i] > radius) radius = g->radius[i];
+        }
+        attempt = radius - (g->o.dt > 0 ? g->o.dt : 2);
+        int whole = n == g->surf_comp_edges[s->v_comp[s->e_vtx[2 * E[0]]]];
+        hbl_subproblem_stats st;
+        int rc = solve_domain(g, c, E, n, radius, attempt, whole, &st);
+        if (rc < 0) return rc;
+        if (rc == 1) {
+            if (grow_done(g)) return -1;
+            solved_dom *nd = &g->done[g->n_done++];
+            nd->first = E[0];
+            nd->count = n;
+            nd->hash = h;
+            nd->st = st;
+            continue;
+        }
+        failed++;
+        if (whole) {
+            hbli_fail(g->d, g->user_constraints ? HBL_ERR_INFEASIBLE : HBL_ERR_INTERNAL,
+                      g->user_constraints ? "infeasible-constraints" : "no-solution", 0, E[0] + 1,
+                      "surface component of edge %d (%d edges): %s", E[0], n,
+                      g->user_constraints
+                          ? "the user's fixed valences / groups leave no solution"
+                          : "no solution although all-2 always is one");
+            return -2;
+        }
+        for (int32_t i = 0; i < g->ns; i++) {
+            int32_t v = g->seeds[i];
+            if (g->e_comp[s->star_edge[s->star_off[v]]] == c) g->radius[i]++;
+        }
+    }
+    return failed;
+}
+
+hbl_status hbl_valences_compute(const hbl_surface *s, const hbl_ideal *id,
+                                const hbl_valence_options *opt, hbl_valences *out,
+                                hbl_diag *d)
+{
+    if (!out) return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0, "hbl_valences_compute: no output");
+    memset(out, 0, sizeof *out);
+    if (!s || !id) return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0, "hbl_valences_compute: NULL input");
+    double t0 = hbli_now();
+    gctx g;
+    memset(&g, 0, sizeof g);
+    g.s = s;
+    g.id = id;
+    g.d = d;
+    if (opt) g.o = *opt;
+    if (g.o.dt <= 0) g.o.dt = 2;
+    g.user_constraints = g.o.n_fixed > 0 || g.o.n_groups > 0;
+    size_t ne = (size_t)s->ne + 1, nv = (size_t)s->nv + 1;
+    g.n0 = hbli_calloc(ne, 1);
+    g.n = hbli_calloc(ne, 1);
+    g.fixed = hbli_calloc(ne, 1);
+    g.group = hbli_calloc(ne, sizeof *g.group);
+    g.dist = hbli_calloc(ne, sizeof *g.dist);
+    g.seeds = hbli_calloc(nv, sizeof *g.seeds);
+    g.radius = hbli_calloc(nv, sizeof *g.radius);
+    g.e_comp = hbli_calloc(ne, sizeof *g.e_comp);
+    g.comp_edges = hbli_calloc(ne, sizeof *g.comp_edges);
+    g.comp_off = hbli_calloc(ne + 1, sizeof *g.comp_off);
+    g.surf_comp_edges = hbli_calloc((size_t)s->n_comp + 1, sizeof *g.surf_comp_edges);
+    g.gval = hbli_calloc((size_t)(g.o.n_groups > 0 ? g.o.n_groups : 0) + 1, 1);
+    hbl_status st = HBL_OK;
+    if (!g.n0 || !g.n || !g.fixed || !g.group || !g.dist || !g.seeds || !g.radius || !g.e_comp ||
+        !g.comp_edges || !g.comp_off || !g.surf_comp_edges || !g.gval) {
+        st = hbli_nomem(d, "valences");
+        goto out;
+    }
+    if ((st = apply_user_constraints(&g)) != HBL_OK) goto out;
+    for (int32_t e = 0; e < s->ne; e++) g.surf_comp_edges[s->v_comp[s->e_vtx[2 * e]]]++;
+    g.ns = collect_seeds(&g);
+    if (g.ns < 0 || hbli_edge_distances(s, g.seeds, g.ns, g.dist)) {
+        st = hbli_nomem(d, "seeds");
+        goto out;
+    }
+    for (int32_t i = 0; i < g.ns; i++) g.radius[i] = g.o.dt;
+    memcpy(g.n, g.n0, (size_t)s->ne);
+    for (;;) {
+        int32_t nc = hbli_subdomains(s, g.seeds, g.ns, g.radius, g.e_comp);
+        if (nc < 0) {
+            st = hbli_nomem(d, "sub-domains");
+            goto out;
+        }
+        /* n outside the domains must be n0 again (a grown domain may have left some) */
+        for (int32_t e = 0; e < s->ne; e++)
+            if (g.e_comp[e] < 0) g.n[e] = g.n0[e];
+        int rc = run_round(&g, nc, 0, out);
+        if (rc == -1) {
+            st = hbli_nomem(d, "sub-problems");
+            goto out;
+        }
+        if (rc < 0) {
+            st = d && d->status != HBL_OK ? d->status : HBL_ERR_INTERNAL;
+            goto out;
+        }
+        if (rc == 0) {
+            if (run_round(&g, nc, 1, out) < 0) {
+                st = hbli_fail(d, HBL_ERR_INTERNAL, "decomposition", 0, 0, "final round lost a domain");
+                goto out;
+            }
+            break;
+        }
+    }
+    if ((st = check_result(&g)) != HBL_OK) goto out;
+    out->ne = s->ne;
+    out->n = g.n;
+    out->n0 = g.n0;
+    out->dist = g.dist;
+    g.n = g.n0 = NULL;
+    g.dist = NULL;
+    out->n_seeds = g.ns;
+    out->seeds = g.seeds;
+    g.seeds = NULL;
+    out->n_solved = g.n_solved;
+    out->energy = hbl_valence_energy(s->ne, id->x, out->n);
+    {
+        int8_t *two = hbli_malloc(ne, 1);
+        if (!two) {
+            st = hbli_nomem(d, "energy");
+            goto out;
+        }
+        memset(two, 2, ne);
+        out->energy_all2 = hbl_valence_energy(s->ne, id->x, two);
+        free(two);
+    }
+    out->t_total = hbli_now() - t0;
+out:
+    free(g.n0);
+    free(g.n);
+    free(g.fixed);
+    free(g.group);
+    free(g.dist);
+    free(g.seeds);
+    free(g.radius);
+    free(g.e_comp);
+    free(g.comp_edges);
+    free(g.comp_off);
+    free(g.surf_comp_edges);
+    free(g.gval);
+    free(g.done);
+    if (st != HBL_OK) hbl_valences_free(out);
+    return st;
+}
