@@ -18,6 +18,7 @@ typedef struct subcommand {
 static const subcommand commands[] = {
     {"info", hbl_cli_info, "statistics, validation and ideal valences of a surface mesh"},
     {"solve", hbl_cli_solve, "solve one .hblp integer sub-problem (branch and bound)"},
+    {"valences", hbl_cli_valences, "hexahedral valence of every edge (decomposition + solve)"},
 };
 
 static void usage(FILE *f)

@@ -13,6 +13,7 @@ enum { HBL_EXIT_OK = 0, HBL_EXIT_USAGE = 1, HBL_EXIT_INPUT = 2, HBL_EXIT_INTERNA
 /* Subcommands: argv[0] is the subcommand name. Return an exit code. */
 int hbl_cli_info(int argc, char **argv);
 int hbl_cli_solve(int argc, char **argv);
+int hbl_cli_valences(int argc, char **argv);
 
 /* ---- helpers (cli_util.c) ---- */
 

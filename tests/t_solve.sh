@@ -35,4 +35,18 @@ grep -q "bad.hblp:5:" "$T_TMP/err" && ok || bad "error names the line: $(cat "$T
 expect_rc 1 "unknown option" -- "$HEXBL" solve "$P" --frobnicate
 expect_rc 1 "bad propagation" -- "$HEXBL" solve "$P" --propagation gecode
 expect_rc 2 "missing file" -- "$HEXBL" solve "$T_TMP/none.hblp"
+# hexbl valences on a small pyramid (needs the library's readers)
+M=tests/data/tiny_schneiders_pyramid_16q.obj
+"$HEXBL" valences "$M" -o "$T_TMP/v1.txt" >"$T_TMP/out" 2>"$T_TMP/err"; rc=$?
+if [ $rc -eq 3 ] && grep -q "not-implemented" "$T_TMP/err"; then
+  skip "valences: the OBJ reader is not in this branch yet"
+else
+  [ $rc -eq 0 ] && ok || bad "valences: exit $rc ($(head -c 300 "$T_TMP/err"))"
+  # one "a b n" line per edge, a < b, 1 <= n <= 4
+  awk 'NF != 3 || $1 >= $2 || $3 < 1 || $3 > 4 { bad = 1 } END { exit bad }' "$T_TMP/v1.txt" && ok || bad "valences: bad line"
+  grep -q "^edges=.* seeds=" "$T_TMP/out" && ok || bad "valences: no summary"
+  "$HEXBL" valences "$M" -o "$T_TMP/v2.txt" --dump-subproblems "$T_TMP/dump" >/dev/null 2>&1
+  cmp -s "$T_TMP/v1.txt" "$T_TMP/v2.txt" && ok || bad "valences: not deterministic"
+fi
+expect_rc 1 "valences without -o" -- "$HEXBL" valences "$M"
 done_tests
