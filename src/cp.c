@@ -40,6 +40,9 @@
 #define CP_TABLE_MAX_TUPLES 8192
 #define CP_CLOCK_EVERY 64
 #define CP_STOP_FIRST 100
+#define CP_STOP_PHASE 101
+/* Share of the improvement budget (time or nodes) given to the AND/OR search. */
+#define CP_SPLIT_SHARE 0.3
 /* Rounds of min-sum diffusion at the root (it stops earlier once the bound is flat). */
 #define CP_DIFFUSION_ROUNDS 200
 
@@ -105,6 +108,24 @@ typedef struct ptrail_entry {
     size_t bytes; /* offset of the snapshot in pbytes */
 } ptrail_entry;
 
+/*
+ * A set of variables searched on its own (AND/OR search): once the free variables split
+ * into groups that share no polygon, each group is optimised separately against what is
+ * left of the bound, and the optima add up. f_C, the part of the objective that depends
+ * on C, is the sum of the tuple costs of C's polygons (plus the costs of C's variables
+ * that are in no polygon); it is exact at a leaf.
+ */
+typedef struct comp {
+    int32_t *vars;   /* by priority desc, index asc */
+    int32_t nvars;
+    int32_t *polys;  /* polygons with a variable in vars */
+    int32_t npolys;
+    int root;        /* the whole problem: solutions go to the incumbent */
+    double ub;       /* only f_C < ub - CP_EPS is of interest */
+    double best;     /* best f_C found, HUGE_VAL if none */
+    int8_t *bestval; /* [nvars] */
+} comp;
+
 typedef struct solver {
     const hbl_problem *P;
     hbl_cp_options o;
@@ -148,6 +169,16 @@ typedef struct solver {
 
     double t0, deadline_init, deadline_improve;
     int stop;          /* an hbl_stop, or CP_STOP_FIRST */
+    comp *cur;         /* component being searched (its bound drives the pruning) */
+    int split;         /* look for independent components at each node */
+    int32_t *cmark;    /* [nv] scratch for component detection */
+    int32_t *pmark;    /* [np] */
+    int32_t *cpos;     /* [nv] scratch: position of a variable in its component */
+    int8_t *xbuf;      /* [nv] scratch: an assignment by variable */
+    int32_t mark_id;
+    comp rootc;        /* the whole problem */
+    double phase_deadline; /* end of the AND/OR phase (s from t0), HUGE_VAL if none */
+    int64_t phase_nodes;   /* node count ending it, 0 if none */
     int stop_at_first; /* the first solution ends this search */
     hbl_cp_result *r;
     int64_t bytes;
@@ -478,15 +509,45 @@ static int run_queue(solver *s)
     return 0;
 }
 
+/* Bound of f_C on the current domains. */
+static double comp_bound(const solver *s, const comp *c)
+{
+    double lb = 0;
+    if (s->o.bound == HBL_BOUND_VAR) {
+        for (int32_t i = 0; i < c->nvars; i++) {
+            int32_t v = c->vars[i];
+            lb += min_over(s->cost + (size_t)v * NVAL, s->dom[v]);
+        }
+        return lb;
+    }
+    for (int32_t i = 0; i < c->npolys; i++) lb += poly_bound(s, c->polys[i]);
+    for (int32_t i = 0; i < c->nvars; i++) {
+        int32_t v = c->vars[i];
+        if (s->cv[v] == 0) lb += min_over(s->cost + (size_t)v * NVAL, s->dom[v]);
+    }
+    return lb;
+}
+
+static double comp_cut(const solver *s, const comp *c)
+{
+    double u = c->ub < c->best ? c->ub : c->best;
+    if (c->root && s->have_best && s->best_cost < u) u = s->best_cost;
+    return u - CP_EPS;
+}
+
 static int fixpoint(solver *s)
 {
     for (;;) {
         if (run_queue(s) < 0) return -1;
-        if (s->o.all_solutions || !s->have_best) return 0;
-        double lb = lower_bound(s), cut = s->best_cost - CP_EPS;
+        if (s->o.all_solutions || !s->cur) return 0;
+        comp *c = s->cur;
+        double cut = comp_cut(s, c);
+        if (cut == HUGE_VAL) return 0;
+        double lb = comp_bound(s, c);
         if (lb >= cut) return -1;
         int64_t before = s->dtn;
-        for (int32_t v = 0; v < s->nv; v++) {
+        for (int32_t i = 0; i < c->nvars; i++) {
+            int32_t v = c->vars[i];
             dom_t d = s->dom[v];
             if (popcount8(d) < 2) continue;
             dom_t keep = d;
@@ -579,12 +640,12 @@ static int diffuse(solver *s, int rounds)
 
 /* ---- search ------------------------------------------------------------------------- */
 
-static int32_t select_var(const solver *s)
+static int32_t select_var(const solver *s, const comp *c)
 {
     int32_t best = -1;
     int best_size = NVAL + 1;
-    for (int32_t j = 0; j < s->nv; j++) {
-        int32_t v = s->order[j];
+    for (int32_t j = 0; j < c->nvars; j++) {
+        int32_t v = c->vars[j];
         int sz = popcount8(s->dom[v]);
         if (sz < 2) continue;
         if (best >= 0 && s->P->priority[v] < s->P->priority[best]) break;
@@ -635,24 +696,245 @@ static void record_solution(solver *s)
 static void check_budgets(solver *s)
 {
     hbl_cp_result *r = s->r;
+    if (s->phase_nodes > 0 && r->nodes >= s->phase_nodes) s->stop = CP_STOP_PHASE;
     if (s->o.max_nodes > 0 && r->nodes >= s->o.max_nodes) s->stop = HBL_STOP_NODES;
     if (s->o.max_fails > 0 && r->fails >= s->o.max_fails) s->stop = HBL_STOP_FAILS;
     if (s->stop || r->nodes % CP_CLOCK_EVERY) return;
     double now = hbli_now() - s->t0;
     if (!s->have_best && !r->found && now > s->deadline_init) s->stop = HBL_STOP_TIME_INIT;
     if ((s->have_best || r->found) && now > s->deadline_improve) s->stop = HBL_STOP_TIME_IMPROVE;
+    else if (now > s->phase_deadline) s->stop = CP_STOP_PHASE;
 }
 
-static void search(solver *s)
+static void search(solver *s, comp *c);
+
+static void comp_free(comp *c)
+{
+    free(c->vars);
+    free(c->polys);
+    free(c->bestval);
+}
+
+/* A full assignment of the whole problem: keep it if it is the best so far. */
+static void record_values(solver *s, const int8_t *x)
+{
+    hbl_cp_result *r = s->r;
+    r->n_solutions++;
+    double c = 0;
+    for (int32_t v = 0; v < s->nv; v++) {
+        double dx = (double)x[v] - s->P->ideal[v];
+        c += s->P->weight ? s->P->weight[v] * (dx * dx) : dx * dx;
+    }
+    if (s->have_best && !(c < s->best_cost)) return;
+    double now = hbli_now() - s->t0;
+    if (!s->have_best) {
+        r->t_first = now;
+        s->deadline_improve = s->o.time_improve < 0 ? HUGE_VAL : now + s->o.time_improve;
+    }
+    s->have_best = 1;
+    s->best_cost = c;
+    memcpy(s->best, x, (size_t)s->nv);
+    r->found = 1;
+    r->t_last = now;
+    r->cost = c;
+    if (s->stop_at_first) s->stop = CP_STOP_FIRST;
+}
+
+/* Leaf of component c: every variable of c is fixed. */
+static void comp_leaf(solver *s, comp *c)
+{
+    if (s->o.all_solutions || (c->root && !s->split)) {
+        record_solution(s);
+        return;
+    }
+    double f = comp_bound(s, c);
+    if (!(f < comp_cut(s, c))) return;
+    c->best = f;
+    for (int32_t i = 0; i < c->nvars; i++) c->bestval[i] = (int8_t)value_of(s->dom[c->vars[i]]);
+    if (c->root) {
+        /* bestval follows c's variable order; the incumbent is indexed by variable */
+        for (int32_t i = 0; i < c->nvars; i++) s->xbuf[c->vars[i]] = c->bestval[i];
+        record_values(s, s->xbuf);
+    }
+}
+
+/*
+ * Split c's free variables into groups joined by shared polygons. Returns the number of
+ * groups (0 or 1: no split), or -1 on allocation failure; on a split, kids[] are set.
+ */
+static int32_t find_groups(solver *s, const comp *c, comp **kids_out)
+{
+    int32_t nfree = 0, first = -1;
+    for (int32_t i = 0; i < c->nvars; i++)
+        if (popcount8(s->dom[c->vars[i]]) > 1) {
+            nfree++;
+            if (first < 0) first = c->vars[i];
+        }
+    if (nfree < 2) return 0;
+    /* flood from the first free variable; if it reaches all free ones, no split */
+    int32_t id = ++s->mark_id;
+    int32_t *stack = hbli_malloc((size_t)nfree, sizeof *stack);
+    if (!stack) return -1;
+    int32_t top = 0, reached = 0, ngroups = 0;
+    /* cmark[v] = group stamp: mark_id + group index, assigned group by group */
+    for (int32_t i = 0; i < c->nvars && reached < nfree; i++) {
+        int32_t v0 = c->vars[i];
+        if (popcount8(s->dom[v0]) < 2 || s->cmark[v0] >= id) continue;
+        int32_t g = id + ngroups++;
+        s->cmark[v0] = g;
+        stack[top++] = v0;
+        while (top) {
+            int32_t v = stack[--top];
+            reached++;
+            for (int64_t j = s->vp_off[v]; j < s->vp_off[v + 1]; j++) {
+                int32_t p = s->vp[j];
+                if (s->pmark[p] == g) continue;
+                s->pmark[p] = g;
+                for (int64_t k = s->P->poly_off[p]; k < s->P->poly_off[p + 1]; k++) {
+                    int32_t w = s->P->poly_var[k];
+                    if (popcount8(s->dom[w]) < 2 || s->cmark[w] >= id) continue;
+                    s->cmark[w] = g;
+                    stack[top++] = w;
+                }
+            }
+        }
+        if (ngroups == 1 && reached == nfree) break;
+    }
+    free(stack);
+    s->mark_id += ngroups;
+    if (ngroups < 2) return ngroups;
+    comp *kids = hbli_calloc((size_t)ngroups, sizeof *kids);
+    if (!kids) return -1;
+    int32_t *cnt = hbli_calloc((size_t)ngroups, sizeof *cnt), *pc = hbli_calloc((size_t)ngroups, sizeof *pc);
+    int bad = !cnt || !pc;
+    for (int32_t i = 0; i < c->nvars && !bad; i++) {
+        int32_t v = c->vars[i];
+        if (popcount8(s->dom[v]) > 1) cnt[s->cmark[v] - id]++;
+    }
+    /* a polygon belongs to the group of its free variables (all in one group) */
+    for (int32_t i = 0; i < c->npolys && !bad; i++) {
+        int32_t p = c->polys[i], g = -1;
+        for (int64_t k = s->P->poly_off[p]; k < s->P->poly_off[p + 1] && g < 0; k++) {
+            int32_t w = s->P->poly_var[k];
+            if (popcount8(s->dom[w]) > 1) g = s->cmark[w] - id;
+        }
+        s->pmark[p] = g; /* reused: group index or -1 (fully fixed) */
+        if (g >= 0) pc[g]++;
+    }
+    for (int32_t g = 0; g < ngroups && !bad; g++) {
+        kids[g].vars = hbli_malloc((size_t)cnt[g], sizeof(int32_t));
+        kids[g].polys = hbli_malloc((size_t)pc[g], sizeof(int32_t));
+        kids[g].bestval = hbli_malloc((size_t)cnt[g], 1);
+        if (!kids[g].vars || !kids[g].polys || !kids[g].bestval) bad = 1;
+        kids[g].best = HUGE_VAL;
+    }
+    for (int32_t i = 0; i < c->nvars && !bad; i++) {
+        int32_t v = c->vars[i];
+        if (popcount8(s->dom[v]) > 1) {
+            comp *k = &kids[s->cmark[v] - id];
+            k->vars[k->nvars++] = v;
+        }
+    }
+    for (int32_t i = 0; i < c->npolys && !bad; i++) {
+        int32_t p = c->polys[i];
+        if (s->pmark[p] >= 0) {
+            comp *k = &kids[s->pmark[p]];
+            k->polys[k->npolys++] = p;
+        }
+        s->pmark[p] = 0; /* below every future stamp */
+    }
+    free(cnt);
+    free(pc);
+    if (bad) {
+        for (int32_t g = 0; g < ngroups; g++) comp_free(&kids[g]);
+        free(kids);
+        return -1;
+    }
+    *kids_out = kids;
+    return ngroups;
+}
+
+/* Optimise each group against what is left of c's cut; a failure in one fails all. */
+static void search_groups(solver *s, comp *c, comp *kids, int32_t ng)
+{
+    double fixed_part = 0, lbsum = 0, *lb = hbli_malloc((size_t)ng, sizeof *lb);
+    int8_t *x = NULL;
+    if (!lb) {
+        s->nomem = 1;
+        return;
+    }
+    /* f_C = (polygons of c now fully fixed, fixed polygon-less variables) + sum f_Ci */
+    double whole = comp_bound(s, c);
+    for (int32_t g = 0; g < ng; g++) {
+        lb[g] = comp_bound(s, &kids[g]);
+        lbsum += lb[g];
+    }
+    fixed_part = whole - lbsum;
+    double cut = comp_cut(s, c) + CP_EPS, total = fixed_part, rest = lbsum;
+    comp *saved = s->cur;
+    int ok = 1;
+    for (int32_t g = 0; g < ng && ok; g++) {
+        rest -= lb[g];
+        kids[g].ub = cut - total - rest;
+        s->cur = &kids[g];
+        mark mk = take_mark(s);
+        uint64_t parent = s->cur_stamp;
+        s->cur_stamp = ++s->next_stamp;
+        if (fixpoint(s) == 0) search(s, &kids[g]);
+        undo_to(s, mk);
+        s->cur_stamp = parent;
+        s->cur = saved;
+        if (s->stop || s->nomem || kids[g].best == HUGE_VAL) ok = 0;
+        else total += kids[g].best;
+    }
+    if (ok && total < cut - CP_EPS) {
+        c->best = total;
+        x = c->root ? hbli_malloc((size_t)s->nv, 1) : NULL;
+        if (c->root && !x) s->nomem = 1;
+        for (int32_t i = 0; i < c->nvars; i++) {
+            int32_t v = c->vars[i];
+            c->bestval[i] = (int8_t)value_of(s->dom[v]);
+        }
+        /* the free ones from their group's optimum */
+        for (int32_t i = 0; i < c->nvars; i++) s->cpos[c->vars[i]] = i;
+        for (int32_t g = 0; g < ng; g++)
+            for (int32_t k = 0; k < kids[g].nvars; k++)
+                c->bestval[s->cpos[kids[g].vars[k]]] = kids[g].bestval[k];
+        if (x) {
+            for (int32_t i = 0; i < c->nvars; i++) x[c->vars[i]] = c->bestval[i];
+            record_values(s, x);
+        }
+    } else if (ok) {
+        s->r->fails++;
+    }
+    free(x);
+    free(lb);
+}
+
+static void search(solver *s, comp *c)
 {
     hbl_cp_result *r = s->r;
     r->nodes++;
     check_budgets(s);
     if (s->stop) return;
-    int32_t v = select_var(s);
+    int32_t v = select_var(s, c);
     if (v < 0) {
-        record_solution(s);
+        comp_leaf(s, c);
         return;
+    }
+    if (s->split) {
+        comp *kids = NULL;
+        int32_t ng = find_groups(s, c, &kids);
+        if (ng < 0) {
+            s->nomem = 1;
+            return;
+        }
+        if (ng >= 2) {
+            search_groups(s, c, kids, ng);
+            for (int32_t g = 0; g < ng; g++) comp_free(&kids[g]);
+            free(kids);
+            return;
+        }
     }
     const dom_t *vals = s->vord + (size_t)v * NVAL;
     for (int j = 0; j < NVAL && vals[j]; j++) {
@@ -661,7 +943,7 @@ static void search(solver *s)
         mark mk = take_mark(s);
         uint64_t parent = s->cur_stamp;
         s->cur_stamp = ++s->next_stamp;
-        if (set_dom(s, v, b) >= 0 && fixpoint(s) == 0) search(s);
+        if (set_dom(s, v, b) >= 0 && fixpoint(s) == 0) search(s, c);
         else r->fails++;
         undo_to(s, mk);
         s->cur_stamp = parent;
@@ -681,22 +963,60 @@ static void search(solver *s)
  */
 static void run_search(solver *s)
 {
-    int tighten = s->o.bound == HBL_BOUND_POLY && !s->o.all_solutions && s->ntab > 0;
-    if (tighten && !s->have_best) {
-        mark root = take_mark(s);
+    int optimise = !s->o.all_solutions;
+    int tighten = optimise && s->o.bound == HBL_BOUND_POLY && s->ntab > 0;
+    comp *root = &s->rootc;
+    if (optimise && !s->have_best) {
+        mark mk = take_mark(s);
         s->stop_at_first = 1;
-        search(s);
+        search(s, root);
         s->stop_at_first = 0;
-        undo_to(s, root);
+        undo_to(s, mk);
         s->cur_stamp = 0;
         if (s->stop != CP_STOP_FIRST) return; /* done: proved, infeasible or out of budget */
         s->stop = HBL_STOP_NONE;
     }
-    if (tighten && (diffuse(s, CP_DIFFUSION_ROUNDS) < 0 || fixpoint(s) < 0)) {
+    if (tighten && diffuse(s, CP_DIFFUSION_ROUNDS) < 0) {
         s->r->fails++;
         return;
     }
-    search(s);
+    if (optimise && fixpoint(s) < 0) {
+        s->r->fails++;
+        return;
+    }
+    if (!optimise || !s->have_best) {
+        search(s, root);
+        return;
+    }
+    /*
+     * Two strategies share the improvement budget. Independent groups searched apart
+     * (AND/OR) often prove optimality in a few nodes where plain depth first never ends,
+     * but they report an improvement only when a whole split completes; so they get the
+     * first CP_SPLIT_SHARE of the budget, and plain depth first, which improves the
+     * incumbent as it goes, the rest.
+     */
+    mark mk = take_mark(s);
+    double now = hbli_now() - s->t0;
+    s->phase_deadline = s->deadline_improve == HUGE_VAL
+                            ? HUGE_VAL
+                            : now + CP_SPLIT_SHARE * (s->deadline_improve - now);
+    s->phase_nodes = s->o.max_nodes > 0
+                         ? s->r->nodes + (int64_t)(CP_SPLIT_SHARE * (double)(s->o.max_nodes - s->r->nodes))
+                         : 0;
+    s->split = 1;
+    search(s, root);
+    s->split = 0;
+    s->phase_deadline = HUGE_VAL;
+    s->phase_nodes = 0;
+    if (s->stop != CP_STOP_PHASE) return;
+    undo_to(s, mk);
+    s->cur_stamp = 0;
+    s->stop = HBL_STOP_NONE;
+    if (fixpoint(s) < 0) { /* the incumbent may have improved: root can be closed */
+        s->r->fails++;
+        return;
+    }
+    search(s, root);
 }
 
 /* ---- setup -------------------------------------------------------------------------- */
@@ -850,6 +1170,11 @@ static void solver_free(solver *s)
     free(s->inq);
     free(s->order);
     free(s->best);
+    free(s->cmark);
+    free(s->cpos);
+    free(s->xbuf);
+    free(s->pmark);
+    comp_free(&s->rootc);
 }
 
 static hbl_status check_problem(const hbl_problem *P, hbl_diag *d)
@@ -929,6 +1254,13 @@ static int setup(solver *s)
     s->inq = track(s, hbli_calloc(unp, 1), unp, 1);
     s->order = track(s, hbli_calloc(unv, sizeof(int32_t)), unv, sizeof(int32_t));
     s->best = track(s, hbli_calloc(unv, 1), unv, 1);
+    s->cmark = track(s, hbli_calloc(unv, sizeof(int32_t)), unv, sizeof(int32_t));
+    s->cpos = track(s, hbli_calloc(unv, sizeof(int32_t)), unv, sizeof(int32_t));
+    s->xbuf = track(s, hbli_calloc(unv, 1), unv, 1);
+    s->pmark = track(s, hbli_calloc(unp, sizeof(int32_t)), unp, sizeof(int32_t));
+    s->rootc.vars = track(s, hbli_calloc(unv, sizeof(int32_t)), unv, sizeof(int32_t));
+    s->rootc.polys = track(s, hbli_calloc(unp, sizeof(int32_t)), unp, sizeof(int32_t));
+    s->rootc.bestval = track(s, hbli_calloc(unv, 1), unv, 1);
     if (s->nomem) return -1;
     int64_t nvp = P->poly_off[np];
     s->vp = track(s, hbli_calloc((size_t)nvp + 1, sizeof(int32_t)), (size_t)nvp + 1, sizeof(int32_t));
@@ -979,6 +1311,14 @@ static int setup(solver *s)
     }
     sort_order(s);
     if (s->nomem) return -1;
+    comp *rc = &s->rootc;
+    rc->root = 1;
+    rc->ub = rc->best = HUGE_VAL;
+    rc->nvars = nv;
+    rc->npolys = np;
+    memcpy(rc->vars, s->order, (size_t)nv * sizeof *rc->vars);
+    for (int32_t p = 0; p < np; p++) rc->polys[p] = p;
+    s->cur = rc;
 
     /* constraints */
     int want_tables = s->o.propagation == HBL_PROP_TABLE || s->o.bound == HBL_BOUND_POLY;
@@ -1059,6 +1399,7 @@ hbl_status hbl_problem_solve(const hbl_problem *P, const hbl_cp_options *opt,
     }
     s.deadline_init = s.o.time_init < 0 ? HUGE_VAL : s.o.time_init;
     s.deadline_improve = HUGE_VAL;
+    s.phase_deadline = HUGE_VAL;
     if (s.o.incumbent && !s.o.all_solutions && incumbent_ok(&s, s.o.incumbent)) {
         double c = 0;
         for (int32_t v = 0; v < s.nv; v++) {
