@@ -22,6 +22,7 @@ static const subcommand commands[] = {
     {"convert", hbl_cli_convert, "read a mesh file and write it in another format"},
     {"layer", hbl_cli_layer, "hex boundary layer topology on a surface mesh (--check validates)"},
     {"valences", hbl_cli_valences, "hexahedral valence of every edge (decomposition + solve)"},
+    {"untangle", hbl_cli_untangle, "untangle and smooth a hex mesh (fixed boundary or tagged vertices)"},
 };
 
 static void usage(FILE *f)

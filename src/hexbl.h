@@ -566,15 +566,26 @@ void hbl_mesh_hex_quality(const double *xyz, int64_t n_hexes, const int32_t *hex
 typedef struct hbl_untangle_options {
     double theta;        /* weight of the volume term (1+D^2)/chi against the shape term,
                             in [0, 1] (default 0.5, the paper's reference code) */
-    double sj_threshold; /* hexes below this scaled Jacobian also seed cavities (0.3) */
+    double sj_threshold; /* hexes below this scaled Jacobian also seed cavities (0.5) */
+    double whole_fraction; /* a round whose cavities hold more than this fraction of the
+                              hexes solves the whole mesh instead (0.5) */
     int cavity_layers;   /* k: seeds grown by k layers of neighbours (2); 0 = the whole
                             mesh is one problem from the start */
     int max_rounds;      /* cavity rounds; k doubles after a round that left inverted
                             hexes, the last possible round is the whole mesh (8) */
     int max_outer;       /* outer (epsilon) iterations per problem (100) */
+    int cavity_outer;    /* outer iterations a cavity may stay tangled before it is
+                            given up and grown (5); the whole mesh gets max_outer */
+    int harmonic_start;  /* 1: also try the free vertices at their harmonic positions
+                            (graph Laplacian of the hex edges, locked vertices as
+                            boundary values) and start from whichever of the two has the
+                            lower energy (default 1); only for tangled problems */
+    double eps0;         /* first epsilon (1, IM's start: D is about 1 when good); 0:
+                            1e-3 updated once from the worst corner (HS's start) */
     int max_inner;       /* L-BFGS iterations per outer iteration (1000) */
     int lbfgs_m;         /* L-BFGS memory (8) */
     double inner_gtol;   /* L-BFGS stops at max |grad| <= inner_gtol / h (1e-6) */
+    double inner_ftol;   /* or when an iteration lowers E by <= inner_ftol |E| (1e-7) */
     double outer_ftol;   /* outer loop stops once valid and |dE|/E < outer_ftol (1e-5) */
     double time_limit;   /* seconds for the whole call, 0 = none */
 } hbl_untangle_options;
