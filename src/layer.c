@@ -98,6 +98,11 @@ static hbl_status lookup_disk(lbuild *b, int32_t v, double w, hbl_disk *out)
     if (all2) {
         /* the extrusion needs no table: the fan is the only triangulation of (2,...,2) */
         st = fan_disk(m, out, b->d);
+    } else if (m < 3) {
+        st = vertex_fail(b, v, "no-disk-triangulation",
+                         "has only two edges: only the extrusion (2,2) is built there");
+        if (b->d) b->d->status = HBL_ERR_INFEASIBLE;
+        st = HBL_ERR_INFEASIBLE;
     } else {
         int ok = 0;
         st = hbl_disk_lookup(m, n, w, out, &ok, b->d);
@@ -172,9 +177,8 @@ static hbl_status choose_disks(lbuild *b, const hbl_disk *given, const hbl_ideal
         hbl_disk own = {0, 0, 0, NULL};
         const hbl_disk *t = &own;
         hbl_status st;
-        if (s->star_off[v + 1] - s->star_off[v] < 3)
-            return vertex_fail(b, v, "vertex-valence-2",
-                               "has fewer than 3 edges: no disk triangulation applies");
+        if (s->star_off[v + 1] - s->star_off[v] < 2)
+            return vertex_fail(b, v, "vertex-valence-1", "has fewer than 2 edges");
         if (given) {
             t = &given[v];
             st = check_given_disk(b, v, t);
@@ -201,15 +205,28 @@ static hbl_status choose_disks(lbuild *b, const hbl_disk *given, const hbl_ideal
 
 /* ---- local edges of one disk ---------------------------------------------------------- */
 
-/* Number the undirected edges of the disk (first appearance order). Disks are small, so a
- * linear search per edge is cheaper than any table. */
+/*
+ * Number the edges of the disk (first appearance order). A boundary edge is the directed
+ * edge k -> k+1 (mod m) of the triangle on it, keyed by its slot k, so that a vertex with
+ * only two edges (m = 2, two boundary edges between the same two vertices) works too; an
+ * interior edge is keyed by its two ends. Disks are small, so a linear search per edge is
+ * cheaper than any table. edge_b[e] < 0 marks boundary edge slot -1 - edge_b[e].
+ */
 static void number_edges(ldisk *k)
 {
     k->n_edges = 0;
     for (int32_t t = 0; t < k->nt; t++)
         for (int j = 0; j < 3; j++) {
             int32_t x = k->tri[3 * t + j], y = k->tri[3 * t + (j + 1) % 3];
-            int32_t a = imin(x, y), c = imax(x, y), e = 0;
+            int32_t a, c;
+            if (x < k->m && y == (x + 1) % k->m) {
+                a = x;
+                c = -1 - x;
+            } else {
+                a = imin(x, y);
+                c = imax(x, y);
+            }
+            int32_t e = 0;
             while (e < k->n_edges && (k->edge_a[e] != a || k->edge_b[e] != c)) e++;
             if (e == k->n_edges) {
                 k->edge_a[e] = a;
@@ -218,15 +235,6 @@ static void number_edges(ldisk *k)
             }
             k->tri_edge[3 * t + j] = e;
         }
-}
-
-/* Is local edge (a, c) with a < c the boundary edge (k, k+1 mod m)? Returns k or -1. */
-static int32_t boundary_edge_slot(const ldisk *k, int32_t a, int32_t c)
-{
-    if (c >= k->m) return -1;
-    if (c == a + 1) return a;
-    if (a == 0 && c == k->m - 1) return c;
-    return -1;
 }
 
 /* ---- one vertex: Algorithm 1 ----------------------------------------------------------- */
@@ -325,7 +333,7 @@ static hbl_status build_vertex(lbuild *b, int32_t v, lscratch *sc)
     for (int32_t x = 0; x < k.m; x++) sc->pnode[x] = s->nv + s->star_edge[so + x];
     for (int32_t x = k.m; x < k.nvd; x++) sc->pnode[x] = (int32_t)next++;
     for (int32_t e = 0; e < k.n_edges; e++) {
-        int32_t slot = boundary_edge_slot(&k, k.edge_a[e], k.edge_b[e]);
+        int32_t slot = -1 - k.edge_b[e];
         sc->qnode[e] = slot >= 0 ? s->nv + s->ne + s->star_face[so + slot] : (int32_t)next++;
     }
     int32_t rbase = (int32_t)next;

@@ -693,25 +693,33 @@ static int32_t tri_third(const int32_t *t, int32_t a, int32_t b)
     return -1;
 }
 
-/* Undirected walk around j: through edge (j, prev) into the next triangle. */
-static int32_t vd_fan(const vdisk *k, int32_t j, int32_t first, int64_t tbase, int64_t ebase,
-                      int64_t *out, int32_t maxn)
+/* Triangle holding the directed edge a -> b, -1 if none. */
+static int32_t vd_directed(const vdisk *k, int32_t a, int32_t b)
 {
-    int32_t prev = first, t = -1, n = 0, len = 0;
     for (int32_t u = 0; u < k->nt; u++)
-        if (tri_has(k->tri + 3 * u, j) && tri_has(k->tri + 3 * u, first)) t = u;
+        for (int i = 0; i < 3; i++)
+            if (k->tri[3 * u + i] == a && k->tri[3 * u + (i + 1) % 3] == b) return u;
+    return -1;
+}
+
+/* Walk around boundary vertex j from triangle t (entered across edge (j, prev)) to the
+ * triangle t_end, crossing interior edges (j, y); writes t1, e1, t2, ..., tn. Returns n or
+ * -1. Undirected steps, so the walk does not depend on the orientation convention. */
+static int32_t vd_fan(const vdisk *k, int32_t j, int32_t t, int32_t prev, int32_t t_end,
+                      int64_t tbase, int64_t ebase, int64_t *out, int32_t maxn)
+{
+    int32_t n = 0, len = 0;
     while (t >= 0) {
         if (n >= maxn) return -1;
         out[len++] = tbase + t;
         n++;
+        if (t == t_end) return n;
         int32_t y = tri_third(k->tri + 3 * t, j, prev);
-        if (y < 0) return -1;
-        int32_t e = vd_edge(k, j, y);
-        if (y < k->m && (y == (j + 1) % k->m || y == (j + k->m - 1) % k->m) && y != first)
-            return n; /* reached the boundary edge on the other side */
+        int32_t e = y >= 0 ? vd_edge(k, j, y) : -1;
+        if (e < 0) return -1;
         out[len++] = ebase + e;
         int32_t nt2 = -1;
-        for (int32_t u = 0; u < k->nt; u++)
+        for (int32_t u = 0; u < k->nt && nt2 < 0; u++)
             if (u != t && tri_has(k->tri + 3 * u, j) && tri_has(k->tri + 3 * u, y)) nt2 = u;
         prev = y;
         t = nt2;
@@ -782,13 +790,18 @@ static hbl_status glue_cycle_rank(vstate *st, int64_t *c_out)
                 if (s->star_edge[so + k] == e) j = k;
                 if (s->star_face[so + k] == f0) kf = k;
             }
-            /* boundary edge dual to f0 is (kf, kf+1); its end other than j */
+            /* the boundary edges dual to f0 and to the other face of e at v: slots kf and
+             * ko, each the directed edge k -> k+1 of its triangle (hbl_disk's orientation) */
+            int32_t ko = kf == j ? (j + m - 1) % m : j;
             int32_t first = kf == j ? (j + 1) % m : kf;
             vdisk k = {m, (int32_t)(l->disk_off[v + 1] - l->disk_off[v]),
                        l->disk_tri + 3 * l->disk_off[v], 0, ea, eb};
             vd_edges(&k);
-            int32_t n = vd_fan(&k, j, first, item_off[v], item_off[v] + k.nt, side ? wb : wa,
-                               maxt);
+            int32_t t0 = vd_directed(&k, kf, (kf + 1) % m), t1 = vd_directed(&k, ko, (ko + 1) % m);
+            int32_t n = t0 < 0 || t1 < 0 || j < 0 || kf < 0
+                            ? -1
+                            : vd_fan(&k, j, t0, first, t1, item_off[v], item_off[v] + k.nt,
+                                     side ? wb : wa, maxt);
             if (n != st->n_e[e])
                 rc = hbli_fail(st->d, HBL_ERR_INTERNAL, "layer-count", 0, in_id(s, v),
                                "vertex %lld: its disk triangulation has %d triangles around "

@@ -374,6 +374,29 @@ TEST(extrusion_polygons_of_any_size)
     check_extrusion(&soup, "triangulated cube");
 }
 
+/* A vertex with only two edges (two quads of a cube side sharing the path a - x - c, as
+ * in a corpus mesh): the extrusion puts two hexes there, glued on two faces. */
+TEST(extrusion_vertex_with_two_edges)
+{
+    hbl_soup soup;
+    memset(&soup, 0, sizeof soup);
+    tm_builder b = {&soup, 0, 0, 0, 0};
+    double P[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
+                      {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+    int32_t id[8];
+    for (int i = 0; i < 8; i++) id[i] = tm_point(&b, P[i][0], P[i][1], P[i][2]);
+    int32_t x = tm_point(&b, 0.6, 0.4, 1); /* on the top side, joined to 4 and 6 only */
+    const int q[5][4] = {{0, 3, 2, 1}, {0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
+    for (int f = 0; f < 5; f++) {
+        int32_t v[4] = {id[q[f][0]], id[q[f][1]], id[q[f][2]], id[q[f][3]]};
+        tm_face(&b, 4, v, 1);
+    }
+    int32_t t1[4] = {id[4], id[5], id[6], x}, t2[4] = {id[4], x, id[6], id[7]};
+    tm_face(&b, 4, t1, 1);
+    tm_face(&b, 4, t2, 1);
+    check_extrusion(&soup, "valence-2 vertex");
+}
+
 /* Extrusion on a cube with the placeholder placement: every hex corner positive. */
 TEST(extrusion_cube_hexes_positive)
 {
@@ -851,6 +874,7 @@ int main(int argc, char **argv)
     RUN(extrusion_cube);
     RUN(extrusion_lblock_torus_cavity);
     RUN(extrusion_polygons_of_any_size);
+    RUN(extrusion_vertex_with_two_edges);
     RUN(extrusion_cube_hexes_positive);
     RUN(cube_valence_one_on_ridges);
     RUN(cube_filled_by_one_layer);
