@@ -241,7 +241,6 @@ typedef struct hbl_layer {
     int32_t *wall_vtx;      /* [4*n_wall] Q_s: (v, mid e_k, ctr f_k, mid e_k+1) */
     int64_t n_inner;
     int32_t *inner_vtx;     /* [4*n_inner] Q_I */
-    int32_t *inner_hex;     /* [n_inner] the hex each inner quad bounds */
     int64_t *disk_off;      /* [nv+1] */
     int32_t *disk_nv;       /* [nv] */
     int32_t *disk_tri;      /* [3*disk_off[nv]] */

@@ -57,19 +57,13 @@ static int32_t imax(int32_t a, int32_t b) { return a > b ? a : b; }
 
 /* The fan: one interior vertex m joined to every boundary vertex; triangle k on boundary
  * edge (k, k+1), counter-clockwise. It is what the tables hold for (2, ..., 2). */
-static hbl_status fan_disk(int32_t m, hbl_disk *out, hbl_diag *d)
+static void write_fan(int32_t m, int32_t *tri)
 {
-    out->m = m;
-    out->nv = m + 1;
-    out->nt = m;
-    out->tri = hbli_malloc((size_t)m * 3, sizeof(int32_t));
-    if (!out->tri) return hbli_nomem(d, "fan triangulation");
     for (int32_t k = 0; k < m; k++) {
-        out->tri[3 * k] = k;
-        out->tri[3 * k + 1] = (k + 1) % m;
-        out->tri[3 * k + 2] = m;
+        tri[3 * k] = k;
+        tri[3 * k + 1] = (k + 1) % m;
+        tri[3 * k + 2] = m;
     }
-    return HBL_OK;
 }
 
 static hbl_status vertex_fail(lbuild *b, int32_t v, const char *kind, const char *what)
@@ -86,19 +80,21 @@ static void star_valences(const lbuild *b, int32_t v, int *n)
     for (int64_t k = 0; k < m; k++) n[k] = b->n_e[b->s->star_edge[o + k]];
 }
 
+static int all_twos(const lbuild *b, int32_t v)
+{
+    for (int64_t k = b->s->star_off[v]; k < b->s->star_off[v + 1]; k++)
+        if (b->n_e[b->s->star_edge[k]] != 2) return 0;
+    return 1;
+}
+
 static hbl_status lookup_disk(lbuild *b, int32_t v, double w, hbl_disk *out)
 {
     int32_t m = (int32_t)(b->s->star_off[v + 1] - b->s->star_off[v]);
     int *n = hbli_malloc((size_t)m, sizeof(int));
     if (!n) return hbli_nomem(b->d, "valence sequence");
     star_valences(b, v, n);
-    int all2 = 1;
-    for (int32_t k = 0; k < m; k++) all2 &= n[k] == 2;
     hbl_status st;
-    if (all2) {
-        /* the extrusion needs no table: the fan is the only triangulation of (2,...,2) */
-        st = fan_disk(m, out, b->d);
-    } else if (m < 3) {
+    if (m < 3) {
         st = vertex_fail(b, v, "no-disk-triangulation",
                          "has only two edges: only the extrusion (2,2) is built there");
         if (b->d) b->d->status = HBL_ERR_INFEASIBLE;
@@ -171,7 +167,10 @@ static hbl_status choose_disks(lbuild *b, const hbl_disk *given, const hbl_ideal
     l->disk_off = hbli_malloc((size_t)s->nv + 1, sizeof(int64_t));
     l->disk_nv = hbli_malloc((size_t)s->nv, sizeof(int32_t));
     if (!l->disk_off || !l->disk_nv) return hbli_nomem(b->d, "disk offsets");
-    int64_t cap = 0;
+    /* room for the extrusion (one triangle per corner); grown when disks are larger */
+    int64_t cap = 3 * (int64_t)s->star_off[s->nv] + 64;
+    l->disk_tri = hbli_malloc((size_t)cap, sizeof(int32_t));
+    if (!l->disk_tri) return hbli_nomem(b->d, "disk triangulations");
     l->disk_off[0] = 0;
     for (int32_t v = 0; v < s->nv; v++) {
         hbl_disk own = {0, 0, 0, NULL};
@@ -179,9 +178,20 @@ static hbl_status choose_disks(lbuild *b, const hbl_disk *given, const hbl_ideal
         hbl_status st;
         if (s->star_off[v + 1] - s->star_off[v] < 2)
             return vertex_fail(b, v, "vertex-valence-1", "has fewer than 2 edges");
+        int32_t m = (int32_t)(s->star_off[v + 1] - s->star_off[v]);
         if (given) {
             t = &given[v];
             st = check_given_disk(b, v, t);
+        } else if (all_twos(b, v)) {
+            /* the extrusion needs no table: the fan is the only triangulation of (2,...,2);
+             * written in place, no allocation per vertex */
+            int64_t o = l->disk_off[v];
+            if (hbli_grow((void **)&l->disk_tri, &cap, 3 * (o + m), sizeof(int32_t)))
+                return hbli_nomem(b->d, "disk triangulations");
+            write_fan(m, l->disk_tri + 3 * o);
+            l->disk_off[v + 1] = o + m;
+            l->disk_nv[v] = m + 1;
+            continue;
         } else {
             st = lookup_disk(b, v, id->w[v], &own);
         }
@@ -199,8 +209,7 @@ static hbl_status choose_disks(lbuild *b, const hbl_disk *given, const hbl_ideal
         l->disk_nv[v] = t->nv;
         free(own.tri);
     }
-    if (!l->disk_tri) l->disk_tri = hbli_malloc(1, sizeof(int32_t));
-    return l->disk_tri ? HBL_OK : hbli_nomem(b->d, "disk triangulations");
+    return HBL_OK;
 }
 
 /* ---- local edges of one disk ---------------------------------------------------------- */
@@ -494,7 +503,7 @@ static void place_surface_nodes(const hbl_surface *s, double *xyz)
  */
 static hbl_status place_vertex_nodes(lbuild *b, int32_t v, double frac, double *disp,
                                      int32_t *nb, const int32_t *final_id, uint8_t *seen,
-                                     double *sum, int32_t *cnt)
+                                     double *xyz, int32_t *cnt)
 {
     const hbl_surface *s = b->s;
     const hbl_layer *l = b->l;
@@ -525,6 +534,7 @@ static hbl_status place_vertex_nodes(lbuild *b, int32_t v, double frac, double *
         for (int c = 0; c < 3; c++)
             disp[3 * dv + c] = (nb[dv] ? 0.5 * disp[3 * dv + c] / nb[dv] : 0) - frac * h * n[c];
 
+    memset(seen, 0, (size_t)(b->prov_off[v + 1] - b->prov_off[v]));
     for (int64_t t = 0; t < nt; t++) {
         const int32_t *hx = l->hex_vtx + 8 * (l->disk_off[v] + t);
         int32_t d1 = tri[3 * t + 1], d2 = tri[3 * t], d3 = tri[3 * t + 2];
@@ -533,13 +543,14 @@ static hbl_status place_vertex_nodes(lbuild *b, int32_t v, double frac, double *
                                     {d3, -1, -1}, {d3, d1, -1}, {d1, d2, d3}, {d2, d3, -1}};
         for (int c = 1; c < 8; c++) {
             int32_t p = hx[c];
-            if (p < b->ns || seen[p - b->ns]) continue;
-            seen[p - b->ns] = 1;
+            /* v's own provisional nodes are prov_off[v] ..: seen[] is local to v */
+            if (p < b->ns || seen[p - b->prov_off[v]]) continue;
+            seen[p - b->prov_off[v]] = 1;
             int32_t f = final_id[p - b->ns];
             double q[3] = {x[0], x[1], x[2]};
             for (int r = 0; r < 3 && role[c][r] >= 0; r++)
                 for (int i = 0; i < 3; i++) q[i] += disp[3 * role[c][r] + i];
-            for (int i = 0; i < 3; i++) sum[3 * (int64_t)(f - b->ns) + i] += q[i];
+            for (int i = 0; i < 3; i++) xyz[3 * (int64_t)f + i] += q[i];
             cnt[f - b->ns]++;
         }
     }
@@ -595,8 +606,7 @@ static hbl_status inner_quads(lbuild *b)
     for (int64_t h = 0; h < l->n_hexes; h++)
         for (int j = 0; j < 3; j++) n += l->hex_vtx[8 * h + dual_face[j][0]] >= b->ns;
     l->inner_vtx = hbli_malloc((size_t)n * 4, sizeof(int32_t));
-    l->inner_hex = hbli_malloc((size_t)n, sizeof(int32_t));
-    if (!l->inner_vtx || !l->inner_hex) return hbli_nomem(b->d, "inner quads");
+    if (!l->inner_vtx) return hbli_nomem(b->d, "inner quads");
     l->n_inner = n;
     int64_t q = 0;
     for (int64_t h = 0; h < l->n_hexes; h++)
@@ -604,7 +614,7 @@ static hbl_status inner_quads(lbuild *b)
             const int32_t *hx = l->hex_vtx + 8 * h;
             if (hx[dual_face[j][0]] < b->ns) continue;
             for (int c = 0; c < 4; c++) l->inner_vtx[4 * q + c] = hx[dual_face[j][1 + c]];
-            l->inner_hex[q++] = (int32_t)h;
+            q++;
         }
     return HBL_OK;
 }
@@ -675,29 +685,31 @@ static hbl_status finish_nodes(lbuild *b, double frac)
         final_id[i] = r == i ? next++ : final_id[r];
     }
     l->n_nodes = next;
-    l->xyz = hbli_malloc((size_t)next * 3, sizeof(double));
-    double *sum = hbli_calloc((size_t)(next - b->ns) * 3, sizeof(double));
+    l->xyz = hbli_calloc((size_t)next * 3, sizeof(double));
     int32_t *cnt = hbli_calloc((size_t)(next - b->ns), sizeof(int32_t));
-    uint8_t *seen = hbli_calloc((size_t)n_prov, 1);
     int32_t maxd = 1;
-    for (int32_t v = 0; v < s->nv; v++) maxd = imax(maxd, l->disk_nv[v]);
+    int64_t maxp = 1;
+    for (int32_t v = 0; v < s->nv; v++) {
+        maxd = imax(maxd, l->disk_nv[v]);
+        if (b->prov_off[v + 1] - b->prov_off[v] > maxp) maxp = b->prov_off[v + 1] - b->prov_off[v];
+    }
+    uint8_t *seen = hbli_malloc((size_t)maxp, 1);
     double *disp = hbli_malloc((size_t)maxd * 3, sizeof(double));
     int32_t *nb = hbli_malloc((size_t)maxd, sizeof(int32_t));
     hbl_status st = HBL_OK;
-    if (!l->xyz || !sum || !cnt || !seen || !disp || !nb) {
+    if (!l->xyz || !cnt || !seen || !disp || !nb) {
         st = hbli_nomem(b->d, "node positions");
         goto done;
     }
     place_surface_nodes(s, l->xyz);
     for (int32_t v = 0; v < s->nv; v++)
-        place_vertex_nodes(b, v, frac, disp, nb, final_id, seen, sum, cnt);
+        place_vertex_nodes(b, v, frac, disp, nb, final_id, seen, l->xyz, cnt);
     for (int64_t i = 0; i < next - b->ns; i++)
         for (int c = 0; c < 3; c++)
-            l->xyz[3 * ((int64_t)b->ns + i) + c] = cnt[i] ? sum[3 * i + c] / cnt[i] : 0;
+            if (cnt[i]) l->xyz[3 * ((int64_t)b->ns + i) + c] /= cnt[i];
     for (int64_t i = 0; i < 8 * l->n_hexes; i++)
         if (l->hex_vtx[i] >= b->ns) l->hex_vtx[i] = final_id[l->hex_vtx[i] - b->ns];
 done:
-    free(sum);
     free(cnt);
     free(seen);
     free(disp);
@@ -775,7 +787,6 @@ void hbl_layer_free(hbl_layer *l)
     free(l->hex_vertex);
     free(l->wall_vtx);
     free(l->inner_vtx);
-    free(l->inner_hex);
     free(l->disk_off);
     free(l->disk_nv);
     free(l->disk_tri);

@@ -50,6 +50,12 @@ static const int8_t hex_edge[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {
 
 enum { KIND_INNER_FACE = 0, KIND_QS = 1, KIND_QI = 2 };
 
+/* The 3 faces and the 3 edges at each corner (filled from the tables above). */
+typedef struct corner_tables {
+    uint8_t face[8][3];
+    uint8_t edge[8][3];
+} corner_tables;
+
 typedef struct vstate {
     const hbl_surface *s;
     const int8_t *n_e;
@@ -57,6 +63,7 @@ typedef struct vstate {
     hbl_diag *d;
     int64_t N, H, NS;
     uint8_t edge_faces[12][2]; /* the two local faces containing each local edge */
+    corner_tables ct;
     int64_t *inc_off;         /* [N+1] node -> hex corners */
     uint32_t *inc;            /* 8h + corner */
     uint32_t *nbr;            /* [6H] the other instance of each face, NONE on the boundary */
@@ -157,14 +164,14 @@ static int64_t faces_at_min_node(const vstate *st, int32_t x, fcand **buf, int64
     int64_t n = 0;
     for (int64_t i = st->inc_off[x]; i < st->inc_off[x + 1]; i++) {
         uint32_t hc = st->inc[i], h = hc / 8, c = hc % 8;
-        for (uint32_t lf = 0; lf < 6; lf++) {
-            int has = 0;
-            for (int k = 0; k < 4; k++) has |= hex_face[lf][k] == (int8_t)c;
-            if (!has) continue;
-            int32_t q[4];
-            face_nodes(st, 6 * h + lf, q);
+        const int32_t *hv = st->l->hex_vtx + 8 * (int64_t)h;
+        for (int j = 0; j < 3; j++) {
+            uint32_t lf = st->ct.face[c][j];
+            const int8_t *fl = hex_face[lf];
+            /* only the face's smallest node collects it */
+            if (hv[fl[0]] < x || hv[fl[1]] < x || hv[fl[2]] < x || hv[fl[3]] < x) continue;
+            int32_t q[4] = {hv[fl[0]], hv[fl[1]], hv[fl[2]], hv[fl[3]]};
             sort4(q);
-            if (q[0] != x) continue;
             if (hbli_grow((void **)buf, cap, n + 1, sizeof(fcand))) return -1;
             fcand *f = *buf + n++;
             f->key[0] = q[1];
@@ -234,19 +241,24 @@ static hbl_status match_faces(vstate *st)
     return rc;
 }
 
-/* Face instance with exactly these nodes (any order), NONE if no hex has it. */
+/* Face instance with exactly these nodes (any order), NONE if no hex has it: among the
+ * 3 faces at each corner that holds the smallest of them. */
 static uint32_t find_face(const vstate *st, const int32_t q[4])
 {
-    int32_t k[4] = {q[0], q[1], q[2], q[3]};
-    sort4(k);
-    if (k[0] < 0 || k[3] >= st->N) return NONE;
-    for (int64_t i = st->inc_off[k[0]]; i < st->inc_off[k[0] + 1]; i++) {
-        uint32_t h = st->inc[i] / 8;
-        for (uint32_t lf = 0; lf < 6; lf++) {
-            int32_t f[4];
-            face_nodes(st, 6 * h + lf, f);
-            sort4(f);
-            if (f[0] == k[0] && f[1] == k[1] && f[2] == k[2] && f[3] == k[3]) return 6 * h + lf;
+    int32_t x = q[0];
+    for (int c = 1; c < 4; c++) x = q[c] < x ? q[c] : x;
+    if (x < 0 || x >= st->N) return NONE;
+    for (int64_t i = st->inc_off[x]; i < st->inc_off[x + 1]; i++) {
+        uint32_t h = st->inc[i] / 8, c = st->inc[i] % 8;
+        const int32_t *hv = st->l->hex_vtx + 8 * (int64_t)h;
+        for (int j = 0; j < 3; j++) {
+            uint32_t lf = st->ct.face[c][j];
+            int all = 1;
+            for (int k = 0; k < 4 && all; k++) {
+                int32_t y = hv[hex_face[lf][k]];
+                all = y == q[0] || y == q[1] || y == q[2] || y == q[3];
+            }
+            if (all) return 6 * h + lf;
         }
     }
     return NONE;
@@ -516,10 +528,11 @@ static hbl_status check_edges(vstate *st)
     for (int32_t a = 0; a < st->N && rc == HBL_OK; a++) {
         int64_t n = 0;
         for (int64_t i = st->inc_off[a]; i < st->inc_off[a + 1]; i++) {
-            uint32_t h = st->inc[i] / 8;
-            for (int k = 0; k < 12; k++) {
+            uint32_t h = st->inc[i] / 8, c = st->inc[i] % 8;
+            for (int j = 0; j < 3; j++) {
+                int k = st->ct.edge[c][j];
                 int32_t p = hv[8 * (int64_t)h + hex_edge[k][0]], q = hv[8 * (int64_t)h + hex_edge[k][1]];
-                int32_t o = p == a ? q : q == a ? p : -1;
+                int32_t o = p == a ? q : p;
                 if (o <= a) continue;
                 if (hbli_grow((void **)&buf, &cap, n + 1, sizeof(ecand))) {
                     free(buf);
@@ -566,7 +579,8 @@ static hbl_status check_inner_nodes(vstate *st)
         int32_t comp = -1;
         for (int64_t i = st->inc_off[x]; i < st->inc_off[x + 1]; i++) {
             uint32_t h = st->inc[i] / 8, c = st->inc[i] % 8;
-            for (uint32_t lf = 0; lf < 6; lf++) {
+            for (int jf = 0; jf < 3; jf++) {
+                uint32_t lf = st->ct.face[c][jf];
                 uint32_t f = 6 * h + lf;
                 if (st->nbr[f] != NONE || st->fkind[f] != KIND_QI) continue;
                 for (int k = 0; k < 4; k++)
@@ -864,8 +878,21 @@ static hbl_status check_counts(vstate *st)
 
 /* ---- driver ---------------------------------------------------------------------------------- */
 
+static void init_corner_tables(corner_tables *ct)
+{
+    for (int c = 0; c < 8; c++) {
+        int nf = 0, ne = 0;
+        for (int f = 0; f < 6; f++)
+            for (int k = 0; k < 4; k++)
+                if (hex_face[f][k] == c) ct->face[c][nf++] = (uint8_t)f;
+        for (int k = 0; k < 12; k++)
+            if (hex_edge[k][0] == c || hex_edge[k][1] == c) ct->edge[c][ne++] = (uint8_t)k;
+    }
+}
+
 static void init_edge_faces(vstate *st)
 {
+    init_corner_tables(&st->ct);
     for (int k = 0; k < 12; k++) {
         int n = 0;
         for (int f = 0; f < 6 && n < 2; f++) {

@@ -1,0 +1,137 @@
+/*
+ * bench_layer.c -- layer topology benchmark (issue 5): a cube with every side split into
+ * s x s quads (about N quads), hbl_layer_build then hbl_layer_validate, timed apart.
+ *
+ *   bench_layer extrude N   n_e = 2 everywhere (the extrusion, fans)
+ *   bench_layer ideal N     n_e = nstar (1 on the ridges, 2 elsewhere): on a cube this is the
+ *                           exact optimum of Eq. 3 (cost 0, realizable at every vertex), so
+ *                           it is the solver's solution; disks from hbl_disk_lookup
+ *
+ * Prints one line: mode, quads, hexes, nodes, build wall and CPU seconds, hexes per CPU
+ * second, validate wall and CPU seconds, their CPU ratio, the layer's own bytes per hex,
+ * and the peak RSS of the process (surface and validator work arrays included). CPU time
+ * is the fair single-core figure on a shared machine; both are printed.
+ */
+#include "hexbl.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/resource.h>
+#include <time.h>
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double peak_rss_mb(void)
+{
+    struct rusage ru;
+    getrusage(RUSAGE_SELF, &ru);
+    return (double)ru.ru_maxrss / 1024.0;
+}
+
+/* The 6 sides of [0,1]^3, each an (s+1)^2 grid of points (shared corners and edges are
+ * repeated per side; the surface build merges them, the coordinates being equal). */
+static int cube_soup(int s, hbl_soup *out)
+{
+    memset(out, 0, sizeof *out);
+    int64_t pps = (int64_t)(s + 1) * (s + 1), fps = (int64_t)s * s;
+    out->n_points = 6 * pps;
+    out->n_faces = 6 * fps;
+    out->xyz = malloc((size_t)out->n_points * 3 * sizeof(double));
+    out->face_off = malloc(((size_t)out->n_faces + 1) * sizeof(int64_t));
+    out->face_vtx = malloc((size_t)out->n_faces * 4 * sizeof(int32_t));
+    out->face_tag = malloc((size_t)out->n_faces * sizeof(int32_t));
+    if (!out->xyz || !out->face_off || !out->face_vtx || !out->face_tag) return -1;
+    /* origin, u, w with u x w outward */
+    const double side[6][9] = {
+        {0, 0, 0, 0, 0, 1, 0, 1, 0}, {1, 0, 0, 0, 1, 0, 0, 0, 1}, {0, 0, 0, 1, 0, 0, 0, 0, 1},
+        {0, 1, 0, 0, 0, 1, 1, 0, 0}, {0, 0, 0, 0, 1, 0, 1, 0, 0}, {0, 0, 1, 1, 0, 0, 0, 1, 0}};
+    int64_t p = 0, f = 0;
+    for (int k = 0; k < 6; k++) {
+        const double *o = side[k], *u = side[k] + 3, *w = side[k] + 6;
+        int64_t base = p;
+        for (int i = 0; i <= s; i++)
+            for (int j = 0; j <= s; j++, p++)
+                for (int c = 0; c < 3; c++)
+                    out->xyz[3 * p + c] = o[c] + u[c] * (double)i / s + w[c] * (double)j / s;
+        for (int i = 0; i < s; i++)
+            for (int j = 0; j < s; j++, f++) {
+                int32_t a = (int32_t)(base + (int64_t)i * (s + 1) + j);
+                int32_t *q = out->face_vtx + 4 * f;
+                q[0] = a;
+                q[1] = a + (s + 1);
+                q[2] = a + (s + 1) + 1;
+                q[3] = a + 1;
+                out->face_off[f] = 4 * f;
+                out->face_tag[f] = k + 1;
+            }
+    }
+    out->face_off[f] = 4 * f;
+    return 0;
+}
+
+static size_t layer_bytes(const hbl_layer *l)
+{
+    return (size_t)l->n_nodes * 3 * sizeof(double) + (size_t)l->n_hexes * (8 * 4 + 1 + 4) +
+           (size_t)(l->n_wall + l->n_inner) * 4 * 4 +
+           (size_t)l->disk_off[l->nv] * 3 * 4 + (size_t)l->nv * (8 + 4 + 1);
+}
+
+int main(int argc, char **argv)
+{
+    if (argc != 3 || (strcmp(argv[1], "extrude") && strcmp(argv[1], "ideal"))) {
+        fprintf(stderr, "usage: bench_layer extrude|ideal N\n");
+        return 1;
+    }
+    long n = strtol(argv[2], NULL, 10);
+    int s = (int)floor(sqrt((double)n / 6.0) + 0.5);
+    if (s < 2) s = 2;
+    hbl_soup soup;
+    hbl_surface surf;
+    hbl_ideal id;
+    hbl_diag d;
+    memset(&d, 0, sizeof d);
+    if (cube_soup(s, &soup) || hbl_surface_build(&soup, "cube", &surf, &d) != HBL_OK ||
+        hbl_ideal_compute(&surf, &id, &d) != HBL_OK) {
+        fprintf(stderr, "surface: %s\n", d.message);
+        return 1;
+    }
+    hbl_soup_free(&soup);
+    int8_t *ne = malloc((size_t)surf.ne);
+    if (!ne) return 1;
+    if (!strcmp(argv[1], "extrude")) memset(ne, 2, (size_t)surf.ne);
+    else memcpy(ne, id.nstar, (size_t)surf.ne);
+    hbl_layer l;
+    clock_t c0 = clock();
+    double t0 = now();
+    if (hbl_layer_build(&surf, ne, &id, NULL, &l, &d) != HBL_OK) {
+        fprintf(stderr, "build: %s: %s\n", d.kind, d.message);
+        return 1;
+    }
+    double tb = now() - t0, cb = (double)(clock() - c0) / CLOCKS_PER_SEC;
+    c0 = clock();
+    t0 = now();
+    hbl_status st = hbl_layer_validate(&surf, ne, &l, &d);
+    double tv = now() - t0, cv = (double)(clock() - c0) / CLOCKS_PER_SEC;
+    if (st != HBL_OK) {
+        fprintf(stderr, "validate: %s: %s\n", d.kind, d.message);
+        return 1;
+    }
+    printf("%s quads=%d hexes=%lld nodes=%lld build_s=%.3f build_cpu_s=%.3f "
+           "hexes_per_cpu_s=%.3gM validate_s=%.3f validate_cpu_s=%.3f cpu_ratio=%.2f "
+           "layer_bytes_per_hex=%.1f peak_rss_mb=%.0f\n",
+           argv[1], surf.nf, (long long)l.n_hexes, (long long)l.n_nodes, tb, cb,
+           (double)l.n_hexes / cb / 1e6, tv, cv, cv / cb,
+           (double)layer_bytes(&l) / (double)l.n_hexes, peak_rss_mb());
+    hbl_layer_free(&l);
+    free(ne);
+    hbl_ideal_free(&id);
+    hbl_surface_free(&surf);
+    return 0;
+}
