@@ -13,3 +13,21 @@ for mode in extrude ideal; do
       if (best == "" || v["build_cpu_s"] < best) { best = v["build_cpu_s"]; line = $0 } }
     END { if (best != "") print "best " line }'
 done
+# The corpus meshes over 40000 faces (left out of make check): extrusion + validator via
+# the command, output written as MSH 4.1. Skipped when ../shared/corpus is absent.
+C=../shared/corpus
+if [ -f "$C/index.tsv" ]; then
+  tmp=$(mktemp -d "${TMPDIR:-/tmp}/hexbl-bench-XXXXXX") || exit 1
+  trap 'rm -rf "$tmp"' EXIT
+  awk -F'\t' 'NR > 1 && $2 ~ /^msh4.1/ && $5 + $6 > 40000 { print $1 }' "$C/index.tsv" |
+  while read -r f; do
+    case "$f" in
+      *.gz) gzip -dc "$C/$f" > "$tmp/in.msh" ;;
+      *) cp "$C/$f" "$tmp/in.msh" ;;
+    esac
+    printf '%s: ' "$f"
+    "$B/hexbl" layer "$tmp/in.msh" -o "$tmp/out.msh" --check 2>&1 | tail -n 1
+  done
+else
+  echo "corpus: ../shared/corpus not found, big-mesh runs skipped"
+fi
