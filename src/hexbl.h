@@ -249,8 +249,10 @@ enum { HBL_CLASS_EXTRUSION = 1, HBL_CLASS_IDEAL_FEATURE = 2, HBL_CLASS_IRREGULAR
  * The hex boundary layer, conformal with the midpoint subdivision Q_s of the surface.
  * Node numbering: node v (0 <= v < nv) is surface vertex v, node nv + e is mid(e), node
  * nv + ne + f is ctr(f); nodes from nv + ne + nf on are inside the volume.
- * Hexes are in Gmsh/VTK order (0-3 bottom, 4-7 above them, positive volume): hex h's corner
- * 0 is its surface vertex hex_vertex[h]. Q_s (wall) and Q_I (inner) quads are oriented
+ * Hexes are in Gmsh/VTK order (0-3 bottom, 4-7 above them), topologically positive (their
+ * volume is positive once the nodes sit at sensible positions): hex h's corner 0 is its
+ * surface vertex hex_vertex[h], and the hexes of v are disk_off[v] .. disk_off[v+1]-1, the
+ * t-th one dual to triangle t of D_v. Q_s (wall) and Q_I (inner) quads are oriented
  * outward from the layer: wall quads like the surface faces, inner quads towards the
  * volume the layer leaves free. The disk triangulation D_v chosen at each vertex is kept:
  * triangles disk_off[v] .. disk_off[v+1]-1 of disk_tri (3 ids each, counter-clockwise
