@@ -76,9 +76,16 @@ static int cube_soup(int s, hbl_soup *out)
     return 0;
 }
 
+static void log_stderr(void *user, int level, const char *line)
+{
+    (void)user;
+    (void)level;
+    fprintf(stderr, "  %s\n", line);
+}
+
 static size_t layer_bytes(const hbl_layer *l)
 {
-    return (size_t)l->n_nodes * 3 * sizeof(double) + (size_t)l->n_hexes * (8 * 4 + 1 + 4) +
+    return (size_t)l->n_nodes * 3 * sizeof(double) + (size_t)l->n_hexes * (8 * 4 + 1) +
            (size_t)(l->n_wall + l->n_inner) * 4 * 4 +
            (size_t)l->disk_off[l->nv] * 3 * 4 + (size_t)l->nv * (8 + 4 + 1);
 }
@@ -97,6 +104,10 @@ int main(int argc, char **argv)
     hbl_ideal id;
     hbl_diag d;
     memset(&d, 0, sizeof d);
+    if (getenv("HEXBL_VERBOSE")) {
+        d.log = log_stderr;
+        d.log_user = NULL;
+    }
     if (cube_soup(s, &soup) || hbl_surface_build(&soup, "cube", &surf, &d) != HBL_OK ||
         hbl_ideal_compute(&surf, &id, &d) != HBL_OK) {
         fprintf(stderr, "surface: %s\n", d.message);

@@ -251,8 +251,8 @@ enum { HBL_CLASS_EXTRUSION = 1, HBL_CLASS_IDEAL_FEATURE = 2, HBL_CLASS_IRREGULAR
  * nv + ne + f is ctr(f); nodes from nv + ne + nf on are inside the volume.
  * Hexes are in Gmsh/VTK order (0-3 bottom, 4-7 above them), topologically positive (their
  * volume is positive once the nodes sit at sensible positions): hex h's corner 0 is its
- * surface vertex hex_vertex[h], and the hexes of v are disk_off[v] .. disk_off[v+1]-1, the
- * t-th one dual to triangle t of D_v. Q_s (wall) and Q_I (inner) quads are oriented
+ * surface vertex, and the hexes of v are disk_off[v] .. disk_off[v+1]-1, the t-th one dual
+ * to triangle t of D_v. Q_s (wall) and Q_I (inner) quads are oriented
  * outward from the layer: wall quads like the surface faces, inner quads towards the
  * volume the layer leaves free. The disk triangulation D_v chosen at each vertex is kept:
  * triangles disk_off[v] .. disk_off[v+1]-1 of disk_tri (3 ids each, counter-clockwise
@@ -266,7 +266,6 @@ typedef struct hbl_layer {
     int64_t n_hexes;
     int32_t *hex_vtx;       /* [8*n_hexes] */
     int8_t *hex_class;      /* [n_hexes] HBL_CLASS_* */
-    int32_t *hex_vertex;    /* [n_hexes] surface vertex of each hex */
     int64_t n_wall;         /* = number of face corners of the surface */
     int32_t *wall_vtx;      /* [4*n_wall] Q_s: (v, mid e_k, ctr f_k, mid e_k+1) */
     int64_t n_inner;

@@ -368,7 +368,6 @@ static hbl_status build_vertex(lbuild *b, int32_t v, lscratch *sc)
         h[5] = sc->qnode[e12];
         h[6] = rbase + t;
         h[7] = sc->qnode[e20];
-        l->hex_vertex[h0 + t] = v;
     }
 
     for (int32_t kk = 0; kk < k.m; kk++) {
@@ -574,7 +573,7 @@ static void classify(lbuild *b, const hbl_ideal *id)
                                            : feature ? HBL_CLASS_IDEAL_FEATURE : HBL_CLASS_EXTRUSION);
     }
     for (int64_t h = 0; h < l->n_hexes; h++) {
-        l->hex_class[h] = l->v_class[l->hex_vertex[h]];
+        l->hex_class[h] = l->v_class[l->hex_vtx[8 * h]];
         l->n_class[l->hex_class[h]]++;
     }
 }
@@ -602,9 +601,10 @@ static const int8_t dual_face[3][5] = {{1, 1, 2, 6, 5}, {3, 2, 3, 7, 6}, {4, 4, 
 static hbl_status inner_quads(lbuild *b)
 {
     hbl_layer *l = b->l;
-    int64_t n = 0;
-    for (int64_t h = 0; h < l->n_hexes; h++)
-        for (int j = 0; j < 3; j++) n += l->hex_vtx[8 * h + dual_face[j][0]] >= b->ns;
+    /* one quad per (interior dual vertex, triangle at it): 3 T_v - S_v at v, in all
+     * 3 H - 2 S with S the sum of the n_e */
+    int64_t n = 3 * l->n_hexes;
+    for (int32_t e = 0; e < b->s->ne; e++) n -= 2 * b->n_e[e];
     l->inner_vtx = hbli_malloc((size_t)n * 4, sizeof(int32_t));
     if (!l->inner_vtx) return hbli_nomem(b->d, "inner quads");
     l->n_inner = n;
@@ -613,9 +613,14 @@ static hbl_status inner_quads(lbuild *b)
         for (int j = 0; j < 3; j++) {
             const int32_t *hx = l->hex_vtx + 8 * h;
             if (hx[dual_face[j][0]] < b->ns) continue;
+            if (q >= n) return hbli_fail(b->d, HBL_ERR_INTERNAL, "layer-count", 0, 0,
+                                         "more inner quads than 3 H - 2 S = %lld", (long long)n);
             for (int c = 0; c < 4; c++) l->inner_vtx[4 * q + c] = hx[dual_face[j][1 + c]];
             q++;
         }
+    if (q != n)
+        return hbli_fail(b->d, HBL_ERR_INTERNAL, "layer-count", 0, 0,
+                         "%lld inner quads, 3 H - 2 S = %lld", (long long)q, (long long)n);
     return HBL_OK;
 }
 
@@ -649,10 +654,9 @@ static hbl_status allocate(lbuild *b)
     b->parent = hbli_malloc((size_t)n_prov, sizeof(int32_t));
     l->hex_vtx = hbli_malloc((size_t)l->n_hexes * 8, sizeof(int32_t));
     l->hex_class = hbli_malloc((size_t)l->n_hexes, 1);
-    l->hex_vertex = hbli_malloc((size_t)l->n_hexes, sizeof(int32_t));
     l->wall_vtx = hbli_malloc((size_t)l->n_wall * 4, sizeof(int32_t));
     l->v_class = hbli_malloc((size_t)s->nv, 1);
-    if (!b->walk || !b->parent || !l->hex_vtx || !l->hex_class || !l->hex_vertex ||
+    if (!b->walk || !b->parent || !l->hex_vtx || !l->hex_class ||
         !l->wall_vtx || !l->v_class)
         return hbli_nomem(b->d, "layer");
     for (int64_t i = 0; i < n_prov; i++) b->parent[i] = (int32_t)i;
@@ -738,16 +742,27 @@ static hbl_status build(const hbl_surface *s, const int8_t *n_e, const hbl_disk 
     out->ne = s->ne;
     out->nf = s->nf;
     lscratch sc = {0, 0, NULL, NULL, NULL, NULL, NULL, 0};
+    double t[6];
+    t[0] = hbli_now();
     st = choose_disks(&b, disks, id);
+    t[1] = hbli_now();
     if (st == HBL_OK) st = allocate(&b);
     for (int32_t v = 0; v < s->nv && st == HBL_OK; v++) st = build_vertex(&b, v, &sc);
+    t[2] = hbli_now();
     if (st == HBL_OK) st = glue(&b);
+    t[3] = hbli_now();
     if (st == HBL_OK) st = finish_nodes(&b, frac);
+    t[4] = hbli_now();
     if (st == HBL_OK) {
         wall_quads(s, out);
         classify(&b, id);
         st = inner_quads(&b);
     }
+    t[5] = hbli_now();
+    if (st == HBL_OK)
+        hbli_info(d, 2, "layer: disks %.3f s, hexes %.3f s, gluing %.3f s, nodes %.3f s, "
+                  "quads and classes %.3f s", t[1] - t[0], t[2] - t[1], t[3] - t[2],
+                  t[4] - t[3], t[5] - t[4]);
     free(sc.pnode);
     free(sc.qnode);
     free(sc.edge_a);
@@ -784,7 +799,6 @@ void hbl_layer_free(hbl_layer *l)
     free(l->xyz);
     free(l->hex_vtx);
     free(l->hex_class);
-    free(l->hex_vertex);
     free(l->wall_vtx);
     free(l->inner_vtx);
     free(l->disk_off);

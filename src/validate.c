@@ -264,51 +264,87 @@ static uint32_t find_face(const vstate *st, const int32_t q[4])
     return NONE;
 }
 
-/* Q_s recomputed from the surface: corner (p, v, q) of face f gives the quad
- * (v, mid(v q), ctr(f), mid(p v)), oriented like f. */
+/*
+ * Q_s recomputed from the surface: corner i (p, v, q) of face f gives the quad
+ * (v, mid(v q), ctr(f), mid(p v)), oriented like f. A quad with one node v < nv and one
+ * node ctr(f) names its corner directly (node numbering of hbl_layer), so matching costs
+ * a scan of f's corners; corner_seen[] catches a corner met twice or never.
+ */
+static int32_t quad_corner(const vstate *st, const int32_t q[4], int32_t want[4])
+{
+    const hbl_surface *s = st->s;
+    int32_t v = -1, f = -1;
+    for (int c = 0; c < 4; c++) {
+        if (q[c] >= 0 && q[c] < s->nv) v = v < 0 ? q[c] : -2;
+        if (q[c] >= s->nv + s->ne && q[c] < st->NS) f = f < 0 ? q[c] - s->nv - s->ne : -2;
+    }
+    if (v < 0 || f < 0) return -1;
+    int64_t o = s->f_off[f], k = s->f_off[f + 1] - o;
+    for (int64_t i = 0; i < k; i++)
+        if (s->f_vtx[o + i] == v) {
+            want[0] = v;
+            want[1] = s->nv + s->f_edge[o + i];
+            want[2] = (int32_t)(s->nv + s->ne + f);
+            want[3] = s->nv + s->f_edge[o + (i + k - 1) % k];
+            return cycle_relation(want, q) == 1 ? (int32_t)(o + i) : -1;
+        }
+    return -1;
+}
+
 static hbl_status check_wall(vstate *st)
 {
     const hbl_surface *s = st->s;
-    int64_t n_qs = 0;
-    for (int32_t f = 0; f < s->nf; f++) {
-        int64_t o = s->f_off[f], k = s->f_off[f + 1] - o;
-        for (int64_t i = 0; i < k; i++) {
-            int32_t v = s->f_vtx[o + i];
-            int32_t e_out = s->f_edge[o + i], e_in = s->f_edge[o + (i + k - 1) % k];
-            int32_t q[4] = {v, s->nv + e_out, s->nv + s->ne + f, s->nv + e_in};
-            uint32_t inst = find_face(st, q);
-            int32_t hq[4];
-            if (inst != NONE) face_nodes(st, inst, hq);
-            if (inst == NONE || st->nbr[inst] != NONE || cycle_relation(q, hq) != 1 ||
-                st->fkind[inst] == KIND_QS)
-                return hbli_fail(st->d, HBL_ERR_INTERNAL, "layer-face", 0, in_id(s, v),
-                                 "the corner quad of input face %d at vertex %lld (nodes %d %d "
-                                 "%d %d) is %s", s->f_input[f] + 1, (long long)in_id(s, v),
-                                 q[0], q[1], q[2], q[3],
-                                 inst == NONE ? "in no hex"
-                                 : st->nbr[inst] != NONE ? "shared by two hexes"
-                                 : st->fkind[inst] == KIND_QS ? "listed twice"
-                                                              : "oriented into the surface");
-            st->fkind[inst] = KIND_QS;
-            n_qs++;
+    int64_t nc = s->f_off[s->nf];
+    uint8_t *seen = hbli_calloc((size_t)nc, 1);
+    if (!seen) return hbli_nomem(st->d, "validator Q_s");
+    hbl_status rc = HBL_OK;
+    /* every boundary face at a surface vertex is a corner quad, each corner once */
+    for (int64_t i = 0; i < 6 * st->H && rc == HBL_OK; i++) {
+        if (st->nbr[i] != NONE) continue;
+        int32_t q[4], want[4];
+        face_nodes(st, (uint32_t)i, q);
+        if (q[0] >= s->nv && q[1] >= s->nv && q[2] >= s->nv && q[3] >= s->nv) continue;
+        int32_t c = quad_corner(st, q, want);
+        if (c < 0 || seen[c])
+            rc = hbli_fail(st->d, HBL_ERR_INTERNAL, "layer-face", 0, i / 6 + 1,
+                           "boundary face (%d %d %d %d) of hex %lld touches the surface but is "
+                           "%s", q[0], q[1], q[2], q[3], (long long)(i / 6 + 1),
+                           c < 0 ? "not a corner quad of Q_s as oriented" : "a second copy of one");
+        else {
+            seen[c] = 1;
+            st->fkind[i] = KIND_QS;
         }
     }
+    for (int32_t f = 0; f < s->nf && rc == HBL_OK; f++)
+        for (int64_t c = s->f_off[f]; c < s->f_off[f + 1] && rc == HBL_OK; c++)
+            if (!seen[c]) {
+                int32_t v = s->f_vtx[c];
+                rc = hbli_fail(st->d, HBL_ERR_INTERNAL, "layer-face", 0, in_id(s, v),
+                               "the corner quad of input face %d at vertex %lld is not a "
+                               "boundary face of the layer", s->f_input[f] + 1,
+                               (long long)in_id(s, v));
+            }
+    /* the layer's wall list: the same corners, each once, oriented like the surface */
     const hbl_layer *l = st->l;
-    if (l->n_wall != n_qs)
-        return hbli_fail(st->d, HBL_ERR_INTERNAL, "layer-face", 0, 0,
-                         "the layer lists %lld wall quads, Q_s has %lld", (long long)l->n_wall,
-                         (long long)n_qs);
-    for (int64_t w = 0; w < l->n_wall; w++) {
-        uint32_t inst = find_face(st, l->wall_vtx + 4 * w);
-        int32_t hq[4];
-        if (inst != NONE) face_nodes(st, inst, hq);
-        if (inst == NONE || st->fkind[inst] != KIND_QS || cycle_relation(l->wall_vtx + 4 * w, hq) != 1)
-            return hbli_fail(st->d, HBL_ERR_INTERNAL, "layer-face", 0, w + 1,
-                             "wall quad %lld (%d %d %d %d) is not a quad of Q_s as oriented",
-                             (long long)w + 1, l->wall_vtx[4 * w], l->wall_vtx[4 * w + 1],
-                             l->wall_vtx[4 * w + 2], l->wall_vtx[4 * w + 3]);
+    if (rc == HBL_OK && l->n_wall != nc)
+        rc = hbli_fail(st->d, HBL_ERR_INTERNAL, "layer-face", 0, 0,
+                       "the layer lists %lld wall quads, Q_s has %lld", (long long)l->n_wall,
+                       (long long)nc);
+    if (rc == HBL_OK) memset(seen, 0, (size_t)nc);
+    for (int64_t w = 0; w < l->n_wall && rc == HBL_OK; w++) {
+        int32_t want[4];
+        int32_t c = quad_corner(st, l->wall_vtx + 4 * w, want);
+        if (c < 0 || seen[c])
+            rc = hbli_fail(st->d, HBL_ERR_INTERNAL, "layer-face", 0, w + 1,
+                           "wall quad %lld (%d %d %d %d) is %s", (long long)w + 1,
+                           l->wall_vtx[4 * w], l->wall_vtx[4 * w + 1], l->wall_vtx[4 * w + 2],
+                           l->wall_vtx[4 * w + 3],
+                           c < 0 ? "not a quad of Q_s as oriented" : "listed twice");
+        else
+            seen[c] = 1;
     }
-    return HBL_OK;
+    free(seen);
+    return rc;
 }
 
 /* Every boundary face not in Q_s is Q_I; the layer's inner list must be that set. */
@@ -741,15 +777,22 @@ static int32_t vd_fan(const vdisk *k, int32_t j, int32_t t, int32_t prev, int32_
     return -1;
 }
 
-/* c = identified pairs - local items + merged classes (the cycle rank of the glue graph). */
+/*
+ * c = identified pairs - local items + merged classes (the cycle rank of the glue graph).
+ * Pass 1, vertex by vertex: number D_v's items (triangles, then edges) from item_off[v]
+ * and write, for every star slot (edge e at v), the fan t1, e1, ..., tn around e's dual
+ * vertex, walked from the boundary edge dual to e_face[2e] at both ends of e. Pass 2: the
+ * two fans of every edge, item by item, are the identified pairs.
+ */
 static hbl_status glue_cycle_rank(vstate *st, int64_t *c_out)
 {
     const hbl_surface *s = st->s;
     const hbl_layer *l = st->l;
+    int64_t ns = s->star_off[s->nv];
     int64_t *item_off = hbli_malloc((size_t)s->nv + 1, sizeof(int64_t));
-    int32_t *ea = NULL, *eb = NULL;
-    int32_t *parent = NULL;
-    int64_t *wa = NULL, *wb = NULL;
+    int64_t *fan_off = hbli_malloc((size_t)ns + 1, sizeof(int64_t));
+    int32_t *ea = NULL, *eb = NULL, *parent = NULL, *fan = NULL;
+    int64_t *w = NULL;
     hbl_status rc = HBL_OK;
     int32_t maxt = 1;
     for (int32_t v = 0; v < s->nv; v++) {
@@ -758,89 +801,81 @@ static hbl_status glue_cycle_rank(vstate *st, int64_t *c_out)
     }
     ea = hbli_malloc((size_t)maxt * 3, sizeof(int32_t));
     eb = hbli_malloc((size_t)maxt * 3, sizeof(int32_t));
-    wa = hbli_malloc((size_t)maxt * 2 + 2, sizeof(int64_t));
-    wb = hbli_malloc((size_t)maxt * 2 + 2, sizeof(int64_t));
-    if (!item_off || !ea || !eb || !wa || !wb) {
+    w = hbli_malloc((size_t)maxt * 2 + 2, sizeof(int64_t));
+    if (!item_off || !fan_off || !ea || !eb || !w) {
         rc = hbli_nomem(st->d, "validator glue graph");
         goto done;
     }
-    /* items: triangles + edges (3T + m)/2 of each disk; counted exactly below */
+    fan_off[0] = 0;
+    for (int64_t k = 0; k < ns; k++) fan_off[k + 1] = fan_off[k] + 2 * st->n_e[s->star_edge[k]] - 1;
+    fan = hbli_malloc((size_t)fan_off[ns], sizeof(int32_t));
+    if (!fan) {
+        rc = hbli_nomem(st->d, "validator glue graph");
+        goto done;
+    }
     item_off[0] = 0;
-    int32_t *n_edges = hbli_malloc((size_t)s->nv, sizeof(int32_t));
-    if (!n_edges) {
-        rc = hbli_nomem(st->d, "validator glue graph");
-        goto done;
-    }
-    for (int32_t v = 0; v < s->nv; v++) {
-        vdisk k = {(int32_t)(s->star_off[v + 1] - s->star_off[v]),
-                   (int32_t)(l->disk_off[v + 1] - l->disk_off[v]), l->disk_tri + 3 * l->disk_off[v],
+    for (int32_t v = 0; v < s->nv && rc == HBL_OK; v++) {
+        int64_t so = s->star_off[v];
+        int32_t m = (int32_t)(s->star_off[v + 1] - so);
+        vdisk k = {m, (int32_t)(l->disk_off[v + 1] - l->disk_off[v]), l->disk_tri + 3 * l->disk_off[v],
                    0, ea, eb};
         vd_edges(&k);
-        n_edges[v] = k.n_edges;
         item_off[v + 1] = item_off[v] + k.nt + k.n_edges;
-    }
-    int64_t items = item_off[s->nv];
-    if (items > INT32_MAX) {
-        free(n_edges);
-        rc = hbli_fail(st->d, HBL_ERR_INPUT, "too-large", 0, 0, "layer too large to validate");
-        goto done;
-    }
-    parent = hbli_malloc((size_t)items, sizeof(int32_t));
-    if (!parent) {
-        free(n_edges);
-        rc = hbli_nomem(st->d, "validator glue graph");
-        goto done;
-    }
-    for (int64_t i = 0; i < items; i++) parent[i] = (int32_t)i;
-    int64_t pairs = 0;
-    for (int32_t e = 0; e < s->ne && rc == HBL_OK; e++) {
-        int32_t f0 = s->e_face[2 * e];
-        int64_t len[2] = {0, 0};
-        for (int side = 0; side < 2 && rc == HBL_OK; side++) {
-            int32_t v = s->e_vtx[2 * e + side];
-            int64_t so = s->star_off[v];
-            int32_t m = (int32_t)(s->star_off[v + 1] - so), j = -1, kf = -1;
-            for (int32_t k = 0; k < m; k++) {
-                if (s->star_edge[so + k] == e) j = k;
-                if (s->star_face[so + k] == f0) kf = k;
-            }
-            /* the boundary edges dual to f0 and to the other face of e at v: slots kf and
-             * ko, each the directed edge k -> k+1 of its triangle (hbl_disk's orientation) */
+        if (item_off[v + 1] > INT32_MAX) {
+            rc = hbli_fail(st->d, HBL_ERR_INPUT, "too-large", 0, 0, "layer too large to validate");
+            break;
+        }
+        for (int32_t j = 0; j < m && rc == HBL_OK; j++) {
+            int32_t e = s->star_edge[so + j], f0 = s->e_face[2 * e];
+            /* f0 is f_j or f_{j-1} at v: the boundary edges dual to f0 and to the other face
+             * are slots kf and ko, each the directed edge k -> k+1 of its triangle */
+            int32_t kf = s->star_face[so + j] == f0 ? j : (j + m - 1) % m;
             int32_t ko = kf == j ? (j + m - 1) % m : j;
             int32_t first = kf == j ? (j + 1) % m : kf;
-            vdisk k = {m, (int32_t)(l->disk_off[v + 1] - l->disk_off[v]),
-                       l->disk_tri + 3 * l->disk_off[v], 0, ea, eb};
-            vd_edges(&k);
             int32_t t0 = vd_directed(&k, kf, (kf + 1) % m), t1 = vd_directed(&k, ko, (ko + 1) % m);
-            int32_t n = t0 < 0 || t1 < 0 || j < 0 || kf < 0
+            int32_t n = t0 < 0 || t1 < 0 || s->star_face[so + kf] != f0
                             ? -1
-                            : vd_fan(&k, j, t0, first, t1, item_off[v], item_off[v] + k.nt,
-                                     side ? wb : wa, maxt);
-            if (n != st->n_e[e])
+                            : vd_fan(&k, j, t0, first, t1, item_off[v], item_off[v] + k.nt, w, maxt);
+            if (n != st->n_e[e]) {
                 rc = hbli_fail(st->d, HBL_ERR_INTERNAL, "layer-count", 0, in_id(s, v),
                                "vertex %lld: its disk triangulation has %d triangles around "
                                "the dual of edge %d, n_e = %d", (long long)in_id(s, v), n,
                                e + 1, st->n_e[e]);
-            len[side] = 2 * (int64_t)n - 1;
-        }
-        for (int64_t i = 0; i < len[0] && rc == HBL_OK; i++) {
-            int32_t x = uf_find(parent, (int32_t)wa[i]), y = uf_find(parent, (int32_t)wb[i]);
-            if (x != y) parent[x < y ? y : x] = x < y ? x : y;
-            pairs++;
+                break;
+            }
+            for (int64_t i = 0; i < 2 * (int64_t)n - 1; i++) fan[fan_off[so + j] + i] = (int32_t)w[i];
         }
     }
-    free(n_edges);
+    int64_t items = item_off[s->nv];
+    if (rc == HBL_OK && !(parent = hbli_malloc((size_t)items, sizeof(int32_t))))
+        rc = hbli_nomem(st->d, "validator glue graph");
     if (rc == HBL_OK) {
+        for (int64_t i = 0; i < items; i++) parent[i] = (int32_t)i;
+        int64_t pairs = 0;
+        for (int32_t e = 0; e < s->ne; e++) {
+            int64_t sa = -1, sb = -1;
+            int32_t a = s->e_vtx[2 * e], b = s->e_vtx[2 * e + 1];
+            for (int64_t k = s->star_off[a]; k < s->star_off[a + 1]; k++)
+                if (s->star_edge[k] == e) sa = k;
+            for (int64_t k = s->star_off[b]; k < s->star_off[b + 1]; k++)
+                if (s->star_edge[k] == e) sb = k;
+            for (int64_t i = 0; i < 2 * (int64_t)st->n_e[e] - 1; i++) {
+                int32_t x = uf_find(parent, fan[fan_off[sa] + i]), y = uf_find(parent, fan[fan_off[sb] + i]);
+                if (x != y) parent[x < y ? y : x] = x < y ? x : y;
+                pairs++;
+            }
+        }
         int64_t classes = 0;
         for (int64_t i = 0; i < items; i++) classes += uf_find(parent, (int32_t)i) == i;
         *c_out = pairs - items + classes;
     }
 done:
     free(item_off);
+    free(fan_off);
+    free(fan);
     free(ea);
     free(eb);
-    free(wa);
-    free(wb);
+    free(w);
     free(parent);
     return rc;
 }
@@ -932,16 +967,29 @@ hbl_status hbl_layer_validate(const hbl_surface *s, const int8_t *n_e, const hbl
     if (rc == HBL_OK && st.N < st.NS)
         rc = hbli_fail(d, HBL_ERR_INTERNAL, "layer-count", 0, 0,
                        "%lld nodes, fewer than the %lld of Q_s", (long long)st.N, (long long)st.NS);
+    double t[8];
+    t[0] = hbli_now();
     if (rc == HBL_OK) rc = check_hexes(&st);
     if (rc == HBL_OK) rc = build_incidence(&st);
+    t[1] = hbli_now();
     if (rc == HBL_OK) rc = match_faces(&st);
+    t[2] = hbli_now();
     if (rc == HBL_OK) rc = check_wall(&st);
     if (rc == HBL_OK) rc = check_inner_list(&st);
+    t[3] = hbli_now();
     if (rc == HBL_OK) rc = check_surface_valences(&st);
+    t[4] = hbli_now();
     if (rc == HBL_OK) rc = check_edges(&st);
+    t[5] = hbli_now();
     if (rc == HBL_OK) rc = check_inner_nodes(&st);
     if (rc == HBL_OK) rc = check_inner_euler(&st);
+    t[6] = hbli_now();
     if (rc == HBL_OK) rc = check_counts(&st);
+    t[7] = hbli_now();
+    if (rc == HBL_OK)
+        hbli_info(d, 2, "validate: hexes %.3f s, faces %.3f s, Q_s and Q_I lists %.3f s, "
+                  "valences %.3f s, edges %.3f s, Q_I %.3f s, counts %.3f s", t[1] - t[0],
+                  t[2] - t[1], t[3] - t[2], t[4] - t[3], t[5] - t[4], t[6] - t[5], t[7] - t[6]);
     free(st.inc_off);
     free(st.inc);
     free(st.nbr);
