@@ -1,0 +1,33 @@
+#!/bin/sh
+# Layer topology benchmark: a 1M-quad subdivided cube, hbl_layer_build and
+# hbl_layer_validate timed apart, with the extrusion and with n_e = nstar (the cube's exact
+# optimum of Eq. 3, i.e. the solver's solution). Each run is its own process (its own peak
+# RSS); 3 runs per mode, the run with the best build CPU time repeated as 'best'.
+B=${1:-build/bench}
+N=${HBL_BENCH_QUADS:-1000000}
+for mode in extrude ideal; do
+  for i in 1 2 3; do "$B/bench_layer" $mode "$N" || echo "bench_layer $mode failed"; done |
+  awk -v mode=$mode '
+    { print }
+    { for (i = 2; i <= NF; i++) { split($i, kv, "="); v[kv[1]] = kv[2] }
+      if (best == "" || v["build_cpu_s"] < best) { best = v["build_cpu_s"]; line = $0 } }
+    END { if (best != "") print "best " line }'
+done
+# The corpus meshes over 40000 faces (left out of make check): extrusion + validator via
+# the command, output written as MSH 4.1. Skipped when ../shared/corpus is absent.
+C=../shared/corpus
+if [ -f "$C/index.tsv" ]; then
+  tmp=$(mktemp -d "${TMPDIR:-/tmp}/hexbl-bench-XXXXXX") || exit 1
+  trap 'rm -rf "$tmp"' EXIT
+  awk -F'\t' 'NR > 1 && $2 ~ /^msh4.1/ && $5 + $6 > 40000 { print $1 }' "$C/index.tsv" |
+  while read -r f; do
+    case "$f" in
+      *.gz) gzip -dc "$C/$f" > "$tmp/in.msh" ;;
+      *) cp "$C/$f" "$tmp/in.msh" ;;
+    esac
+    printf '%s: ' "$f"
+    "$B/hexbl" layer "$tmp/in.msh" -o "$tmp/out.msh" --check 2>&1 | tail -n 1
+  done
+else
+  echo "corpus: ../shared/corpus not found, big-mesh runs skipped"
+fi
