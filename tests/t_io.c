@@ -274,23 +274,82 @@ TEST(format_override)
     test_rmdir_rf(dir);
 }
 
+/* Windows line ends must not matter: cube41.msh with CRLF reads the same. */
+TEST(crlf_line_ends)
+{
+    FILE *f = fopen(DATA "cube41.msh", "rb");
+    if (!f) {
+        CHECK(0);
+        return;
+    }
+    char in[4096], out[8192];
+    size_t n = fread(in, 1, sizeof in, f), m = 0;
+    fclose(f);
+    for (size_t i = 0; i < n; i++) {
+        if (in[i] == '\n') out[m++] = '\r';
+        out[m++] = in[i];
+    }
+    out[m] = '\0';
+    hbl_soup s;
+    hbl_diag d = {0};
+    CHECKF(hbl_read_buffer(out, m, HBL_FMT_MSH41, "crlf.msh", &s, &d) == HBL_OK, "%s", d.message);
+    if (d.status == HBL_OK) {
+        check_msh_cube(&s, 3);
+        const hbl_group *g1 = find_group(&s, 2, 1);
+        CHECK(g1 && !strcmp(g1->name, "walls"));
+        hbl_soup_free(&s);
+    }
+}
+
+/* Node tags far apart take the sorted-pairs map; a repeated tag is an error. */
+TEST(msh_sparse_and_duplicate_tags)
+{
+    const char *ok = "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n3\n"
+                     "1000000000000 0 0 0\n5 1 0 0\n77 0 1 0\n$EndNodes\n"
+                     "$Elements\n1\n1 2 2 0 4 77 1000000000000 5\n$EndElements\n";
+    hbl_soup s;
+    hbl_diag d = {0};
+    CHECKF(hbl_read_buffer(ok, strlen(ok), HBL_FMT_AUTO, "sparse.msh", &s, &d) == HBL_OK, "%s",
+           d.message);
+    if (d.status == HBL_OK) {
+        static const double w[3][3] = {{0, 1, 0}, {0, 0, 0}, {1, 0, 0}};
+        CHECK(face_is(&s, 0, 3, w));
+        CHECK(s.face_tag[0] == 4);
+        hbl_soup_free(&s);
+    }
+    const char *dup = "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n3\n"
+                      "1000000000000 0 0 0\n5 1 0 0\n5 0 1 0\n$EndNodes\n"
+                      "$Elements\n0\n$EndElements\n";
+    hbl_diag e = {0};
+    CHECK(hbl_read_buffer(dup, strlen(dup), HBL_FMT_AUTO, "dup.msh", &s, &e) == HBL_ERR_FORMAT);
+    CHECK(!strcmp(e.kind, "duplicate-node") && strstr(e.message, "node tag 5") != NULL);
+    CHECKF(strstr(e.message, "dup.msh:8:") != NULL && e.line == 8, "%s", e.message);
+    const char *dup2 = "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n2\n"
+                       "3 0 0 0\n3 1 0 0\n$EndNodes\n$Elements\n0\n$EndElements\n";
+    hbl_diag e2 = {0};
+    CHECK(hbl_read_buffer(dup2, strlen(dup2), HBL_FMT_AUTO, "dup2.msh", &s, &e2) == HBL_ERR_FORMAT);
+    CHECKF(!strcmp(e2.kind, "duplicate-node") && strstr(e2.message, "dup2.msh:7:") &&
+               strstr(e2.message, "first on line 6"), "%s", e2.message);
+}
+
 /* ---- crafted bad files ---------------------------------------------------------------- */
 
 TEST(bad_files_fail_with_place)
 {
-    static const struct { const char *file, *kind; int line; } cases[] = {
-        {"trunc_nodes.msh", "truncated", 12},   {"count_nodes.msh", "bad-count", 12},
-        {"absurd_nodes.msh", "bad-count", 5},   {"badnum.msh", "bad-number", 10},
-        {"unknown_node.msh", "unknown-node", 17}, {"nan.msh", "nan-coordinate", 11},
-        {"version.msh", "unsupported-version", 2}, {"short_block.msh", "bad-number", 18},
-        {"unknown_node22.msh", "unknown-node", 12}, {"garbage.msh", "bad-header", 1},
-        {"inf.obj", "nan-coordinate", 3},       {"index.obj", "bad-index", 5},
-        {"zero.obj", "bad-index", 4},           {"short_face.obj", "bad-face", 4},
-        {"index.off", "bad-index", 6},          {"absurd.off", "bad-count", 2},
-        {"trunc.off", "truncated", 5},          {"index.mesh", "bad-index", 11},
-        {"absurd.mesh", "bad-count", 4},        {"trunc.mesh", "truncated", 12},
-        {"index.vtk", "bad-index", 8},          {"counts.vtk", "bad-number", 9},
-        {"nan.mesh", "nan-coordinate", 6},
+    /* elem: the 1-based element / vertex the diag names (0: not checked) */
+    static const struct { const char *file, *kind; int line, elem; } cases[] = {
+        {"trunc_nodes.msh", "truncated", 12, 0},    {"count_nodes.msh", "bad-count", 12, 0},
+        {"absurd_nodes.msh", "bad-count", 5, 0},    {"badnum.msh", "bad-number", 10, 1},
+        {"unknown_node.msh", "unknown-node", 17, 7}, {"nan.msh", "nan-coordinate", 11, 2},
+        {"version.msh", "unsupported-version", 2, 0}, {"short_block.msh", "bad-number", 18, 0},
+        {"unknown_node22.msh", "unknown-node", 12, 1}, {"garbage.msh", "bad-header", 1, 0},
+        {"inf.obj", "nan-coordinate", 3, 3},        {"index.obj", "bad-index", 5, 1},
+        {"zero.obj", "bad-index", 4, 1},            {"short_face.obj", "bad-face", 4, 1},
+        {"index.off", "bad-index", 6, 1},           {"absurd.off", "bad-count", 2, 0},
+        {"trunc.off", "truncated", 5, 0},           {"index.mesh", "bad-index", 11, 1},
+        {"absurd.mesh", "bad-count", 4, 0},         {"trunc.mesh", "truncated", 12, 2},
+        {"index.vtk", "bad-index", 8, 1},           {"counts.vtk", "bad-number", 9, 0},
+        {"nan.mesh", "nan-coordinate", 6, 2},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         char path[256], where[300];
@@ -305,6 +364,8 @@ TEST(bad_files_fail_with_place)
         CHECKF(strstr(d.message, where) != NULL && d.line == cases[i].line,
                "%s: message '%s' line %lld, expected %s", cases[i].file, d.message,
                (long long)d.line, where);
+        CHECKF(!cases[i].elem || d.element == cases[i].elem, "%s: element %lld, expected %d",
+               cases[i].file, (long long)d.element, cases[i].elem);
         CHECK(s.n_points == 0 && s.xyz == NULL); /* a failed read leaves an empty soup */
     }
 }
@@ -326,6 +387,10 @@ TEST(fuzz_regressions)
         {"d.msh", "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Entities\n0 0 1 0\n"
                   "1 0 0 0 1 1 1 1 -2147483648 0\n$EndEntities\n$Nodes\n0 0 0 0\n$EndNodes\n"
                   "$Elements\n0 0 0 0\n$EndElements\n", HBL_OK},
+        /* a FIELD array of 10^18 tuples (x 16 components) overflowed the size check */
+        {"f.vtk", "# vtk DataFile Version 2.0\nt\nASCII\nDATASET UNSTRUCTURED_GRID\n"
+                  "POINTS 0 double\nCELL_DATA 0\nFIELD f 1\na 16 999999999999999999 int\n1\n",
+         HBL_ERR_FORMAT},
         /* an empty node block indexed a NULL array */
         {"e.msh", "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n1 0 0 0\n2 1 0 0\n$EndNodes\n"
                   "$Elements\n0 0 0 0\n$EndElements\n", HBL_OK},
@@ -536,6 +601,25 @@ TEST(msh_prefixes_fail)
     test_rmdir_rf(dir);
 }
 
+/* Nodes on the curves and points of a surface in group "fixed" are fixed too (Gmsh
+ * classifies each node on the lowest-dimensional entity); nodes elsewhere are not. */
+TEST(msh41_fixed_closure)
+{
+    hbl_soup s;
+    if (!read_ok(DATA "fixed41.msh", HBL_FMT_AUTO, &s)) return;
+    static const uint8_t want[5] = {1, 1, 1, 0, 0};
+    CHECK(s.n_points == 5 && s.point_fixed != NULL);
+    for (int i = 0; s.point_fixed && i < 5 && i < s.n_points; i++)
+        CHECKF(s.point_fixed[i] == want[i], "node %d fixed %d", i + 1, s.point_fixed[i]);
+    static const int32_t ptag[5] = {1, 1, 1, 2, 1};
+    for (int i = 0; s.point_tag && i < 5 && i < s.n_points; i++) CHECK(s.point_tag[i] == ptag[i]);
+    const hbl_group *g = find_group(&s, 2, 1), *v = find_group(&s, 3, 1);
+    CHECK(g && !strcmp(g->name, "fixed"));
+    CHECK(v && !strcmp(v->name, "domain"));
+    CHECK(find_group(&s, 2, 2) == NULL);
+    hbl_soup_free(&s);
+}
+
 /* ---- untangler inputs: fixed vertices in both formats ------------------------------ */
 
 TEST(untangle_inputs_fixed_vertices)
@@ -645,11 +729,14 @@ int main(int argc, char **argv)
     RUN(vtk_legacy_cube);
     RUN(vtk51_cube);
     RUN(format_override);
+    RUN(crlf_line_ends);
+    RUN(msh_sparse_and_duplicate_tags);
     RUN(bad_files_fail_with_place);
     RUN(fuzz_regressions);
     RUN(round_trips);
     RUN(write_is_deterministic);
     RUN(msh_prefixes_fail);
+    RUN(msh41_fixed_closure);
     RUN(untangle_inputs_fixed_vertices);
     RUN(corpus_files_read);
     TEST_MAIN_END();
