@@ -19,20 +19,31 @@
 #include <dirent.h>
 
 /* Extrusion on one mesh file; returns 1 if it was a valid surface and the layer checked. */
+/* Files of tests/data that are not closed surfaces on purpose: the crafted refusals
+ * (surf_*) and the reader's open test file for "fixed" groups (see tests/data/README.md). */
+static int not_a_closed_surface(const char *label)
+{
+    return !strncmp(label, "surf_", 5) || !strcmp(label, "fixed41.msh");
+}
+
 static int extrude_file(const char *path, const char *label)
 {
     hbl_diag d = {0};
     hbl_soup soup;
     if (hbl_read(path, HBL_FMT_AUTO, &soup, &d) != HBL_OK) {
         /* only the crafted refusal files (surf_*) may fail to read */
-        CHECKF(!strncmp(label, "surf_", 5), "%s: read failed: %s: %s", label, d.kind, d.message);
+        CHECKF(not_a_closed_surface(label), "%s: read failed: %s: %s", label, d.kind, d.message);
+        return 0;
+    }
+    if (soup.n_hexes > 0) { /* a volume mesh (untangler input), not a surface to extrude */
+        hbl_soup_free(&soup);
         return 0;
     }
     hbl_surface s;
     hbl_status st = hbl_surface_build(&soup, label, &s, &d);
     hbl_soup_free(&soup);
     if (st != HBL_OK) {
-        CHECKF(!strncmp(label, "surf_", 5), "%s: refused: %s: %s", label, d.kind, d.message);
+        CHECKF(not_a_closed_surface(label), "%s: refused: %s: %s", label, d.kind, d.message);
         return 0; /* a crafted refusal file: not a surface */
     }
     int8_t *n = malloc((size_t)s.ne + 1);
