@@ -101,6 +101,9 @@ int main(int argc, char **argv)
     hbl_untangle_result r;
     hbl_diag d = {0};
     if (getenv("HEXBL_VERBOSE")) d.log = log_line;
+    struct rusage ru0;
+    getrusage(RUSAGE_SELF, &ru0);
+    if (getenv("HEXBL_VERBOSE")) fprintf(stderr, "peak before untangling: %.1f MB\n", (double)ru0.ru_maxrss / 1024.0);
     double t0 = now();
     clock_t c0 = clock();
     hbl_status st = hbl_untangle(np, xyz, fixed, nh, hv, NULL, &o, &r, &d);

@@ -523,28 +523,16 @@ static void scatter(const problem *P, const double *x, double *xyz)
 
 /* ---- harmonic start ---------------------------------------------------------------- */
 
-typedef struct nbr_pair {
-    int32_t a; /* free local id */
-    int32_t b; /* free local id >= 0 or ~global locked id */
-} nbr_pair;
-
-static int cmp_pair(const void *x, const void *y)
-{
-    const nbr_pair *p = x, *q = y;
-    if (p->a != q->a) return p->a < q->a ? -1 : 1;
-    return p->b < q->b ? -1 : p->b > q->b;
-}
-
 /* y = A x for the graph Laplacian of the free vertices (unit edge weights), locked
- * neighbours dropped (they are in the right-hand side). */
-static void laplacian_apply(int64_t nf, const int64_t *off, const nbr_pair *e,
+ * neighbours (nb < 0, ~global id) dropped: they are in the right-hand side. */
+static void laplacian_apply(int64_t nf, const int64_t *off, const int32_t *nb,
                             const double *x, double *y)
 {
     for (int64_t i = 0; i < nf; i++) {
         double d = (double)(off[i + 1] - off[i]);
         double s0 = d * x[3 * i], s1 = d * x[3 * i + 1], s2 = d * x[3 * i + 2];
         for (int64_t k = off[i]; k < off[i + 1]; k++) {
-            int32_t j = e[k].b;
+            int32_t j = nb[k];
             if (j < 0) continue;
             s0 -= x[3 * (int64_t)j];
             s1 -= x[3 * (int64_t)j + 1];
@@ -556,6 +544,49 @@ static void laplacian_apply(int64_t nf, const int64_t *off, const nbr_pair *e,
     }
 }
 
+/* Edge neighbours of every free vertex in CSR (off [nf+1], nb), each listed once: a hex
+ * corner's three edge neighbours are the other vertices of its corner tet. NULL if out of
+ * memory. */
+static int32_t *edge_neighbours(const problem *P, int64_t *off)
+{
+    int64_t nf = P->nf;
+    for (int64_t i = 0; i <= nf; i++) off[i] = 0;
+    for (int64_t t = 0; t < 8 * P->nh; t++)
+        if (P->hv[t] >= 0) off[P->hv[t] + 1] += 3;
+    for (int64_t i = 0; i < nf; i++) off[i + 1] += off[i];
+    int32_t *nb = hbli_malloc((size_t)off[nf], sizeof *nb);
+    int64_t *pos = hbli_malloc((size_t)nf + 1, sizeof *pos);
+    if (!nb || !pos) {
+        free(nb);
+        free(pos);
+        return NULL;
+    }
+    memcpy(pos, off, sizeof *pos * (size_t)nf);
+    for (int64_t t = 0; t < P->nh; t++) {
+        const int32_t *v = P->hv + 8 * t;
+        for (int c = 0; c < 8; c++)
+            if (v[c] >= 0)
+                for (int k = 1; k < 4; k++) nb[pos[v[c]]++] = v[hbli_hex_corner[c][k]];
+    }
+    /* sort each short list (insertion sort) and drop repeats, compacting in place */
+    int64_t w = 0;
+    for (int64_t i = 0; i < nf; i++) {
+        int64_t b = off[i], e = off[i + 1];
+        for (int64_t k = b + 1; k < e; k++)
+            for (int64_t j = k; j > b && nb[j - 1] > nb[j]; j--) {
+                int32_t tmp = nb[j];
+                nb[j] = nb[j - 1];
+                nb[j - 1] = tmp;
+            }
+        off[i] = w;
+        for (int64_t k = b; k < e; k++)
+            if (k == b || nb[k] != nb[k - 1]) nb[w++] = nb[k];
+    }
+    off[nf] = w;
+    free(pos);
+    return nb;
+}
+
 /* Free vertices at the discrete harmonic positions given the locked ones (each vertex the
  * average of its hex-edge neighbours), by conjugate gradients from x. The structured
  * answer of a Laplace problem undoes smooth, large displacements (a collapse, a twist)
@@ -563,42 +594,25 @@ static void laplacian_apply(int64_t nf, const int64_t *off, const nbr_pair *e,
  * caller keeps it only if its energy is lower. Returns 0 if it converged. */
 static int harmonic_start(const mesh *M, const problem *P, double *x, double *work)
 {
-    static const int8_t edge[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
-                                       {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
-    int64_t nf = P->nf, n = 3 * nf, ne = 0;
-    nbr_pair *e = hbli_malloc((size_t)(24 * P->nh), sizeof *e);
-    int64_t *off = hbli_calloc((size_t)nf + 1, sizeof *off);
+    int64_t nf = P->nf, n = 3 * nf;
+    int64_t *off = hbli_malloc((size_t)nf + 1, sizeof *off);
+    int32_t *nb = off ? edge_neighbours(P, off) : NULL;
     int rc = -1;
-    if (!e || !off) goto out;
-    for (int64_t t = 0; t < P->nh; t++) {
-        const int32_t *v = P->hv + 8 * t;
-        for (int k = 0; k < 12; k++) {
-            int32_t a = v[edge[k][0]], b = v[edge[k][1]];
-            if (a >= 0) e[ne++] = (nbr_pair){a, b};
-            if (b >= 0) e[ne++] = (nbr_pair){b, a};
-        }
-    }
-    qsort(e, (size_t)ne, sizeof *e, cmp_pair);
-    int64_t w = 0, locked_edges = 0;
-    for (int64_t k = 0; k < ne; k++) {
-        if (w > 0 && e[k].a == e[w - 1].a && e[k].b == e[w - 1].b) continue;
-        e[w++] = e[k];
-        off[e[k].a + 1]++;
-        locked_edges += e[k].b < 0;
-    }
+    if (!nb) goto out;
+    int64_t locked_edges = 0;
+    for (int64_t k = 0; k < off[nf]; k++) locked_edges += nb[k] < 0;
     if (locked_edges == 0) goto out; /* no boundary values: the Laplacian is singular */
-    for (int64_t i = 0; i < nf; i++) off[i + 1] += off[i];
     double *b = work, *r = b + n, *p = r + n, *q = p + n;
     for (int64_t i = 0; i < n; i++) b[i] = 0;
     for (int64_t i = 0; i < nf; i++)
         for (int64_t k = off[i]; k < off[i + 1]; k++)
-            if (e[k].b < 0) {
-                const double *X = M->xyz + 3 * (int64_t)~e[k].b;
+            if (nb[k] < 0) {
+                const double *X = M->xyz + 3 * (int64_t)~nb[k];
                 b[3 * i] += X[0];
                 b[3 * i + 1] += X[1];
                 b[3 * i + 2] += X[2];
             }
-    laplacian_apply(nf, off, e, x, q);
+    laplacian_apply(nf, off, nb, x, q);
     double rr = 0, bb = 0;
     for (int64_t i = 0; i < n; i++) {
         r[i] = b[i] - q[i];
@@ -612,7 +626,7 @@ static int harmonic_start(const mesh *M, const problem *P, double *x, double *wo
             rc = 0;
             break;
         }
-        laplacian_apply(nf, off, e, p, q);
+        laplacian_apply(nf, off, nb, p, q);
         double pq = 0;
         for (int64_t i = 0; i < n; i++) pq += p[i] * q[i];
         if (!(pq > 0)) break;
@@ -627,7 +641,7 @@ static int harmonic_start(const mesh *M, const problem *P, double *x, double *wo
         for (int64_t i = 0; i < n; i++) p[i] = r[i] + beta * p[i];
     }
 out:
-    free(e);
+    free(nb);
     free(off);
     return rc;
 }
