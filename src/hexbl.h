@@ -571,8 +571,8 @@ typedef struct hbl_untangle_options {
                               hexes solves the whole mesh instead (0.5) */
     int cavity_layers;   /* k: seeds grown by k layers of neighbours (2); 0 = the whole
                             mesh is one problem from the start */
-    int max_rounds;      /* cavity rounds; k doubles after a round that left inverted
-                            hexes, the last possible round is the whole mesh (8) */
+    int max_rounds;      /* cavity rounds; k doubles after a round that left inverted or
+                            poor hexes, the last possible round is the whole mesh (8) */
     int max_outer;       /* outer (epsilon) iterations per problem (100) */
     int cavity_outer;    /* outer iterations a cavity may stay tangled before it is
                             given up and grown (5); the whole mesh gets max_outer */
@@ -623,8 +623,10 @@ typedef struct hbl_untangle_result {
  *
  * Returns HBL_OK only if no hex is left inverted; HBL_ERR_BUDGET if the time limit ended
  * the work first, HBL_ERR_INFEASIBLE if the rounds ran out (a hex whose inverted corner
- * is all fixed can never be repaired), HBL_ERR_USAGE / HBL_ERR_NOMEM. In every case xyz
- * holds the best positions reached; fixed vertices are never written.
+ * is all fixed can never be repaired), HBL_ERR_INPUT (vertex index out of range,
+ * non-finite coordinate), HBL_ERR_USAGE, HBL_ERR_NOMEM. In every case xyz holds the
+ * positions reached (a cavity's result is kept only if it inverts no more hexes than it
+ * started with); fixed vertices are never written. Deterministic unless time_limit cuts.
  */
 hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int64_t n_hexes,
                         const int32_t *hex_vtx, const double *ref,
