@@ -632,6 +632,57 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
                         const int32_t *hex_vtx, const double *ref,
                         const hbl_untangle_options *o, hbl_untangle_result *r, hbl_diag *d);
 
+/* ------------------------------------------------------------------------------------ */
+/* Layer geometry (place.c, overlap.c; paper 4.5, 5.1, 5.4)                             */
+/* ------------------------------------------------------------------------------------ */
+
+/* Zero-initialise, then set what differs from the defaults. */
+typedef struct hbl_geometry_options {
+    double thickness;       /* absolute layer thickness H; 0: from thickness_ratio */
+    double thickness_ratio; /* H_v = ratio x the mean length of the Q_s edges at vertex v
+                               (half the surface edges); 0: 0.5 */
+    int max_retries;        /* overlap rounds (local thickness halved, placement and
+                               untangling again); 0: 4; < 0: none */
+    int no_untangle;        /* 1: placement only */
+    int no_overlaps;        /* 1: no overlap detection */
+    const hbl_untangle_options *untangle; /* NULL: hbl_untangle_default_options */
+} hbl_geometry_options;
+
+typedef struct hbl_geometry_result {
+    hbl_mesh_quality quality;   /* of the final positions */
+    int64_t inverted_placed;    /* inverted hexes right after the placement (first round) */
+    int64_t n_overlaps;         /* intersecting quad pairs left */
+    int32_t *overlap;           /* [2 n_overlaps] quad pairs: id < n_wall is Q_s quad id,
+                                   else Q_I quad id - n_wall; owned */
+    int rounds;                 /* placement + untangling rounds run (1 + overlap retries) */
+    int64_t n_thinned;          /* surface vertices whose thickness was reduced */
+    hbl_untangle_result untangle; /* of the last round */
+    double t_place, t_untangle, t_overlap, seconds;
+} hbl_geometry_result;
+
+/*
+ * Give the inner nodes of layer l (built on s) their positions (4.5): wall nodes stay; a
+ * node of vertex v's configuration is v plus the tangential offsets of its dual vertices
+ * in D_v plus H_v along the inward direction of its interior dual vertices (the inward
+ * normal in smooth regions, tilted towards the feature faces elsewhere; nodes bounded by
+ * boundary dual vertices only, as on convex ridges and corners, at H_v along each face's
+ * inward in-face direction, i.e. at the offset corner); nodes shared by several vertices
+ * take the mean. Then the inverted and poor hexes are untangled with the wall fixed,
+ * towards target boxes (tangential size of the surface face, thickness H); Q_I is tested
+ * against itself and Q_s, the thickness halved around overlaps and everything redone.
+ * Returns HBL_OK when it ran (inverted hexes or overlaps that remain are in r), an error
+ * for bad arguments or memory. r is always filled; free with hbl_geometry_result_free.
+ */
+hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
+                              const hbl_geometry_options *o, hbl_geometry_result *r,
+                              hbl_diag *d);
+void hbl_geometry_result_free(hbl_geometry_result *r);
+
+/* Intersecting triangle pairs of Q_I with Q_I and with Q_s (each quad split 0-1-2, 0-2-3;
+ * pairs of quads sharing a node skipped; touching counts as apart). Uniform grid.
+ * *pairs (owned by the caller, free()) gets 2 *n quad ids as in hbl_geometry_result. */
+hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, hbl_diag *d);
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,0 +1,466 @@
+/*
+ * place.c -- the layer's geometry (paper 4.5 "initial positions", 5.1 quality, 5.4
+ * overlaps): placement of the inner nodes, target shapes for the untangler, and the driver
+ * hbl_layer_geometry (place, untangle with the wall fixed, detect overlaps, thin the layer
+ * around them, again).
+ *
+ * Placement follows the construction of layer.c: hex t of vertex v is dual to triangle t
+ * of D_v, and each of its corners is v plus a sum over a set S of dual vertices of D_v
+ * (corner 0: none, 1: d1, 2: d1 d2, 3: d2, 4: d3, 5: d3 d1, 6: d1 d2 d3, 7: d2 d3). The
+ * wall nodes are the sets that name a surface node: {} = v, {k} = mid(e_k), {k, k+1} =
+ * ctr(f_k) for boundary dual vertices k. For an inner node, a member r of S is an inward
+ * step when S \ {r} is a wall node, else a tangential one. Tangential boundary steps add
+ * the full offset mid(e_k) - v (so the node is the copy of a surface node); interior dual
+ * vertices add H_v along one inward direction (the averaged inward normal at v in smooth
+ * regions, tilted towards the faces of its boundary neighbours at features); inward
+ * boundary steps (only when S has no interior dual vertex: convex ridges and corners,
+ * n_e = 1) go along the in-face directions u_k with the lengths that put the node at
+ * distance H_v from each face plane (the offset corner). This gives the paper's rules:
+ * copies along the inward normal in smooth regions; on a ridge (2, c, 2, c) the copies of
+ * v fan out in the plane across the ridge; irregular configurations get the same rule as
+ * a start and the untangler (with targets) moves them. A node shared by several vertices
+ * takes the mean of their proposals.
+ *
+ * Targets: each hex corner's target is an orthogonal corner with the lengths of the
+ * placed edges (the tangential size of the surface face and the thickness H), so the
+ * optimiser does not inflate a thin layer into cubes. The energy is invariant under
+ * rotations of a target, so the target axes are the coordinate axes.
+ */
+#include "hbl_internal.h"
+
+#include <math.h>
+
+static void sub3(const double *a, const double *b, double *r)
+{
+    r[0] = a[0] - b[0];
+    r[1] = a[1] - b[1];
+    r[2] = a[2] - b[2];
+}
+
+static double dot3(const double *a, const double *b)
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static void cross3(const double *a, const double *b, double *r)
+{
+    r[0] = a[1] * b[2] - a[2] * b[1];
+    r[1] = a[2] * b[0] - a[0] * b[2];
+    r[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static double norm3(const double *a) { return sqrt(dot3(a, a)); }
+
+static void normalize3(double *a)
+{
+    double n = norm3(a);
+    if (n > 0)
+        for (int c = 0; c < 3; c++) a[c] /= n;
+}
+
+/* The other end of edge e from v. */
+static int32_t other_end(const hbl_surface *s, int32_t e, int32_t v)
+{
+    return s->e_vtx[2 * e] == v ? s->e_vtx[2 * e + 1] : s->e_vtx[2 * e];
+}
+
+/* Inward unit normal at v (minus the sum of the corner cross products, area weighted). */
+static void inward_normal(const hbl_surface *s, int32_t v, double *n)
+{
+    const double *x = s->xyz + 3 * (int64_t)v;
+    int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
+    n[0] = n[1] = n[2] = 0;
+    for (int64_t k = 0; k < m; k++) {
+        double a[3], b[3], c[3];
+        sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + k], v), x, a);
+        sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + (k + 1) % m], v), x, b);
+        cross3(a, b, c);
+        for (int i = 0; i < 3; i++) n[i] -= c[i];
+    }
+    normalize3(n);
+}
+
+/* Base thickness at every vertex: absolute, or ratio x mean Q_s edge length (v, mid e). */
+static void base_thickness(const hbl_surface *s, double H, double ratio, double *h)
+{
+    for (int32_t v = 0; v < s->nv; v++) {
+        if (H > 0) {
+            h[v] = H;
+            continue;
+        }
+        double len = 0;
+        int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
+        for (int64_t k = 0; k < m; k++) {
+            double a[3];
+            sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + k], v),
+                 s->xyz + 3 * (int64_t)v, a);
+            len += 0.5 * norm3(a);
+        }
+        h[v] = m ? ratio * len / (double)m : 0;
+    }
+}
+
+/* ---- placement ------------------------------------------------------------------------ */
+
+/* Per-vertex scratch: tangential offsets and unit directions of the boundary dual
+ * vertices, inward directions of the interior ones. */
+typedef struct pscratch {
+    int32_t cap;
+    double *off, *dir;
+} pscratch;
+
+static int scratch_fit(pscratch *p, int32_t nvd)
+{
+    if (nvd <= p->cap) return 0;
+    double *a = realloc(p->off, (size_t)nvd * 3 * sizeof(double));
+    if (!a) return -1;
+    p->off = a;
+    double *b = realloc(p->dir, (size_t)nvd * 3 * sizeof(double));
+    if (!b) return -1;
+    p->dir = b;
+    p->cap = nvd;
+    return 0;
+}
+
+/* Is the set {a, b} (dual vertices, -1 = absent) a wall node of D_v with m boundary
+ * vertices: empty, one boundary vertex, or a boundary edge (k, k+1)? */
+static int names_wall_node(int32_t a, int32_t b, int32_t m)
+{
+    if (a < 0 && b < 0) return 1;
+    if (a < 0 || b < 0) return (a < 0 ? b : a) < m;
+    if (a >= m || b >= m) return 0;
+    return (a + 1) % m == b || (b + 1) % m == a;
+}
+
+/* Offsets and directions of the dual vertices of D_v. */
+static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t v,
+                              pscratch *p)
+{
+    int64_t so = s->star_off[v];
+    int32_t m = (int32_t)(s->star_off[v + 1] - so), nvd = l->disk_nv[v];
+    const double *x = s->xyz + 3 * (int64_t)v;
+    const int32_t *tri = l->disk_tri + 3 * l->disk_off[v];
+    int64_t nt = l->disk_off[v + 1] - l->disk_off[v];
+    for (int32_t k = 0; k < m; k++) {
+        sub3(l->xyz + 3 * ((int64_t)s->nv + s->star_edge[so + k]), x, p->off + 3 * k);
+        memcpy(p->dir + 3 * k, p->off + 3 * k, 3 * sizeof(double));
+        normalize3(p->dir + 3 * k);
+    }
+    double n[3];
+    inward_normal(s, v, n);
+    int fan = nvd == m + 1 && nt == m;
+    for (int32_t dv = m; dv < nvd; dv++) {
+        double *w = p->dir + 3 * dv;
+        w[0] = w[1] = w[2] = 0;
+        p->off[3 * dv] = 0; /* neighbour count */
+    }
+    if (!fan) /* at features, lean towards the faces of the boundary neighbours */
+        for (int64_t t = 0; t < nt; t++)
+            for (int j = 0; j < 3; j++) {
+                int32_t a = tri[3 * t + j], b = tri[3 * t + (j + 1) % 3];
+                if (a >= m && b < m) {
+                    for (int c = 0; c < 3; c++) p->dir[3 * a + c] += p->dir[3 * b + c];
+                    p->off[3 * a] += 1;
+                }
+            }
+    for (int32_t dv = m; dv < nvd; dv++) {
+        double *w = p->dir + 3 * dv, cnt = p->off[3 * dv];
+        for (int c = 0; c < 3; c++) w[c] = n[c] + (cnt > 0 ? 0.5 * w[c] / cnt : 0);
+        normalize3(w);
+    }
+}
+
+/* Lengths along the inward in-face directions u[0..k-1] (k = 2 or 3) that put the point
+ * at distance H from each face plane (the plane through v spanned by the other ones). */
+static void offset_corner(const double (*u)[3], int k, double H, double *out)
+{
+    double p[3] = {0, 0, 0};
+    if (k == 3) {
+        double c01[3], c12[3], c20[3];
+        cross3(u[0], u[1], c01);
+        cross3(u[1], u[2], c12);
+        cross3(u[2], u[0], c20);
+        double det = fabs(dot3(u[0], c12));
+        double lim = 0.2 * norm3(c12) * norm3(u[0]);
+        if (det < lim) det = lim;
+        const double *cr[3] = {c12, c20, c01};
+        for (int i = 0; i < 3; i++) {
+            double a = det > 0 ? H * norm3(cr[i]) / det : H;
+            for (int c = 0; c < 3; c++) p[c] += a * u[i][c];
+        }
+    } else {
+        double c01[3];
+        cross3(u[0], u[1], c01);
+        double sn = norm3(c01);
+        double a = H / (sn > 0.3 ? sn : 0.3);
+        for (int i = 0; i < k; i++)
+            for (int c = 0; c < 3; c++) p[c] += a * u[i][c];
+    }
+    memcpy(out, p, sizeof p);
+}
+
+/* Proposal of vertex v for the node with dual-vertex set S (ns members, 1..3). */
+static void propose(const double *x, const int32_t *S, int ns, int32_t m, double H,
+                    const pscratch *p, double *q)
+{
+    double tang[3] = {0, 0, 0}, inward[3] = {0, 0, 0}, u[3][3];
+    int n_in = 0, n_bin = 0;
+    for (int i = 0; i < ns; i++) {
+        int32_t r = S[i];
+        if (r >= m) {
+            for (int c = 0; c < 3; c++) inward[c] += p->dir[3 * r + c];
+            n_in++;
+            continue;
+        }
+        int32_t a = ns > 1 ? S[(i + 1) % ns] : -1, b = ns > 2 ? S[(i + 2) % ns] : -1;
+        if (names_wall_node(a, b, m)) memcpy(u[n_bin++], p->dir + 3 * r, 3 * sizeof(double));
+        else
+            for (int c = 0; c < 3; c++) tang[c] += p->off[3 * r + c];
+    }
+    double step[3] = {0, 0, 0};
+    if (n_in) {
+        normalize3(inward);
+        for (int c = 0; c < 3; c++) step[c] = H * inward[c];
+        /* an inward boundary step beside an interior one cannot occur: S minus the
+         * interior vertex is never a wall node then (its set would hold it) */
+        for (int i = 0; i < n_bin; i++)
+            for (int c = 0; c < 3; c++) step[c] += H * u[i][c];
+    } else if (n_bin >= 2) {
+        offset_corner((const double(*)[3])u, n_bin, H, step);
+    } else if (n_bin == 1) {
+        for (int c = 0; c < 3; c++) step[c] = H * u[0][c];
+    }
+    for (int c = 0; c < 3; c++) q[c] = x[c] + tang[c] + step[c];
+}
+
+/* Inner node positions for thickness h[v] at every vertex. */
+static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *h,
+                              hbl_diag *d)
+{
+    int64_t ns = (int64_t)s->nv + s->ne + s->nf;
+    int64_t ni = l->n_nodes - ns;
+    double *sum = hbli_calloc((size_t)(ni > 0 ? ni : 1) * 3, sizeof(double));
+    int32_t *cnt = hbli_calloc((size_t)(ni > 0 ? ni : 1), sizeof(int32_t));
+    pscratch p = {0, NULL, NULL};
+    hbl_status st = HBL_OK;
+    if (!sum || !cnt) st = hbli_nomem(d, "placement");
+    static const int8_t role[8][3] = {{-1, -1, -1}, {0, -1, -1}, {0, 1, -1}, {1, -1, -1},
+                                      {2, -1, -1},  {2, 0, -1},  {0, 1, 2},  {1, 2, -1}};
+    for (int32_t v = 0; v < s->nv && st == HBL_OK; v++) {
+        if (scratch_fit(&p, l->disk_nv[v])) {
+            st = hbli_nomem(d, "placement scratch");
+            break;
+        }
+        vertex_directions(s, l, v, &p);
+        int32_t m = (int32_t)(s->star_off[v + 1] - s->star_off[v]);
+        const double *x = s->xyz + 3 * (int64_t)v;
+        for (int64_t t = l->disk_off[v]; t < l->disk_off[v + 1]; t++) {
+            const int32_t *tr = l->disk_tri + 3 * t, *hx = l->hex_vtx + 8 * t;
+            int32_t dd[3] = {tr[1], tr[0], tr[2]}; /* (d1, d2, d3) as layer.c builds them */
+            for (int c = 1; c < 8; c++) {
+                if (hx[c] < ns) continue;
+                int32_t S[3];
+                int k = 0;
+                for (int r = 0; r < 3 && role[c][r] >= 0; r++) S[k++] = dd[role[c][r]];
+                double q[3];
+                propose(x, S, k, m, h[v], &p, q);
+                int64_t i = hx[c] - ns;
+                for (int j = 0; j < 3; j++) sum[3 * i + j] += q[j];
+                cnt[i]++;
+            }
+        }
+    }
+    for (int64_t i = 0; i < ni && st == HBL_OK; i++)
+        for (int j = 0; j < 3; j++)
+            l->xyz[3 * (ns + i) + j] = cnt[i] ? sum[3 * i + j] / cnt[i] : l->xyz[3 * (ns + i) + j];
+    free(sum);
+    free(cnt);
+    free(p.off);
+    free(p.dir);
+    return st;
+}
+
+/* ---- targets ---------------------------------------------------------------------------- */
+
+/* Orthogonal target corners with the placed edge lengths (no edge shorter than a tenth
+ * of the longest at that corner, so a collapsed edge does not ask for a flat corner). */
+static void hex_targets(const hbl_layer *l, double *ref)
+{
+    for (int64_t h = 0; h < l->n_hexes; h++) {
+        double p[8][3];
+        hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
+        for (int c = 0; c < 8; c++) {
+            double len[3], mx = 0;
+            for (int k = 0; k < 3; k++) {
+                double e[3];
+                sub3(p[hbli_hex_corner[c][k + 1]], p[c], e);
+                len[k] = norm3(e);
+                if (len[k] > mx) mx = len[k];
+            }
+            double *r = ref + 72 * h + 9 * c;
+            memset(r, 0, 9 * sizeof(double));
+            for (int k = 0; k < 3; k++) r[3 * k + k] = len[k] > 0.1 * mx ? len[k] : 0.1 * mx;
+        }
+    }
+}
+
+/* ---- overlaps: thinning ---------------------------------------------------------------- */
+
+/* Surface vertex whose configuration holds quad q (Q_s id, or n_wall + Q_I id). */
+static int32_t quad_vertex(const hbl_layer *l, const int64_t *inner_hex, int32_t q)
+{
+    if (q < l->n_wall) return l->wall_vtx[4 * (int64_t)q];
+    return l->hex_vtx[8 * inner_hex[q - l->n_wall]];
+}
+
+/* The hex of every Q_I quad, in the order of layer.c's inner_quads (hexes in order, faces
+ * at d1, d2, d3, i.e. at corners 1, 3, 4, when that corner is not a wall node). */
+static hbl_status inner_quad_hexes(const hbl_layer *l, int64_t *inner_hex, hbl_diag *d)
+{
+    int64_t ns = (int64_t)l->nv + l->ne + l->nf, q = 0;
+    static const int corner[3] = {1, 3, 4};
+    for (int64_t h = 0; h < l->n_hexes; h++)
+        for (int j = 0; j < 3; j++)
+            if (l->hex_vtx[8 * h + corner[j]] >= ns) {
+                if (q >= l->n_inner) break;
+                inner_hex[q++] = h;
+            }
+    if (q != l->n_inner)
+        return hbli_fail(d, HBL_ERR_INTERNAL, "layer-count", 0, 0,
+                         "%lld inner faces of hexes, the layer lists %lld Q_I quads",
+                         (long long)q, (long long)l->n_inner);
+    return HBL_OK;
+}
+
+/* Halve the thickness at the vertices of overlapping quads and at their neighbours. */
+static int64_t thin_around(const hbl_surface *s, const hbl_layer *l, const int64_t *inner_hex,
+                           int64_t n_pairs, const int32_t *pairs, double *scale,
+                           uint8_t *mark)
+{
+    memset(mark, 0, (size_t)s->nv);
+    for (int64_t i = 0; i < 2 * n_pairs; i++) {
+        int32_t v = quad_vertex(l, inner_hex, pairs[i]);
+        mark[v] = 1;
+    }
+    for (int32_t v = 0; v < s->nv; v++)
+        if (mark[v] == 1)
+            for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++) {
+                int32_t w = other_end(s, s->star_edge[k], v);
+                if (!mark[w]) mark[w] = 2;
+            }
+    int64_t n = 0;
+    for (int32_t v = 0; v < s->nv; v++)
+        if (mark[v]) {
+            scale[v] *= 0.5;
+            n++;
+        }
+    return n;
+}
+
+/* ---- driver ------------------------------------------------------------------------------ */
+
+void hbl_geometry_result_free(hbl_geometry_result *r)
+{
+    if (!r) return;
+    free(r->overlap);
+    memset(r, 0, sizeof *r);
+}
+
+static int64_t count_inverted(const hbl_layer *l)
+{
+    hbl_mesh_quality q;
+    hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &q);
+    return q.n_inverted;
+}
+
+hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
+                              const hbl_geometry_options *o, hbl_geometry_result *r,
+                              hbl_diag *d)
+{
+    if (r) memset(r, 0, sizeof *r);
+    if (!s || !l || !r || !l->xyz || l->nv != s->nv || l->ne != s->ne || l->nf != s->nf)
+        return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0,
+                         "hbl_layer_geometry: missing argument or layer of another surface");
+    double t_start = hbli_now();
+    double H = o && o->thickness > 0 ? o->thickness : 0;
+    double ratio = o && o->thickness_ratio > 0 ? o->thickness_ratio : 0.5;
+    int retries = !o || o->max_retries == 0 ? 4 : o->max_retries < 0 ? 0 : o->max_retries;
+    int do_untangle = !o || !o->no_untangle, do_overlaps = !o || !o->no_overlaps;
+    hbl_untangle_options uo;
+    if (o && o->untangle) uo = *o->untangle;
+    else hbl_untangle_default_options(&uo);
+
+    int64_t ns = (int64_t)s->nv + s->ne + s->nf;
+    double *base = hbli_malloc((size_t)s->nv, sizeof(double));
+    double *scale = hbli_malloc((size_t)s->nv, sizeof(double));
+    double *h = hbli_malloc((size_t)s->nv, sizeof(double));
+    uint8_t *mark = hbli_malloc((size_t)s->nv, 1);
+    uint8_t *fixed = hbli_malloc((size_t)l->n_nodes, 1);
+    double *ref = hbli_malloc((size_t)l->n_hexes * 72, sizeof(double));
+    int64_t *inner_hex = hbli_malloc((size_t)l->n_inner, sizeof(int64_t));
+    hbl_status st = HBL_OK;
+    if (!base || !scale || !h || !mark || !fixed || !ref || !inner_hex)
+        st = hbli_nomem(d, "layer geometry");
+    if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
+    if (st == HBL_OK) {
+        base_thickness(s, H, ratio, base);
+        for (int32_t v = 0; v < s->nv; v++) scale[v] = 1;
+        for (int64_t i = 0; i < l->n_nodes; i++) fixed[i] = i < ns;
+    }
+    for (int round = 0; st == HBL_OK && round <= retries; round++) {
+        double t0 = hbli_now();
+        for (int32_t v = 0; v < s->nv; v++) h[v] = base[v] * scale[v];
+        st = place_nodes(s, l, h, d);
+        if (st != HBL_OK) break;
+        if (round == 0) r->inverted_placed = count_inverted(l);
+        double t1 = hbli_now();
+        r->t_place += t1 - t0;
+        r->rounds = round + 1;
+        if (do_untangle) {
+            hex_targets(l, ref);
+            hbl_diag ud = {0};
+            ud.log = d ? d->log : NULL;
+            ud.log_user = d ? d->log_user : NULL;
+            hbl_status us = hbl_untangle(l->n_nodes, l->xyz, fixed, l->n_hexes, l->hex_vtx, ref,
+                                         &uo, &r->untangle, &ud);
+            if (us == HBL_ERR_NOMEM || us == HBL_ERR_USAGE || us == HBL_ERR_INPUT) {
+                if (d && d->status == HBL_OK) *d = ud;
+                st = us;
+                break;
+            }
+            if (us != HBL_OK)
+                hbli_info(d, 1, "geometry round %d: %lld hexes left inverted (%s)", round + 1,
+                          (long long)r->untangle.inverted_after, ud.message);
+        }
+        double t2 = hbli_now();
+        r->t_untangle += t2 - t1;
+        if (!do_overlaps) break;
+        free(r->overlap);
+        r->overlap = NULL;
+        st = hbl_layer_overlaps(l, &r->n_overlaps, &r->overlap, d);
+        r->t_overlap += hbli_now() - t2;
+        if (st != HBL_OK || r->n_overlaps == 0 || round == retries) break;
+        int64_t thinned = thin_around(s, l, inner_hex, r->n_overlaps, r->overlap, scale, mark);
+        hbli_info(d, 1, "geometry round %d: %lld overlapping quad pairs, thickness halved at "
+                  "%lld vertices", round + 1, (long long)r->n_overlaps, (long long)thinned);
+    }
+    if (st == HBL_OK) {
+        for (int32_t v = 0; v < s->nv; v++) r->n_thinned += scale[v] < 1;
+        hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &r->quality);
+        if (r->n_overlaps)
+            hbli_warn(d, "layer geometry: %lld overlapping quad pairs remain after %d rounds",
+                      (long long)r->n_overlaps, r->rounds);
+        if (r->quality.n_inverted)
+            hbli_warn(d, "layer geometry: %lld hexes remain inverted",
+                      (long long)r->quality.n_inverted);
+    }
+    r->seconds = hbli_now() - t_start;
+    free(base);
+    free(scale);
+    free(h);
+    free(mark);
+    free(fixed);
+    free(ref);
+    free(inner_hex);
+    return st;
+}
