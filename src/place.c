@@ -107,6 +107,11 @@ static void base_thickness(const hbl_surface *s, double H, double ratio, double 
 typedef struct pscratch {
     int32_t cap;
     double *off, *dir;
+    int32_t *bval;           /* triangles at each boundary dual vertex (= n_e) */
+    const double *fn;        /* [3 nf] inward unit face normals */
+    double vdir[3];          /* offset direction of v from its star faces */
+    int fan;                 /* D_v is the fan (extrusion at v) */
+    const int32_t *star_face; /* v's star faces */
 } pscratch;
 
 static int scratch_fit(pscratch *p, int32_t nvd)
@@ -118,8 +123,60 @@ static int scratch_fit(pscratch *p, int32_t nvd)
     double *b = realloc(p->dir, (size_t)nvd * 3 * sizeof(double));
     if (!b) return -1;
     p->dir = b;
+    int32_t *c = realloc(p->bval, (size_t)nvd * sizeof(int32_t));
+    if (!c) return -1;
+    p->bval = c;
     p->cap = nvd;
     return 0;
+}
+
+/* Inward unit normal of every face (Newell's sum, so non-planar quads get their mean). */
+static void face_normals(const hbl_surface *s, double *fn)
+{
+    for (int32_t f = 0; f < s->nf; f++) {
+        double *n = fn + 3 * (int64_t)f;
+        n[0] = n[1] = n[2] = 0;
+        int64_t o = s->f_off[f], k = s->f_off[f + 1] - o;
+        for (int64_t i = 0; i < k; i++) {
+            const double *a = s->xyz + 3 * (int64_t)s->f_vtx[o + i];
+            const double *b = s->xyz + 3 * (int64_t)s->f_vtx[o + (i + 1) % k];
+            n[0] -= (a[1] - b[1]) * (a[2] + b[2]);
+            n[1] -= (a[2] - b[2]) * (a[0] + b[0]);
+            n[2] -= (a[0] - b[0]) * (a[1] + b[1]);
+        }
+        normalize3(n);
+    }
+}
+
+/* The offset direction d of a node whose surface node touches the faces of normals
+ * n[0..cnt-1] (inward, unit): n_f . d = 1 for every face in the least-squares sense
+ * (slightly regularised), so that H d is at distance H from each face plane: H n on a
+ * flat region, the offset corner H (n0 + n1) on a right-angled ridge with n_e = 2. Its
+ * length is capped at 2.5 (very sharp ridges, where the layer could not be that thick). */
+static void offset_vector(const double *const *n, int cnt, double *d)
+{
+    double A[3][3] = {{0}}, b[3] = {0, 0, 0};
+    for (int f = 0; f < cnt; f++)
+        for (int i = 0; i < 3; i++) {
+            b[i] += n[f][i];
+            for (int j = 0; j < 3; j++) A[i][j] += n[f][i] * n[f][j];
+        }
+    for (int i = 0; i < 3; i++) A[i][i] += 1e-3 * cnt;
+    double c0[3], c1[3], c2[3];
+    cross3(A[1], A[2], c0);
+    cross3(A[2], A[0], c1);
+    cross3(A[0], A[1], c2);
+    double det = dot3(A[0], c0);
+    if (!(fabs(det) > 0)) {
+        memcpy(d, b, 3 * sizeof(double));
+        normalize3(d);
+        return;
+    }
+    /* A is symmetric: A^-1 = [c0 c1 c2] / det */
+    for (int i = 0; i < 3; i++) d[i] = (c0[i] * b[0] + c1[i] * b[1] + c2[i] * b[2]) / det;
+    double len = norm3(d);
+    if (len > 2.5)
+        for (int i = 0; i < 3; i++) d[i] *= 2.5 / len;
 }
 
 /* Is the set {a, b} (dual vertices, -1 = absent) a wall node of D_v with m boundary
@@ -141,6 +198,10 @@ static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t 
     const double *x = s->xyz + 3 * (int64_t)v;
     const int32_t *tri = l->disk_tri + 3 * l->disk_off[v];
     int64_t nt = l->disk_off[v + 1] - l->disk_off[v];
+    p->star_face = s->star_face + so;
+    for (int32_t k = 0; k < m; k++) p->bval[k] = 0;
+    for (int64_t i = 0; i < 3 * nt; i++)
+        if (tri[i] < m) p->bval[tri[i]]++;
     for (int32_t k = 0; k < m; k++) {
         sub3(l->xyz + 3 * ((int64_t)s->nv + s->star_edge[so + k]), x, p->off + 3 * k);
         memcpy(p->dir + 3 * k, p->off + 3 * k, 3 * sizeof(double));
@@ -149,6 +210,14 @@ static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t 
     double n[3];
     inward_normal(s, v, n);
     int fan = nvd == m + 1 && nt == m;
+    p->fan = fan;
+    {
+        const double *fnv[64];
+        int cnt = 0;
+        for (int32_t k = 0; k < m && cnt < 64; k++) fnv[cnt++] = p->fn + 3 * (int64_t)p->star_face[k];
+        offset_vector(fnv, cnt, p->vdir);
+        if (!(dot3(p->vdir, n) > 0.2)) memcpy(p->vdir, n, sizeof n);
+    }
     for (int32_t dv = m; dv < nvd; dv++) {
         double *w = p->dir + 3 * dv;
         w[0] = w[1] = w[2] = 0;
@@ -218,6 +287,39 @@ static void propose(const double *x, const int32_t *S, int ns, int32_t m, double
             for (int c = 0; c < 3; c++) tang[c] += p->off[3 * r + c];
     }
     double step[3] = {0, 0, 0};
+    if (n_in == 1 && p->fan) { /* extrusion at v: every copy moves by v's offset */
+        for (int c = 0; c < 3; c++) q[c] = x[c] + tang[c] + H * p->vdir[c];
+        return;
+    }
+    if (n_in == 1 && ns > 1) {
+        /* the copy of a surface node goes along that node's own normal: ctr(f_k) along
+         * f_k's, mid(e_k) with n_e = 2 along the mean of its two faces' (with n_e = 3 or 4
+         * the copies of mid(e_k) fan out around the edge: the tilted direction stays) */
+        int32_t b0 = -1, b1 = -1;
+        for (int i = 0; i < ns; i++)
+            if (S[i] < m) {
+                if (b0 < 0) b0 = S[i];
+                else b1 = S[i];
+            }
+        const double *f0 = NULL, *f1 = NULL;
+        if (b1 < 0 && p->bval[b0] == 2) {
+            f0 = p->fn + 3 * (int64_t)p->star_face[b0];
+            f1 = p->fn + 3 * (int64_t)p->star_face[(b0 + m - 1) % m];
+        } else if (b1 >= 0 && (b0 + 1) % m == b1) {
+            f0 = f1 = p->fn + 3 * (int64_t)p->star_face[b0];
+        } else if (b1 >= 0 && (b1 + 1) % m == b0) {
+            f0 = f1 = p->fn + 3 * (int64_t)p->star_face[b1];
+        }
+        if (f0) {
+            const double *fs[2] = {f0, f1};
+            double od[3];
+            offset_vector(fs, 2, od);
+            if (dot3(od, inward) > 0.2) {
+                for (int c = 0; c < 3; c++) q[c] = x[c] + tang[c] + H * od[c];
+                return;
+            }
+        }
+    }
     if (n_in) {
         normalize3(inward);
         for (int c = 0; c < 3; c++) step[c] = H * inward[c];
@@ -241,11 +343,21 @@ static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *
     int64_t ni = l->n_nodes - ns;
     double *sum = hbli_calloc((size_t)(ni > 0 ? ni : 1) * 3, sizeof(double));
     int32_t *cnt = hbli_calloc((size_t)(ni > 0 ? ni : 1), sizeof(int32_t));
-    pscratch p = {0, NULL, NULL};
+    double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
+    pscratch p = {0, NULL, NULL, NULL, fn, {0, 0, 0}, 0, NULL};
     hbl_status st = HBL_OK;
-    if (!sum || !cnt) st = hbli_nomem(d, "placement");
+    if (!sum || !cnt || !fn) st = hbli_nomem(d, "placement");
+    else face_normals(s, fn);
     static const int8_t role[8][3] = {{-1, -1, -1}, {0, -1, -1}, {0, 1, -1}, {1, -1, -1},
                                       {2, -1, -1},  {2, 0, -1},  {0, 1, 2},  {1, 2, -1}};
+    /* a node takes the smallest thickness of the vertices that place it, so that a small
+     * element next to a large one is not overrun by its neighbour's thicker layer */
+    double *hn = hbli_malloc((size_t)(ni > 0 ? ni : 1), sizeof(double));
+    if (!hn && st == HBL_OK) st = hbli_nomem(d, "placement");
+    for (int64_t i = 0; i < ni && st == HBL_OK; i++) hn[i] = HUGE_VAL;
+    for (int32_t v = 0; v < s->nv && st == HBL_OK; v++)
+        for (int64_t t = 8 * l->disk_off[v]; t < 8 * l->disk_off[v + 1]; t++)
+            if (l->hex_vtx[t] >= ns && h[v] < hn[l->hex_vtx[t] - ns]) hn[l->hex_vtx[t] - ns] = h[v];
     for (int32_t v = 0; v < s->nv && st == HBL_OK; v++) {
         if (scratch_fit(&p, l->disk_nv[v])) {
             st = hbli_nomem(d, "placement scratch");
@@ -263,8 +375,8 @@ static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *
                 int k = 0;
                 for (int r = 0; r < 3 && role[c][r] >= 0; r++) S[k++] = dd[role[c][r]];
                 double q[3];
-                propose(x, S, k, m, h[v], &p, q);
                 int64_t i = hx[c] - ns;
+                propose(x, S, k, m, hn[i], &p, q);
                 for (int j = 0; j < 3; j++) sum[3 * i + j] += q[j];
                 cnt[i]++;
             }
@@ -275,8 +387,11 @@ static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *
             l->xyz[3 * (ns + i) + j] = cnt[i] ? sum[3 * i + j] / cnt[i] : l->xyz[3 * (ns + i) + j];
     free(sum);
     free(cnt);
+    free(hn);
+    free(fn);
     free(p.off);
     free(p.dir);
+    free(p.bval);
     return st;
 }
 
@@ -332,15 +447,20 @@ static hbl_status inner_quad_hexes(const hbl_layer *l, int64_t *inner_hex, hbl_d
     return HBL_OK;
 }
 
-/* Halve the thickness at the vertices of overlapping quads and at their neighbours. */
+/* Halve the thickness at the vertices of overlapping quads (and, with `inverted`, of the
+ * hexes left inverted: the untangler could not fit the layer there) and their neighbours. */
 static int64_t thin_around(const hbl_surface *s, const hbl_layer *l, const int64_t *inner_hex,
-                           int64_t n_pairs, const int32_t *pairs, double *scale,
+                           int64_t n_pairs, const int32_t *pairs, int inverted, double *scale,
                            uint8_t *mark)
 {
     memset(mark, 0, (size_t)s->nv);
-    for (int64_t i = 0; i < 2 * n_pairs; i++) {
-        int32_t v = quad_vertex(l, inner_hex, pairs[i]);
-        mark[v] = 1;
+    for (int64_t i = 0; i < 2 * n_pairs; i++) mark[quad_vertex(l, inner_hex, pairs[i])] = 1;
+    for (int64_t h = 0; inverted && h < l->n_hexes; h++) {
+        double p[8][3];
+        hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
+        hbl_hex_quality_info qi;
+        hbl_hex_quality((const double(*)[3])p, &qi);
+        if (!(qi.min_det > 0)) mark[l->hex_vtx[8 * h]] = 1;
     }
     for (int32_t v = 0; v < s->nv; v++)
         if (mark[v] == 1)
@@ -407,6 +527,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         for (int32_t v = 0; v < s->nv; v++) scale[v] = 1;
         for (int64_t i = 0; i < l->n_nodes; i++) fixed[i] = i < ns;
     }
+    int pre_thinning = 1;
+    int64_t last_placed_overlaps = INT64_MAX;
     for (int round = 0; st == HBL_OK && round <= retries; round++) {
         double t0 = hbli_now();
         for (int32_t v = 0; v < s->nv; v++) h[v] = base[v] * scale[v];
@@ -416,6 +538,30 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         double t1 = hbli_now();
         r->t_place += t1 - t0;
         r->rounds = round + 1;
+        free(r->overlap);
+        r->overlap = NULL;
+        r->n_overlaps = 0;
+        if (do_overlaps && do_untangle && round < retries && pre_thinning) {
+            /* overlaps of the placement are thinned before any untangling: an untangler
+             * asked to fit a layer that is too thick works hard and fails */
+            st = hbl_layer_overlaps(l, &r->n_overlaps, &r->overlap, d);
+            r->t_overlap += hbli_now() - t1;
+            if (st != HBL_OK) break;
+            /* thinning that did not reduce the overlaps will not: they come from the
+             * configuration (e.g. irregular valences), the untangler is tried instead */
+            if (r->n_overlaps && r->n_overlaps >= last_placed_overlaps) pre_thinning = 0;
+            last_placed_overlaps = r->n_overlaps;
+            if (r->n_overlaps && pre_thinning) {
+                int64_t thinned = thin_around(s, l, inner_hex, r->n_overlaps, r->overlap, 0,
+                                              scale, mark);
+                hbli_info(d, 1, "geometry round %d: placement has %lld overlapping quad pairs, "
+                          "thickness halved at %lld vertices", round + 1,
+                          (long long)r->n_overlaps, (long long)thinned);
+                continue;
+            }
+        }
+        double t2 = hbli_now();
+        int64_t inverted = 0;
         if (do_untangle) {
             hex_targets(l, ref);
             hbl_diag ud = {0};
@@ -428,21 +574,23 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                 st = us;
                 break;
             }
+            inverted = r->untangle.inverted_after;
             if (us != HBL_OK)
                 hbli_info(d, 1, "geometry round %d: %lld hexes left inverted (%s)", round + 1,
-                          (long long)r->untangle.inverted_after, ud.message);
+                          (long long)inverted, ud.message);
         }
-        double t2 = hbli_now();
-        r->t_untangle += t2 - t1;
-        if (!do_overlaps) break;
-        free(r->overlap);
-        r->overlap = NULL;
-        st = hbl_layer_overlaps(l, &r->n_overlaps, &r->overlap, d);
-        r->t_overlap += hbli_now() - t2;
-        if (st != HBL_OK || r->n_overlaps == 0 || round == retries) break;
-        int64_t thinned = thin_around(s, l, inner_hex, r->n_overlaps, r->overlap, scale, mark);
-        hbli_info(d, 1, "geometry round %d: %lld overlapping quad pairs, thickness halved at "
-                  "%lld vertices", round + 1, (long long)r->n_overlaps, (long long)thinned);
+        double t3 = hbli_now();
+        r->t_untangle += t3 - t2;
+        if (do_overlaps) {
+            st = hbl_layer_overlaps(l, &r->n_overlaps, &r->overlap, d);
+            r->t_overlap += hbli_now() - t3;
+            if (st != HBL_OK) break;
+        }
+        if ((r->n_overlaps == 0 && inverted == 0) || round == retries || !do_untangle) break;
+        int64_t thinned = thin_around(s, l, inner_hex, r->n_overlaps, r->overlap, 1, scale, mark);
+        hbli_info(d, 1, "geometry round %d: %lld overlapping quad pairs, %lld inverted hexes, "
+                  "thickness halved at %lld vertices", round + 1, (long long)r->n_overlaps,
+                  (long long)inverted, (long long)thinned);
     }
     if (st == HBL_OK) {
         for (int32_t v = 0; v < s->nv; v++) r->n_thinned += scale[v] < 1;

@@ -265,10 +265,12 @@ TEST(overlap_detector)
     CHECK(hbl_layer_geometry(&s, &l, NULL, &r, &d) == HBL_OK);
     CHECK(r.n_overlaps == 0);
     hbl_geometry_result_free(&r);
-    /* push the first inner node of a Q_I quad far out through the wall */
+    /* push the first inner node of a Q_I quad far out through the wall, off the planes of
+     * symmetry (a crossing exactly on a wall edge counts as touching) */
     int32_t node = l.inner_vtx[0];
     double *x = l.xyz + 3 * (int64_t)node;
-    for (int c = 0; c < 3; c++) x[c] = 0.5 + 3.0 * (x[c] - 0.5);
+    const double shift[3] = {0.0123, 0.0371, 0.0077};
+    for (int c = 0; c < 3; c++) x[c] = 0.5 + 3.0 * (x[c] - 0.5) + shift[c];
     int64_t np = 0;
     int32_t *pairs = NULL;
     CHECK(hbl_layer_overlaps(&l, &np, &pairs, &d) == HBL_OK);
