@@ -459,21 +459,23 @@ enum { KEEP_TAGS = 1, KEEP_HEX = 2, KEEP_GROUPS = 4, KEEP_FIXED = 8 };
 static void compare_soups(const hbl_soup *a, const hbl_soup *b, int keep, const char *what)
 {
     CHECKF(a->n_points == b->n_points, "%s: %lld points", what, (long long)b->n_points);
-    if (a->n_points == b->n_points)
+    if (a->n_points == b->n_points && a->n_points > 0)
         CHECKF(!memcmp(a->xyz, b->xyz, (size_t)(3 * a->n_points) * sizeof(double)),
                "%s: coordinates differ", what);
     CHECKF(a->n_faces == b->n_faces, "%s: %lld faces", what, (long long)b->n_faces);
     if (a->n_faces != b->n_faces) return;
-    CHECKF(!memcmp(a->face_off, b->face_off, (size_t)(a->n_faces + 1) * sizeof(int64_t)) &&
-               !memcmp(a->face_vtx, b->face_vtx,
-                       (size_t)a->face_off[a->n_faces] * sizeof(int32_t)),
+    CHECKF(b->face_off != NULL && b->face_off[0] == 0, "%s: no face offsets", what);
+    CHECKF(a->n_faces == 0 ||
+               (!memcmp(a->face_off, b->face_off, (size_t)(a->n_faces + 1) * sizeof(int64_t)) &&
+                !memcmp(a->face_vtx, b->face_vtx,
+                        (size_t)a->face_off[a->n_faces] * sizeof(int32_t))),
            "%s: face corners differ", what);
     for (int64_t f = 0; f < a->n_faces; f++)
         CHECKF(b->face_tag[f] == ((keep & KEEP_TAGS) ? a->face_tag[f] : 0), "%s: face %lld tag %d",
                what, (long long)f, b->face_tag[f]);
     if (keep & KEEP_HEX) {
         CHECKF(b->n_hexes == a->n_hexes, "%s: %lld hexes", what, (long long)b->n_hexes);
-        if (b->n_hexes == a->n_hexes) {
+        if (b->n_hexes == a->n_hexes && a->n_hexes > 0) {
             CHECKF(!memcmp(a->hex_vtx, b->hex_vtx, (size_t)(8 * a->n_hexes) * sizeof(int32_t)),
                    "%s: hex corners differ", what);
             for (int64_t h = 0; h < a->n_hexes; h++) CHECK(a->hex_tag[h] == b->hex_tag[h]);
@@ -542,6 +544,27 @@ TEST(round_trips)
     char cmd[4200];
     snprintf(cmd, sizeof cmd, "test $(ls -A '%s' | wc -l) -eq 10", dir);
     CHECK(system(cmd) == 0);
+    test_rmdir_rf(dir);
+}
+
+/* Degenerate soups still round trip: nothing at all, and hexahedra without faces. */
+TEST(round_trips_empty_and_hex_only)
+{
+    char *dir = test_tmpdir();
+    if (!dir) SKIP("no temporary directory");
+    hbl_soup e;
+    memset(&e, 0, sizeof e);
+    static const struct { const char *file; hbl_format fmt; int binary; } f[] = {
+        {"e.msh", HBL_FMT_MSH41, 0}, {"eb.msh", HBL_FMT_MSH41, 1}, {"e2.msh", HBL_FMT_MSH22, 0},
+        {"e.mesh", HBL_FMT_MEDIT, 0}, {"e.vtk", HBL_FMT_VTK, 0},     {"e.obj", HBL_FMT_OBJ, 0},
+        {"e.off", HBL_FMT_OFF, 0}};
+    for (size_t i = 0; i < sizeof f / sizeof f[0]; i++) round_trip(dir, f[i].file, f[i].fmt, f[i].binary, &e, 0);
+    hbl_soup h;
+    make_soup(&h, 0);
+    h.n_faces = 0; /* the arrays stay allocated: a soup may own more than it uses */
+    for (size_t i = 0; i < 5; i++)
+        round_trip(dir, f[i].file, f[i].fmt, f[i].binary, &h, KEEP_TAGS | KEEP_HEX);
+    hbl_soup_free(&h);
     test_rmdir_rf(dir);
 }
 
@@ -734,6 +757,7 @@ int main(int argc, char **argv)
     RUN(bad_files_fail_with_place);
     RUN(fuzz_regressions);
     RUN(round_trips);
+    RUN(round_trips_empty_and_hex_only);
     RUN(write_is_deterministic);
     RUN(msh_prefixes_fail);
     RUN(msh41_fixed_closure);
