@@ -68,6 +68,18 @@ static const char *format_label(hbl_format f)
     return "unknown";
 }
 
+/* Compressed files are the usual surprise (the shared corpus ships .msh.gz): say so. */
+static hbl_status unknown_format(const char *name, hbl_diag *d)
+{
+    size_t n = strlen(name);
+    if (n > 3 && !strcasecmp(name + n - 3, ".gz"))
+        return hbli_fail(d, HBL_ERR_USAGE, "unknown-format", 0, 0,
+                         "%s: compressed files are not read: unpack it first (gzip -dc)",
+                         name);
+    return hbli_fail(d, HBL_ERR_USAGE, "unknown-format", 0, 0,
+                     "%s: cannot tell the format from the extension (use --format)", name);
+}
+
 hbl_status hbl_read_buffer(const char *data, size_t size, hbl_format fmt, const char *name,
                            hbl_soup *out, hbl_diag *d)
 {
@@ -83,9 +95,7 @@ hbl_status hbl_read_buffer(const char *data, size_t size, hbl_format fmt, const 
     case HBL_FMT_MEDIT: st = hbli_read_medit(data, size, name, out, d); break;
     case HBL_FMT_VTK: st = hbli_read_vtk(data, size, name, out, d); break;
     default:
-        return hbli_fail(d, HBL_ERR_USAGE, "unknown-format", 0, 0,
-                         "%s: cannot tell the format from the extension (use --format)",
-                         name);
+        return unknown_format(name, d);
     }
     if (st != HBL_OK) hbl_soup_free(out);
     return st;
@@ -148,10 +158,7 @@ hbl_status hbl_read(const char *path, hbl_format fmt, hbl_soup *out, hbl_diag *d
 {
     memset(out, 0, sizeof *out);
     if (fmt == HBL_FMT_AUTO) fmt = hbl_format_from_path(path);
-    if (fmt == HBL_FMT_AUTO)
-        return hbli_fail(d, HBL_ERR_USAGE, "unknown-format", 0, 0,
-                         "%s: cannot tell the format from the extension (use --format)",
-                         path);
+    if (fmt == HBL_FMT_AUTO) return unknown_format(path, d);
     char *data = NULL;
     size_t size = 0;
     hbl_status st = load_file(path, &data, &size, d);

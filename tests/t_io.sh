@@ -28,6 +28,9 @@ expect_rc 1 "unknown input format" -- "$HEXBL" convert "$T_TMP/cube.data" "$T_TM
 expect_rc 0 "--format off" -- "$HEXBL" convert "$T_TMP/cube.data" "$T_TMP/y.vtk" --format off
 expect_rc 1 "unknown output format" -- "$HEXBL" convert $D/cube.off "$T_TMP/y.xyz"
 expect_rc 1 "bad option" -- "$HEXBL" convert --frobnicate
+gzip -c $D/cube41.msh > "$T_TMP/cube.msh.gz" 2>/dev/null
+expect_rc 1 "gz input" -- "$HEXBL" convert "$T_TMP/cube.msh.gz" "$T_TMP/z.vtk"
+if grep -q 'gzip -dc' "$T_TMP/err"; then ok; else bad "gz message: $(cat "$T_TMP/err")"; fi
 # polygons cannot go to MSH: exit 2 naming the face
 printf 'v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv -1 0.5 0\nf 1 2 3 4 5\n' > "$T_TMP/p.obj"
 expect_rc 2 "polygon to msh" -- "$HEXBL" convert "$T_TMP/p.obj" "$T_TMP/p.msh"
