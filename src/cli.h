@@ -16,6 +16,8 @@ int hbl_cli_disk(int argc, char **argv);
 int hbl_cli_solve(int argc, char **argv);
 int hbl_cli_convert(int argc, char **argv);
 int hbl_cli_layer(int argc, char **argv);
+int hbl_cli_valences(int argc, char **argv);
+int hbl_cli_untangle(int argc, char **argv);
 
 /* ---- helpers (cli_util.c) ---- */
 

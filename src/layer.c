@@ -57,19 +57,13 @@ static int32_t imax(int32_t a, int32_t b) { return a > b ? a : b; }
 
 /* The fan: one interior vertex m joined to every boundary vertex; triangle k on boundary
  * edge (k, k+1), counter-clockwise. It is what the tables hold for (2, ..., 2). */
-static hbl_status fan_disk(int32_t m, hbl_disk *out, hbl_diag *d)
+static void write_fan(int32_t m, int32_t *tri)
 {
-    out->m = m;
-    out->nv = m + 1;
-    out->nt = m;
-    out->tri = hbli_malloc((size_t)m * 3, sizeof(int32_t));
-    if (!out->tri) return hbli_nomem(d, "fan triangulation");
     for (int32_t k = 0; k < m; k++) {
-        out->tri[3 * k] = k;
-        out->tri[3 * k + 1] = (k + 1) % m;
-        out->tri[3 * k + 2] = m;
+        tri[3 * k] = k;
+        tri[3 * k + 1] = (k + 1) % m;
+        tri[3 * k + 2] = m;
     }
-    return HBL_OK;
 }
 
 static hbl_status vertex_fail(lbuild *b, int32_t v, const char *kind, const char *what)
@@ -86,18 +80,25 @@ static void star_valences(const lbuild *b, int32_t v, int *n)
     for (int64_t k = 0; k < m; k++) n[k] = b->n_e[b->s->star_edge[o + k]];
 }
 
+static int all_twos(const lbuild *b, int32_t v)
+{
+    for (int64_t k = b->s->star_off[v]; k < b->s->star_off[v + 1]; k++)
+        if (b->n_e[b->s->star_edge[k]] != 2) return 0;
+    return 1;
+}
+
 static hbl_status lookup_disk(lbuild *b, int32_t v, double w, hbl_disk *out)
 {
     int32_t m = (int32_t)(b->s->star_off[v + 1] - b->s->star_off[v]);
     int *n = hbli_malloc((size_t)m, sizeof(int));
     if (!n) return hbli_nomem(b->d, "valence sequence");
     star_valences(b, v, n);
-    int all2 = 1;
-    for (int32_t k = 0; k < m; k++) all2 &= n[k] == 2;
     hbl_status st;
-    if (all2) {
-        /* the extrusion needs no table: the fan is the only triangulation of (2,...,2) */
-        st = fan_disk(m, out, b->d);
+    if (m < 3) {
+        st = vertex_fail(b, v, "no-disk-triangulation",
+                         "has only two edges: only the extrusion (2,2) is built there");
+        if (b->d) b->d->status = HBL_ERR_INFEASIBLE;
+        st = HBL_ERR_INFEASIBLE;
     } else {
         int ok = 0;
         st = hbl_disk_lookup(m, n, w, out, &ok, b->d);
@@ -166,18 +167,31 @@ static hbl_status choose_disks(lbuild *b, const hbl_disk *given, const hbl_ideal
     l->disk_off = hbli_malloc((size_t)s->nv + 1, sizeof(int64_t));
     l->disk_nv = hbli_malloc((size_t)s->nv, sizeof(int32_t));
     if (!l->disk_off || !l->disk_nv) return hbli_nomem(b->d, "disk offsets");
-    int64_t cap = 0;
+    /* room for the extrusion (one triangle per corner); grown when disks are larger */
+    int64_t cap = 3 * (int64_t)s->star_off[s->nv] + 64;
+    l->disk_tri = hbli_malloc((size_t)cap, sizeof(int32_t));
+    if (!l->disk_tri) return hbli_nomem(b->d, "disk triangulations");
     l->disk_off[0] = 0;
     for (int32_t v = 0; v < s->nv; v++) {
         hbl_disk own = {0, 0, 0, NULL};
         const hbl_disk *t = &own;
         hbl_status st;
-        if (s->star_off[v + 1] - s->star_off[v] < 3)
-            return vertex_fail(b, v, "vertex-valence-2",
-                               "has fewer than 3 edges: no disk triangulation applies");
+        if (s->star_off[v + 1] - s->star_off[v] < 2)
+            return vertex_fail(b, v, "vertex-valence-1", "has fewer than 2 edges");
+        int32_t m = (int32_t)(s->star_off[v + 1] - s->star_off[v]);
         if (given) {
             t = &given[v];
             st = check_given_disk(b, v, t);
+        } else if (all_twos(b, v)) {
+            /* the extrusion needs no table: the fan is the only triangulation of (2,...,2);
+             * written in place, no allocation per vertex */
+            int64_t o = l->disk_off[v];
+            if (hbli_grow((void **)&l->disk_tri, &cap, 3 * (o + m), sizeof(int32_t)))
+                return hbli_nomem(b->d, "disk triangulations");
+            write_fan(m, l->disk_tri + 3 * o);
+            l->disk_off[v + 1] = o + m;
+            l->disk_nv[v] = m + 1;
+            continue;
         } else {
             st = lookup_disk(b, v, id->w[v], &own);
         }
@@ -195,21 +209,33 @@ static hbl_status choose_disks(lbuild *b, const hbl_disk *given, const hbl_ideal
         l->disk_nv[v] = t->nv;
         free(own.tri);
     }
-    if (!l->disk_tri) l->disk_tri = hbli_malloc(1, sizeof(int32_t));
-    return l->disk_tri ? HBL_OK : hbli_nomem(b->d, "disk triangulations");
+    return HBL_OK;
 }
 
 /* ---- local edges of one disk ---------------------------------------------------------- */
 
-/* Number the undirected edges of the disk (first appearance order). Disks are small, so a
- * linear search per edge is cheaper than any table. */
+/*
+ * Number the edges of the disk (first appearance order). A boundary edge is the directed
+ * edge k -> k+1 (mod m) of the triangle on it, keyed by its slot k, so that a vertex with
+ * only two edges (m = 2, two boundary edges between the same two vertices) works too; an
+ * interior edge is keyed by its two ends. Disks are small, so a linear search per edge is
+ * cheaper than any table. edge_b[e] < 0 marks boundary edge slot -1 - edge_b[e].
+ */
 static void number_edges(ldisk *k)
 {
     k->n_edges = 0;
     for (int32_t t = 0; t < k->nt; t++)
         for (int j = 0; j < 3; j++) {
             int32_t x = k->tri[3 * t + j], y = k->tri[3 * t + (j + 1) % 3];
-            int32_t a = imin(x, y), c = imax(x, y), e = 0;
+            int32_t a, c;
+            if (x < k->m && y == (x + 1) % k->m) {
+                a = x;
+                c = -1 - x;
+            } else {
+                a = imin(x, y);
+                c = imax(x, y);
+            }
+            int32_t e = 0;
             while (e < k->n_edges && (k->edge_a[e] != a || k->edge_b[e] != c)) e++;
             if (e == k->n_edges) {
                 k->edge_a[e] = a;
@@ -218,15 +244,6 @@ static void number_edges(ldisk *k)
             }
             k->tri_edge[3 * t + j] = e;
         }
-}
-
-/* Is local edge (a, c) with a < c the boundary edge (k, k+1 mod m)? Returns k or -1. */
-static int32_t boundary_edge_slot(const ldisk *k, int32_t a, int32_t c)
-{
-    if (c >= k->m) return -1;
-    if (c == a + 1) return a;
-    if (a == 0 && c == k->m - 1) return c;
-    return -1;
 }
 
 /* ---- one vertex: Algorithm 1 ----------------------------------------------------------- */
@@ -325,7 +342,7 @@ static hbl_status build_vertex(lbuild *b, int32_t v, lscratch *sc)
     for (int32_t x = 0; x < k.m; x++) sc->pnode[x] = s->nv + s->star_edge[so + x];
     for (int32_t x = k.m; x < k.nvd; x++) sc->pnode[x] = (int32_t)next++;
     for (int32_t e = 0; e < k.n_edges; e++) {
-        int32_t slot = boundary_edge_slot(&k, k.edge_a[e], k.edge_b[e]);
+        int32_t slot = -1 - k.edge_b[e];
         sc->qnode[e] = slot >= 0 ? s->nv + s->ne + s->star_face[so + slot] : (int32_t)next++;
     }
     int32_t rbase = (int32_t)next;
@@ -351,7 +368,6 @@ static hbl_status build_vertex(lbuild *b, int32_t v, lscratch *sc)
         h[5] = sc->qnode[e12];
         h[6] = rbase + t;
         h[7] = sc->qnode[e20];
-        l->hex_vertex[h0 + t] = v;
     }
 
     for (int32_t kk = 0; kk < k.m; kk++) {
@@ -486,7 +502,7 @@ static void place_surface_nodes(const hbl_surface *s, double *xyz)
  */
 static hbl_status place_vertex_nodes(lbuild *b, int32_t v, double frac, double *disp,
                                      int32_t *nb, const int32_t *final_id, uint8_t *seen,
-                                     double *sum, int32_t *cnt)
+                                     double *xyz, int32_t *cnt)
 {
     const hbl_surface *s = b->s;
     const hbl_layer *l = b->l;
@@ -517,6 +533,7 @@ static hbl_status place_vertex_nodes(lbuild *b, int32_t v, double frac, double *
         for (int c = 0; c < 3; c++)
             disp[3 * dv + c] = (nb[dv] ? 0.5 * disp[3 * dv + c] / nb[dv] : 0) - frac * h * n[c];
 
+    memset(seen, 0, (size_t)(b->prov_off[v + 1] - b->prov_off[v]));
     for (int64_t t = 0; t < nt; t++) {
         const int32_t *hx = l->hex_vtx + 8 * (l->disk_off[v] + t);
         int32_t d1 = tri[3 * t + 1], d2 = tri[3 * t], d3 = tri[3 * t + 2];
@@ -525,13 +542,14 @@ static hbl_status place_vertex_nodes(lbuild *b, int32_t v, double frac, double *
                                     {d3, -1, -1}, {d3, d1, -1}, {d1, d2, d3}, {d2, d3, -1}};
         for (int c = 1; c < 8; c++) {
             int32_t p = hx[c];
-            if (p < b->ns || seen[p - b->ns]) continue;
-            seen[p - b->ns] = 1;
+            /* v's own provisional nodes are prov_off[v] ..: seen[] is local to v */
+            if (p < b->ns || seen[p - b->prov_off[v]]) continue;
+            seen[p - b->prov_off[v]] = 1;
             int32_t f = final_id[p - b->ns];
             double q[3] = {x[0], x[1], x[2]};
             for (int r = 0; r < 3 && role[c][r] >= 0; r++)
                 for (int i = 0; i < 3; i++) q[i] += disp[3 * role[c][r] + i];
-            for (int i = 0; i < 3; i++) sum[3 * (int64_t)(f - b->ns) + i] += q[i];
+            for (int i = 0; i < 3; i++) xyz[3 * (int64_t)f + i] += q[i];
             cnt[f - b->ns]++;
         }
     }
@@ -555,7 +573,7 @@ static void classify(lbuild *b, const hbl_ideal *id)
                                            : feature ? HBL_CLASS_IDEAL_FEATURE : HBL_CLASS_EXTRUSION);
     }
     for (int64_t h = 0; h < l->n_hexes; h++) {
-        l->hex_class[h] = l->v_class[l->hex_vertex[h]];
+        l->hex_class[h] = l->v_class[l->hex_vtx[8 * h]];
         l->n_class[l->hex_class[h]]++;
     }
 }
@@ -583,21 +601,26 @@ static const int8_t dual_face[3][5] = {{1, 1, 2, 6, 5}, {3, 2, 3, 7, 6}, {4, 4, 
 static hbl_status inner_quads(lbuild *b)
 {
     hbl_layer *l = b->l;
-    int64_t n = 0;
-    for (int64_t h = 0; h < l->n_hexes; h++)
-        for (int j = 0; j < 3; j++) n += l->hex_vtx[8 * h + dual_face[j][0]] >= b->ns;
+    /* one quad per (interior dual vertex, triangle at it): 3 T_v - S_v at v, in all
+     * 3 H - 2 S with S the sum of the n_e */
+    int64_t n = 3 * l->n_hexes;
+    for (int32_t e = 0; e < b->s->ne; e++) n -= 2 * b->n_e[e];
     l->inner_vtx = hbli_malloc((size_t)n * 4, sizeof(int32_t));
-    l->inner_hex = hbli_malloc((size_t)n, sizeof(int32_t));
-    if (!l->inner_vtx || !l->inner_hex) return hbli_nomem(b->d, "inner quads");
+    if (!l->inner_vtx) return hbli_nomem(b->d, "inner quads");
     l->n_inner = n;
     int64_t q = 0;
     for (int64_t h = 0; h < l->n_hexes; h++)
         for (int j = 0; j < 3; j++) {
             const int32_t *hx = l->hex_vtx + 8 * h;
             if (hx[dual_face[j][0]] < b->ns) continue;
+            if (q >= n) return hbli_fail(b->d, HBL_ERR_INTERNAL, "layer-count", 0, 0,
+                                         "more inner quads than 3 H - 2 S = %lld", (long long)n);
             for (int c = 0; c < 4; c++) l->inner_vtx[4 * q + c] = hx[dual_face[j][1 + c]];
-            l->inner_hex[q++] = (int32_t)h;
+            q++;
         }
+    if (q != n)
+        return hbli_fail(b->d, HBL_ERR_INTERNAL, "layer-count", 0, 0,
+                         "%lld inner quads, 3 H - 2 S = %lld", (long long)q, (long long)n);
     return HBL_OK;
 }
 
@@ -631,10 +654,9 @@ static hbl_status allocate(lbuild *b)
     b->parent = hbli_malloc((size_t)n_prov, sizeof(int32_t));
     l->hex_vtx = hbli_malloc((size_t)l->n_hexes * 8, sizeof(int32_t));
     l->hex_class = hbli_malloc((size_t)l->n_hexes, 1);
-    l->hex_vertex = hbli_malloc((size_t)l->n_hexes, sizeof(int32_t));
     l->wall_vtx = hbli_malloc((size_t)l->n_wall * 4, sizeof(int32_t));
     l->v_class = hbli_malloc((size_t)s->nv, 1);
-    if (!b->walk || !b->parent || !l->hex_vtx || !l->hex_class || !l->hex_vertex ||
+    if (!b->walk || !b->parent || !l->hex_vtx || !l->hex_class ||
         !l->wall_vtx || !l->v_class)
         return hbli_nomem(b->d, "layer");
     for (int64_t i = 0; i < n_prov; i++) b->parent[i] = (int32_t)i;
@@ -667,29 +689,31 @@ static hbl_status finish_nodes(lbuild *b, double frac)
         final_id[i] = r == i ? next++ : final_id[r];
     }
     l->n_nodes = next;
-    l->xyz = hbli_malloc((size_t)next * 3, sizeof(double));
-    double *sum = hbli_calloc((size_t)(next - b->ns) * 3, sizeof(double));
+    l->xyz = hbli_calloc((size_t)next * 3, sizeof(double));
     int32_t *cnt = hbli_calloc((size_t)(next - b->ns), sizeof(int32_t));
-    uint8_t *seen = hbli_calloc((size_t)n_prov, 1);
     int32_t maxd = 1;
-    for (int32_t v = 0; v < s->nv; v++) maxd = imax(maxd, l->disk_nv[v]);
+    int64_t maxp = 1;
+    for (int32_t v = 0; v < s->nv; v++) {
+        maxd = imax(maxd, l->disk_nv[v]);
+        if (b->prov_off[v + 1] - b->prov_off[v] > maxp) maxp = b->prov_off[v + 1] - b->prov_off[v];
+    }
+    uint8_t *seen = hbli_malloc((size_t)maxp, 1);
     double *disp = hbli_malloc((size_t)maxd * 3, sizeof(double));
     int32_t *nb = hbli_malloc((size_t)maxd, sizeof(int32_t));
     hbl_status st = HBL_OK;
-    if (!l->xyz || !sum || !cnt || !seen || !disp || !nb) {
+    if (!l->xyz || !cnt || !seen || !disp || !nb) {
         st = hbli_nomem(b->d, "node positions");
         goto done;
     }
     place_surface_nodes(s, l->xyz);
     for (int32_t v = 0; v < s->nv; v++)
-        place_vertex_nodes(b, v, frac, disp, nb, final_id, seen, sum, cnt);
+        place_vertex_nodes(b, v, frac, disp, nb, final_id, seen, l->xyz, cnt);
     for (int64_t i = 0; i < next - b->ns; i++)
         for (int c = 0; c < 3; c++)
-            l->xyz[3 * ((int64_t)b->ns + i) + c] = cnt[i] ? sum[3 * i + c] / cnt[i] : 0;
+            if (cnt[i]) l->xyz[3 * ((int64_t)b->ns + i) + c] /= cnt[i];
     for (int64_t i = 0; i < 8 * l->n_hexes; i++)
         if (l->hex_vtx[i] >= b->ns) l->hex_vtx[i] = final_id[l->hex_vtx[i] - b->ns];
 done:
-    free(sum);
     free(cnt);
     free(seen);
     free(disp);
@@ -718,16 +742,27 @@ static hbl_status build(const hbl_surface *s, const int8_t *n_e, const hbl_disk 
     out->ne = s->ne;
     out->nf = s->nf;
     lscratch sc = {0, 0, NULL, NULL, NULL, NULL, NULL, 0};
+    double t[6];
+    t[0] = hbli_now();
     st = choose_disks(&b, disks, id);
+    t[1] = hbli_now();
     if (st == HBL_OK) st = allocate(&b);
     for (int32_t v = 0; v < s->nv && st == HBL_OK; v++) st = build_vertex(&b, v, &sc);
+    t[2] = hbli_now();
     if (st == HBL_OK) st = glue(&b);
+    t[3] = hbli_now();
     if (st == HBL_OK) st = finish_nodes(&b, frac);
+    t[4] = hbli_now();
     if (st == HBL_OK) {
         wall_quads(s, out);
         classify(&b, id);
         st = inner_quads(&b);
     }
+    t[5] = hbli_now();
+    if (st == HBL_OK)
+        hbli_info(d, 2, "layer: disks %.3f s, hexes %.3f s, gluing %.3f s, nodes %.3f s, "
+                  "quads and classes %.3f s", t[1] - t[0], t[2] - t[1], t[3] - t[2],
+                  t[4] - t[3], t[5] - t[4]);
     free(sc.pnode);
     free(sc.qnode);
     free(sc.edge_a);
@@ -764,10 +799,8 @@ void hbl_layer_free(hbl_layer *l)
     free(l->xyz);
     free(l->hex_vtx);
     free(l->hex_class);
-    free(l->hex_vertex);
     free(l->wall_vtx);
     free(l->inner_vtx);
-    free(l->inner_hex);
     free(l->disk_off);
     free(l->disk_nv);
     free(l->disk_tri);

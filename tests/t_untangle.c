@@ -271,7 +271,7 @@ static int fixed_unchanged(const grid *a, const double *before)
     return 1;
 }
 
-static void untangle_case(grid *g, int cavity_layers, double min_sj_wanted)
+static void untangle_case(grid *g, int cavity_layers, int harmonic, double min_sj_wanted)
 {
     double *before = malloc(sizeof(double) * 3 * (size_t)g->np);
     memcpy(before, g->xyz, sizeof(double) * 3 * (size_t)g->np);
@@ -280,6 +280,7 @@ static void untangle_case(grid *g, int cavity_layers, double min_sj_wanted)
     hbl_untangle_options o;
     hbl_untangle_default_options(&o);
     o.cavity_layers = cavity_layers;
+    o.harmonic_start = harmonic;
     hbl_untangle_result r;
     hbl_diag d = {0};
     hbl_status st = hbl_untangle(g->np, g->xyz, g->fixed, g->nh, g->hv, NULL, &o, &r, &d);
@@ -298,7 +299,8 @@ TEST(untangles_perturbed_grid)
     grid g;
     grid_make(&g, 6);
     grid_perturb(&g, 1.0, 7);
-    untangle_case(&g, 2, 0.95); /* the rest shape is the uniform grid: SJ -> 1 */
+    /* without the Laplace start, so that the optimiser does all the work */
+    untangle_case(&g, 2, 0, 0.95); /* the rest shape is the uniform grid: SJ -> 1 */
     grid_free(&g);
 }
 
@@ -307,7 +309,7 @@ TEST(untangles_perturbed_grid_whole_mesh)
     grid g;
     grid_make(&g, 6);
     grid_perturb(&g, 1.0, 8);
-    untangle_case(&g, 0, 0.95);
+    untangle_case(&g, 0, 1, 0.95);
     grid_free(&g);
 }
 
@@ -316,7 +318,11 @@ TEST(untangles_twisted_boundary)
     grid g;
     grid_make(&g, 8);
     grid_twist_boundary(&g, 2.0944); /* 120 degrees over the height */
-    untangle_case(&g, 2, 0.2);
+    untangle_case(&g, 2, 1, 0.2);
+    grid_free(&g);
+    grid_make(&g, 8);
+    grid_twist_boundary(&g, 2.0944);
+    untangle_case(&g, 2, 0, 0.2);
     grid_free(&g);
 }
 
@@ -332,7 +338,10 @@ TEST(small_cavity_leaves_the_rest_alone)
     hbl_untangle_result r;
     hbl_diag d = {0};
     CHECK(count_inverted(&g) > 0);
-    CHECK(hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, NULL, &r, &d) == HBL_OK);
+    hbl_untangle_options o;
+    hbl_untangle_default_options(&o);
+    o.harmonic_start = 0; /* the optimiser, not the Laplace start, repairs it */
+    CHECK(hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, &o, &r, &d) == HBL_OK);
     CHECK(count_inverted(&g) == 0);
     CHECK(!r.whole_mesh);
     CHECK(r.max_free < g.np / 4);
@@ -454,6 +463,7 @@ TEST(budget_is_reported)
     hbl_untangle_options o;
     hbl_untangle_default_options(&o);
     o.time_limit = 1e-9;
+    o.harmonic_start = 0; /* the Laplace start alone would untangle this grid */
     hbl_untangle_result r;
     hbl_diag d = {0};
     hbl_status st = hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, &o, &r, &d);
@@ -482,6 +492,74 @@ TEST(rejects_bad_arguments)
     grid_free(&g);
 }
 
+/* ---- the shared grids ----------------------------------------------------------------- */
+
+/* Untangle ../shared/untangle/NAME (gzip) read with hbl_read: 0 inverted after, fixed
+ * vertices bit for bit, min SJ within 0.01 of the best anchor of its README. */
+static void shared_case(const char *name, double anchor_sj)
+{
+    char path[1024], cmd[2600];
+    snprintf(path, sizeof path, "%s/untangle/%s.gz", test_shared_dir(), name);
+    if (!test_file_exists(path)) SKIP("../shared/untangle not found");
+    char *dir = test_tmpdir();
+    CHECK(dir != NULL);
+    if (!dir) return;
+    char out[1100];
+    snprintf(out, sizeof out, "%s/%s", dir, name);
+    snprintf(cmd, sizeof cmd, "gzip -dc '%s' > '%s'", path, out);
+    CHECK(system(cmd) == 0);
+    hbl_soup s = {0};
+    hbl_diag d = {0};
+    CHECKF(hbl_read(out, HBL_FMT_AUTO, &s, &d) == HBL_OK, "%s", d.message);
+    CHECK(s.n_hexes > 0 && s.point_fixed != NULL);
+    if (s.n_hexes > 0 && s.point_fixed) {
+        double *before = malloc(sizeof(double) * 3 * (size_t)s.n_points);
+        memcpy(before, s.xyz, sizeof(double) * 3 * (size_t)s.n_points);
+        hbl_mesh_quality q0, q1;
+        hbl_mesh_hex_quality(s.xyz, s.n_hexes, s.hex_vtx, &q0);
+        CHECK(q0.n_inverted > 0);
+        hbl_untangle_result r;
+        hbl_diag du = {0};
+        hbl_status st = hbl_untangle(s.n_points, s.xyz, s.point_fixed, s.n_hexes, s.hex_vtx,
+                                     NULL, NULL, &r, &du);
+        CHECKF(st == HBL_OK, "%s: %s", name, du.message);
+        hbl_mesh_hex_quality(s.xyz, s.n_hexes, s.hex_vtx, &q1);
+        CHECKF(q1.n_inverted == 0, "%s: %lld inverted after", name, (long long)q1.n_inverted);
+        CHECK(r.inverted_before == q0.n_inverted && r.inverted_after == q1.n_inverted);
+        int64_t moved = 0;
+        for (int64_t v = 0; v < s.n_points; v++)
+            if (s.point_fixed[v] && memcmp(s.xyz + 3 * v, before + 3 * v, 3 * sizeof(double)))
+                moved++;
+        CHECKF(moved == 0, "%s: %lld fixed vertices moved", name, (long long)moved);
+        CHECKF(q1.min_sj >= anchor_sj - 0.01, "%s: min SJ %.4f, best anchor %.3f", name,
+               q1.min_sj, anchor_sj);
+        free(before);
+    }
+    hbl_soup_free(&s);
+    test_rmdir_rf(dir);
+}
+
+static int long_tests(void) { return getenv("HBL_LONG") != NULL; }
+
+TEST(shared_n10_perturb) { shared_case("hex_n10_perturb_init.mesh", 1.000); }
+TEST(shared_n10_twist120) { shared_case("hex_n10_twist120_init.mesh", 0.560); }
+TEST(shared_n10_twist120_msh) { shared_case("hex_n10_twist120_init.msh", 0.560); }
+TEST(shared_n22_perturb)
+{
+    if (!long_tests()) SKIP("n22 grids run in make check-long");
+    shared_case("hex_n22_perturb_init.mesh", 1.000);
+}
+TEST(shared_n22_collapse)
+{
+    if (!long_tests()) SKIP("n22 grids run in make check-long");
+    shared_case("hex_n22_collapse_init.mesh", 1.000);
+}
+TEST(shared_n22_twist120)
+{
+    if (!long_tests()) SKIP("n22 grids run in make check-long");
+    shared_case("hex_n22_twist120_init.mesh", 0.560);
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
@@ -497,5 +575,11 @@ int main(int argc, char **argv)
     RUN(reports_unrepairable_hex);
     RUN(budget_is_reported);
     RUN(rejects_bad_arguments);
+    RUN(shared_n10_perturb);
+    RUN(shared_n10_twist120);
+    RUN(shared_n10_twist120_msh);
+    RUN(shared_n22_perturb);
+    RUN(shared_n22_collapse);
+    RUN(shared_n22_twist120);
     TEST_MAIN_END();
 }
