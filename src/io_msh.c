@@ -88,6 +88,8 @@ typedef struct msh_reader {
     int64_t *pairs;    /* sorted (tag, index) pairs when tags are too sparse */
 
     int have_format, have_nodes, have_elements;
+    int last_group_valid;   /* 2.x: (dim, physical, elementary) of the last element */
+    int64_t last_group[3];
     int64_t skipped[N_SKIP_SLOTS + 1];
 } msh_reader;
 
@@ -724,6 +726,14 @@ static hbl_status element22(msh_reader *r, int64_t type, int64_t tag, const int6
     if (st != HBL_OK || ntag < 2) return st;
     size_t len = 0;
     int dim = type == 5 ? 3 : 2;
+    /* elements come in runs of one entity: look the name up once per run */
+    if (r->last_group_valid && r->last_group[0] == dim && r->last_group[1] == phys &&
+        r->last_group[2] == elem)
+        return HBL_OK;
+    r->last_group_valid = 1;
+    r->last_group[0] = dim;
+    r->last_group[1] = phys;
+    r->last_group[2] = elem;
     const char *nm = phys_name(r, dim, (int32_t)phys, &len);
     return nm ? hbli_add_group(&r->b, dim, (int32_t)elem, nm, len, r->d) : HBL_OK;
 }
@@ -825,6 +835,10 @@ static msh_entity *find_entity(msh_reader *r, int32_t dim, int32_t tag)
  * curves and points of a fixed surface), from volumes down to points. */
 static void mark_fixed_closure(msh_reader *r)
 {
+    int any = 0; /* the usual file has no such group: skip the quadratic walk */
+    for (int64_t i = 0; i < r->n_pn && !any; i++)
+        any = r->pn[i].len == 5 && !memcmp(r->pn[i].name, "fixed", 5);
+    if (!any) return;
     for (int64_t i = 0; i < r->n_ent; i++)
         r->ent[i].fixed = entity_has_phys_named(r, &r->ent[i], "fixed", NULL, NULL);
     for (int32_t dim = 3; dim >= 1; dim--)
