@@ -345,7 +345,8 @@ static int table_propagate(solver *s, int32_t ti)
 static dom_t shifted_bit(int sv, int sh)
 {
     int a = sv - sh;
-    return (a >= 1 && a <= NVAL) ? BIT(a) : 0;
+    if (a < 1 || a > NVAL) return 0;
+    return BIT(a);
 }
 
 /* Mask of the original values whose shifted value is >= 1. */

@@ -188,7 +188,7 @@ TEST(random_polygons_match_enumeration)
     for (int i = 0; i < 250; i++) {
         hbl_problem p;
         if (random_problem(&s, &p)) {
-            CHECK(!"alloc");
+            CHECKF(0, "%s", "alloc");
             hbl_problem_free(&p);
             return;
         }
@@ -315,7 +315,7 @@ TEST(patches_of_real_problems_match_enumeration)
         for (int i = 0; i < 14; i++) {
             hbl_problem p;
             if (patch_problem(&src, &s, 8 + (int)(rng(&s) % 5), &p)) {
-                CHECK(!"alloc");
+                CHECKF(0, "%s", "alloc");
                 break;
             }
             bad += compare_modes(&p, files[f], i);
@@ -336,7 +336,7 @@ TEST(prop1_encoding_matches_oracle)
     for (int m = 3; m <= 8; m++) {
         hbl_problem p;
         if (alloc_problem(&p, m, 1, m)) {
-            CHECK(!"alloc");
+            CHECKF(0, "%s", "alloc");
             hbl_problem_free(&p);
             return;
         }

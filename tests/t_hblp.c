@@ -107,7 +107,7 @@ TEST(write_read_round_trip)
     CHECK(hbl_problem_read_buffer(src, strlen(src), "src", &p, &d) == HBL_OK);
     char *dir = test_tmpdir();
     if (!dir) {
-        CHECK(!"tmpdir");
+        CHECKF(0, "%s", "tmpdir");
         hbl_problem_free(&p);
         return;
     }

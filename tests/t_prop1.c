@@ -240,7 +240,7 @@ TEST(matches_enumerated_triangulations)
 {
     unsigned char *real = enumerate_realizable(16, 8);
     if (!real) {
-        CHECK(!"enumeration out of memory");
+        CHECKF(0, "%s", "enumeration out of memory");
         return;
     }
     int bad_nec = 0, bad_suf = 0, n_real = 0;
@@ -311,7 +311,7 @@ TEST(reductions_match_realizable)
             }
             hbli_p1_reductions red;
             if (hbli_p1_reduce(m, lo, hi, &red) != 0) {
-                CHECK(!"reduce failed");
+                CHECKF(0, "%s", "reduce failed");
                 continue;
             }
             CHECK(red.count >= 1 && red.n_guard[0] == 0 && red.k[0] == m);

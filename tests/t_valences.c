@@ -304,19 +304,19 @@ TEST(built_surfaces)
     if (surface_of(&soup, "pyramid", &s) == 0) {
         check_surface("pyramid", &s, &seeded);
         hbl_surface_free(&s);
-    } else CHECK(!"pyramid surface");
+    } else CHECKF(0, "%s", "pyramid surface");
     hbl_soup_free(&soup);
     tm_lblock(&soup, 3);
     if (surface_of(&soup, "lblock", &s) == 0) {
         check_surface("lblock", &s, &seeded);
         hbl_surface_free(&s);
-    } else CHECK(!"lblock surface");
+    } else CHECKF(0, "%s", "lblock surface");
     hbl_soup_free(&soup);
     tm_cube(&soup, 2);
     if (surface_of(&soup, "cube", &s) == 0) {
         check_surface("cube", &s, &seeded);
         hbl_surface_free(&s);
-    } else CHECK(!"cube surface");
+    } else CHECKF(0, "%s", "cube surface");
     hbl_soup_free(&soup);
     CHECK(seeded >= 1); /* the pyramid apex (1,1,1,1) is a seed */
 }
@@ -327,7 +327,7 @@ TEST(user_constraints)
     hbl_surface s;
     tm_cube(&soup, 3);
     if (surface_of(&soup, "cube", &s) != 0) {
-        CHECK(!"cube surface");
+        CHECKF(0, "%s", "cube surface");
         hbl_soup_free(&soup);
         return;
     }
