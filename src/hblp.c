@@ -323,6 +323,18 @@ hbl_status hbl_problem_write(const char *path, const hbl_problem *P, const char 
                              hbl_diag *d)
 {
     if (!path || !P) return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0, "hbl_problem_write: NULL");
+    for (int32_t v = 0; P->weight && v < P->n_vars; v++)
+        if (P->weight[v] != 1.0)
+            return hbli_fail(d, HBL_ERR_USAGE, "not-expressible", 0, v + 1,
+                             "%s: variable %d has cost weight %g (a group of edges): .hblp "
+                             "version 1 cannot hold it", path, v, P->weight[v]);
+    for (int32_t q = 0; q < P->n_polys; q++)
+        for (int64_t i = P->poly_off[q]; i < P->poly_off[q + 1]; i++)
+            for (int64_t j = P->poly_off[q]; j < i; j++)
+                if (P->poly_var[i] == P->poly_var[j])
+                    return hbli_fail(d, HBL_ERR_USAGE, "not-expressible", 0, q + 1,
+                                     "%s: polygon %d lists variable %d twice (grouped edges): "
+                                     ".hblp version 1 cannot hold it", path, q, P->poly_var[i]);
     for (int32_t q = 0; q < P->n_polys; q++)
         if (P->poly_off[q + 1] - P->poly_off[q] < 3)
             return hbli_fail(d, HBL_ERR_USAGE, "not-expressible", 0, q + 1,

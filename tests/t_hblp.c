@@ -123,6 +123,16 @@ TEST(write_read_round_trip)
     }
     CHECK(q.poly_off[2] == 6 && q.poly_var[3] == 2 && q.poly_var[5] == 0);
     hbl_problem_free(&q);
+    /* what version 1 cannot hold is refused, not written wrong: a repeated variable
+     * (grouped edges) and a two-variable polygon (two-edge vertex) */
+    p.poly_var[1] = 0;
+    hbl_diag d2 = {0};
+    CHECK(hbl_problem_write(path, &p, NULL, &d2) == HBL_ERR_USAGE && !strcmp(d2.kind, "not-expressible"));
+    p.poly_var[1] = 1;
+    p.poly_off[1] = 2;
+    hbl_diag d3 = {0};
+    CHECK(hbl_problem_write(path, &p, NULL, &d3) == HBL_ERR_USAGE && !strcmp(d3.kind, "not-expressible"));
+    p.poly_off[1] = 3;
     hbl_problem_free(&p);
     CHECK(hbl_problem_read("/nonexistent/x.hblp", &q, &d) == HBL_ERR_IO);
     test_rmdir_rf(dir);
