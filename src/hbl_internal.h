@@ -74,6 +74,76 @@ hbl_status hbli_read_medit(const char *data, size_t size, const char *name, hbl_
 hbl_status hbli_read_vtk(const char *data, size_t size, const char *name, hbl_soup *out,
                          hbl_diag *d);
 
+/* Shared scanning and soup-building helpers of the readers (io_common.c).
+ *
+ * hbli_scan walks a NUL-terminated buffer in place (no line copies, no per-token
+ * allocation) and tracks the 1-based line of its position. Token functions return
+ * HBLI_TOK_OK, HBLI_TOK_END (no token before the end of the data) or HBLI_TOK_BAD (the
+ * token at s->p is not what was asked for; p is left on it so the message can quote it). */
+enum { HBLI_TOK_OK = 0, HBLI_TOK_END = -1, HBLI_TOK_BAD = -2 };
+
+typedef struct hbli_scan {
+    const char *p, *end; /* current position and end of data */
+    const char *name;    /* file name for messages */
+    int64_t line;        /* 1-based line of p */
+    hbl_diag *d;
+} hbli_scan;
+
+void hbli_scan_init(hbli_scan *s, const char *data, size_t size, const char *name,
+                    hbl_diag *d);
+/* Skip blanks and newlines; 1 if a token follows, 0 at the end of the data. */
+int hbli_scan_skip(hbli_scan *s);
+/* Skip blanks on the current line only; 1 if a token follows on this line. */
+int hbli_scan_skip_inline(hbli_scan *s);
+/* Move past the next newline (or to the end). */
+void hbli_scan_next_line(hbli_scan *s);
+/* Next whitespace-delimited token (skipping newlines): its start in *w, its length
+ * returned, 0 at the end of the data. */
+size_t hbli_scan_word(hbli_scan *s, const char **w);
+/* Is the token at *w (length n) exactly the NUL-terminated string lit? */
+int hbli_word_is(const char *w, size_t n, const char *lit);
+/* Strict decimal integer (optional sign, at most 18 digits, whitespace after it). */
+int hbli_scan_int(hbli_scan *s, int64_t *v);
+/* Real number (as strtod in the C locale, whitespace after it). */
+int hbli_scan_real(hbli_scan *s, double *v);
+/* Turn a failed token read into an error: HBLI_TOK_END -> "truncated", HBLI_TOK_BAD ->
+ * bad_kind, quoting the token. `what` names the thing being read ("node 12 x"). */
+hbl_status hbli_scan_fail(hbli_scan *s, int rc, const char *bad_kind, int64_t element,
+                          const char *fmt, ...) HBLI_PRINTF(5, 6);
+/* Lower bound of the bytes n items of at least `min_bytes` each need: a header count is
+ * accepted only if it fits into the bytes that remain. */
+int hbli_count_fits(int64_t n, int64_t min_bytes, size_t remaining);
+
+/* Soup under construction: capacities of the growable arrays of an hbl_soup. */
+typedef struct hbli_builder {
+    hbl_soup *s;
+    int64_t cap_points, cap_faces, cap_fvtx, cap_hexes, cap_groups;
+    int with_point_tag;   /* keep point_tag */
+} hbli_builder;
+
+void hbli_builder_init(hbli_builder *b, hbl_soup *s);
+/* Make room for that many more items (counts already checked against the file size). */
+hbl_status hbli_builder_reserve(hbli_builder *b, int64_t points, int64_t faces,
+                                int64_t fvtx, int64_t hexes, hbl_diag *d);
+hbl_status hbli_add_point(hbli_builder *b, double x, double y, double z, int32_t tag,
+                          hbl_diag *d);
+hbl_status hbli_add_face(hbli_builder *b, const int32_t *v, int n, int32_t tag,
+                         int64_t line, hbl_diag *d);
+hbl_status hbli_add_hex(hbli_builder *b, const int32_t *v, int32_t tag, hbl_diag *d);
+/* Add group (dim, tag, name) unless that (dim, tag) already has one. */
+hbl_status hbli_add_group(hbli_builder *b, int32_t dim, int32_t tag, const char *name,
+                          size_t name_len, hbl_diag *d);
+/* Close the arrays (face_off always non-NULL) and give back unused capacity. */
+hbl_status hbli_builder_finish(hbli_builder *b, hbl_diag *d);
+
+/* Shared writer helpers (io_common.c). */
+/* Name of group (dim, tag) in the soup, NULL if none. */
+const char *hbli_group_name(const hbl_soup *s, int32_t dim, int32_t tag);
+/* Check that every face has 3 or 4 corners (formats without polygons). */
+hbl_status hbli_check_tri_quad(const hbl_soup *s, const char *format, hbl_diag *d);
+/* Check the soup's arrays before writing (indices in range, offsets increasing). */
+hbl_status hbli_check_soup(const hbl_soup *s, hbl_diag *d);
+
 /* Writers write the whole soup to an open stream (io.c handles the temporary file). */
 hbl_status hbli_write_msh41(FILE *f, const hbl_soup *s, const hbl_write_options *o,
                             hbl_diag *d);
@@ -89,6 +159,14 @@ hbl_status hbli_write_off(FILE *f, const hbl_soup *s, const hbl_write_options *o
                           hbl_diag *d);
 
 /* ---- disk triangulations (disk.c, prop1.c) ------------------------------------------ */
+
+/* The on-the-fly construction of disk.c (ear ablation + strip around a ring or a one-edge
+ * tree), used beyond the tables; exposed so that tests can check it inside the table range
+ * too. Any m >= 3 and valences; out is zeroed and *realizable set as in hbl_disk_lookup. */
+hbl_status hbli_disk_construct(int m, const int n[], hbl_disk *out, int *realizable,
+                               hbl_diag *d);
+/* The decision of that construction alone (no allocation of a triangulation). */
+int hbli_disk_construct_realizable(int m, const int n[]);
 
 /* Largest polygon (vertex valence) for which the solver builds Proposition 1 reductions. */
 #define HBLI_P1_MAX_M 64
@@ -158,5 +236,46 @@ void hbli_subproblem_free(hbli_subproblem *sp);
 extern const int8_t hbli_hex_corner[8][4];
 /* Copy the 8 points of hex v8 (0-based indices into xyz) into p. */
 void hbli_hex_gather(const double *xyz, const int32_t *v8, double p[8][3]);
+
+/* L-BFGS with a More-Thuente line search (lbfgs.c). fg returns f(x) and writes the
+ * gradient into g; a non-finite value counts as +inf. */
+typedef double (*hbli_fg_fn)(void *user, const double *x, double *g);
+typedef struct hbli_lbfgs_params {
+    int m;           /* stored pairs (default 8) */
+    int max_iter;    /* iterations (line searches) */
+    double gtol;     /* stop when max |g_i| <= gtol (absolute) */
+    double ftol;     /* stop when f_prev - f <= ftol max(|f|, 1) */
+    double c1, c2;   /* Wolfe constants (1e-4, 0.9) */
+    int max_ls;      /* evaluations per line search (20) */
+    double deadline; /* hbli_now() time to stop at, 0 = none */
+} hbli_lbfgs_params;
+typedef struct hbli_lbfgs_stats {
+    int64_t iterations, evaluations;
+} hbli_lbfgs_stats;
+enum {
+    HBLI_LBFGS_CONVERGED = 0, /* gtol or ftol met */
+    HBLI_LBFGS_MAXITER = 1,
+    HBLI_LBFGS_DEADLINE = 2,
+    HBLI_LBFGS_LINESEARCH = 3, /* no decrease along steepest descent: at a (numerical) min */
+    HBLI_LBFGS_BAD_VALUE = 4   /* f(x) at the start is not finite */
+};
+void hbli_lbfgs_defaults(hbli_lbfgs_params *p);
+/* Doubles of workspace for n unknowns and m pairs. */
+size_t hbli_lbfgs_work_size(int64_t n, int m);
+/* Minimise from x (in/out); *f receives f(x). work: hbli_lbfgs_work_size(n, m) doubles,
+ * hist: 2 m doubles. Returns an HBLI_LBFGS_* reason. */
+int hbli_lbfgs_minimize(int64_t n, double *x, double *f, double *work, double *hist,
+                        const hbli_lbfgs_params *p, hbli_fg_fn fg, void *user,
+                        hbli_lbfgs_stats *st);
+
+/* The regularised determinant of UNTANGLE.md 2 and its derivative (untangle.c). */
+double hbli_chi(double D, double eps);
+double hbli_chi_deriv(double D, double eps);
+/* Untangling energy of the whole mesh (every non-fixed vertex free, targets as in
+ * hbl_untangle) at fixed eps and theta, gradient into grad [3 n_points] (0 at fixed
+ * vertices). NAN on failure. For tests. */
+double hbli_untangle_energy(int64_t n_points, const double *xyz, const uint8_t *fixed,
+                            int64_t n_hexes, const int32_t *hex_vtx, const double *ref,
+                            double eps, double theta, double *grad);
 
 #endif /* HBL_INTERNAL_H */

@@ -87,6 +87,21 @@ typedef struct hbl_group {
  * Points, faces of any size (CSR), optional hexahedra, per-face and per-cell integer tags.
  * Every pointer is owned by the soup and released by hbl_soup_free. Arrays that are
  * optional may be NULL (then absent from the file).
+ *
+ * What the readers put in it:
+ *  - points in file order, 0-based; points used by no face are kept (the surface stage
+ *    drops them). MSH node tags (sparse, unordered) are mapped to these indices.
+ *  - face_tag: MSH elementary entity tag (4.1: the block's entityTag; 2.x: the 2nd tag),
+ *    OBJ: 1-based index of the current g/o name in order of first appearance (0 before
+ *    any), MEDIT: the ref, VTK: the "class" cell array or else the first integer
+ *    one-component cell array (0 if none), OFF: 0. hex_tag likewise.
+ *  - face_line: 1-based file line of each face in ASCII files, 0 in binary files.
+ *  - point_tag: MSH 4.1 entity tag of the node block, MEDIT vertex ref; NULL otherwise.
+ *  - point_fixed: MEDIT RequiredVertices; MSH 4.1 nodes of a block whose entity belongs
+ *    to a physical group named "fixed"; NULL when the file has neither.
+ *  - groups: (dim, entity tag, name): MSH physical names of the entities (4.1 through
+ *    $Entities, 2.x through the element tags), OBJ group names (tag = face_tag).
+ * What the writers do with it: see hbl_write.
  */
 typedef struct hbl_soup {
     int64_t n_points;
@@ -95,7 +110,7 @@ typedef struct hbl_soup {
     uint8_t *point_fixed;   /* [n_points] or NULL: 1 = vertex that must not move */
 
     int64_t n_faces;
-    int64_t *face_off;      /* [n_faces+1] offsets into face_vtx */
+    int64_t *face_off;      /* [n_faces+1] offsets into face_vtx (never NULL after a read) */
     int32_t *face_vtx;      /* 0-based point indices, face corners in file order */
     int32_t *face_tag;      /* [n_faces]: entity tag (CAD surface id), 0 if none */
     int64_t *face_line;     /* [n_faces] or NULL: file line of each face (1-based) */
@@ -107,7 +122,7 @@ typedef struct hbl_soup {
     int32_t n_groups;
     hbl_group *groups;      /* [n_groups] or NULL */
 
-    int64_t skipped_elements; /* elements of other types the reader skipped */
+    int64_t skipped_elements; /* elements of other types the reader skipped (one warning) */
 } hbl_soup;
 
 void hbl_soup_free(hbl_soup *s);
@@ -140,7 +155,20 @@ typedef struct hbl_write_options {
 } hbl_write_options;
 
 /* Write a soup. Written to a temporary file in the target folder, renamed at the end:
- * on failure no partial file is left. opts may be NULL. */
+ * on failure no partial file is left. opts may be NULL. Doubles are written with %.17g,
+ * so reading the file back gives the same bits.
+ *  - MSH 4.1 (binary with opts->binary) and 2.2: one entity per distinct face_tag
+ *    (surfaces) and hex_tag (volumes), each its own physical group, named after the
+ *    soup's group for that (dim, tag) if any; all nodes in one block; element blocks are
+ *    runs of faces with the same tag and type, so faces keep their order. Tags <= 0 are
+ *    not valid in MSH: tag t <= 0 is written as (largest tag + 1 - t).
+ *  - MEDIT: Vertices (ref = point_tag), Triangles then Quadrilaterals (a soup mixing
+ *    them comes back grouped by kind), Hexahedra, RequiredVertices if any point is fixed.
+ *  - MSH and MEDIT store only triangles and quads: a larger face fails with kind
+ *    "polygon" naming the face. VTK writes it as a polygon (cell 7), OBJ and OFF as is.
+ *  - VTK legacy 2.0 layout: faces then hexes, tags as cell array opts->cell_data_name
+ *    (default "class"). OBJ: a `g` line whenever the face tag changes (the group's name,
+ *    or surface_<tag>). OBJ and OFF cannot store hexahedra (a warning says so). */
 hbl_status hbl_write(const char *path, hbl_format fmt, const hbl_soup *s,
                      const hbl_write_options *opts, hbl_diag *d);
 
@@ -189,6 +217,10 @@ typedef struct hbl_surface {
  * name: file name used in messages (may be NULL). */
 hbl_status hbl_surface_build(const hbl_soup *s, const char *name, hbl_surface *out,
                              hbl_diag *d);
+/* The same, consuming the soup: its point and face arrays move into the surface instead
+ * of being copied (less memory, faster), and the soup is freed whatever the outcome. */
+hbl_status hbl_surface_build_take(hbl_soup *soup, const char *name, hbl_surface *out,
+                                  hbl_diag *d);
 void hbl_surface_free(hbl_surface *s);
 
 /* ------------------------------------------------------------------------------------ */
@@ -207,6 +239,87 @@ typedef struct hbl_ideal {
 
 hbl_status hbl_ideal_compute(const hbl_surface *s, hbl_ideal *out, hbl_diag *d);
 void hbl_ideal_free(hbl_ideal *id);
+
+/* ------------------------------------------------------------------------------------ */
+/* Layer (layer.c, validate.c; paper 3.1, 3.4 Algorithm 1, 4.1)                          */
+/* ------------------------------------------------------------------------------------ */
+
+/* Class of a surface vertex and of every hex at it (DESIGN.md "Colours"): irregular if an
+ * incident edge has n_e != nstar_e (round(x_e) within the edge's domain), ideal feature if
+ * not and some incident n_e != 2, else extrusion. */
+enum { HBL_CLASS_EXTRUSION = 1, HBL_CLASS_IDEAL_FEATURE = 2, HBL_CLASS_IRREGULAR = 3 };
+
+/*
+ * The hex boundary layer, conformal with the midpoint subdivision Q_s of the surface.
+ * Node numbering: node v (0 <= v < nv) is surface vertex v, node nv + e is mid(e), node
+ * nv + ne + f is ctr(f); nodes from nv + ne + nf on are inside the volume.
+ * Hexes are in Gmsh/VTK order (0-3 bottom, 4-7 above them), topologically positive (their
+ * volume is positive once the nodes sit at sensible positions): hex h's corner 0 is its
+ * surface vertex, and the hexes of v are disk_off[v] .. disk_off[v+1]-1, the t-th one dual
+ * to triangle t of D_v. Q_s (wall) and Q_I (inner) quads are oriented
+ * outward from the layer: wall quads like the surface faces, inner quads towards the
+ * volume the layer leaves free. The disk triangulation D_v chosen at each vertex is kept:
+ * triangles disk_off[v] .. disk_off[v+1]-1 of disk_tri (3 ids each, counter-clockwise
+ * seen from outside as in hbl_disk; ids < star size of v are the boundary vertices, dual
+ * to v's star edges in star order), disk_nv[v] vertices in all.
+ */
+typedef struct hbl_layer {
+    int32_t nv, ne, nf;     /* sizes of the surface it was built on */
+    int64_t n_nodes;
+    double *xyz;            /* [3*n_nodes] */
+    int64_t n_hexes;
+    int32_t *hex_vtx;       /* [8*n_hexes] */
+    int8_t *hex_class;      /* [n_hexes] HBL_CLASS_* */
+    int64_t n_wall;         /* = number of face corners of the surface */
+    int32_t *wall_vtx;      /* [4*n_wall] Q_s: (v, mid e_k, ctr f_k, mid e_k+1) */
+    int64_t n_inner;
+    int32_t *inner_vtx;     /* [4*n_inner] Q_I */
+    int64_t *disk_off;      /* [nv+1] */
+    int32_t *disk_nv;       /* [nv] */
+    int32_t *disk_tri;      /* [3*disk_off[nv]] */
+    int8_t *v_class;        /* [nv] HBL_CLASS_* */
+    int64_t n_class[4];     /* hexes per class (index HBL_CLASS_*) */
+} hbl_layer;
+
+typedef struct hbl_layer_options {
+    /* Inner node placement (until the geometry stage): distance along the averaged inward
+     * normal as a fraction of the mean incident edge length. 0 means the default 0.3. */
+    double inner_fraction;
+} hbl_layer_options;
+
+/*
+ * Build the layer for valences n_e[ne] (1..4; every vertex's cyclic sequence must be
+ * realizable). id: ideal valences of s (w_v picks among triangulations, nstar the
+ * classes); NULL: computed here. At each vertex the disk triangulation comes from
+ * hbl_disk_lookup (a fan when all its n_e are 2). opts may be NULL.
+ */
+hbl_status hbl_layer_build(const hbl_surface *s, const int8_t *n_e, const hbl_ideal *id,
+                           const hbl_layer_options *opts, hbl_layer *out, hbl_diag *d);
+/* The same with the disk triangulation of every vertex given by the caller: disks[v] in
+ * v's star order (boundary valences must equal the n_e of v's star edges). */
+struct hbl_disk; /* below, with the disk triangulations */
+hbl_status hbl_layer_build_disks(const hbl_surface *s, const int8_t *n_e,
+                                 const struct hbl_disk *disks, const hbl_ideal *id,
+                                 const hbl_layer_options *opts, hbl_layer *out,
+                                 hbl_diag *d);
+void hbl_layer_free(hbl_layer *l);
+
+/*
+ * Check a layer against the surface and the valences, recomputing everything from the
+ * hex list (validate.c): proper hexes; faces in one or two hexes, the single ones exactly
+ * Q_s plus Q_I; n_e hexes around every layer edge (v, mid e); as many hexes at v as
+ * triangles in D_v; every layer edge inside a single cycle or fan of hexes; Q_I a closed,
+ * consistently oriented 2-manifold with the Euler characteristic of Q per component; node
+ * and hex counts as the triangulations predict. Fails (HBL_ERR_INTERNAL, kind
+ * "layer-<check>") naming the first offending element; HBL_OK if all hold.
+ */
+hbl_status hbl_layer_validate(const hbl_surface *s, const int8_t *n_e, const hbl_layer *l,
+                              hbl_diag *d);
+
+/* The layer as a soup for hbl_write: points = nodes, faces = Q_s (tag 1, group "wall")
+ * then Q_I (tag 2, "bl_top"), hexes grouped by class with hex_tag = class (groups
+ * "extrusion", "ideal_feature", "irregular"). */
+hbl_status hbl_layer_to_soup(const hbl_layer *l, hbl_soup *out, hbl_diag *d);
 
 /* ------------------------------------------------------------------------------------ */
 /* Disk triangulations (disk.c + tables/, paper 3.1-3.3) and Proposition 1 (prop1.c)    */
@@ -237,8 +350,10 @@ int hbl_disk_realizable(int m, const int n[]);
 
 /* One triangulation with these boundary valences, in the caller's order (rotation and
  * reflection of the canonical entry mapped back), with the triangle count closest to
- * w_target (ties: fewer triangles). *realizable is set to 0 or 1; when 0, out is empty and
- * the status is HBL_OK. out is freed with hbl_disk_free. */
+ * w_target (ties: fewer triangles). Beyond the tables the count is what the construction
+ * of disk.c gives (w_target is used only when the polygon left after removing valence-one
+ * ears fits the tables). *realizable is set to 0 or 1; when 0, out is empty and the status
+ * is HBL_OK. out is freed with hbl_disk_free. */
 hbl_status hbl_disk_lookup(int m, const int n[], double w_target, hbl_disk *out,
                            int *realizable, hbl_diag *d);
 void hbl_disk_free(hbl_disk *t);
@@ -443,6 +558,77 @@ typedef struct hbl_mesh_quality {
 /* Statistics over hexes given by 8 0-based point indices each into xyz[3*n]. */
 void hbl_mesh_hex_quality(const double *xyz, int64_t n_hexes, const int32_t *hex_vtx,
                           hbl_mesh_quality *out);
+
+/* ------------------------------------------------------------------------------------ */
+/* Untangling and smoothing (untangle.c, lbfgs.c; paper section 4.5, UNTANGLE.md)        */
+/* ------------------------------------------------------------------------------------ */
+
+typedef struct hbl_untangle_options {
+    double theta;        /* weight of the volume term (1+D^2)/chi against the shape term,
+                            in [0, 1] (default 0.5, the paper's reference code) */
+    double sj_threshold; /* hexes below this scaled Jacobian also seed cavities (0.5) */
+    double whole_fraction; /* a round whose cavities hold more than this fraction of the
+                              hexes solves the whole mesh instead (0.5) */
+    int cavity_layers;   /* k: seeds grown by k layers of neighbours (2); 0 = the whole
+                            mesh is one problem from the start */
+    int max_rounds;      /* cavity rounds; k doubles after a round that left inverted
+                            hexes, the last possible round is the whole mesh (8) */
+    int max_outer;       /* outer (epsilon) iterations per problem (100) */
+    int cavity_outer;    /* outer iterations a cavity may stay tangled before it is
+                            given up and grown (5); the whole mesh gets max_outer */
+    int harmonic_start;  /* 1: also try the free vertices at their harmonic positions
+                            (graph Laplacian of the hex edges, locked vertices as
+                            boundary values) and start from whichever of the two has the
+                            lower energy (default 1); only for tangled problems */
+    double eps0;         /* first epsilon (1, IM's start: D is about 1 when good); 0:
+                            1e-3 updated once from the worst corner (HS's start) */
+    int max_inner;       /* L-BFGS iterations per outer iteration (1000) */
+    int lbfgs_m;         /* L-BFGS memory (8) */
+    double inner_gtol;   /* L-BFGS stops at max |grad| <= inner_gtol / h (1e-6) */
+    double inner_ftol;   /* or when an iteration lowers E by <= inner_ftol |E| (1e-7) */
+    double outer_ftol;   /* outer loop stops once valid and |dE|/E < outer_ftol (1e-5) */
+    double time_limit;   /* seconds for the whole call, 0 = none */
+} hbl_untangle_options;
+
+void hbl_untangle_default_options(hbl_untangle_options *o);
+
+typedef struct hbl_untangle_result {
+    int64_t inverted_before, inverted_after; /* hexes with a corner det <= 0 */
+    int64_t inverted_locked;  /* of inverted_after: hexes with an inverted corner whose four
+                                 vertices are all fixed (no motion can repair it) */
+    double min_sj_before, min_sj_after;      /* min over hexes of the scaled Jacobian */
+    int64_t n_problems;       /* cavity problems solved */
+    int64_t max_free;         /* free vertices of the largest problem */
+    int rounds;               /* cavity rounds run */
+    int whole_mesh;           /* 1 if a round covered every hex */
+    int budget_hit;           /* 1 if a time / iteration budget stopped a problem */
+    int64_t outer_iterations, inner_iterations, evaluations; /* summed over problems */
+    double seconds;
+} hbl_untangle_result;
+
+/*
+ * Move the non-fixed vertices of a hex mesh so that every hex corner gets a positive
+ * Jacobian determinant, and smooth towards the target shapes, by minimising the
+ * regularised Winslow energy of Garanzha et al. 2021 on the 8 corner tets of each hex,
+ * in cavities around the inverted and poor hexes.
+ *
+ *  xyz [3 n_points] in/out; fixed [n_points] 1 = must not move (may be NULL: none);
+ *  hex_vtx [8 n_hexes] 0-based, Gmsh/VTK/MEDIT order;
+ *  ref: NULL, or [72 n_hexes] target edge vectors: ref[72 h + 9 c + 3 k + i] is coordinate
+ *       i of the target of edge e_k at corner c (corner edges as in hbl_hex_corner_dets),
+ *       each corner's target positively oriented. NULL: a cube of the mean size of the
+ *       hexes of each cavity (from their total volume, which the cavity's fixed boundary
+ *       determines).
+ *  o may be NULL (defaults); r receives what was reached (always filled).
+ *
+ * Returns HBL_OK only if no hex is left inverted; HBL_ERR_BUDGET if the time limit ended
+ * the work first, HBL_ERR_INFEASIBLE if the rounds ran out (a hex whose inverted corner
+ * is all fixed can never be repaired), HBL_ERR_USAGE / HBL_ERR_NOMEM. In every case xyz
+ * holds the best positions reached; fixed vertices are never written.
+ */
+hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int64_t n_hexes,
+                        const int32_t *hex_vtx, const double *ref,
+                        const hbl_untangle_options *o, hbl_untangle_result *r, hbl_diag *d);
 
 #ifdef __cplusplus
 }
