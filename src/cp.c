@@ -1022,12 +1022,12 @@ static void run_search(solver *s)
 
 /* ---- setup -------------------------------------------------------------------------- */
 
+/* Allowed tuples: the disk tables in table mode; Proposition 1 in prop1 mode (where the
+ * tuples only feed the bound), so that the two modes check each other. */
 static int oracle(hbl_propagation mode, int m, const int *n)
 {
-    /* TODO(disk): the table mode must use hbl_disk_realizable once the tables land, so
-     * that the two modes stay independent; Proposition 1 stands in until then. */
-    (void)mode;
-    return hbli_realizable(m, n);
+    if (m == 2) return hbli_realizable(m, n);
+    return mode == HBL_PROP_TABLE ? hbl_disk_realizable(m, n) : hbl_prop1_realizable(m, n);
 }
 
 static void *track(solver *s, void *p, size_t n, size_t size)

@@ -33,9 +33,7 @@ int hbli_realizable(int m, const int *n)
      * for (2,2); a valence-1 corner would need one hex with two faces sharing two
      * edges). */
     if (m == 2) return n[0] == n[1] && n[0] >= 2;
-    /* TODO(disk): the tables (hbl_disk_realizable) once they are in main; Proposition 1
-     * is exact for m <= 6 (Prop. 2 of the paper and t_prop1's enumeration). */
-    return hbl_prop1_realizable(m, n);
+    return hbl_disk_realizable(m, n);
 }
 
 int32_t hbli_find_seeds(const hbl_surface *s, const int8_t *n, int32_t *seeds)

@@ -329,7 +329,9 @@ TEST(patches_of_real_problems_match_enumeration)
 }
 
 /* Every assignment of a single polygon of m = 3..8 in 1..4: propagation to a fixpoint
- * accepts exactly the realizable ones, in both modes. */
+ * accepts exactly what the disk tables accept, in both modes (prop1 mode builds no
+ * table from them: its tuples come from Proposition 1 and its bound is per variable
+ * here). */
 TEST(prop1_encoding_matches_oracle)
 {
     int bad = 0, total = 0;
@@ -349,7 +351,7 @@ TEST(prop1_encoding_matches_oracle)
         for (int i = 0; i < m; i++) n[i] = 1;
         for (;;) {
             for (int i = 0; i < m; i++) p.lo[i] = p.hi[i] = (int8_t)n[i];
-            int want = hbl_prop1_realizable(m, n);
+            int want = hbl_disk_realizable(m, n); /* the tables */
             for (int mode = 0; mode < 2; mode++) {
                 hbl_cp_options o;
                 memset(&o, 0, sizeof o);

@@ -2,8 +2,8 @@
  * t_valences.c -- the decomposition and global solve (decompose.c, solve.c, paper 4.4)
  * on every mesh of tests/data and ../shared/corpus, and on surfaces built in code.
  *
- * Properties: every final vertex sequence is realizable (checked here with
- * hbl_prop1_realizable, independently of the library's own final check); valences are in
+ * Properties: every final vertex sequence is realizable (checked here against the disk
+ * tables, hbl_disk_realizable); valences are in
  * 1..4; every sub-problem of the final decomposition was solved; the same input gives
  * the same valences twice; user constraints are honoured or reported.
  *
@@ -208,7 +208,7 @@ static int all_vertices_realizable(const hbl_surface *s, const int8_t *n)
         if (m > 256) return 0;
         for (int64_t k = 0; k < m; k++) buf[k] = n[s->star_edge[o + k]];
         /* a two-edge vertex (digon): equal valences, at least 2 */
-        if (m == 2 ? !(buf[0] == buf[1] && buf[0] >= 2) : !hbl_prop1_realizable((int)m, buf))
+        if (m == 2 ? !(buf[0] == buf[1] && buf[0] >= 2) : !hbl_disk_realizable((int)m, buf))
             return 0;
     }
     return 1;
