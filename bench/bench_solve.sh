@@ -3,7 +3,9 @@
 # table and prop1 propagation side by side, default budgets (30 s first, 3 s improve),
 # with the authors' Gecode figures of ../shared/problems/README.md as gecode_ms /
 # gecode_cost_3s. Times are wall-clock ms of the search (setup excluded, as in the
-# reference); t_proof = the search completed within the improve budget.
+# reference); t_proof = the search completed within the improve budget. cons: table
+# constraints (+ Prop. 1 guarded constraints for polygons the tables do not cover);
+# cons_p1: Prop. 1 guarded constraints of the prop1 mode.
 B=${1:-build/bench}
 D=$(cd "$(dirname "$0")/.." && pwd)
 S="$D/../shared/problems"
@@ -29,8 +31,8 @@ best3() {
     END { n = split(row, f, " "); f[5] = m[5]; f[6] = m[6]; f[7] = m[7]
           s = f[1]; for (i = 2; i <= n; i++) s = s " " f[i]; print s }'
 }
-printf "%-34s %5s %5s %6s | %-6s %9s %9s %12s %9s %10s %6s | %-6s %9s %9s %12s %9s %10s %6s | %9s %10s\n" \
-  problem unk polys cons mode t_first t_last t_proof nodes cost rssMB mode t_first t_last t_proof nodes cost rssMB gecode_ms gecode_3s
+printf "%-34s %5s %5s %6s %7s | %-6s %9s %9s %12s %9s %10s %6s | %-6s %9s %9s %12s %9s %10s %6s | %9s %10s\n" \
+  problem unk polys cons cons_p1 mode t_first t_last t_proof nodes cost rssMB mode t_first t_last t_proof nodes cost rssMB gecode_ms gecode_3s
 tmp=$(mktemp "${TMPDIR:-/tmp}/hexbl-bench-XXXXXX") || exit 1
 trap 'rm -f "$tmp"' EXIT
 for f in $files; do
@@ -39,8 +41,8 @@ for f in $files; do
   b=$(best3 "$f" prop1) || { echo "$f: prop1 run failed"; continue; }
   g=$(gecode "$(basename "$f")")
   echo "$a | $b | $g" >>"$tmp"
-  echo "$a" "$b" "$g" | awk '{ printf "%-34s %5s %5s %6s | %-6s %9s %9s %12s %9s %10s %6s | %-6s %9s %9s %12s %9s %10s %6s | %9s %10s\n",
-      $1, $2, $3, $4, "table", $5, $6, $7, $8, $10, $11, "prop1", $17, $18, $19, $20, $22, $23, $25, $26 }'
+  echo "$a" "$b" "$g" | awk '{ printf "%-34s %5s %5s %6s %7s | %-6s %9s %9s %12s %9s %10s %6s | %-6s %9s %9s %12s %9s %10s %6s | %9s %10s\n",
+      $1, $2, $3, $4, $16, "table", $5, $6, $7, $8, $10, $11, "prop1", $17, $18, $19, $20, $22, $23, $25, $26 }'
 done
 awk -F' [|] ' '
   { split($1, a, " "); split($2, b, " "); split($3, g, " "); n++
