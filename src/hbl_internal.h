@@ -45,6 +45,27 @@ void *hbli_realloc(void *p, size_t n, size_t size);
 /* Monotonic wall clock in seconds. */
 double hbli_now(void);
 
+/* ---- small vector algebra on double[3] (inline: used in every geometric loop) ---------- */
+
+static inline void hbli_sub3(const double *a, const double *b, double *r)
+{
+    r[0] = a[0] - b[0];
+    r[1] = a[1] - b[1];
+    r[2] = a[2] - b[2];
+}
+
+static inline void hbli_cross3(const double *a, const double *b, double *r)
+{
+    r[0] = a[1] * b[2] - a[2] * b[1];
+    r[1] = a[2] * b[0] - a[0] * b[2];
+    r[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static inline double hbli_dot3(const double *a, const double *b)
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
 /* ---- growable arrays ---------------------------------------------------------------- */
 
 /* Grow *p (of element size `size`, current capacity *cap) to hold at least `need`

@@ -18,25 +18,9 @@
 
 #include <math.h>
 
-static void sub3(const double *a, const double *b, double *r)
-{
-    r[0] = a[0] - b[0];
-    r[1] = a[1] - b[1];
-    r[2] = a[2] - b[2];
-}
-
-static void cross3(const double *a, const double *b, double *r)
-{
-    r[0] = a[1] * b[2] - a[2] * b[1];
-    r[1] = a[2] * b[0] - a[0] * b[2];
-    r[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
 static int normalise3(double *a)
 {
-    double l = sqrt(dot3(a, a));
+    double l = sqrt(hbli_dot3(a, a));
     if (!(l > 0)) return -1;
     a[0] /= l;
     a[1] /= l;
@@ -69,10 +53,10 @@ static void corner_normal(const hbl_surface *s, int32_t f, int64_t c, double *n)
     const double *nx = s->xyz + 3 * (int64_t)s->f_vtx[o + (k + 1) % m];
     const double *pv = s->xyz + 3 * (int64_t)s->f_vtx[o + (k + m - 1) % m];
     double a[3], b[3];
-    sub3(nx, v, a);
-    sub3(pv, v, b);
-    cross3(a, b, n);
-    double la = sqrt(dot3(a, a)), lb = sqrt(dot3(b, b)), ln = sqrt(dot3(n, n));
+    hbli_sub3(nx, v, a);
+    hbli_sub3(pv, v, b);
+    hbli_cross3(a, b, n);
+    double la = sqrt(hbli_dot3(a, a)), lb = sqrt(hbli_dot3(b, b)), ln = sqrt(hbli_dot3(n, n));
     if (!(ln > 1e-8 * la * lb)) {
         face_normal(s, f, n);
         return;
@@ -92,11 +76,11 @@ static void corner_normal(const hbl_surface *s, int32_t f, int64_t c, double *n)
 static double interior_angle(const double *t, const double *n1, const double *n2)
 {
     double u1[3], u2[3], w[3];
-    cross3(n1, t, u1);
-    cross3(t, n2, u2);
+    hbli_cross3(n1, t, u1);
+    hbli_cross3(t, n2, u2);
     if (normalise3(u1) || normalise3(u2)) return HBL_PI; /* normal along the edge: no information */
-    cross3(u1, t, w); /* = -(n1 projected orthogonally to t), unit */
-    double c = dot3(u2, u1), sn = dot3(u2, w);
+    hbli_cross3(u1, t, w); /* = -(n1 projected orthogonally to t), unit */
+    double c = hbli_dot3(u2, u1), sn = hbli_dot3(u2, w);
     double a = atan2(sn, c);
     return a >= 0 ? a : a + 2.0 * HBL_PI;
 }
@@ -136,7 +120,7 @@ static void edge_and_cone_angles(const hbl_surface *s, int32_t e, double *alpha,
     corner_normal(s, f1, c1b, n1b);
     corner_normal(s, f2, c2a, n2a);
     corner_normal(s, f2, c2b, n2b);
-    sub3(s->xyz + 3 * (int64_t)b, s->xyz + 3 * (int64_t)a, t);
+    hbli_sub3(s->xyz + 3 * (int64_t)b, s->xyz + 3 * (int64_t)a, t);
     if (normalise3(t)) { /* cannot happen: zero-length edges are zero-area faces */
         *alpha = HBL_PI;
         omega[a] += HBL_PI;

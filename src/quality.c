@@ -17,35 +17,16 @@ const int8_t hbli_hex_corner[8][4] = {
     {4, 7, 5, 0}, {5, 4, 6, 1}, {6, 5, 7, 2}, {7, 6, 4, 3},
 };
 
-static void sub3(const double a[3], const double b[3], double out[3])
-{
-    out[0] = a[0] - b[0];
-    out[1] = a[1] - b[1];
-    out[2] = a[2] - b[2];
-}
-
-static void cross3(const double a[3], const double b[3], double out[3])
-{
-    out[0] = a[1] * b[2] - a[2] * b[1];
-    out[1] = a[2] * b[0] - a[0] * b[2];
-    out[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static double dot3(const double a[3], const double b[3])
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
 static void corner_edges(const double p[8][3], int c, double e[3][3])
 {
-    for (int k = 0; k < 3; k++) sub3(p[hbli_hex_corner[c][k + 1]], p[c], e[k]);
+    for (int k = 0; k < 3; k++) hbli_sub3(p[hbli_hex_corner[c][k + 1]], p[c], e[k]);
 }
 
 static double det_of_edges(double e[3][3])
 {
     double n[3];
-    cross3(e[0], e[1], n);
-    return dot3(n, e[2]);
+    hbli_cross3(e[0], e[1], n);
+    return hbli_dot3(n, e[2]);
 }
 
 void hbl_hex_corner_dets(const double p[8][3], double det[8])
@@ -62,7 +43,7 @@ void hbl_hex_corner_dets(const double p[8][3], double det[8])
  * DBL_MAX would. */
 static double corner_sj(double e[3][3])
 {
-    double l = sqrt(dot3(e[0], e[0])) * sqrt(dot3(e[1], e[1])) * sqrt(dot3(e[2], e[2]));
+    double l = sqrt(hbli_dot3(e[0], e[0])) * sqrt(hbli_dot3(e[1], e[1])) * sqrt(hbli_dot3(e[2], e[2]));
     if (!(l > 0) || !isfinite(l)) return -1.0;
     double q = det_of_edges(e) / l;
     if (!isfinite(q)) return -1.0;
@@ -87,13 +68,13 @@ double hbl_hex_scaled_jacobian(const double p[8][3])
 static double corner_sicn(double e[3][3])
 {
     double a[3][3];
-    cross3(e[1], e[2], a[0]);
-    cross3(e[2], e[0], a[1]);
-    cross3(e[0], e[1], a[2]);
-    double det = dot3(a[2], e[2]);
+    hbli_cross3(e[1], e[2], a[0]);
+    hbli_cross3(e[2], e[0], a[1]);
+    hbli_cross3(e[0], e[1], a[2]);
+    double det = hbli_dot3(a[2], e[2]);
     if (det == 0) return 0.0;
-    double nj = dot3(e[0], e[0]) + dot3(e[1], e[1]) + dot3(e[2], e[2]);
-    double na = dot3(a[0], a[0]) + dot3(a[1], a[1]) + dot3(a[2], a[2]);
+    double nj = hbli_dot3(e[0], e[0]) + hbli_dot3(e[1], e[1]) + hbli_dot3(e[2], e[2]);
+    double na = hbli_dot3(a[0], a[0]) + hbli_dot3(a[1], a[1]) + hbli_dot3(a[2], a[2]);
     double q = 3.0 * det / sqrt(nj * na);
     if (!isfinite(q)) return -1.0;
     return q > 1 ? 1 : (q < -1 ? -1 : q);
@@ -123,22 +104,22 @@ double hbl_quad_sicn(const double p[4][3], const double *n)
         nn[2] = n[2];
     } else {
         double d0[3], d1[3];
-        sub3(p[2], p[0], d0);
-        sub3(p[3], p[1], d1);
-        cross3(d0, d1, nn); /* twice the vector area of the quad */
+        hbli_sub3(p[2], p[0], d0);
+        hbli_sub3(p[3], p[1], d1);
+        hbli_cross3(d0, d1, nn); /* twice the vector area of the quad */
     }
     double q = 1.0;
     for (int k = 0; k < 4; k++) {
         double e1[3], e2[3], ln[3];
-        sub3(p[(k + 1) & 3], p[k], e1);
-        sub3(p[(k + 3) & 3], p[k], e2);
-        cross3(e1, e2, ln);
-        double nf = dot3(e1, e1) + dot3(e2, e2);
+        hbli_sub3(p[(k + 1) & 3], p[k], e1);
+        hbli_sub3(p[(k + 3) & 3], p[k], e2);
+        hbli_cross3(e1, e2, ln);
+        double nf = hbli_dot3(e1, e1) + hbli_dot3(e2, e2);
         double s;
         if (!(nf > 0)) s = 0.0; /* collapsed corner */
         else {
-            s = 2.0 * sqrt(dot3(ln, ln)) / nf;
-            if (dot3(ln, nn) < 0) s = -s;
+            s = 2.0 * sqrt(hbli_dot3(ln, ln)) / nf;
+            if (hbli_dot3(ln, nn) < 0) s = -s;
             if (!isfinite(s)) s = -1.0;
         }
         if (s < q) q = s;

@@ -177,22 +177,6 @@ static hbl_status merge_points(builder *b)
 
 /* ---- 3. faces ------------------------------------------------------------------------- */
 
-static void sub3(const double *a, const double *b, double *r)
-{
-    r[0] = a[0] - b[0];
-    r[1] = a[1] - b[1];
-    r[2] = a[2] - b[2];
-}
-
-static void cross3(const double *a, const double *b, double *r)
-{
-    r[0] = a[1] * b[2] - a[2] * b[1];
-    r[1] = a[2] * b[0] - a[0] * b[2];
-    r[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
 /* A polygon is degenerate when its vector area is negligible against its size: the
  * relative threshold keeps the test independent of the model's units. */
 static int zero_area(const hbl_surface *s, int64_t f)
@@ -202,20 +186,20 @@ static int zero_area(const hbl_surface *s, int64_t f)
     double area[3] = {0, 0, 0}, maxlen2 = 0;
     for (int64_t k = 1; k + 1 < n; k++) {
         double a[3], c[3], cr[3];
-        sub3(s->xyz + 3 * (int64_t)s->f_vtx[o + k], p0, a);
-        sub3(s->xyz + 3 * (int64_t)s->f_vtx[o + k + 1], p0, c);
-        cross3(a, c, cr);
+        hbli_sub3(s->xyz + 3 * (int64_t)s->f_vtx[o + k], p0, a);
+        hbli_sub3(s->xyz + 3 * (int64_t)s->f_vtx[o + k + 1], p0, c);
+        hbli_cross3(a, c, cr);
         area[0] += cr[0];
         area[1] += cr[1];
         area[2] += cr[2];
     }
     for (int64_t k = 0; k < n; k++) {
         double e[3];
-        sub3(s->xyz + 3 * (int64_t)s->f_vtx[o + (k + 1) % n], s->xyz + 3 * (int64_t)s->f_vtx[o + k], e);
-        double l2 = dot3(e, e);
+        hbli_sub3(s->xyz + 3 * (int64_t)s->f_vtx[o + (k + 1) % n], s->xyz + 3 * (int64_t)s->f_vtx[o + k], e);
+        double l2 = hbli_dot3(e, e);
         if (l2 > maxlen2) maxlen2 = l2;
     }
-    return sqrt(dot3(area, area)) <= 1e-12 * maxlen2;
+    return sqrt(hbli_dot3(area, area)) <= 1e-12 * maxlen2;
 }
 
 static hbl_status copy_faces(builder *b)
@@ -513,8 +497,8 @@ static double component_volume6(const hbl_surface *s, int32_t k)
         const double *p0 = s->xyz + 3 * (int64_t)s->f_vtx[o];
         for (int64_t i = 1; i + 1 < n; i++) {
             double cr[3];
-            cross3(s->xyz + 3 * (int64_t)s->f_vtx[o + i], s->xyz + 3 * (int64_t)s->f_vtx[o + i + 1], cr);
-            v6 += dot3(p0, cr);
+            hbli_cross3(s->xyz + 3 * (int64_t)s->f_vtx[o + i], s->xyz + 3 * (int64_t)s->f_vtx[o + i + 1], cr);
+            v6 += hbli_dot3(p0, cr);
         }
     }
     return v6;
@@ -524,13 +508,13 @@ static double component_volume6(const hbl_surface *s, int32_t k)
 static double triangle_solid_angle(const double *q, const double *a, const double *b, const double *c)
 {
     double ra[3], rb[3], rc[3], cr[3];
-    sub3(a, q, ra);
-    sub3(b, q, rb);
-    sub3(c, q, rc);
-    double la = sqrt(dot3(ra, ra)), lb = sqrt(dot3(rb, rb)), lc = sqrt(dot3(rc, rc));
-    cross3(rb, rc, cr);
-    double num = dot3(ra, cr);
-    double den = la * lb * lc + dot3(ra, rb) * lc + dot3(ra, rc) * lb + dot3(rb, rc) * la;
+    hbli_sub3(a, q, ra);
+    hbli_sub3(b, q, rb);
+    hbli_sub3(c, q, rc);
+    double la = sqrt(hbli_dot3(ra, ra)), lb = sqrt(hbli_dot3(rb, rb)), lc = sqrt(hbli_dot3(rc, rc));
+    hbli_cross3(rb, rc, cr);
+    double num = hbli_dot3(ra, cr);
+    double den = la * lb * lc + hbli_dot3(ra, rb) * lc + hbli_dot3(ra, rc) * lb + hbli_dot3(rb, rc) * la;
     return 2.0 * atan2(num, den);
 }
 
