@@ -20,6 +20,12 @@
  * The union keeps the smaller id as the root and the final numbering follows the roots in
  * increasing order, so the output does not depend on the order of the unions.
  *
+ * D_v comes from hbl_disk_lookup (triangle count closest to w_v), or is the fan when all
+ * its n_e are 2, or is given by the caller. Classes follow DESIGN.md "Colours". Q_I is the
+ * set of hex faces at interior dual vertices (the face (P(d), Q, R, Q') away from v).
+ * Node positions are provisional (surface nodes exact, inner ones pushed along the inward
+ * normal, merged ones averaged) until the geometry stage places them.
+ *
  * Node counts (derived in validate.c, check 7): with T_v triangles, m_v boundary and I_v
  * interior vertices in D_v (T_v = m_v + 2 I_v - 2), a vertex creates I_v + (3 T_v - m_v)/2
  * + T_v = 3 T_v - m_v + 1 provisional nodes, so 3H - 2 ne + nv in all (H = sum T_v).
@@ -252,7 +258,6 @@ static void number_edges(ldisk *k)
 typedef struct lscratch {
     int32_t cap_v, cap_e;
     int32_t *pnode, *qnode, *edge_a, *edge_b, *tri_edge;
-    int32_t cap_t;
 } lscratch;
 
 static int scratch_fit(lscratch *sc, int32_t nvd, int32_t nt)
@@ -500,9 +505,9 @@ static void place_surface_nodes(const hbl_surface *s, double *xyz)
  * reproduces ctr(f) on a flat parallelogram face). Each provisional node is added once to
  * the sum of its final node.
  */
-static hbl_status place_vertex_nodes(lbuild *b, int32_t v, double frac, double *disp,
-                                     int32_t *nb, const int32_t *final_id, uint8_t *seen,
-                                     double *xyz, int32_t *cnt)
+static void place_vertex_nodes(const lbuild *b, int32_t v, double frac, double *disp,
+                               int32_t *nb, const int32_t *final_id, uint8_t *seen,
+                               double *xyz, int32_t *cnt)
 {
     const hbl_surface *s = b->s;
     const hbl_layer *l = b->l;
@@ -553,7 +558,6 @@ static hbl_status place_vertex_nodes(lbuild *b, int32_t v, double frac, double *
             cnt[f - b->ns]++;
         }
     }
-    return HBL_OK;
 }
 
 /* ---- classes, Q_s, Q_I ------------------------------------------------------------------- */
@@ -741,7 +745,7 @@ static hbl_status build(const hbl_surface *s, const int8_t *n_e, const hbl_disk 
     out->nv = s->nv;
     out->ne = s->ne;
     out->nf = s->nf;
-    lscratch sc = {0, 0, NULL, NULL, NULL, NULL, NULL, 0};
+    lscratch sc = {0, 0, NULL, NULL, NULL, NULL, NULL};
     double t[6];
     t[0] = hbli_now();
     st = choose_disks(&b, disks, id);
