@@ -217,6 +217,10 @@ typedef struct hbl_surface {
  * name: file name used in messages (may be NULL). */
 hbl_status hbl_surface_build(const hbl_soup *s, const char *name, hbl_surface *out,
                              hbl_diag *d);
+/* The same, consuming the soup: its point and face arrays move into the surface instead
+ * of being copied (less memory, faster), and the soup is freed whatever the outcome. */
+hbl_status hbl_surface_build_take(hbl_soup *soup, const char *name, hbl_surface *out,
+                                  hbl_diag *d);
 void hbl_surface_free(hbl_surface *s);
 
 /* ------------------------------------------------------------------------------------ */
@@ -376,6 +380,9 @@ typedef struct hbl_problem {
     int8_t *lo, *hi;     /* [n_vars], 1 <= lo <= hi <= HBL_CP_MAX_VALUE */
     double *ideal;       /* [n_vars] */
     int32_t *priority;   /* [n_vars] larger first */
+    double *weight;      /* [n_vars] or NULL (all 1): cost weight * (n - ideal)^2; set by
+                            the decomposition for a group of edges with one valence; not
+                            part of the .hblp format */
     int32_t n_polys;
     int64_t *poly_off;   /* [n_polys+1] */
     int32_t *poly_var;   /* variables of polygon p: poly_var[poly_off[p] .. poly_off[p+1]) */
@@ -448,6 +455,68 @@ hbl_status hbl_problem_solve(const hbl_problem *p, const hbl_cp_options *opt,
                              hbl_cp_result *res, hbl_diag *d);
 void hbl_cp_result_free(hbl_cp_result *r);
 
+/* ---- the global problem: decomposition into sub-problems (decompose.c, solve.c, 4.4) */
+
+/* Called for every sub-problem before it is solved (attempt 0, 1, ... as its domain
+ * grows). var_edge[i] is the surface edge of variable i (fixed variables, the edges of
+ * its polygons outside the sub-domain, included); for a group of edges sharing one
+ * variable, the group's first edge. */
+typedef void (*hbl_subproblem_fn)(void *user, int32_t index, int32_t attempt, int32_t radius,
+                                  const hbl_problem *p, const int32_t *var_edge);
+
+typedef struct hbl_valence_options {
+    int32_t dt;          /* distance threshold d_t of 4.4; 0: 2 */
+    hbl_cp_options cp;   /* budgets and propagation of each sub-problem (incumbent unused) */
+    /* user constraints of 4.2 */
+    int64_t n_fixed;     /* edges with a prescribed valence */
+    const int32_t *fixed_edge;
+    const int8_t *fixed_value; /* 1..HBL_CP_MAX_VALUE */
+    int32_t n_groups;    /* groups of edges that must share one valence */
+    const int64_t *group_off;  /* [n_groups+1] */
+    const int32_t *group_edge;
+    hbl_subproblem_fn on_subproblem; /* may be NULL */
+    void *user;
+} hbl_valence_options;
+
+typedef struct hbl_subproblem_stats {
+    int32_t n_unknowns, n_vars, n_polys;
+    int32_t radius;      /* largest seed radius d_t used for it */
+    int32_t attempts;    /* times its seeds' domains were grown before it was solved */
+    int whole_component; /* the last resort: the whole surface component */
+    int found, proved;
+    hbl_stop stopped;
+    double cost;         /* Eq. 3 cost of the sub-problem's variables */
+    double t_first, t_last, t_total;
+    int64_t nodes, fails;
+} hbl_subproblem_stats;
+
+typedef struct hbl_valences {
+    int32_t ne;
+    int8_t *n;           /* [ne] final hexahedral valence of every edge */
+    int8_t *n0;          /* [ne] starting guess: n* with the user's fixed values */
+    int32_t *dist;       /* [ne] edge distance to the nearest seed (-1: none reachable) */
+    int32_t n_seeds;
+    int32_t *seeds;      /* vertices whose n0 sequence has no disk triangulation */
+    int32_t n_sub;
+    hbl_subproblem_stats *sub; /* the sub-problems of the final decomposition */
+    int32_t n_solved;    /* sub-problem solves, retries included */
+    double energy;       /* Eq. 4 of the final valences */
+    double energy_all2;  /* Eq. 4 of the pure extrusion (all 2) */
+    double t_total;
+} hbl_valences;
+
+/* Seeds, distances, sub-domains, branch and bound on each, retries with a larger radius
+ * (last resort: the whole component, all-2 as incumbent). Never "no solution" unless the
+ * user constraints leave none (HBL_ERR_INFEASIBLE, naming the constraint). Every final
+ * vertex sequence is checked realizable before returning. opt may be NULL. */
+hbl_status hbl_valences_compute(const hbl_surface *s, const hbl_ideal *id,
+                                const hbl_valence_options *opt, hbl_valences *out,
+                                hbl_diag *d);
+void hbl_valences_free(hbl_valences *v);
+
+/* Eq. 4: sum (n_e - x*_e)^2 with x* = 2 where round(x) = 2, x elsewhere. */
+double hbl_valence_energy(int32_t ne, const double *x, const int8_t *n);
+
 /* ------------------------------------------------------------------------------------ */
 /* Quality (quality.c, paper section 5.1)                                               */
 /* ------------------------------------------------------------------------------------ */
@@ -497,15 +566,26 @@ void hbl_mesh_hex_quality(const double *xyz, int64_t n_hexes, const int32_t *hex
 typedef struct hbl_untangle_options {
     double theta;        /* weight of the volume term (1+D^2)/chi against the shape term,
                             in [0, 1] (default 0.5, the paper's reference code) */
-    double sj_threshold; /* hexes below this scaled Jacobian also seed cavities (0.3) */
+    double sj_threshold; /* hexes below this scaled Jacobian also seed cavities (0.5) */
+    double whole_fraction; /* a round whose cavities hold more than this fraction of the
+                              hexes solves the whole mesh instead (0.5) */
     int cavity_layers;   /* k: seeds grown by k layers of neighbours (2); 0 = the whole
                             mesh is one problem from the start */
     int max_rounds;      /* cavity rounds; k doubles after a round that left inverted
                             hexes, the last possible round is the whole mesh (8) */
     int max_outer;       /* outer (epsilon) iterations per problem (100) */
+    int cavity_outer;    /* outer iterations a cavity may stay tangled before it is
+                            given up and grown (5); the whole mesh gets max_outer */
+    int harmonic_start;  /* 1: also try the free vertices at their harmonic positions
+                            (graph Laplacian of the hex edges, locked vertices as
+                            boundary values) and start from whichever of the two has the
+                            lower energy (default 1); only for tangled problems */
+    double eps0;         /* first epsilon (1, IM's start: D is about 1 when good); 0:
+                            1e-3 updated once from the worst corner (HS's start) */
     int max_inner;       /* L-BFGS iterations per outer iteration (1000) */
     int lbfgs_m;         /* L-BFGS memory (8) */
     double inner_gtol;   /* L-BFGS stops at max |grad| <= inner_gtol / h (1e-6) */
+    double inner_ftol;   /* or when an iteration lowers E by <= inner_ftol |E| (1e-7) */
     double outer_ftol;   /* outer loop stops once valid and |dE|/E < outer_ftol (1e-5) */
     double time_limit;   /* seconds for the whole call, 0 = none */
 } hbl_untangle_options;
