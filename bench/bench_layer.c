@@ -3,9 +3,9 @@
  * s x s quads (about N quads), hbl_layer_build then hbl_layer_validate, timed apart.
  *
  *   bench_layer extrude N   n_e = 2 everywhere (the extrusion, fans)
- *   bench_layer ideal N     n_e = nstar (1 on the ridges, 2 elsewhere): on a cube this is the
- *                           exact optimum of Eq. 3 (cost 0, realizable at every vertex), so
- *                           it is the solver's solution; disks from hbl_disk_lookup
+ *   bench_layer solve N     n_e from the solver (hbl_valences_compute, timed apart): on the
+ *                           cube it returns nstar (1 on the ridges, 2 elsewhere; no seeds),
+ *                           the exact optimum; disks from hbl_disk_lookup
  *
  * Prints one line: mode, quads, hexes, nodes, build wall and CPU seconds, hexes per CPU
  * second, validate wall and CPU seconds, their CPU ratio, the layer's own bytes per hex,
@@ -92,8 +92,8 @@ static size_t layer_bytes(const hbl_layer *l)
 
 int main(int argc, char **argv)
 {
-    if (argc != 3 || (strcmp(argv[1], "extrude") && strcmp(argv[1], "ideal"))) {
-        fprintf(stderr, "usage: bench_layer extrude|ideal N\n");
+    if (argc != 3 || (strcmp(argv[1], "extrude") && strcmp(argv[1], "solve"))) {
+        fprintf(stderr, "usage: bench_layer extrude|solve N\n");
         return 1;
     }
     long n = strtol(argv[2], NULL, 10);
@@ -116,8 +116,20 @@ int main(int argc, char **argv)
     hbl_soup_free(&soup);
     int8_t *ne = malloc((size_t)surf.ne);
     if (!ne) return 1;
-    if (!strcmp(argv[1], "extrude")) memset(ne, 2, (size_t)surf.ne);
-    else memcpy(ne, id.nstar, (size_t)surf.ne);
+    double t_solve = 0;
+    if (!strcmp(argv[1], "extrude")) {
+        memset(ne, 2, (size_t)surf.ne);
+    } else {
+        hbl_valences v;
+        double ts = now();
+        if (hbl_valences_compute(&surf, &id, NULL, &v, &d) != HBL_OK) {
+            fprintf(stderr, "solve: %s: %s\n", d.kind, d.message);
+            return 1;
+        }
+        t_solve = now() - ts;
+        memcpy(ne, v.n, (size_t)surf.ne);
+        hbl_valences_free(&v);
+    }
     hbl_layer l;
     clock_t c0 = clock();
     double t0 = now();
@@ -134,10 +146,10 @@ int main(int argc, char **argv)
         fprintf(stderr, "validate: %s: %s\n", d.kind, d.message);
         return 1;
     }
-    printf("%s quads=%d hexes=%lld nodes=%lld build_s=%.3f build_cpu_s=%.3f "
+    printf("%s quads=%d solve_s=%.3f hexes=%lld nodes=%lld build_s=%.3f build_cpu_s=%.3f "
            "hexes_per_cpu_s=%.3gM validate_s=%.3f validate_cpu_s=%.3f cpu_ratio=%.2f "
            "layer_bytes_per_hex=%.1f peak_rss_mb=%.0f\n",
-           argv[1], surf.nf, (long long)l.n_hexes, (long long)l.n_nodes, tb, cb,
+           argv[1], surf.nf, t_solve, (long long)l.n_hexes, (long long)l.n_nodes, tb, cb,
            (double)l.n_hexes / cb / 1e6, tv, cv, cv / cb,
            (double)layer_bytes(&l) / (double)l.n_hexes, peak_rss_mb());
     hbl_layer_free(&l);

@@ -1,11 +1,11 @@
 #!/bin/sh
 # Layer topology benchmark: a 1M-quad subdivided cube, hbl_layer_build and
-# hbl_layer_validate timed apart, with the extrusion and with n_e = nstar (the cube's exact
-# optimum of Eq. 3, i.e. the solver's solution). Each run is its own process (its own peak
+# hbl_layer_validate timed apart, with the extrusion and with the solver's valences (on the
+# cube: nstar, the exact optimum of Eq. 3). Each run is its own process (its own peak
 # RSS); 3 runs per mode, the run with the best build CPU time repeated as 'best'.
 B=${1:-build/bench}
 N=${HBL_BENCH_QUADS:-1000000}
-for mode in extrude ideal; do
+for mode in extrude solve; do
   for i in 1 2 3; do "$B/bench_layer" $mode "$N" || echo "bench_layer $mode failed"; done |
   awk -v mode=$mode '
     { print }
@@ -14,7 +14,7 @@ for mode in extrude ideal; do
     END { if (best != "") print "best " line }'
 done
 # The corpus meshes over 40000 faces (left out of make check): extrusion + validator via
-# the command, output written as MSH 4.1. Skipped when ../shared/corpus is absent.
+# the command, extrusion and solver valences, output written as MSH 4.1. Skipped when ../shared/corpus is absent.
 C=../shared/corpus
 if [ -f "$C/index.tsv" ]; then
   tmp=$(mktemp -d "${TMPDIR:-/tmp}/hexbl-bench-XXXXXX") || exit 1
@@ -25,8 +25,11 @@ if [ -f "$C/index.tsv" ]; then
       *.gz) gzip -dc "$C/$f" > "$tmp/in.msh" ;;
       *) cp "$C/$f" "$tmp/in.msh" ;;
     esac
-    printf '%s: ' "$f"
-    "$B/hexbl" layer "$tmp/in.msh" -o "$tmp/out.msh" --check 2>&1 | tail -n 1
+    for v in extrude solve; do
+      printf '%s %s: ' "$f" "$v"
+      "$B/hexbl" layer "$tmp/in.msh" -o "$tmp/out.msh" --valences $v --check 2>"$tmp/err" | tail -n 1
+      grep '^valences:' "$tmp/err"
+    done
   done
 else
   echo "corpus: ../shared/corpus not found, big-mesh runs skipped"

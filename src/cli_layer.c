@@ -19,8 +19,8 @@ static void layer_usage(FILE *f)
             "hexahedra with their class (extrusion / ideal_feature / irregular), the wall\n"
             "quads Q_s and the inner boundary quads Q_I.\n"
             "  --valences extrude  n_e = 2 on every edge (default): the inward extrusion\n"
-            "  --valences solve    one branch-and-bound problem over the whole surface,\n"
-            "                      starting from the extrusion (fine for small meshes)\n"
+            "  --valences solve    the solver: seeds, sub-problems, branch and bound\n"
+            "                      (as hexbl valences with its defaults)\n"
             "  --valences FILE     one line per surface edge 'a b n', 1-based vertex ids of\n"
             "                      IN, n in 1..4; '#' starts a comment\n"
             "  --inner INNER_OUT   also write Q_I alone, oriented outward from the volume\n"
@@ -147,56 +147,17 @@ static int read_valence_file(const char *path, const hbl_soup *soup, const hbl_s
 
 /* ---- valences from the solver ---------------------------------------------------------------- */
 
-/* The whole surface as one problem of Eq. 3 (variables = edges, polygons = vertex stars),
- * with the extrusion as incumbent, so that a solution always comes back. */
+/* Seeds, decomposition and branch and bound (hbl_valences_compute, paper 4.2-4.4), default
+ * budgets; the summary goes to stderr. */
 static int solve_valences(const hbl_surface *s, const hbl_ideal *id, int8_t *n, hbl_diag *d)
 {
-    hbl_problem p;
-    memset(&p, 0, sizeof p);
-    p.n_vars = s->ne;
-    p.lo = malloc((size_t)s->ne);
-    p.hi = malloc((size_t)s->ne);
-    p.ideal = malloc((size_t)s->ne * sizeof(double));
-    p.priority = calloc((size_t)s->ne, sizeof(int32_t));
-    p.n_polys = s->nv;
-    p.poly_off = malloc(((size_t)s->nv + 1) * sizeof(int64_t));
-    p.poly_var = malloc((size_t)s->star_off[s->nv] * sizeof(int32_t) + 1);
-    int8_t *inc = malloc((size_t)s->ne + 1);
-    if (!p.lo || !p.hi || !p.ideal || !p.priority || !p.poly_off || !p.poly_var || !inc) {
-        hbl_problem_free(&p);
-        free(inc);
-        fprintf(stderr, "error: out of memory\n");
-        return HBL_EXIT_INTERNAL;
-    }
-    for (int32_t e = 0; e < s->ne; e++) {
-        p.lo[e] = id->lo[e];
-        p.hi[e] = id->hi[e];
-        p.ideal[e] = id->x[e];
-        inc[e] = 2;
-    }
-    memcpy(p.poly_off, s->star_off, ((size_t)s->nv + 1) * sizeof(int64_t));
-    memcpy(p.poly_var, s->star_edge, (size_t)s->star_off[s->nv] * sizeof(int32_t));
-    hbl_cp_options o;
-    memset(&o, 0, sizeof o);
-    o.incumbent = inc;
-    hbl_cp_result r;
-    memset(&r, 0, sizeof r);
-    int rc = 0;
-    if (hbl_problem_solve(&p, &o, &r, d) != HBL_OK) {
-        rc = hbl_cli_report(d);
-    } else if (!r.found) {
-        fprintf(stderr, "error: the solver found no valences\n");
-        rc = HBL_EXIT_INTERNAL;
-    } else {
-        memcpy(n, r.values, (size_t)s->ne);
-        fprintf(stderr, "valences: solver cost %.6g, %s, %lld nodes, %.3f s\n", r.cost,
-                r.proved ? "proved optimal" : hbl_stop_string(r.stopped), (long long)r.nodes,
-                r.t_total);
-    }
-    hbl_cp_result_free(&r);
-    hbl_problem_free(&p);
-    free(inc);
-    return rc;
+    hbl_valences v;
+    if (hbl_valences_compute(s, id, NULL, &v, d) != HBL_OK) return hbl_cli_report(d);
+    memcpy(n, v.n, (size_t)s->ne);
+    fprintf(stderr, "valences: %d seeds, %d sub-problems, energy %.6g (extrusion %.6g), %.3f s\n",
+            v.n_seeds, v.n_sub, v.energy, v.energy_all2, v.t_total);
+    hbl_valences_free(&v);
+    return 0;
 }
 
 /* ---- outputs --------------------------------------------------------------------------------- */
