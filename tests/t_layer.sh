@@ -66,6 +66,16 @@ done
 expect_rc 0 "again" -- "$HEXBL" layer $P -o "$T_TMP/p2.msh" --valences solve
 cmp -s "$T_TMP/p.msh" "$T_TMP/p2.msh" && ok || bad "output differs between two runs"
 
+# the solver's valence file (hexbl valences) read back gives the same layer as --valences solve
+S=$D/own_skijump.msh
+expect_rc 0 "valences file from the solver" -- "$HEXBL" valences $S -o "$T_TMP/v.txt"
+expect_rc 0 "layer from that file" -- "$HEXBL" layer $S -o "$T_TMP/s1.msh" --valences "$T_TMP/v.txt" --check
+l1=$(sed 's/, built in.*//' "$T_TMP/out")
+expect_rc 0 "layer solve" -- "$HEXBL" layer $S -o "$T_TMP/s2.msh" --valences solve
+l2=$(sed 's/, built in.*//' "$T_TMP/out")
+[ -n "$l1" ] && [ "$l1" = "$l2" ] && ok || bad "file and solve differ: '$l1' vs '$l2'"
+cmp -s "$T_TMP/s1.msh" "$T_TMP/s2.msh" && ok || bad "layers from the file and from solve differ"
+
 # a real Gmsh, if installed, must read our files without errors
 if command -v gmsh >/dev/null 2>&1; then
   for fmt in msh vtk mesh; do
