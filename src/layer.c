@@ -86,6 +86,32 @@ static void star_valences(const lbuild *b, int32_t v, int *n)
     for (int64_t k = 0; k < m; k++) n[k] = b->n_e[b->s->star_edge[o + k]];
 }
 
+/*
+ * A vertex with two edges (two faces meeting along a curve) is a digon, boundary vertices
+ * 0 and 1 joined by the boundary edges 0 -> 1 and 1 -> 0. With valences (n, n) (what the
+ * solver allows there): interior vertices c_1 .. c_{n-1} each joined to 0 and 1, the
+ * triangles (0,1,c_1), then (0,c_k,c_k+1) and (c_k,1,c_k+1), then (1,0,c_n-1): 2n - 2
+ * triangles, n at each boundary vertex, counter-clockwise like hbl_disk. n = 2 is the fan.
+ */
+static hbl_status digon_disk(int n, hbl_disk *out, hbl_diag *d)
+{
+    out->m = 2;
+    out->nv = n + 1;
+    out->nt = 2 * n - 2;
+    out->tri = hbli_malloc((size_t)out->nt * 3, sizeof(int32_t));
+    if (!out->tri) return hbli_nomem(d, "digon triangulation");
+    int32_t *t = out->tri, c = 2; /* c_k is vertex k + 1 */
+    t[0] = 0, t[1] = 1, t[2] = c;
+    t += 3;
+    for (int k = 1; k + 1 < n; k++, t += 6) {
+        int32_t ck = k + 1, ck1 = k + 2;
+        t[0] = 0, t[1] = ck, t[2] = ck1;
+        t[3] = ck, t[4] = 1, t[5] = ck1;
+    }
+    t[0] = 1, t[1] = 0, t[2] = n;
+    return HBL_OK;
+}
+
 static int all_twos(const lbuild *b, int32_t v)
 {
     for (int64_t k = b->s->star_off[v]; k < b->s->star_off[v + 1]; k++)
@@ -100,11 +126,13 @@ static hbl_status lookup_disk(lbuild *b, int32_t v, double w, hbl_disk *out)
     if (!n) return hbli_nomem(b->d, "valence sequence");
     star_valences(b, v, n);
     hbl_status st;
-    if (m < 3) {
-        st = vertex_fail(b, v, "no-disk-triangulation",
-                         "has only two edges: only the extrusion (2,2) is built there");
-        if (b->d) b->d->status = HBL_ERR_INFEASIBLE;
-        st = HBL_ERR_INFEASIBLE;
+    if (m == 2 && n[0] == n[1] && n[0] >= 2) {
+        st = digon_disk(n[0], out, b->d);
+    } else if (m < 3) {
+        st = hbli_fail(b->d, HBL_ERR_INFEASIBLE, "no-disk-triangulation", 0,
+                       b->s->v_input[v] + 1,
+                       "vertex %d has two edges with valences %d and %d: a digon needs two "
+                       "equal valences >= 2", b->s->v_input[v] + 1, n[0], n[1]);
     } else {
         int ok = 0;
         st = hbl_disk_lookup(m, n, w, out, &ok, b->d);

@@ -376,25 +376,76 @@ TEST(extrusion_polygons_of_any_size)
 
 /* A vertex with only two edges (two quads of a cube side sharing the path a - x - c, as
  * in a corpus mesh): the extrusion puts two hexes there, glued on two faces. */
+/* A vertex with only two edges, as in a corpus mesh: the middle quad (a, b, c, d) of the
+ * top side of a 3 x 3-split cube replaced by (a, b, c, x) and (a, x, c, d), x inside it,
+ * joined to a and c only. */
+static void digon_cube(hbl_soup *out)
+{
+    tm_cube(out, 3);
+    tm_builder b = {out, out->n_points, out->n_faces + 1, out->face_off[out->n_faces], out->n_faces};
+    for (int64_t f = 0; f < out->n_faces; f++) {
+        int64_t o = out->face_off[f];
+        double g[3] = {0, 0, 0};
+        for (int k = 0; k < 4; k++)
+            for (int c = 0; c < 3; c++) g[c] += out->xyz[3 * (int64_t)out->face_vtx[o + k] + c] / 4;
+        if (fabs(g[0] - 0.5) > 1e-9 || fabs(g[1] - 0.5) > 1e-9 || fabs(g[2] - 1) > 1e-9) continue;
+        int32_t a = out->face_vtx[o], c2 = out->face_vtx[o + 2], d = out->face_vtx[o + 3];
+        int32_t x = tm_point(&b, 0.55, 0.45, 1);
+        out->face_vtx[o + 3] = x;
+        int32_t q[4] = {a, x, c2, d};
+        tm_face(&b, 4, q, 6);
+        break;
+    }
+}
+
 TEST(extrusion_vertex_with_two_edges)
 {
     hbl_soup soup;
-    memset(&soup, 0, sizeof soup);
-    tm_builder b = {&soup, 0, 0, 0, 0};
-    double P[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
-                      {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
-    int32_t id[8];
-    for (int i = 0; i < 8; i++) id[i] = tm_point(&b, P[i][0], P[i][1], P[i][2]);
-    int32_t x = tm_point(&b, 0.6, 0.4, 1); /* on the top side, joined to 4 and 6 only */
-    const int q[5][4] = {{0, 3, 2, 1}, {0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
-    for (int f = 0; f < 5; f++) {
-        int32_t v[4] = {id[q[f][0]], id[q[f][1]], id[q[f][2]], id[q[f][3]]};
-        tm_face(&b, 4, v, 1);
-    }
-    int32_t t1[4] = {id[4], id[5], id[6], x}, t2[4] = {id[4], x, id[6], id[7]};
-    tm_face(&b, 4, t1, 1);
-    tm_face(&b, 4, t2, 1);
+    digon_cube(&soup);
     check_extrusion(&soup, "valence-2 vertex");
+}
+
+/* The digon with valence 3 on both of its edges (fixed for the solver, which completes
+ * the rest): the library's digon triangulation (4 triangles) is used and validates. */
+TEST(digon_vertex_with_valence_three)
+{
+    hbl_soup soup;
+    digon_cube(&soup);
+    hbl_surface s;
+    if (!make_surface(&soup, &s)) return;
+    int32_t x = -1, fixed[2];
+    for (int32_t v = 0; v < s.nv; v++)
+        if (s.star_off[v + 1] - s.star_off[v] == 2) x = v;
+    CHECK(x >= 0);
+    if (x < 0) return;
+    fixed[0] = s.star_edge[s.star_off[x]];
+    fixed[1] = s.star_edge[s.star_off[x] + 1];
+    int8_t val[2] = {3, 3};
+    hbl_valence_options o;
+    memset(&o, 0, sizeof o);
+    o.n_fixed = 2;
+    o.fixed_edge = fixed;
+    o.fixed_value = val;
+    hbl_ideal id;
+    hbl_valences V;
+    hbl_diag d = {0};
+    CHECK(hbl_ideal_compute(&s, &id, &d) == HBL_OK);
+    hbl_status st = hbl_valences_compute(&s, &id, &o, &V, &d);
+    CHECKF(st == HBL_OK, "%s: %s", d.kind, d.message);
+    if (st == HBL_OK) {
+        CHECK(V.n[fixed[0]] == 3 && V.n[fixed[1]] == 3);
+        hbl_layer l;
+        st = hbl_layer_build(&s, V.n, &id, NULL, &l, &d);
+        CHECKF(st == HBL_OK, "%s: %s", d.kind, d.message);
+        if (st == HBL_OK) {
+            CHECK(validate_ok(&s, V.n, &l));
+            CHECK(l.disk_off[x + 1] - l.disk_off[x] == 4); /* 2n - 2 hexes at the digon */
+        }
+        hbl_layer_free(&l);
+        hbl_valences_free(&V);
+    }
+    hbl_ideal_free(&id);
+    hbl_surface_free(&s);
 }
 
 /* Extrusion on a cube with the placeholder placement: every hex corner positive. */
@@ -875,6 +926,7 @@ int main(int argc, char **argv)
     RUN(extrusion_lblock_torus_cavity);
     RUN(extrusion_polygons_of_any_size);
     RUN(extrusion_vertex_with_two_edges);
+    RUN(digon_vertex_with_valence_three);
     RUN(extrusion_cube_hexes_positive);
     RUN(cube_valence_one_on_ridges);
     RUN(cube_filled_by_one_layer);
