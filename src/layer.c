@@ -20,6 +20,12 @@
  * The union keeps the smaller id as the root and the final numbering follows the roots in
  * increasing order, so the output does not depend on the order of the unions.
  *
+ * D_v comes from hbl_disk_lookup (triangle count closest to w_v), or is the fan when all
+ * its n_e are 2, or is given by the caller. Classes follow DESIGN.md "Colours". Q_I is the
+ * set of hex faces at interior dual vertices (the face (P(d), Q, R, Q') away from v).
+ * Node positions are provisional (surface nodes exact, inner ones pushed along the inward
+ * normal, merged ones averaged) until the geometry stage places them.
+ *
  * Node counts (derived in validate.c, check 7): with T_v triangles, m_v boundary and I_v
  * interior vertices in D_v (T_v = m_v + 2 I_v - 2), a vertex creates I_v + (3 T_v - m_v)/2
  * + T_v = 3 T_v - m_v + 1 provisional nodes, so 3H - 2 ne + nv in all (H = sum T_v).
@@ -80,6 +86,32 @@ static void star_valences(const lbuild *b, int32_t v, int *n)
     for (int64_t k = 0; k < m; k++) n[k] = b->n_e[b->s->star_edge[o + k]];
 }
 
+/*
+ * A vertex with two edges (two faces meeting along a curve) is a digon, boundary vertices
+ * 0 and 1 joined by the boundary edges 0 -> 1 and 1 -> 0. With valences (n, n) (what the
+ * solver allows there): interior vertices c_1 .. c_{n-1} each joined to 0 and 1, the
+ * triangles (0,1,c_1), then (0,c_k,c_k+1) and (c_k,1,c_k+1), then (1,0,c_n-1): 2n - 2
+ * triangles, n at each boundary vertex, counter-clockwise like hbl_disk. n = 2 is the fan.
+ */
+static hbl_status digon_disk(int n, hbl_disk *out, hbl_diag *d)
+{
+    out->m = 2;
+    out->nv = n + 1;
+    out->nt = 2 * n - 2;
+    out->tri = hbli_malloc((size_t)out->nt * 3, sizeof(int32_t));
+    if (!out->tri) return hbli_nomem(d, "digon triangulation");
+    int32_t *t = out->tri, c = 2; /* c_k is vertex k + 1 */
+    t[0] = 0, t[1] = 1, t[2] = c;
+    t += 3;
+    for (int k = 1; k + 1 < n; k++, t += 6) {
+        int32_t ck = k + 1, ck1 = k + 2;
+        t[0] = 0, t[1] = ck, t[2] = ck1;
+        t[3] = ck, t[4] = 1, t[5] = ck1;
+    }
+    t[0] = 1, t[1] = 0, t[2] = n;
+    return HBL_OK;
+}
+
 static int all_twos(const lbuild *b, int32_t v)
 {
     for (int64_t k = b->s->star_off[v]; k < b->s->star_off[v + 1]; k++)
@@ -94,11 +126,13 @@ static hbl_status lookup_disk(lbuild *b, int32_t v, double w, hbl_disk *out)
     if (!n) return hbli_nomem(b->d, "valence sequence");
     star_valences(b, v, n);
     hbl_status st;
-    if (m < 3) {
-        st = vertex_fail(b, v, "no-disk-triangulation",
-                         "has only two edges: only the extrusion (2,2) is built there");
-        if (b->d) b->d->status = HBL_ERR_INFEASIBLE;
-        st = HBL_ERR_INFEASIBLE;
+    if (m == 2 && n[0] == n[1] && n[0] >= 2) {
+        st = digon_disk(n[0], out, b->d);
+    } else if (m < 3) {
+        st = hbli_fail(b->d, HBL_ERR_INFEASIBLE, "no-disk-triangulation", 0,
+                       b->s->v_input[v] + 1,
+                       "vertex %d has two edges with valences %d and %d: a digon needs two "
+                       "equal valences >= 2", b->s->v_input[v] + 1, n[0], n[1]);
     } else {
         int ok = 0;
         st = hbl_disk_lookup(m, n, w, out, &ok, b->d);
@@ -252,7 +286,6 @@ static void number_edges(ldisk *k)
 typedef struct lscratch {
     int32_t cap_v, cap_e;
     int32_t *pnode, *qnode, *edge_a, *edge_b, *tri_edge;
-    int32_t cap_t;
 } lscratch;
 
 static int scratch_fit(lscratch *sc, int32_t nvd, int32_t nt)
@@ -500,9 +533,9 @@ static void place_surface_nodes(const hbl_surface *s, double *xyz)
  * reproduces ctr(f) on a flat parallelogram face). Each provisional node is added once to
  * the sum of its final node.
  */
-static hbl_status place_vertex_nodes(lbuild *b, int32_t v, double frac, double *disp,
-                                     int32_t *nb, const int32_t *final_id, uint8_t *seen,
-                                     double *xyz, int32_t *cnt)
+static void place_vertex_nodes(const lbuild *b, int32_t v, double frac, double *disp,
+                               int32_t *nb, const int32_t *final_id, uint8_t *seen,
+                               double *xyz, int32_t *cnt)
 {
     const hbl_surface *s = b->s;
     const hbl_layer *l = b->l;
@@ -553,7 +586,6 @@ static hbl_status place_vertex_nodes(lbuild *b, int32_t v, double frac, double *
             cnt[f - b->ns]++;
         }
     }
-    return HBL_OK;
 }
 
 /* ---- classes, Q_s, Q_I ------------------------------------------------------------------- */
@@ -741,7 +773,7 @@ static hbl_status build(const hbl_surface *s, const int8_t *n_e, const hbl_disk 
     out->nv = s->nv;
     out->ne = s->ne;
     out->nf = s->nf;
-    lscratch sc = {0, 0, NULL, NULL, NULL, NULL, NULL, 0};
+    lscratch sc = {0, 0, NULL, NULL, NULL, NULL, NULL};
     double t[6];
     t[0] = hbli_now();
     st = choose_disks(&b, disks, id);
