@@ -13,7 +13,8 @@ static void layer_usage(FILE *f)
 {
     fprintf(f,
             "usage: hexbl layer IN -o OUT [--valences extrude|solve|FILE] [--inner INNER_OUT]\n"
-            "                  [--check] [--fraction F] [--format FMT] [--out-format FMT]\n"
+            "                  [--check] [--thickness H | --thickness-ratio R] [--no-geometry]\n"
+            "                  [--fraction F] [--format FMT] [--out-format FMT]\n"
             "Builds the all-hex boundary layer on the surface IN, conformal with its\n"
             "midpoint subdivision, and writes it to OUT (format from the extension):\n"
             "hexahedra with their class (extrusion / ideal_feature / irregular), the wall\n"
@@ -26,8 +27,14 @@ static void layer_usage(FILE *f)
             "  --inner INNER_OUT   also write Q_I alone, oriented outward from the volume\n"
             "                      the layer leaves free (input convention)\n"
             "  --check             validate the layer before writing (exit 3 if invalid)\n"
-            "  --fraction F        inner nodes at F x the local edge length (default 0.3);\n"
-            "                      positions are provisional until the geometry stage\n");
+            "  --thickness H       layer thickness H (absolute)\n"
+            "  --thickness-ratio R thickness R x the local Q_s edge length (default 0.5)\n"
+            "  --no-geometry       keep the provisional positions of the topology stage (no\n"
+            "                      placement, untangling or overlap handling)\n"
+            "  --fraction F        with --no-geometry: inner nodes at F x the local edge\n"
+            "                      length (default 0.3)\n"
+            "The summary line gives the hex quality (min/mean SICN and scaled Jacobian,\n"
+            "inverted hexes) and the overlapping quad pairs of Q_I that remain.\n");
 }
 
 /* ---- valences from a file ----------------------------------------------------------------- */
@@ -209,7 +216,8 @@ done:
 
 static int parse_args(int argc, char **argv, const char **in, const char **out,
                       const char **valences, const char **inner, int *check, double *frac,
-                      const char **fmt, const char **ofmt)
+                      hbl_geometry_options *geo, int *no_geometry, const char **fmt,
+                      const char **ofmt)
 {
     for (int i = 1; i < argc; i++) {
         const char *val = NULL;
@@ -220,6 +228,21 @@ static int parse_args(int argc, char **argv, const char **in, const char **out,
         }
         if (!strcmp(argv[i], "--check")) {
             *check = 1;
+            continue;
+        }
+        if (!strcmp(argv[i], "--no-geometry")) {
+            *no_geometry = 1;
+            continue;
+        }
+        if ((rc = hbl_cli_opt(argc, argv, &i, "--thickness", &val)) != 0) {
+            if (rc < 0 || hbl_cli_parse_double(val, &geo->thickness) || !(geo->thickness > 0))
+                return 1;
+            continue;
+        }
+        if ((rc = hbl_cli_opt(argc, argv, &i, "--thickness-ratio", &val)) != 0) {
+            if (rc < 0 || hbl_cli_parse_double(val, &geo->thickness_ratio) ||
+                !(geo->thickness_ratio > 0) || geo->thickness_ratio > 100)
+                return 1;
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "-o", &val)) != 0) {
@@ -261,9 +284,12 @@ int hbl_cli_layer(int argc, char **argv)
 {
     const char *in = NULL, *out = NULL, *valences = "extrude", *inner = NULL, *fmt = NULL,
                *ofmt = NULL;
-    int check = 0;
+    int check = 0, no_geometry = 0;
     double frac = 0.3;
-    int pa = parse_args(argc, argv, &in, &out, &valences, &inner, &check, &frac, &fmt, &ofmt);
+    hbl_geometry_options geo;
+    memset(&geo, 0, sizeof geo);
+    int pa = parse_args(argc, argv, &in, &out, &valences, &inner, &check, &frac, &geo,
+                        &no_geometry, &fmt, &ofmt);
     if (pa < 0) return HBL_EXIT_OK;
     if (pa > 0) {
         layer_usage(stderr);
@@ -316,8 +342,16 @@ int hbl_cli_layer(int argc, char **argv)
         }
         t_check = ((double)clock() - t0) / CLOCKS_PER_SEC;
     }
+    hbl_geometry_result gr;
+    memset(&gr, 0, sizeof gr);
+    if (!no_geometry && hbl_layer_geometry(&s, &l, &geo, &gr, &d) != HBL_OK) {
+        hbl_geometry_result_free(&gr);
+        rc = hbl_cli_report(&d);
+        goto done;
+    }
     hbl_soup o;
     if (hbl_layer_to_soup(&l, &o, &d) != HBL_OK) {
+        hbl_geometry_result_free(&gr);
         rc = hbl_cli_report(&d);
         goto done;
     }
@@ -333,8 +367,15 @@ int hbl_cli_layer(int argc, char **argv)
                (long long)l.n_class[HBL_CLASS_IRREGULAR], (long long)l.n_wall,
                (long long)l.n_inner, t_build);
         if (check) printf(", check ok in %.3f s", t_check);
+        if (!no_geometry)
+            printf("; geometry: SICN min %.3f mean %.3f, scaled Jacobian min %.3f mean %.3f, "
+                   "%lld inverted, %lld overlaps, %d rounds, %.3f s",
+                   gr.quality.min_sicn, gr.quality.mean_sicn, gr.quality.min_sj,
+                   gr.quality.mean_sj, (long long)gr.quality.n_inverted,
+                   (long long)gr.n_overlaps, gr.rounds, gr.seconds);
         printf("\n");
     }
+    hbl_geometry_result_free(&gr);
 done:
     free(n);
     hbl_layer_free(&l);

@@ -30,26 +30,7 @@
 
 #include <math.h>
 
-static void sub3(const double *a, const double *b, double *r)
-{
-    r[0] = a[0] - b[0];
-    r[1] = a[1] - b[1];
-    r[2] = a[2] - b[2];
-}
-
-static double dot3(const double *a, const double *b)
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-static void cross3(const double *a, const double *b, double *r)
-{
-    r[0] = a[1] * b[2] - a[2] * b[1];
-    r[1] = a[2] * b[0] - a[0] * b[2];
-    r[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static double norm3(const double *a) { return sqrt(dot3(a, a)); }
+static double norm3(const double *a) { return sqrt(hbli_dot3(a, a)); }
 
 static void normalize3(double *a)
 {
@@ -72,9 +53,9 @@ static void inward_normal(const hbl_surface *s, int32_t v, double *n)
     n[0] = n[1] = n[2] = 0;
     for (int64_t k = 0; k < m; k++) {
         double a[3], b[3], c[3];
-        sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + k], v), x, a);
-        sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + (k + 1) % m], v), x, b);
-        cross3(a, b, c);
+        hbli_sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + k], v), x, a);
+        hbli_sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + (k + 1) % m], v), x, b);
+        hbli_cross3(a, b, c);
         for (int i = 0; i < 3; i++) n[i] -= c[i];
     }
     normalize3(n);
@@ -92,7 +73,7 @@ static void base_thickness(const hbl_surface *s, double H, double ratio, double 
         int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
         for (int64_t k = 0; k < m; k++) {
             double a[3];
-            sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + k], v),
+            hbli_sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + k], v),
                  s->xyz + 3 * (int64_t)v, a);
             len += 0.5 * norm3(a);
         }
@@ -163,10 +144,10 @@ static void offset_vector(const double *const *n, int cnt, double *d)
         }
     for (int i = 0; i < 3; i++) A[i][i] += 1e-3 * cnt;
     double c0[3], c1[3], c2[3];
-    cross3(A[1], A[2], c0);
-    cross3(A[2], A[0], c1);
-    cross3(A[0], A[1], c2);
-    double det = dot3(A[0], c0);
+    hbli_cross3(A[1], A[2], c0);
+    hbli_cross3(A[2], A[0], c1);
+    hbli_cross3(A[0], A[1], c2);
+    double det = hbli_dot3(A[0], c0);
     if (!(fabs(det) > 0)) {
         memcpy(d, b, 3 * sizeof(double));
         normalize3(d);
@@ -203,7 +184,7 @@ static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t 
     for (int64_t i = 0; i < 3 * nt; i++)
         if (tri[i] < m) p->bval[tri[i]]++;
     for (int32_t k = 0; k < m; k++) {
-        sub3(l->xyz + 3 * ((int64_t)s->nv + s->star_edge[so + k]), x, p->off + 3 * k);
+        hbli_sub3(l->xyz + 3 * ((int64_t)s->nv + s->star_edge[so + k]), x, p->off + 3 * k);
         memcpy(p->dir + 3 * k, p->off + 3 * k, 3 * sizeof(double));
         normalize3(p->dir + 3 * k);
     }
@@ -216,7 +197,7 @@ static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t 
         int cnt = 0;
         for (int32_t k = 0; k < m && cnt < 64; k++) fnv[cnt++] = p->fn + 3 * (int64_t)p->star_face[k];
         offset_vector(fnv, cnt, p->vdir);
-        if (!(dot3(p->vdir, n) > 0.2)) memcpy(p->vdir, n, sizeof n);
+        if (!(hbli_dot3(p->vdir, n) > 0.2)) memcpy(p->vdir, n, sizeof n);
     }
     for (int32_t dv = m; dv < nvd; dv++) {
         double *w = p->dir + 3 * dv;
@@ -246,10 +227,10 @@ static void offset_corner(const double (*u)[3], int k, double H, double *out)
     double p[3] = {0, 0, 0};
     if (k == 3) {
         double c01[3], c12[3], c20[3];
-        cross3(u[0], u[1], c01);
-        cross3(u[1], u[2], c12);
-        cross3(u[2], u[0], c20);
-        double det = fabs(dot3(u[0], c12));
+        hbli_cross3(u[0], u[1], c01);
+        hbli_cross3(u[1], u[2], c12);
+        hbli_cross3(u[2], u[0], c20);
+        double det = fabs(hbli_dot3(u[0], c12));
         double lim = 0.2 * norm3(c12) * norm3(u[0]);
         if (det < lim) det = lim;
         const double *cr[3] = {c12, c20, c01};
@@ -259,7 +240,7 @@ static void offset_corner(const double (*u)[3], int k, double H, double *out)
         }
     } else {
         double c01[3];
-        cross3(u[0], u[1], c01);
+        hbli_cross3(u[0], u[1], c01);
         double sn = norm3(c01);
         double a = H / (sn > 0.3 ? sn : 0.3);
         for (int i = 0; i < k; i++)
@@ -314,7 +295,7 @@ static void propose(const double *x, const int32_t *S, int ns, int32_t m, double
             const double *fs[2] = {f0, f1};
             double od[3];
             offset_vector(fs, 2, od);
-            if (dot3(od, inward) > 0.2) {
+            if (hbli_dot3(od, inward) > 0.2) {
                 for (int c = 0; c < 3; c++) q[c] = x[c] + tang[c] + H * od[c];
                 return;
             }
@@ -408,7 +389,7 @@ static void hex_targets(const hbl_layer *l, double *ref)
             double len[3], mx = 0;
             for (int k = 0; k < 3; k++) {
                 double e[3];
-                sub3(p[hbli_hex_corner[c][k + 1]], p[c], e);
+                hbli_sub3(p[hbli_hex_corner[c][k + 1]], p[c], e);
                 len[k] = norm3(e);
                 if (len[k] > mx) mx = len[k];
             }

@@ -329,7 +329,7 @@ TEST(thin_slab_retries)
 TEST(deterministic)
 {
     hbl_surface s;
-    if (load_surface("tests/data/own_skijump.msh", &s)) {
+    if (load_surface("tests/data/own_pyramid_trisplit.msh", &s)) {
         CHECK(0);
         return;
     }
