@@ -645,6 +645,10 @@ typedef struct hbl_geometry_options {
                                untangling again); 0: 4; < 0: none */
     int no_untangle;        /* 1: placement only */
     int no_overlaps;        /* 1: no overlap detection */
+    int laplace_irregular;  /* 1: the paper's Laplacian averaging of the inner nodes of
+                               irregular (non-fan) configurations after the placement; off
+                               by default: on tests/data and the corpus it left more
+                               inverted hexes and lower minimum SICN than the offset rule */
     const hbl_untangle_options *untangle; /* NULL: hbl_untangle_default_options */
 } hbl_geometry_options;
 

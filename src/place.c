@@ -376,6 +376,69 @@ static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *
     return st;
 }
 
+/* A hex of an irregular vertex whose disk is not the fan (an extrusion hex at a vertex
+ * whose n_e = 2 differ from n* is placed well by the offset rule). */
+static int irregular_config(const hbl_layer *l, int64_t h)
+{
+    if (l->hex_class[h] != HBL_CLASS_IRREGULAR) return 0;
+    int32_t v = l->hex_vtx[8 * h];
+    int64_t nt = l->disk_off[v + 1] - l->disk_off[v];
+    return !(l->disk_nv[v] == nt + 1); /* the fan: m triangles, m + 1 vertices */
+}
+
+/* The paper's rule for the rest (4.5): the inner nodes of irregular configurations that no
+ * extrusion or ideal-feature hex shares are moved by Laplacian averaging over the hex
+ * edges, everything else fixed. The proposal of propose() is the start. */
+static hbl_status smooth_irregular(hbl_layer *l, int64_t ns, hbl_diag *d)
+{
+    static const int8_t edge[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
+                                       {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+    uint8_t *kind = hbli_calloc((size_t)l->n_nodes, 1);
+    double *sum = hbli_malloc((size_t)l->n_nodes * 3, sizeof(double));
+    int32_t *cnt = hbli_malloc((size_t)l->n_nodes, sizeof(int32_t));
+    if (!kind || !sum || !cnt) {
+        free(kind);
+        free(sum);
+        free(cnt);
+        return hbli_nomem(d, "irregular smoothing");
+    }
+    int64_t n_free = 0;
+    for (int64_t h = 0; h < l->n_hexes; h++)
+        for (int c = 0; c < 8; c++)
+            kind[l->hex_vtx[8 * h + c]] |= irregular_config(l, h) ? 2 : 1;
+    for (int64_t i = 0; i < l->n_nodes; i++) {
+        kind[i] = i >= ns && kind[i] == 2;
+        n_free += kind[i];
+    }
+    for (int sweep = 0; sweep < 30 && n_free > 0; sweep++) {
+        for (int64_t h = 0; h < l->n_hexes; h++) {
+            if (!irregular_config(l, h)) continue;
+            for (int e = 0; e < 12; e++) {
+                int32_t a = l->hex_vtx[8 * h + edge[e][0]], b = l->hex_vtx[8 * h + edge[e][1]];
+                for (int k = 0; k < 2; k++, a ^= b, b ^= a, a ^= b) {
+                    if (!kind[a]) continue;
+                    if (kind[a] == 1) { /* first visit of this sweep */
+                        sum[3 * a] = sum[3 * a + 1] = sum[3 * a + 2] = 0;
+                        cnt[a] = 0;
+                        kind[a] = 3;
+                    }
+                    for (int j = 0; j < 3; j++) sum[3 * a + j] += l->xyz[3 * (int64_t)b + j];
+                    cnt[a]++;
+                }
+            }
+        }
+        for (int64_t i = 0; i < l->n_nodes; i++)
+            if (kind[i] == 3) {
+                for (int j = 0; j < 3; j++) l->xyz[3 * i + j] = sum[3 * i + j] / cnt[i];
+                kind[i] = 1;
+            }
+    }
+    free(kind);
+    free(sum);
+    free(cnt);
+    return HBL_OK;
+}
+
 /* ---- targets ---------------------------------------------------------------------------- */
 
 /* Orthogonal target corners with the placed edge lengths (no edge shorter than a tenth
@@ -474,6 +537,39 @@ static int64_t count_inverted(const hbl_layer *l)
     return q.n_inverted;
 }
 
+/* Untangle with the wall fixed. Two phases by default: the inverted hexes alone (cavities
+ * grown up to the whole layer if need be), then one bounded pass over the poor ones (two
+ * cavity rounds, never the whole layer: a poor hex at a corner that cannot be better
+ * would otherwise grow its cavity to everything). */
+static hbl_status untangle_layer(hbl_layer *l, const uint8_t *fixed, const double *ref,
+                                 const hbl_untangle_options *uo, int two_phase,
+                                 hbl_untangle_result *r, hbl_diag *d)
+{
+    if (!two_phase)
+        return hbl_untangle(l->n_nodes, l->xyz, fixed, l->n_hexes, l->hex_vtx, ref, uo, r, d);
+    hbl_untangle_options a = *uo, b = *uo;
+    a.sj_threshold = 0;
+    b.max_rounds = 2;
+    b.whole_fraction = 1;
+    hbl_status st = hbl_untangle(l->n_nodes, l->xyz, fixed, l->n_hexes, l->hex_vtx, ref, &a, r, d);
+    if (st != HBL_OK) return st;
+    hbl_untangle_result rb;
+    st = hbl_untangle(l->n_nodes, l->xyz, fixed, l->n_hexes, l->hex_vtx, ref, &b, &rb, d);
+    r->inverted_after = rb.inverted_after;
+    r->inverted_locked = rb.inverted_locked;
+    r->min_sj_after = rb.min_sj_after;
+    r->n_problems += rb.n_problems;
+    if (rb.max_free > r->max_free) r->max_free = rb.max_free;
+    r->rounds += rb.rounds;
+    r->whole_mesh |= rb.whole_mesh;
+    r->budget_hit |= rb.budget_hit;
+    r->outer_iterations += rb.outer_iterations;
+    r->inner_iterations += rb.inner_iterations;
+    r->evaluations += rb.evaluations;
+    r->seconds += rb.seconds;
+    return st;
+}
+
 hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                               const hbl_geometry_options *o, hbl_geometry_result *r,
                               hbl_diag *d)
@@ -490,17 +586,19 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     hbl_untangle_options uo;
     if (o && o->untangle) uo = *o->untangle;
     else hbl_untangle_default_options(&uo);
+    int two_phase = !(o && o->untangle);
 
     int64_t ns = (int64_t)s->nv + s->ne + s->nf;
     double *base = hbli_malloc((size_t)s->nv, sizeof(double));
     double *scale = hbli_malloc((size_t)s->nv, sizeof(double));
+    double *prev_scale = hbli_malloc((size_t)s->nv, sizeof(double));
     double *h = hbli_malloc((size_t)s->nv, sizeof(double));
     uint8_t *mark = hbli_malloc((size_t)s->nv, 1);
     uint8_t *fixed = hbli_malloc((size_t)l->n_nodes, 1);
     double *ref = hbli_malloc((size_t)l->n_hexes * 72, sizeof(double));
     int64_t *inner_hex = hbli_malloc((size_t)l->n_inner, sizeof(int64_t));
     hbl_status st = HBL_OK;
-    if (!base || !scale || !h || !mark || !fixed || !ref || !inner_hex)
+    if (!base || !scale || !prev_scale || !h || !mark || !fixed || !ref || !inner_hex)
         st = hbli_nomem(d, "layer geometry");
     if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
     if (st == HBL_OK) {
@@ -509,11 +607,12 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         for (int64_t i = 0; i < l->n_nodes; i++) fixed[i] = i < ns;
     }
     int pre_thinning = 1;
-    int64_t last_placed_overlaps = INT64_MAX;
+    int64_t last_placed_bad = INT64_MAX;
     for (int round = 0; st == HBL_OK && round <= retries; round++) {
         double t0 = hbli_now();
         for (int32_t v = 0; v < s->nv; v++) h[v] = base[v] * scale[v];
         st = place_nodes(s, l, h, d);
+        if (st == HBL_OK && o && o->laplace_irregular) st = smooth_irregular(l, ns, d);
         if (st != HBL_OK) break;
         if (round == 0) r->inverted_placed = count_inverted(l);
         double t1 = hbli_now();
@@ -522,22 +621,31 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         free(r->overlap);
         r->overlap = NULL;
         r->n_overlaps = 0;
-        if (do_overlaps && do_untangle && round < retries && pre_thinning) {
-            /* overlaps of the placement are thinned before any untangling: an untangler
-             * asked to fit a layer that is too thick works hard and fails */
-            st = hbl_layer_overlaps(l, &r->n_overlaps, &r->overlap, d);
+        if (round < retries && pre_thinning) {
+            /* overlaps and inverted hexes of the placement are thinned before any
+             * untangling: an untangler asked to fit a layer that is too thick works hard
+             * and may fail (inverted hexes are counted as pairs, so they weigh like them) */
+            if (do_overlaps) st = hbl_layer_overlaps(l, &r->n_overlaps, &r->overlap, d);
             r->t_overlap += hbli_now() - t1;
             if (st != HBL_OK) break;
-            /* thinning that did not reduce the overlaps will not: they come from the
-             * configuration (e.g. irregular valences), the untangler is tried instead */
-            if (r->n_overlaps && r->n_overlaps >= last_placed_overlaps) pre_thinning = 0;
-            last_placed_overlaps = r->n_overlaps;
-            if (r->n_overlaps && pre_thinning) {
-                int64_t thinned = thin_around(s, l, inner_hex, r->n_overlaps, r->overlap, 0,
+            int64_t bad = r->n_overlaps + count_inverted(l);
+            /* thinning that did not reduce them will not: they come from the configuration
+             * (e.g. irregular valences), the untangler is tried instead */
+            if (bad && bad >= last_placed_bad) {
+                /* back to the previous thicknesses, placed again, then untangled */
+                memcpy(scale, prev_scale, (size_t)s->nv * sizeof(double));
+                pre_thinning = 0;
+                continue;
+            }
+            last_placed_bad = bad;
+            if (bad) {
+                memcpy(prev_scale, scale, (size_t)s->nv * sizeof(double));
+                int64_t thinned = thin_around(s, l, inner_hex, r->n_overlaps, r->overlap, 1,
                                               scale, mark);
-                hbli_info(d, 1, "geometry round %d: placement has %lld overlapping quad pairs, "
-                          "thickness halved at %lld vertices", round + 1,
-                          (long long)r->n_overlaps, (long long)thinned);
+                hbli_info(d, 1, "geometry round %d: placement has %lld overlapping quad pairs "
+                          "and %lld inverted hexes, thickness halved at %lld vertices",
+                          round + 1, (long long)r->n_overlaps,
+                          (long long)(bad - r->n_overlaps), (long long)thinned);
                 continue;
             }
         }
@@ -548,8 +656,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             hbl_diag ud = {0};
             ud.log = d ? d->log : NULL;
             ud.log_user = d ? d->log_user : NULL;
-            hbl_status us = hbl_untangle(l->n_nodes, l->xyz, fixed, l->n_hexes, l->hex_vtx, ref,
-                                         &uo, &r->untangle, &ud);
+            hbl_status us = untangle_layer(l, fixed, ref, &uo, two_phase, &r->untangle, &ud);
             if (us == HBL_ERR_NOMEM || us == HBL_ERR_USAGE || us == HBL_ERR_INPUT) {
                 if (d && d->status == HBL_OK) *d = ud;
                 st = us;
@@ -586,6 +693,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     r->seconds = hbli_now() - t_start;
     free(base);
     free(scale);
+    free(prev_scale);
     free(h);
     free(mark);
     free(fixed);
