@@ -649,7 +649,11 @@ typedef struct hbl_geometry_options {
                                irregular (non-fan) configurations after the placement; off
                                by default: on tests/data and the corpus it left more
                                inverted hexes and lower minimum SICN than the offset rule */
-    const hbl_untangle_options *untangle; /* NULL: hbl_untangle_default_options */
+    const hbl_untangle_options *untangle; /* given: one hbl_untangle call with these; NULL:
+                               the defaults in two calls, the inverted hexes alone
+                               (sj_threshold 0, cavities up to the whole layer), then one
+                               bounded pass over the poor hexes (2 rounds, never the whole
+                               layer) */
 } hbl_geometry_options;
 
 typedef struct hbl_geometry_result {
@@ -674,6 +678,10 @@ typedef struct hbl_geometry_result {
  * take the mean. Then the inverted and poor hexes are untangled with the wall fixed,
  * towards target boxes (tangential size of the surface face, thickness H); Q_I is tested
  * against itself and Q_s, the thickness halved around overlaps and everything redone.
+ * Rounds: while the placement itself has overlaps or inverted hexes and thinning reduces
+ * their number, the thickness is halved around them (vertex and its neighbours) before
+ * any untangling; after untangling, overlaps and hexes left inverted thin the layer again,
+ * up to max_retries rounds in all.
  * Returns HBL_OK when it ran (inverted hexes or overlaps that remain are in r), an error
  * for bad arguments or memory. r is always filled; free with hbl_geometry_result_free.
  */

@@ -11,15 +11,29 @@
  * ctr(f_k) for boundary dual vertices k. For an inner node, a member r of S is an inward
  * step when S \ {r} is a wall node, else a tangential one. Tangential boundary steps add
  * the full offset mid(e_k) - v (so the node is the copy of a surface node); interior dual
- * vertices add H_v along one inward direction (the averaged inward normal at v in smooth
- * regions, tilted towards the faces of its boundary neighbours at features); inward
+ * vertices add H_v times an inward direction: at an extrusion vertex (D_v the fan) v's
+ * offset direction d_v, the least-squares solution of n_f . d = 1 over its star faces (the
+ * inward normal on a flat region, the offset corner n0 + n1 on a right-angled ridge, so
+ * the layer keeps its thickness H from every face); elsewhere the copy of ctr(f) goes along
+ * f's normal, the copy of mid(e) with n_e = 2 along the offset of e's two faces, and the
+ * other nodes along the interior dual vertices' directions (the inward normal tilted
+ * towards the faces of their boundary neighbours); inward
  * boundary steps (only when S has no interior dual vertex: convex ridges and corners,
  * n_e = 1) go along the in-face directions u_k with the lengths that put the node at
  * distance H_v from each face plane (the offset corner). This gives the paper's rules:
  * copies along the inward normal in smooth regions; on a ridge (2, c, 2, c) the copies of
- * v fan out in the plane across the ridge; irregular configurations get the same rule as
- * a start and the untangler (with targets) moves them. A node shared by several vertices
- * takes the mean of their proposals.
+ * v fan out in the plane across the ridge (for c = 1 at the offset corner; for c = 3, 4 at
+ * directions tilted between the two faces, evened out by the untangler rather than set at
+ * exactly regular angles); irregular configurations get the same rule as a start and the
+ * untangler (with targets) moves them (the paper's Laplacian averaging is available as
+ * an option). A node shared by several vertices takes the mean of their proposals, each
+ * with the smallest thickness of the vertices that place it.
+ *
+ * Driver rounds (5.4): overlaps (overlap.c) and inverted hexes of the placement halve the
+ * thickness at their vertices and neighbours before any untangling, as long as that
+ * lowers their number (else the previous thicknesses are restored); then the untangler
+ * runs with the wall fixed (inverted hexes first, then a bounded pass over poor ones), and
+ * what is left (overlaps, inverted hexes) thins the layer for the next round.
  *
  * Targets: each hex corner's target is an orthogonal corner with the lengths of the
  * placed edges (the tangential size of the surface face and the thickness H), so the
