@@ -56,14 +56,15 @@ static void corner_normal(const hbl_surface *s, int32_t f, int64_t c, double *n)
     hbli_sub3(nx, v, a);
     hbli_sub3(pv, v, b);
     hbli_cross3(a, b, n);
-    double la = sqrt(hbli_dot3(a, a)), lb = sqrt(hbli_dot3(b, b)), ln = sqrt(hbli_dot3(n, n));
-    if (!(ln > 1e-8 * la * lb)) {
+    double ln2 = hbli_dot3(n, n);
+    if (!(ln2 > 1e-16 * hbli_dot3(a, a) * hbli_dot3(b, b))) { /* sin(corner) < 1e-8 */
         face_normal(s, f, n);
         return;
     }
-    n[0] /= ln;
-    n[1] /= ln;
-    n[2] /= ln;
+    double inv = 1.0 / sqrt(ln2);
+    n[0] *= inv;
+    n[1] *= inv;
+    n[2] *= inv;
 }
 
 /*
@@ -78,8 +79,11 @@ static double interior_angle(const double *t, const double *n1, const double *n2
     double u1[3], u2[3], w[3];
     hbli_cross3(n1, t, u1);
     hbli_cross3(t, n2, u2);
-    if (normalise3(u1) || normalise3(u2)) return HBL_PI; /* normal along the edge: no information */
-    hbli_cross3(u1, t, w); /* = -(n1 projected orthogonally to t), unit */
+    /* a normal along the edge carries no information */
+    if (!(hbli_dot3(u1, u1) > 0) || !(hbli_dot3(u2, u2) > 0)) return HBL_PI;
+    /* w = u1 x t = -(n1 projected orthogonally to t), as long as u1 (t is unit). atan2 of
+     * (u2.w, u2.u1) does not depend on the lengths of u1 and u2, so neither is normalised */
+    hbli_cross3(u1, t, w);
     double c = hbli_dot3(u2, u1), sn = hbli_dot3(u2, w);
     double a = atan2(sn, c);
     return a >= 0 ? a : a + 2.0 * HBL_PI;
