@@ -34,3 +34,15 @@ if [ -f "$C/index.tsv" ]; then
 else
   echo "corpus: ../shared/corpus not found, big-mesh runs skipped"
 fi
+# HBL_BENCH_CORPUS_SOLVE=1: also every other MSH 4.1 corpus mesh with the solver's valences
+# and the validator (about 8 minutes on 2 shared cores; each line ends with rc=).
+if [ "${HBL_BENCH_CORPUS_SOLVE:-0}" = 1 ] && [ -f "$C/index.tsv" ]; then
+  tmp2=$(mktemp -d "${TMPDIR:-/tmp}/hexbl-bench-XXXXXX") || exit 1
+  awk -F'\t' 'NR > 1 && $2 ~ /^msh4.1/ && $5 + $6 <= 40000 { print $1 }' "$C/index.tsv" |
+  while read -r f; do
+    case "$f" in *.gz) gzip -dc "$C/$f" > "$tmp2/in.msh" ;; *) cp "$C/$f" "$tmp2/in.msh" ;; esac
+    out=$("$B/hexbl" layer "$tmp2/in.msh" -o "$tmp2/out.msh" --valences solve --check 2>"$tmp2/err")
+    echo "$f rc=$? $out $(grep -E '^(valences|error)' "$tmp2/err" | tr '\n' ' ')"
+  done
+  rm -rf "$tmp2"
+fi

@@ -291,7 +291,9 @@ typedef struct hbl_layer_options {
  * Build the layer for valences n_e[ne] (1..4; every vertex's cyclic sequence must be
  * realizable). id: ideal valences of s (w_v picks among triangulations, nstar the
  * classes); NULL: computed here. At each vertex the disk triangulation comes from
- * hbl_disk_lookup (a fan when all its n_e are 2). opts may be NULL.
+ * hbl_disk_lookup (a fan when all its n_e are 2; at a vertex with only two edges, valences
+ * (n, n) with n >= 2 and 2n - 2 triangles). An unrealizable sequence fails with
+ * HBL_ERR_INFEASIBLE, kind "no-disk-triangulation", naming the vertex. opts may be NULL.
  */
 hbl_status hbl_layer_build(const hbl_surface *s, const int8_t *n_e, const hbl_ideal *id,
                            const hbl_layer_options *opts, hbl_layer *out, hbl_diag *d);
