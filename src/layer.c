@@ -475,13 +475,6 @@ static hbl_status glue(lbuild *b)
 
 /* ---- placement (until the geometry stage) ------------------------------------------------ */
 
-static void sub3(const double *a, const double *c, double *r)
-{
-    r[0] = a[0] - c[0];
-    r[1] = a[1] - c[1];
-    r[2] = a[2] - c[2];
-}
-
 /* Area-weighted outward normal at v (sum of the corner cross products), unit length, and
  * the mean length of the incident edges. */
 static void vertex_frame(const hbl_surface *s, int32_t v, double *n, double *h)
@@ -494,13 +487,13 @@ static void vertex_frame(const hbl_surface *s, int32_t v, double *n, double *h)
         const double *q1 = s->xyz + 3 * (int64_t)(s->e_vtx[2 * e1] == v ? s->e_vtx[2 * e1 + 1] : s->e_vtx[2 * e1]);
         const double *q2 = s->xyz + 3 * (int64_t)(s->e_vtx[2 * e2] == v ? s->e_vtx[2 * e2 + 1] : s->e_vtx[2 * e2]);
         double u[3], w[3];
-        sub3(q1, x, u);
-        sub3(q2, x, w);
+        hbli_sub3(q1, x, u);
+        hbli_sub3(q2, x, w);
         /* f_k lies between e_k and e_{k+1}, counter-clockwise seen from outside */
-        sum[0] += u[1] * w[2] - u[2] * w[1];
-        sum[1] += u[2] * w[0] - u[0] * w[2];
-        sum[2] += u[0] * w[1] - u[1] * w[0];
-        len += sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+        double c[3];
+        hbli_cross3(u, w, c);
+        for (int i = 0; i < 3; i++) sum[i] += c[i];
+        len += sqrt(hbli_dot3(u, u));
     }
     double nn = sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]);
     for (int c = 0; c < 3; c++) n[c] = nn > 0 ? sum[c] / nn : 0;
@@ -547,7 +540,7 @@ static void place_vertex_nodes(const lbuild *b, int32_t v, double frac, double *
     vertex_frame(s, v, n, &h);
     for (int32_t k = 0; k < m; k++) {
         const double *mid = l->xyz + 3 * ((int64_t)s->nv + s->star_edge[s->star_off[v] + k]);
-        sub3(mid, x, disp + 3 * k);
+        hbli_sub3(mid, x, disp + 3 * k);
     }
     for (int32_t dv = m; dv < nvd; dv++) {
         double *p = disp + 3 * dv;
