@@ -124,10 +124,17 @@ static int bare(const char *path)
     return 0;
 }
 
+static void log_line(void *user, int level, const char *line)
+{
+    (void)user;
+    if (level >= 2 && getenv("HEXBL_VERBOSE")) fprintf(stderr, "  %s\n", line);
+}
+
 static int full(const char *path)
 {
     double t0 = now();
     hbl_diag d = {0};
+    d.log = log_line;
     hbl_soup soup;
     if (hbl_read(path, HBL_FMT_AUTO, &soup, &d) != HBL_OK) {
         fprintf(stderr, "error: %s\n", d.message);

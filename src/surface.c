@@ -35,6 +35,7 @@ typedef struct builder {
     hbl_diag *d;
     int32_t *pmap;    /* input point -> surface vertex, -1 if unused */
     uint8_t *flipped; /* per face: orientation parity against the input */
+    uint8_t *edir;    /* per edge, bit k: e_face[2e+k] traversed it a -> b in the input */
 } builder;
 
 /* "file:line: " prefix for messages about input face f. */
@@ -321,7 +322,14 @@ static hbl_status build_edges(builder *b)
 
     /* number edges: f_edge[c] for every corner; at most nc/2 edges if all is well, but
      * count as we go since a bad input may have more */
-    int64_t ne = 0, ecap = 0;
+    /* at most one edge per corner: reserve that (pages not written cost nothing) instead
+     * of growing by copies, and give back the rest at the end */
+    int64_t ne = 0, ecap = 2 * nc;
+    evtx = hbli_malloc((size_t)ecap, sizeof(int32_t));
+    if (!evtx) {
+        st = hbli_nomem(b->d, "edges");
+        goto done;
+    }
     for (int64_t i = 0; i < nc; i++) s->f_edge[i] = -1;
     for (int32_t v = 0; v < s->nv; v++) {
         for (int64_t i = boff[v]; i < boff[v + 1]; i++) {
@@ -331,10 +339,6 @@ static hbl_status build_edges(builder *b)
             int32_t other = a == v ? o : a;
             if (ne >= INT32_MAX) {
                 st = hbli_fail(b->d, HBL_ERR_INPUT, "too-large", 0, 0, "%s: too many edges", b->name);
-                goto done;
-            }
-            if (hbli_grow((void **)&evtx, &ecap, 2 * (ne + 1), sizeof(int32_t))) {
-                st = hbli_nomem(b->d, "edges");
                 goto done;
             }
             evtx[2 * ne] = v;
@@ -349,7 +353,10 @@ static hbl_status build_edges(builder *b)
         }
     }
     s->ne = (int32_t)ne;
-    s->e_vtx = evtx;
+    {
+        int32_t *shrunk = realloc(evtx, (size_t)(ne > 0 ? 2 * ne : 1) * sizeof(int32_t));
+        s->e_vtx = shrunk ? shrunk : evtx;
+    }
     evtx = NULL;
 
     /* incidences: exactly two faces per edge */
@@ -358,14 +365,18 @@ static hbl_status build_edges(builder *b)
     cend = NULL;
     memset(ecount, 0, (size_t)ne * sizeof(int32_t));
     s->e_face = hbli_malloc((size_t)ne * 2, sizeof(int32_t));
-    if (!s->e_face) {
+    b->edir = hbli_calloc((size_t)ne, 1);
+    if (!s->e_face || !b->edir) {
         st = hbli_nomem(b->d, "edge faces");
         goto done;
     }
     for (int32_t f = 0; f < s->nf; f++)
         for (int64_t c = s->f_off[f]; c < s->f_off[f + 1]; c++) {
             int32_t e = s->f_edge[c];
-            if (ecount[e] < 2) s->e_face[2 * e + ecount[e]] = f;
+            if (ecount[e] < 2) {
+                s->e_face[2 * e + ecount[e]] = f;
+                if (s->f_vtx[c] == s->e_vtx[2 * e]) b->edir[e] |= (uint8_t)(1u << ecount[e]);
+            }
             else {
                 /* third face: a duplicate face or a non-manifold edge */
                 int32_t a = s->e_vtx[2 * e], o = s->e_vtx[2 * e + 1];
@@ -390,14 +401,9 @@ static hbl_status build_edges(builder *b)
                             "belongs to one face only: the surface is not watertight");
             goto done;
         }
-        if (same_vertex_set(s, s->e_face[2 * e], s->e_face[2 * e + 1])) {
-            char other[600];
-            face_place(b, s->f_input[s->e_face[2 * e + 1]], other, sizeof other);
-            char what[700];
-            snprintf(what, sizeof what, "is shared with an identical face (%s): duplicate face", other);
-            st = edge_fault(b, "duplicate-face", s->e_face[2 * e], s->e_vtx[2 * e], s->e_vtx[2 * e + 1], what);
-            goto done;
-        }
+        /* A duplicated face shows up above as an edge with a third face, except when the
+         * two copies share all their edges with each other only: a two-face component,
+         * checked in orient_components. */
     }
 done:
     free(evtx);
@@ -409,14 +415,6 @@ done:
 }
 
 /* ---- 5. consistent orientation and components ----------------------------------------- */
-
-/* Does face f traverse edge e from its smaller to its larger endpoint? */
-static int traverses_up(const hbl_surface *s, int32_t f, int32_t e)
-{
-    for (int64_t c = s->f_off[f]; c < s->f_off[f + 1]; c++)
-        if (s->f_edge[c] == e) return s->f_vtx[c] == s->e_vtx[2 * e];
-    return -1;
-}
 
 /* Reverse the corner order of face f, keeping f_edge[c] = edge from corner c to c+1:
  * corners v0 v1 .. v_{n-1} become v0 v_{n-1} .. v1, and the edge leaving new corner k,
@@ -436,9 +434,42 @@ static void flip_face(hbl_surface *s, int32_t f)
     }
 }
 
+/* Two identical faces glued along all their edges (a "pillow") pass every edge test: the
+ * only duplicate that build_edges cannot see. */
+static hbl_status refuse_two_face_components(builder *b)
+{
+    hbl_surface *s = b->s;
+    int32_t *count = hbli_calloc((size_t)s->n_comp, sizeof(int32_t));
+    int32_t *pair = hbli_malloc((size_t)s->n_comp * 2, sizeof(int32_t));
+    if (!count || !pair) {
+        free(count);
+        free(pair);
+        return hbli_nomem(b->d, "components");
+    }
+    for (int32_t f = 0; f < s->nf; f++) {
+        int32_t k = s->f_comp[f];
+        if (count[k] < 2) pair[2 * k + count[k]] = f;
+        count[k]++;
+    }
+    hbl_status st = HBL_OK;
+    for (int32_t k = 0; k < s->n_comp && st == HBL_OK; k++) {
+        if (count[k] != 2 || !same_vertex_set(s, pair[2 * k], pair[2 * k + 1])) continue;
+        char other[600];
+        face_place(b, s->f_input[pair[2 * k + 1]], other, sizeof other);
+        char what[700];
+        snprintf(what, sizeof what, "is shared with an identical face (%s): duplicate face", other);
+        int32_t e = s->f_edge[s->f_off[pair[2 * k]]];
+        st = edge_fault(b, "duplicate-face", pair[2 * k], s->e_vtx[2 * e], s->e_vtx[2 * e + 1], what);
+    }
+    free(count);
+    free(pair);
+    return st;
+}
+
 static hbl_status orient_components(builder *b)
 {
     hbl_surface *s = b->s;
+    hbl_status st;
     s->f_comp = hbli_malloc((size_t)s->nf, sizeof(int32_t));
     s->v_comp = hbli_malloc((size_t)s->nv, sizeof(int32_t));
     int32_t *queue = hbli_malloc((size_t)s->nf, sizeof(int32_t));
@@ -459,7 +490,10 @@ static hbl_status orient_components(builder *b)
             for (int64_t c = s->f_off[f]; c < s->f_off[f + 1]; c++) {
                 int32_t e = s->f_edge[c];
                 int32_t g = s->e_face[2 * e] == f ? s->e_face[2 * e + 1] : s->e_face[2 * e];
-                int up_f = s->f_vtx[c] == s->e_vtx[2 * e], up_g = traverses_up(s, g, e);
+                /* f's direction from its current corners; g's from the input direction
+                 * and the flips g has had so far */
+                int up_f = s->f_vtx[c] == s->e_vtx[2 * e];
+                int up_g = ((b->edir[e] >> (s->e_face[2 * e] == g ? 0 : 1)) & 1) ^ b->flipped[g];
                 if (s->f_comp[g] < 0) {
                     if (up_f == up_g) {
                         flip_face(s, g);
@@ -480,6 +514,8 @@ static hbl_status orient_components(builder *b)
     free(queue);
     s->n_comp = nc;
     s->n_flipped = flipped;
+    st = refuse_two_face_components(b);
+    if (st != HBL_OK) return st;
     for (int32_t f = 0; f < s->nf; f++)
         for (int64_t c = s->f_off[f]; c < s->f_off[f + 1]; c++) s->v_comp[s->f_vtx[c]] = s->f_comp[f];
     return HBL_OK;
@@ -658,18 +694,12 @@ static hbl_status build_stars(builder *b)
 /* Store e_vtx as (a < b) and e_face[2e] = the face traversing a -> b. */
 static void normalise_edges(hbl_surface *s)
 {
-    for (int32_t e = 0; e < s->ne; e++) {
-        if (s->e_vtx[2 * e] > s->e_vtx[2 * e + 1]) {
-            int32_t t = s->e_vtx[2 * e];
-            s->e_vtx[2 * e] = s->e_vtx[2 * e + 1];
-            s->e_vtx[2 * e + 1] = t;
-        }
-    }
-    for (int32_t e = 0; e < s->ne; e++)
-        if (traverses_up(s, s->e_face[2 * e], e) != 1) {
-            int32_t t = s->e_face[2 * e];
-            s->e_face[2 * e] = s->e_face[2 * e + 1];
-            s->e_face[2 * e + 1] = t;
+    /* e_vtx is already (a < b) from build_edges; after orientation each edge is traversed
+     * once each way, so one pass over the corners puts every face in its slot */
+    for (int32_t f = 0; f < s->nf; f++)
+        for (int64_t c = s->f_off[f]; c < s->f_off[f + 1]; c++) {
+            int32_t e = s->f_edge[c];
+            s->e_face[2 * e + (s->f_vtx[c] == s->e_vtx[2 * e] ? 0 : 1)] = f;
         }
 }
 
@@ -677,20 +707,36 @@ hbl_status hbl_surface_build_take(hbl_soup *soup, const char *name, hbl_surface 
                                   hbl_diag *d)
 {
     memset(out, 0, sizeof *out);
-    builder b = {soup, name ? name : "<surface>", out, d, NULL, NULL};
+    builder b = {soup, name ? name : "<surface>", out, d, NULL, NULL, NULL};
+    /* each step's time goes to the log (level 2): the first place to look when a big
+     * surface is slow */
+    double t[8];
+    t[0] = hbli_now();
     hbl_status st = check_points(&b);
+    t[1] = hbli_now();
     if (st == HBL_OK) st = merge_points(&b);
+    t[2] = hbli_now();
     if (st == HBL_OK) st = copy_faces(&b);
+    t[3] = hbli_now();
     if (st == HBL_OK) st = build_edges(&b);
+    t[4] = hbli_now();
     if (st == HBL_OK) st = orient_components(&b);
     if (st == HBL_OK) st = orient_outward(&b);
+    t[5] = hbli_now();
     if (st == HBL_OK) {
         normalise_edges(out);
         out->n_flipped = count_flipped_against_input(&b);
         st = build_stars(&b);
     }
+    t[6] = hbli_now();
+    if (st == HBL_OK)
+        hbli_info(d, 2, "surface %s: %d vertices, %d edges, %d faces: check %.3f s, merge %.3f s, "
+                  "faces %.3f s, edges %.3f s, orientation %.3f s, stars %.3f s",
+                  b.name, out->nv, out->ne, out->nf, t[1] - t[0], t[2] - t[1], t[3] - t[2],
+                  t[4] - t[3], t[5] - t[4], t[6] - t[5]);
     free(b.pmap);
     free(b.flipped);
+    free(b.edir);
     hbl_soup_free(soup);
     if (st != HBL_OK) hbl_surface_free(out);
     return st;

@@ -258,6 +258,17 @@ TEST(refuses_nan_and_bad_index_and_duplicates)
     tm_face(&b, 4, v, 9);
     expect_refusal(&soup, "duplicate-face");
     hbl_soup_free(&soup);
+
+    /* two copies of one quad glued along all four edges: every edge has two faces, so
+     * only the component check can see it */
+    memset(&soup, 0, sizeof soup);
+    tm_builder pb = {&soup, 0, 0, 0, 0};
+    int32_t q[4] = {tm_point(&pb, 0, 0, 0), tm_point(&pb, 1, 0, 0), tm_point(&pb, 1, 1, 0),
+                    tm_point(&pb, 0, 1, 0)};
+    tm_face(&pb, 4, q, 1);
+    tm_face(&pb, 4, q, 1);
+    expect_refusal(&soup, "duplicate-face");
+    hbl_soup_free(&soup);
 }
 
 TEST(refuses_non_orientable)
