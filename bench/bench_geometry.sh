@@ -42,8 +42,9 @@ for mode in extrude solve; do
       for (i = 0; i < n; i++) for (j = i + 1; j < n; j++) if (t[j] < t[i]) { x = t[i]; t[i] = t[j]; t[j] = x }
       med = n ? (n % 2 ? t[(n - 1) / 2] : 0.5 * (t[n / 2 - 1] + t[n / 2])) : 0
       mx = n ? t[n - 1] : 0
+      smed = (med >= 1e29) ? "timeout" : sprintf("%.3f", med)
+      smx = (mx >= 1e29) ? "timeout" : sprintf("%.3f", mx)
       printf "summary mode=%s meshes=%d failed_or_timeout=%d cpu_s_per_10k_median=%s max=%s " \
              "(paper: median 1.4, max 26; goal median <= 0.2) with_inverted=%d with_overlaps=%d\n",
-             mode, n, failed + 0, med >= 1e29 ? "timeout" : sprintf("%.3f", med),
-             mx >= 1e29 ? "timeout" : sprintf("%.3f", mx), inv + 0, ovl + 0 }' "$tmp/rows"
+             mode, n, failed + 0, smed, smx, inv + 0, ovl + 0 }' "$tmp/rows"
 done
