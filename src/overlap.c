@@ -199,7 +199,9 @@ hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, h
         for (int c = 0; c < 3; c++) {
             lo[c] = cell_of(box[q].lo[c], origin[c], size);
             hi[c] = cell_of(box[q].hi[c], origin[c], size);
-            if (hi[c] - lo[c] > 64) hi[c] = lo[c] + 64; /* a huge quad: its box is bounded */
+            /* a quad over 64 cells wide (64 times the mean size) is entered in its first 64
+             * cells only, to bound the memory: a crossing beyond them is not seen */
+            if (hi[c] - lo[c] > 64) hi[c] = lo[c] + 64;
         }
         for (int32_t x = lo[0]; x <= hi[0] && st == HBL_OK; x++)
             for (int32_t y = lo[1]; y <= hi[1] && st == HBL_OK; y++)
