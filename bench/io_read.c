@@ -3,7 +3,8 @@
  * torus), read with hbl_read_buffer, against a bare strtod/strtol pass over the same
  * tokens of the same buffer (the goal is within 2x), and the peak memory of a fresh
  * process that reads the file and validates the surface with hbl_surface_build (goal:
- * under 300 bytes per quad).
+ * under 300 bytes per quad), and the time of read + validate + ideal valences against the
+ * same bare pass (goal: within 2x).
  *
  * Usage: io_read [N]   (an N x N torus of quads, default 1000; the file goes to $TMPDIR)
  * Output: TSV rows "name value unit".
@@ -176,7 +177,7 @@ int main(int argc, char **argv)
     if (!buf) return 1;
     printf("quads\t%ld\nfile_bytes\t%zu\n", nq, size);
 
-    double best_read = 1e30, best_bare = 1e30, best_file = 1e30, chk = 0;
+    double best_read = 1e30, best_bare = 1e30, best_file = 1e30, best_full = 1e30, best_bare_file = 1e30, best_full_file = 1e30, chk = 0;
     long ntok = 0;
     hbl_soup s;
     size_t soup_bytes = 0;
@@ -197,13 +198,45 @@ int main(int argc, char **argv)
         if (hbl_read(path, HBL_FMT_AUTO, &s, NULL) != HBL_OK) return 1;
         double t3 = now();
         hbl_soup_free(&s);
+        /* the whole first stage of the pipeline: read + validate + ideal valences */
+        hbl_surface surf;
+        hbl_ideal id;
+        if (hbl_read_buffer(buf, size, HBL_FMT_MSH41, path, &s, NULL) != HBL_OK ||
+            hbl_surface_build_take(&s, path, &surf, NULL) != HBL_OK)
+            return 1;
+        if (hbl_ideal_compute(&surf, &id, NULL) != HBL_OK) return 1;
+        double t4 = now();
+        hbl_ideal_free(&id);
+        hbl_surface_free(&surf);
+        if (t4 - t3 < best_full) best_full = t4 - t3;
+        /* the same two with the file loaded from disk each time, as a user runs them */
+        size_t fsize = 0;
+        char *fbuf = load(path, &fsize);
+        if (!fbuf) return 1;
+        chk += bare_pass(fbuf, fsize, &ntok);
+        free(fbuf);
+        double t5 = now();
+        if (hbl_read(path, HBL_FMT_AUTO, &s, NULL) != HBL_OK ||
+            hbl_surface_build_take(&s, path, &surf, NULL) != HBL_OK)
+            return 1;
+        if (hbl_ideal_compute(&surf, &id, NULL) != HBL_OK) return 1;
+        double t6 = now();
+        hbl_ideal_free(&id);
+        hbl_surface_free(&surf);
+        if (t5 - t4 < best_bare_file) best_bare_file = t5 - t4;
+        if (t6 - t5 < best_full_file) best_full_file = t6 - t5;
         if (t1 - t0 < best_read) best_read = t1 - t0;
         if (t2 - t1 < best_bare) best_bare = t2 - t1;
         if (t3 - t2 < best_file) best_file = t3 - t2;
     }
     printf("read_buffer_s\t%.3f\nbare_strtod_strtol_s\t%.3f\tover %ld tokens (checksum %.6g)\n"
-           "read_vs_bare\t%.2f\tx (goal <= 2)\nread_file_s\t%.3f\tincluding loading the file\n",
-           best_read, best_bare, ntok, chk, best_read / best_bare, best_file);
+           "read_vs_bare\t%.2f\tx\nread_file_s\t%.3f\tincluding loading the file\n"
+           "read_validate_ideal_s\t%.3f\t(%.3g quads/s)\nread_validate_ideal_vs_bare\t%.2f\tx (goal <= 2)\n",
+           best_read, best_bare, ntok, chk, best_read / best_bare, best_file, best_full,
+           (double)nq / best_full, best_full / best_bare);
+    printf("with_file_loading_bare_s\t%.3f\nwith_file_loading_read_validate_ideal_s\t%.3f\n"
+           "with_file_loading_ratio\t%.2f\tx (goal <= 2)\n",
+           best_bare_file, best_full_file, best_full_file / best_bare_file);
     /* writers, on the soup just read: ASCII and binary MSH 4.1, VTK */
     if (hbl_read_buffer(buf, size, HBL_FMT_MSH41, path, &s, NULL) == HBL_OK) {
         static const struct { const char *file; hbl_format fmt; int binary; } w[] = {
