@@ -50,21 +50,6 @@ static int parse_row(char *line, row *r)
     return 0;
 }
 
-/* Path of a readable copy of the corpus file: the file itself, or for .gz an unpacked copy
- * in tmp (named without .gz so the format follows from the extension). */
-static int corpus_path(const char *dir, const char *tmp, const row *r, char *out, size_t n)
-{
-    size_t len = strlen(r->file);
-    if (len > 3 && !strcmp(r->file + len - 3, ".gz")) {
-        snprintf(out, n, "%s/%.*s", tmp, (int)(len - 3), r->file);
-        char cmd[4400];
-        snprintf(cmd, sizeof cmd, "gzip -dc '%s/%s' > '%s'", dir, r->file, out);
-        return system(cmd) == 0 ? 0 : -1;
-    }
-    snprintf(out, n, "%s/%s", dir, r->file);
-    return 0;
-}
-
 TEST(corpus_meshes_match_index)
 {
     char dir[1024], index[1100];
@@ -82,7 +67,7 @@ TEST(corpus_meshes_match_index)
         if (!strncmp(line, "file\t", 5) || parse_row(line, &r) != 0) continue;
         n_rows++;
         char path[2048];
-        if (corpus_path(dir, tmp, &r, path, sizeof path) != 0) {
+        if (test_readable_copy(dir, r.file, tmp, path, sizeof path) != 0) {
             CHECKF(0, "%s: cannot unpack", r.file);
             continue;
         }

@@ -129,16 +129,9 @@ TEST(extrusion_on_corpus)
             continue;
         }
         char path[2400];
-        if (ends_with(file, ".gz")) {
-            snprintf(path, sizeof path, "%s/%.*s", tmp, (int)(strlen(file) - 3), file);
-            char cmd[5200];
-            snprintf(cmd, sizeof cmd, "gzip -dc '%s/%s' > '%s'", dir, file, path);
-            if (system(cmd) != 0) {
-                CHECKF(0, "%s: cannot unpack", file);
-                continue;
-            }
-        } else {
-            snprintf(path, sizeof path, "%s/%s", dir, file);
+        if (test_readable_copy(dir, file, tmp, path, sizeof path) != 0) {
+            CHECKF(0, "%s: cannot unpack", file);
+            continue;
         }
         int good = extrude_file(path, file);
         CHECKF(good, "%s: not layered", file);

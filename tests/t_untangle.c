@@ -514,16 +514,16 @@ TEST(rejects_bad_arguments)
  * vertices bit for bit, min SJ within 0.01 of the best anchor of its README. */
 static void shared_case(const char *name, double anchor_sj)
 {
-    char path[1024], cmd[2600];
-    snprintf(path, sizeof path, "%s/untangle/%s.gz", test_shared_dir(), name);
+    char path[1400], updir[1024], gz[300];
+    snprintf(updir, sizeof updir, "%s/untangle", test_shared_dir());
+    snprintf(gz, sizeof gz, "%s.gz", name);
+    snprintf(path, sizeof path, "%s/%s", updir, gz);
     if (!test_file_exists(path)) SKIP("../shared/untangle not found");
     char *dir = test_tmpdir();
     CHECK(dir != NULL);
     if (!dir) return;
-    char out[1100];
-    snprintf(out, sizeof out, "%s/%s", dir, name);
-    snprintf(cmd, sizeof cmd, "gzip -dc '%s' > '%s'", path, out);
-    CHECK(system(cmd) == 0);
+    char out[1400];
+    CHECK(test_readable_copy(updir, gz, dir, out, sizeof out) == 0);
     hbl_soup s = {0};
     hbl_diag d = {0};
     CHECKF(hbl_read(out, HBL_FMT_AUTO, &s, &d) == HBL_OK, "%s", d.message);

@@ -425,15 +425,11 @@ static void check_folder(const char *dir, int *n_files, int *n_seeded, int *n_lo
                 free(names[i]);
                 continue;
             }
-            char cmd[4600], un[2048];
-            snprintf(un, sizeof un, "%s/%.*s", tmp, (int)(L - 3), names[i]);
-            snprintf(cmd, sizeof cmd, "gzip -dc '%s' > '%s'", path, un);
-            if (system(cmd) != 0) {
+            if (test_readable_copy(dir, names[i], tmp, path, sizeof path) != 0) {
                 CHECKF(0, "%s: cannot unpack", names[i]);
                 free(names[i]);
                 continue;
             }
-            snprintf(path, sizeof path, "%s", un);
         }
         hbl_soup soup;
         int local = 0;

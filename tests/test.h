@@ -150,4 +150,25 @@ static inline const char *test_shared_dir(void)
     return "../shared";
 }
 
+/* A path our readers can open for dir/file: the file itself, or for "x.gz" a copy unpacked
+ * with gzip -dc into tmp as "x" (so the format still follows from the extension). The
+ * shared folder is never written. Returns 0, or -1 if the unpacking failed. */
+static inline int test_readable_copy(const char *dir, const char *file, const char *tmp, char *out,
+                                     size_t n)
+{
+    size_t len = strlen(file);
+    if (len > 3 && !strcmp(file + len - 3, ".gz")) {
+        snprintf(out, n, "%s/%.*s", tmp, (int)(len - 3), file);
+        size_t cn = strlen(dir) + strlen(file) + strlen(out) + 32;
+        char *cmd = malloc(cn);
+        if (!cmd) return -1;
+        snprintf(cmd, cn, "gzip -dc '%s/%s' > '%s'", dir, file, out);
+        int rc = system(cmd);
+        free(cmd);
+        return rc == 0 ? 0 : -1;
+    }
+    snprintf(out, n, "%s/%s", dir, file);
+    return 0;
+}
+
 #endif /* HBL_TEST_H */
