@@ -516,6 +516,39 @@ hbl_status hbl_valences_compute(const hbl_surface *s, const hbl_ideal *id,
                                 hbl_diag *d);
 void hbl_valences_free(hbl_valences *v);
 
+/* ---- user constraints on CAD feature curves (constraints.c, 4.2) */
+
+/* A curve is the set of surface edges whose two faces carry the entity tags tag_a and
+ * tag_b (hbl_surface.f_tag, the CAD surface ids the readers keep), tag_a != tag_b. */
+typedef struct hbl_curve_rule {
+    int32_t tag_a, tag_b;
+    int8_t value;        /* 1..HBL_CP_MAX_VALUE: valence prescribed on every edge of the
+                            curve; 0: no value, the curve's edges only share one valence */
+} hbl_curve_rule;
+
+/* Fixed edges and groups in the form hbl_valence_options takes (point its fields at
+ * these arrays). Owned; free with hbl_constraints_free. */
+typedef struct hbl_constraints {
+    int64_t n_fixed;
+    int32_t *fixed_edge;
+    int8_t *fixed_value;
+    int32_t n_groups;
+    int64_t *group_off;  /* [n_groups+1] */
+    int32_t *group_edge;
+} hbl_constraints;
+
+/* Turn curve rules into edge constraints: every edge between faces of tag_a and tag_b
+ * gets the rule's value; with same_valence_per_curve, the edges of every curve of the
+ * surface (every pair of distinct adjacent tags) form one group. A rule naming a pair of
+ * tags with no common edge fails (HBL_ERR_USAGE, kind "no-such-curve"). */
+hbl_status hbl_constraints_from_curves(const hbl_surface *s, int32_t n_rules,
+                                       const hbl_curve_rule *rules,
+                                       int same_valence_per_curve, hbl_constraints *out,
+                                       hbl_diag *d);
+void hbl_constraints_free(hbl_constraints *c);
+/* Point o's user-constraint fields at c (no copy: c must outlive o's use). */
+void hbl_constraints_apply(const hbl_constraints *c, hbl_valence_options *o);
+
 /* Eq. 4: sum (n_e - x*_e)^2 with x* = 2 where round(x) = 2, x elsewhere. */
 double hbl_valence_energy(int32_t ne, const double *x, const int8_t *n);
 
