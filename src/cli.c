@@ -2,7 +2,10 @@
  * cli.c -- the `hexbl` command: subcommand dispatch, --help, --version.
  * Each subcommand lives in its own cli_<name>.c and uses only hexbl.h and cli.h.
  *
- * Exit codes: 0 ok, 1 usage, 2 bad input, 3 internal error.
+ * `hexbl IN -o OUT [options]` (first argument not a subcommand, not an option) runs the
+ * main job of cli_main.c: the whole pipeline.
+ *
+ * Exit codes: 0 ok, 1 usage, 2 bad input, 3 internal error, 4 --strict and quality left.
  */
 #include "cli.h"
 
@@ -27,14 +30,20 @@ static const subcommand commands[] = {
 
 static void usage(FILE *f)
 {
-    fprintf(f, "usage: hexbl COMMAND [ARGS]   (hexbl COMMAND --help for details)\n\n"
+    fprintf(f, "usage: hexbl IN -o OUT [options]   the whole pipeline (hexbl IN --help)\n"
+               "       hexbl COMMAND [ARGS]          one stage (hexbl COMMAND --help)\n\n"
                "hexbl builds all-hexahedral boundary layers on watertight surface meshes\n"
                "(Reberol et al., \"Robust topological construction of all-hexahedral\n"
-               "boundary layer meshes\").\n\ncommands:\n");
+               "boundary layer meshes\").\n\n"
+               "main job:\n"
+               "  hexbl IN -o OUT [--inner FILE] [--report FILE.json] [--extrude] ...\n"
+               "             read, validate, ideal valences, solve, layer, placement,\n"
+               "             untangling, quality, write; summary on stderr\n\ncommands:\n");
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         fprintf(f, "  %-10s %s\n", commands[i].name, commands[i].summary);
     fprintf(f, "\noptions:\n  --help     this text\n  --version  print the version\n\n"
-               "exit codes: 0 ok, 1 usage, 2 bad input, 3 internal error\n");
+               "exit codes: 0 ok, 1 usage, 2 bad input, 3 internal error, 4 --strict:\n"
+               "inverted hexes or overlaps left\n");
 }
 
 int main(int argc, char **argv)
@@ -53,6 +62,7 @@ int main(int argc, char **argv)
     }
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         if (!strcmp(argv[1], commands[i].name)) return commands[i].run(argc - 1, argv + 1);
-    fprintf(stderr, "error: unknown command '%s' (hexbl --help lists them)\n", argv[1]);
+    if (argv[1][0] != '-') return hbl_cli_main(argc - 1, argv + 1);
+    fprintf(stderr, "error: unknown option '%s' (hexbl --help lists them)\n", argv[1]);
     return HBL_EXIT_USAGE;
 }

@@ -18,6 +18,8 @@ int hbl_cli_convert(int argc, char **argv);
 int hbl_cli_layer(int argc, char **argv);
 int hbl_cli_valences(int argc, char **argv);
 int hbl_cli_untangle(int argc, char **argv);
+/* The main job, `hexbl IN -o OUT [options]` (cli_main.c): argv[0] is IN. */
+int hbl_cli_main(int argc, char **argv);
 
 /* ---- helpers (cli_util.c) ---- */
 
@@ -39,5 +41,17 @@ int hbl_cli_opt(int argc, char **argv, int *i, const char *name, const char **va
 /* Strict number parsing for options: 0 ok, -1 bad. */
 int hbl_cli_parse_double(const char *s, double *out);
 int hbl_cli_parse_long(const char *s, long *out);
+
+/* --dump-subproblems: an hbl_subproblem_fn writing DIR/sub_<index>_a<attempt>.hblp; user
+ * points at an hbl_cli_dump (failed counts the files that could not be written). */
+typedef struct hbl_cli_dump {
+    const char *dir;
+    const char *mesh;
+    int failed;
+} hbl_cli_dump;
+void hbl_cli_dump_subproblem(void *user, int32_t index, int32_t attempt, int32_t radius,
+                             const hbl_problem *p, const int32_t *var_edge);
+/* Create a directory unless it exists; prints the error and returns -1 on failure. */
+int hbl_cli_mkdir(const char *dir);
 
 #endif

@@ -6,6 +6,7 @@
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 void hbl_cli_log_stderr(void *user, int level, const char *line)
 {
@@ -70,4 +71,28 @@ int hbl_cli_parse_long(const char *s, long *out)
     if (end == s || *end != '\0' || errno) return -1;
     *out = v;
     return 0;
+}
+
+void hbl_cli_dump_subproblem(void *user, int32_t index, int32_t attempt, int32_t radius,
+                             const hbl_problem *p, const int32_t *var_edge)
+{
+    (void)var_edge;
+    hbl_cli_dump *c = user;
+    char path[4096], note[1024];
+    snprintf(path, sizeof path, "%s/sub_%04d_a%d.hblp", c->dir, index, attempt);
+    snprintf(note, sizeof note, "%s: sub-problem %d, attempt %d, radius %d", c->mesh, index,
+             attempt, radius);
+    hbl_diag d;
+    memset(&d, 0, sizeof d);
+    if (hbl_problem_write(path, p, note, &d) != HBL_OK) {
+        fprintf(stderr, "warning: %s\n", d.message);
+        c->failed++;
+    }
+}
+
+int hbl_cli_mkdir(const char *dir)
+{
+    if (mkdir(dir, 0777) == 0 || errno == EEXIST) return 0;
+    fprintf(stderr, "error: cannot create %s: %s\n", dir, strerror(errno));
+    return -1;
 }

@@ -8,30 +8,6 @@
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-
-typedef struct dump_ctx {
-    const char *dir;
-    const char *mesh;
-    int failed;
-} dump_ctx;
-
-static void dump_one(void *user, int32_t index, int32_t attempt, int32_t radius,
-                     const hbl_problem *p, const int32_t *var_edge)
-{
-    (void)var_edge;
-    dump_ctx *c = user;
-    char path[4096], note[1024];
-    snprintf(path, sizeof path, "%s/sub_%04d_a%d.hblp", c->dir, index, attempt);
-    snprintf(note, sizeof note, "%s: sub-problem %d, attempt %d, radius %d", c->mesh, index,
-             attempt, radius);
-    hbl_diag d;
-    memset(&d, 0, sizeof d);
-    if (hbl_problem_write(path, p, note, &d) != HBL_OK) {
-        fprintf(stderr, "warning: %s\n", d.message);
-        c->failed++;
-    }
-}
 
 static void valences_usage(FILE *f)
 {
@@ -112,10 +88,7 @@ int hbl_cli_valences(int argc, char **argv)
         }
     }
     if (!in || !out) goto bad;
-    if (dump && mkdir(dump, 0777) != 0 && errno != EEXIST) {
-        fprintf(stderr, "error: cannot create %s: %s\n", dump, strerror(errno));
-        return HBL_EXIT_INPUT;
-    }
+    if (dump && hbl_cli_mkdir(dump)) return HBL_EXIT_INPUT;
     hbl_diag d;
     memset(&d, 0, sizeof d);
     d.log = hbl_cli_log_stderr;
@@ -133,9 +106,9 @@ int hbl_cli_valences(int argc, char **argv)
         hbl_surface_free(&s);
         return hbl_cli_report(&d);
     }
-    dump_ctx dc = {dump, in, 0};
+    hbl_cli_dump dc = {dump, in, 0};
     if (dump) {
-        o.on_subproblem = dump_one;
+        o.on_subproblem = hbl_cli_dump_subproblem;
         o.user = &dc;
     }
     hbl_valences v;

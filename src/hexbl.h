@@ -730,6 +730,117 @@ void hbl_geometry_result_free(hbl_geometry_result *r);
  * *pairs (owned by the caller, free()) gets 2 *n quad ids as in hbl_geometry_result. */
 hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, hbl_diag *d);
 
+/* ------------------------------------------------------------------------------------ */
+/* The whole pipeline (pipeline.c, report.c; paper 4.1-4.5, 5.1)                        */
+/* ------------------------------------------------------------------------------------ */
+
+/* What one run did: filled by hbl_mesh_soup / hbl_mesh_arrays. Times are wall seconds;
+ * a stage that did not run has time NAN (null in the JSON). t_read and t_write are the
+ * caller's (NAN unless it sets them); t_total is the pipeline's own wall time, a caller
+ * that reads and writes adds its times to it before printing. */
+typedef struct hbl_report {
+    char input[256];          /* name given to the pipeline */
+    int extrude;              /* 1: all-2 valences (no solver) */
+    int valid;                /* 1: hbl_layer_validate passed; 0 failed or not run */
+    int validated;            /* 1: the validator ran */
+    int geometry;             /* 1: the geometry stage ran */
+    int compared;             /* 1: the extrusion comparison ran */
+    /* per-stage times */
+    double t_read, t_surface, t_ideal, t_constraints, t_solve, t_layer, t_validate,
+        t_geometry, t_extrusion, t_write, t_total;
+    /* sizes */
+    int32_t surface_vertices, surface_edges, surface_faces, surface_components;
+    int64_t hexes, nodes, wall_quads, inner_quads;
+    /* valences: seeds and sub-problems (4.4) */
+    int32_t dt;               /* distance threshold used */
+    int32_t seeds;
+    int32_t n_sub, n_solved, n_proved, n_whole_component;
+    int32_t unknowns_min, unknowns_median, unknowns_max, radius_max;
+    hbl_subproblem_stats *sub; /* [n_sub] copy, owned (freed with the result) */
+    int64_t fixed_edges, edge_groups; /* user constraints applied */
+    /* energy E of Eq. 4 */
+    double energy, energy_extrusion, energy_reduction_pct; /* 100 (Ee - E) / Ee, 0 if Ee = 0 */
+    int32_t changed_from_nstar; /* edges whose valence is not round(x) within its domain */
+    /* classes (DESIGN.md "Colours") */
+    int32_t irregular_vertices; /* surface vertices of class irregular */
+    int32_t feature_vertices;   /* of class ideal feature */
+    int64_t n_class[4];         /* hexes per class (index HBL_CLASS_*) */
+    /* geometry of the layer and of the extrusion run (0 hexes: quality all 1) */
+    hbl_mesh_quality quality, extrusion_quality;
+    int64_t overlaps, extrusion_overlaps;
+    int64_t inverted_placed;   /* right after the placement, before untangling */
+    int geometry_rounds;
+    int64_t thinned_vertices;
+    int64_t extrusion_hexes;
+    int64_t warnings;          /* warnings the diag counted during the run */
+} hbl_report;
+
+/* The report as pretty-printed JSON (one "key": value per line), starting with a flat
+ * object "summary" (input, valid, extrude, surface_vertices, surface_faces, hexes,
+ * energy, energy_extrusion, energy_reduction_pct, min_sicn, mean_sicn, min_sj, inverted,
+ * overlaps, extrusion_min_sicn, extrusion_mean_sicn, extrusion_inverted, subproblems,
+ * subproblems_proved, time_solve, time_geometry, time_total,
+ * time_geometry_per_10k_hexes, time_total_per_10k_hexes), then detail objects. Numbers
+ * that are not finite are written null. *text is malloc'ed (the caller free()s it). */
+hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d);
+/* The human summary block (several lines, each ending in '\n'), malloc'ed. */
+hbl_status hbl_report_summary(const hbl_report *r, char **text, hbl_diag *d);
+
+/* Zero-initialise, then set what differs from the defaults. */
+typedef struct hbl_mesh_options {
+    int extrude;              /* 1: n_e = 2 everywhere (the inward extrusion), no solver */
+    hbl_valence_options valences; /* dt (0: 2), cp budgets (time_init 0: 30 s,
+                                 time_improve 0: 3 s per sub-problem), on_subproblem; its
+                                 user-constraint fields are replaced when rules are given */
+    hbl_layer_options layer;
+    hbl_geometry_options geometry; /* thickness, thickness_ratio, no_untangle, ... */
+    int no_geometry;          /* 1: keep the topology stage's provisional positions */
+    /* user constraints on CAD feature curves (4.2, hbl_constraints_from_curves) */
+    const hbl_curve_rule *rules;
+    int32_t n_rules;
+    int same_valence_per_curve;
+    int compare_extrusion;    /* 1: also place and untangle the all-2 extrusion layer and
+                                 report its quality (timed apart, t_extrusion) */
+    int no_check;             /* 1: skip hbl_layer_validate (cheap: on by default) */
+} hbl_mesh_options;
+
+/* Everything a run produced; free with hbl_mesh_result_free. */
+typedef struct hbl_mesh_result {
+    hbl_surface surface;
+    hbl_ideal ideal;
+    hbl_valences valences;    /* with extrude: n = n0 = all 2, no sub-problems */
+    hbl_layer layer;          /* with its geometry */
+    hbl_geometry_result geometry;
+    hbl_report report;
+} hbl_mesh_result;
+
+/*
+ * The whole pipeline on a polygon soup: surface validation, ideal valences (4.3), user
+ * constraints (4.2), decomposition and solve (4.4) unless extrude, layer topology (4.1),
+ * validation, placement and untangling (4.5), quality (5.1), the extrusion comparison if
+ * asked. name is used in messages and the report (may be NULL). opts may be NULL.
+ * Progress: one level-1 line per stage to d->log (level 2: detail). Errors: bad input
+ * (HBL_ERR_FORMAT / _INPUT), user constraints that leave no solution or name no curve
+ * (HBL_ERR_INFEASIBLE / _USAGE), a layer the validator rejects (HBL_ERR_INTERNAL).
+ * Inverted hexes or overlaps left are not errors (see the report; a warning says so).
+ * out is always initialised (free it with hbl_mesh_result_free whatever the status).
+ */
+hbl_status hbl_mesh_soup(const hbl_soup *soup, const char *name, const hbl_mesh_options *opts,
+                         hbl_mesh_result *out, hbl_diag *d);
+/* The same on the caller's arrays (not copied, not kept): n_points points xyz[3 n_points],
+ * n_faces faces of any size, corners of face f at face_vtx[face_off[f] .. face_off[f+1])
+ * (0-based), face_tag [n_faces] CAD surface ids or NULL (all 0). */
+hbl_status hbl_mesh_arrays(int64_t n_points, const double *xyz, int64_t n_faces,
+                           const int64_t *face_off, const int32_t *face_vtx,
+                           const int32_t *face_tag, const hbl_mesh_options *opts,
+                           hbl_mesh_result *out, hbl_diag *d);
+void hbl_mesh_result_free(hbl_mesh_result *r);
+
+/* Q_I alone as a quad soup for a core mesher: nodes renumbered in order of first use,
+ * faces reversed so that they point out of the volume the layer leaves free (the input
+ * convention), tag 1, group "bl_top". */
+hbl_status hbl_layer_inner_soup(const hbl_layer *l, hbl_soup *out, hbl_diag *d);
+
 #ifdef __cplusplus
 }
 #endif

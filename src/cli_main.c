@@ -1,0 +1,286 @@
+/*
+ * cli_main.c -- the main job, `hexbl IN -o OUT [options]`: every stage of the pipeline
+ * (read, validate, ideal valences, decomposition and solve, layer topology, placement,
+ * untangling, quality, write; paper 4.1-4.5, 5.1) through hbl_mesh_soup, with Gmsh-style
+ * progress lines on stderr, the summary block at the end and the JSON report on request.
+ * Uses only hexbl.h (and the command's own cli.h).
+ */
+#include "cli.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+enum { HBL_EXIT_STRICT = 4, MAX_RULES = 1024 };
+
+static void main_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: hexbl IN -o OUT [options]\n"
+            "Builds the all-hexahedral boundary layer of the watertight surface mesh IN and\n"
+            "writes it to OUT (format from the extension: .msh .mesh .vtk): ideal valences,\n"
+            "decomposition into sub-problems and branch and bound, layer topology,\n"
+            "placement and untangling, validation and quality.\n"
+            "options:\n"
+            "  -o OUT                  the layer: hexes by class, wall quads Q_s, inner quads Q_I\n"
+            "  --inner FILE            also write Q_I alone, oriented outward from the volume\n"
+            "                          the layer leaves free (for a core mesher)\n"
+            "  --report FILE.json      write the JSON report ('-': to stdout)\n"
+            "  --extrude               n_e = 2 everywhere (the plain inward extrusion), no solver\n"
+            "  --dt N                  distance threshold of the decomposition (default 2)\n"
+            "  --time-init S           seconds to a first solution per sub-problem (default 30)\n"
+            "  --time-improve S        seconds of improvement per sub-problem (default 3)\n"
+            "  --fix-curve A,B=N       valence N (1..4) on every edge between the faces of\n"
+            "                          entity tags A and B (repeatable)\n"
+            "  --same-valence-per-curve  every feature curve (pair of adjacent tags) takes one\n"
+            "                          valence along its whole length\n"
+            "  --dump-subproblems DIR  write every sub-problem as DIR/sub_<i>_a<attempt>.hblp\n"
+            "  --thickness H           absolute layer thickness\n"
+            "  --thickness-ratio R     thickness R x the local Q_s edge length (default 0.5)\n"
+            "  --no-untangle           placement only\n"
+            "  --no-compare            skip the extrusion comparison (its quality in the report)\n"
+            "  --strict                exit 4 if hexes are left inverted or quads overlap\n"
+            "  --format FMT            format of IN (msh, msh22, obj, off, mesh, vtk)\n"
+            "  --out-format FMT        format of OUT and of --inner\n"
+            "  -v                      more detail on stderr;  -q  errors only\n"
+            "exit codes: 0 ok (inverted hexes or overlaps left: a warning), 1 usage, 2 bad\n"
+            "input or infeasible constraints (no output written), 3 internal error, 4 with\n"
+            "--strict: inverted hexes or overlaps left (the output is written).\n");
+}
+
+typedef struct main_args {
+    const char *in, *out, *inner, *report, *dump, *fmt, *ofmt;
+    int verbosity; /* 0 errors only, 1 default, 2 detail */
+    int strict;
+    hbl_mesh_options opt;
+    hbl_curve_rule rules[MAX_RULES];
+} main_args;
+
+/* "A,B=N": tags A != B, N in 1..4. */
+static int parse_rule(const char *s, hbl_curve_rule *r)
+{
+    long a, b, n;
+    char tail;
+    if (sscanf(s, "%ld,%ld=%ld%c", &a, &b, &n, &tail) != 3) return -1;
+    if (a == b || a < INT32_MIN || a > INT32_MAX || b < INT32_MIN || b > INT32_MAX || n < 1 ||
+        n > HBL_CP_MAX_VALUE)
+        return -1;
+    r->tag_a = (int32_t)a;
+    r->tag_b = (int32_t)b;
+    r->value = (int8_t)n;
+    return 0;
+}
+
+static int parse_time(const char *v, double *out)
+{
+    double t;
+    if (hbl_cli_parse_double(v, &t) || !(t >= 0) || !isfinite(t)) return -1;
+    *out = t == 0 ? 1e-9 : t; /* 0 means "the default" in the library: keep it "none" */
+    return 0;
+}
+
+/* 0 ok, 1 usage error, -1 --help printed. */
+static int parse_main_args(int argc, char **argv, main_args *a)
+{
+    hbl_mesh_options *o = &a->opt;
+    o->compare_extrusion = 1;
+    a->verbosity = 1;
+    a->in = argv[0];
+    for (int i = 1; i < argc; i++) {
+        const char *val = NULL, *arg = argv[i];
+        int rc;
+        if (!strcmp(arg, "--help") || !strcmp(arg, "-h")) {
+            main_usage(stdout);
+            return -1;
+        }
+        if (!strcmp(arg, "--extrude")) o->extrude = 1;
+        else if (!strcmp(arg, "--no-untangle")) o->geometry.no_untangle = 1;
+        else if (!strcmp(arg, "--no-compare")) o->compare_extrusion = 0;
+        else if (!strcmp(arg, "--same-valence-per-curve")) o->same_valence_per_curve = 1;
+        else if (!strcmp(arg, "--strict")) a->strict = 1;
+        else if (!strcmp(arg, "-v")) a->verbosity = 2;
+        else if (!strcmp(arg, "-q")) a->verbosity = 0;
+        else if ((rc = hbl_cli_opt(argc, argv, &i, "-o", &val)) != 0) {
+            if (rc < 0) return 1;
+            a->out = val;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--inner", &val)) != 0) {
+            if (rc < 0) return 1;
+            a->inner = val;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--report", &val)) != 0) {
+            if (rc < 0) return 1;
+            a->report = val;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--dump-subproblems", &val)) != 0) {
+            if (rc < 0) return 1;
+            a->dump = val;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--format", &val)) != 0) {
+            if (rc < 0) return 1;
+            a->fmt = val;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--out-format", &val)) != 0) {
+            if (rc < 0) return 1;
+            a->ofmt = val;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--dt", &val)) != 0) {
+            long n;
+            if (rc < 0 || hbl_cli_parse_long(val, &n) || n < 1 || n > 1000000) return 1;
+            o->valences.dt = (int32_t)n;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--time-init", &val)) != 0) {
+            if (rc < 0 || parse_time(val, &o->valences.cp.time_init)) return 1;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--time-improve", &val)) != 0) {
+            if (rc < 0 || parse_time(val, &o->valences.cp.time_improve)) return 1;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--thickness", &val)) != 0) {
+            if (rc < 0 || hbl_cli_parse_double(val, &o->geometry.thickness) ||
+                !(o->geometry.thickness > 0) || !isfinite(o->geometry.thickness))
+                return 1;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--thickness-ratio", &val)) != 0) {
+            if (rc < 0 || hbl_cli_parse_double(val, &o->geometry.thickness_ratio) ||
+                !(o->geometry.thickness_ratio > 0) || o->geometry.thickness_ratio > 100)
+                return 1;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--fix-curve", &val)) != 0) {
+            if (rc < 0 || o->n_rules >= MAX_RULES || parse_rule(val, &a->rules[o->n_rules])) {
+                fprintf(stderr, "error: --fix-curve wants A,B=N (entity tags A != B, N 1..4)\n");
+                return 1;
+            }
+            o->n_rules++;
+        } else {
+            fprintf(stderr, "error: unknown option or extra argument '%s'\n", arg);
+            return 1;
+        }
+    }
+    o->rules = a->rules;
+    if (!a->out) {
+        fprintf(stderr, "error: no output file (-o OUT)\n");
+        return 1;
+    }
+    if (o->extrude && (o->n_rules > 0 || o->same_valence_per_curve)) {
+        fprintf(stderr, "error: --fix-curve / --same-valence-per-curve need the solver, not "
+                        "--extrude\n");
+        return 1;
+    }
+    return 0;
+}
+
+/* Gmsh-style lines on stderr, filtered by the verbosity. */
+static void log_line(void *user, int level, const char *line)
+{
+    const main_args *a = user;
+    if (level == 0 && a->verbosity >= 1) fprintf(stderr, "Warning : %s\n", line);
+    else if (level == 1 && a->verbosity >= 1) fprintf(stderr, "Info    : %s\n", line);
+    else if (level >= 2 && a->verbosity >= 2) fprintf(stderr, "Info    :   %s\n", line);
+}
+
+static double wall_now(void)
+{
+    struct timespec ts;
+    if (timespec_get(&ts, TIME_UTC) != TIME_UTC) return 0;
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int write_outputs(const main_args *a, hbl_format out_fmt, const hbl_mesh_result *res,
+                         hbl_diag *d)
+{
+    hbl_soup o;
+    if (hbl_layer_to_soup(&res->layer, &o, d) != HBL_OK) return hbl_cli_report(d);
+    int rc = 0;
+    if (hbl_write(a->out, out_fmt, &o, NULL, d) != HBL_OK) rc = hbl_cli_report(d);
+    hbl_soup_free(&o);
+    if (rc || !a->inner) return rc;
+    if (hbl_layer_inner_soup(&res->layer, &o, d) != HBL_OK) return hbl_cli_report(d);
+    hbl_format inner_fmt = a->ofmt ? out_fmt : hbl_format_from_path(a->inner);
+    if (inner_fmt == HBL_FMT_AUTO) inner_fmt = out_fmt;
+    if (hbl_write(a->inner, inner_fmt, &o, NULL, d) != HBL_OK) rc = hbl_cli_report(d);
+    hbl_soup_free(&o);
+    return rc;
+}
+
+static int write_report(const char *path, const hbl_report *r, hbl_diag *d)
+{
+    char *json = NULL;
+    if (hbl_report_json(r, &json, d) != HBL_OK) return hbl_cli_report(d);
+    int rc = 0;
+    if (!strcmp(path, "-")) {
+        fputs(json, stdout);
+    } else {
+        FILE *f = fopen(path, "w");
+        if (!f || fputs(json, f) < 0 || fclose(f) != 0) {
+            fprintf(stderr, "error: cannot write the report %s\n", path);
+            rc = HBL_EXIT_INPUT;
+        }
+    }
+    free(json);
+    return rc;
+}
+
+static int run_main(main_args *a)
+{
+    hbl_format out_fmt = a->ofmt ? hbl_format_from_name(a->ofmt) : hbl_format_from_path(a->out);
+    if (out_fmt == HBL_FMT_AUTO) {
+        fprintf(stderr, "error: cannot tell the output format of %s (use --out-format)\n",
+                a->out);
+        return HBL_EXIT_USAGE;
+    }
+    hbl_cli_dump dump = {a->dump, a->in, 0};
+    if (a->dump) {
+        if (hbl_cli_mkdir(a->dump)) return HBL_EXIT_INPUT;
+        a->opt.valences.on_subproblem = hbl_cli_dump_subproblem;
+        a->opt.valences.user = &dump;
+    }
+    hbl_diag d;
+    memset(&d, 0, sizeof d);
+    d.log = log_line;
+    d.log_user = a;
+    double t0 = wall_now();
+    hbl_soup soup;
+    int rc = hbl_cli_read(a->in, a->fmt, &soup, &d);
+    if (rc) return rc;
+    double t_read = wall_now() - t0;
+    if (a->verbosity >= 1)
+        fprintf(stderr, "Info    : read %s: %lld points, %lld faces, %.3f s\n", a->in,
+                (long long)soup.n_points, (long long)soup.n_faces, t_read);
+    hbl_mesh_result res;
+    hbl_status st = hbl_mesh_soup(&soup, a->in, &a->opt, &res, &d);
+    hbl_soup_free(&soup);
+    if (st != HBL_OK) {
+        rc = hbl_cli_report(&d);
+        hbl_mesh_result_free(&res);
+        return rc;
+    }
+    double t1 = wall_now();
+    rc = write_outputs(a, out_fmt, &res, &d);
+    hbl_report *r = &res.report;
+    r->t_read = t_read;
+    r->t_write = wall_now() - t1;
+    r->t_total += t_read + r->t_write;
+    if (!rc && a->verbosity >= 1)
+        fprintf(stderr, "Info    : wrote %s%s%s, %.3f s\n", a->out, a->inner ? " and " : "",
+                a->inner ? a->inner : "", r->t_write);
+    if (!rc && a->report) rc = write_report(a->report, r, &d);
+    if (!rc && a->verbosity >= 1) {
+        char *text = NULL;
+        if (hbl_report_summary(r, &text, &d) == HBL_OK) fputs(text, stderr);
+        free(text);
+    }
+    if (dump.failed && a->verbosity >= 1)
+        fprintf(stderr, "Warning : %d sub-problems could not be dumped\n", dump.failed);
+    if (!rc && a->strict && (r->quality.n_inverted > 0 || r->overlaps > 0)) rc = HBL_EXIT_STRICT;
+    hbl_mesh_result_free(&res);
+    return rc;
+}
+
+int hbl_cli_main(int argc, char **argv)
+{
+    main_args *a = calloc(1, sizeof *a);
+    if (!a) {
+        fprintf(stderr, "error: out of memory\n");
+        return HBL_EXIT_INTERNAL;
+    }
+    int rc = parse_main_args(argc, argv, a);
+    if (rc < 0) rc = HBL_EXIT_OK;
+    else if (rc > 0) {
+        main_usage(stderr);
+        rc = HBL_EXIT_USAGE;
+    } else {
+        rc = run_main(a);
+    }
+    free(a);
+    return rc;
+}

@@ -1,0 +1,390 @@
+/*
+ * pipeline.c -- the whole pipeline as one library call: surface validation, ideal
+ * valences (paper 4.3), user constraints on feature curves (4.2), decomposition and
+ * branch and bound (4.4), layer topology (3.4 Algorithm 1, 4.1), validation, placement
+ * and untangling (4.5), quality (5.1), and the same geometry on the all-2 extrusion for
+ * comparison. Fills the hbl_report (report.c prints it). The "drop-in" entry point
+ * hbl_mesh_arrays takes an HPC code's arrays directly, no files.
+ */
+#include "hbl_internal.h"
+
+#include <math.h>
+
+static void report_init(hbl_report *r, const char *name)
+{
+    memset(r, 0, sizeof *r);
+    snprintf(r->input, sizeof r->input, "%s", name ? name : "");
+    r->t_read = r->t_surface = r->t_ideal = r->t_constraints = r->t_solve = r->t_layer =
+        r->t_validate = r->t_geometry = r->t_extrusion = r->t_write = r->t_total = NAN;
+    r->energy = r->energy_extrusion = r->energy_reduction_pct = NAN;
+    r->quality.min_sicn = r->quality.mean_sicn = r->quality.min_sj = r->quality.mean_sj = NAN;
+    r->extrusion_quality = r->quality;
+}
+
+static int cmp_i32(const void *pa, const void *pb)
+{
+    int32_t a = *(const int32_t *)pa, b = *(const int32_t *)pb;
+    return (a > b) - (a < b);
+}
+
+/* ---- valences --------------------------------------------------------------------------- */
+
+/* n = n0 = 2 everywhere: the inward extrusion, in the same form as a solver result. */
+static hbl_status extrusion_valences(const hbl_surface *s, const hbl_ideal *id,
+                                     hbl_valences *v, hbl_diag *d)
+{
+    memset(v, 0, sizeof *v);
+    v->ne = s->ne;
+    v->n = hbli_malloc((size_t)s->ne, 1);
+    v->n0 = hbli_malloc((size_t)s->ne, 1);
+    if (!v->n || !v->n0) return hbli_nomem(d, "extrusion valences");
+    memset(v->n, 2, (size_t)s->ne);
+    memset(v->n0, 2, (size_t)s->ne);
+    v->energy = v->energy_all2 = hbl_valence_energy(s->ne, id->x, v->n);
+    return HBL_OK;
+}
+
+/* Sub-problem figures of the report: counts, unknowns min/median/max, largest radius. */
+static hbl_status report_subproblems(hbl_report *r, const hbl_valences *v, hbl_diag *d)
+{
+    r->seeds = v->n_seeds;
+    r->n_sub = v->n_sub;
+    r->n_solved = v->n_solved;
+    if (v->n_sub == 0) return HBL_OK;
+    r->sub = hbli_malloc((size_t)v->n_sub, sizeof *r->sub);
+    int32_t *u = hbli_malloc((size_t)v->n_sub, sizeof(int32_t));
+    if (!r->sub || !u) {
+        free(u);
+        return hbli_nomem(d, "report");
+    }
+    memcpy(r->sub, v->sub, (size_t)v->n_sub * sizeof *r->sub);
+    for (int32_t i = 0; i < v->n_sub; i++) {
+        u[i] = v->sub[i].n_unknowns;
+        r->n_proved += v->sub[i].proved != 0;
+        r->n_whole_component += v->sub[i].whole_component != 0;
+        if (v->sub[i].radius > r->radius_max) r->radius_max = v->sub[i].radius;
+    }
+    qsort(u, (size_t)v->n_sub, sizeof(int32_t), cmp_i32);
+    r->unknowns_min = u[0];
+    r->unknowns_max = u[v->n_sub - 1];
+    r->unknowns_median = u[(v->n_sub - 1) / 2];
+    free(u);
+    return HBL_OK;
+}
+
+/* Seeds, sub-problems and solve, with the user's curve rules turned into edge
+ * constraints first. */
+static hbl_status solve_valences(hbl_mesh_result *out, const hbl_mesh_options *o, hbl_diag *d)
+{
+    hbl_report *r = &out->report;
+    hbl_valence_options vo = o->valences;
+    hbl_constraints c;
+    memset(&c, 0, sizeof c);
+    if (o->n_rules > 0 || o->same_valence_per_curve) {
+        double t = hbli_now();
+        hbl_status st = hbl_constraints_from_curves(&out->surface, o->n_rules, o->rules,
+                                                    o->same_valence_per_curve, &c, d);
+        if (st != HBL_OK) {
+            hbl_constraints_free(&c);
+            return st;
+        }
+        hbl_constraints_apply(&c, &vo);
+        r->t_constraints = hbli_now() - t;
+        r->fixed_edges = c.n_fixed;
+        r->edge_groups = c.n_groups;
+        hbli_info(d, 1, "constraints: %d curve rule%s, %lld fixed edges, %d edge groups (%.3f s)",
+                  o->n_rules, o->n_rules == 1 ? "" : "s", (long long)c.n_fixed, c.n_groups,
+                  r->t_constraints);
+    } else {
+        r->fixed_edges = vo.n_fixed;
+        r->edge_groups = vo.n_groups;
+    }
+    r->dt = vo.dt > 0 ? vo.dt : 2;
+    double t = hbli_now();
+    hbl_status st = hbl_valences_compute(&out->surface, &out->ideal, &vo, &out->valences, d);
+    r->t_solve = hbli_now() - t;
+    hbl_constraints_free(&c);
+    if (st != HBL_OK) return st;
+    st = report_subproblems(r, &out->valences, d);
+    if (st != HBL_OK) return st;
+    hbli_info(d, 1,
+              "solving %d sub-problem%s (%d..%d unknowns, %d seed%s, d_t %d, largest radius %d): "
+              "%d proved optimal, %.3f s",
+              r->n_sub, r->n_sub == 1 ? "" : "s", r->unknowns_min, r->unknowns_max, r->seeds,
+              r->seeds == 1 ? "" : "s", r->dt, r->radius_max, r->n_proved, r->t_solve);
+    return HBL_OK;
+}
+
+/* ---- geometry ----------------------------------------------------------------------------- */
+
+static void log_quality(hbl_diag *d, const char *what, const hbl_geometry_result *g, double t)
+{
+    hbli_info(d, 1,
+              "%s: SICN min %.3f mean %.3f, scaled Jacobian min %.3f mean %.3f, %lld inverted, "
+              "%lld overlaps, %d round%s, %.3f s",
+              what, g->quality.min_sicn, g->quality.mean_sicn, g->quality.min_sj,
+              g->quality.mean_sj, (long long)g->quality.n_inverted, (long long)g->n_overlaps,
+              g->rounds, g->rounds == 1 ? "" : "s", t);
+}
+
+/* Place and untangle the all-2 layer too: the baseline the solver's choices are judged
+ * against (paper 5.1 compares with the extrusion). Its own diag: its troubles are not
+ * the run's. */
+static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options *o,
+                                    hbl_diag *d)
+{
+    hbl_report *r = &out->report;
+    double t = hbli_now();
+    int8_t *two = hbli_malloc((size_t)out->surface.ne, 1);
+    if (!two) return hbli_nomem(d, "extrusion comparison");
+    memset(two, 2, (size_t)out->surface.ne);
+    hbl_layer l;
+    hbl_geometry_result g;
+    memset(&l, 0, sizeof l);
+    memset(&g, 0, sizeof g);
+    hbl_diag dd;
+    memset(&dd, 0, sizeof dd);
+    hbl_status st = hbl_layer_build(&out->surface, two, &out->ideal, &o->layer, &l, &dd);
+    if (st == HBL_OK) st = hbl_layer_geometry(&out->surface, &l, &o->geometry, &g, &dd);
+    r->t_extrusion = hbli_now() - t;
+    if (st == HBL_OK) {
+        r->compared = 1;
+        r->extrusion_quality = g.quality;
+        r->extrusion_overlaps = g.n_overlaps;
+        r->extrusion_hexes = l.n_hexes;
+        log_quality(d, "extrusion comparison", &g, r->t_extrusion);
+    } else {
+        hbli_warn(d, "extrusion comparison failed: %s", dd.message);
+    }
+    hbl_geometry_result_free(&g);
+    hbl_layer_free(&l);
+    free(two);
+    return st == HBL_ERR_NOMEM ? hbli_nomem(d, "extrusion comparison") : HBL_OK;
+}
+
+static void report_layer(hbl_report *r, const hbl_mesh_result *out)
+{
+    const hbl_layer *l = &out->layer;
+    r->hexes = l->n_hexes;
+    r->nodes = l->n_nodes;
+    r->wall_quads = l->n_wall;
+    r->inner_quads = l->n_inner;
+    memcpy(r->n_class, l->n_class, sizeof r->n_class);
+    for (int32_t v = 0; v < l->nv; v++) {
+        r->irregular_vertices += l->v_class[v] == HBL_CLASS_IRREGULAR;
+        r->feature_vertices += l->v_class[v] == HBL_CLASS_IDEAL_FEATURE;
+    }
+}
+
+static void report_energy(hbl_report *r, const hbl_mesh_result *out)
+{
+    const hbl_valences *v = &out->valences;
+    r->energy = v->energy;
+    r->energy_extrusion = v->energy_all2;
+    r->energy_reduction_pct =
+        v->energy_all2 > 0 ? 100.0 * (v->energy_all2 - v->energy) / v->energy_all2 : 0.0;
+    for (int32_t e = 0; e < out->surface.ne; e++)
+        r->changed_from_nstar += v->n[e] != out->ideal.nstar[e];
+}
+
+/* ---- the pipeline ------------------------------------------------------------------------- */
+
+static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o, hbl_diag *d)
+{
+    hbl_report *r = &out->report;
+    const hbl_surface *s = &out->surface;
+    double t = hbli_now();
+    hbl_status st = hbl_ideal_compute(s, &out->ideal, d);
+    if (st != HBL_OK) return st;
+    r->t_ideal = hbli_now() - t;
+    int32_t features = 0;
+    for (int32_t e = 0; e < s->ne; e++) features += out->ideal.nstar[e] != 2;
+    hbli_info(d, 1, "ideal valences: %d feature edge%s (n* != 2), %.3f s", features,
+              features == 1 ? "" : "s", r->t_ideal);
+
+    if (o->extrude) {
+        if (o->n_rules > 0 || o->same_valence_per_curve)
+            return hbli_fail(d, HBL_ERR_USAGE, "extrude-with-constraints", 0, 0,
+                             "%s: curve constraints need the solver; they cannot be combined "
+                             "with the extrusion",
+                             r->input);
+        t = hbli_now();
+        st = extrusion_valences(s, &out->ideal, &out->valences, d);
+        r->t_solve = hbli_now() - t;
+        hbli_info(d, 1, "valences: extrusion, n_e = 2 on all %d edges", s->ne);
+    } else {
+        st = solve_valences(out, o, d);
+    }
+    if (st != HBL_OK) return st;
+    report_energy(r, out);
+    hbli_info(d, 1, "energy (Eq. 4) %.6g, extrusion %.6g (%.1f%% lower), %d edges off n*",
+              r->energy, r->energy_extrusion, r->energy_reduction_pct, r->changed_from_nstar);
+
+    t = hbli_now();
+    st = hbl_layer_build(s, out->valences.n, &out->ideal, &o->layer, &out->layer, d);
+    if (st != HBL_OK) return st;
+    r->t_layer = hbli_now() - t;
+    report_layer(r, out);
+    hbli_info(d, 1,
+              "layer: %lld hexes (extrusion %lld, ideal feature %lld, irregular %lld), %lld nodes, "
+              "%d irregular vertices, %.3f s",
+              (long long)r->hexes, (long long)r->n_class[HBL_CLASS_EXTRUSION],
+              (long long)r->n_class[HBL_CLASS_IDEAL_FEATURE],
+              (long long)r->n_class[HBL_CLASS_IRREGULAR], (long long)r->nodes,
+              r->irregular_vertices, r->t_layer);
+
+    if (!o->no_check) {
+        t = hbli_now();
+        st = hbl_layer_validate(s, out->valences.n, &out->layer, d);
+        r->t_validate = hbli_now() - t;
+        r->validated = 1;
+        if (st != HBL_OK) return st;
+        r->valid = 1;
+        hbli_info(d, 1, "validation: the layer is conformal with Q_s, Q_I is closed, %.3f s",
+                  r->t_validate);
+    }
+
+    if (!o->no_geometry) {
+        t = hbli_now();
+        st = hbl_layer_geometry(s, &out->layer, &o->geometry, &out->geometry, d);
+        if (st != HBL_OK) return st;
+        r->t_geometry = hbli_now() - t;
+        r->geometry = 1;
+        r->quality = out->geometry.quality;
+        r->overlaps = out->geometry.n_overlaps;
+        r->inverted_placed = out->geometry.inverted_placed;
+        r->geometry_rounds = out->geometry.rounds;
+        r->thinned_vertices = out->geometry.n_thinned;
+        log_quality(d, "geometry", &out->geometry, r->t_geometry);
+    } else {
+        hbl_mesh_hex_quality(out->layer.xyz, out->layer.n_hexes, out->layer.hex_vtx, &r->quality);
+    }
+
+    if (o->compare_extrusion && !o->no_geometry) {
+        st = compare_extrusion(out, o, d);
+        if (st != HBL_OK) return st;
+    }
+    if (r->quality.n_inverted > 0)
+        hbli_warn(d, "%s: %lld inverted hexes left in the layer", r->input,
+                  (long long)r->quality.n_inverted);
+    if (r->overlaps > 0)
+        hbli_warn(d, "%s: %lld overlapping quad pairs left in the layer", r->input,
+                  (long long)r->overlaps);
+    return HBL_OK;
+}
+
+hbl_status hbl_mesh_soup(const hbl_soup *soup, const char *name, const hbl_mesh_options *opts,
+                         hbl_mesh_result *out, hbl_diag *d)
+{
+    if (!out) return hbli_fail(d, HBL_ERR_USAGE, "usage", 0, 0, "hbl_mesh_soup: out is NULL");
+    memset(out, 0, sizeof *out);
+    report_init(&out->report, name);
+    if (!soup)
+        return hbli_fail(d, HBL_ERR_USAGE, "usage", 0, 0, "hbl_mesh_soup: soup is NULL");
+    hbl_mesh_options zero;
+    memset(&zero, 0, sizeof zero);
+    const hbl_mesh_options *o = opts ? opts : &zero;
+    hbl_report *r = &out->report;
+    r->extrude = o->extrude != 0;
+    int64_t warnings0 = d ? d->n_warnings : 0;
+    double t0 = hbli_now();
+    hbl_status st = hbl_surface_build(soup, name, &out->surface, d);
+    r->t_surface = hbli_now() - t0;
+    if (st == HBL_OK) {
+        const hbl_surface *s = &out->surface;
+        r->surface_vertices = s->nv;
+        r->surface_edges = s->ne;
+        r->surface_faces = s->nf;
+        r->surface_components = s->n_comp;
+        hbli_info(d, 1,
+                  "surface: %d vertices, %d edges, %d faces, %d component%s (%lld points merged, "
+                  "%lld faces flipped), %.3f s",
+                  s->nv, s->ne, s->nf, s->n_comp, s->n_comp == 1 ? "" : "s",
+                  (long long)s->n_merged, (long long)s->n_flipped, r->t_surface);
+        st = run_stages(out, o, d);
+    }
+    r->t_total = hbli_now() - t0;
+    r->warnings = (d ? d->n_warnings : 0) - warnings0;
+    return st;
+}
+
+hbl_status hbl_mesh_arrays(int64_t n_points, const double *xyz, int64_t n_faces,
+                           const int64_t *face_off, const int32_t *face_vtx,
+                           const int32_t *face_tag, const hbl_mesh_options *opts,
+                           hbl_mesh_result *out, hbl_diag *d)
+{
+    if (!out) return hbli_fail(d, HBL_ERR_USAGE, "usage", 0, 0, "hbl_mesh_arrays: out is NULL");
+    if (n_points < 0 || n_faces < 0 || (n_points > 0 && !xyz) || !face_off ||
+        (n_faces > 0 && !face_vtx)) {
+        memset(out, 0, sizeof *out);
+        report_init(&out->report, "arrays");
+        return hbli_fail(d, HBL_ERR_USAGE, "usage", 0, 0,
+                         "hbl_mesh_arrays: negative count or missing array");
+    }
+    /* A view on the caller's arrays: hbl_surface_build copies what it keeps and writes
+     * nothing through a const soup. */
+    hbl_soup view;
+    memset(&view, 0, sizeof view);
+    view.n_points = n_points;
+    view.xyz = (double *)(uintptr_t)xyz;
+    view.n_faces = n_faces;
+    view.face_off = (int64_t *)(uintptr_t)face_off;
+    view.face_vtx = (int32_t *)(uintptr_t)face_vtx;
+    view.face_tag = (int32_t *)(uintptr_t)face_tag;
+    return hbl_mesh_soup(&view, "arrays", opts, out, d);
+}
+
+void hbl_mesh_result_free(hbl_mesh_result *r)
+{
+    if (!r) return;
+    hbl_surface_free(&r->surface);
+    hbl_ideal_free(&r->ideal);
+    hbl_valences_free(&r->valences);
+    hbl_layer_free(&r->layer);
+    hbl_geometry_result_free(&r->geometry);
+    free(r->report.sub);
+    memset(r, 0, sizeof *r);
+}
+
+/* ---- the inner surface for a core mesher ------------------------------------------------ */
+
+hbl_status hbl_layer_inner_soup(const hbl_layer *l, hbl_soup *out, hbl_diag *d)
+{
+    if (!out) return hbli_fail(d, HBL_ERR_USAGE, "usage", 0, 0, "hbl_layer_inner_soup: out is NULL");
+    memset(out, 0, sizeof *out);
+    if (!l) return hbli_fail(d, HBL_ERR_USAGE, "usage", 0, 0, "hbl_layer_inner_soup: no layer");
+    int32_t *map = hbli_malloc((size_t)l->n_nodes, sizeof(int32_t));
+    if (!map) return hbli_nomem(d, "inner surface");
+    for (int64_t i = 0; i < l->n_nodes; i++) map[i] = -1;
+    int32_t np = 0;
+    for (int64_t i = 0; i < 4 * l->n_inner; i++)
+        if (map[l->inner_vtx[i]] < 0) map[l->inner_vtx[i]] = np++;
+    out->n_points = np;
+    out->xyz = hbli_malloc((size_t)np * 3, sizeof(double));
+    out->n_faces = l->n_inner;
+    out->face_off = hbli_malloc((size_t)l->n_inner + 1, sizeof(int64_t));
+    out->face_vtx = hbli_malloc((size_t)l->n_inner * 4, sizeof(int32_t));
+    out->face_tag = hbli_malloc((size_t)l->n_inner, sizeof(int32_t));
+    out->groups = hbli_calloc(1, sizeof(hbl_group));
+    if (!out->xyz || !out->face_off || !out->face_vtx || !out->face_tag || !out->groups) {
+        free(map);
+        hbl_soup_free(out);
+        return hbli_nomem(d, "inner surface");
+    }
+    for (int64_t i = 0; i < l->n_nodes; i++)
+        if (map[i] >= 0) memcpy(out->xyz + 3 * (int64_t)map[i], l->xyz + 3 * i, 3 * sizeof(double));
+    /* Q_I points out of the layer, i.e. into the free volume: reversed, it points out of
+     * that volume as an input surface should. */
+    for (int64_t q = 0; q < l->n_inner; q++) {
+        out->face_off[q] = 4 * q;
+        for (int c = 0; c < 4; c++) out->face_vtx[4 * q + c] = map[l->inner_vtx[4 * q + 3 - c]];
+        out->face_tag[q] = 1;
+    }
+    out->face_off[l->n_inner] = 4 * l->n_inner;
+    out->n_groups = 1;
+    out->groups[0].dim = 2;
+    out->groups[0].tag = 1;
+    snprintf(out->groups[0].name, sizeof out->groups[0].name, "bl_top");
+    free(map);
+    return HBL_OK;
+}
