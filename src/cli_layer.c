@@ -169,47 +169,13 @@ static int solve_valences(const hbl_surface *s, const hbl_ideal *id, int8_t *n, 
 
 /* ---- outputs --------------------------------------------------------------------------------- */
 
-/* Q_I alone as a quad surface, nodes renumbered, faces reversed so that they point out of
- * the volume the layer leaves free. */
+/* Q_I alone (hbl_layer_inner_soup: oriented out of the volume the layer leaves free). */
 static int write_inner(const char *path, const char *fmt_name, const hbl_layer *l, hbl_diag *d)
 {
     hbl_soup o;
-    memset(&o, 0, sizeof o);
-    int32_t *map = malloc((size_t)l->n_nodes * sizeof(int32_t));
-    if (!map) return HBL_EXIT_INTERNAL;
-    for (int64_t i = 0; i < l->n_nodes; i++) map[i] = -1;
-    int32_t np = 0;
-    for (int64_t i = 0; i < 4 * l->n_inner; i++)
-        if (map[l->inner_vtx[i]] < 0) map[l->inner_vtx[i]] = np++;
-    o.n_points = np;
-    o.xyz = malloc((size_t)(np > 0 ? np : 1) * 3 * sizeof(double));
-    o.n_faces = l->n_inner;
-    o.face_off = malloc(((size_t)l->n_inner + 1) * sizeof(int64_t));
-    o.face_vtx = malloc((size_t)(l->n_inner > 0 ? l->n_inner : 1) * 4 * sizeof(int32_t));
-    o.face_tag = malloc((size_t)(l->n_inner > 0 ? l->n_inner : 1) * sizeof(int32_t));
-    o.groups = calloc(1, sizeof(hbl_group));
-    int rc = 0;
-    if (!o.xyz || !o.face_off || !o.face_vtx || !o.face_tag || !o.groups) {
-        fprintf(stderr, "error: out of memory\n");
-        rc = HBL_EXIT_INTERNAL;
-        goto done;
-    }
-    for (int64_t i = 0; i < l->n_nodes; i++)
-        if (map[i] >= 0) memcpy(o.xyz + 3 * (int64_t)map[i], l->xyz + 3 * i, 3 * sizeof(double));
-    for (int64_t q = 0; q < l->n_inner; q++) {
-        o.face_off[q] = 4 * q;
-        for (int c = 0; c < 4; c++) o.face_vtx[4 * q + c] = map[l->inner_vtx[4 * q + 3 - c]];
-        o.face_tag[q] = 1;
-    }
-    o.face_off[l->n_inner] = 4 * l->n_inner;
-    o.n_groups = 1;
-    o.groups[0].dim = 2;
-    o.groups[0].tag = 1;
-    snprintf(o.groups[0].name, sizeof o.groups[0].name, "bl_top");
+    if (hbl_layer_inner_soup(l, &o, d) != HBL_OK) return hbl_cli_report(d);
     hbl_format fmt = fmt_name ? hbl_format_from_name(fmt_name) : HBL_FMT_AUTO;
-    if (hbl_write(path, fmt, &o, NULL, d) != HBL_OK) rc = hbl_cli_report(d);
-done:
-    free(map);
+    int rc = hbl_write(path, fmt, &o, NULL, d) != HBL_OK ? hbl_cli_report(d) : 0;
     hbl_soup_free(&o);
     return rc;
 }

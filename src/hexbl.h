@@ -761,6 +761,10 @@ typedef struct hbl_report {
     /* energy E of Eq. 4 */
     double energy, energy_extrusion, energy_reduction_pct; /* 100 (Ee - E) / Ee, 0 if Ee = 0 */
     int32_t changed_from_nstar; /* edges whose valence is not round(x) within its domain */
+    int fallback_extrusion;   /* 1: the solver's valences had a higher energy than the
+                                 extrusion (a sub-problem cut by its time budget), so the
+                                 extrusion was kept (only without user constraints) */
+    double energy_solver;     /* E of the solver's valences (= energy unless fallback) */
     /* classes (DESIGN.md "Colours") */
     int32_t irregular_vertices; /* surface vertices of class irregular */
     int32_t feature_vertices;   /* of class ideal feature */

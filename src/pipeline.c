@@ -16,7 +16,7 @@ static void report_init(hbl_report *r, const char *name)
     snprintf(r->input, sizeof r->input, "%s", name ? name : "");
     r->t_read = r->t_surface = r->t_ideal = r->t_constraints = r->t_solve = r->t_layer =
         r->t_validate = r->t_geometry = r->t_extrusion = r->t_write = r->t_total = NAN;
-    r->energy = r->energy_extrusion = r->energy_reduction_pct = NAN;
+    r->energy = r->energy_extrusion = r->energy_reduction_pct = r->energy_solver = NAN;
     r->quality.min_sicn = r->quality.mean_sicn = r->quality.min_sj = r->quality.mean_sj = NAN;
     r->extrusion_quality = r->quality;
 }
@@ -176,6 +176,26 @@ static void report_layer(hbl_report *r, const hbl_mesh_result *out)
     }
 }
 
+/* The extrusion is always feasible without user constraints: a solver result above its
+ * energy (a sub-problem stopped by its budget with a poor incumbent) is replaced by it, so
+ * that the run never does worse on Eq. 4 than the plain extrusion. */
+static void keep_extrusion_if_better(hbl_mesh_result *out, const hbl_mesh_options *o,
+                                     hbl_diag *d)
+{
+    hbl_valences *v = &out->valences;
+    hbl_report *r = &out->report;
+    r->energy_solver = v->energy;
+    if (o->extrude || r->fixed_edges > 0 || r->edge_groups > 0 || !(v->energy > v->energy_all2))
+        return;
+    hbli_warn(d,
+              "%s: the solver's valences have energy %.6g, above the extrusion's %.6g (%d of %d "
+              "sub-problems proved optimal): the extrusion is kept",
+              r->input, v->energy, v->energy_all2, r->n_proved, r->n_sub);
+    memset(v->n, 2, (size_t)v->ne);
+    v->energy = v->energy_all2;
+    r->fallback_extrusion = 1;
+}
+
 static void report_energy(hbl_report *r, const hbl_mesh_result *out)
 {
     const hbl_valences *v = &out->valences;
@@ -216,6 +236,7 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o, hb
         st = solve_valences(out, o, d);
     }
     if (st != HBL_OK) return st;
+    keep_extrusion_if_better(out, o, d);
     report_energy(r, out);
     hbli_info(d, 1, "energy (Eq. 4) %.6g, extrusion %.6g (%.1f%% lower), %d edges off n*",
               r->energy, r->energy_extrusion, r->energy_reduction_pct, r->changed_from_nstar);
@@ -264,12 +285,8 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o, hb
         st = compare_extrusion(out, o, d);
         if (st != HBL_OK) return st;
     }
-    if (r->quality.n_inverted > 0)
-        hbli_warn(d, "%s: %lld inverted hexes left in the layer", r->input,
-                  (long long)r->quality.n_inverted);
-    if (r->overlaps > 0)
-        hbli_warn(d, "%s: %lld overlapping quad pairs left in the layer", r->input,
-                  (long long)r->overlaps);
+    /* inverted hexes and overlaps left: hbl_layer_geometry has warned; without the
+     * geometry stage the provisional positions are not expected to be good */
     return HBL_OK;
 }
 

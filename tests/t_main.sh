@@ -1,0 +1,109 @@
+#!/bin/sh
+# t_main.sh -- the main job `hexbl IN -o OUT [options]` end to end through the binary:
+# exit codes, files written (and none on failure), the JSON report's summary keys,
+# --extrude energies, -q silence, stdout empty unless --report -, --strict, dumps,
+# determinism, --help listing the main job first.
+. tests/sh_harness.sh
+P=tests/data/tiny_schneiders_pyramid_64q.msh
+T=$T_TMP
+
+# ---- a full run on the paper's Fig. 10 pyramid
+expect_rc 0 "pyramid run" -- "$HEXBL" "$P" -o "$T/out.msh" --inner "$T/inner.msh" --report "$T/r.json"
+for f in out.msh inner.msh r.json; do
+  if [ -s "$T/$f" ]; then ok; else bad "pyramid run: $f not written"; fi
+done
+if [ -s "$T/out" ]; then bad "stdout not empty without --report -"; else ok; fi
+if grep -q '^Info    : ' "$T/err" && grep -q '^summary of ' "$T/err"; then ok; else bad "no progress / summary on stderr"; fi
+
+# the summary object: first, flat, one key per line, every key the corpus script greps
+keys="input valid extrude surface_vertices surface_faces hexes energy energy_extrusion
+energy_reduction_pct min_sicn mean_sicn min_sj inverted overlaps extrusion_min_sicn
+extrusion_mean_sicn extrusion_inverted subproblems subproblems_proved time_solve
+time_geometry time_total time_geometry_per_10k_hexes time_total_per_10k_hexes"
+summary=$(sed -n '/^  "summary": {$/,/^  },*$/p' "$T/r.json")
+[ "$(sed -n 2p "$T/r.json")" = '  "summary": {' ] && ok || bad "JSON does not start with the summary"
+for k in $keys; do
+  if printf '%s\n' "$summary" | grep -q "^    \"$k\": "; then ok; else bad "summary key $k missing"; fi
+done
+printf '%s\n' "$summary" | grep -q '^    "valid": true,$' && ok || bad "summary: valid is not true"
+if grep -qi 'nan\|inf' "$T/r.json"; then bad "non-finite number in the JSON"; else ok; fi
+hexes=$(printf '%s\n' "$summary" | sed -n 's/^    "hexes": \([0-9]*\),$/\1/p')
+[ "${hexes:-0}" -gt 0 ] && ok || bad "hexes not a positive count"
+if command -v python3 >/dev/null 2>&1; then
+  if python3 -c 'import json,sys; r=json.load(open(sys.argv[1])); s=r["summary"]; assert s["valid"] is True and s["hexes"] > 0 and s["energy"] <= s["energy_extrusion"]' "$T/r.json" 2>"$T/py"; then ok; else bad "JSON does not parse: $(head -c 200 "$T/py")"; fi
+else
+  skip "python3 not found: full JSON parse not checked"
+fi
+# the inner surface is a valid closed surface for the other commands
+expect_rc 0 "inner surface reads back" -- "$HEXBL" info "$T/inner.msh"
+
+# ---- same input, same bytes
+expect_rc 0 "second run" -- "$HEXBL" "$P" -o "$T/out2.msh" -q
+cmp -s "$T/out.msh" "$T/out2.msh" && ok || bad "two runs differ"
+
+# ---- -q prints nothing; --report - writes the JSON to stdout only
+"$HEXBL" "$P" -o "$T/q.msh" -q >"$T/qout" 2>"$T/qerr"; rc=$?
+[ "$rc" -eq 0 ] && [ ! -s "$T/qout" ] && [ ! -s "$T/qerr" ] && ok || bad "-q: exit $rc, output $(head -c 200 "$T/qerr")"
+"$HEXBL" "$P" -o "$T/q.msh" -q --report - >"$T/qout" 2>"$T/qerr"; rc=$?
+[ "$rc" -eq 0 ] && [ "$(head -n 1 "$T/qout")" = "{" ] && grep -q '"summary"' "$T/qout" && [ ! -s "$T/qerr" ] && ok || bad "--report -: exit $rc"
+
+# ---- --extrude: the energy is the extrusion's
+expect_rc 0 "extrude" -- "$HEXBL" "$P" -o "$T/e.msh" --extrude --report "$T/e.json"
+e=$(sed -n 's/^    "energy": \(.*\),$/\1/p' "$T/e.json")
+ee=$(sed -n 's/^    "energy_extrusion": \(.*\),$/\1/p' "$T/e.json")
+[ -n "$e" ] && [ "$e" = "$ee" ] && ok || bad "extrude: energy $e, extrusion $ee"
+grep -q '^    "extrude": true,$' "$T/e.json" && ok || bad "extrude: not reported"
+grep -q '^    "subproblems": 0,$' "$T/e.json" && ok || bad "extrude: sub-problems reported"
+# the solver's energy is below the extrusion's on the pyramid (its apex needs it)
+awk -v a="$(sed -n 's/^    "energy": \(.*\),$/\1/p' "$T/r.json")" -v b="$ee" 'BEGIN { exit !(a < b) }' \
+  && ok || bad "solver energy not below the extrusion's"
+
+# ---- --strict: placement only leaves inverted hexes on the pyramid: exit 4, file written
+expect_rc 4 "strict with inverted hexes" -- "$HEXBL" "$P" -o "$T/s.msh" --no-untangle --strict
+[ -s "$T/s.msh" ] && ok || bad "strict: output not written"
+grep -q '^Warning : .*inverted' "$T/err" && ok || bad "strict: no warning about inverted hexes"
+expect_rc 0 "inverted hexes without --strict" -- "$HEXBL" "$P" -o "$T/s2.msh" --no-untangle
+expect_rc 0 "strict on a good layer" -- "$HEXBL" "$P" -o "$T/s3.msh" --strict
+
+# ---- options
+expect_rc 0 "dump sub-problems" -- "$HEXBL" "$P" -o "$T/d.msh" --dump-subproblems "$T/dump" -q
+ls "$T/dump"/sub_*.hblp >/dev/null 2>&1 && ok || bad "no .hblp dumped"
+expect_rc 0 "thickness, budgets, dt, no compare" -- "$HEXBL" "$P" -o "$T/t.vtk" --thickness 0.05 \
+  --time-init 5 --time-improve 1 --dt 3 --no-compare --report "$T/t.json"
+grep -q '"extrusion_quality": null' "$T/t.json" && ok || bad "--no-compare: extrusion quality reported"
+grep -q '^    "dt": 3,$' "$T/t.json" && ok || bad "--dt 3 not reported"
+expect_rc 0 "out-format" -- "$HEXBL" "$P" -o "$T/x.out" --out-format mesh -q
+head -c 40 "$T/x.out" | grep -q MeshVersionFormatted && ok || bad "--out-format mesh: not MEDIT"
+
+# ---- usage errors: exit 1
+expect_rc 1 "no -o" -- "$HEXBL" "$P"
+expect_rc 1 "unknown option" -- "$HEXBL" "$P" -o "$T/u.msh" --bogus
+expect_rc 1 "bad --fix-curve" -- "$HEXBL" "$P" -o "$T/u.msh" --fix-curve 1,1=2
+expect_rc 1 "bad --fix-curve value" -- "$HEXBL" "$P" -o "$T/u.msh" --fix-curve 1,2=7
+expect_rc 1 "extrude with curve rules" -- "$HEXBL" "$P" -o "$T/u.msh" --extrude --fix-curve 1,2=2
+expect_rc 1 "bad --dt" -- "$HEXBL" "$P" -o "$T/u.msh" --dt x
+expect_rc 1 "unknown output format" -- "$HEXBL" "$P" -o "$T/u.xyz"
+[ ! -e "$T/u.msh" ] && ok || bad "usage error left an output file"
+
+# ---- bad inputs: exit 2 and no output file
+for f in tests/data/bad/* tests/data/surf_bad_index.obj tests/data/surf_degenerate_face.obj \
+         tests/data/surf_duplicate_face.obj tests/data/surf_nan.obj \
+         tests/data/surf_nonmanifold_edge.obj tests/data/surf_nonmanifold_vertex.obj \
+         tests/data/surf_open.obj tests/data/surf_zero_area.obj; do
+  rm -f "$T/bad.msh" "$T/bad.json"
+  expect_rc 2 "bad input $f" -- "$HEXBL" "$f" -o "$T/bad.msh" --report "$T/bad.json"
+  [ ! -e "$T/bad.msh" ] && [ ! -e "$T/bad.json" ] && ok || bad "bad input $f: output written"
+  grep -q '^error: ' "$T/err" && ok || bad "bad input $f: no error line"
+done
+expect_rc 2 "missing input file" -- "$HEXBL" "$T/nonexistent.msh" -o "$T/bad.msh"
+expect_rc 2 "output folder missing" -- "$HEXBL" "$P" -o "$T/no/such/dir/o.msh"
+# repaired orientations are not errors
+expect_rc 0 "inward surface repaired" -- "$HEXBL" tests/data/surf_inward.obj -o "$T/in.msh" -q
+
+# ---- --help lists the main job first
+"$HEXBL" --help >"$T/help" 2>&1
+head -n 1 "$T/help" | grep -q 'hexbl IN -o OUT' && ok || bad "--help: main job not first"
+expect_rc 0 "main --help" -- "$HEXBL" "$P" --help
+grep -q -- '--strict' "$T/out" && ok || bad "main --help does not document --strict"
+
+done_tests

@@ -1,0 +1,440 @@
+/*
+ * t_pipeline.c -- the whole pipeline as one library call (pipeline.c) and its report
+ * (report.c).
+ *
+ * Properties asserted, on a cube built from raw arrays here (hbl_mesh_arrays, the drop-in
+ * use), the pyramid of the paper's Fig. 10 (tests/data), an L-block built in code, and the
+ * corpus cylinder when ../shared is there:
+ *  - status OK; the validator passes when called here; the wall is exactly the midpoint
+ *    subdivision Q_s of the input faces (computed here from the input arrays);
+ *  - Eq. 4 energy recomputed here from the ideal valences: the solution's is not above the
+ *    extrusion's, and the report's reduction is 100 (Ee - E) / Ee;
+ *  - no hex inverted (corner determinants recomputed here);
+ *  - report fields agree with the objects: sizes, hexes, classes, irregular vertices,
+ *    inverted count, sub-problem counts and unknowns order;
+ *  - the JSON starts with the "summary" object holding the keys the corpus script greps,
+ *    one per line, and has no nan / inf; the summary text names the input;
+ *  - the inner surface Q_I soup is closed, each edge used once each way, and encloses a
+ *    positive volume smaller than the input's (it points out of the free volume);
+ *  - --extrude: every n_e = 2, E = Ee, no sub-problem; arrays and soup give the same
+ *    layer bytes; an open surface through the arrays fails with HBL_ERR_INPUT.
+ */
+#include "test.h"
+
+#include "hexbl.h"
+#include "testmesh.h"
+
+#include <math.h>
+
+/* ---- independent computations -------------------------------------------------------- */
+
+static int hex_inverted(const double *xyz, const int32_t *h)
+{
+    static const int corner[8][4] = {{0, 1, 3, 4}, {1, 2, 0, 5}, {2, 3, 1, 6}, {3, 0, 2, 7},
+                                     {4, 7, 5, 0}, {5, 4, 6, 1}, {6, 5, 7, 2}, {7, 6, 4, 3}};
+    for (int c = 0; c < 8; c++) {
+        double e[3][3];
+        for (int k = 0; k < 3; k++)
+            for (int j = 0; j < 3; j++)
+                e[k][j] = xyz[3 * (int64_t)h[corner[c][k + 1]] + j] - xyz[3 * (int64_t)h[c] + j];
+        double det = e[0][0] * (e[1][1] * e[2][2] - e[1][2] * e[2][1]) -
+                     e[0][1] * (e[1][0] * e[2][2] - e[1][2] * e[2][0]) +
+                     e[0][2] * (e[1][0] * e[2][1] - e[1][1] * e[2][0]);
+        if (!(det > 0)) return 1;
+    }
+    return 0;
+}
+
+static double energy4(int32_t ne, const double *x, const int8_t *n, int all2)
+{
+    double E = 0;
+    for (int32_t e = 0; e < ne; e++) {
+        double xs = fabs(x[e] - 2) < 0.5 ? 2.0 : x[e];
+        double v = all2 ? 2.0 : (double)n[e];
+        E += (v - xs) * (v - xs);
+    }
+    return E;
+}
+
+/* A quad as 12 doubles: corner positions. */
+typedef struct quad12 {
+    double p[12];
+} quad12;
+
+/* Order by corners 0, 1, 3 (vertex and edge midpoints: bit-exact in both computations);
+ * corner 2, the face centroid, is compared with a tolerance afterwards. */
+static int quad_cmp(const void *pa, const void *pb)
+{
+    const quad12 *a = pa, *b = pb;
+    static const int idx[9] = {0, 1, 2, 3, 4, 5, 9, 10, 11};
+    for (int k = 0; k < 9; k++)
+        if (a->p[idx[k]] != b->p[idx[k]]) return a->p[idx[k]] < b->p[idx[k]] ? -1 : 1;
+    return 0;
+}
+
+/* Q_s from the input faces: (corner, mid(corner, next), centroid, mid(prev, corner)). */
+static int wall_is_qs(const hbl_soup *in, const hbl_layer *l)
+{
+    int64_t n = in->face_off[in->n_faces];
+    if (l->n_wall != n) return 0;
+    quad12 *want = malloc((size_t)n * sizeof *want), *got = malloc((size_t)n * sizeof *got);
+    int ok = want && got;
+    int64_t w = 0;
+    for (int64_t f = 0; ok && f < in->n_faces; f++) {
+        int64_t o = in->face_off[f], k = in->face_off[f + 1] - o;
+        double ctr[3] = {0, 0, 0};
+        for (int64_t i = 0; i < k; i++)
+            for (int c = 0; c < 3; c++) ctr[c] += in->xyz[3 * (int64_t)in->face_vtx[o + i] + c];
+        for (int c = 0; c < 3; c++) ctr[c] /= (double)k;
+        for (int64_t i = 0; i < k; i++, w++) {
+            const double *P = in->xyz + 3 * (int64_t)in->face_vtx[o + i];
+            const double *Q = in->xyz + 3 * (int64_t)in->face_vtx[o + (i + 1) % k];
+            const double *R = in->xyz + 3 * (int64_t)in->face_vtx[o + (i + k - 1) % k];
+            for (int c = 0; c < 3; c++) {
+                want[w].p[c] = P[c];
+                want[w].p[3 + c] = 0.5 * (P[c] + Q[c]);
+                want[w].p[6 + c] = ctr[c];
+                want[w].p[9 + c] = 0.5 * (R[c] + P[c]);
+            }
+        }
+    }
+    for (int64_t q = 0; ok && q < n; q++)
+        for (int k = 0; k < 4; k++)
+            for (int c = 0; c < 3; c++)
+                got[q].p[3 * k + c] = l->xyz[3 * (int64_t)l->wall_vtx[4 * q + k] + c];
+    if (ok) {
+        qsort(want, (size_t)n, sizeof *want, quad_cmp);
+        qsort(got, (size_t)n, sizeof *got, quad_cmp);
+        for (int64_t q = 0; ok && q < n; q++) {
+            if (quad_cmp(&want[q], &got[q]) != 0) ok = 0;
+            for (int c = 6; c < 9; c++)
+                if (fabs(want[q].p[c] - got[q].p[c]) > 1e-12 * (1 + fabs(want[q].p[c]))) ok = 0;
+        }
+    }
+    free(want);
+    free(got);
+    return ok;
+}
+
+/* Signed volume of a closed polygonal soup (fan triangles). */
+static double soup_volume(const hbl_soup *s)
+{
+    double v = 0;
+    for (int64_t f = 0; f < s->n_faces; f++) {
+        int64_t o = s->face_off[f], k = s->face_off[f + 1] - o;
+        const double *a = s->xyz + 3 * (int64_t)s->face_vtx[o];
+        for (int64_t i = 1; i + 1 < k; i++) {
+            const double *b = s->xyz + 3 * (int64_t)s->face_vtx[o + i];
+            const double *c = s->xyz + 3 * (int64_t)s->face_vtx[o + i + 1];
+            v += (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) +
+                  a[2] * (b[0] * c[1] - b[1] * c[0])) / 6;
+        }
+    }
+    return v;
+}
+
+/* Every directed edge of a quad soup has its reverse exactly once. */
+static int soup_closed_oriented(const hbl_soup *s)
+{
+    int64_t n = s->face_off[s->n_faces];
+    int64_t *key = malloc((size_t)(n > 0 ? n : 1) * sizeof(int64_t));
+    if (!key) return 0;
+    int64_t m = 0;
+    for (int64_t f = 0; f < s->n_faces; f++) {
+        int64_t o = s->face_off[f], k = s->face_off[f + 1] - o;
+        for (int64_t i = 0; i < k; i++)
+            key[m++] = (int64_t)s->face_vtx[o + i] * s->n_points + s->face_vtx[o + (i + 1) % k];
+    }
+    int ok = 1;
+    for (int64_t i = 0; i < m && ok; i++) {
+        int64_t a = key[i] / s->n_points, b = key[i] % s->n_points, rev = b * s->n_points + a,
+                same = 0, back = 0;
+        for (int64_t j = 0; j < m; j++) {
+            same += key[j] == key[i];
+            back += key[j] == rev;
+        }
+        ok = same == 1 && back == 1;
+    }
+    free(key);
+    return ok;
+}
+
+static void count_log(void *user, int level, const char *line)
+{
+    (void)line;
+    if (level == 1) (*(int *)user)++;
+}
+
+/* ---- the checks on one mesh ---------------------------------------------------------- */
+
+static const char *summary_keys[] = {
+    "input", "valid", "extrude", "surface_vertices", "surface_faces", "hexes", "energy",
+    "energy_extrusion", "energy_reduction_pct", "min_sicn", "mean_sicn", "min_sj", "inverted",
+    "overlaps", "extrusion_min_sicn", "extrusion_mean_sicn", "extrusion_inverted", "subproblems",
+    "subproblems_proved", "time_solve", "time_geometry", "time_total",
+    "time_geometry_per_10k_hexes", "time_total_per_10k_hexes"};
+
+static void check_json(const char *name, const hbl_report *r)
+{
+    char *js = NULL;
+    CHECK(hbl_report_json(r, &js, NULL) == HBL_OK && js);
+    if (!js) return;
+    CHECKF(!strncmp(js, "{\n  \"summary\": {\n", 17), "%s: JSON does not start with summary", name);
+    const char *end = strstr(js, "\n  }");
+    CHECK(end != NULL);
+    /* the keys in order, each on its own line, all inside the summary object */
+    const char *p = js;
+    for (size_t k = 0; k < sizeof summary_keys / sizeof summary_keys[0]; k++) {
+        char pat[80];
+        snprintf(pat, sizeof pat, "\n    \"%s\": ", summary_keys[k]);
+        const char *q = strstr(p, pat);
+        CHECKF(q && (!end || q < end), "%s: summary key %s", name, summary_keys[k]);
+        if (q) p = q + 1;
+    }
+    CHECKF(!strstr(js, "nan") && !strstr(js, "inf"), "%s: non-finite number in the JSON", name);
+    CHECK(strstr(js, "\"valid\": true") != NULL);
+    free(js);
+    char *txt = NULL;
+    CHECK(hbl_report_summary(r, &txt, NULL) == HBL_OK && txt && strstr(txt, r->input));
+    free(txt);
+}
+
+static void check_run(const char *name, const hbl_soup *in, int use_arrays, double volume)
+{
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.compare_extrusion = 1;
+    int lines = 0;
+    hbl_diag d = {0};
+    d.log = count_log;
+    d.log_user = &lines;
+    hbl_mesh_result res;
+    hbl_status st = use_arrays
+                        ? hbl_mesh_arrays(in->n_points, in->xyz, in->n_faces, in->face_off,
+                                          in->face_vtx, in->face_tag, &o, &res, &d)
+                        : hbl_mesh_soup(in, name, &o, &res, &d);
+    CHECKF(st == HBL_OK, "%s: %s", name, d.message);
+    if (st != HBL_OK) {
+        hbl_mesh_result_free(&res);
+        return;
+    }
+    const hbl_report *r = &res.report;
+    const hbl_layer *l = &res.layer;
+    hbl_diag dv = {0};
+    CHECKF(hbl_layer_validate(&res.surface, res.valences.n, l, &dv) == HBL_OK, "%s: %s", name,
+           dv.message);
+    CHECKF(wall_is_qs(in, l), "%s: the wall is not Q_s", name);
+    int64_t inverted = 0;
+    for (int64_t h = 0; h < l->n_hexes; h++) inverted += hex_inverted(l->xyz, l->hex_vtx + 8 * h);
+    CHECKF(inverted == 0, "%s: %lld inverted hexes", name, (long long)inverted);
+    CHECK(r->quality.n_inverted == inverted);
+
+    double E = energy4(res.surface.ne, res.ideal.x, res.valences.n, 0);
+    double Ee = energy4(res.surface.ne, res.ideal.x, NULL, 1);
+    CHECKF(E <= Ee + 1e-9, "%s: energy %g above the extrusion's %g", name, E, Ee);
+    CHECK_NEAR(r->energy, E, 1e-9 * (1 + E));
+    CHECK_NEAR(r->energy_extrusion, Ee, 1e-9 * (1 + Ee));
+    CHECK_NEAR(r->energy_reduction_pct, Ee > 0 ? 100 * (Ee - E) / Ee : 0, 1e-9);
+
+    CHECK(r->hexes == l->n_hexes && r->nodes == l->n_nodes);
+    CHECK(r->wall_quads == l->n_wall && r->inner_quads == l->n_inner);
+    CHECK(r->surface_vertices == res.surface.nv && r->surface_faces == res.surface.nf &&
+          r->surface_edges == res.surface.ne);
+    CHECK(r->n_class[1] + r->n_class[2] + r->n_class[3] == r->hexes);
+    int32_t irr = 0;
+    for (int32_t v = 0; v < l->nv; v++) irr += l->v_class[v] == HBL_CLASS_IRREGULAR;
+    CHECK(r->irregular_vertices == irr);
+    CHECK(r->n_sub == res.valences.n_sub && r->seeds == res.valences.n_seeds);
+    if (r->n_sub > 0)
+        CHECK(r->unknowns_min <= r->unknowns_median && r->unknowns_median <= r->unknowns_max);
+    CHECK(r->valid == 1 && r->compared == 1 && r->geometry == 1);
+    CHECK(r->extrusion_quality.n_hexes == r->extrusion_hexes && r->extrusion_hexes > 0);
+    CHECK(r->t_total >= r->t_solve && r->t_total >= r->t_geometry);
+    CHECKF(lines >= 6, "%s: %d progress lines", name, lines);
+    check_json(name, r);
+
+    hbl_soup inner;
+    CHECK(hbl_layer_inner_soup(l, &inner, NULL) == HBL_OK);
+    CHECK(inner.n_faces == l->n_inner);
+    if (inner.n_faces < 4000) CHECKF(soup_closed_oriented(&inner), "%s: Q_I not closed", name);
+    double vi = soup_volume(&inner);
+    CHECKF(vi > 0 && vi < volume, "%s: Q_I volume %g, input %g", name, vi, volume);
+    hbl_soup_free(&inner);
+    hbl_mesh_result_free(&res);
+}
+
+/* ---- the meshes -------------------------------------------------------------------------- */
+
+/* A cube [0,L]^3 with s x s quads per side, from a full (s+1)^3 lattice of points (the
+ * interior ones unused, as a host code's array may have them), outward corners. */
+static void cube_arrays(int s, double L, hbl_soup *out)
+{
+    memset(out, 0, sizeof *out);
+    int n1 = s + 1;
+    out->n_points = (int64_t)n1 * n1 * n1;
+    out->xyz = malloc((size_t)out->n_points * 3 * sizeof(double));
+    out->n_faces = 6 * (int64_t)s * s;
+    out->face_off = malloc((size_t)(out->n_faces + 1) * sizeof(int64_t));
+    out->face_vtx = malloc((size_t)out->n_faces * 4 * sizeof(int32_t));
+    out->face_tag = malloc((size_t)out->n_faces * sizeof(int32_t));
+    for (int k = 0; k < n1; k++)
+        for (int j = 0; j < n1; j++)
+            for (int i = 0; i < n1; i++) {
+                double *p = out->xyz + 3 * (i + n1 * (j + n1 * k));
+                p[0] = L * i / s;
+                p[1] = L * j / s;
+                p[2] = L * k / s;
+            }
+    int64_t f = 0;
+    for (int axis = 0; axis < 3; axis++)
+        for (int side = 0; side < 2; side++)
+            for (int a = 0; a < s; a++)
+                for (int b = 0; b < s; b++) {
+                    int ijk[4][3];
+                    const int da[4] = {0, 1, 1, 0}, db[4] = {0, 0, 1, 1};
+                    int u = (axis + 1) % 3, w = (axis + 2) % 3;
+                    for (int c = 0; c < 4; c++) {
+                        ijk[c][axis] = side * s;
+                        ijk[c][u] = a + da[c];
+                        ijk[c][w] = b + db[c];
+                    }
+                    /* corners run counter-clockwise about u x w = +axis: reverse on side 0 */
+                    for (int c = 0; c < 4; c++) {
+                        int cc = side ? c : 3 - c;
+                        out->face_vtx[4 * f + c] =
+                            ijk[cc][0] + n1 * (ijk[cc][1] + n1 * ijk[cc][2]);
+                    }
+                    out->face_off[f] = 4 * f;
+                    out->face_tag[f] = 1 + 2 * axis + side;
+                    f++;
+                }
+    out->face_off[f] = 4 * f;
+}
+
+TEST(cube_from_arrays)
+{
+    hbl_soup c;
+    cube_arrays(3, 2.0, &c);
+    check_run("cube arrays", &c, 1, 8.0);
+    hbl_soup_free(&c);
+}
+
+static int read_data(const char *path, hbl_soup *s)
+{
+    hbl_diag d = {0};
+    return hbl_read(path, HBL_FMT_AUTO, s, &d) == HBL_OK ? 0 : -1;
+}
+
+TEST(pyramid_fig10)
+{
+    hbl_soup s;
+    const char *path = "tests/data/tiny_schneiders_pyramid_64q.msh";
+    CHECK(read_data(path, &s) == 0);
+    if (s.n_faces == 0) return;
+    double vol = soup_volume(&s);
+    CHECK(vol > 0);
+    check_run(path, &s, 0, vol);
+    hbl_soup_free(&s);
+}
+
+TEST(lblock)
+{
+    hbl_soup s;
+    tm_lblock(&s, 2);
+    check_run("lblock", &s, 0, 3.0);
+    hbl_soup_free(&s);
+}
+
+TEST(corpus_cylinder)
+{
+    char path[4096];
+    snprintf(path, sizeof path, "%s/corpus/own_cylinder.msh", test_shared_dir());
+    if (!test_file_exists(path)) SKIP("../shared/corpus/own_cylinder.msh not found");
+    hbl_soup s;
+    CHECK(read_data(path, &s) == 0);
+    if (s.n_faces == 0) return;
+    double vol = soup_volume(&s);
+    check_run("own_cylinder", &s, 0, vol);
+    hbl_soup_free(&s);
+}
+
+TEST(extrude_and_determinism)
+{
+    hbl_soup c;
+    cube_arrays(2, 1.0, &c);
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.extrude = 1;
+    hbl_mesh_result a, b;
+    CHECK(hbl_mesh_arrays(c.n_points, c.xyz, c.n_faces, c.face_off, c.face_vtx, NULL, &o, &a,
+                          NULL) == HBL_OK);
+    CHECK(hbl_mesh_soup(&c, "cube", &o, &b, NULL) == HBL_OK);
+    int all2 = 1;
+    for (int32_t e = 0; e < a.surface.ne; e++) all2 &= a.valences.n[e] == 2;
+    CHECK(all2);
+    CHECK(a.report.extrude == 1 && a.report.n_sub == 0);
+    CHECK(a.report.energy == a.report.energy_extrusion && a.report.energy_reduction_pct == 0);
+    CHECK(a.report.energy == energy4(a.surface.ne, a.ideal.x, NULL, 1));
+    /* the extrusion: a fan of deg(v) triangles at every vertex, one hex per face corner */
+    CHECK(a.layer.n_hexes == 2 * (int64_t)a.surface.ne && a.layer.n_hexes == 24 * 4);
+    CHECK(a.layer.n_nodes == b.layer.n_nodes && a.layer.n_hexes == b.layer.n_hexes);
+    CHECK(!memcmp(a.layer.xyz, b.layer.xyz, (size_t)a.layer.n_nodes * 3 * sizeof(double)));
+    CHECK(!memcmp(a.layer.hex_vtx, b.layer.hex_vtx, (size_t)a.layer.n_hexes * 8 * sizeof(int32_t)));
+    hbl_mesh_result_free(&a);
+    hbl_mesh_result_free(&b);
+    hbl_soup_free(&c);
+}
+
+/* The soups of testmesh.h: a cube with one face flipped comes out as the unflipped one
+ * (the surface stage repairs the orientation), and the 5-face pyramid runs. */
+TEST(repaired_and_small_inputs)
+{
+    hbl_soup a, b, p;
+    tm_cube(&a, 2);
+    tm_cube(&b, 2);
+    tm_flip(&b, 3);
+    tm_pyramid(&p, 2.0, 1.0);
+    hbl_mesh_result ra, rb, rp;
+    hbl_diag d = {0};
+    CHECK(hbl_mesh_soup(&a, "cube", NULL, &ra, &d) == HBL_OK);
+    CHECK(hbl_mesh_soup(&b, "cube flipped", NULL, &rb, &d) == HBL_OK);
+    CHECKF(hbl_mesh_soup(&p, "pyramid", NULL, &rp, &d) == HBL_OK, "%s", d.message);
+    CHECK(rb.surface.n_flipped == 1 && ra.surface.n_flipped == 0);
+    CHECK(ra.report.hexes == rb.report.hexes && ra.report.energy == rb.report.energy);
+    CHECK(rb.report.valid && rp.report.valid);
+    CHECK(rp.report.surface_faces == 5 && rp.report.hexes > 0);
+    hbl_mesh_result_free(&ra);
+    hbl_mesh_result_free(&rb);
+    hbl_mesh_result_free(&rp);
+    hbl_soup_free(&a);
+    hbl_soup_free(&b);
+    hbl_soup_free(&p);
+}
+
+TEST(open_surface_refused)
+{
+    hbl_soup c;
+    cube_arrays(2, 1.0, &c);
+    hbl_diag d = {0};
+    hbl_mesh_result r;
+    CHECK(hbl_mesh_arrays(c.n_points, c.xyz, c.n_faces - 1, c.face_off, c.face_vtx, c.face_tag,
+                          NULL, &r, &d) == HBL_ERR_INPUT);
+    CHECK(d.status == HBL_ERR_INPUT && d.message[0]);
+    CHECK(r.layer.n_hexes == 0);
+    hbl_mesh_result_free(&r);
+    hbl_mesh_result_free(&r); /* freeing twice is harmless: the first zeroes it */
+    hbl_soup_free(&c);
+}
+
+int main(int argc, char **argv)
+{
+    TEST_MAIN_BEGIN(argc, argv);
+    RUN(cube_from_arrays);
+    RUN(pyramid_fig10);
+    RUN(lblock);
+    RUN(corpus_cylinder);
+    RUN(extrude_and_determinism);
+    RUN(repaired_and_small_inputs);
+    RUN(open_surface_refused);
+    TEST_MAIN_END();
+}
