@@ -784,7 +784,8 @@ typedef struct hbl_report {
  * energy, energy_extrusion, energy_reduction_pct, min_sicn, mean_sicn, min_sj, inverted,
  * overlaps, extrusion_min_sicn, extrusion_mean_sicn, extrusion_inverted, subproblems,
  * subproblems_proved, time_solve, time_geometry, time_total,
- * time_geometry_per_10k_hexes, time_total_per_10k_hexes), then detail objects. Numbers
+ * time_geometry_per_10k_hexes, time_total_per_10k_hexes; none of these keys appears again
+ * in the file, so a grep for one finds one line), then detail objects. Numbers
  * that are not finite are written null. *text is malloc'ed (the caller free()s it). */
 hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d);
 /* The human summary block (several lines, each ending in '\n'), malloc'ed. */

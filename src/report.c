@@ -5,7 +5,8 @@
  * the layer and for the extrusion run.
  *
  * The JSON is pretty-printed one "key": value per line and starts with a flat "summary"
- * object, so that a POSIX shell script can grep a key without a JSON parser. Numbers that
+ * object, so that a POSIX shell script can grep a key without a JSON parser: no key of the
+ * summary is used anywhere else in the file, so a grep finds it once. Numbers that
  * are not finite are written null (JSON has no nan / inf).
  */
 #include "hbl_internal.h"
@@ -174,19 +175,19 @@ static void json_summary(jw *w, const hbl_report *r)
 static void json_quality(jw *w, const char *key, const hbl_mesh_quality *q, int64_t overlaps)
 {
     jw_open(w, key, '{');
-    jw_int(w, "hexes", q->n_hexes);
-    jw_int(w, "inverted", q->n_inverted);
-    jw_num(w, "min_sicn", q->min_sicn);
-    jw_num(w, "mean_sicn", q->mean_sicn);
-    jw_num(w, "min_sj", q->min_sj);
-    jw_num(w, "mean_sj", q->mean_sj);
-    jw_int(w, "overlaps", overlaps);
+    jw_int(w, "n_hexes", q->n_hexes);
+    jw_int(w, "n_inverted", q->n_inverted);
+    jw_num(w, "sicn_min", q->min_sicn);
+    jw_num(w, "sicn_mean", q->mean_sicn);
+    jw_num(w, "sj_min", q->min_sj);
+    jw_num(w, "sj_mean", q->mean_sj);
+    jw_int(w, "n_overlaps", overlaps);
     jw_close(w, '}');
 }
 
 static void json_subproblems(jw *w, const hbl_report *r)
 {
-    jw_open(w, "subproblems", '{');
+    jw_open(w, "solver", '{');
     jw_int(w, "dt", r->dt);
     jw_int(w, "seeds", r->seeds);
     jw_int(w, "count", r->n_sub);
@@ -215,7 +216,7 @@ static void json_subproblems(jw *w, const hbl_report *r)
         jw_num(w, "cost", t->cost);
         jw_num(w, "time_first", t->t_first);
         jw_num(w, "time_best", t->t_last);
-        jw_num(w, "time_total", t->t_total);
+        jw_num(w, "time_all", t->t_total);
         jw_int(w, "nodes", t->nodes);
         jw_int(w, "fails", t->fails);
         jw_close(w, '}');
@@ -249,19 +250,19 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
     jw_close(&w, '}');
 
     jw_open(&w, "sizes", '{');
-    jw_int(&w, "surface_vertices", r->surface_vertices);
-    jw_int(&w, "surface_edges", r->surface_edges);
-    jw_int(&w, "surface_faces", r->surface_faces);
-    jw_int(&w, "surface_components", r->surface_components);
-    jw_int(&w, "hexes", r->hexes);
-    jw_int(&w, "nodes", r->nodes);
+    jw_int(&w, "vertices", r->surface_vertices);
+    jw_int(&w, "edges", r->surface_edges);
+    jw_int(&w, "faces", r->surface_faces);
+    jw_int(&w, "components", r->surface_components);
+    jw_int(&w, "layer_hexes", r->hexes);
+    jw_int(&w, "layer_nodes", r->nodes);
     jw_int(&w, "wall_quads", r->wall_quads);
     jw_int(&w, "inner_quads", r->inner_quads);
     jw_close(&w, '}');
 
     json_subproblems(&w, r);
 
-    jw_open(&w, "energy", '{');
+    jw_open(&w, "energies", '{');
     jw_num(&w, "solution", r->energy);
     jw_num(&w, "extrusion", r->energy_extrusion);
     jw_num(&w, "reduction_pct", r->energy_reduction_pct);

@@ -24,6 +24,9 @@ summary=$(sed -n '/^  "summary": {$/,/^  },*$/p' "$T/r.json")
 [ "$(sed -n 2p "$T/r.json")" = '  "summary": {' ] && ok || bad "JSON does not start with the summary"
 for k in $keys; do
   if printf '%s\n' "$summary" | grep -q "^    \"$k\": "; then ok; else bad "summary key $k missing"; fi
+  # a grep for the key finds the summary's line and nothing else
+  n=$(grep -c "\"$k\":" "$T/r.json")
+  [ "$n" -eq 1 ] && ok || bad "summary key $k appears $n times in the JSON"
 done
 printf '%s\n' "$summary" | grep -q '^    "valid": true,$' && ok || bad "summary: valid is not true"
 if grep -qi 'nan\|inf' "$T/r.json"; then bad "non-finite number in the JSON"; else ok; fi
