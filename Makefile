@@ -6,6 +6,9 @@
 #   check-long  check plus the long cases (HBL_LONG=1: 10k-hex untangling grids)
 #   demo      run build/hexbl on a mesh shipped in tests/data and show what it did
 #   bench     build -O2 -DNDEBUG and run the benchmarks of bench/ (reports, not tests)
+#   bench-corpus  the paper's 5.1 experiment: hexbl and hexbl --extrude on every mesh of
+#             DIR (default ../shared/corpus), a table row per mesh and the summary;
+#             ARGS=... passes options to both runs
 #   tables    regenerate tables/ with the generator in scripts/ (the build never does)
 #   fuzz      libFuzzer targets per reader (clang), 60 s each on tests/data seeds
 #   install   PREFIX=/usr/local: binary, static library, hexbl.h, pkg-config file
@@ -50,7 +53,7 @@ BENCH_BIN:= $(patsubst bench/%.c,build/bench/%,$(BENCH_SRC))
 LIB := $(B)/libhexbl.a
 BIN := $(B)/hexbl
 
-.PHONY: all check check-long demo bench tables fuzz install clean
+.PHONY: all check check-long demo bench bench-corpus tables fuzz install clean
 all: $(LIB) $(BIN)
 
 $(B)/obj/%.o: %.c
@@ -96,6 +99,10 @@ build/bench/%: bench/%.c build/bench/libhexbl.a
 
 bench: build/bench/hexbl $(BENCH_BIN)
 	@sh bench/run.sh build/bench
+
+DIR ?= ../shared/corpus
+bench-corpus: build/bench/hexbl
+	@sh bench/corpus.sh build/bench/hexbl "$(DIR)" -- $(ARGS)
 
 # The generator is a developer program: `make tables` rebuilds tables/ from scratch.
 tables:

@@ -1,0 +1,101 @@
+#!/bin/sh
+# corpus.sh -- the experiment of the paper's section 5.1 on a folder of surface meshes.
+#
+#   sh bench/corpus.sh HEXBL [DIR] [-- EXTRA_OPTIONS...]    (make bench-corpus DIR=... ARGS=...)
+#
+# For every mesh of DIR (default ../shared/corpus; *.msh *.obj *.off *.mesh *.vtk, and *.gz
+# through gzip -dc), runs `hexbl IN -o OUT --report R.json` (the solved valences) and
+# `hexbl IN --extrude ...` (the all-2 extrusion through the same geometry), one table row per
+# mesh (tab-separated, on stdout), then a summary in the form of section 5.1: topologically
+# valid layers, energy reduction against the extrusion (Eq. 4), min SICN better than the
+# extrusion's, mean of the per-model min and mean SICN, models with inverted hexes, time per
+# 10k hexes. Each run is limited to HBL_CORPUS_TIMEOUT seconds (default 900) when `timeout`
+# exists; a run that fails or times out counts as not valid. Only POSIX sh, awk and the
+# binary are needed (gzip for .gz inputs). Writes only into a temporary folder.
+HEXBL=${1:?usage: sh bench/corpus.sh HEXBL [DIR] [-- OPTIONS]}
+shift
+DIR=../shared/corpus
+if [ $# -gt 0 ] && [ "$1" != "--" ]; then DIR=$1; shift; fi
+[ "${1:-}" = "--" ] && shift
+if [ ! -d "$DIR" ]; then
+  echo "corpus: $DIR not found, experiment skipped" >&2
+  exit 0
+fi
+TMO=${HBL_CORPUS_TIMEOUT:-900}
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/hexbl-corpus-XXXXXX") || exit 1
+trap 'rm -rf "$tmp"' EXIT INT TERM
+run_limited() {
+  if command -v timeout > /dev/null 2>&1; then timeout "$TMO" "$@"; else "$@"; fi
+}
+# value of "key" in the report's flat "summary" object (its first occurrence)
+key() {
+  sed -n "s/^[[:space:]]*\"$2\":[[:space:]]*\\([^,]*\\),\\{0,1\\}[[:space:]]*\$/\\1/p" "$1" 2>/dev/null |
+    head -n 1 | tr -d '"'
+}
+ls "$DIR" | LC_ALL=C sort > "$tmp/files"
+printf 'mesh\tfaces\thexes\tvalid\tE\tE_extrusion\treduction_pct\tmin_sicn\tmin_sicn_extrusion\tmean_sicn\tmean_sicn_extrusion\tinverted\tinverted_extrusion\tsubproblems\tproved\tgeom_s_per_10k\ttotal_s_per_10k\ttotal_s_per_10k_extrusion\n'
+while read -r f; do
+  case "$f" in
+    *.msh.gz|*.obj.gz|*.off.gz|*.mesh.gz|*.vtk.gz)
+      command -v gzip > /dev/null 2>&1 || { echo "corpus: no gzip, $f skipped" >&2; continue; }
+      base=${f%.gz}; in="$tmp/in.${base##*.}"
+      gzip -dc "$DIR/$f" > "$in" || continue ;;
+    *.msh|*.obj|*.off|*.mesh|*.vtk) in="$tmp/in.${f##*.}"; cp "$DIR/$f" "$in" ;;
+    *) continue ;;
+  esac
+  rm -f "$tmp/s.json" "$tmp/e.json"
+  run_limited "$HEXBL" "$in" -o "$tmp/out.msh" --report "$tmp/s.json" --no-compare -q "$@" \
+    2> "$tmp/s.err"
+  rs=$?
+  run_limited "$HEXBL" "$in" -o "$tmp/out.msh" --extrude --report "$tmp/e.json" --no-compare -q "$@" \
+    2> "$tmp/e.err"
+  re=$?
+  valid=$(key "$tmp/s.json" valid)
+  [ $rs -eq 0 ] || [ $rs -eq 4 ] || valid="false(exit $rs)"
+  [ -n "$valid" ] || valid=false
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$f" \
+    "$(key "$tmp/s.json" surface_faces)" "$(key "$tmp/s.json" hexes)" "$valid" \
+    "$(key "$tmp/s.json" energy)" "$(key "$tmp/e.json" energy)" \
+    "$(key "$tmp/s.json" energy_reduction_pct)" \
+    "$(key "$tmp/s.json" min_sicn)" "$(key "$tmp/e.json" min_sicn)" \
+    "$(key "$tmp/s.json" mean_sicn)" "$(key "$tmp/e.json" mean_sicn)" \
+    "$(key "$tmp/s.json" inverted)" "$(key "$tmp/e.json" inverted)" \
+    "$(key "$tmp/s.json" subproblems)" "$(key "$tmp/s.json" subproblems_proved)" \
+    "$(key "$tmp/s.json" time_geometry_per_10k_hexes)" \
+    "$(key "$tmp/s.json" time_total_per_10k_hexes)" \
+    "$(key "$tmp/e.json" time_total_per_10k_hexes)" | tee -a "$tmp/rows"
+  [ $re -eq 0 ] || [ $re -eq 4 ] || echo "corpus: $f: the extrusion run exited $re" >&2
+done < "$tmp/files"
+[ -s "$tmp/rows" ] || { echo "corpus: no mesh found in $DIR" >&2; exit 0; }
+echo
+awk -F'\t' '
+function num(x) { return x != "" && x != "null" }
+function median(a, n,   i, j, t) {
+  for (i = 2; i <= n; i++) { t = a[i]; for (j = i - 1; j >= 1 && a[j] > t; j--) a[j + 1] = a[j]; a[j + 1] = t }
+  return n == 0 ? "n/a" : (n % 2 ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2)
+}
+{ N++
+  if ($4 == "true") valid++
+  if (num($7) && num($6) && $6 + 0 > 0) { r[++nr] = $7 + 0; rs += $7; if (nr == 1 || $7 + 0 < rmin) rmin = $7 + 0; if (nr == 1 || $7 + 0 > rmax) rmax = $7 + 0 }
+  else if (num($6)) nozero++
+  if (num($8) && num($9)) { nq++; if ($8 + 0 > $9 + 0) better++; else if ($8 + 0 == $9 + 0) same++
+    smin += $8; smine += $9; smean += $10; smeane += $11 }
+  if (num($12) && $12 + 0 > 0) inv++
+  if (num($13) && $13 + 0 > 0) inve++
+  if (num($12) && num($13) && $12 + 0 == 0 && $13 + 0 > 0) fixed++
+  if (num($16)) g[++ng] = $16 + 0
+  if (num($17)) t[++nt] = $17 + 0
+}
+END {
+  printf "summary over %d meshes (paper section 5.1 on 114 MAMBO models in brackets)\n", N
+  printf "  topologically valid layers        %d/%d   [114/114]\n", valid, N
+  if (nr) printf "  energy reduction vs extrusion     mean %.1f%%, min %.1f%%, median %.1f%%, max %.1f%% over %d meshes with E_extrusion > 0 (%d have E_extrusion = 0)   [mean 95%%, min 68%%, median 98%%, max 100%%]\n", rs / nr, rmin, median(r, nr), rmax, nr, nozero
+  if (nq) {
+    printf "  min SICN better than extrusion    %d/%d (equal in %d)   [94/114]\n", better, nq, same
+    printf "  mean of per-model min SICN        %.3f (extrusion %.3f)   [0.35]\n", smin / nq, smine / nq
+    printf "  mean of per-model mean SICN       %.3f (extrusion %.3f)   [0.92]\n", smean / nq, smeane / nq
+  }
+  printf "  models with inverted hexes        %d (extrusion %d; inverted with extrusion only: %d)   [5, of which 4 also with extrusion; 5 only with extrusion]\n", inv, inve, fixed
+  if (ng) printf "  geometry time per 10k hexes       median %.3f s, max %.3f s   [median 1.4 s, max 26 s]\n", median(g, ng), g[ng]
+  if (nt) printf "  whole run time per 10k hexes      median %.3f s, max %.3f s\n", median(t, nt), t[nt]
+}' "$tmp/rows"
