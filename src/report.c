@@ -266,7 +266,7 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
     jw_num(&w, "solution", r->energy);
     jw_num(&w, "extrusion", r->energy_extrusion);
     jw_num(&w, "reduction_pct", r->energy_reduction_pct);
-    jw_num(&w, "solver", r->energy_solver);
+    jw_num(&w, "solver_result", r->energy_solver);
     jw_bool(&w, "fallback_extrusion", r->fallback_extrusion);
     jw_int(&w, "edges_off_nstar", r->changed_from_nstar);
     jw_close(&w, '}');
