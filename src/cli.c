@@ -62,7 +62,19 @@ int main(int argc, char **argv)
     }
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)
         if (!strcmp(argv[1], commands[i].name)) return commands[i].run(argc - 1, argv + 1);
-    if (argv[1][0] != '-') return hbl_cli_main(argc - 1, argv + 1);
+    if (argv[1][0] != '-' && (strchr(argv[1], '.') || strchr(argv[1], '/')))
+        return hbl_cli_main(argc - 1, argv + 1);
+    if (argv[1][0] != '-') {
+        /* a bare word: a mesh file without extension, or a mistyped command */
+        FILE *f = fopen(argv[1], "rb");
+        if (f) {
+            fclose(f);
+            return hbl_cli_main(argc - 1, argv + 1);
+        }
+        fprintf(stderr, "error: unknown command '%s', and no such file (hexbl --help)\n",
+                argv[1]);
+        return HBL_EXIT_USAGE;
+    }
     fprintf(stderr, "error: unknown option '%s' (hexbl --help lists them)\n", argv[1]);
     return HBL_EXIT_USAGE;
 }

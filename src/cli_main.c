@@ -39,6 +39,7 @@ static void main_usage(FILE *f)
             "  --thickness H           absolute layer thickness\n"
             "  --thickness-ratio R     thickness R x the local Q_s edge length (default 0.5)\n"
             "  --no-untangle           placement only\n"
+            "  --no-geometry           topology only: the provisional node positions\n"
             "  --no-compare            skip the extrusion comparison (its quality in the report)\n"
             "  --strict                exit 4 if hexes are left inverted or quads overlap\n"
             "  --format FMT            format of IN (msh, msh22, obj, off, mesh, vtk)\n"
@@ -97,6 +98,7 @@ static int parse_main_args(int argc, char **argv, main_args *a)
         if (!strcmp(arg, "--extrude")) o->extrude = 1;
         else if (!strcmp(arg, "--no-untangle")) o->geometry.no_untangle = 1;
         else if (!strcmp(arg, "--no-compare")) o->compare_extrusion = 0;
+        else if (!strcmp(arg, "--no-geometry")) o->no_geometry = 1;
         else if (!strcmp(arg, "--same-valence-per-curve")) o->same_valence_per_curve = 1;
         else if (!strcmp(arg, "--strict")) a->strict = 1;
         else if (!strcmp(arg, "-v")) a->verbosity = 2;

@@ -753,6 +753,7 @@ typedef struct hbl_report {
     int64_t hexes, nodes, wall_quads, inner_quads;
     /* valences: seeds and sub-problems (4.4) */
     int32_t dt;               /* distance threshold used */
+    double time_init, time_improve; /* solver budgets per sub-problem, s (inf: none) */
     int32_t seeds;
     int32_t n_sub, n_solved, n_proved, n_whole_component;
     int32_t unknowns_min, unknowns_median, unknowns_max, radius_max;
@@ -799,7 +800,8 @@ typedef struct hbl_mesh_options {
                                  user-constraint fields are replaced when rules are given */
     hbl_layer_options layer;
     hbl_geometry_options geometry; /* thickness, thickness_ratio, no_untangle, ... */
-    int no_geometry;          /* 1: keep the topology stage's provisional positions */
+    int no_geometry;          /* 1: keep the topology stage's provisional positions (no
+                                 placement, untangling, overlaps, extrusion comparison) */
     /* user constraints on CAD feature curves (4.2, hbl_constraints_from_curves) */
     const hbl_curve_rule *rules;
     int32_t n_rules;

@@ -17,6 +17,7 @@ static void report_init(hbl_report *r, const char *name)
     r->t_read = r->t_surface = r->t_ideal = r->t_constraints = r->t_solve = r->t_layer =
         r->t_validate = r->t_geometry = r->t_extrusion = r->t_write = r->t_total = NAN;
     r->energy = r->energy_extrusion = r->energy_reduction_pct = r->energy_solver = NAN;
+    r->time_init = r->time_improve = NAN;
     r->quality.min_sicn = r->quality.mean_sicn = r->quality.min_sj = r->quality.mean_sj = NAN;
     r->extrusion_quality = r->quality;
 }
@@ -100,6 +101,9 @@ static hbl_status solve_valences(hbl_mesh_result *out, const hbl_mesh_options *o
         r->edge_groups = vo.n_groups;
     }
     r->dt = vo.dt > 0 ? vo.dt : 2;
+    r->time_init = vo.cp.time_init > 0 ? vo.cp.time_init : vo.cp.time_init < 0 ? INFINITY : 30;
+    r->time_improve =
+        vo.cp.time_improve > 0 ? vo.cp.time_improve : vo.cp.time_improve < 0 ? INFINITY : 3;
     double t = hbli_now();
     hbl_status st = hbl_valences_compute(&out->surface, &out->ideal, &vo, &out->valences, d);
     r->t_solve = hbli_now() - t;
@@ -282,8 +286,17 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o, hb
     }
 
     if (o->compare_extrusion && !o->no_geometry) {
-        st = compare_extrusion(out, o, d);
-        if (st != HBL_OK) return st;
+        if (o->extrude || r->fallback_extrusion) {
+            /* the layer is the extrusion: its run is this one, no need to redo it */
+            r->compared = 1;
+            r->extrusion_quality = r->quality;
+            r->extrusion_overlaps = r->overlaps;
+            r->extrusion_hexes = r->hexes;
+            r->t_extrusion = 0;
+        } else {
+            st = compare_extrusion(out, o, d);
+            if (st != HBL_OK) return st;
+        }
     }
     /* inverted hexes and overlaps left: hbl_layer_geometry has warned; without the
      * geometry stage the provisional positions are not expected to be good */

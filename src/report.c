@@ -189,6 +189,8 @@ static void json_subproblems(jw *w, const hbl_report *r)
 {
     jw_open(w, "solver", '{');
     jw_int(w, "dt", r->dt);
+    jw_num(w, "time_init", r->time_init);
+    jw_num(w, "time_improve", r->time_improve);
     jw_int(w, "seeds", r->seeds);
     jw_int(w, "count", r->n_sub);
     jw_int(w, "solves", r->n_solved);

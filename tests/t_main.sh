@@ -85,6 +85,10 @@ expect_rc 1 "bad --fix-curve" -- "$HEXBL" "$P" -o "$T/u.msh" --fix-curve 1,1=2
 expect_rc 1 "bad --fix-curve value" -- "$HEXBL" "$P" -o "$T/u.msh" --fix-curve 1,2=7
 expect_rc 1 "extrude with curve rules" -- "$HEXBL" "$P" -o "$T/u.msh" --extrude --fix-curve 1,2=2
 expect_rc 1 "bad --dt" -- "$HEXBL" "$P" -o "$T/u.msh" --dt x
+expect_rc 1 "mistyped command" -- "$HEXBL" lyer "$P" -o "$T/u.msh"
+grep -q "unknown command 'lyer'" "$T/err" && ok || bad "mistyped command: no message"
+expect_rc 0 "no geometry" -- "$HEXBL" "$P" -o "$T/g.msh" --no-geometry --report "$T/g.json" -q
+grep -q '"ran": false' "$T/g.json" && ok || bad "--no-geometry: geometry reported as run"
 expect_rc 1 "unknown output format" -- "$HEXBL" "$P" -o "$T/u.xyz"
 [ ! -e "$T/u.msh" ] && ok || bad "usage error left an output file"
 
