@@ -78,6 +78,17 @@ grep -q '^    "dt": 3,$' "$T/t.json" && ok || bad "--dt 3 not reported"
 expect_rc 0 "out-format" -- "$HEXBL" "$P" -o "$T/x.out" --out-format mesh -q
 head -c 40 "$T/x.out" | grep -q MeshVersionFormatted && ok || bad "--out-format mesh: not MEDIT"
 
+# ---- curve rules: cube41.msh has entity 1 (bottom + top) and 2 (the sides), so the curve
+# 1|2 is the 8 horizontal edges
+"$HEXBL" tests/data/cube41.msh -o "$T/fc.msh" --fix-curve 1,2=2 --report "$T/fc.json" -q 2>"$T/fcerr"; rc=$?
+if grep -q 'not-implemented' "$T/fcerr"; then
+  skip "curve constraints: constraints.c is still the stub"
+else
+  [ "$rc" -eq 0 ] && grep -q '^    "fixed_edges": 8,$' "$T/fc.json" && ok || bad "--fix-curve 1,2=2: exit $rc, $(grep fixed_edges "$T/fc.json")"
+  expect_rc 1 "--fix-curve on no curve" -- "$HEXBL" tests/data/cube41.msh -o "$T/fc2.msh" --fix-curve 1,7=2
+  [ ! -e "$T/fc2.msh" ] && ok || bad "--fix-curve on no curve: output written"
+fi
+
 # ---- usage errors: exit 1
 expect_rc 1 "no -o" -- "$HEXBL" "$P"
 expect_rc 1 "unknown option" -- "$HEXBL" "$P" -o "$T/u.msh" --bogus
