@@ -236,6 +236,13 @@ int hbli_edge_distances(const hbl_surface *s, const int32_t *seeds, int32_t ns, 
 int32_t hbli_subdomains(const hbl_surface *s, const int32_t *seeds, int32_t ns,
                         const int32_t *radius, int32_t *e_comp);
 
+/* choose.c: in every connected part of the edges with n != 2 (edges sharing a vertex are
+ * connected) whose energy (Eq. 4) is above the extrusion's, set n back to 2 (always
+ * feasible, see the file). Parts with a locked edge (locked may be NULL) are kept. Returns
+ * the number of parts set back, -1 on allocation failure. */
+int32_t hbli_extrude_costly_parts(const hbl_surface *s, const double *x, const uint8_t *locked,
+                                  int8_t *n);
+
 /* One sub-problem: the integer problem and the surface edge of each variable. */
 typedef struct hbli_subproblem {
     hbl_problem p;

@@ -505,6 +505,11 @@ typedef struct hbl_valences {
     double energy;       /* Eq. 4 of the final valences */
     double energy_all2;  /* Eq. 4 of the pure extrusion (all 2) */
     double t_total;
+    double energy_solver;     /* Eq. 4 of the sub-problems' valences, before the last step:
+                                 every connected part of the edges with n != 2 whose energy
+                                 is above the extrusion's is set back to 2 (choose.c), so
+                                 energy <= min(energy_solver, energy_all2) */
+    int32_t n_extruded_parts; /* parts set back to 2 by that step */
 } hbl_valences;
 
 /* Seeds, distances, sub-domains, branch and bound on each, retries with a larger radius

@@ -237,6 +237,25 @@ static hbl_status check_result(gctx *g)
     return HBL_OK;
 }
 
+static uint8_t *locked_edges(const gctx *g)
+{
+    uint8_t *locked = hbli_calloc((size_t)g->s->ne + 1, 1);
+    if (locked)
+        for (int32_t e = 0; e < g->s->ne; e++) locked[e] = g->fixed[e] || g->group[e] >= 0;
+    return locked;
+}
+
+/* The last step (choose.c): parts dearer than the extrusion go back to all 2; the edges the
+ * user constrained stay as solved. */
+static int32_t extrude_costly_parts(gctx *g)
+{
+    uint8_t *locked = NULL;
+    if (g->user_constraints && !(locked = locked_edges(g))) return -1;
+    int32_t r = hbli_extrude_costly_parts(g->s, g->id->x, locked, g->n);
+    free(locked);
+    return r;
+}
+
 /* One round over the current sub-domains. Returns the number that failed, <0 on error. */
 static int run_round(gctx *g, int32_t nc, int final, hbl_valences *out)
 {
@@ -378,6 +397,11 @@ hbl_status hbl_valences_compute(const hbl_surface *s, const hbl_ideal *id,
             }
             break;
         }
+    }
+    out->energy_solver = hbl_valence_energy(s->ne, id->x, g.n);
+    if ((out->n_extruded_parts = extrude_costly_parts(&g)) < 0) {
+        st = hbli_nomem(d, "valences");
+        goto out;
     }
     if ((st = check_result(&g)) != HBL_OK) goto out;
     out->ne = s->ne;

@@ -16,6 +16,7 @@
 #include "testmesh.h"
 
 #include <dirent.h>
+#include <math.h>
 #include <stdint.h>
 
 /* ---- minimal local reader (quads and triangles only) ------------------------------- */
@@ -249,6 +250,50 @@ static void print_log(void *user, int level, const char *line)
     fflush(stdout);
 }
 
+/* Every connected part of the edges with n != 2 (edges sharing a vertex connected), found
+ * here by a flood fill of our own, costs no more (Eq. 4) than all 2 on the same edges. */
+static void check_parts_cheaper(const char *name, const hbl_surface *s, const hbl_ideal *id,
+                                const int8_t *n)
+{
+    int32_t *part = malloc(((size_t)s->ne + 1) * sizeof *part);
+    int32_t *stack = malloc(((size_t)s->ne + 1) * sizeof *stack);
+    if (!part || !stack) {
+        CHECKF(0, "%s: memory", name);
+        free(part);
+        free(stack);
+        return;
+    }
+    for (int32_t e = 0; e < s->ne; e++) part[e] = -1;
+    int bad = 0;
+    const int8_t two = 2;
+    for (int32_t e0 = 0; e0 < s->ne; e0++) {
+        if (n[e0] == 2 || part[e0] >= 0) continue;
+        double mine = 0, ext = 0;
+        int32_t top = 0;
+        stack[top++] = e0;
+        part[e0] = e0;
+        while (top) {
+            int32_t e = stack[--top];
+            mine += hbl_valence_energy(1, id->x + e, n + e);
+            ext += hbl_valence_energy(1, id->x + e, &two);
+            for (int k = 0; k < 2; k++) {
+                int32_t v = s->e_vtx[2 * e + k];
+                for (int64_t j = s->star_off[v]; j < s->star_off[v + 1]; j++) {
+                    int32_t f = s->star_edge[j];
+                    if (n[f] != 2 && part[f] < 0) {
+                        part[f] = e0;
+                        stack[top++] = f;
+                    }
+                }
+            }
+        }
+        if (mine > ext + 1e-9) bad++;
+    }
+    CHECKF(!bad, "%s: %d parts cost more than their extrusion", name, bad);
+    free(part);
+    free(stack);
+}
+
 static void check_surface(const char *name, const hbl_surface *s, int *n_seeded)
 {
     hbl_ideal id;
@@ -274,12 +319,19 @@ static void check_surface(const char *name, const hbl_surface *s, int *n_seeded)
         CHECKF(in_range, "%s", name);
         for (int32_t i = 0; i < a.n_sub; i++) CHECKF(a.sub[i].found, "%s: sub-problem %d unsolved", name, i);
         CHECKF(a.n_seeds == 0 || a.n_sub > 0, "%s: seeds but no sub-problem", name);
-        CHECKF(a.energy <= a.energy_all2 + 1e-9 || a.n_seeds > 0, "%s: worse than all-2 without seeds", name);
+        /* the last step keeps the cheaper of solver and extrusion part by part */
+        CHECKF(a.energy <= a.energy_all2 + 1e-9, "%s: energy %g above the extrusion's %g", name,
+               a.energy, a.energy_all2);
+        CHECKF(a.energy <= a.energy_solver + 1e-9, "%s: energy %g above the solver's %g", name,
+               a.energy, a.energy_solver);
+        CHECKF(fabs(a.energy - hbl_valence_energy(s->ne, id.x, a.n)) < 1e-9, "%s: energy", name);
+        check_parts_cheaper(name, s, &id, a.n);
         if (a.n_seeds) ++*n_seeded;
-        /* edges far from every seed keep the rounded ideal */
+        /* edges far from every seed keep the rounded ideal, unless their part went back to
+         * the extrusion */
         int far_ok = 1;
         for (int32_t e = 0; e < s->ne; e++)
-            if (a.dist[e] < 0 && a.n[e] != id.nstar[e]) far_ok = 0;
+            if (a.dist[e] < 0 && a.n[e] != id.nstar[e] && a.n[e] != 2) far_ok = 0;
         CHECKF(far_ok, "%s: an edge no seed reaches changed", name);
         st = hbl_valences_compute(s, &id, &o, &b, &d);
         CHECKF(st == HBL_OK && !memcmp(a.n, b.n, (size_t)s->ne), "%s: not deterministic", name);
