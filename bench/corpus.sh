@@ -23,7 +23,8 @@ if [ ! -d "$DIR" ]; then
 fi
 TMO=${HBL_CORPUS_TIMEOUT:-900}
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/hexbl-corpus-XXXXXX") || exit 1
-trap 'rm -rf "$tmp"' EXIT INT TERM
+trap 'rm -rf "$tmp"' EXIT
+trap 'exit 130' INT TERM
 run_limited() {
   if command -v timeout > /dev/null 2>&1; then timeout "$TMO" "$@"; else "$@"; fi
 }
