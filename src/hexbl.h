@@ -767,10 +767,9 @@ typedef struct hbl_report {
     /* energy E of Eq. 4 */
     double energy, energy_extrusion, energy_reduction_pct; /* 100 (Ee - E) / Ee, 0 if Ee = 0 */
     int32_t changed_from_nstar; /* edges whose valence is not round(x) within its domain */
-    int fallback_extrusion;   /* 1: the solver's valences had a higher energy than the
-                                 extrusion (a sub-problem cut by its time budget), so the
-                                 extrusion was kept (only without user constraints) */
-    double energy_solver;     /* E of the solver's valences (= energy unless fallback) */
+    double energy_before_choice; /* hbl_valences.energy_solver: before the parts worse than
+                                    the extrusion were set back to 2 */
+    int32_t extruded_parts;      /* hbl_valences.n_extruded_parts */
     /* classes (DESIGN.md "Colours") */
     int32_t irregular_vertices; /* surface vertices of class irregular */
     int32_t feature_vertices;   /* of class ideal feature */

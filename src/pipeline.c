@@ -16,7 +16,7 @@ static void report_init(hbl_report *r, const char *name)
     snprintf(r->input, sizeof r->input, "%s", name ? name : "");
     r->t_read = r->t_surface = r->t_ideal = r->t_constraints = r->t_solve = r->t_layer =
         r->t_validate = r->t_geometry = r->t_extrusion = r->t_write = r->t_total = NAN;
-    r->energy = r->energy_extrusion = r->energy_reduction_pct = r->energy_solver = NAN;
+    r->energy = r->energy_extrusion = r->energy_reduction_pct = r->energy_before_choice = NAN;
     r->time_init = r->time_improve = NAN;
     r->quality.min_sicn = r->quality.mean_sicn = r->quality.min_sj = r->quality.mean_sj = NAN;
     r->extrusion_quality = r->quality;
@@ -41,7 +41,7 @@ static hbl_status extrusion_valences(const hbl_surface *s, const hbl_ideal *id,
     if (!v->n || !v->n0) return hbli_nomem(d, "extrusion valences");
     memset(v->n, 2, (size_t)s->ne);
     memset(v->n0, 2, (size_t)s->ne);
-    v->energy = v->energy_all2 = hbl_valence_energy(s->ne, id->x, v->n);
+    v->energy = v->energy_all2 = v->energy_solver = hbl_valence_energy(s->ne, id->x, v->n);
     return HBL_OK;
 }
 
@@ -180,24 +180,11 @@ static void report_layer(hbl_report *r, const hbl_mesh_result *out)
     }
 }
 
-/* The extrusion is always feasible without user constraints: a solver result above its
- * energy (a sub-problem stopped by its budget with a poor incumbent) is replaced by it, so
- * that the run never does worse on Eq. 4 than the plain extrusion. */
-static void keep_extrusion_if_better(hbl_mesh_result *out, const hbl_mesh_options *o,
-                                     hbl_diag *d)
+static int all_two(const hbl_valences *v)
 {
-    hbl_valences *v = &out->valences;
-    hbl_report *r = &out->report;
-    r->energy_solver = v->energy;
-    if (o->extrude || r->fixed_edges > 0 || r->edge_groups > 0 || !(v->energy > v->energy_all2))
-        return;
-    hbli_warn(d,
-              "%s: the solver's valences have energy %.6g, above the extrusion's %.6g (%d of %d "
-              "sub-problems proved optimal): the extrusion is kept",
-              r->input, v->energy, v->energy_all2, r->n_proved, r->n_sub);
-    memset(v->n, 2, (size_t)v->ne);
-    v->energy = v->energy_all2;
-    r->fallback_extrusion = 1;
+    for (int32_t e = 0; e < v->ne; e++)
+        if (v->n[e] != 2) return 0;
+    return 1;
 }
 
 static void report_energy(hbl_report *r, const hbl_mesh_result *out)
@@ -205,6 +192,8 @@ static void report_energy(hbl_report *r, const hbl_mesh_result *out)
     const hbl_valences *v = &out->valences;
     r->energy = v->energy;
     r->energy_extrusion = v->energy_all2;
+    r->energy_before_choice = v->energy_solver;
+    r->extruded_parts = v->n_extruded_parts;
     r->energy_reduction_pct =
         v->energy_all2 > 0 ? 100.0 * (v->energy_all2 - v->energy) / v->energy_all2 : 0.0;
     for (int32_t e = 0; e < out->surface.ne; e++)
@@ -240,7 +229,6 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o, hb
         st = solve_valences(out, o, d);
     }
     if (st != HBL_OK) return st;
-    keep_extrusion_if_better(out, o, d);
     report_energy(r, out);
     hbli_info(d, 1, "energy (Eq. 4) %.6g, extrusion %.6g (%.1f%% lower), %d edges off n*",
               r->energy, r->energy_extrusion, r->energy_reduction_pct, r->changed_from_nstar);
@@ -286,7 +274,7 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o, hb
     }
 
     if (o->compare_extrusion && !o->no_geometry) {
-        if (o->extrude || r->fallback_extrusion) {
+        if (all_two(&out->valences)) {
             /* the layer is the extrusion: its run is this one, no need to redo it */
             r->compared = 1;
             r->extrusion_quality = r->quality;

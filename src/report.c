@@ -268,8 +268,8 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
     jw_num(&w, "solution", r->energy);
     jw_num(&w, "extrusion", r->energy_extrusion);
     jw_num(&w, "reduction_pct", r->energy_reduction_pct);
-    jw_num(&w, "solver_result", r->energy_solver);
-    jw_bool(&w, "fallback_extrusion", r->fallback_extrusion);
+    jw_num(&w, "before_choice", r->energy_before_choice);
+    jw_int(&w, "parts_set_back_to_extrusion", r->extruded_parts);
     jw_int(&w, "edges_off_nstar", r->changed_from_nstar);
     jw_close(&w, '}');
 
@@ -322,9 +322,8 @@ hbl_status hbl_report_summary(const hbl_report *r, char **text, hbl_diag *d)
                   "max, d_t %d), %d proved optimal\n",
                   r->seeds, r->n_sub, r->unknowns_min, r->unknowns_median, r->unknowns_max, r->dt,
                   r->n_proved);
-    sb_printf(&b, "  energy    %.6g (extrusion %.6g, %.1f%% lower)%s\n", r->energy,
-              r->energy_extrusion, r->energy_reduction_pct,
-              r->fallback_extrusion ? ", the extrusion kept: the solver's was higher" : "");
+    sb_printf(&b, "  energy    %.6g (extrusion %.6g, %.1f%% lower)\n", r->energy,
+              r->energy_extrusion, r->energy_reduction_pct);
     sb_printf(&b,
               "  layer     %lld hexes (extrusion %lld, ideal feature %lld, irregular %lld), "
               "%lld nodes, %d irregular vertices, %s\n",
