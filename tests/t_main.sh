@@ -50,6 +50,11 @@ cmp -s "$T/out.msh" "$T/out2.msh" && ok || bad "two runs differ"
 "$HEXBL" "$P" -o "$T/q.msh" -q --report - >"$T/qout" 2>"$T/qerr"; rc=$?
 [ "$rc" -eq 0 ] && [ "$(head -n 1 "$T/qout")" = "{" ] && grep -q '"summary"' "$T/qout" && [ ! -s "$T/qerr" ] && ok || bad "--report -: exit $rc"
 
+# ---- -v adds detail lines to the default ones
+"$HEXBL" "$P" -o "$T/v.msh" -v 2>"$T/verr" >/dev/null
+"$HEXBL" "$P" -o "$T/v.msh" 2>"$T/derr" >/dev/null
+[ "$(wc -l < "$T/verr")" -gt "$(wc -l < "$T/derr")" ] && ! grep -q '^Info    :   ' "$T/derr" && grep -q '^Info    :   ' "$T/verr" && ok || bad "-v adds nothing"
+
 # ---- --extrude: the energy is the extrusion's
 expect_rc 0 "extrude" -- "$HEXBL" "$P" -o "$T/e.msh" --extrude --report "$T/e.json"
 e=$(sed -n 's/^    "energy": \(.*\),$/\1/p' "$T/e.json")

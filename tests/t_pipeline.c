@@ -16,6 +16,8 @@
  *    one per line, and has no nan / inf; the summary text names the input;
  *  - the inner surface Q_I soup is closed, each edge used once each way, and encloses a
  *    positive volume smaller than the input's (it points out of the free volume);
+ *  - the on_subproblem hook sees the report's sub-problems; budgets and d_t are reported;
+ *    without geometry the extrusion fields are null in the JSON;
  *  - --extrude: every n_e = 2, E = Ee, no sub-problem; arrays and soup give the same
  *    layer bytes; an open surface through the arrays fails with HBL_ERR_INPUT.
  */
@@ -411,6 +413,56 @@ TEST(repaired_and_small_inputs)
     hbl_soup_free(&p);
 }
 
+/* The on_subproblem hook sees every sub-problem the report lists (attempts included), each
+ * with at least its unknowns as variables. */
+typedef struct hook_count {
+    int calls;
+    int32_t max_index;
+    int bad;
+} hook_count;
+
+static void count_sub(void *user, int32_t index, int32_t attempt, int32_t radius,
+                      const hbl_problem *p, const int32_t *var_edge)
+{
+    (void)attempt;
+    (void)var_edge;
+    hook_count *h = user;
+    h->calls++;
+    if (index > h->max_index) h->max_index = index;
+    if (p->n_vars <= 0 || radius < 1) h->bad++;
+}
+
+TEST(subproblem_hook_and_budgets)
+{
+    hbl_soup s;
+    CHECK(read_data("tests/data/tiny_schneiders_pyramid_64q.msh", &s) == 0);
+    if (s.n_faces == 0) return;
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    hook_count h = {0, -1, 0};
+    o.valences.on_subproblem = count_sub;
+    o.valences.user = &h;
+    o.valences.dt = 3;
+    o.valences.cp.time_improve = 0.5;
+    o.no_geometry = 1;
+    hbl_mesh_result r;
+    CHECK(hbl_mesh_soup(&s, "pyramid", &o, &r, NULL) == HBL_OK);
+    CHECK(r.report.n_sub > 0 && h.calls >= r.report.n_sub && h.bad == 0);
+    CHECK(h.max_index + 1 >= r.report.n_sub);
+    CHECK(r.report.dt == 3 && r.report.time_improve == 0.5 && r.report.time_init == 30);
+    CHECK(r.report.geometry == 0 && r.report.compared == 0 && r.report.valid == 1);
+    /* without the geometry stage the quality is still that of the positions returned */
+    hbl_mesh_quality q;
+    hbl_mesh_hex_quality(r.layer.xyz, r.layer.n_hexes, r.layer.hex_vtx, &q);
+    CHECK(q.n_inverted == r.report.quality.n_inverted && q.min_sicn == r.report.quality.min_sicn);
+    char *js = NULL;
+    CHECK(hbl_report_json(&r.report, &js, NULL) == HBL_OK && js);
+    if (js) CHECK(strstr(js, "\"extrusion_inverted\": null") && strstr(js, "\"extrusion_min_sicn\": null"));
+    free(js);
+    hbl_mesh_result_free(&r);
+    hbl_soup_free(&s);
+}
+
 TEST(open_surface_refused)
 {
     hbl_soup c;
@@ -435,6 +487,7 @@ int main(int argc, char **argv)
     RUN(corpus_cylinder);
     RUN(extrude_and_determinism);
     RUN(repaired_and_small_inputs);
+    RUN(subproblem_hook_and_budgets);
     RUN(open_surface_refused);
     TEST_MAIN_END();
 }
