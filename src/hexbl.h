@@ -753,6 +753,8 @@ typedef struct hbl_report {
     /* per-stage times */
     double t_read, t_surface, t_ideal, t_constraints, t_solve, t_layer, t_validate,
         t_geometry, t_extrusion, t_write, t_total;
+    /* processor seconds of the process (clock()) for the long stages and the whole call */
+    double cpu_solve, cpu_geometry, cpu_extrusion, cpu_total;
     /* sizes */
     int32_t surface_vertices, surface_edges, surface_faces, surface_components;
     int64_t hexes, nodes, wall_quads, inner_quads;

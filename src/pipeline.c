@@ -9,6 +9,14 @@
 #include "hbl_internal.h"
 
 #include <math.h>
+#include <time.h>
+
+/* Processor time of the process in seconds (wall time on a shared machine says little). */
+static double cpu_now(void)
+{
+    clock_t c = clock();
+    return c == (clock_t)-1 ? NAN : (double)c / CLOCKS_PER_SEC;
+}
 
 static void report_init(hbl_report *r, const char *name)
 {
@@ -16,6 +24,7 @@ static void report_init(hbl_report *r, const char *name)
     snprintf(r->input, sizeof r->input, "%s", name ? name : "");
     r->t_read = r->t_surface = r->t_ideal = r->t_constraints = r->t_solve = r->t_layer =
         r->t_validate = r->t_geometry = r->t_extrusion = r->t_write = r->t_total = NAN;
+    r->cpu_solve = r->cpu_geometry = r->cpu_extrusion = r->cpu_total = NAN;
     r->energy = r->energy_extrusion = r->energy_reduction_pct = r->energy_before_choice = NAN;
     r->time_init = r->time_improve = NAN;
     r->quality.min_sicn = r->quality.mean_sicn = r->quality.min_sj = r->quality.mean_sj = NAN;
@@ -104,9 +113,10 @@ static hbl_status solve_valences(hbl_mesh_result *out, const hbl_mesh_options *o
     r->time_init = vo.cp.time_init > 0 ? vo.cp.time_init : vo.cp.time_init < 0 ? INFINITY : 30;
     r->time_improve =
         vo.cp.time_improve > 0 ? vo.cp.time_improve : vo.cp.time_improve < 0 ? INFINITY : 3;
-    double t = hbli_now();
+    double t = hbli_now(), cpu = cpu_now();
     hbl_status st = hbl_valences_compute(&out->surface, &out->ideal, &vo, &out->valences, d);
     r->t_solve = hbli_now() - t;
+    r->cpu_solve = cpu_now() - cpu;
     hbl_constraints_free(&c);
     if (st != HBL_OK) return st;
     st = report_subproblems(r, &out->valences, d);
@@ -138,7 +148,7 @@ static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options
                                     hbl_diag *d)
 {
     hbl_report *r = &out->report;
-    double t = hbli_now();
+    double t = hbli_now(), c = cpu_now();
     int8_t *two = hbli_malloc((size_t)out->surface.ne, 1);
     if (!two) return hbli_nomem(d, "extrusion comparison");
     memset(two, 2, (size_t)out->surface.ne);
@@ -151,6 +161,7 @@ static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options
     hbl_status st = hbl_layer_build(&out->surface, two, &out->ideal, &o->layer, &l, &dd);
     if (st == HBL_OK) st = hbl_layer_geometry(&out->surface, &l, &o->geometry, &g, &dd);
     r->t_extrusion = hbli_now() - t;
+    r->cpu_extrusion = cpu_now() - c;
     if (st == HBL_OK) {
         r->compared = 1;
         r->extrusion_quality = g.quality;
@@ -259,9 +270,11 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o, hb
 
     if (!o->no_geometry) {
         t = hbli_now();
+        double c = cpu_now();
         st = hbl_layer_geometry(s, &out->layer, &o->geometry, &out->geometry, d);
         if (st != HBL_OK) return st;
         r->t_geometry = hbli_now() - t;
+        r->cpu_geometry = cpu_now() - c;
         r->geometry = 1;
         r->quality = out->geometry.quality;
         r->overlaps = out->geometry.n_overlaps;
@@ -305,7 +318,7 @@ hbl_status hbl_mesh_soup(const hbl_soup *soup, const char *name, const hbl_mesh_
     hbl_report *r = &out->report;
     r->extrude = o->extrude != 0;
     int64_t warnings0 = d ? d->n_warnings : 0;
-    double t0 = hbli_now();
+    double t0 = hbli_now(), c0 = cpu_now();
     hbl_status st = hbl_surface_build(soup, name, &out->surface, d);
     r->t_surface = hbli_now() - t0;
     if (st == HBL_OK) {
@@ -322,6 +335,7 @@ hbl_status hbl_mesh_soup(const hbl_soup *soup, const char *name, const hbl_mesh_
         st = run_stages(out, o, d);
     }
     r->t_total = hbli_now() - t0;
+    r->cpu_total = cpu_now() - c0;
     r->warnings = (d ? d->n_warnings : 0) - warnings0;
     return st;
 }

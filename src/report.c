@@ -249,6 +249,10 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
     jw_num(&w, "extrusion_comparison", r->t_extrusion);
     jw_num(&w, "write", r->t_write);
     jw_num(&w, "total", r->t_total);
+    jw_num(&w, "cpu_solve", r->cpu_solve);
+    jw_num(&w, "cpu_geometry", r->cpu_geometry);
+    jw_num(&w, "cpu_extrusion_comparison", r->cpu_extrusion);
+    jw_num(&w, "cpu_total", r->cpu_total);
     jw_close(&w, '}');
 
     jw_open(&w, "sizes", '{');
@@ -353,5 +357,6 @@ hbl_status hbl_report_summary(const hbl_report *r, char **text, hbl_diag *d)
     sb_time(&b, "write", r->t_write);
     sb_time(&b, "total", r->t_total);
     sb_printf(&b, "\n");
+    if (isfinite(r->cpu_total)) sb_printf(&b, "  cpu       %.3f s (library stages)\n", r->cpu_total);
     return sb_finish(&b, text, d);
 }

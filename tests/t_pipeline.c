@@ -252,6 +252,7 @@ static void check_run(const char *name, const hbl_soup *in, int use_arrays, doub
     CHECK(r->valid == 1 && r->compared == 1 && r->geometry == 1);
     CHECK(r->extrusion_quality.n_hexes == r->extrusion_hexes && r->extrusion_hexes > 0);
     CHECK(r->t_total >= r->t_solve && r->t_total >= r->t_geometry);
+    CHECK(r->cpu_total >= 0 && r->cpu_total >= r->cpu_geometry && r->cpu_geometry >= 0);
     CHECKF(lines >= 6, "%s: %d progress lines", name, lines);
     check_json(name, r);
 
