@@ -7,6 +7,8 @@
 #   demo      run build/hexbl on a mesh shipped in tests/data and show what it did
 #   bench     build -O2 -DNDEBUG and run the benchmarks of bench/ (reports, not tests)
 #   tables    regenerate tables/ with the generator in scripts/ (the build never does)
+#   amalgamation  dist/hexbl.c + dist/hexbl.h: the library as one C11 file (only hbl_*
+#             external), checked with gcc and clang (warnings as errors) and nm
 #   fuzz      libFuzzer targets per reader (clang), 60 s each on tests/data seeds
 #   install   PREFIX=/usr/local: binary, static library, hexbl.h, pkg-config file
 #   clean     remove build/
@@ -50,7 +52,7 @@ BENCH_BIN:= $(patsubst bench/%.c,build/bench/%,$(BENCH_SRC))
 LIB := $(B)/libhexbl.a
 BIN := $(B)/hexbl
 
-.PHONY: all check check-long demo bench tables fuzz install clean
+.PHONY: all check check-long demo bench tables amalgamation fuzz install clean
 all: $(LIB) $(BIN)
 
 $(B)/obj/%.o: %.c
@@ -102,6 +104,12 @@ tables:
 	@mkdir -p build/scripts
 	$(CC) -std=c11 -O2 $(WARN) -o build/scripts/gen_disk_tables scripts/gen_disk_tables.c $(LDLIBS)
 	./build/scripts/gen_disk_tables tables
+
+# One-file library for embedding (README "Embedding"). dist/ is generated, not checked in.
+AMALG_CCS ?= gcc clang
+amalgamation:
+	sh scripts/amalgamate.sh dist
+	sh scripts/amalgamate_check.sh dist $(AMALG_CCS)
 
 FUZZ_SECONDS ?= 60
 fuzz:
