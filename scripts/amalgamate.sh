@@ -30,7 +30,8 @@
 #  - the macros a .c file defines are #undef'd after its chunk (not a fallback
 #    definition under `#ifndef NAME`), so they do not leak into the next files;
 #  - `#line` directives keep compiler messages pointing at src/<file>.c:<line> (removed
-#    lines become empty lines, so the numbering holds).
+#    lines become empty lines, so the numbering holds); the generated lines between two
+#    files are reported as hexbl.c:<line>.
 # The output depends on the sources only (C locale, sorted lists, no dates): two runs give
 # byte-identical files.
 set -eu
@@ -253,13 +254,14 @@ mode == "c" && colzero_hbli_decl(line) { line = "static " line }
             END { for (k in m) if (!(k in g) && k !~ /^_[A-Z0-9_]*_SOURCE$/) print k }' \
             "$tmp/defs" | sort >"$tmp/mac"
         echo ""
+        echo "#line @HERE@"
         echo "/* ==== $f ==== */"
         awk -v t="$tag" '{ print "#define " $1 " " $1 "__" t }' "$tmp/ren"
         echo "#line 1 \"$f\""
         awk -v mode=c -v base=0 "$EMIT" "$f"
         awk '{ print "#undef " $1 }' "$tmp/ren" "$tmp/mac"
     done
-} >"$tmp/hexbl.c"
+} | awk '/^#line @HERE@$/ { print "#line " (NR + 1) " \"hexbl.c\""; next } { print }' >"$tmp/hexbl.c"
 
 cp src/hexbl.h "$tmp/hexbl.h"
 mv "$tmp/hexbl.c" "$out/hexbl.c"

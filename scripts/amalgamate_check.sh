@@ -1,7 +1,7 @@
 #!/bin/sh
 # amalgamate_check.sh -- verify an amalgamation written by scripts/amalgamate.sh:
 #  - DIR/hexbl.c compiles alone with the project's warnings as errors (-std=c11 -Wall
-#    -Wextra -Wpedantic -Wshadow -Wconversion -Werror), unoptimised and at -O2, with every
+#    -Wextra -Wpedantic -Wshadow -Wconversion -Werror), at -O0, -O2 and -O3, with every
 #    compiler given (default: gcc and clang, those installed; at least one must be);
 #  - the object defines no external symbol but the hbl_* functions of hexbl.h (no hbli_*,
 #    no file-scope name left external).
@@ -19,7 +19,7 @@ fail=0
 ran=0
 for cc in "$@"; do
     command -v "$cc" >/dev/null 2>&1 || { echo "amalgamate_check: $cc not installed, skipped"; continue; }
-    for opt in -O0 -O2; do
+    for opt in -O0 -O2 -O3; do
         # shellcheck disable=SC2086
         if ! "$cc" -std=c11 $opt $WARN -c "$dir/hexbl.c" -o "$tmp/hexbl.o" >"$tmp/log" 2>&1 ||
             [ -s "$tmp/log" ]; then

@@ -91,7 +91,7 @@ static hbl_status read_vertices(medit_reader *r)
     int64_t base = r->b.s->n_points;
     for (int64_t i = 0; i < n; i++) {
         double x[3] = {0, 0, 0};
-        int32_t ref;
+        int32_t ref = 0; /* rd_ref sets it; gcc -O3 cannot tell (amalgamation) */
         for (int k = 0; k < r->dim; k++) {
             int rc = hbli_scan_real(&r->sc, &x[k]);
             if (rc != HBLI_TOK_OK)
@@ -137,7 +137,7 @@ static hbl_status read_cells(medit_reader *r, int k, const char *kind)
                                    r->d)) != HBL_OK)
         return st;
     for (int64_t i = 0; i < n; i++) {
-        int32_t v[8], ref;
+        int32_t v[8], ref = 0; /* as in read_vertices */
         hbli_scan_skip(&r->sc);
         int64_t line = r->sc.line;
         if ((st = rd_vertices_of(r, v, k, kind, i + 1)) != HBL_OK) return st;
@@ -158,7 +158,7 @@ static hbl_status read_required(medit_reader *r)
         return hbli_nomem(r->d, "required vertices");
     r->has_required = 1;
     for (int64_t i = 0; i < n; i++) {
-        int32_t v;
+        int32_t v = 0; /* as in read_vertices */
         if ((st = rd_vertices_of(r, &v, 1, "required vertex", i + 1)) != HBL_OK) return st;
         r->required[r->n_required++] = v;
     }

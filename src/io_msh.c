@@ -435,7 +435,7 @@ static hbl_status read_xyz(msh_reader *r, double x[3], int nparam, int64_t tag)
 
 static hbl_status read_nodes41_block(msh_reader *r)
 {
-    int32_t dim, etag, param;
+    int32_t dim = 0, etag = 0, param = 0; /* set by the reads; gcc -O3 cannot tell */
     int64_t n;
     hbl_status st;
     if ((st = rd_int32(r, &dim, "node block dimension")) != HBL_OK) return st;
