@@ -3,7 +3,8 @@
 # generated into a temporary folder, reproducible, compiles alone without a warning, only
 # the hbl_* API external, every library source in it; tests/embed_cube.c (a program that
 # meshes a cube from arrays and checks the layer) built against it and against the
-# library archive, both passing and giving the same layer bits.
+# library archive, both passing and giving the same layer bits; the command built on it
+# writes the same layer files as build/hexbl.
 . tests/sh_harness.sh
 CC=${CC:-cc}
 B=$(dirname "$HEXBL")
@@ -47,7 +48,9 @@ done
 
 # -- only the API is external (object of the last compile)
 O="$T_TMP/alone/hexbl.o"
-if [ -f "$O" ]; then
+if ! command -v nm >/dev/null 2>&1; then
+  skip "nm not installed: symbol checks"
+elif [ -f "$O" ]; then
   nm -g --defined-only "$O" | awk '{ print $NF }' | LC_ALL=C sort -u >"$T_TMP/ext"
   tr -c 'A-Za-z0-9_' '\n' <src/hexbl.h | grep '^hbl_' | LC_ALL=C sort -u >"$T_TMP/api"
   stray=$(grep -v '^hbl_' "$T_TMP/ext" | head -n 20 | tr '\n' ' ')
@@ -94,5 +97,21 @@ if [ -f "$B/libhexbl.a" ]; then
   fi
 else
   bad "$B/libhexbl.a not built"
+fi
+
+# -- the command built on the amalgamation (it uses hexbl.h only) writes the same files
+if [ -f "$O" ] && "$CC" -std=c11 -I"$T_TMP/alone" -o "$T_TMP/hexbl_amalg" src/cli*.c "$O" -lm \
+    >"$T_TMP/cc.log" 2>&1; then
+  ok
+  for m in tiny_schneiders_pyramid_64q structured_cube_864q; do
+    expect_rc 0 "layer $m (amalgamation)" -- "$T_TMP/hexbl_amalg" layer "tests/data/$m.msh" \
+      -o "$T_TMP/$m.amalg.msh" --valences solve
+    expect_rc 0 "layer $m (library)" -- "$HEXBL" layer "tests/data/$m.msh" \
+      -o "$T_TMP/$m.lib.msh" --valences solve
+    cmp -s "$T_TMP/$m.amalg.msh" "$T_TMP/$m.lib.msh" && ok ||
+      bad "layer $m: the amalgamation's command writes a different file"
+  done
+else
+  bad "CLI on the amalgamation: $(head -c 600 "$T_TMP/cc.log")"
 fi
 done_tests
