@@ -40,4 +40,10 @@ int hbl_cli_opt(int argc, char **argv, int *i, const char *name, const char **va
 int hbl_cli_parse_double(const char *s, double *out);
 int hbl_cli_parse_long(const char *s, long *out);
 
+/* A --fix-curve argument "TAG1,TAG2=N": the two entity tags (decimal integers) of the
+ * faces meeting along a CAD feature curve, and N = 1..4 (the valence of every edge of
+ * the curve) or "same" (one valence along the curve, value 0). 0 ok, nonzero bad syntax
+ * (then *r is unchanged). Equal tags parse: the library refuses them. */
+int hbl_cli_parse_curve_rule(const char *arg, hbl_curve_rule *r);
+
 #endif

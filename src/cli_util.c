@@ -4,6 +4,7 @@
 #include "cli.h"
 
 #include <errno.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -69,5 +70,40 @@ int hbl_cli_parse_long(const char *s, long *out)
     long v = strtol(s, &end, 10);
     if (end == s || *end != '\0' || errno) return -1;
     *out = v;
+    return 0;
+}
+
+/* TAG1,TAG2=N: two int32 tags, N one of 1..HBL_CP_MAX_VALUE or "same" (value 0). */
+static int parse_tag(const char *s, const char *end, int32_t *out)
+{
+    char buf[32];
+    size_t n = (size_t)(end - s);
+    if (n == 0 || n >= sizeof buf) return -1;
+    memcpy(buf, s, n);
+    buf[n] = 0;
+    long v;
+    char first = buf[0] == '-' ? buf[1] : buf[0]; /* strtol would skip blanks, take '+' */
+    if (first < '0' || first > '9' || hbl_cli_parse_long(buf, &v) || v < INT32_MIN || v > INT32_MAX)
+        return -1;
+    *out = (int32_t)v;
+    return 0;
+}
+
+int hbl_cli_parse_curve_rule(const char *arg, hbl_curve_rule *r)
+{
+    if (!arg || !r) return -1;
+    const char *comma = strchr(arg, ','), *eq = strchr(arg, '=');
+    if (!comma || !eq || eq < comma || strchr(comma + 1, ',') || strchr(eq + 1, '=')) return -1;
+    hbl_curve_rule x;
+    memset(&x, 0, sizeof x);
+    if (parse_tag(arg, comma, &x.tag_a) || parse_tag(comma + 1, eq, &x.tag_b)) return -1;
+    const char *val = eq + 1;
+    if (!strcmp(val, "same")) {
+        x.value = 0;
+    } else {
+        if (val[0] < '1' || val[0] > '0' + HBL_CP_MAX_VALUE || val[1] != '\0') return -1;
+        x.value = (int8_t)(val[0] - '0');
+    }
+    *r = x;
     return 0;
 }

@@ -1,7 +1,8 @@
 /*
  * cli_valences.c -- `hexbl valences IN -o VALENCES.txt`: ideal valences, decomposition
  * and branch and bound (paper 4.2-4.4) on a surface mesh; one line per edge "a b n"
- * (1-based vertex ids as in the input) and a summary on stdout.
+ * (1-based vertex ids as in the input) and a summary on stdout. User constraints on CAD
+ * feature curves (4.2): --fix-curve TAG1,TAG2=N|same, --same-valence-per-curve.
  */
 #include "cli.h"
 
@@ -38,9 +39,15 @@ static void valences_usage(FILE *f)
     fprintf(f, "usage: hexbl valences IN -o VALENCES.txt [--dump-subproblems DIR] [--dt N]\n"
                "                     [--time-init S] [--time-improve S] [--nodes N]\n"
                "                     [--propagation prop1|table] [--format FMT]\n"
+               "                     [--fix-curve TAG1,TAG2=N|same]... [--same-valence-per-curve]\n"
                "Ideal valences, decomposition into sub-problems (distance d_t, default 2) and\n"
                "branch and bound on each. Writes one line per edge \"a b n\" (1-based input\n"
-               "vertex ids, a < b) and prints a summary.\n");
+               "vertex ids, a < b) and prints a summary.\n"
+               "A CAD feature curve is where faces of entity tags TAG1 and TAG2 meet.\n"
+               "  --fix-curve T1,T2=N     every edge of that curve gets valence N (1..4);\n"
+               "                          =same: one valence along each of its chains\n"
+               "  --same-valence-per-curve  one valence along every curve of the surface\n"
+               "Constraints that leave no solution fail with exit code 2, naming the vertex.\n");
 }
 
 static int write_valences(const char *path, const hbl_surface *s, const hbl_valences *v)
@@ -66,11 +73,99 @@ static int write_valences(const char *path, const hbl_surface *s, const hbl_vale
     return HBL_EXIT_OK;
 }
 
+/* Read, validate, ideal valences, curve constraints, solve, write. An exit code. */
+static int run_valences(const char *in, const char *out, const char *fmt, const char *dump,
+                        hbl_valence_options *o, const hbl_curve_rule *rules, int32_t n_rules,
+                        int same_per_curve)
+{
+    if (dump && mkdir(dump, 0777) != 0 && errno != EEXIST) {
+        fprintf(stderr, "error: cannot create %s: %s\n", dump, strerror(errno));
+        return HBL_EXIT_INPUT;
+    }
+    hbl_diag d;
+    memset(&d, 0, sizeof d);
+    d.log = hbl_cli_log_stderr;
+    hbl_soup soup;
+    int rc = hbl_cli_read(in, fmt, &soup, &d);
+    if (rc) return rc;
+    hbl_surface s;
+    if (hbl_surface_build(&soup, in, &s, &d) != HBL_OK) {
+        hbl_soup_free(&soup);
+        return hbl_cli_report(&d);
+    }
+    hbl_soup_free(&soup);
+    hbl_ideal id;
+    if (hbl_ideal_compute(&s, &id, &d) != HBL_OK) {
+        hbl_surface_free(&s);
+        return hbl_cli_report(&d);
+    }
+    dump_ctx dc = {dump, in, 0};
+    if (dump) {
+        o->on_subproblem = dump_one;
+        o->user = &dc;
+    }
+    hbl_constraints cons;
+    memset(&cons, 0, sizeof cons);
+    if ((n_rules > 0 || same_per_curve) &&
+        hbl_constraints_from_curves(&s, n_rules, rules, same_per_curve, &cons, &d) != HBL_OK) {
+        hbl_ideal_free(&id);
+        hbl_surface_free(&s);
+        return hbl_cli_report(&d);
+    }
+    hbl_constraints_apply(&cons, o);
+    hbl_valences v;
+    if (hbl_valences_compute(&s, &id, o, &v, &d) != HBL_OK) {
+        hbl_constraints_free(&cons);
+        hbl_ideal_free(&id);
+        hbl_surface_free(&s);
+        return hbl_cli_report(&d);
+    }
+    rc = write_valences(out, &s, &v);
+    int32_t umin = 0, umax = 0, proved = 0, whole = 0;
+    int64_t usum = 0;
+    for (int32_t i = 0; i < v.n_sub; i++) {
+        int32_t u = v.sub[i].n_unknowns;
+        if (i == 0 || u < umin) umin = u;
+        if (u > umax) umax = u;
+        usum += u;
+        proved += v.sub[i].proved;
+        whole += v.sub[i].whole_component;
+    }
+    int32_t changed = 0;
+    for (int32_t e = 0; e < s.ne; e++) changed += v.n[e] != id.nstar[e];
+    printf("edges=%d vertices=%d seeds=%d subproblems=%d solves=%d unknowns_min=%d "
+           "unknowns_max=%d unknowns_total=%lld proved=%d whole_component=%d "
+           "changed_from_nstar=%d energy=%.6f energy_all2=%.6f t_ms=%.1f\n",
+           s.ne, s.nv, v.n_seeds, v.n_sub, v.n_solved, umin, umax, (long long)usum, proved, whole,
+           changed, v.energy, v.energy_all2, v.t_total * 1e3);
+    for (int32_t i = 0; i < v.n_sub; i++) {
+        const hbl_subproblem_stats *t = &v.sub[i];
+        printf("sub %d: unknowns=%d vars=%d polys=%d radius=%d attempts=%d found=%d proved=%d "
+               "stopped=%s t_first_ms=%.3f t_last_ms=%.3f t_total_ms=%.3f nodes=%lld cost=%.6f\n",
+               i, t->n_unknowns, t->n_vars, t->n_polys, t->radius, t->attempts, t->found, t->proved,
+               hbl_stop_string(t->stopped), t->t_first * 1e3, t->t_last * 1e3, t->t_total * 1e3,
+               (long long)t->nodes, t->cost);
+    }
+    if (n_rules > 0 || same_per_curve)
+        printf("constraints: rules=%d fixed_edges=%lld groups=%d\n", n_rules,
+               (long long)cons.n_fixed, cons.n_groups);
+    hbl_valences_free(&v);
+    hbl_constraints_free(&cons);
+    hbl_ideal_free(&id);
+    hbl_surface_free(&s);
+    if (dc.failed) fprintf(stderr, "warning: %d sub-problems could not be dumped\n", dc.failed);
+    return rc;
+}
+
 int hbl_cli_valences(int argc, char **argv)
 {
     const char *in = NULL, *out = NULL, *dump = NULL, *fmt = NULL, *val = NULL;
     hbl_valence_options o;
     memset(&o, 0, sizeof o);
+    hbl_curve_rule *rules = NULL;
+    int32_t n_rules = 0;
+    int same_per_curve = 0;
+    int exit_rc = HBL_EXIT_OK;
     for (int i = 1; i < argc; i++) {
         int rc;
         if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
@@ -105,6 +200,23 @@ int hbl_cli_valences(int argc, char **argv)
             if (!strcmp(val, "prop1")) o.cp.propagation = HBL_PROP_PROP1;
             else if (!strcmp(val, "table")) o.cp.propagation = HBL_PROP_TABLE;
             else goto bad;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--fix-curve", &val)) != 0) {
+            hbl_curve_rule r;
+            if (rc < 0 || hbl_cli_parse_curve_rule(val, &r)) {
+                fprintf(stderr, "error: --fix-curve %s: expected TAG1,TAG2=N with N 1..%d or "
+                                "\"same\"\n", rc < 0 ? "" : val, HBL_CP_MAX_VALUE);
+                goto bad;
+            }
+            hbl_curve_rule *nr = realloc(rules, ((size_t)n_rules + 1) * sizeof *nr);
+            if (!nr) {
+                fprintf(stderr, "error: out of memory\n");
+                free(rules);
+                return HBL_EXIT_INTERNAL;
+            }
+            rules = nr;
+            rules[n_rules++] = r;
+        } else if (!strcmp(argv[i], "--same-valence-per-curve")) {
+            same_per_curve = 1;
         } else if (argv[i][0] == '-' || in) {
             goto bad;
         } else {
@@ -112,70 +224,11 @@ int hbl_cli_valences(int argc, char **argv)
         }
     }
     if (!in || !out) goto bad;
-    if (dump && mkdir(dump, 0777) != 0 && errno != EEXIST) {
-        fprintf(stderr, "error: cannot create %s: %s\n", dump, strerror(errno));
-        return HBL_EXIT_INPUT;
-    }
-    hbl_diag d;
-    memset(&d, 0, sizeof d);
-    d.log = hbl_cli_log_stderr;
-    hbl_soup soup;
-    int rc = hbl_cli_read(in, fmt, &soup, &d);
-    if (rc) return rc;
-    hbl_surface s;
-    if (hbl_surface_build(&soup, in, &s, &d) != HBL_OK) {
-        hbl_soup_free(&soup);
-        return hbl_cli_report(&d);
-    }
-    hbl_soup_free(&soup);
-    hbl_ideal id;
-    if (hbl_ideal_compute(&s, &id, &d) != HBL_OK) {
-        hbl_surface_free(&s);
-        return hbl_cli_report(&d);
-    }
-    dump_ctx dc = {dump, in, 0};
-    if (dump) {
-        o.on_subproblem = dump_one;
-        o.user = &dc;
-    }
-    hbl_valences v;
-    if (hbl_valences_compute(&s, &id, &o, &v, &d) != HBL_OK) {
-        hbl_ideal_free(&id);
-        hbl_surface_free(&s);
-        return hbl_cli_report(&d);
-    }
-    rc = write_valences(out, &s, &v);
-    int32_t umin = 0, umax = 0, proved = 0, whole = 0;
-    int64_t usum = 0;
-    for (int32_t i = 0; i < v.n_sub; i++) {
-        int32_t u = v.sub[i].n_unknowns;
-        if (i == 0 || u < umin) umin = u;
-        if (u > umax) umax = u;
-        usum += u;
-        proved += v.sub[i].proved;
-        whole += v.sub[i].whole_component;
-    }
-    int32_t changed = 0;
-    for (int32_t e = 0; e < s.ne; e++) changed += v.n[e] != id.nstar[e];
-    printf("edges=%d vertices=%d seeds=%d subproblems=%d solves=%d unknowns_min=%d "
-           "unknowns_max=%d unknowns_total=%lld proved=%d whole_component=%d "
-           "changed_from_nstar=%d energy=%.6f energy_all2=%.6f t_ms=%.1f\n",
-           s.ne, s.nv, v.n_seeds, v.n_sub, v.n_solved, umin, umax, (long long)usum, proved, whole,
-           changed, v.energy, v.energy_all2, v.t_total * 1e3);
-    for (int32_t i = 0; i < v.n_sub; i++) {
-        const hbl_subproblem_stats *t = &v.sub[i];
-        printf("sub %d: unknowns=%d vars=%d polys=%d radius=%d attempts=%d found=%d proved=%d "
-               "stopped=%s t_first_ms=%.3f t_last_ms=%.3f t_total_ms=%.3f nodes=%lld cost=%.6f\n",
-               i, t->n_unknowns, t->n_vars, t->n_polys, t->radius, t->attempts, t->found, t->proved,
-               hbl_stop_string(t->stopped), t->t_first * 1e3, t->t_last * 1e3, t->t_total * 1e3,
-               (long long)t->nodes, t->cost);
-    }
-    hbl_valences_free(&v);
-    hbl_ideal_free(&id);
-    hbl_surface_free(&s);
-    if (dc.failed) fprintf(stderr, "warning: %d sub-problems could not be dumped\n", dc.failed);
-    return rc;
+    exit_rc = run_valences(in, out, fmt, dump, &o, rules, n_rules, same_per_curve);
+    free(rules);
+    return exit_rc;
 bad:
+    free(rules);
     valences_usage(stderr);
     return HBL_EXIT_USAGE;
 }

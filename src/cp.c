@@ -183,6 +183,7 @@ typedef struct solver {
     hbl_cp_result *r;
     int64_t bytes;
     int nomem;
+    int32_t failed_poly; /* polygon whose propagation last emptied a domain or table */
 } solver;
 
 /* ---- trails and domains ------------------------------------------------------------- */
@@ -503,6 +504,7 @@ static int run_queue(solver *s)
         if (s->p_tab[p] >= 0) rc = table_propagate(s, s->p_tab[p]);
         if (rc == 0 && s->p_p1[p] >= 0) rc = p1_propagate(s, s->p_p1[p]);
         if (rc < 0) {
+            s->failed_poly = p;
             clear_queue(s);
             return -1;
         }
@@ -1436,6 +1438,47 @@ hbl_status hbl_problem_solve(const hbl_problem *P, const hbl_cp_options *opt,
     }
     solver_free(&s);
     return HBL_OK;
+}
+
+/*
+ * Which polygon makes P infeasible at the root? First a polygon with no allowed tuple in
+ * its initial domains on its own (the most direct culprit, found without propagation),
+ * else the polygon whose propagation (extensional GAC, no bound) empties a domain.
+ */
+int hbli_problem_root_conflict(const hbl_problem *P, int32_t *poly)
+{
+    if (check_problem(P, NULL) != HBL_OK) return 0;
+    solver s;
+    memset(&s, 0, sizeof s);
+    hbl_cp_result r;
+    memset(&r, 0, sizeof r);
+    s.P = P;
+    s.o.propagation = HBL_PROP_TABLE;
+    s.o.bound = HBL_BOUND_POLY;
+    s.r = &r;
+    s.failed_poly = -1;
+    int rc = 0;
+    if (setup(&s) != 0) {
+        rc = -1;
+        goto out;
+    }
+    s.cur = NULL; /* no incumbent, no bound: propagation of the constraints alone */
+    for (int32_t p = 0; p < s.np; p++)
+        if (s.p_tab[p] >= 0 && s.tab[s.p_tab[p]].nt == 0) {
+            *poly = p;
+            rc = 1;
+            goto out;
+        }
+    for (int32_t p = 0; p < s.np; p++) enqueue(&s, p);
+    if (run_queue(&s) < 0) {
+        *poly = s.failed_poly;
+        rc = s.nomem ? -1 : 2;
+    } else if (s.nomem) {
+        rc = -1;
+    }
+out:
+    solver_free(&s);
+    return rc;
 }
 
 void hbl_cp_result_free(hbl_cp_result *r)

@@ -249,6 +249,13 @@ int hbli_build_subproblem(const hbl_surface *s, const hbl_ideal *id, const int8_
                           const int8_t *fixed, const int32_t *dist, hbli_subproblem *sp);
 void hbli_subproblem_free(hbli_subproblem *sp);
 
+/* Root propagation of P (cp.c), to name the cause of an infeasible problem: 1 if some
+ * polygon has no allowed tuple within its initial domains (*poly: the first one), 2 if
+ * the propagation of all polygons (extensional, no bound) empties a domain (*poly: the
+ * polygon whose propagation did it); 0 if propagation alone finds no conflict (or P is
+ * malformed); -1 on allocation failure. */
+int hbli_problem_root_conflict(const hbl_problem *P, int32_t *poly);
+
 /* ---- layer (layer.c) ---------------------------------------------------------------- */
 
 /* ---- geometry (quality.c, place.c, untangle.c) -------------------------------------- */

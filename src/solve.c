@@ -6,6 +6,15 @@
  * it touches them), the last resort being the whole surface component with the all-2
  * extrusion as incumbent. The result is checked vertex by vertex before it is returned.
  *
+ * User constraints (4.2) can make the problem infeasible (Fig. 5.a: a pyramid apex whose
+ * four ridges are all fixed to 1). Before any search, infeasibility is looked for where it
+ * can be pinned on one vertex: a vertex whose star edges are all fixed (directly, or as
+ * members of a group with a fixed value) to a sequence without disk triangulation; else
+ * the root propagation of the whole problem (every edge free in its domain except the
+ * user's values) emptying a vertex's choices. What only the search can prove is reported
+ * for the surface component; a search stopped by its budget is a budget failure, never
+ * "infeasible".
+ *
  * Sub-problems are solved one after the other in the order of their smallest edge; each
  * solve only reads shared data, so they could run in threads.
  */
@@ -49,6 +58,7 @@ typedef struct gctx {
     hbl_valence_options o;
     hbl_diag *d;
     int8_t *n0, *n, *fixed, *gval;
+    int8_t *gfix;             /* per group: the fixed value of one of its edges, or 0 */
     int32_t *group, *dist, *seeds, *radius, *e_comp, *comp_edges, *comp_off, *seed_of_v;
     int32_t *surf_comp_edges; /* edges per surface component */
     int32_t ns;
@@ -118,6 +128,7 @@ static hbl_status apply_user_constraints(gctx *g)
                 fv = g->fixed[e];
             }
         }
+        g->gfix[k] = fv;
         int64_t cnt = o->group_off[k + 1] - o->group_off[k];
         if (!cnt) continue;
         long r = lround(sum / (double)cnt);
@@ -125,6 +136,106 @@ static hbl_status apply_user_constraints(gctx *g)
         for (int64_t j = o->group_off[k]; j < o->group_off[k + 1]; j++) g->n0[o->group_edge[j]] = v;
     }
     return HBL_OK;
+}
+
+/* The value the user constraints force on edge e (directly or through its group), 0 if
+ * none. */
+static int8_t forced_value(const gctx *g, int32_t e)
+{
+    if (g->fixed[e]) return g->fixed[e];
+    return g->group[e] >= 0 ? g->gfix[g->group[e]] : 0;
+}
+
+/* "(1,1,{1,2},1)": v's star in star order, forced values as numbers, free edges as the
+ * values their domain allows. */
+static void format_star(const gctx *g, int32_t v, char *buf, size_t size)
+{
+    const hbl_surface *s = g->s;
+    size_t at = 0;
+    int k = snprintf(buf, size, "(");
+    at = k > 0 ? (size_t)k : 0;
+    for (int64_t j = s->star_off[v]; j < s->star_off[v + 1] && at + 16 < size; j++) {
+        int32_t e = s->star_edge[j];
+        int8_t f = forced_value(g, e);
+        const char *sep = j > s->star_off[v] ? "," : "";
+        if (f) k = snprintf(buf + at, size - at, "%s%d", sep, f);
+        else {
+            k = snprintf(buf + at, size - at, "%s{", sep);
+            for (int a = g->id->lo[e]; a <= g->id->hi[e] && k > 0; a++)
+                k += snprintf(buf + at + (size_t)k, size - at - (size_t)k, "%s%d",
+                              a > g->id->lo[e] ? "," : "", a);
+            if (k > 0) k += snprintf(buf + at + (size_t)k, size - at - (size_t)k, "}");
+        }
+        if (k < 0) break;
+        at += (size_t)k;
+    }
+    if (at + 1 < size) snprintf(buf + at, size - at, ")");
+}
+
+/* Infeasibility pinned on vertex v: fail naming it as in the input, with its position and
+ * its star. */
+static hbl_status blame_vertex(gctx *g, int32_t v, const char *why)
+{
+    const hbl_surface *s = g->s;
+    char star[384];
+    format_star(g, v, star, sizeof star);
+    const double *x = s->xyz + 3 * (size_t)v;
+    return hbli_fail(g->d, HBL_ERR_INFEASIBLE, "infeasible-constraints", 0,
+                     (int64_t)s->v_input[v] + 1,
+                     "vertex %d at (%.6g, %.6g, %.6g): edge valences %s around it (fixed "
+                     "values as numbers, free edges as the values they allow): %s",
+                     s->v_input[v] + 1, x[0], x[1], x[2], star, why);
+}
+
+/* A vertex all of whose star edges the user fixed, to a sequence with no disk
+ * triangulation (e.g. 1,1,1,1 at a pyramid apex, paper Fig. 5.a). */
+static hbl_status check_fully_fixed_vertices(gctx *g)
+{
+    const hbl_surface *s = g->s;
+    for (int32_t v = 0; v < s->nv; v++) {
+        int all = 1;
+        for (int64_t j = s->star_off[v]; j < s->star_off[v + 1] && all; j++)
+            all = forced_value(g, s->star_edge[j]) != 0;
+        if (all && !hbli_vertex_realizable(s, g->n0, v))
+            return blame_vertex(g, v,
+                                "the user constraints fix all of them, to a sequence with no "
+                                "disk triangulation");
+    }
+    return HBL_OK;
+}
+
+/* Root propagation of the whole problem under the user's constraints: a wipe-out proves
+ * infeasibility and names a polygon, i.e. a vertex. */
+static hbl_status check_root_propagation(gctx *g)
+{
+    const hbl_surface *s = g->s;
+    int32_t *all = hbli_malloc((size_t)s->ne + 1, sizeof *all);
+    if (!all) return hbli_nomem(g->d, "constraint check");
+    for (int32_t e = 0; e < s->ne; e++) all[e] = e;
+    hbli_subproblem sp;
+    int rc = hbli_build_subproblem(s, g->id, g->n0, all, s->ne, g->group, g->fixed, g->dist, &sp);
+    free(all);
+    if (rc) return hbli_nomem(g->d, "constraint check");
+    int32_t poly = -1;
+    rc = hbli_problem_root_conflict(&sp.p, &poly);
+    hbl_status st = HBL_OK;
+    if (rc < 0) st = hbli_nomem(g->d, "constraint check");
+    else if (rc > 0) {
+        /* with every edge in the domain, every vertex has a polygon, in vertex order */
+        if (poly < 0 || poly >= s->nv)
+            st = hbli_fail(g->d, HBL_ERR_INTERNAL, "constraint-check", 0, 0,
+                           "root propagation blamed polygon %d of %d vertices", poly, s->nv);
+        else if (rc == 1)
+            st = blame_vertex(g, poly,
+                              "no choice of the free ones gives a disk triangulation");
+        else
+            st = blame_vertex(g, poly,
+                              "propagating the user constraints over the whole surface leaves "
+                              "no valid choice here (the conflict runs through the constraints "
+                              "of its neighbourhood)");
+    }
+    hbli_subproblem_free(&sp);
+    return st;
 }
 
 /* Seeds also include the vertices of user-constrained edges whose value differs from n*:
@@ -237,6 +348,36 @@ static hbl_status check_result(gctx *g)
     return HBL_OK;
 }
 
+/* The whole component had no solution: infeasible if the search proved it, a budget
+ * failure if its budget stopped it first (without user constraints, all-2 is always a
+ * solution: a bug). */
+static void report_whole_failure(gctx *g, const int32_t *E, int32_t n,
+                                 const hbl_subproblem_stats *st)
+{
+    const hbl_surface *s = g->s;
+    int32_t v = s->e_vtx[2 * E[0]];
+    const double *x = s->xyz + 3 * (size_t)v;
+    if (!g->user_constraints)
+        hbli_fail(g->d, HBL_ERR_INTERNAL, "no-solution", 0, E[0] + 1,
+                  "surface component of edge %d (%d edges): no solution although all-2 "
+                  "always is one", E[0], n);
+    else if (st->proved)
+        hbli_fail(g->d, HBL_ERR_INFEASIBLE, "infeasible-constraints", 0, 0,
+                  "surface component of vertex %d at (%.6g, %.6g, %.6g) (%d edges): the "
+                  "search proved that the user's fixed valences / groups leave no solution; "
+                  "no single vertex was found to blame (every vertex can be triangulated on "
+                  "its own and root propagation finds no conflict)",
+                  s->v_input[v] + 1, x[0], x[1], x[2], n);
+    else
+        hbli_fail(g->d, HBL_ERR_BUDGET, "solver-budget", 0, 0,
+                  "surface component of vertex %d at (%.6g, %.6g, %.6g) (%d edges): the search "
+                  "of the whole component stopped on its budget (%s, %lld nodes) before it "
+                  "found a solution or proved there is none; the user's constraints may be "
+                  "infeasible (raise the time / node budget to decide)",
+                  s->v_input[v] + 1, x[0], x[1], x[2], n, hbl_stop_string(st->stopped),
+                  (long long)st->nodes);
+}
+
 /* One round over the current sub-domains. Returns the number that failed, <0 on error. */
 static int run_round(gctx *g, int32_t nc, int final, hbl_valences *out)
 {
@@ -279,6 +420,18 @@ static int run_round(gctx *g, int32_t nc, int final, hbl_valences *out)
         }
         attempt = radius - (g->o.dt > 0 ? g->o.dt : 2);
         int whole = n == g->surf_comp_edges[s->v_comp[s->e_vtx[2 * E[0]]]];
+        if (whole && g->user_constraints) {
+            /* a decomposition that grew to the whole component is worth a word: its
+             * search can take the whole budget */
+            double ti = g->o.cp.time_init == 0 ? 30.0 : g->o.cp.time_init;
+            char budget[96];
+            if (ti < 0) snprintf(budget, sizeof budget, "no time limit");
+            else snprintf(budget, sizeof budget, "%.3g s to a first solution", ti);
+            hbli_info(g->d, attempt > 0 ? 1 : 2,
+                      "valences: sub-domains grown to a whole surface component (%d edges); "
+                      "searching it under the user constraints (%s%s)",
+                      n, budget, g->o.cp.max_nodes > 0 ? ", node limit" : "");
+        }
         hbl_subproblem_stats st;
         int rc = solve_domain(g, c, E, n, radius, attempt, whole, &st);
         if (rc < 0) return rc;
@@ -293,12 +446,7 @@ static int run_round(gctx *g, int32_t nc, int final, hbl_valences *out)
         }
         failed++;
         if (whole) {
-            hbli_fail(g->d, g->user_constraints ? HBL_ERR_INFEASIBLE : HBL_ERR_INTERNAL,
-                      g->user_constraints ? "infeasible-constraints" : "no-solution", 0, E[0] + 1,
-                      "surface component of edge %d (%d edges): %s", E[0], n,
-                      g->user_constraints
-                          ? "the user's fixed valences / groups leave no solution"
-                          : "no solution although all-2 always is one");
+            report_whole_failure(g, E, n, &st);
             return -2;
         }
         for (int32_t i = 0; i < g->ns; i++) {
@@ -338,9 +486,10 @@ hbl_status hbl_valences_compute(const hbl_surface *s, const hbl_ideal *id,
     g.comp_off = hbli_calloc(ne + 1, sizeof *g.comp_off);
     g.surf_comp_edges = hbli_calloc((size_t)s->n_comp + 1, sizeof *g.surf_comp_edges);
     g.gval = hbli_calloc((size_t)(g.o.n_groups > 0 ? g.o.n_groups : 0) + 1, 1);
+    g.gfix = hbli_calloc((size_t)(g.o.n_groups > 0 ? g.o.n_groups : 0) + 1, 1);
     hbl_status st = HBL_OK;
     if (!g.n0 || !g.n || !g.fixed || !g.group || !g.dist || !g.seeds || !g.radius || !g.e_comp ||
-        !g.comp_edges || !g.comp_off || !g.surf_comp_edges || !g.gval) {
+        !g.comp_edges || !g.comp_off || !g.surf_comp_edges || !g.gval || !g.gfix) {
         st = hbli_nomem(d, "valences");
         goto out;
     }
@@ -351,6 +500,9 @@ hbl_status hbl_valences_compute(const hbl_surface *s, const hbl_ideal *id,
         st = hbli_nomem(d, "seeds");
         goto out;
     }
+    if (g.user_constraints &&
+        ((st = check_fully_fixed_vertices(&g)) != HBL_OK || (st = check_root_propagation(&g)) != HBL_OK))
+        goto out;
     for (int32_t i = 0; i < g.ns; i++) g.radius[i] = g.o.dt;
     memcpy(g.n, g.n0, (size_t)s->ne);
     for (;;) {
@@ -415,6 +567,7 @@ out:
     free(g.comp_off);
     free(g.surf_comp_edges);
     free(g.gval);
+    free(g.gfix);
     free(g.done);
     if (st != HBL_OK) hbl_valences_free(out);
     return st;
