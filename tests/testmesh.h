@@ -153,6 +153,20 @@ static void tm_pyramid(hbl_soup *out, double a, double h)
     tm_face(&b, 3, t3, 2);
 }
 
+/* Retag every face of a soup by its centroid: face_tag[f] = tag_of(centroid, user).
+ * Builds CAD-like entities (one tag per geometric side) on the surfaces above. */
+static inline void tm_tag_faces(hbl_soup *s, int32_t (*tag_of)(const double c[3], void *user),
+                                void *user)
+{
+    for (int64_t f = 0; f < s->n_faces; f++) {
+        double c[3] = {0, 0, 0};
+        int64_t o = s->face_off[f], n = s->face_off[f + 1] - o;
+        for (int64_t k = 0; k < n; k++)
+            for (int i = 0; i < 3; i++) c[i] += s->xyz[3 * (int64_t)s->face_vtx[o + k] + i] / (double)n;
+        s->face_tag[f] = tag_of(c, user);
+    }
+}
+
 /* Reverse the corner order of face f of a soup (to test orientation repair). */
 static void tm_flip(hbl_soup *s, int64_t f)
 {
