@@ -457,6 +457,68 @@ static int run_round(gctx *g, int32_t nc, int final, hbl_valences *out)
     return failed;
 }
 
+static int32_t uf_root(int32_t *parent, int32_t x)
+{
+    while (parent[x] != x) {
+        parent[x] = parent[parent[x]];
+        x = parent[x];
+    }
+    return x;
+}
+
+/*
+ * A sub-domain that holds part of a group takes the whole group: a group's valence can
+ * only change in a sub-problem that has all of it (decompose.c fixes a group cut by the
+ * domain's border at its current value), and without this the domains around a long
+ * feature curve would grow ring by ring until they reach its ends. Components are then
+ * renumbered (by smallest edge, edges sharing a vertex together). Returns the new count,
+ * -1 on allocation failure.
+ */
+static int32_t absorb_groups(gctx *g, int32_t nc)
+{
+    const hbl_surface *s = g->s;
+    const hbl_valence_options *o = &g->o;
+    int changed = 0;
+    for (int32_t k = 0; k < o->n_groups; k++) {
+        int any = 0;
+        for (int64_t j = o->group_off[k]; j < o->group_off[k + 1] && !any; j++)
+            any = g->e_comp[o->group_edge[j]] >= 0;
+        if (!any) continue;
+        for (int64_t j = o->group_off[k]; j < o->group_off[k + 1]; j++)
+            if (g->e_comp[o->group_edge[j]] < 0) {
+                g->e_comp[o->group_edge[j]] = 0; /* inside; renumbered below */
+                changed = 1;
+            }
+    }
+    if (!changed) return nc;
+    int32_t *parent = hbli_malloc((size_t)s->nv + 1, sizeof *parent);
+    int32_t *root_id = hbli_malloc((size_t)s->nv + 1, sizeof *root_id);
+    if (!parent || !root_id) {
+        free(parent);
+        free(root_id);
+        return -1;
+    }
+    for (int32_t v = 0; v < s->nv; v++) {
+        parent[v] = v;
+        root_id[v] = -1;
+    }
+    for (int32_t e = 0; e < s->ne; e++)
+        if (g->e_comp[e] >= 0) {
+            int32_t a = uf_root(parent, s->e_vtx[2 * e]), b = uf_root(parent, s->e_vtx[2 * e + 1]);
+            if (a != b) parent[a < b ? b : a] = a < b ? a : b;
+        }
+    nc = 0;
+    for (int32_t e = 0; e < s->ne; e++) {
+        if (g->e_comp[e] < 0) continue;
+        int32_t r = uf_root(parent, s->e_vtx[2 * e]);
+        if (root_id[r] < 0) root_id[r] = nc++;
+        g->e_comp[e] = root_id[r];
+    }
+    free(parent);
+    free(root_id);
+    return nc;
+}
+
 hbl_status hbl_valences_compute(const hbl_surface *s, const hbl_ideal *id,
                                 const hbl_valence_options *opt, hbl_valences *out,
                                 hbl_diag *d)
@@ -507,6 +569,7 @@ hbl_status hbl_valences_compute(const hbl_surface *s, const hbl_ideal *id,
     memcpy(g.n, g.n0, (size_t)s->ne);
     for (;;) {
         int32_t nc = hbli_subdomains(s, g.seeds, g.ns, g.radius, g.e_comp);
+        if (nc >= 0 && g.o.n_groups > 0) nc = absorb_groups(&g, nc);
         if (nc < 0) {
             st = hbli_nomem(d, "sub-domains");
             goto out;
