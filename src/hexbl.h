@@ -508,9 +508,17 @@ typedef struct hbl_valences {
 } hbl_valences;
 
 /* Seeds, distances, sub-domains, branch and bound on each, retries with a larger radius
- * (last resort: the whole component, all-2 as incumbent). Never "no solution" unless the
- * user constraints leave none (HBL_ERR_INFEASIBLE, naming the constraint). Every final
- * vertex sequence is checked realizable before returning. opt may be NULL. */
+ * (last resort: the whole component, all-2 as incumbent). A sub-domain holding part of a
+ * group takes the whole group. Never "no solution" unless the user constraints leave none:
+ * HBL_ERR_INFEASIBLE, kind "infeasible-constraints", found before any search when it can
+ * be pinned on a vertex (diag element = its 1-based input id; the message gives its
+ * position and its star's values): a vertex whose edges are all fixed (directly or via a
+ * group's fixed value) to a sequence without disk triangulation, else the vertex where
+ * root propagation of the whole problem fails; if only the search proves it, the message
+ * names the surface component. A search stopped by its budget before a solution or a
+ * proof is HBL_ERR_BUDGET (kind "solver-budget"), never "infeasible". Two values for one
+ * edge: "conflicting-constraints". Every final vertex sequence is checked realizable
+ * before returning. opt may be NULL. */
 hbl_status hbl_valences_compute(const hbl_surface *s, const hbl_ideal *id,
                                 const hbl_valence_options *opt, hbl_valences *out,
                                 hbl_diag *d);
@@ -537,10 +545,18 @@ typedef struct hbl_constraints {
     int32_t *group_edge;
 } hbl_constraints;
 
-/* Turn curve rules into edge constraints: every edge between faces of tag_a and tag_b
- * gets the rule's value; with same_valence_per_curve, the edges of every curve of the
- * surface (every pair of distinct adjacent tags) form one group. A rule naming a pair of
- * tags with no common edge fails (HBL_ERR_USAGE, kind "no-such-curve"). */
+/* Turn curve rules into edge constraints (rules may name the tags in either order):
+ *  - value 1..4: every edge between faces of tag_a and tag_b is fixed to it (fixed_edge
+ *    sorted by edge, each edge once);
+ *  - value 0, or same_valence_per_curve for every pair of distinct adjacent tags: one
+ *    group per connected chain of the pair's edges (a CAD curve is connected; two tags
+ *    meeting in two separate places make two curves). Groups are ordered by (smaller tag,
+ *    larger tag, smallest edge), their edges sorted. A group on a curve that also has a
+ *    value is kept: the solver gives it that value.
+ * Errors: a pair of tags with no common edge, HBL_ERR_USAGE kind "no-such-curve" naming
+ * the tags (and listing some curves of the surface); equal tags or a value outside 0..4,
+ * HBL_ERR_USAGE "bad-curve-rule"; two different values for one pair, HBL_ERR_INFEASIBLE
+ * "conflicting-constraints". */
 hbl_status hbl_constraints_from_curves(const hbl_surface *s, int32_t n_rules,
                                        const hbl_curve_rule *rules,
                                        int same_valence_per_curve, hbl_constraints *out,
