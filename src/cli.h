@@ -53,5 +53,10 @@ void hbl_cli_dump_subproblem(void *user, int32_t index, int32_t attempt, int32_t
                              const hbl_problem *p, const int32_t *var_edge);
 /* Create a directory unless it exists; prints the error and returns -1 on failure. */
 int hbl_cli_mkdir(const char *dir);
+/* A --fix-curve argument "TAG1,TAG2=N": the two entity tags (decimal integers) of the
+ * faces meeting along a CAD feature curve, and N = 1..4 (the valence of every edge of
+ * the curve) or "same" (one valence along the curve, value 0). 0 ok, nonzero bad syntax
+ * (then *r is unchanged). Equal tags parse: the library refuses them. */
+int hbl_cli_parse_curve_rule(const char *arg, hbl_curve_rule *r);
 
 #endif
