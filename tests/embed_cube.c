@@ -12,8 +12,8 @@
  * ridge vertex and 4 per side-interior vertex. Expected values below come from that
  * reasoning on the coordinates, not from the program's output.
  *
- * The stages are called one by one (run_pipeline); once the one-call hbl_mesh_arrays of
- * src/pipeline.c is in the API, run_pipeline becomes that one call and the checks stay.
+ * One call does it all (hbl_mesh_arrays, run_pipeline below): the arrays in, the layer
+ * with its geometry out, as an HPC code embedding the library would use it.
  *
  * Prints "embed_cube: H hexes, layer hash X, N passed, M failed"; exit 0 when every check
  * holds, 1 otherwise.
@@ -94,43 +94,16 @@ static void build_cube(cube_arrays *c)
     c->face_off[nq] = 4 * (int64_t)nq;
 }
 
-/* ---- the library calls (what hbl_mesh_arrays will do in one) ------------------------- */
+/* ---- the library call: the whole pipeline on the arrays ------------------------------ */
 
-typedef struct pipeline {
-    hbl_surface surface;
-    hbl_ideal ideal;
-    hbl_valences valences;
-    hbl_layer layer;
-    hbl_geometry_result geometry;
-} pipeline;
+typedef hbl_mesh_result pipeline;
 
 static hbl_status run_pipeline(cube_arrays *c, pipeline *r, hbl_diag *d)
 {
-    hbl_soup soup;
-    memset(&soup, 0, sizeof soup); /* optional arrays absent */
-    soup.n_points = NP;
-    soup.xyz = c->xyz;
-    soup.n_faces = NQ;
-    soup.face_off = c->face_off;
-    soup.face_vtx = c->face_vtx;
-    soup.face_tag = c->face_tag;
-    hbl_status st = hbl_surface_build(&soup, "cube arrays", &r->surface, d);
-    if (st == HBL_OK) st = hbl_ideal_compute(&r->surface, &r->ideal, d);
-    if (st == HBL_OK) st = hbl_valences_compute(&r->surface, &r->ideal, NULL, &r->valences, d);
-    if (st == HBL_OK)
-        st = hbl_layer_build(&r->surface, r->valences.n, &r->ideal, NULL, &r->layer, d);
-    if (st == HBL_OK) st = hbl_layer_geometry(&r->surface, &r->layer, NULL, &r->geometry, d);
-    return st;
+    return hbl_mesh_arrays(NP, c->xyz, NQ, c->face_off, c->face_vtx, c->face_tag, NULL, r, d);
 }
 
-static void free_pipeline(pipeline *r)
-{
-    hbl_geometry_result_free(&r->geometry);
-    hbl_layer_free(&r->layer);
-    hbl_valences_free(&r->valences);
-    hbl_ideal_free(&r->ideal);
-    hbl_surface_free(&r->surface);
-}
+static void free_pipeline(pipeline *r) { hbl_mesh_result_free(r); }
 
 /* ---- checks ------------------------------------------------------------------------- */
 
