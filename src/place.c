@@ -106,6 +106,9 @@ typedef struct pscratch {
     const double *fn;        /* [3 nf] inward unit face normals */
     double vdir[3];          /* offset direction of v from its star faces */
     int fan;                 /* D_v is the fan (extrusion at v) */
+    int ridge;               /* D_v is a ridge fan (2, c, 2, c), c >= 3: see ridge_fan */
+    int32_t r0, r1;          /* its two ridge edges (boundary dual vertices) */
+    int32_t *chain;          /* its interior dual vertices a_1 .. a_{c-1} from side A */
     const int32_t *star_face; /* v's star faces */
 } pscratch;
 
@@ -121,6 +124,9 @@ static int scratch_fit(pscratch *p, int32_t nvd)
     int32_t *c = realloc(p->bval, (size_t)nvd * sizeof(int32_t));
     if (!c) return -1;
     p->bval = c;
+    int32_t *e = realloc(p->chain, (size_t)nvd * sizeof(int32_t));
+    if (!e) return -1;
+    p->chain = e;
     p->cap = nvd;
     return 0;
 }
@@ -184,6 +190,124 @@ static int names_wall_node(int32_t a, int32_t b, int32_t m)
     return (a + 1) % m == b || (b + 1) % m == a;
 }
 
+/* The third vertex of a triangle of tri[0..nt-1] with vertices x and y, other than
+ * `not` (-1: any); -1 when there is none. */
+static int32_t third_vertex(const int32_t *tri, int64_t nt, int32_t x, int32_t y, int32_t not)
+{
+    for (int64_t t = 0; t < nt; t++) {
+        const int32_t *r = tri + 3 * t;
+        int hx = r[0] == x || r[1] == x || r[2] == x, hy = r[0] == y || r[1] == y || r[2] == y;
+        if (!hx || !hy) continue;
+        int32_t z = r[0] != x && r[0] != y ? r[0] : r[1] != x && r[1] != y ? r[1] : r[2];
+        if (z != not) return z;
+    }
+    return -1;
+}
+
+/* Does the boundary run from r to r' (exclusive, forward in the star) fan around the
+ * interior dual vertex a: triangles (b, b+1, a) for each consecutive pair of r .. r'? */
+static int side_fans_around(const int32_t *tri, int64_t nt, int32_t m, int32_t r,
+                            int32_t r_end, int32_t a)
+{
+    for (int32_t b = r; b != r_end; b = (b + 1) % m)
+        if (third_vertex(tri, nt, b, (b + 1) % m, -1) != a) return 0;
+    return 1;
+}
+
+/* Is D_v the fan-like configuration of a vertex inside a feature curve of valence c >= 3,
+ * the paper's (2, c, 2, c) pattern: two ridge edges r0, r1 (n = c) and on each side of
+ * them edges with n = 2, interior dual vertices a_1 .. a_{c-1} (the inner edges from v
+ * across the ridge) with side A (r0 + 1 .. r1 - 1) fanned around a_1, side B around
+ * a_{c-1}, and the strip (r0, a_k, a_k+1), (r1, a_k, a_k+1) between them. Every triangle
+ * of D_v is one of these (their count is that of D_v). Fills p->r0, r1, chain. */
+static int ridge_fan(const int32_t *tri, int64_t nt, int32_t m, int32_t nvd, pscratch *p)
+{
+    int32_t c = nvd - m + 1, r[2] = {-1, -1}, nr = 0;
+    if (c < 3 || m < 4) return 0;
+    for (int32_t k = 0; k < m; k++) {
+        if (p->bval[k] == 2) continue;
+        if (p->bval[k] != c || nr == 2) return 0;
+        r[nr++] = k;
+    }
+    if (nr != 2) return 0;
+    int32_t r0 = r[0], r1 = r[1], side_a = r1 - r0 - 1, side_b = m - 2 - side_a;
+    if (side_a < 1 || side_b < 1) return 0;
+    int32_t prev = (r0 + 1) % m, a = third_vertex(tri, nt, r0, prev, -1);
+    for (int32_t k = 0; k < c - 1; k++) {
+        if (a < m) return 0;
+        for (int32_t j = 0; j < k; j++)
+            if (p->chain[j] == a) return 0;
+        p->chain[k] = a;
+        int32_t next = third_vertex(tri, nt, r0, a, prev);
+        prev = a;
+        a = next;
+    }
+    /* after a_{c-1} the walk around r0 reaches side B's last edge */
+    if (a != (r0 + m - 1) % m) return 0;
+    if (!side_fans_around(tri, nt, m, r0, r1, p->chain[0]) ||
+        !side_fans_around(tri, nt, m, r1, r0, p->chain[c - 2]))
+        return 0;
+    for (int32_t k = 0; k + 1 < c - 1; k++)
+        if (third_vertex(tri, nt, p->chain[k], p->chain[k + 1], r0) != r1) return 0;
+    if (nt != (int64_t)side_a + 1 + side_b + 1 + 2 * (c - 2)) return 0;
+    p->r0 = r0;
+    p->r1 = r1;
+    return 1;
+}
+
+/* The in-plane direction of a side of the ridge: orthogonal to the curve tangent t and to
+ * the side's normal n (already orthogonal to t), towards the side's edges (sum w). */
+static void side_direction(const double *t, const double *n, const double *w, double *u)
+{
+    hbli_cross3(t, n, u);
+    normalize3(u);
+    if (hbli_dot3(u, w) < 0)
+        for (int c = 0; c < 3; c++) u[c] = -u[c];
+}
+
+/* The paper's rule on a ridge fan (4.5): the inner edges a_1 .. a_{c-1} from v go at the
+ * regular angles k alpha / c, k = 1 .. c-1, in the plane orthogonal to the curve, from
+ * side A towards side B through the volume, alpha the dihedral angle between the sides'
+ * mean normals in that plane. Their unit directions replace p->dir of the a_k. */
+static void ridge_spokes(int32_t m, int32_t nvd, pscratch *p)
+{
+    int32_t r0 = p->r0, r1 = p->r1, c = nvd - m + 1;
+    double t[3], na[3] = {0, 0, 0}, nb[3] = {0, 0, 0}, wa[3] = {0, 0, 0}, wb[3] = {0, 0, 0};
+    hbli_sub3(p->dir + 3 * r0, p->dir + 3 * r1, t);
+    normalize3(t);
+    /* face k lies between star edges k and k + 1: side A holds faces r0 .. r1 - 1 */
+    for (int32_t k = r0; k != r1; k = (k + 1) % m) {
+        const double *fk = p->fn + 3 * (int64_t)p->star_face[k];
+        for (int j = 0; j < 3; j++) na[j] += fk[j];
+        if (k != r0)
+            for (int j = 0; j < 3; j++) wa[j] += p->dir[3 * k + j];
+    }
+    for (int32_t k = r1; k != r0; k = (k + 1) % m) {
+        const double *fk = p->fn + 3 * (int64_t)p->star_face[k];
+        for (int j = 0; j < 3; j++) nb[j] += fk[j];
+        if (k != r1)
+            for (int j = 0; j < 3; j++) wb[j] += p->dir[3 * k + j];
+    }
+    double ta = hbli_dot3(na, t), tb = hbli_dot3(nb, t);
+    for (int j = 0; j < 3; j++) {
+        na[j] -= ta * t[j];
+        nb[j] -= tb * t[j];
+    }
+    normalize3(na);
+    normalize3(nb);
+    double ua[3], ub[3];
+    side_direction(t, na, wa, ua);
+    side_direction(t, nb, wb, ub);
+    /* angle from side A to side B, turning first into the volume (towards na) */
+    double alpha = atan2(hbli_dot3(ub, na), hbli_dot3(ub, ua));
+    if (alpha <= 0) alpha += 2 * 3.14159265358979323846;
+    for (int32_t k = 1; k < c; k++) {
+        double phi = alpha * (double)k / (double)c, cs = cos(phi), sn = sin(phi);
+        double *w = p->dir + 3 * p->chain[k - 1];
+        for (int j = 0; j < 3; j++) w[j] = cs * ua[j] + sn * na[j];
+    }
+}
+
 /* Offsets and directions of the dual vertices of D_v. */
 static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t v,
                               pscratch *p)
@@ -232,6 +356,8 @@ static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t 
         for (int c = 0; c < 3; c++) w[c] = n[c] + (cnt > 0 ? 0.5 * w[c] / cnt : 0);
         normalize3(w);
     }
+    p->ridge = !fan && ridge_fan(tri, nt, m, nvd, p);
+    if (p->ridge) ridge_spokes(m, nvd, p);
 }
 
 /* Lengths along the inward in-face directions u[0..k-1] (k = 2 or 3) that put the point
@@ -263,6 +389,15 @@ static void offset_corner(const double (*u)[3], int k, double H, double *out)
     memcpy(out, p, sizeof p);
 }
 
+/* Is the node S of a ridge fan across the ridge: its boundary members (if any) only the
+ * ridge edges, so that it is v or a mid-edge along the curve plus spokes? */
+static int ridge_node(const int32_t *S, int ns, int32_t m, const pscratch *p)
+{
+    for (int i = 0; i < ns; i++)
+        if (S[i] < m && S[i] != p->r0 && S[i] != p->r1) return 0;
+    return 1;
+}
+
 /* Proposal of vertex v for the node with dual-vertex set S (ns members, 1..3). */
 static void propose(const double *x, const int32_t *S, int ns, int32_t m, double H,
                     const pscratch *p, double *q)
@@ -282,6 +417,12 @@ static void propose(const double *x, const int32_t *S, int ns, int32_t m, double
             for (int c = 0; c < 3; c++) tang[c] += p->off[3 * r + c];
     }
     double step[3] = {0, 0, 0};
+    if (n_in > 0 && p->ridge && ridge_node(S, ns, m, p)) {
+        /* across the ridge: v or the mid-edge along the curve plus the regular spokes
+         * (the sum of two: the far corner of the sector between them) */
+        for (int c = 0; c < 3; c++) q[c] = x[c] + tang[c] + H * inward[c];
+        return;
+    }
     if (n_in == 1 && p->fan) { /* extrusion at v: every copy moves by v's offset */
         for (int c = 0; c < 3; c++) q[c] = x[c] + tang[c] + H * p->vdir[c];
         return;
@@ -339,7 +480,7 @@ static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *
     double *sum = hbli_calloc((size_t)(ni > 0 ? ni : 1) * 3, sizeof(double));
     int32_t *cnt = hbli_calloc((size_t)(ni > 0 ? ni : 1), sizeof(int32_t));
     double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
-    pscratch p = {0, NULL, NULL, NULL, fn, {0, 0, 0}, 0, NULL};
+    pscratch p = {.fn = fn};
     hbl_status st = HBL_OK;
     if (!sum || !cnt || !fn) st = hbli_nomem(d, "placement");
     else face_normals(s, fn);
@@ -387,6 +528,7 @@ static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *
     free(p.off);
     free(p.dir);
     free(p.bval);
+    free(p.chain);
     return st;
 }
 

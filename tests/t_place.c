@@ -326,6 +326,213 @@ TEST(thin_slab_retries)
     hbl_surface_free(&s);
 }
 
+/* Unit vector of a - (a . t) t. */
+static void orthogonal_unit(const double *a, const double *t, double *u)
+{
+    double at = a[0] * t[0] + a[1] * t[1] + a[2] * t[2];
+    for (int j = 0; j < 3; j++) u[j] = a[j] - at * t[j];
+    double n = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+    for (int j = 0; j < 3; j++) u[j] /= n;
+}
+
+/* Inward normal of planar face f (the surface is oriented outward, counter-clockwise). */
+static void face_inward(const hbl_surface *s, int32_t f, double *n)
+{
+    const double *a = s->xyz + 3 * (int64_t)s->f_vtx[s->f_off[f]];
+    const double *b = s->xyz + 3 * (int64_t)s->f_vtx[s->f_off[f] + 1];
+    const double *c = s->xyz + 3 * (int64_t)s->f_vtx[s->f_off[f] + 2];
+    double u[3], w[3];
+    for (int j = 0; j < 3; j++) {
+        u[j] = b[j] - a[j];
+        w[j] = c[j] - a[j];
+    }
+    n[0] = -(u[1] * w[2] - u[2] * w[1]);
+    n[1] = -(u[2] * w[0] - u[0] * w[2]);
+    n[2] = -(u[0] * w[1] - u[1] * w[0]);
+}
+
+static const double *edge_far_end(const hbl_surface *s, int32_t e, int32_t v)
+{
+    int32_t w = s->e_vtx[2 * e] == v ? s->e_vtx[2 * e + 1] : s->e_vtx[2 * e];
+    return s->xyz + 3 * (int64_t)w;
+}
+
+/* At every vertex with four star edges of valences (c, 2, c, 2), c >= 3 (a straight ridge
+ * between two planar sides), placed with placement only: the c - 1 inner edges from v are
+ * orthogonal to the curve and at the angles k alpha / c from side A through the volume,
+ * alpha the dihedral angle, all computed here from positions. Returns the vertices seen. */
+static int ridge_angles(const char *name, const hbl_surface *s, const int8_t *n, int c_want,
+                        int own_disks)
+{
+    hbl_layer l;
+    hbl_diag d = {0};
+    hbl_status st;
+    if (own_disks) {
+        /* at every vertex the triangulation with m + sum (n_k - 2) triangles, the count
+         * of the fan and of the ridge fan (2, c, 2, c), when the tables have one */
+        hbl_disk *disks = calloc((size_t)s->nv, sizeof(hbl_disk));
+        st = HBL_OK;
+        for (int32_t v = 0; v < s->nv && st == HBL_OK; v++) {
+            int nk[64], m = (int)(s->star_off[v + 1] - s->star_off[v]), w = m, ok = 0;
+            for (int k = 0; k < m && k < 64; k++) {
+                nk[k] = n[s->star_edge[s->star_off[v] + k]];
+                w += nk[k] - 2;
+            }
+            st = hbl_disk_lookup(m, nk, w > 1 ? w : 1, &disks[v], &ok, &d);
+            if (st == HBL_OK && !ok) st = HBL_ERR_INFEASIBLE;
+        }
+        if (st == HBL_OK) st = hbl_layer_build_disks(s, n, disks, NULL, NULL, &l, &d);
+        for (int32_t v = 0; v < s->nv; v++) hbl_disk_free(&disks[v]);
+        free(disks);
+    } else {
+        st = hbl_layer_build(s, n, NULL, NULL, &l, &d);
+    }
+    CHECKF(st == HBL_OK, "%s: build: %s", name, d.message);
+    if (st != HBL_OK) return 0;
+    hbl_geometry_options o;
+    memset(&o, 0, sizeof o);
+    o.no_untangle = o.no_overlaps = 1;
+    o.max_retries = -1;
+    hbl_geometry_result r;
+    CHECK(hbl_layer_geometry(s, &l, &o, &r, &d) == HBL_OK);
+    hbl_geometry_result_free(&r);
+    int64_t ns = (int64_t)s->nv + s->ne + s->nf;
+    int seen = 0;
+    for (int32_t v = 0; v < s->nv; v++) {
+        int64_t so = s->star_off[v];
+        if (s->star_off[v + 1] - so != 4) continue;
+        const int32_t *e = s->star_edge + so;
+        int k0 = n[e[0]] == 2 ? 1 : 0, c = n[e[k0]];
+        if (c != c_want || n[e[k0 + 2]] != c || n[e[(k0 + 1) % 4]] != 2 || n[e[(k0 + 3) % 4]] != 2)
+            continue;
+        seen++;
+        const double *x = s->xyz + 3 * (int64_t)v;
+        double t[3], ea[3], eb[3], na[3], nb[3], fa[3], fb[3], ua[3], ub[3], ia[3], ib[3];
+        for (int j = 0; j < 3; j++) {
+            t[j] = edge_far_end(s, e[k0], v)[j] - edge_far_end(s, e[k0 + 2], v)[j];
+            ea[j] = edge_far_end(s, e[k0 + 1], v)[j] - x[j];
+            eb[j] = edge_far_end(s, e[(k0 + 3) % 4], v)[j] - x[j];
+        }
+        orthogonal_unit(t, (double[3]){0, 0, 0}, t);
+        /* side A: the faces between ridge edge k0 and k0 + 2 (star face k between edges k, k+1) */
+        face_inward(s, s->star_face[so + k0], fa);
+        face_inward(s, s->star_face[so + (k0 + 1) % 4], fb);
+        for (int j = 0; j < 3; j++) ia[j] = fa[j] + fb[j];
+        face_inward(s, s->star_face[so + (k0 + 2) % 4], fa);
+        face_inward(s, s->star_face[so + (k0 + 3) % 4], fb);
+        for (int j = 0; j < 3; j++) ib[j] = fa[j] + fb[j];
+        orthogonal_unit(ia, t, na);
+        orthogonal_unit(ib, t, nb);
+        orthogonal_unit(ea, t, ua);
+        orthogonal_unit(eb, t, ub);
+        (void)nb;
+        double alpha = atan2(ub[0] * na[0] + ub[1] * na[1] + ub[2] * na[2],
+                             ub[0] * ua[0] + ub[1] * ua[1] + ub[2] * ua[2]);
+        if (alpha <= 0) alpha += 2 * 3.14159265358979323846;
+        /* the inner edges from v: corners 1, 3, 4 of its hexes when they are inner nodes */
+        int32_t spoke[8];
+        int nspoke = 0;
+        for (int64_t h = l.disk_off[v]; h < l.disk_off[v + 1]; h++)
+            for (int k = 0; k < 3; k++) {
+                int32_t q = l.hex_vtx[8 * h + (k == 0 ? 1 : k == 1 ? 3 : 4)];
+                int dup = q < ns;
+                for (int i = 0; i < nspoke; i++) dup |= spoke[i] == q;
+                if (!dup && nspoke < 8) spoke[nspoke++] = q;
+            }
+        CHECKF(nspoke == c - 1, "%s: vertex %d (valence %d ridge): %d inner edges", name, v, c,
+               nspoke);
+        double ang[8];
+        for (int i = 0; i < nspoke; i++) {
+            double w[3];
+            for (int j = 0; j < 3; j++) w[j] = l.xyz[3 * (int64_t)spoke[i] + j] - x[j];
+            double len = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+            double wt = (w[0] * t[0] + w[1] * t[1] + w[2] * t[2]) / len;
+            CHECKF(fabs(wt) < 1e-9, "%s: vertex %d: inner edge off the plane across the curve "
+                   "(cos %g)", name, v, wt);
+            ang[i] = atan2(w[0] * na[0] + w[1] * na[1] + w[2] * na[2],
+                           w[0] * ua[0] + w[1] * ua[1] + w[2] * ua[2]);
+            if (ang[i] < 0) ang[i] += 2 * 3.14159265358979323846;
+        }
+        for (int i = 0; i < nspoke; i++) /* sort by angle */
+            for (int j = i + 1; j < nspoke; j++)
+                if (ang[j] < ang[i]) {
+                    double z = ang[i];
+                    ang[i] = ang[j];
+                    ang[j] = z;
+                }
+        for (int i = 0; i < nspoke; i++)
+            CHECKF(fabs(ang[i] - (i + 1) * alpha / c) < 1e-9,
+                   "%s: vertex %d: inner edge %d at %.12f rad, want %d alpha / %d = %.12f", name,
+                   v, i + 1, ang[i], i + 1, c, (i + 1) * alpha / c);
+    }
+    hbl_layer_free(&l);
+    return seen;
+}
+
+/* The solid of revolution of the L-shaped profile (1,0) (3,0) (3,1) (2,1) (2,2) (1,2) in
+ * the (r, z) plane about the z axis, `seg` angular steps, profile edges cut in 4: a ring
+ * whose crease at (2, 1) is a concave circle of dihedral 270 degrees without corners. */
+static void revolved_lblock(hbl_soup *out, int seg)
+{
+    static const double P[6][2] = {{1, 0}, {3, 0}, {3, 1}, {2, 1}, {2, 2}, {1, 2}};
+    memset(out, 0, sizeof *out);
+    tm_builder b = {out, 0, 0, 0, 0};
+    enum { CUT = 4, K = 6 * CUT };
+    double prof[K][2];
+    for (int i = 0; i < 6; i++)
+        for (int k = 0; k < CUT; k++)
+            for (int j = 0; j < 2; j++)
+                prof[i * CUT + k][j] = P[i][j] + (P[(i + 1) % 6][j] - P[i][j]) * k / CUT;
+    int32_t *id = malloc((size_t)K * (size_t)seg * sizeof(int32_t));
+    for (int k = 0; k < K; k++)
+        for (int j = 0; j < seg; j++) {
+            double th = 2 * 3.14159265358979323846 * j / seg;
+            id[k * seg + j] = tm_point(&b, prof[k][0] * cos(th), prof[k][0] * sin(th), prof[k][1]);
+        }
+    for (int k = 0; k < K; k++)
+        for (int j = 0; j < seg; j++) {
+            /* profile counter-clockwise in (r, z): (k, j) (k, j+1) (k+1, j+1) (k+1, j) is
+             * counter-clockwise seen from outside */
+            int32_t q[4] = {id[k * seg + j], id[k * seg + (j + 1) % seg],
+                            id[(k + 1) % K * seg + (j + 1) % seg], id[(k + 1) % K * seg + j]};
+            tm_face(&b, 4, q, 1);
+        }
+    free(id);
+}
+
+/* The (2, c, 2, c) rule: the L-block's concave edge with solved valences (c = 3); the
+ * revolved L's concave circle with solved valences and with c = 4 forced on it (a
+ * 4-sector fan across a 270 degree ridge: 67.5 degrees apart). */
+TEST(ridge_regular_angles)
+{
+    hbl_soup soup;
+    tm_lblock(&soup, 4);
+    hbl_surface s;
+    CHECK(soup_surface(&soup, &s) == 0);
+    int8_t *n = valences(&s, 1);
+    CHECK(n != NULL);
+    if (!n) return;
+    int seen = ridge_angles("lblock c = 3", &s, n, 3, 0);
+    CHECKF(seen >= 3, "L-block: %d vertices with the (2, 3, 2, 3) pattern, want the 3 inside "
+           "the concave edge", seen);
+    free(n);
+    hbl_surface_free(&s);
+
+    revolved_lblock(&soup, 24);
+    CHECK(soup_surface(&soup, &s) == 0);
+    n = valences(&s, 1);
+    CHECK(n != NULL);
+    if (!n) return;
+    seen = ridge_angles("revolved L c = 3", &s, n, 3, 0);
+    CHECKF(seen == 24, "revolved L: %d vertices with the (2, 3, 2, 3) pattern, want 24", seen);
+    for (int32_t e = 0; e < s.ne; e++)
+        if (n[e] == 3) n[e] = 4;
+    seen = ridge_angles("revolved L c = 4", &s, n, 4, 1);
+    CHECKF(seen == 24, "revolved L with c = 4: %d vertices with the (2, 4, 2, 4) pattern", seen);
+    free(n);
+    hbl_surface_free(&s);
+}
+
 TEST(deterministic)
 {
     hbl_surface s;
@@ -373,6 +580,7 @@ int main(int argc, char **argv)
     RUN(cube_thickness);
     RUN(overlap_detector);
     RUN(thin_slab_retries);
+    RUN(ridge_regular_angles);
     RUN(deterministic);
     RUN(bad_arguments);
     TEST_MAIN_END();
