@@ -3,12 +3,14 @@
  * timings: the paper reports a median of 1.4 s and at most 26 s per 10k hexes for its
  * geometry stage). One mesh per run:
  *
- *   bench_geometry FILE extrude|solve
+ *   bench_geometry FILE extrude|solve [laplace]
  *
  * reads FILE, builds the surface, the valences (extrude: n_e = 2; solve:
  * hbl_valences_compute with node budgets, so that runs are reproducible), the layer
  * topology, then times hbl_layer_geometry alone (placement, untangling with the wall
- * fixed, overlaps and thinning rounds). Prints one key=value line: hexes, geometry wall
+ * fixed, overlaps and thinning rounds; `laplace`: with the Laplacian averaging of the
+ * irregular configurations' nodes). Prints one key=value line: the valence solve's CPU
+ * seconds apart (solve_s, not part of the geometry figures), hexes, geometry wall
  * and CPU seconds, CPU seconds per 10k hexes, the parts (placement, untangling, overlap
  * tests), rounds, hexes inverted after the placement and at the end, overlaps left, and
  * min / mean SICN and scaled Jacobian.
@@ -37,8 +39,9 @@ static int fail(const char *what, const hbl_diag *d)
 
 int main(int argc, char **argv)
 {
-    if (argc != 3 || (strcmp(argv[2], "extrude") && strcmp(argv[2], "solve"))) {
-        fprintf(stderr, "usage: bench_geometry FILE extrude|solve\n");
+    if (argc < 3 || argc > 4 || (strcmp(argv[2], "extrude") && strcmp(argv[2], "solve")) ||
+        (argc == 4 && strcmp(argv[3], "laplace"))) {
+        fprintf(stderr, "usage: bench_geometry FILE extrude|solve [laplace]\n");
         return 2;
     }
     hbl_diag d;
@@ -52,6 +55,7 @@ int main(int argc, char **argv)
     int8_t *n = malloc((size_t)s.ne + 1);
     if (!n) return 1;
     memset(n, 2, (size_t)s.ne);
+    double s0 = cpu();
     if (!strcmp(argv[2], "solve")) {
         hbl_valence_options o;
         memset(&o, 0, sizeof o);
@@ -62,17 +66,21 @@ int main(int argc, char **argv)
         memcpy(n, v.n, (size_t)s.ne);
         hbl_valences_free(&v);
     }
+    double solve_s = cpu() - s0;
     hbl_layer l;
     if (hbl_layer_build(&s, n, &id, NULL, &l, &d) != HBL_OK) return fail("layer", &d);
     hbl_geometry_result r;
     double w0 = now(), c0 = cpu();
-    hbl_status st = hbl_layer_geometry(&s, &l, NULL, &r, &d);
+    hbl_geometry_options go;
+    memset(&go, 0, sizeof go);
+    go.laplace_irregular = argc == 4;
+    hbl_status st = hbl_layer_geometry(&s, &l, &go, &r, &d);
     double wall = now() - w0, cs = cpu() - c0;
     if (st != HBL_OK) return fail("geometry", &d);
-    printf("mode=%s hexes=%lld wall_s=%.3f cpu_s=%.3f cpu_s_per_10k=%.3f place_s=%.3f "
+    printf("mode=%s%s solve_s=%.3f hexes=%lld wall_s=%.3f cpu_s=%.3f cpu_s_per_10k=%.3f place_s=%.3f "
            "untangle_s=%.3f overlap_s=%.3f rounds=%d placed_inverted=%lld inverted=%lld "
            "overlaps=%lld thinned=%lld min_sicn=%.3f mean_sicn=%.3f min_sj=%.3f mean_sj=%.3f\n",
-           argv[2], (long long)l.n_hexes, wall, cs,
+           argv[2], argc == 4 ? "+laplace" : "", solve_s, (long long)l.n_hexes, wall, cs,
            l.n_hexes ? cs * 1e4 / (double)l.n_hexes : 0.0, r.t_place, r.t_untangle, r.t_overlap,
            r.rounds, (long long)r.inverted_placed, (long long)r.quality.n_inverted,
            (long long)r.n_overlaps, (long long)r.n_thinned, r.quality.min_sicn,

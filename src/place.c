@@ -14,20 +14,25 @@
  * vertices add H_v times an inward direction: at an extrusion vertex (D_v the fan) v's
  * offset direction d_v, the least-squares solution of n_f . d = 1 over its star faces (the
  * inward normal on a flat region, the offset corner n0 + n1 on a right-angled ridge, so
- * the layer keeps its thickness H from every face); elsewhere the copy of ctr(f) goes along
- * f's normal, the copy of mid(e) with n_e = 2 along the offset of e's two faces, and the
- * other nodes along the interior dual vertices' directions (the inward normal tilted
- * towards the faces of their boundary neighbours); inward
+ * the layer keeps its thickness H from every face); on a ridge fan (the paper's
+ * (2, c, 2, c), c >= 3, see ridge_fan) the inner edges from v go at the regular angles
+ * k alpha / c in the plane across the curve and the nodes across the ridge are sums of
+ * these spokes (ridge_spokes); at the other irregular configurations the inner edges
+ * spread over the inward hemisphere as a harmonic layout of D_v says
+ * (harmonic_directions) and a node with several of them is v plus their sum (the far
+ * corner of the parallelepiped, not squashed onto a sphere of radius H); elsewhere
+ * (ideal features that are neither) the interior dual vertices lean from the inward
+ * normal towards the faces of their boundary neighbours. In every configuration the copy
+ * of ctr(f) goes along f's normal and the copy of mid(e) with n_e = 2 along the offset of
+ * e's two faces; inward
  * boundary steps (only when S has no interior dual vertex: convex ridges and corners,
  * n_e = 1) go along the in-face directions u_k with the lengths that put the node at
- * distance H_v from each face plane (the offset corner). This gives the paper's rules:
- * copies along the inward normal in smooth regions; on a ridge (2, c, 2, c) the copies of
- * v fan out in the plane across the ridge (for c = 1 at the offset corner; for c = 3, 4 at
- * directions tilted between the two faces, evened out by the untangler rather than set at
- * exactly regular angles); irregular configurations get the same rule as a start and the
- * untangler (with targets) moves them (the paper's Laplacian averaging is available as
- * an option). A node shared by several vertices takes the mean of their proposals, each
- * with the smallest thickness of the vertices that place it.
+ * distance H_v from each face plane (the offset corner). The paper's Laplacian averaging
+ * of the nodes that only irregular configurations place, with all others fixed, is an
+ * option (smooth_irregular): measured on tests/data and the corpus with solved valences
+ * it lowers the minimum SICN after untangling against the harmonic directions, so it is
+ * off by default. A node shared by several vertices takes the mean of their proposals,
+ * each with the smallest thickness of the vertices that place it.
  *
  * Driver rounds (5.4): overlaps (overlap.c) and inverted hexes of the placement halve the
  * thickness at their vertices and neighbours before any untangling, as long as that
@@ -109,6 +114,8 @@ typedef struct pscratch {
     int ridge;               /* D_v is a ridge fan (2, c, 2, c), c >= 3: see ridge_fan */
     int32_t r0, r1;          /* its two ridge edges (boundary dual vertices) */
     int32_t *chain;          /* its interior dual vertices a_1 .. a_{c-1} from side A */
+    int spread;              /* irregular: interior directions by harmonic_directions */
+    double *hp;              /* [3 nvd] their tangent-plane positions */
     const int32_t *star_face; /* v's star faces */
 } pscratch;
 
@@ -127,6 +134,9 @@ static int scratch_fit(pscratch *p, int32_t nvd)
     int32_t *e = realloc(p->chain, (size_t)nvd * sizeof(int32_t));
     if (!e) return -1;
     p->chain = e;
+    double *f = realloc(p->hp, (size_t)nvd * 3 * sizeof(double));
+    if (!f) return -1;
+    p->hp = f;
     p->cap = nvd;
     return 0;
 }
@@ -308,6 +318,47 @@ static void ridge_spokes(int32_t m, int32_t nvd, pscratch *p)
     }
 }
 
+/* Directions of the interior dual vertices of an irregular configuration: the disk D_v
+ * laid out by harmonic (Tutte) averaging in the tangent plane of v, the boundary vertices
+ * on the unit circle at their edges' directions, then lifted onto the inward unit
+ * hemisphere. The fan gets the normal; other disks spread their inner edges over the
+ * volume side as the triangulation says, instead of all near the normal. */
+static void harmonic_directions(const int32_t *tri, int64_t nt, int32_t m, int32_t nvd,
+                                const double *n, pscratch *p)
+{
+    double *P = p->hp;
+    for (int32_t k = 0; k < nvd; k++) {
+        double *q = P + 3 * k;
+        q[0] = q[1] = q[2] = 0;
+        if (k >= m) continue;
+        double dn = hbli_dot3(p->dir + 3 * k, n);
+        for (int c = 0; c < 3; c++) q[c] = p->dir[3 * k + c] - dn * n[c];
+        normalize3(q);
+    }
+    for (int it = 0; it < 40; it++)
+        for (int32_t a = m; a < nvd; a++) {
+            double sum[3] = {0, 0, 0};
+            int cnt = 0;
+            for (int64_t t = 0; t < nt; t++) {
+                const int32_t *r = tri + 3 * t;
+                if (r[0] != a && r[1] != a && r[2] != a) continue;
+                for (int j = 0; j < 3; j++)
+                    if (r[j] != a) {
+                        for (int c = 0; c < 3; c++) sum[c] += P[3 * r[j] + c];
+                        cnt++;
+                    }
+            }
+            if (cnt)
+                for (int c = 0; c < 3; c++) P[3 * a + c] = sum[c] / cnt;
+        }
+    for (int32_t a = m; a < nvd; a++) {
+        double *q = P + 3 * a, *w = p->dir + 3 * a, r2 = hbli_dot3(q, q);
+        double up = r2 < 1 ? sqrt(1 - r2) : 0;
+        for (int c = 0; c < 3; c++) w[c] = q[c] + up * n[c];
+        normalize3(w);
+    }
+}
+
 /* Offsets and directions of the dual vertices of D_v. */
 static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t v,
                               pscratch *p)
@@ -358,6 +409,9 @@ static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t 
     }
     p->ridge = !fan && ridge_fan(tri, nt, m, nvd, p);
     if (p->ridge) ridge_spokes(m, nvd, p);
+    /* (the ideal features too measured the same on the corpus: their rule is kept) */
+    p->spread = !fan && !p->ridge && l->v_class[v] == HBL_CLASS_IRREGULAR;
+    if (p->spread) harmonic_directions(tri, nt, m, nvd, n, p);
 }
 
 /* Lengths along the inward in-face directions u[0..k-1] (k = 2 or 3) that put the point
@@ -457,7 +511,7 @@ static void propose(const double *x, const int32_t *S, int ns, int32_t m, double
         }
     }
     if (n_in) {
-        normalize3(inward);
+        if (!p->spread || n_in < 2) normalize3(inward);
         for (int c = 0; c < 3; c++) step[c] = H * inward[c];
         /* an inward boundary step beside an interior one cannot occur: S minus the
          * interior vertex is never a wall node then (its set would hold it) */
@@ -473,7 +527,7 @@ static void propose(const double *x, const int32_t *S, int ns, int32_t m, double
 
 /* Inner node positions for thickness h[v] at every vertex. */
 static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *h,
-                              hbl_diag *d)
+                              uint8_t *ruled, hbl_diag *d)
 {
     int64_t ns = (int64_t)s->nv + s->ne + s->nf;
     int64_t ni = l->n_nodes - ns;
@@ -500,6 +554,8 @@ static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *
             break;
         }
         vertex_directions(s, l, v, &p);
+        /* the paper's rules cover the extrusion, the ridge fans and the ideal features */
+        if (ruled) ruled[v] = p.fan || p.ridge || l->v_class[v] != HBL_CLASS_IRREGULAR;
         int32_t m = (int32_t)(s->star_off[v + 1] - s->star_off[v]);
         const double *x = s->xyz + 3 * (int64_t)v;
         for (int64_t t = l->disk_off[v]; t < l->disk_off[v + 1]; t++) {
@@ -529,70 +585,76 @@ static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *
     free(p.dir);
     free(p.bval);
     free(p.chain);
+    free(p.hp);
     return st;
 }
 
-/* A hex of an irregular vertex whose disk is not the fan (an extrusion hex at a vertex
- * whose n_e = 2 differ from n* is placed well by the offset rule). */
-static int irregular_config(const hbl_layer *l, int64_t h)
-{
-    if (l->hex_class[h] != HBL_CLASS_IRREGULAR) return 0;
-    int32_t v = l->hex_vtx[8 * h];
-    int64_t nt = l->disk_off[v + 1] - l->disk_off[v];
-    return !(l->disk_nv[v] == nt + 1); /* the fan: m triangles, m + 1 vertices */
-}
-
-/* The paper's rule for the rest (4.5): the inner nodes of irregular configurations that no
- * extrusion or ideal-feature hex shares are moved by Laplacian averaging over the hex
- * edges, everything else fixed. The proposal of propose() is the start. */
-static hbl_status smooth_irregular(hbl_layer *l, int64_t ns, hbl_diag *d)
+/* The paper's rule for the rest (4.5): the inner nodes that only irregular configurations
+ * place (no extrusion, ridge fan or ideal feature vertex shares them) go by Laplacian
+ * averaging over their distinct hex-edge neighbours, every other node fixed, in
+ * Gauss-Seidel sweeps in node order (deterministic). The placement is the start. */
+static hbl_status smooth_irregular(const hbl_surface *s, hbl_layer *l, const uint8_t *ruled,
+                                   hbl_diag *d)
 {
     static const int8_t edge[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
                                        {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
-    uint8_t *kind = hbli_calloc((size_t)l->n_nodes, 1);
-    double *sum = hbli_malloc((size_t)l->n_nodes * 3, sizeof(double));
-    int32_t *cnt = hbli_malloc((size_t)l->n_nodes, sizeof(int32_t));
-    if (!kind || !sum || !cnt) {
-        free(kind);
-        free(sum);
-        free(cnt);
-        return hbli_nomem(d, "irregular smoothing");
-    }
-    int64_t n_free = 0;
-    for (int64_t h = 0; h < l->n_hexes; h++)
-        for (int c = 0; c < 8; c++)
-            kind[l->hex_vtx[8 * h + c]] |= irregular_config(l, h) ? 2 : 1;
-    for (int64_t i = 0; i < l->n_nodes; i++) {
-        kind[i] = i >= ns && kind[i] == 2;
-        n_free += kind[i];
-    }
-    for (int sweep = 0; sweep < 30 && n_free > 0; sweep++) {
-        for (int64_t h = 0; h < l->n_hexes; h++) {
-            if (!irregular_config(l, h)) continue;
-            for (int e = 0; e < 12; e++) {
-                int32_t a = l->hex_vtx[8 * h + edge[e][0]], b = l->hex_vtx[8 * h + edge[e][1]];
-                for (int k = 0; k < 2; k++, a ^= b, b ^= a, a ^= b) {
-                    if (!kind[a]) continue;
-                    if (kind[a] == 1) { /* first visit of this sweep */
-                        sum[3 * a] = sum[3 * a + 1] = sum[3 * a + 2] = 0;
-                        cnt[a] = 0;
-                        kind[a] = 3;
+    int64_t ns = (int64_t)s->nv + s->ne + s->nf, nn = l->n_nodes;
+    uint8_t *fixed = hbli_malloc((size_t)nn, 1);
+    int64_t *off = hbli_calloc((size_t)nn + 1, sizeof(int64_t));
+    int32_t *adj = NULL;
+    if (!fixed || !off) goto nomem;
+    for (int64_t i = 0; i < nn; i++) fixed[i] = i < ns;
+    for (int32_t v = 0; v < s->nv; v++)
+        if (ruled[v])
+            for (int64_t t = 8 * l->disk_off[v]; t < 8 * l->disk_off[v + 1]; t++)
+                fixed[l->hex_vtx[t]] = 1;
+    /* neighbour lists of the free nodes, each edge of every hex of an irregular vertex */
+    for (int pass = 0; pass < 2; pass++) {
+        for (int32_t v = 0; v < s->nv; v++) {
+            if (ruled[v]) continue;
+            for (int64_t h = l->disk_off[v]; h < l->disk_off[v + 1]; h++)
+                for (int e = 0; e < 12; e++)
+                    for (int k = 0; k < 2; k++) {
+                        int32_t a = l->hex_vtx[8 * h + edge[e][k]];
+                        int32_t b = l->hex_vtx[8 * h + edge[e][1 - k]];
+                        if (fixed[a]) continue;
+                        if (pass == 0) off[a + 1]++;
+                        else adj[off[a]++] = b;
                     }
-                    for (int j = 0; j < 3; j++) sum[3 * a + j] += l->xyz[3 * (int64_t)b + j];
-                    cnt[a]++;
-                }
-            }
         }
-        for (int64_t i = 0; i < l->n_nodes; i++)
-            if (kind[i] == 3) {
-                for (int j = 0; j < 3; j++) l->xyz[3 * i + j] = sum[3 * i + j] / cnt[i];
-                kind[i] = 1;
-            }
+        if (pass == 0) {
+            for (int64_t i = 0; i < nn; i++) off[i + 1] += off[i];
+            adj = hbli_malloc((size_t)(off[nn] > 0 ? off[nn] : 1), sizeof(int32_t));
+            if (!adj) goto nomem;
+        } else {
+            for (int64_t i = nn; i > 0; i--) off[i] = off[i - 1];
+            off[0] = 0;
+        }
     }
-    free(kind);
-    free(sum);
-    free(cnt);
+    for (int sweep = 0; sweep < 20; sweep++)
+        for (int64_t i = 0; i < nn; i++) {
+            if (fixed[i] || off[i + 1] == off[i]) continue;
+            double sum[3] = {0, 0, 0};
+            int64_t cnt = 0;
+            for (int64_t k = off[i]; k < off[i + 1]; k++) {
+                int32_t b = adj[k];
+                int dup = 0; /* an edge shared by several hexes counts once */
+                for (int64_t j = off[i]; j < k && !dup; j++) dup = adj[j] == b;
+                if (dup) continue;
+                for (int c = 0; c < 3; c++) sum[c] += l->xyz[3 * (int64_t)b + c];
+                cnt++;
+            }
+            for (int c = 0; c < 3; c++) l->xyz[3 * i + c] = sum[c] / (double)cnt;
+        }
+    free(fixed);
+    free(off);
+    free(adj);
     return HBL_OK;
+nomem:
+    free(fixed);
+    free(off);
+    free(adj);
+    return hbli_nomem(d, "irregular smoothing");
 }
 
 /* ---- targets ---------------------------------------------------------------------------- */
@@ -750,11 +812,12 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     double *prev_scale = hbli_malloc((size_t)s->nv, sizeof(double));
     double *h = hbli_malloc((size_t)s->nv, sizeof(double));
     uint8_t *mark = hbli_malloc((size_t)s->nv, 1);
+    uint8_t *ruled = hbli_malloc((size_t)s->nv, 1);
     uint8_t *fixed = hbli_malloc((size_t)l->n_nodes, 1);
     double *ref = hbli_malloc((size_t)l->n_hexes * 72, sizeof(double));
     int64_t *inner_hex = hbli_malloc((size_t)l->n_inner, sizeof(int64_t));
     hbl_status st = HBL_OK;
-    if (!base || !scale || !prev_scale || !h || !mark || !fixed || !ref || !inner_hex)
+    if (!base || !scale || !prev_scale || !h || !mark || !ruled || !fixed || !ref || !inner_hex)
         st = hbli_nomem(d, "layer geometry");
     if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
     if (st == HBL_OK) {
@@ -767,8 +830,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     for (int round = 0; st == HBL_OK && round <= retries; round++) {
         double t0 = hbli_now();
         for (int32_t v = 0; v < s->nv; v++) h[v] = base[v] * scale[v];
-        st = place_nodes(s, l, h, d);
-        if (st == HBL_OK && o && o->laplace_irregular) st = smooth_irregular(l, ns, d);
+        st = place_nodes(s, l, h, ruled, d);
+        if (st == HBL_OK && o && o->laplace_irregular) st = smooth_irregular(s, l, ruled, d);
         if (st != HBL_OK) break;
         if (round == 0) r->inverted_placed = count_inverted(l);
         double t1 = hbli_now();
@@ -852,6 +915,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     free(prev_scale);
     free(h);
     free(mark);
+    free(ruled);
     free(fixed);
     free(ref);
     free(inner_hex);
