@@ -3,13 +3,13 @@
  * timings: the paper reports a median of 1.4 s and at most 26 s per 10k hexes for its
  * geometry stage). One mesh per run:
  *
- *   bench_geometry FILE extrude|solve [laplace]
+ *   bench_geometry FILE extrude|solve [laplace] [nocap]
  *
  * reads FILE, builds the surface, the valences (extrude: n_e = 2; solve:
  * hbl_valences_compute with node budgets, so that runs are reproducible), the layer
  * topology, then times hbl_layer_geometry alone (placement, untangling with the wall
  * fixed, overlaps and thinning rounds; `laplace`: with the Laplacian averaging of the
- * irregular configurations' nodes). Prints one key=value line: the valence solve's CPU
+ * irregular configurations' nodes; `nocap`: without the thickness caps in acute wedges). Prints one key=value line: the valence solve's CPU
  * seconds apart (solve_s, not part of the geometry figures), hexes, geometry wall
  * and CPU seconds, CPU seconds per 10k hexes, the parts (placement, untangling, overlap
  * tests), rounds, hexes inverted after the placement and at the end, overlaps left, and
@@ -39,9 +39,14 @@ static int fail(const char *what, const hbl_diag *d)
 
 int main(int argc, char **argv)
 {
-    if (argc < 3 || argc > 4 || (strcmp(argv[2], "extrude") && strcmp(argv[2], "solve")) ||
-        (argc == 4 && strcmp(argv[3], "laplace"))) {
-        fprintf(stderr, "usage: bench_geometry FILE extrude|solve [laplace]\n");
+    int laplace = 0, nocap = 0, bad = argc < 3 || (strcmp(argv[2], "extrude") && strcmp(argv[2], "solve"));
+    for (int i = 3; i < argc; i++) {
+        if (!strcmp(argv[i], "laplace")) laplace = 1;
+        else if (!strcmp(argv[i], "nocap")) nocap = 1;
+        else bad = 1;
+    }
+    if (bad) {
+        fprintf(stderr, "usage: bench_geometry FILE extrude|solve [laplace] [nocap]\n");
         return 2;
     }
     hbl_diag d;
@@ -73,14 +78,15 @@ int main(int argc, char **argv)
     double w0 = now(), c0 = cpu();
     hbl_geometry_options go;
     memset(&go, 0, sizeof go);
-    go.laplace_irregular = argc == 4;
+    go.laplace_irregular = laplace;
+    go.no_wedge_caps = nocap;
     hbl_status st = hbl_layer_geometry(&s, &l, &go, &r, &d);
     double wall = now() - w0, cs = cpu() - c0;
     if (st != HBL_OK) return fail("geometry", &d);
-    printf("mode=%s%s solve_s=%.3f hexes=%lld wall_s=%.3f cpu_s=%.3f cpu_s_per_10k=%.3f place_s=%.3f "
+    printf("mode=%s%s%s solve_s=%.3f hexes=%lld wall_s=%.3f cpu_s=%.3f cpu_s_per_10k=%.3f place_s=%.3f "
            "untangle_s=%.3f overlap_s=%.3f rounds=%d placed_inverted=%lld inverted=%lld "
            "overlaps=%lld thinned=%lld min_sicn=%.3f mean_sicn=%.3f min_sj=%.3f mean_sj=%.3f\n",
-           argv[2], argc == 4 ? "+laplace" : "", solve_s, (long long)l.n_hexes, wall, cs,
+           argv[2], laplace ? "+laplace" : "", nocap ? "+nocap" : "", solve_s, (long long)l.n_hexes, wall, cs,
            l.n_hexes ? cs * 1e4 / (double)l.n_hexes : 0.0, r.t_place, r.t_untangle, r.t_overlap,
            r.rounds, (long long)r.inverted_placed, (long long)r.quality.n_inverted,
            (long long)r.n_overlaps, (long long)r.n_thinned, r.quality.min_sicn,

@@ -684,6 +684,9 @@ typedef struct hbl_geometry_options {
                                irregular (non-fan) configurations after the placement; off
                                by default: on tests/data and the corpus it left more
                                inverted hexes and lower minimum SICN than the offset rule */
+    int no_wedge_caps;      /* 1: no thickness caps in acute convex wedges (H_v <=
+                               0.7 d tan(alpha) on the faces of an edge of dihedral
+                               alpha < 90 degrees, d the distance from the edge) */
     const hbl_untangle_options *untangle; /* given: one hbl_untangle call with these; NULL:
                                the defaults in two calls, the inverted hexes alone
                                (sj_threshold 0, cavities up to the whole layer), then one

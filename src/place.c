@@ -100,6 +100,61 @@ static void base_thickness(const hbl_surface *s, double H, double ratio, double 
     }
 }
 
+/* Distance from point p to the line through a and b. */
+static double line_distance(const double *p, const double *a, const double *b)
+{
+    double u[3], w[3], c[3];
+    hbli_sub3(b, a, u);
+    hbli_sub3(p, a, w);
+    hbli_cross3(u, w, c);
+    double lu = norm3(u);
+    return lu > 0 ? norm3(c) / lu : norm3(w);
+}
+
+/* Thickness caps in acute convex wedges (interior dihedral alpha < 90 degrees): a node
+ * copied at distance H from one side, at distance d from the ridge, is still inside the
+ * wedge only if H < d tan(alpha). Every vertex of the two faces of such an edge gets
+ * h <= 0.7 d tan(alpha) (the ridge's own vertices with half the smallest d of the face, the
+ * distance of their mid-edge copies), so the placement does not start folded and the
+ * thinning rounds and the untangler have less to undo. Flat and right-angled edges are
+ * left alone. fn: inward unit face normals. */
+static void cap_acute_wedges(const hbl_surface *s, const double *fn, double *h)
+{
+    for (int32_t e = 0; e < s->ne; e++) {
+        int32_t f0 = s->e_face[2 * e], f1 = s->e_face[2 * e + 1];
+        int32_t a = s->e_vtx[2 * e], b = s->e_vtx[2 * e + 1];
+        const double *n0 = fn + 3 * (int64_t)f0, *n1 = fn + 3 * (int64_t)f1;
+        double cosa = -hbli_dot3(n0, n1);
+        if (!(cosa > 1e-3)) continue; /* alpha >= 90 degrees, or concave with alpha > 270 */
+        /* convex: f1's other corners lie on the inward side of f0's plane */
+        double side = 0;
+        const double *xa = s->xyz + 3 * (int64_t)a, *xb = s->xyz + 3 * (int64_t)b;
+        for (int64_t k = s->f_off[f1]; k < s->f_off[f1 + 1]; k++) {
+            double w[3];
+            hbli_sub3(s->xyz + 3 * (int64_t)s->f_vtx[k], xa, w);
+            side += hbli_dot3(w, n0);
+        }
+        if (!(side > 0)) continue;
+        double tana = sqrt(fmax(0.0, 1 - cosa * cosa)) / cosa;
+        for (int j = 0; j < 2; j++) {
+            int32_t f = j ? f1 : f0;
+            double dmin = HUGE_VAL;
+            for (int64_t k = s->f_off[f]; k < s->f_off[f + 1]; k++) {
+                int32_t w = s->f_vtx[k];
+                if (w == a || w == b) continue;
+                double dw = line_distance(s->xyz + 3 * (int64_t)w, xa, xb);
+                if (dw < dmin) dmin = dw;
+                if (0.7 * dw * tana < h[w]) h[w] = 0.7 * dw * tana;
+            }
+            if (dmin < HUGE_VAL)
+                for (int k = 0; k < 2; k++) {
+                    int32_t w = k ? b : a;
+                    if (0.35 * dmin * tana < h[w]) h[w] = 0.35 * dmin * tana;
+                }
+        }
+    }
+}
+
 /* ---- placement ------------------------------------------------------------------------ */
 
 /* Per-vertex scratch: tangential offsets and unit directions of the boundary dual
@@ -822,6 +877,13 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
     if (st == HBL_OK) {
         base_thickness(s, H, ratio, base);
+        double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
+        if (!fn) st = hbli_nomem(d, "layer geometry");
+        else if (!(o && o->no_wedge_caps)) {
+            face_normals(s, fn);
+            cap_acute_wedges(s, fn, base);
+        }
+        free(fn);
         for (int32_t v = 0; v < s->nv; v++) scale[v] = 1;
         for (int64_t i = 0; i < l->n_nodes; i++) fixed[i] = i < ns;
     }

@@ -533,6 +533,57 @@ TEST(ridge_regular_angles)
     hbl_surface_free(&s);
 }
 
+/* Inner nodes of the placement alone (no untangling, no overlap rounds) outside the
+ * volume, with or without the caps in acute wedges. */
+static int64_t placed_outside(const hbl_surface *s, int solved, int no_caps)
+{
+    int8_t *n = valences(s, solved);
+    hbl_layer l;
+    hbl_diag d = {0};
+    if (!n || hbl_layer_build(s, n, NULL, NULL, &l, &d) != HBL_OK) {
+        free(n);
+        return -1;
+    }
+    hbl_geometry_options o;
+    memset(&o, 0, sizeof o);
+    o.no_untangle = o.no_overlaps = 1;
+    o.max_retries = -1;
+    o.no_wedge_caps = no_caps;
+    hbl_geometry_result r;
+    int64_t out = -1;
+    if (hbl_layer_geometry(s, &l, &o, &r, &d) == HBL_OK) {
+        out = 0;
+        for (int64_t i = (int64_t)s->nv + s->ne + s->nf; i < l.n_nodes; i++)
+            out += winding(s, l.xyz + 3 * i) < 0.5;
+    }
+    hbl_geometry_result_free(&r);
+    hbl_layer_free(&l);
+    free(n);
+    return out;
+}
+
+/* A flat pyramid (base edges of dihedral 5.7 degrees): with the wedge caps the
+ * placement keeps every inner node inside, without them the layer as thick as half the
+ * edges crosses the opposite face. */
+TEST(acute_wedge_caps)
+{
+    for (int solved = 0; solved < 2; solved++) {
+        hbl_soup soup;
+        tm_pyramid(&soup, 2.0, 0.1);
+        hbl_surface s;
+        CHECK(soup_surface(&soup, &s) == 0);
+        int64_t with = placed_outside(&s, solved, 0), without = placed_outside(&s, solved, 1);
+        if (getenv("HBL_TEST_VERBOSE"))
+            printf("flat pyramid (%s): placed nodes outside: %lld with caps, %lld without\n",
+                   solved ? "solved" : "extrusion", (long long)with, (long long)without);
+        CHECKF(with == 0, "flat pyramid: %lld placed nodes outside with the wedge caps",
+               (long long)with);
+        CHECKF(without > 0, "flat pyramid: no node outside without the caps (the test shape "
+               "does not exercise them)");
+        hbl_surface_free(&s);
+    }
+}
+
 TEST(deterministic)
 {
     hbl_surface s;
@@ -581,6 +632,7 @@ int main(int argc, char **argv)
     RUN(overlap_detector);
     RUN(thin_slab_retries);
     RUN(ridge_regular_angles);
+    RUN(acute_wedge_caps);
     RUN(deterministic);
     RUN(bad_arguments);
     TEST_MAIN_END();
