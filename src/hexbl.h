@@ -680,10 +680,13 @@ typedef struct hbl_geometry_options {
                                untangling again); 0: 4; < 0: none */
     int no_untangle;        /* 1: placement only */
     int no_overlaps;        /* 1: no overlap detection */
-    int laplace_irregular;  /* 1: the paper's Laplacian averaging of the inner nodes of
-                               irregular (non-fan) configurations after the placement; off
-                               by default: on tests/data and the corpus it left more
-                               inverted hexes and lower minimum SICN than the offset rule */
+    int laplace_irregular;  /* 1: the paper's Laplacian averaging of the inner nodes that
+                               only irregular configurations place (every other node
+                               fixed) after the placement; off by default: with solved
+                               valences on tests/data and 11 corpus meshes it doubled the
+                               hexes inverted by the placement and lowered the minimum
+                               SICN after untangling (mean 0.18 against 0.29 with the
+                               harmonic directions) */
     int no_wedge_caps;      /* 1: no thickness caps in acute convex wedges (H_v <=
                                0.7 d tan(alpha) on the faces of an edge of dihedral
                                alpha < 90 degrees, d the distance from the edge) */

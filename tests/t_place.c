@@ -13,6 +13,14 @@
  *  - the overlap detector finds a pushed-out node (its quads cross the wall) and nothing on
  *    a good layer; on a slab thinner than twice H the first placement overlaps and the
  *    retries thin the layer until it does not;
+ *  - the (2, c, 2, c) rule, placement alone: at every vertex inside a straight ridge of
+ *    valence c between planar sides (the L-block's concave edge, c = 3 solved; a revolved
+ *    L ring's concave circle, c = 3 solved and c = 4 forced with the ridge-fan disks), the
+ *    c - 1 inner edges from v lie in the plane across the curve at k alpha / c from one
+ *    side (1e-9), alpha the dihedral angle, all computed here from positions;
+ *  - the thickness caps in acute wedges: on a flat pyramid (5.7 degree base edges) the
+ *    placement alone keeps every inner node inside the volume, and without the caps it
+ *    does not (so the shape exercises them);
  *  - same input, same positions (bytes).
  */
 #include "test.h"
