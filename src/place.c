@@ -14,20 +14,25 @@
  * vertices add H_v times an inward direction: at an extrusion vertex (D_v the fan) v's
  * offset direction d_v, the least-squares solution of n_f . d = 1 over its star faces (the
  * inward normal on a flat region, the offset corner n0 + n1 on a right-angled ridge, so
- * the layer keeps its thickness H from every face); elsewhere the copy of ctr(f) goes along
- * f's normal, the copy of mid(e) with n_e = 2 along the offset of e's two faces, and the
- * other nodes along the interior dual vertices' directions (the inward normal tilted
- * towards the faces of their boundary neighbours); inward
+ * the layer keeps its thickness H from every face); on a ridge fan (the paper's
+ * (2, c, 2, c), c >= 3, see ridge_fan) the inner edges from v go at the regular angles
+ * k alpha / c in the plane across the curve and the nodes across the ridge are sums of
+ * these spokes (ridge_spokes); at the other irregular configurations the inner edges
+ * spread over the inward hemisphere as a harmonic layout of D_v says
+ * (harmonic_directions) and a node with several of them is v plus their sum (the far
+ * corner of the parallelepiped, not squashed onto a sphere of radius H); elsewhere
+ * (ideal features that are neither) the interior dual vertices lean from the inward
+ * normal towards the faces of their boundary neighbours. In every configuration the copy
+ * of ctr(f) goes along f's normal and the copy of mid(e) with n_e = 2 along the offset of
+ * e's two faces; inward
  * boundary steps (only when S has no interior dual vertex: convex ridges and corners,
  * n_e = 1) go along the in-face directions u_k with the lengths that put the node at
- * distance H_v from each face plane (the offset corner). This gives the paper's rules:
- * copies along the inward normal in smooth regions; on a ridge (2, c, 2, c) the copies of
- * v fan out in the plane across the ridge (for c = 1 at the offset corner; for c = 3, 4 at
- * directions tilted between the two faces, evened out by the untangler rather than set at
- * exactly regular angles); irregular configurations get the same rule as a start and the
- * untangler (with targets) moves them (the paper's Laplacian averaging is available as
- * an option). A node shared by several vertices takes the mean of their proposals, each
- * with the smallest thickness of the vertices that place it.
+ * distance H_v from each face plane (the offset corner). The paper's Laplacian averaging
+ * of the nodes that only irregular configurations place, with all others fixed, is an
+ * option (smooth_irregular): measured on tests/data and the corpus with solved valences
+ * it lowers the minimum SICN after untangling against the harmonic directions, so it is
+ * off by default. A node shared by several vertices takes the mean of their proposals,
+ * each with the smallest thickness of the vertices that place it.
  *
  * Driver rounds (5.4): overlaps (overlap.c) and inverted hexes of the placement halve the
  * thickness at their vertices and neighbours before any untangling, as long as that
@@ -95,6 +100,61 @@ static void base_thickness(const hbl_surface *s, double H, double ratio, double 
     }
 }
 
+/* Distance from point p to the line through a and b. */
+static double line_distance(const double *p, const double *a, const double *b)
+{
+    double u[3], w[3], c[3];
+    hbli_sub3(b, a, u);
+    hbli_sub3(p, a, w);
+    hbli_cross3(u, w, c);
+    double lu = norm3(u);
+    return lu > 0 ? norm3(c) / lu : norm3(w);
+}
+
+/* Thickness caps in acute convex wedges (interior dihedral alpha < 90 degrees): a node
+ * copied at distance H from one side, at distance d from the ridge, is still inside the
+ * wedge only if H < d tan(alpha). Every vertex of the two faces of such an edge gets
+ * h <= 0.7 d tan(alpha) (the ridge's own vertices with half the smallest d of the face, the
+ * distance of their mid-edge copies), so the placement does not start folded and the
+ * thinning rounds and the untangler have less to undo. Flat and right-angled edges are
+ * left alone. fn: inward unit face normals. */
+static void cap_acute_wedges(const hbl_surface *s, const double *fn, double *h)
+{
+    for (int32_t e = 0; e < s->ne; e++) {
+        int32_t f0 = s->e_face[2 * e], f1 = s->e_face[2 * e + 1];
+        int32_t a = s->e_vtx[2 * e], b = s->e_vtx[2 * e + 1];
+        const double *n0 = fn + 3 * (int64_t)f0, *n1 = fn + 3 * (int64_t)f1;
+        double cosa = -hbli_dot3(n0, n1);
+        if (!(cosa > 1e-3)) continue; /* alpha >= 90 degrees, or concave with alpha > 270 */
+        /* convex: f1's other corners lie on the inward side of f0's plane */
+        double side = 0;
+        const double *xa = s->xyz + 3 * (int64_t)a, *xb = s->xyz + 3 * (int64_t)b;
+        for (int64_t k = s->f_off[f1]; k < s->f_off[f1 + 1]; k++) {
+            double w[3];
+            hbli_sub3(s->xyz + 3 * (int64_t)s->f_vtx[k], xa, w);
+            side += hbli_dot3(w, n0);
+        }
+        if (!(side > 0)) continue;
+        double tana = sqrt(fmax(0.0, 1 - cosa * cosa)) / cosa;
+        for (int j = 0; j < 2; j++) {
+            int32_t f = j ? f1 : f0;
+            double dmin = HUGE_VAL;
+            for (int64_t k = s->f_off[f]; k < s->f_off[f + 1]; k++) {
+                int32_t w = s->f_vtx[k];
+                if (w == a || w == b) continue;
+                double dw = line_distance(s->xyz + 3 * (int64_t)w, xa, xb);
+                if (dw < dmin) dmin = dw;
+                if (0.7 * dw * tana < h[w]) h[w] = 0.7 * dw * tana;
+            }
+            if (dmin < HUGE_VAL)
+                for (int k = 0; k < 2; k++) {
+                    int32_t w = k ? b : a;
+                    if (0.35 * dmin * tana < h[w]) h[w] = 0.35 * dmin * tana;
+                }
+        }
+    }
+}
+
 /* ---- placement ------------------------------------------------------------------------ */
 
 /* Per-vertex scratch: tangential offsets and unit directions of the boundary dual
@@ -106,6 +166,11 @@ typedef struct pscratch {
     const double *fn;        /* [3 nf] inward unit face normals */
     double vdir[3];          /* offset direction of v from its star faces */
     int fan;                 /* D_v is the fan (extrusion at v) */
+    int ridge;               /* D_v is a ridge fan (2, c, 2, c), c >= 3: see ridge_fan */
+    int32_t r0, r1;          /* its two ridge edges (boundary dual vertices) */
+    int32_t *chain;          /* its interior dual vertices a_1 .. a_{c-1} from side A */
+    int spread;              /* irregular: interior directions by harmonic_directions */
+    double *hp;              /* [3 nvd] their tangent-plane positions */
     const int32_t *star_face; /* v's star faces */
 } pscratch;
 
@@ -121,6 +186,12 @@ static int scratch_fit(pscratch *p, int32_t nvd)
     int32_t *c = realloc(p->bval, (size_t)nvd * sizeof(int32_t));
     if (!c) return -1;
     p->bval = c;
+    int32_t *e = realloc(p->chain, (size_t)nvd * sizeof(int32_t));
+    if (!e) return -1;
+    p->chain = e;
+    double *f = realloc(p->hp, (size_t)nvd * 3 * sizeof(double));
+    if (!f) return -1;
+    p->hp = f;
     p->cap = nvd;
     return 0;
 }
@@ -184,6 +255,165 @@ static int names_wall_node(int32_t a, int32_t b, int32_t m)
     return (a + 1) % m == b || (b + 1) % m == a;
 }
 
+/* The third vertex of a triangle of tri[0..nt-1] with vertices x and y, other than
+ * `not` (-1: any); -1 when there is none. */
+static int32_t third_vertex(const int32_t *tri, int64_t nt, int32_t x, int32_t y, int32_t not)
+{
+    for (int64_t t = 0; t < nt; t++) {
+        const int32_t *r = tri + 3 * t;
+        int hx = r[0] == x || r[1] == x || r[2] == x, hy = r[0] == y || r[1] == y || r[2] == y;
+        if (!hx || !hy) continue;
+        int32_t z = r[0] != x && r[0] != y ? r[0] : r[1] != x && r[1] != y ? r[1] : r[2];
+        if (z != not) return z;
+    }
+    return -1;
+}
+
+/* Does the boundary run from r to r' (exclusive, forward in the star) fan around the
+ * interior dual vertex a: triangles (b, b+1, a) for each consecutive pair of r .. r'? */
+static int side_fans_around(const int32_t *tri, int64_t nt, int32_t m, int32_t r,
+                            int32_t r_end, int32_t a)
+{
+    for (int32_t b = r; b != r_end; b = (b + 1) % m)
+        if (third_vertex(tri, nt, b, (b + 1) % m, -1) != a) return 0;
+    return 1;
+}
+
+/* Is D_v the fan-like configuration of a vertex inside a feature curve of valence c >= 3,
+ * the paper's (2, c, 2, c) pattern: two ridge edges r0, r1 (n = c) and on each side of
+ * them edges with n = 2, interior dual vertices a_1 .. a_{c-1} (the inner edges from v
+ * across the ridge) with side A (r0 + 1 .. r1 - 1) fanned around a_1, side B around
+ * a_{c-1}, and the strip (r0, a_k, a_k+1), (r1, a_k, a_k+1) between them. Every triangle
+ * of D_v is one of these (their count is that of D_v). Fills p->r0, r1, chain. */
+static int ridge_fan(const int32_t *tri, int64_t nt, int32_t m, int32_t nvd, pscratch *p)
+{
+    int32_t c = nvd - m + 1, r[2] = {-1, -1}, nr = 0;
+    if (c < 3 || m < 4) return 0;
+    for (int32_t k = 0; k < m; k++) {
+        if (p->bval[k] == 2) continue;
+        if (p->bval[k] != c || nr == 2) return 0;
+        r[nr++] = k;
+    }
+    if (nr != 2) return 0;
+    int32_t r0 = r[0], r1 = r[1], side_a = r1 - r0 - 1, side_b = m - 2 - side_a;
+    if (side_a < 1 || side_b < 1) return 0;
+    int32_t prev = (r0 + 1) % m, a = third_vertex(tri, nt, r0, prev, -1);
+    for (int32_t k = 0; k < c - 1; k++) {
+        if (a < m) return 0;
+        for (int32_t j = 0; j < k; j++)
+            if (p->chain[j] == a) return 0;
+        p->chain[k] = a;
+        int32_t next = third_vertex(tri, nt, r0, a, prev);
+        prev = a;
+        a = next;
+    }
+    /* after a_{c-1} the walk around r0 reaches side B's last edge */
+    if (a != (r0 + m - 1) % m) return 0;
+    if (!side_fans_around(tri, nt, m, r0, r1, p->chain[0]) ||
+        !side_fans_around(tri, nt, m, r1, r0, p->chain[c - 2]))
+        return 0;
+    for (int32_t k = 0; k + 1 < c - 1; k++)
+        if (third_vertex(tri, nt, p->chain[k], p->chain[k + 1], r0) != r1) return 0;
+    if (nt != (int64_t)side_a + 1 + side_b + 1 + 2 * (c - 2)) return 0;
+    p->r0 = r0;
+    p->r1 = r1;
+    return 1;
+}
+
+/* The in-plane direction of a side of the ridge: orthogonal to the curve tangent t and to
+ * the side's normal n (already orthogonal to t), towards the side's edges (sum w). */
+static void side_direction(const double *t, const double *n, const double *w, double *u)
+{
+    hbli_cross3(t, n, u);
+    normalize3(u);
+    if (hbli_dot3(u, w) < 0)
+        for (int c = 0; c < 3; c++) u[c] = -u[c];
+}
+
+/* The paper's rule on a ridge fan (4.5): the inner edges a_1 .. a_{c-1} from v go at the
+ * regular angles k alpha / c, k = 1 .. c-1, in the plane orthogonal to the curve, from
+ * side A towards side B through the volume, alpha the dihedral angle between the sides'
+ * mean normals in that plane. Their unit directions replace p->dir of the a_k. */
+static void ridge_spokes(int32_t m, int32_t nvd, pscratch *p)
+{
+    int32_t r0 = p->r0, r1 = p->r1, c = nvd - m + 1;
+    double t[3], na[3] = {0, 0, 0}, nb[3] = {0, 0, 0}, wa[3] = {0, 0, 0}, wb[3] = {0, 0, 0};
+    hbli_sub3(p->dir + 3 * r0, p->dir + 3 * r1, t);
+    normalize3(t);
+    /* face k lies between star edges k and k + 1: side A holds faces r0 .. r1 - 1 */
+    for (int32_t k = r0; k != r1; k = (k + 1) % m) {
+        const double *fk = p->fn + 3 * (int64_t)p->star_face[k];
+        for (int j = 0; j < 3; j++) na[j] += fk[j];
+        if (k != r0)
+            for (int j = 0; j < 3; j++) wa[j] += p->dir[3 * k + j];
+    }
+    for (int32_t k = r1; k != r0; k = (k + 1) % m) {
+        const double *fk = p->fn + 3 * (int64_t)p->star_face[k];
+        for (int j = 0; j < 3; j++) nb[j] += fk[j];
+        if (k != r1)
+            for (int j = 0; j < 3; j++) wb[j] += p->dir[3 * k + j];
+    }
+    double ta = hbli_dot3(na, t), tb = hbli_dot3(nb, t);
+    for (int j = 0; j < 3; j++) {
+        na[j] -= ta * t[j];
+        nb[j] -= tb * t[j];
+    }
+    normalize3(na);
+    normalize3(nb);
+    double ua[3], ub[3];
+    side_direction(t, na, wa, ua);
+    side_direction(t, nb, wb, ub);
+    /* angle from side A to side B, turning first into the volume (towards na) */
+    double alpha = atan2(hbli_dot3(ub, na), hbli_dot3(ub, ua));
+    if (alpha <= 0) alpha += 2 * 3.14159265358979323846;
+    for (int32_t k = 1; k < c; k++) {
+        double phi = alpha * (double)k / (double)c, cs = cos(phi), sn = sin(phi);
+        double *w = p->dir + 3 * p->chain[k - 1];
+        for (int j = 0; j < 3; j++) w[j] = cs * ua[j] + sn * na[j];
+    }
+}
+
+/* Directions of the interior dual vertices of an irregular configuration: the disk D_v
+ * laid out by harmonic (Tutte) averaging in the tangent plane of v, the boundary vertices
+ * on the unit circle at their edges' directions, then lifted onto the inward unit
+ * hemisphere. The fan gets the normal; other disks spread their inner edges over the
+ * volume side as the triangulation says, instead of all near the normal. */
+static void harmonic_directions(const int32_t *tri, int64_t nt, int32_t m, int32_t nvd,
+                                const double *n, pscratch *p)
+{
+    double *P = p->hp;
+    for (int32_t k = 0; k < nvd; k++) {
+        double *q = P + 3 * k;
+        q[0] = q[1] = q[2] = 0;
+        if (k >= m) continue;
+        double dn = hbli_dot3(p->dir + 3 * k, n);
+        for (int c = 0; c < 3; c++) q[c] = p->dir[3 * k + c] - dn * n[c];
+        normalize3(q);
+    }
+    for (int it = 0; it < 40; it++)
+        for (int32_t a = m; a < nvd; a++) {
+            double sum[3] = {0, 0, 0};
+            int cnt = 0;
+            for (int64_t t = 0; t < nt; t++) {
+                const int32_t *r = tri + 3 * t;
+                if (r[0] != a && r[1] != a && r[2] != a) continue;
+                for (int j = 0; j < 3; j++)
+                    if (r[j] != a) {
+                        for (int c = 0; c < 3; c++) sum[c] += P[3 * r[j] + c];
+                        cnt++;
+                    }
+            }
+            if (cnt)
+                for (int c = 0; c < 3; c++) P[3 * a + c] = sum[c] / cnt;
+        }
+    for (int32_t a = m; a < nvd; a++) {
+        double *q = P + 3 * a, *w = p->dir + 3 * a, r2 = hbli_dot3(q, q);
+        double up = r2 < 1 ? sqrt(1 - r2) : 0;
+        for (int c = 0; c < 3; c++) w[c] = q[c] + up * n[c];
+        normalize3(w);
+    }
+}
+
 /* Offsets and directions of the dual vertices of D_v. */
 static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t v,
                               pscratch *p)
@@ -232,6 +462,11 @@ static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t 
         for (int c = 0; c < 3; c++) w[c] = n[c] + (cnt > 0 ? 0.5 * w[c] / cnt : 0);
         normalize3(w);
     }
+    p->ridge = !fan && ridge_fan(tri, nt, m, nvd, p);
+    if (p->ridge) ridge_spokes(m, nvd, p);
+    /* (the ideal features too measured the same on the corpus: their rule is kept) */
+    p->spread = !fan && !p->ridge && l->v_class[v] == HBL_CLASS_IRREGULAR;
+    if (p->spread) harmonic_directions(tri, nt, m, nvd, n, p);
 }
 
 /* Lengths along the inward in-face directions u[0..k-1] (k = 2 or 3) that put the point
@@ -263,6 +498,15 @@ static void offset_corner(const double (*u)[3], int k, double H, double *out)
     memcpy(out, p, sizeof p);
 }
 
+/* Is the node S of a ridge fan across the ridge: its boundary members (if any) only the
+ * ridge edges, so that it is v or a mid-edge along the curve plus spokes? */
+static int ridge_node(const int32_t *S, int ns, int32_t m, const pscratch *p)
+{
+    for (int i = 0; i < ns; i++)
+        if (S[i] < m && S[i] != p->r0 && S[i] != p->r1) return 0;
+    return 1;
+}
+
 /* Proposal of vertex v for the node with dual-vertex set S (ns members, 1..3). */
 static void propose(const double *x, const int32_t *S, int ns, int32_t m, double H,
                     const pscratch *p, double *q)
@@ -282,6 +526,12 @@ static void propose(const double *x, const int32_t *S, int ns, int32_t m, double
             for (int c = 0; c < 3; c++) tang[c] += p->off[3 * r + c];
     }
     double step[3] = {0, 0, 0};
+    if (n_in > 0 && p->ridge && ridge_node(S, ns, m, p)) {
+        /* across the ridge: v or the mid-edge along the curve plus the regular spokes
+         * (the sum of two: the far corner of the sector between them) */
+        for (int c = 0; c < 3; c++) q[c] = x[c] + tang[c] + H * inward[c];
+        return;
+    }
     if (n_in == 1 && p->fan) { /* extrusion at v: every copy moves by v's offset */
         for (int c = 0; c < 3; c++) q[c] = x[c] + tang[c] + H * p->vdir[c];
         return;
@@ -316,7 +566,7 @@ static void propose(const double *x, const int32_t *S, int ns, int32_t m, double
         }
     }
     if (n_in) {
-        normalize3(inward);
+        if (!p->spread || n_in < 2) normalize3(inward);
         for (int c = 0; c < 3; c++) step[c] = H * inward[c];
         /* an inward boundary step beside an interior one cannot occur: S minus the
          * interior vertex is never a wall node then (its set would hold it) */
@@ -332,14 +582,14 @@ static void propose(const double *x, const int32_t *S, int ns, int32_t m, double
 
 /* Inner node positions for thickness h[v] at every vertex. */
 static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *h,
-                              hbl_diag *d)
+                              uint8_t *ruled, hbl_diag *d)
 {
     int64_t ns = (int64_t)s->nv + s->ne + s->nf;
     int64_t ni = l->n_nodes - ns;
     double *sum = hbli_calloc((size_t)(ni > 0 ? ni : 1) * 3, sizeof(double));
     int32_t *cnt = hbli_calloc((size_t)(ni > 0 ? ni : 1), sizeof(int32_t));
     double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
-    pscratch p = {0, NULL, NULL, NULL, fn, {0, 0, 0}, 0, NULL};
+    pscratch p = {.fn = fn};
     hbl_status st = HBL_OK;
     if (!sum || !cnt || !fn) st = hbli_nomem(d, "placement");
     else face_normals(s, fn);
@@ -359,6 +609,8 @@ static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *
             break;
         }
         vertex_directions(s, l, v, &p);
+        /* the paper's rules cover the extrusion, the ridge fans and the ideal features */
+        if (ruled) ruled[v] = p.fan || p.ridge || l->v_class[v] != HBL_CLASS_IRREGULAR;
         int32_t m = (int32_t)(s->star_off[v + 1] - s->star_off[v]);
         const double *x = s->xyz + 3 * (int64_t)v;
         for (int64_t t = l->disk_off[v]; t < l->disk_off[v + 1]; t++) {
@@ -387,70 +639,77 @@ static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *
     free(p.off);
     free(p.dir);
     free(p.bval);
+    free(p.chain);
+    free(p.hp);
     return st;
 }
 
-/* A hex of an irregular vertex whose disk is not the fan (an extrusion hex at a vertex
- * whose n_e = 2 differ from n* is placed well by the offset rule). */
-static int irregular_config(const hbl_layer *l, int64_t h)
-{
-    if (l->hex_class[h] != HBL_CLASS_IRREGULAR) return 0;
-    int32_t v = l->hex_vtx[8 * h];
-    int64_t nt = l->disk_off[v + 1] - l->disk_off[v];
-    return !(l->disk_nv[v] == nt + 1); /* the fan: m triangles, m + 1 vertices */
-}
-
-/* The paper's rule for the rest (4.5): the inner nodes of irregular configurations that no
- * extrusion or ideal-feature hex shares are moved by Laplacian averaging over the hex
- * edges, everything else fixed. The proposal of propose() is the start. */
-static hbl_status smooth_irregular(hbl_layer *l, int64_t ns, hbl_diag *d)
+/* The paper's rule for the rest (4.5): the inner nodes that only irregular configurations
+ * place (no extrusion, ridge fan or ideal feature vertex shares them) go by Laplacian
+ * averaging over their distinct hex-edge neighbours, every other node fixed, in
+ * Gauss-Seidel sweeps in node order (deterministic). The placement is the start. */
+static hbl_status smooth_irregular(const hbl_surface *s, hbl_layer *l, const uint8_t *ruled,
+                                   hbl_diag *d)
 {
     static const int8_t edge[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
                                        {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
-    uint8_t *kind = hbli_calloc((size_t)l->n_nodes, 1);
-    double *sum = hbli_malloc((size_t)l->n_nodes * 3, sizeof(double));
-    int32_t *cnt = hbli_malloc((size_t)l->n_nodes, sizeof(int32_t));
-    if (!kind || !sum || !cnt) {
-        free(kind);
-        free(sum);
-        free(cnt);
-        return hbli_nomem(d, "irregular smoothing");
-    }
-    int64_t n_free = 0;
-    for (int64_t h = 0; h < l->n_hexes; h++)
-        for (int c = 0; c < 8; c++)
-            kind[l->hex_vtx[8 * h + c]] |= irregular_config(l, h) ? 2 : 1;
-    for (int64_t i = 0; i < l->n_nodes; i++) {
-        kind[i] = i >= ns && kind[i] == 2;
-        n_free += kind[i];
-    }
-    for (int sweep = 0; sweep < 30 && n_free > 0; sweep++) {
-        for (int64_t h = 0; h < l->n_hexes; h++) {
-            if (!irregular_config(l, h)) continue;
-            for (int e = 0; e < 12; e++) {
-                int32_t a = l->hex_vtx[8 * h + edge[e][0]], b = l->hex_vtx[8 * h + edge[e][1]];
-                for (int k = 0; k < 2; k++, a ^= b, b ^= a, a ^= b) {
-                    if (!kind[a]) continue;
-                    if (kind[a] == 1) { /* first visit of this sweep */
-                        sum[3 * a] = sum[3 * a + 1] = sum[3 * a + 2] = 0;
-                        cnt[a] = 0;
-                        kind[a] = 3;
+    int64_t ns = (int64_t)s->nv + s->ne + s->nf, nn = l->n_nodes;
+    uint8_t *fixed = hbli_malloc((size_t)nn, 1);
+    int64_t *off = hbli_calloc((size_t)nn + 1, sizeof(int64_t));
+    int32_t *adj = NULL;
+    if (!fixed || !off) goto nomem;
+    for (int64_t i = 0; i < nn; i++) fixed[i] = i < ns;
+    for (int32_t v = 0; v < s->nv; v++)
+        if (ruled[v])
+            for (int64_t t = 8 * l->disk_off[v]; t < 8 * l->disk_off[v + 1]; t++)
+                fixed[l->hex_vtx[t]] = 1;
+    /* neighbour lists of the free nodes, each edge of every hex of an irregular vertex */
+    for (int pass = 0; pass < 2; pass++) {
+        for (int32_t v = 0; v < s->nv; v++) {
+            if (ruled[v]) continue;
+            for (int64_t h = l->disk_off[v]; h < l->disk_off[v + 1]; h++)
+                for (int e = 0; e < 12; e++)
+                    for (int k = 0; k < 2; k++) {
+                        int32_t a = l->hex_vtx[8 * h + edge[e][k]];
+                        int32_t b = l->hex_vtx[8 * h + edge[e][1 - k]];
+                        if (fixed[a]) continue;
+                        if (pass == 0) off[a + 1]++;
+                        else adj[off[a]++] = b;
                     }
-                    for (int j = 0; j < 3; j++) sum[3 * a + j] += l->xyz[3 * (int64_t)b + j];
-                    cnt[a]++;
-                }
-            }
         }
-        for (int64_t i = 0; i < l->n_nodes; i++)
-            if (kind[i] == 3) {
-                for (int j = 0; j < 3; j++) l->xyz[3 * i + j] = sum[3 * i + j] / cnt[i];
-                kind[i] = 1;
-            }
+        if (pass == 0) {
+            for (int64_t i = 0; i < nn; i++) off[i + 1] += off[i];
+            adj = hbli_malloc((size_t)(off[nn] > 0 ? off[nn] : 1), sizeof(int32_t));
+            if (!adj) goto nomem;
+        } else {
+            for (int64_t i = nn; i > 0; i--) off[i] = off[i - 1];
+            off[0] = 0;
+        }
     }
-    free(kind);
-    free(sum);
-    free(cnt);
+    for (int sweep = 0; sweep < 20; sweep++)
+        for (int64_t i = 0; i < nn; i++) {
+            if (fixed[i] || off[i + 1] == off[i]) continue;
+            double sum[3] = {0, 0, 0};
+            int64_t cnt = 0;
+            for (int64_t k = off[i]; k < off[i + 1]; k++) {
+                int32_t b = adj[k];
+                int dup = 0; /* an edge shared by several hexes counts once */
+                for (int64_t j = off[i]; j < k && !dup; j++) dup = adj[j] == b;
+                if (dup) continue;
+                for (int c = 0; c < 3; c++) sum[c] += l->xyz[3 * (int64_t)b + c];
+                cnt++;
+            }
+            for (int c = 0; c < 3; c++) l->xyz[3 * i + c] = sum[c] / (double)cnt;
+        }
+    free(fixed);
+    free(off);
+    free(adj);
     return HBL_OK;
+nomem:
+    free(fixed);
+    free(off);
+    free(adj);
+    return hbli_nomem(d, "irregular smoothing");
 }
 
 /* ---- targets ---------------------------------------------------------------------------- */
@@ -608,15 +867,23 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     double *prev_scale = hbli_malloc((size_t)s->nv, sizeof(double));
     double *h = hbli_malloc((size_t)s->nv, sizeof(double));
     uint8_t *mark = hbli_malloc((size_t)s->nv, 1);
+    uint8_t *ruled = hbli_malloc((size_t)s->nv, 1);
     uint8_t *fixed = hbli_malloc((size_t)l->n_nodes, 1);
     double *ref = hbli_malloc((size_t)l->n_hexes * 72, sizeof(double));
     int64_t *inner_hex = hbli_malloc((size_t)l->n_inner, sizeof(int64_t));
     hbl_status st = HBL_OK;
-    if (!base || !scale || !prev_scale || !h || !mark || !fixed || !ref || !inner_hex)
+    if (!base || !scale || !prev_scale || !h || !mark || !ruled || !fixed || !ref || !inner_hex)
         st = hbli_nomem(d, "layer geometry");
     if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
     if (st == HBL_OK) {
         base_thickness(s, H, ratio, base);
+        double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
+        if (!fn) st = hbli_nomem(d, "layer geometry");
+        else if (!(o && o->no_wedge_caps)) {
+            face_normals(s, fn);
+            cap_acute_wedges(s, fn, base);
+        }
+        free(fn);
         for (int32_t v = 0; v < s->nv; v++) scale[v] = 1;
         for (int64_t i = 0; i < l->n_nodes; i++) fixed[i] = i < ns;
     }
@@ -625,8 +892,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     for (int round = 0; st == HBL_OK && round <= retries; round++) {
         double t0 = hbli_now();
         for (int32_t v = 0; v < s->nv; v++) h[v] = base[v] * scale[v];
-        st = place_nodes(s, l, h, d);
-        if (st == HBL_OK && o && o->laplace_irregular) st = smooth_irregular(l, ns, d);
+        st = place_nodes(s, l, h, ruled, d);
+        if (st == HBL_OK && o && o->laplace_irregular) st = smooth_irregular(s, l, ruled, d);
         if (st != HBL_OK) break;
         if (round == 0) r->inverted_placed = count_inverted(l);
         double t1 = hbli_now();
@@ -710,6 +977,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     free(prev_scale);
     free(h);
     free(mark);
+    free(ruled);
     free(fixed);
     free(ref);
     free(inner_hex);
