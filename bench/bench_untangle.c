@@ -49,6 +49,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--ftol")) o.inner_ftol = atof(argv[++i]);
         else if (!strcmp(argv[i], "--eps0")) o.eps0 = atof(argv[++i]);
         else if (!strcmp(argv[i], "--sj")) o.sj_threshold = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--precond")) o.precondition = atoi(argv[++i]);
     }
     FILE *f = fopen(argv[1], "r");
     if (!f) {

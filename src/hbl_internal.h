@@ -269,6 +269,17 @@ typedef struct hbli_lbfgs_params {
     double c1, c2;   /* Wolfe constants (1e-4, 0.9) */
     int max_ls;      /* evaluations per line search (20) */
     double deadline; /* hbli_now() time to stop at, 0 = none */
+    /* Optional initial inverse Hessian H0 = gamma M^-1 for an SPD model M of the Hessian:
+     * apply writes r ~ M^-1 q (x: the current point, for a model refreshed along the
+     * way; r != q), metric returns s' M s for the scaling gamma = s'Ms / s'y. NULL:
+     * H0 = (s'y / y'y) I. The first step of a (re)start is then -M^-1 g at length 1, so
+     * M should carry the scale of the Hessian. */
+    void (*precond_apply)(void *user, const double *x, const double *q, double *r);
+    double (*precond_metric)(void *user, const double *s);
+    void *precond_user;
+    /* Optional: called after every accepted step with the previous and the new f; a
+     * nonzero return ends the run as converged (the caller's own, looser test). */
+    int (*stop)(void *user, double f_prev, double f);
 } hbli_lbfgs_params;
 typedef struct hbli_lbfgs_stats {
     int64_t iterations, evaluations;

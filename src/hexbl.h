@@ -618,11 +618,13 @@ typedef struct hbl_untangle_options {
     double eps0;         /* first epsilon (1, IM's start: D is about 1 when good); 0:
                             1e-3 updated once from the worst corner (HS's start) */
     int max_inner;       /* L-BFGS iterations per outer iteration (1000) */
-    int lbfgs_m;         /* L-BFGS memory (8) */
+    int lbfgs_m;         /* L-BFGS memory (5) */
     double inner_gtol;   /* L-BFGS stops at max |grad| <= inner_gtol / h (1e-6) */
     double inner_ftol;   /* or when an iteration lowers E by <= inner_ftol |E| (1e-7) */
     double outer_ftol;   /* outer loop stops once valid and |dE|/E < outer_ftol (1e-5) */
     double time_limit;   /* seconds for the whole call, 0 = none */
+    int precondition;    /* 1: L-BFGS with a weighted-Laplacian model of the Hessian as its
+                            initial inverse Hessian (default); 0: the scaled identity */
 } hbl_untangle_options;
 
 void hbl_untangle_default_options(hbl_untangle_options *o);

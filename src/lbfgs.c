@@ -23,6 +23,10 @@ void hbli_lbfgs_defaults(hbli_lbfgs_params *p)
     p->c2 = 0.9;
     p->max_ls = 20;
     p->deadline = 0;
+    p->precond_apply = NULL;
+    p->precond_metric = NULL;
+    p->precond_user = NULL;
+    p->stop = NULL;
 }
 
 size_t hbli_lbfgs_work_size(int64_t n, int m) { return (size_t)(2 * m + 4) * (size_t)n; }
@@ -247,10 +251,24 @@ static int line_search(int64_t n, double *x, double *f, double *g, const double 
     return LS_NO_DECREASE;
 }
 
+/* d = -H0 g: the preconditioner's -M^-1 g at length 1, else -g (the caller scales the
+ * first step to 1/|g|). tmp: n doubles of scratch. */
+static void start_direction(int64_t n, const hbli_lbfgs_params *P, const double *x,
+                            const double *g, double *d, double *tmp)
+{
+    if (P->precond_apply) {
+        for (int64_t i = 0; i < n; i++) tmp[i] = -g[i];
+        P->precond_apply(P->precond_user, x, tmp, d);
+    } else
+        for (int64_t i = 0; i < n; i++) d[i] = -g[i];
+}
+
 /* d = -H g by the two-loop recursion over the k stored pairs (newest at index newest),
- * with the scaled identity gamma = s'y / y'y as initial inverse Hessian. */
+ * with gamma H0 as initial inverse Hessian: gamma = s'y / y'y with H0 = I, gamma = s'Ms /
+ * s'y with the preconditioner's M^-1 (tmp: n doubles of scratch then). */
 static void two_loop(int64_t n, int m, int k, int newest, const double *S, const double *Y,
-                     const double *rho, double *alpha, const double *g, double *d)
+                     const double *rho, double *alpha, const double *x, const double *g,
+                     double *d, double *tmp, const hbli_lbfgs_params *P)
 {
     for (int64_t i = 0; i < n; i++) d[i] = -g[i];
     int j = newest;
@@ -260,7 +278,16 @@ static void two_loop(int64_t n, int m, int k, int newest, const double *S, const
         for (int64_t i = 0; i < n; i++) d[i] -= alpha[j] * y[i];
         j = (j + m - 1) % m;
     }
-    if (k > 0) {
+    if (P->precond_apply) {
+        for (int64_t i = 0; i < n; i++) tmp[i] = d[i];
+        P->precond_apply(P->precond_user, x, tmp, d);
+        if (k > 0) {
+            const double *s = S + (size_t)newest * (size_t)n;
+            double gamma = P->precond_metric(P->precond_user, s) * rho[newest];
+            if (gamma > 0 && isfinite(gamma))
+                for (int64_t i = 0; i < n; i++) d[i] *= gamma;
+        }
+    } else if (k > 0) {
         const double *s = S + (size_t)newest * (size_t)n, *y = Y + (size_t)newest * (size_t)n;
         double gamma = dotv(n, s, y) / dotv(n, y, y);
         for (int64_t i = 0; i < n; i++) d[i] *= gamma;
@@ -272,6 +299,12 @@ static void two_loop(int64_t n, int m, int k, int newest, const double *S, const
         for (int64_t i = 0; i < n; i++) d[i] += (alpha[j] - beta) * s[i];
         j = (j + 1) % m;
     }
+}
+
+/* Length of the first trial step along a (re)start direction. */
+static double start_step(int64_t n, const hbli_lbfgs_params *P, const double *g)
+{
+    return P->precond_apply ? 1.0 : 1.0 / sqrt(dotv(n, g, g));
 }
 
 int hbli_lbfgs_minimize(int64_t n, double *x, double *f, double *work, double *hist,
@@ -290,8 +323,8 @@ int hbli_lbfgs_minimize(int64_t n, double *x, double *f, double *work, double *h
     st->evaluations++;
     if (!isfinite(*f)) return HBLI_LBFGS_BAD_VALUE;
     if (n == 0 || norm_inf(n, g) <= P->gtol) return HBLI_LBFGS_CONVERGED;
-    for (int64_t i = 0; i < n; i++) d[i] = -g[i];
-    double stp = 1.0 / sqrt(dotv(n, g, g));
+    start_direction(n, P, x, g, d, g0);
+    double stp = start_step(n, P, g);
 
     for (int it = 0; it < P->max_iter; it++) {
         if (P->deadline > 0 && hbli_now() > P->deadline) {
@@ -312,8 +345,8 @@ int hbli_lbfgs_minimize(int64_t n, double *x, double *f, double *work, double *h
             }
             /* the curvature model misled the search: forget it, restart downhill */
             k = 0;
-            for (int64_t i = 0; i < n; i++) d[i] = -g[i];
-            stp = 1.0 / sqrt(dotv(n, g, g));
+            start_direction(n, P, x, g, d, g0);
+            stp = start_step(n, P, g);
             continue;
         }
         if (norm_inf(n, g) <= P->gtol) {
@@ -322,6 +355,10 @@ int hbli_lbfgs_minimize(int64_t n, double *x, double *f, double *work, double *h
         }
         double scale = fabs(f0) > fabs(*f) ? fabs(f0) : fabs(*f);
         if (f0 - *f <= P->ftol * (scale > 1 ? scale : 1)) {
+            reason = HBLI_LBFGS_CONVERGED;
+            break;
+        }
+        if (P->stop && P->stop(user, f0, *f)) {
             reason = HBLI_LBFGS_CONVERGED;
             break;
         }
@@ -337,11 +374,16 @@ int hbli_lbfgs_minimize(int64_t n, double *x, double *f, double *work, double *h
             newest = slot;
             if (k < m) k++;
         } else if (k == m) k = m - 1; /* the slot written held the oldest pair */
-        two_loop(n, m, k, newest, S, Y, rho, alpha, g, d);
-        if (!(dotv(n, d, g) < 0)) { /* not a descent direction (rounding): steepest */
+        /* g0 (the previous gradient) is no longer needed: scratch for H0 */
+        two_loop(n, m, k, newest, S, Y, rho, alpha, x, g, d, g0, P);
+        if (!(dotv(n, d, g) < 0)) { /* not a descent direction (rounding): restart */
             k = 0;
-            for (int64_t i = 0; i < n; i++) d[i] = -g[i];
-            stp = 1.0 / sqrt(dotv(n, g, g));
+            start_direction(n, P, x, g, d, g0);
+            stp = start_step(n, P, g);
+            if (!(dotv(n, d, g) < 0)) { /* the preconditioner too: steepest descent */
+                for (int64_t i = 0; i < n; i++) d[i] = -g[i];
+                stp = 1.0 / sqrt(dotv(n, g, g));
+            }
         } else stp = 1.0;
     }
     return reason;

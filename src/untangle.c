@@ -39,11 +39,12 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     o->whole_fraction = 0.5;
     o->harmonic_start = 1;
     o->max_inner = 1000;
-    o->lbfgs_m = 8;
+    o->lbfgs_m = 5;
     o->inner_gtol = 1e-6;
     o->inner_ftol = 1e-7;
     o->outer_ftol = 1e-5;
     o->time_limit = 0;
+    o->precondition = 1;
 }
 
 /* ---- the regularised determinant ---------------------------------------------------- */
@@ -107,11 +108,18 @@ static double inv_cbrt(double x)
     return y;
 }
 
-/* Energy of one corner with J given; writes G = dE/dJ (rows d) and returns the term. */
-static double corner_energy(const double J[3][3], double eps, double theta, double w,
-                            double G[3][3], double *Dout)
+/* The corner terms of one hex in three passes, so that the long dependent chain of each
+ * corner (determinant, root, division, cube root) overlaps with the seven others instead
+ * of running one corner at a time (the energy was latency-bound): J, K = cof J, D, |J|^2
+ * per corner; then chi, 1/chi, chi', chi^(-2/3) for all eight; then the gradients. */
+typedef struct hex_terms {
+    double J[8][3][3], K[8][3][3], D[8], fro[8];
+} hex_terms;
+
+static void corner_cofactors(hex_terms *T, int c)
 {
-    double K[3][3];
+    double(*J)[3] = T->J[c];
+    double(*K)[3] = T->K[c];
     K[0][0] = J[1][1] * J[2][2] - J[1][2] * J[2][1];
     K[0][1] = J[1][2] * J[2][0] - J[1][0] * J[2][2];
     K[0][2] = J[1][0] * J[2][1] - J[1][1] * J[2][0];
@@ -121,29 +129,47 @@ static double corner_energy(const double J[3][3], double eps, double theta, doub
     K[2][0] = J[0][1] * J[1][2] - J[0][2] * J[1][1];
     K[2][1] = J[0][2] * J[1][0] - J[0][0] * J[1][2];
     K[2][2] = J[0][0] * J[1][1] - J[0][1] * J[1][0];
-    double D = J[0][0] * K[0][0] + J[0][1] * K[0][1] + J[0][2] * K[0][2];
-    /* divisions and roots are most of the cost: one of each kind */
-    double r = sqrt(eps * eps + D * D);
-    double chi, ichi;
-    if (D > 0) {
-        chi = 0.5 * (D + r);
-        ichi = 1.0 / chi;
-    } else {
-        ichi = 2.0 * (r - D) / (eps * eps); /* the cancellation-free branch */
-        chi = 1.0 / ichi;
-    }
-    double chip = chi / r;
-    double y = inv_cbrt(chi), ic2 = y * y; /* chi^(-2/3) */
+    T->D[c] = J[0][0] * K[0][0] + J[0][1] * K[0][1] + J[0][2] * K[0][2];
     double fro = 0;
     for (int i = 0; i < 3; i++)
         for (int j = 0; j < 3; j++) fro += J[i][j] * J[i][j];
-    double f = fro * ic2, g = (1.0 + D * D) * ichi;
-    double a = w * (1 - theta) * 2.0 * ic2;
-    double b = w * ichi * ((1 - theta) * (-2.0 / 3.0) * f * chip + theta * (2.0 * D - g * chip));
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) G[i][j] = a * J[i][j] + b * K[i][j];
-    *Dout = D;
-    return w * ((1 - theta) * f + theta * g);
+    T->fro[c] = fro;
+}
+
+/* E/dJ of the eight corners (rows d) into G, weights w; returns their energy. */
+static double hex_corner_energy(hex_terms *T, unsigned act, double eps, double theta,
+                                const double *w, double G[8][3][3], double *dmin)
+{
+    const double e2 = eps * eps, ie2 = 1.0 / e2;
+    double ic2[8], ichi[8], chip[8];
+    for (int c = 0; c < 8; c++) {
+        double D = T->D[c];
+        double r = sqrt(e2 + D * D);
+        /* chi = (D + r)/2 for D > 0, else via 1/chi = 2 (r - D) / eps^2 (no cancellation):
+         * one division either way */
+        double a = D > 0 ? 0.5 * (D + r) : 2.0 * (r - D) * ie2;
+        double b = 1.0 / a;
+        double chi = D > 0 ? a : b;
+        ichi[c] = D > 0 ? b : a;
+        chip[c] = chi / r;
+        double y = inv_cbrt(chi);
+        ic2[c] = y * y; /* chi^(-2/3) */
+    }
+    double E = 0, dm = *dmin;
+    for (int c = 0; c < 8; c++) {
+        if (!(act & (1u << c))) continue;
+        double D = T->D[c], wc = w ? w[c] : 1.0;
+        double f = T->fro[c] * ic2[c], g = (1.0 + D * D) * ichi[c];
+        double a = wc * (1 - theta) * 2.0 * ic2[c];
+        double b = wc * ichi[c] *
+                   ((1 - theta) * (-2.0 / 3.0) * f * chip[c] + theta * (2.0 * D - g * chip[c]));
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) G[c][i][j] = a * T->J[c][i][j] + b * T->K[c][i][j];
+        E += wc * ((1 - theta) * f + theta * g);
+        if (D < dm) dm = D;
+    }
+    *dmin = dm;
+    return E;
 }
 
 /* E(x) and its gradient over the free coordinates x [3 nf] (hbli_fg_fn). */
@@ -157,6 +183,8 @@ static double problem_energy(void *user, const double *x, double *grad)
     const uint8_t *active = P->active;
     memset(grad, 0, sizeof(double) * 3 * (size_t)P->nf);
     double E = 0, dmin = DBL_MAX;
+    hex_terms T;
+    double G[8][3][3];
     for (int64_t h = 0; h < P->nh; h++) {
         const int32_t *v = hv + 8 * h;
         double p[8][3], gl[8][3];
@@ -168,33 +196,41 @@ static double problem_energy(void *user, const double *x, double *grad)
             gl[i][0] = gl[i][1] = gl[i][2] = 0;
         }
         unsigned act = active[h];
+        const double *Sh = sinv ? sinv + 72 * h : NULL;
         for (int c = 0; c < 8; c++) {
-            if (!(act & (1u << c))) continue;
             const int8_t *cn = hbli_hex_corner[c];
-            double J[3][3], G[3][3], D, dE[3][3];
-            if (sinv) {
+            double(*J)[3] = T.J[c];
+            if (Sh) {
                 /* J = Em S^-1 with Em[i][k] = coordinate i of edge k */
-                const double *Si = sinv + 72 * h + 9 * c;
+                const double *Si = Sh + 9 * c;
                 double Em[3][3];
                 for (int k = 0; k < 3; k++)
                     for (int i = 0; i < 3; i++) Em[i][k] = p[cn[k + 1]][i] - p[c][i];
                 for (int i = 0; i < 3; i++)
                     for (int j = 0; j < 3; j++)
                         J[i][j] = Em[i][0] * Si[j] + Em[i][1] * Si[3 + j] + Em[i][2] * Si[6 + j];
-                E += corner_energy((const double(*)[3])J, eps, theta, wt[8 * h + c], G, &D);
-                /* dE/dEm = G S^-T */
-                for (int k = 0; k < 3; k++)
-                    for (int i = 0; i < 3; i++)
-                        dE[k][i] = G[i][0] * Si[3 * k] + G[i][1] * Si[3 * k + 1] +
-                                   G[i][2] * Si[3 * k + 2];
             } else {
                 for (int k = 0; k < 3; k++)
                     for (int i = 0; i < 3; i++) J[i][k] = (p[cn[k + 1]][i] - p[c][i]) * sc;
-                E += corner_energy((const double(*)[3])J, eps, theta, 1.0, G, &D);
-                for (int k = 0; k < 3; k++)
-                    for (int i = 0; i < 3; i++) dE[k][i] = G[i][k] * sc;
             }
-            if (D < dmin) dmin = D;
+            corner_cofactors(&T, c);
+        }
+        E += hex_corner_energy(&T, act, eps, theta, wt ? wt + 8 * h : NULL, G, &dmin);
+        for (int c = 0; c < 8; c++) {
+            if (!(act & (1u << c))) continue;
+            const int8_t *cn = hbli_hex_corner[c];
+            double dE[3][3];
+            if (Sh) {
+                /* dE/dEm = G S^-T */
+                const double *Si = Sh + 9 * c;
+                for (int k = 0; k < 3; k++)
+                    for (int i = 0; i < 3; i++)
+                        dE[k][i] = G[c][i][0] * Si[3 * k] + G[c][i][1] * Si[3 * k + 1] +
+                                   G[c][i][2] * Si[3 * k + 2];
+            } else {
+                for (int k = 0; k < 3; k++)
+                    for (int i = 0; i < 3; i++) dE[k][i] = G[c][i][k] * sc;
+            }
             /* edge k's derivative goes to vertex n_k, minus their sum to the corner */
             for (int k = 0; k < 3; k++)
                 for (int i = 0; i < 3; i++) {
@@ -504,7 +540,7 @@ static hbl_status problem_targets(const mesh *M, problem *P, hbl_diag *d)
 /* ---- solving one problem --------------------------------------------------------------- */
 
 typedef struct solve_stats {
-    int64_t outer, inner, evals;
+    int64_t outer, inner, evals, cg;
     int budget_hit;
 } solve_stats;
 
@@ -646,6 +682,361 @@ out:
     return rc;
 }
 
+/* ---- the preconditioner: a Laplacian-type model of the Hessian --------------------- */
+
+/* H0 of the L-BFGS: the Hessian of the shape term's numerator alone, i.e. per corner tet
+ * 2 w chi^(-2/3) |J|^2 with chi frozen, which is a weighted graph Laplacian of the tet's
+ * four vertices (entries 2 w chi^(-2/3) g_i.g_j, g_i the gradients of the tet's linear
+ * basis), the same matrix for x, y and z, locked vertices as Dirichlet values. First-
+ * order methods need O(cells per side) iterations for the smooth, large motions of a
+ * collapse or a twist; this model carries the mesh's connectivity and the local element
+ * sizes (the chi weights), which the scaled identity lacks (as in the Laplacian
+ * preconditioner of blended quasi-Newton distortion solvers). Its inverse is applied by
+ * a few Jacobi-preconditioned CG iterations; the weights follow x every few calls. */
+typedef struct precond {
+    const problem *P;
+    int64_t *off;   /* [nf+1] CSR over the free neighbours of each free vertex */
+    int32_t *col;
+    double *val;    /* off-diagonal entries (times I3) */
+    double *diag;   /* [9 nf] diagonal 3x3 blocks */
+    double *dinv;   /* [9 nf] their inverses (block-Jacobi of the CG) */
+    double *cg;     /* 4 x 3 nf: residual, preconditioned residual, direction, A p */
+    int calls, refresh_every, max_cg;
+    int dirichlet;  /* some free vertex shares a corner with a locked one */
+    double rtol;
+    int64_t cg_iterations;
+} precond;
+
+static void precond_free(precond *C)
+{
+    free(C->off);
+    free(C->col);
+    free(C->val);
+    free(C->diag);
+    free(C->dinv);
+    free(C->cg);
+    memset(C, 0, sizeof *C);
+}
+
+/* The vertex pairs of corner c that carry an entry: the three edges (c, n_k) always;
+ * the face diagonals (n_k, n_l) only with general targets (g_nk . g_nl = 0 for cubes). */
+static int corner_pairs(int general, int8_t pr[6][2])
+{
+    int n = 0;
+    for (int k = 1; k < 4; k++) {
+        pr[n][0] = 0;
+        pr[n++][1] = (int8_t)k;
+    }
+    if (general)
+        for (int k = 1; k < 4; k++)
+            for (int l = k + 1; l < 4; l++) {
+                pr[n][0] = (int8_t)k;
+                pr[n++][1] = (int8_t)l;
+            }
+    return n;
+}
+
+static int precond_build(precond *C, const problem *P)
+{
+    memset(C, 0, sizeof *C);
+    C->P = P;
+    int64_t nf = P->nf;
+    int8_t pr[6][2];
+    int npair = corner_pairs(P->sinv != NULL, pr);
+    C->off = hbli_calloc((size_t)nf + 1, sizeof *C->off);
+    C->diag = hbli_malloc(9 * (size_t)nf, sizeof *C->diag);
+    C->dinv = hbli_malloc(9 * (size_t)nf, sizeof *C->dinv);
+    C->cg = hbli_malloc(12 * (size_t)nf, sizeof *C->cg);
+    if (!C->off || !C->diag || !C->dinv || !C->cg) goto nomem;
+    for (int64_t t = 0; t < P->nh; t++) {
+        const int32_t *v = P->hv + 8 * t;
+        for (int c = 0; c < 8; c++) {
+            if (!(P->active[t] & (1u << c))) continue;
+            const int8_t *cn = hbli_hex_corner[c];
+            for (int q = 0; q < npair; q++) {
+                int32_t a = v[cn[pr[q][0]]], b = v[cn[pr[q][1]]];
+                if (a >= 0 && b >= 0 && a != b) {
+                    C->off[a + 1]++;
+                    C->off[b + 1]++;
+                }
+                C->dirichlet |= (a >= 0) != (b >= 0);
+            }
+        }
+    }
+    for (int64_t i = 0; i < nf; i++) C->off[i + 1] += C->off[i];
+    C->col = hbli_malloc((size_t)C->off[nf] + 1, sizeof *C->col);
+    int64_t *pos = hbli_malloc((size_t)nf + 1, sizeof *pos);
+    if (!C->col || !pos) {
+        free(pos);
+        goto nomem;
+    }
+    memcpy(pos, C->off, sizeof *pos * (size_t)nf);
+    for (int64_t t = 0; t < P->nh; t++) {
+        const int32_t *v = P->hv + 8 * t;
+        for (int c = 0; c < 8; c++) {
+            if (!(P->active[t] & (1u << c))) continue;
+            const int8_t *cn = hbli_hex_corner[c];
+            for (int q = 0; q < npair; q++) {
+                int32_t a = v[cn[pr[q][0]]], b = v[cn[pr[q][1]]];
+                if (a >= 0 && b >= 0 && a != b) {
+                    C->col[pos[a]++] = b;
+                    C->col[pos[b]++] = a;
+                }
+            }
+        }
+    }
+    free(pos);
+    /* sort each short row (insertion sort) and drop repeats, compacting in place */
+    int64_t w = 0;
+    for (int64_t i = 0; i < nf; i++) {
+        int64_t b = C->off[i], e = C->off[i + 1];
+        for (int64_t k = b + 1; k < e; k++)
+            for (int64_t j = k; j > b && C->col[j - 1] > C->col[j]; j--) {
+                int32_t tmp = C->col[j];
+                C->col[j] = C->col[j - 1];
+                C->col[j - 1] = tmp;
+            }
+        C->off[i] = w;
+        for (int64_t k = b; k < e; k++)
+            if (k == b || C->col[k] != C->col[k - 1]) C->col[w++] = C->col[k];
+    }
+    C->off[nf] = w;
+    if (!C->dirichlet) {
+        /* nothing locked: M is singular along translations, and with eps large a good
+         * model only finds sooner the degenerate minimum of E_eps of a mesh free to
+         * shrink (every corner at D = 0, f = 0); the scaled identity is used instead */
+        precond_free(C);
+        return -1;
+    }
+    C->val = hbli_malloc((size_t)w + 1, sizeof *C->val);
+    if (!C->val) goto nomem;
+    C->refresh_every = 8;
+    C->max_cg = 30;
+    C->rtol = 1e-2;
+    return 0;
+nomem:
+    precond_free(C);
+    return -1;
+}
+
+static int64_t precond_slot(const precond *C, int32_t i, int32_t j)
+{
+    int64_t lo = C->off[i], hi = C->off[i + 1] - 1;
+    while (lo < hi) {
+        int64_t mid = lo + (hi - lo) / 2;
+        if (C->col[mid] < j) lo = mid + 1;
+        else hi = mid;
+    }
+    return lo;
+}
+
+/* Inverse of a symmetric positive definite 3x3 block (row-major); the identity scaled
+ * by the trace if it is not positive definite (cannot happen in exact arithmetic). */
+static void block_inverse(const double *a, double *b)
+{
+    double c0 = a[4] * a[8] - a[5] * a[7], c1 = a[5] * a[6] - a[3] * a[8],
+           c2 = a[3] * a[7] - a[4] * a[6];
+    double det = a[0] * c0 + a[1] * c1 + a[2] * c2;
+    if (!(det > 0) || !(a[0] > 0)) {
+        double tr = a[0] + a[4] + a[8];
+        for (int i = 0; i < 9; i++) b[i] = 0;
+        b[0] = b[4] = b[8] = tr > 0 ? 3.0 / tr : 1.0;
+        return;
+    }
+    double id = 1.0 / det;
+    b[0] = c0 * id;
+    b[1] = (a[2] * a[7] - a[1] * a[8]) * id;
+    b[2] = (a[1] * a[5] - a[2] * a[4]) * id;
+    b[3] = c1 * id;
+    b[4] = (a[0] * a[8] - a[2] * a[6]) * id;
+    b[5] = (a[2] * a[3] - a[0] * a[5]) * id;
+    b[6] = c2 * id;
+    b[7] = (a[1] * a[6] - a[0] * a[7]) * id;
+    b[8] = (a[0] * a[4] - a[1] * a[3]) * id;
+}
+
+/* The model at x. Per active corner: the Laplacian part 2 w chi^(-2/3) g_i.g_j (I3), and
+ * on the diagonal blocks the Gauss-Newton part of the determinant's barrier, h u_i u_i'
+ * with u_i = dD/dx_i = K g_i and h the positive part of d2E/dD2: (10/9) |J|^2
+ * chi^(-8/3) chi'^2 for the shape term, 2 (1 + D^2) chi'^2 / chi^3 for the volume term.
+ * It is what keeps the steps short next to inverted and crushed corners. */
+/* Weight of the barrier part: the full Gauss-Newton term over-estimates the curvature of
+ * the regularised energy at inverted corners and shortens every step; a tenth of it was
+ * the best of 0.02..1 on the grids of ../shared/untangle (iterations and evaluations). */
+#define PRECOND_BARRIER 0.1
+
+static void precond_assemble(precond *C, const double *x)
+{
+    const problem *P = C->P;
+    int general = P->sinv != NULL;
+    int8_t pr[6][2];
+    int npair = corner_pairs(general, pr);
+    memset(C->val, 0, sizeof *C->val * (size_t)C->off[P->nf]);
+    memset(C->diag, 0, sizeof *C->diag * 9 * (size_t)P->nf);
+    const double sc = P->sinv_scalar, th = P->theta, eps = P->eps;
+    for (int64_t t = 0; t < P->nh; t++) {
+        const int32_t *v = P->hv + 8 * t;
+        double p[8][3];
+        for (int i = 0; i < 8; i++) {
+            const double *s = v[i] >= 0 ? x + 3 * (int64_t)v[i] : P->xyz + 3 * (int64_t)~v[i];
+            p[i][0] = s[0], p[i][1] = s[1], p[i][2] = s[2];
+        }
+        for (int c = 0; c < 8; c++) {
+            if (!(P->active[t] & (1u << c))) continue;
+            const int8_t *cn = hbli_hex_corner[c];
+            double g[4][3], J[3][3], wt = 1.0;
+            if (general) {
+                const double *Si = P->sinv + 72 * t + 9 * c;
+                for (int k = 0; k < 3; k++)
+                    for (int j = 0; j < 3; j++) g[k + 1][j] = Si[3 * k + j];
+                wt = P->w[8 * t + c];
+            } else
+                for (int k = 0; k < 3; k++)
+                    for (int j = 0; j < 3; j++) g[k + 1][j] = k == j ? sc : 0;
+            for (int j = 0; j < 3; j++) g[0][j] = -(g[1][j] + g[2][j] + g[3][j]);
+            /* J = sum_i x_i g_i' */
+            for (int d = 0; d < 3; d++)
+                for (int j = 0; j < 3; j++) {
+                    double a = 0;
+                    for (int i = 0; i < 4; i++) a += p[cn[i]][d] * g[i][j];
+                    J[d][j] = a;
+                }
+            double K[3][3];
+            K[0][0] = J[1][1] * J[2][2] - J[1][2] * J[2][1];
+            K[0][1] = J[1][2] * J[2][0] - J[1][0] * J[2][2];
+            K[0][2] = J[1][0] * J[2][1] - J[1][1] * J[2][0];
+            K[1][0] = J[2][1] * J[0][2] - J[2][2] * J[0][1];
+            K[1][1] = J[2][2] * J[0][0] - J[2][0] * J[0][2];
+            K[1][2] = J[2][0] * J[0][1] - J[2][1] * J[0][0];
+            K[2][0] = J[0][1] * J[1][2] - J[0][2] * J[1][1];
+            K[2][1] = J[0][2] * J[1][0] - J[0][0] * J[1][2];
+            K[2][2] = J[0][0] * J[1][1] - J[0][1] * J[1][0];
+            double D = J[0][0] * K[0][0] + J[0][1] * K[0][1] + J[0][2] * K[0][2];
+            double fro = 0;
+            for (int d = 0; d < 3; d++)
+                for (int j = 0; j < 3; j++) fro += J[d][j] * J[d][j];
+            double chi = hbli_chi(D, eps), chip = chi / sqrt(eps * eps + D * D);
+            double y = inv_cbrt(chi), ic2 = y * y;
+            double a = 2.0 * wt * ic2;
+            double hb = PRECOND_BARRIER * wt * chip * chip / chi *
+                        ((1 - th) * (10.0 / 9.0) * fro * ic2 / chi + th * 2.0 * (1 + D * D) / chi);
+            for (int i = 0; i < 4; i++) {
+                int32_t A = v[cn[i]];
+                if (A < 0) continue;
+                double *B = C->diag + 9 * (int64_t)A, u[3];
+                double l = a * (g[i][0] * g[i][0] + g[i][1] * g[i][1] + g[i][2] * g[i][2]);
+                for (int d = 0; d < 3; d++)
+                    u[d] = K[d][0] * g[i][0] + K[d][1] * g[i][1] + K[d][2] * g[i][2];
+                for (int d = 0; d < 3; d++) {
+                    B[4 * d] += l;
+                    for (int e = 0; e < 3; e++) B[3 * d + e] += hb * u[d] * u[e];
+                }
+            }
+            for (int q = 0; q < npair; q++) {
+                int i = pr[q][0], j = pr[q][1];
+                int32_t A = v[cn[i]], B = v[cn[j]];
+                if (A < 0 || B < 0 || A == B) continue;
+                double e = a * (g[i][0] * g[j][0] + g[i][1] * g[j][1] + g[i][2] * g[j][2]);
+                C->val[precond_slot(C, A, B)] += e;
+                C->val[precond_slot(C, B, A)] += e;
+            }
+        }
+    }
+    for (int64_t i = 0; i < P->nf; i++) block_inverse(C->diag + 9 * i, C->dinv + 9 * i);
+}
+
+static void block_mul(const double *B, const double *x, double *y)
+{
+    y[0] = B[0] * x[0] + B[1] * x[1] + B[2] * x[2];
+    y[1] = B[3] * x[0] + B[4] * x[1] + B[5] * x[2];
+    y[2] = B[6] * x[0] + B[7] * x[1] + B[8] * x[2];
+}
+
+/* y = (A (x) I3) x */
+static void precond_mul(const precond *C, const double *x, double *y)
+{
+    int64_t nf = C->P->nf;
+    for (int64_t i = 0; i < nf; i++) {
+        double b[3];
+        block_mul(C->diag + 9 * i, x + 3 * i, b);
+        double s0 = b[0], s1 = b[1], s2 = b[2];
+        for (int64_t k = C->off[i]; k < C->off[i + 1]; k++) {
+            const double *xj = x + 3 * (int64_t)C->col[k];
+            double a = C->val[k];
+            s0 += a * xj[0];
+            s1 += a * xj[1];
+            s2 += a * xj[2];
+        }
+        y[3 * i] = s0;
+        y[3 * i + 1] = s1;
+        y[3 * i + 2] = s2;
+    }
+}
+
+/* r = A^-1 q by Jacobi-preconditioned CG from 0, to relative residual rtol. */
+static void precond_apply(void *user, const double *x, const double *q, double *r)
+{
+    precond *C = user;
+    if (C->calls++ % C->refresh_every == 0) precond_assemble(C, x);
+    int64_t n = 3 * C->P->nf;
+    double *res = C->cg, *z = res + n, *p = z + n, *Ap = p + n;
+    double rz = 0, qq = 0;
+    for (int64_t i = 0; i < n; i += 3) block_mul(C->dinv + 3 * i, q + i, z + i);
+    for (int64_t i = 0; i < n; i++) {
+        r[i] = 0;
+        res[i] = q[i];
+        p[i] = z[i];
+        rz += res[i] * z[i];
+        qq += q[i] * q[i];
+    }
+    double tol = C->rtol * C->rtol * qq;
+    int it = 0;
+    for (; it < C->max_cg; it++) {
+        precond_mul(C, p, Ap);
+        double pAp = 0;
+        for (int64_t i = 0; i < n; i++) pAp += p[i] * Ap[i];
+        if (!(pAp > 0)) break;
+        double alpha = rz / pAp, rr = 0, rz1 = 0;
+        for (int64_t i = 0; i < n; i++) {
+            r[i] += alpha * p[i];
+            res[i] -= alpha * Ap[i];
+            rr += res[i] * res[i];
+        }
+        C->cg_iterations++;
+        if (rr <= tol) {
+            it++;
+            break;
+        }
+        for (int64_t i = 0; i < n; i += 3) block_mul(C->dinv + 3 * i, res + i, z + i);
+        for (int64_t i = 0; i < n; i++) rz1 += res[i] * z[i];
+        double beta = rz1 / rz;
+        rz = rz1;
+        for (int64_t i = 0; i < n; i++) p[i] = z[i] + beta * p[i];
+    }
+    if (it == 0 || !isfinite(r[0])) /* no progress: the Jacobi step */
+        for (int64_t i = 0; i < n; i += 3) block_mul(C->dinv + 3 * i, q + i, r + i);
+}
+
+static double precond_metric(void *user, const double *s)
+{
+    precond *C = user;
+    int64_t n = 3 * C->P->nf;
+    double *As = C->cg + 3 * n, m = 0;
+    precond_mul(C, s, As);
+    for (int64_t i = 0; i < n; i++) m += s[i] * As[i];
+    return m;
+}
+
+/* While eps still regularises (eps > 1e-9), minimising E_eps to the end is wasted once
+ * the mesh is valid: the next outer iteration drops eps to 1e-10 (D- >= mu) or lowers it
+ * and polishes again. So such a run stops as soon as every corner is positive and an
+ * iteration gains less than 1e-4 of E (the last evaluation is the accepted point). */
+static int valid_and_slow(void *user, double f_prev, double f)
+{
+    const problem *P = user;
+    return P->eps > 1e-9 && P->dmin > 0 && f_prev - f <= 1e-4 * fabs(f);
+}
+
 /* Rule A of UNTANGLE.md 3 around L-BFGS. Keeps the result only if it has no more
  * inverted hexes than the start (the mesh never gets worse by our hand). */
 static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options *o,
@@ -653,7 +1044,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
                                 hbl_diag *d)
 {
     if (P->nf == 0) return HBL_OK;
-    int m = o->lbfgs_m > 0 ? o->lbfgs_m : 8;
+    int m = o->lbfgs_m > 0 ? o->lbfgs_m : 5;
     int64_t n = 3 * P->nf;
     double *x = hbli_malloc((size_t)n, sizeof(double));
     double *x_start = hbli_malloc((size_t)n, sizeof(double));
@@ -689,6 +1080,14 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
     lp.gtol = o->inner_gtol / P->h;
     lp.ftol = o->inner_ftol;
     lp.deadline = deadline;
+    lp.stop = valid_and_slow;
+    precond C;
+    int use_pc = o->precondition && precond_build(&C, P) == 0;
+    if (use_pc) {
+        lp.precond_apply = precond_apply;
+        lp.precond_metric = precond_metric;
+        lp.precond_user = &C;
+    }
     if (o->eps0 > 0) {
         P->eps = o->eps0; /* IM starts at 1, D being about 1 when good */
         problem_energy(P, x, g);
@@ -710,6 +1109,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
         st->evals++;
         double E1;
         hbli_lbfgs_stats ls;
+        if (use_pc) C.calls = 0; /* weights at the new eps */
         int why = hbli_lbfgs_minimize(n, x, &E1, work, hist, &lp, problem_energy, P, &ls);
         st->outer++;
         st->inner += ls.iterations;
@@ -744,6 +1144,10 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
     /* accept the result unless it inverted more hexes than it started with */
     scatter(P, x, M->xyz);
     if (count_inverted(M, P) > inv_before) scatter(P, x_start, M->xyz);
+    if (use_pc) {
+        st->cg += C.cg_iterations;
+        precond_free(&C);
+    }
     free(x), free(x_start), free(work), free(hist);
     return HBL_OK;
 }
@@ -802,7 +1206,7 @@ static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_optio
         hbl_status st = problem_build(M, W, W->list, n, nc, &P, d);
         if (st == HBL_OK) st = problem_targets(M, &P, d);
         if (st == HBL_OK) {
-            solve_stats ss = {0, 0, 0, 0};
+            solve_stats ss = {0, 0, 0, 0, 0};
             st = problem_solve(M, &P, o, last_resort || n == M->nh, deadline, &ss, d);
             r->n_problems++;
             if (P.nf > r->max_free) r->max_free = P.nf;
