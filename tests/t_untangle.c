@@ -261,6 +261,71 @@ TEST(lbfgs_finds_rosenbrock_minimum)
     free(work);
 }
 
+/* An ill-conditioned quadratic f = sum a_i x_i^2 / 2 - x_i (a_i from 1 to 1e6): with its
+ * exact Hessian as the preconditioner model the first step (length 1) is the Newton step,
+ * so L-BFGS stops at once; with the scaled identity it needs many iterations. */
+typedef struct quad {
+    double a[50];
+    int applies, metrics;
+} quad;
+
+static double quad_fg(void *user, const double *x, double *g)
+{
+    const quad *Q = user;
+    double f = 0;
+    for (int i = 0; i < 50; i++) {
+        f += 0.5 * Q->a[i] * x[i] * x[i] - x[i];
+        g[i] = Q->a[i] * x[i] - 1.0;
+    }
+    return f;
+}
+
+static void quad_apply(void *user, const double *x, const double *q, double *r)
+{
+    quad *Q = user;
+    (void)x;
+    Q->applies++;
+    for (int i = 0; i < 50; i++) r[i] = q[i] / Q->a[i];
+}
+
+static double quad_metric(void *user, const double *s)
+{
+    quad *Q = user;
+    Q->metrics++;
+    double m = 0;
+    for (int i = 0; i < 50; i++) m += Q->a[i] * s[i] * s[i];
+    return m;
+}
+
+TEST(lbfgs_preconditioner_is_used)
+{
+    quad Q = {{0}, 0, 0};
+    for (int i = 0; i < 50; i++) Q.a[i] = pow(10.0, 6.0 * i / 49.0);
+    hbli_lbfgs_params p;
+    hbli_lbfgs_defaults(&p);
+    p.max_iter = 2000;
+    p.gtol = 1e-9;
+    p.ftol = 0;
+    double *work = malloc(sizeof(double) * hbli_lbfgs_work_size(50, p.m));
+    double hist[64], x[50], f;
+    hbli_lbfgs_stats plain, pre;
+    for (int i = 0; i < 50; i++) x[i] = 0;
+    hbli_lbfgs_minimize(50, x, &f, work, hist, &p, quad_fg, &Q, &plain);
+    for (int i = 0; i < 50; i++) x[i] = 0;
+    p.precond_apply = quad_apply;
+    p.precond_metric = quad_metric;
+    p.precond_user = &Q;
+    int why = hbli_lbfgs_minimize(50, x, &f, work, hist, &p, quad_fg, &Q, &pre);
+    CHECK(why == HBLI_LBFGS_CONVERGED);
+    for (int i = 0; i < 50; i++) CHECK_NEAR(x[i], 1.0 / Q.a[i], 1e-9 / Q.a[i] + 1e-15);
+    CHECK(Q.applies >= 1);
+    CHECKF(pre.iterations <= 2, "%lld iterations with the exact model",
+           (long long)pre.iterations);
+    CHECKF(plain.iterations > 10 * pre.iterations, "plain %lld, preconditioned %lld",
+           (long long)plain.iterations, (long long)pre.iterations);
+    free(work);
+}
+
 /* ---- untangling --------------------------------------------------------------------------- */
 
 static int fixed_unchanged(const grid *a, const double *before)
@@ -271,7 +336,8 @@ static int fixed_unchanged(const grid *a, const double *before)
     return 1;
 }
 
-static void untangle_case(grid *g, int cavity_layers, int harmonic, double min_sj_wanted)
+static hbl_untangle_result untangle_case_pc(grid *g, int cavity_layers, int harmonic,
+                                            int precondition, double min_sj_wanted)
 {
     double *before = malloc(sizeof(double) * 3 * (size_t)g->np);
     memcpy(before, g->xyz, sizeof(double) * 3 * (size_t)g->np);
@@ -281,6 +347,7 @@ static void untangle_case(grid *g, int cavity_layers, int harmonic, double min_s
     hbl_untangle_default_options(&o);
     o.cavity_layers = cavity_layers;
     o.harmonic_start = harmonic;
+    o.precondition = precondition;
     hbl_untangle_result r;
     hbl_diag d = {0};
     hbl_status st = hbl_untangle(g->np, g->xyz, g->fixed, g->nh, g->hv, NULL, &o, &r, &d);
@@ -292,6 +359,62 @@ static void untangle_case(grid *g, int cavity_layers, int harmonic, double min_s
     CHECKF(min_sj(g) >= min_sj_wanted, "min SJ %g", min_sj(g));
     CHECK_NEAR(r.min_sj_after, min_sj(g), 0);
     free(before);
+    return r;
+}
+
+static void untangle_case(grid *g, int cavity_layers, int harmonic, double min_sj_wanted)
+{
+    untangle_case_pc(g, cavity_layers, harmonic, 1, min_sj_wanted);
+}
+
+/* The preconditioned optimiser and the plain one (scaled identity), both without the
+ * Laplace start, from the same tangled grid: the same result class (nothing inverted,
+ * fixed vertices bit for bit, min SJ within 0.01), and the preconditioned one in fewer
+ * L-BFGS iterations, which is what it is for. */
+static void compare_preconditioning(void (*make)(grid *), int layers, double min_sj_wanted)
+{
+    grid a, b;
+    make(&a);
+    make(&b);
+    hbl_untangle_result ra = untangle_case_pc(&a, layers, 0, 1, min_sj_wanted);
+    hbl_untangle_result rb = untangle_case_pc(&b, layers, 0, 0, min_sj_wanted);
+    CHECKF(fabs(min_sj(&a) - min_sj(&b)) <= 0.01, "min SJ %.4f preconditioned, %.4f plain",
+           min_sj(&a), min_sj(&b));
+    CHECKF(ra.inner_iterations < rb.inner_iterations, "L-BFGS iterations %lld vs %lld plain",
+           (long long)ra.inner_iterations, (long long)rb.inner_iterations);
+    grid_free(&a);
+    grid_free(&b);
+}
+
+static void make_perturbed(grid *g)
+{
+    grid_make(g, 8);
+    grid_perturb(g, 1.0, 17);
+}
+
+static void make_twisted(grid *g)
+{
+    grid_make(g, 8);
+    grid_twist_boundary(g, 2.0944);
+}
+
+/* Interior squeezed to a tenth around the centre (an affine squeeze inverts nothing),
+ * then shaken by half a cell of the unsqueezed grid: tangled throughout. */
+static void make_collapsed(grid *g)
+{
+    grid_make(g, 8);
+    for (int64_t v = 0; v < g->np; v++)
+        if (!g->fixed[v])
+            for (int k = 0; k < 3; k++)
+                g->xyz[3 * v + k] = 0.5 + 0.1 * (g->xyz[3 * v + k] - 0.5);
+    grid_perturb(g, 0.5, 5);
+}
+
+TEST(preconditioned_matches_plain)
+{
+    compare_preconditioning(make_perturbed, 2, 0.95);
+    compare_preconditioning(make_twisted, 2, 0.2);
+    compare_preconditioning(make_collapsed, 0, 0.95);
 }
 
 TEST(untangles_perturbed_grid)
@@ -512,7 +635,7 @@ TEST(rejects_bad_arguments)
 
 /* Untangle ../shared/untangle/NAME (gzip) read with hbl_read: 0 inverted after, fixed
  * vertices bit for bit, min SJ within 0.01 of the best anchor of its README. */
-static void shared_case(const char *name, double anchor_sj)
+static void shared_case_opts(const char *name, double anchor_sj, const hbl_untangle_options *o)
 {
     char path[1400], updir[1024], gz[300];
     snprintf(updir, sizeof updir, "%s/untangle", test_shared_dir());
@@ -537,7 +660,7 @@ static void shared_case(const char *name, double anchor_sj)
         hbl_untangle_result r;
         hbl_diag du = {0};
         hbl_status st = hbl_untangle(s.n_points, s.xyz, s.point_fixed, s.n_hexes, s.hex_vtx,
-                                     NULL, NULL, &r, &du);
+                                     NULL, o, &r, &du);
         CHECKF(st == HBL_OK, "%s: %s", name, du.message);
         hbl_mesh_hex_quality(s.xyz, s.n_hexes, s.hex_vtx, &q1);
         CHECKF(q1.n_inverted == 0, "%s: %lld inverted after", name, (long long)q1.n_inverted);
@@ -555,11 +678,32 @@ static void shared_case(const char *name, double anchor_sj)
     test_rmdir_rf(dir);
 }
 
+static void shared_case(const char *name, double anchor_sj)
+{
+    shared_case_opts(name, anchor_sj, NULL);
+}
+
+/* The optimiser alone (no Laplace start), preconditioned and plain. */
+static void shared_case_optimiser(const char *name, double anchor_sj)
+{
+    hbl_untangle_options o;
+    hbl_untangle_default_options(&o);
+    o.harmonic_start = 0;
+    shared_case_opts(name, anchor_sj, &o);
+    o.precondition = 0;
+    shared_case_opts(name, anchor_sj, &o);
+}
+
 static int long_tests(void) { return getenv("HBL_LONG") != NULL; }
 
 TEST(shared_n10_perturb) { shared_case("hex_n10_perturb_init.mesh", 1.000); }
 TEST(shared_n10_twist120) { shared_case("hex_n10_twist120_init.mesh", 0.560); }
 TEST(shared_n10_twist120_msh) { shared_case("hex_n10_twist120_init.msh", 0.560); }
+TEST(shared_n10_optimiser_alone)
+{
+    shared_case_optimiser("hex_n10_perturb_init.mesh", 1.000);
+    shared_case_optimiser("hex_n10_twist120_init.mesh", 0.560);
+}
 TEST(shared_n22_perturb)
 {
     if (!long_tests()) SKIP("n22 grids run in make check-long");
@@ -582,9 +726,11 @@ int main(int argc, char **argv)
     RUN(chi_closed_forms);
     RUN(gradient_matches_finite_differences);
     RUN(lbfgs_finds_rosenbrock_minimum);
+    RUN(lbfgs_preconditioner_is_used);
     RUN(untangles_perturbed_grid);
     RUN(untangles_perturbed_grid_whole_mesh);
     RUN(untangles_twisted_boundary);
+    RUN(preconditioned_matches_plain);
     RUN(small_cavity_leaves_the_rest_alone);
     RUN(deterministic);
     RUN(targets_set_the_layer_thickness);
@@ -595,6 +741,7 @@ int main(int argc, char **argv)
     RUN(shared_n10_perturb);
     RUN(shared_n10_twist120);
     RUN(shared_n10_twist120_msh);
+    RUN(shared_n10_optimiser_alone);
     RUN(shared_n22_perturb);
     RUN(shared_n22_collapse);
     RUN(shared_n22_twist120);
