@@ -700,7 +700,7 @@ typedef struct precond {
     double *val;    /* off-diagonal entries (times I3) */
     double *diag;   /* [9 nf] diagonal 3x3 blocks */
     double *dinv;   /* [9 nf] their inverses (block-Jacobi of the CG) */
-    double *cg;     /* 4 x 3 nf: residual, preconditioned residual, direction, A p */
+    double *cg;     /* 3 x 3 nf: residual, direction, A p (or the preconditioned residual) */
     int calls, refresh_every, max_cg;
     int dirichlet;  /* some free vertex shares a corner with a locked one */
     double rtol;
@@ -746,7 +746,7 @@ static int precond_build(precond *C, const problem *P)
     C->off = hbli_calloc((size_t)nf + 1, sizeof *C->off);
     C->diag = hbli_malloc(9 * (size_t)nf, sizeof *C->diag);
     C->dinv = hbli_malloc(9 * (size_t)nf, sizeof *C->dinv);
-    C->cg = hbli_malloc(12 * (size_t)nf, sizeof *C->cg);
+    C->cg = hbli_malloc(9 * (size_t)nf, sizeof *C->cg);
     if (!C->off || !C->diag || !C->dinv || !C->cg) goto nomem;
     for (int64_t t = 0; t < P->nh; t++) {
         const int32_t *v = P->hv + 8 * t;
@@ -979,14 +979,14 @@ static void precond_apply(void *user, const double *x, const double *q, double *
     precond *C = user;
     if (C->calls++ % C->refresh_every == 0) precond_assemble(C, x);
     int64_t n = 3 * C->P->nf;
-    double *res = C->cg, *z = res + n, *p = z + n, *Ap = p + n;
+    /* z (the preconditioned residual) shares Ap's vector: Ap is dead once res is updated */
+    double *res = C->cg, *p = res + n, *Ap = p + n, *z = Ap;
     double rz = 0, qq = 0;
-    for (int64_t i = 0; i < n; i += 3) block_mul(C->dinv + 3 * i, q + i, z + i);
+    for (int64_t i = 0; i < n; i += 3) block_mul(C->dinv + 3 * i, q + i, p + i);
     for (int64_t i = 0; i < n; i++) {
         r[i] = 0;
         res[i] = q[i];
-        p[i] = z[i];
-        rz += res[i] * z[i];
+        rz += res[i] * p[i];
         qq += q[i] * q[i];
     }
     double tol = C->rtol * C->rtol * qq;
@@ -1021,7 +1021,7 @@ static double precond_metric(void *user, const double *s)
 {
     precond *C = user;
     int64_t n = 3 * C->P->nf;
-    double *As = C->cg + 3 * n, m = 0;
+    double *As = C->cg + 2 * n, m = 0; /* Ap's vector, free between applications */
     precond_mul(C, s, As);
     for (int64_t i = 0; i < n; i++) m += s[i] * As[i];
     return m;
