@@ -610,7 +610,8 @@ typedef struct hbl_untangle_options {
                             poor hexes, the last possible round is the whole mesh (8) */
     int max_outer;       /* outer (epsilon) iterations per problem (100) */
     int cavity_outer;    /* outer iterations a cavity may stay tangled before it is
-                            given up and grown (5); the whole mesh gets max_outer */
+                            given up and grown (40; earlier if its worst corner stops
+                            improving once eps is near it); the whole mesh gets max_outer */
     int harmonic_start;  /* 1: also try the free vertices at their harmonic positions
                             (graph Laplacian of the hex edges, locked vertices as
                             boundary values) and start from whichever of the two has the

@@ -34,7 +34,7 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     o->cavity_layers = 2;
     o->max_rounds = 8;
     o->max_outer = 100;
-    o->cavity_outer = 5;
+    o->cavity_outer = 40;
     o->eps0 = 1.0;
     o->whole_fraction = 0.5;
     o->harmonic_start = 1;
@@ -1103,7 +1103,8 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
         double mu = 0.5 * hbli_chi(P->dmin, P->eps);
         P->eps = P->dmin < mu ? 2.0 * sqrt(mu * (mu - P->dmin)) : 1e-10;
     }
-    double dmin_prev = -DBL_MAX;
+    double best_dmin = -DBL_MAX;
+    int stall = 0;
     for (int k = 0; k < o->max_outer; k++) {
         double Eprev = problem_energy(P, x, g);
         st->evals++;
@@ -1128,13 +1129,29 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
         if (!(sigma > 0.1)) sigma = 0.1;
         double mu = (1.0 - sigma) * hbli_chi(dmin, P->eps);
         P->eps = dmin < mu ? 2.0 * sqrt(mu * (mu - dmin)) : 1e-10;
+        /* capped by rule B (eps ~ |D-|/5; the hybrid rule C of UNTANGLE.md 3): with
+         * sigma at its floor rule A shrinks chi(D-) by 10% and so eps by only ~5% per
+         * outer iteration, and while eps >> |D-| the inverted corners barely count; on
+         * layer cavities that took 60 outer iterations (and whole-layer fallbacks) where
+         * the cap needs a handful. No effect where the first outer iteration untangles. */
+        if (dmin < 0) {
+            double eb = sqrt(1e-6 + 0.04 * dmin * dmin);
+            if (eb < P->eps) P->eps = eb;
+        }
         if (dmin > 0 && fabs(Eprev - E1) / E1 < o->outer_ftol) break;
-        /* a cavity still tangled after a few rounds of eps is usually too small to
-         * absorb the motion (its locked rim is in the way): let the caller grow it */
-        if (!last_resort && !(dmin > 0) &&
-            (k + 1 >= o->cavity_outer || (k > 0 && dmin - dmin_prev < 0.1 * -dmin_prev)))
-            break;
-        dmin_prev = dmin;
+        /* A cavity that stays tangled may be too small to absorb the motion (its locked
+         * rim is in the way): the caller then grows it. But while eps is large against
+         * |D-| the regularised energy barely sees the inverted corners, and D- often gets
+         * worse for several outer iterations before it improves (eps shrinks by ~10% per
+         * iteration); giving up then sent cavities that were large enough on to ever
+         * larger ones, up to the whole layer. So stagnation counts only once eps is
+         * within 4 |D-|: no gain of 5% of |D-| over the best for 5 such iterations. */
+        if (dmin > best_dmin + 0.05 * fabs(best_dmin)) {
+            best_dmin = dmin;
+            stall = 0;
+        } else if (P->eps <= 4.0 * fabs(dmin))
+            stall++;
+        if (!last_resort && !(dmin > 0) && (k + 1 >= o->cavity_outer || stall >= 5)) break;
         if (k + 1 == o->max_outer && !(dmin > 0)) st->budget_hit = 1;
         if (deadline > 0 && hbli_now() > deadline) {
             st->budget_hit = 1;
@@ -1308,7 +1325,12 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
             nm = n_hexes;
         }
         r->whole_mesh |= nm == n_hexes;
+        double tr = hbli_now();
+        int64_t np0 = r->n_problems;
         st = solve_components(&M, &W, &o, r->rounds + 1 == o.max_rounds, deadline, r, d);
+        hbli_info(d, 2, "untangle round %d: %lld seeds, k %d, %lld hexes in %lld cavities, "
+                  "%.3f s", r->rounds + 1, (long long)n_seed, k, (long long)nm,
+                  (long long)(r->n_problems - np0), hbli_now() - tr);
         r->rounds++;
         if (st != HBL_OK) goto done;
         if (deadline > 0 && hbli_now() > deadline) {
