@@ -5,7 +5,8 @@
  * Peak memory is the process's maximum resident set size (getrusage), mesh included.
  *
  * It parses the few MEDIT sections it needs itself, so that it measures the untangler
- * alone. Usage: bench_untangle FILE.mesh [NAME] [--theta T] [--layers K]
+ * alone. Usage: bench_untangle FILE.mesh [NAME] [--theta T] [--layers K] [--harmonic 0|1]
+ * [--precond 0|1] [--m M] [--gtol G] [--ftol F] [--eps0 E] [--sj S]
  */
 #include "hexbl.h"
 

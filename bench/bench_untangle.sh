@@ -49,3 +49,6 @@ echo "# rest grid for perturb and collapse, so those rows measure mostly the CG 
 run_table
 echo "# the optimiser alone (--harmonic 0): L-BFGS on the regularised energy from the input"
 run_table --harmonic 0
+echo "# the optimiser alone without its preconditioner (--harmonic 0 --precond 0: the scaled"
+echo "# identity as initial inverse Hessian, as before the preconditioner)"
+run_table --harmonic 0 --precond 0

@@ -8,11 +8,15 @@
  *    leaving c (the order of quality.c) and S the target edges of that corner;
  *  - energy sum_t w_t [(1-theta) |J|^2 / chi(D,eps)^(2/3) + theta (1+D^2) / chi(D,eps)],
  *    D = det J, chi(D,eps) = (D + sqrt(eps^2 + D^2)) / 2 (UNTANGLE.md 2);
- *  - eps decreased by the rule of the paper (UNTANGLE.md 3, rule A), each fixed-eps
- *    problem minimised by L-BFGS (lbfgs.c);
+ *  - eps decreased by the rule of the paper (UNTANGLE.md 3, rule A) capped by rule B
+ *    (eps <= ~|D-|/5, the hybrid rule C), each fixed-eps problem minimised by L-BFGS
+ *    (lbfgs.c) whose initial inverse Hessian is a weighted-Laplacian model of the
+ *    energy's Hessian (corner-tet stiffness with chi frozen plus a part of the barrier's
+ *    Gauss-Newton blocks), applied by a few block-Jacobi CG iterations;
  *  - problems are cavities: the bad hexes grown by k layers, one connected component at
- *    a time, everything outside locked; k grows when a cavity stays tangled, and the
- *    last resort is the whole mesh;
+ *    a time, everything outside locked; a cavity is given up only once its worst corner
+ *    stops improving with eps near |D-|, then k grows, and the last resort is the whole
+ *    mesh;
  *  - a tangled problem may start from the harmonic positions of its free vertices (graph
  *    Laplacian of the hex edges solved by CG, the locked vertices as boundary values; the
  *    paper's placement uses Laplacian smoothing the same way), kept only when its energy
@@ -684,15 +688,19 @@ out:
 
 /* ---- the preconditioner: a Laplacian-type model of the Hessian --------------------- */
 
-/* H0 of the L-BFGS: the Hessian of the shape term's numerator alone, i.e. per corner tet
- * 2 w chi^(-2/3) |J|^2 with chi frozen, which is a weighted graph Laplacian of the tet's
- * four vertices (entries 2 w chi^(-2/3) g_i.g_j, g_i the gradients of the tet's linear
- * basis), the same matrix for x, y and z, locked vertices as Dirichlet values. First-
- * order methods need O(cells per side) iterations for the smooth, large motions of a
- * collapse or a twist; this model carries the mesh's connectivity and the local element
- * sizes (the chi weights), which the scaled identity lacks (as in the Laplacian
- * preconditioner of blended quasi-Newton distortion solvers). Its inverse is applied by
- * a few Jacobi-preconditioned CG iterations; the weights follow x every few calls. */
+/* H0 of the L-BFGS: a model M of the energy's Hessian. Its Laplacian part is the Hessian
+ * of the shape term's numerator with chi frozen, per corner tet 2 w chi^(-2/3) |J|^2,
+ * i.e. a weighted graph Laplacian of the tet's four vertices (entries 2 w chi^(-2/3)
+ * g_i.g_j, g_i the gradients of the tet's linear basis), the same for x, y and z, locked
+ * vertices as Dirichlet values; the diagonal 3x3 blocks also get part of the barrier's
+ * Gauss-Newton term (precond_assemble). First-order methods need O(cells per side)
+ * iterations for the smooth, large motions of a collapse or a twist; this model carries
+ * the mesh's connectivity and the local element sizes (the chi weights), which the
+ * scaled identity lacks (as in the Laplacian preconditioner of blended quasi-Newton
+ * distortion solvers). M^-1 is applied by at most 30 block-Jacobi CG iterations to a
+ * relative residual of 1e-2; the weights follow x every 8 applications. Measured on the
+ * n22 grids of ../shared/untangle without the Laplace start: 588 -> 31 L-BFGS
+ * iterations on the collapse, 173 -> 38 on the twist. */
 typedef struct precond {
     const problem *P;
     int64_t *off;   /* [nf+1] CSR over the free neighbours of each free vertex */
