@@ -283,6 +283,9 @@ typedef struct hbli_lbfgs_params {
 } hbli_lbfgs_params;
 typedef struct hbli_lbfgs_stats {
     int64_t iterations, evaluations;
+    double f_start;  /* f at the starting point */
+    int last_at_x;   /* 1: the last evaluation of fg was at the returned x (so the
+                        caller's side results of fg describe it) */
 } hbli_lbfgs_stats;
 enum {
     HBLI_LBFGS_CONVERGED = 0, /* gtol or ftol met */

@@ -321,6 +321,8 @@ int hbli_lbfgs_minimize(int64_t n, double *x, double *f, double *work, double *h
 
     *f = fg(user, x, g);
     st->evaluations++;
+    st->f_start = *f;
+    st->last_at_x = 1;
     if (!isfinite(*f)) return HBLI_LBFGS_BAD_VALUE;
     if (n == 0 || norm_inf(n, g) <= P->gtol) return HBLI_LBFGS_CONVERGED;
     start_direction(n, P, x, g, d, g0);
@@ -338,6 +340,7 @@ int hbli_lbfgs_minimize(int64_t n, double *x, double *f, double *work, double *h
         }
         int ls = line_search(n, x, f, g, x0, f0, g0, d, &stp, P, fg, user, &st->evaluations);
         st->iterations++;
+        st->last_at_x = ls != LS_NO_DECREASE; /* x0 restored without an evaluation */
         if (ls == LS_NO_DECREASE) {
             if (k == 0) {
                 reason = HBLI_LBFGS_LINESEARCH;

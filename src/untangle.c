@@ -1112,10 +1112,8 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
         P->eps = P->dmin < mu ? 2.0 * sqrt(mu * (mu - P->dmin)) : 1e-10;
     }
     double best_dmin = -DBL_MAX;
-    int stall = 0;
+    int stall = 0, flat = 0;
     for (int k = 0; k < o->max_outer; k++) {
-        double Eprev = problem_energy(P, x, g);
-        st->evals++;
         double E1;
         hbli_lbfgs_stats ls;
         if (use_pc) C.calls = 0; /* weights at the new eps */
@@ -1123,8 +1121,13 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
         st->outer++;
         st->inner += ls.iterations;
         st->evals += ls.evaluations;
-        E1 = problem_energy(P, x, g); /* also sets dmin at the new x */
-        st->evals++;
+        /* E at the start of this eps is L-BFGS's first evaluation; E1 and D- at the end
+         * are its last one unless it ended back at a point it had left */
+        double Eprev = ls.f_start;
+        if (!ls.last_at_x) {
+            E1 = problem_energy(P, x, g); /* also sets dmin at x */
+            st->evals++;
+        }
         double dmin = P->dmin;
         hbli_info(d, 2, "untangle: %lld free, outer %d: eps %.3g, L-BFGS %lld it (stop %d), "
                   "E %.10g, min det J %.4g", (long long)P->nf, k, P->eps,
@@ -1146,7 +1149,18 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
             double eb = sqrt(1e-6 + 0.04 * dmin * dmin);
             if (eb < P->eps) P->eps = eb;
         }
+        /* valid: no regularisation needed any more (as for a valid start); rule A would
+         * walk eps down from ~1 over a dozen more outer iterations while D- < mu */
+        if (dmin > 0) P->eps = 1e-10;
         if (dmin > 0 && fabs(Eprev - E1) / E1 < o->outer_ftol) break;
+        /* An inverted corner that cannot be repaired (its free vertices have no position
+         * making it and its neighbours positive, e.g. pinned between fixed wall nodes)
+         * shows as D- -> 0- in step with eps, the energy growing like 1/eps: once D- is
+         * a thousandth of a good corner's and eps below 1e-2, three such iterations (ten
+         * for the whole mesh) end the problem instead of up to max_outer more. */
+        if (dmin < 0 && -dmin < 1e-3 && P->eps < 1e-2) flat++;
+        else flat = 0;
+        if (flat >= (last_resort ? 10 : 3)) break;
         /* A cavity that stays tangled may be too small to absorb the motion (its locked
          * rim is in the way): the caller then grows it. But while eps is large against
          * |D-| the regularised energy barely sees the inverted corners, and D- often gets
@@ -1264,6 +1278,13 @@ static void measure(const mesh *M, int64_t *inverted, int64_t *locked, double *m
     }
 }
 
+static int64_t count_all_inverted(const mesh *M)
+{
+    int64_t n = 0;
+    for (int64_t h = 0; h < M->nh; h++) n += hex_inversion(M, h) != 0;
+    return n;
+}
+
 static hbl_status check_input(int64_t np, const double *xyz, int64_t nh, const int32_t *hv,
                               const hbl_untangle_options *o, hbl_diag *d)
 {
@@ -1321,7 +1342,8 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
 
     measure(&M, &r->inverted_before, &r->inverted_after, &r->min_sj_before);
     int64_t n_seed = mark_seeds(&M, W.mark, o.sj_threshold);
-    int k = o.cavity_layers;
+    int k = o.cavity_layers, no_gain = 0;
+    int64_t inv_prev = r->inverted_before;
     if (k == 0 && n_seed > 0) memset(W.mark, 1, (size_t)n_hexes);
     while (n_seed > 0 && r->rounds < o.max_rounds) {
         if (k > 0) grow(&M, &W, k);
@@ -1349,6 +1371,13 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
          * poor hexes just inside it), with a larger neighbourhood */
         n_seed = mark_seeds(&M, W.mark, o.sj_threshold);
         if (n_seed == 0 || nm == n_hexes) break;
+        /* two larger cavities in a row that repaired nothing: what is left is not in
+         * the cavities' way but pinned (the geometry stage then thins the layer there),
+         * and growing on to the whole mesh would cost minutes for nothing */
+        int64_t inv = count_all_inverted(&M);
+        no_gain = inv >= inv_prev ? no_gain + 1 : 0;
+        inv_prev = inv;
+        if (no_gain >= 2 && inv > 0) break;
         k = k > 0 ? 2 * k : 1;
     }
     measure(&M, &r->inverted_after, &r->inverted_locked, &r->min_sj_after);
