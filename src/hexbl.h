@@ -607,7 +607,9 @@ typedef struct hbl_untangle_options {
     int cavity_layers;   /* k: seeds grown by k layers of neighbours (2); 0 = the whole
                             mesh is one problem from the start */
     int max_rounds;      /* cavity rounds; k doubles after a round that left inverted or
-                            poor hexes, the last possible round is the whole mesh (8) */
+                            poor hexes, the last possible round is the whole mesh (8);
+                            the rounds end early once two growths in a row repaired no
+                            inverted hex (what is left is pinned, not in the way) */
     int max_outer;       /* outer (epsilon) iterations per problem (100) */
     int cavity_outer;    /* outer iterations a cavity may stay tangled before it is
                             given up and grown (40; earlier if its worst corner stops
