@@ -1149,9 +1149,9 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
             double eb = sqrt(1e-6 + 0.04 * dmin * dmin);
             if (eb < P->eps) P->eps = eb;
         }
-        /* valid: no regularisation needed any more (as for a valid start); rule A would
-         * walk eps down from ~1 over a dozen more outer iterations while D- < mu */
-        if (dmin > 0) P->eps = 1e-10;
+        /* (Jumping to eps = 1e-10 as soon as the mesh is valid was tried: fewer outer
+         * iterations, but the barrier then froze nearly flat corners, and on the corpus
+         * layers that left overlaps and thinning where rule A's walk had none.) */
         if (dmin > 0 && fabs(Eprev - E1) / E1 < o->outer_ftol) break;
         /* An inverted corner that cannot be repaired (its free vertices have no position
          * making it and its neighbours positive, e.g. pinned between fixed wall nodes)
