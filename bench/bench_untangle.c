@@ -5,7 +5,8 @@
  * Peak memory is the process's maximum resident set size (getrusage), mesh included.
  *
  * It parses the few MEDIT sections it needs itself, so that it measures the untangler
- * alone. Usage: bench_untangle FILE.mesh [NAME] [--theta T] [--layers K]
+ * alone. Usage: bench_untangle FILE.mesh [NAME] [--theta T] [--layers K] [--harmonic 0|1]
+ * [--precond 0|1] [--m M] [--gtol G] [--ftol F] [--eps0 E] [--sj S]
  */
 #include "hexbl.h"
 
@@ -49,6 +50,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--ftol")) o.inner_ftol = atof(argv[++i]);
         else if (!strcmp(argv[i], "--eps0")) o.eps0 = atof(argv[++i]);
         else if (!strcmp(argv[i], "--sj")) o.sj_threshold = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--precond")) o.precondition = atoi(argv[++i]);
     }
     FILE *f = fopen(argv[1], "r");
     if (!f) {

@@ -628,10 +628,13 @@ typedef struct hbl_untangle_options {
     int cavity_layers;   /* k: seeds grown by k layers of neighbours (2); 0 = the whole
                             mesh is one problem from the start */
     int max_rounds;      /* cavity rounds; k doubles after a round that left inverted or
-                            poor hexes, the last possible round is the whole mesh (8) */
+                            poor hexes, the last possible round is the whole mesh (8);
+                            the rounds end early once two growths in a row repaired no
+                            inverted hex (what is left is pinned, not in the way) */
     int max_outer;       /* outer (epsilon) iterations per problem (100) */
     int cavity_outer;    /* outer iterations a cavity may stay tangled before it is
-                            given up and grown (5); the whole mesh gets max_outer */
+                            given up and grown (40; earlier if its worst corner stops
+                            improving once eps is near it); the whole mesh gets max_outer */
     int harmonic_start;  /* 1: also try the free vertices at their harmonic positions
                             (graph Laplacian of the hex edges, locked vertices as
                             boundary values) and start from whichever of the two has the
@@ -639,11 +642,13 @@ typedef struct hbl_untangle_options {
     double eps0;         /* first epsilon (1, IM's start: D is about 1 when good); 0:
                             1e-3 updated once from the worst corner (HS's start) */
     int max_inner;       /* L-BFGS iterations per outer iteration (1000) */
-    int lbfgs_m;         /* L-BFGS memory (8) */
+    int lbfgs_m;         /* L-BFGS memory (5) */
     double inner_gtol;   /* L-BFGS stops at max |grad| <= inner_gtol / h (1e-6) */
     double inner_ftol;   /* or when an iteration lowers E by <= inner_ftol |E| (1e-7) */
     double outer_ftol;   /* outer loop stops once valid and |dE|/E < outer_ftol (1e-5) */
     double time_limit;   /* seconds for the whole call, 0 = none */
+    int precondition;    /* 1: L-BFGS with a weighted-Laplacian model of the Hessian as its
+                            initial inverse Hessian (default); 0: the scaled identity */
 } hbl_untangle_options;
 
 void hbl_untangle_default_options(hbl_untangle_options *o);
