@@ -10,7 +10,8 @@
 # valid layers, energy reduction against the extrusion (Eq. 4), min SICN better than the
 # extrusion's, mean of the per-model min and mean SICN, models with inverted hexes, time per
 # 10k hexes. Each run is limited to HBL_CORPUS_TIMEOUT seconds (default 900) when `timeout`
-# exists; a run that fails or times out counts as not valid. Only POSIX sh, awk and the
+# exists; a run that fails or times out counts as not valid. HBL_CORPUS_JOBS=N runs N meshes
+# at a time (default 1; times are wall times of each run, so only use N <= free cores). Only POSIX sh, awk and the
 # binary are needed (gzip for .gz inputs). Writes only into a temporary folder.
 HEXBL=${1:?usage: sh bench/corpus.sh HEXBL [DIR] [-- OPTIONS]}
 shift
@@ -34,39 +35,58 @@ key() {
     head -n 1 | tr -d '"'
 }
 ls "$DIR" | LC_ALL=C sort > "$tmp/files"
-printf 'mesh\tfaces\thexes\tvalid\tE\tE_extrusion\treduction_pct\tmin_sicn\tmin_sicn_extrusion\tmean_sicn\tmean_sicn_extrusion\tinverted\tinverted_extrusion\tsubproblems\tproved\tgeom_s_per_10k\ttotal_s_per_10k\ttotal_s_per_10k_extrusion\n'
-while read -r f; do
+JOBS=${HBL_CORPUS_JOBS:-1}
+# one mesh: both runs, one row (index first, for the ordering of parallel workers)
+run_mesh() { # index file workdir
+  i=$1; f=$2; w=$3
+  shift 3
   case "$f" in
     *.msh.gz|*.obj.gz|*.off.gz|*.mesh.gz|*.vtk.gz)
-      command -v gzip > /dev/null 2>&1 || { echo "corpus: no gzip, $f skipped" >&2; continue; }
-      base=${f%.gz}; in="$tmp/in.${base##*.}"
-      gzip -dc "$DIR/$f" > "$in" || continue ;;
-    *.msh|*.obj|*.off|*.mesh|*.vtk) in="$tmp/in.${f##*.}"; cp "$DIR/$f" "$in" ;;
-    *) continue ;;
+      command -v gzip > /dev/null 2>&1 || { echo "corpus: no gzip, $f skipped" >&2; return; }
+      base=${f%.gz}; in="$w/in.${base##*.}"
+      gzip -dc "$DIR/$f" > "$in" || return ;;
+    *.msh|*.obj|*.off|*.mesh|*.vtk) in="$w/in.${f##*.}"; cp "$DIR/$f" "$in" ;;
+    *) return ;;
   esac
-  rm -f "$tmp/s.json" "$tmp/e.json"
-  run_limited "$HEXBL" "$in" -o "$tmp/out.msh" --report "$tmp/s.json" --no-compare -q "$@" \
-    2> "$tmp/s.err"
+  rm -f "$w/s.json" "$w/e.json"
+  run_limited "$HEXBL" "$in" -o "$w/out.msh" --report "$w/s.json" --no-compare -q "$@" \
+    2> "$w/s.err"
   rs=$?
-  run_limited "$HEXBL" "$in" -o "$tmp/out.msh" --extrude --report "$tmp/e.json" --no-compare -q "$@" \
-    2> "$tmp/e.err"
+  run_limited "$HEXBL" "$in" -o "$w/out.msh" --extrude --report "$w/e.json" --no-compare -q "$@" \
+    2> "$w/e.err"
   re=$?
-  valid=$(key "$tmp/s.json" valid)
+  valid=$(key "$w/s.json" valid)
   [ $rs -eq 0 ] || [ $rs -eq 4 ] || valid="false(exit $rs)"
   [ -n "$valid" ] || valid=false
-  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$f" \
-    "$(key "$tmp/s.json" surface_faces)" "$(key "$tmp/s.json" hexes)" "$valid" \
-    "$(key "$tmp/s.json" energy)" "$(key "$tmp/e.json" energy)" \
-    "$(key "$tmp/s.json" energy_reduction_pct)" \
-    "$(key "$tmp/s.json" min_sicn)" "$(key "$tmp/e.json" min_sicn)" \
-    "$(key "$tmp/s.json" mean_sicn)" "$(key "$tmp/e.json" mean_sicn)" \
-    "$(key "$tmp/s.json" inverted)" "$(key "$tmp/e.json" inverted)" \
-    "$(key "$tmp/s.json" subproblems)" "$(key "$tmp/s.json" subproblems_proved)" \
-    "$(key "$tmp/s.json" time_geometry_per_10k_hexes)" \
-    "$(key "$tmp/s.json" time_total_per_10k_hexes)" \
-    "$(key "$tmp/e.json" time_total_per_10k_hexes)" | tee -a "$tmp/rows"
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$i" "$f" \
+    "$(key "$w/s.json" surface_faces)" "$(key "$w/s.json" hexes)" "$valid" \
+    "$(key "$w/s.json" energy)" "$(key "$w/e.json" energy)" \
+    "$(key "$w/s.json" energy_reduction_pct)" \
+    "$(key "$w/s.json" min_sicn)" "$(key "$w/e.json" min_sicn)" \
+    "$(key "$w/s.json" mean_sicn)" "$(key "$w/e.json" mean_sicn)" \
+    "$(key "$w/s.json" inverted)" "$(key "$w/e.json" inverted)" \
+    "$(key "$w/s.json" subproblems)" "$(key "$w/s.json" subproblems_proved)" \
+    "$(key "$w/s.json" time_geometry_per_10k_hexes)" \
+    "$(key "$w/s.json" time_total_per_10k_hexes)" \
+    "$(key "$w/e.json" time_total_per_10k_hexes)" >> "$w/rows"
+  echo "corpus: $f done (exit $rs / $re)" >&2
   [ $re -eq 0 ] || [ $re -eq 4 ] || echo "corpus: $f: the extrusion run exited $re" >&2
-done < "$tmp/files"
+}
+# HBL_CORPUS_JOBS workers share the list round-robin (meshes are independent)
+k=0
+while [ $k -lt "$JOBS" ]; do
+  mkdir -p "$tmp/w$k"
+  : > "$tmp/w$k/rows"
+  (
+    awk -v j="$JOBS" -v k=$k '(NR - 1) % j == k { print NR "\t" $0 }' "$tmp/files" |
+      while IFS="$(printf '\t')" read -r i f; do run_mesh "$i" "$f" "$tmp/w$k" "$@"; done
+  ) &
+  k=$((k + 1))
+done
+wait
+cat "$tmp"/w*/rows | sort -n | cut -f2- > "$tmp/rows"
+printf 'mesh\tfaces\thexes\tvalid\tE\tE_extrusion\treduction_pct\tmin_sicn\tmin_sicn_extrusion\tmean_sicn\tmean_sicn_extrusion\tinverted\tinverted_extrusion\tsubproblems\tproved\tgeom_s_per_10k\ttotal_s_per_10k\ttotal_s_per_10k_extrusion\n'
+cat "$tmp/rows"
 [ -s "$tmp/rows" ] || { echo "corpus: no mesh found in $DIR" >&2; exit 0; }
 echo
 awk -F'\t' '
