@@ -69,7 +69,7 @@ run_mesh() { # index file workdir
     "$(key "$w/s.json" time_geometry_per_10k_hexes)" \
     "$(key "$w/s.json" time_total_per_10k_hexes)" \
     "$(key "$w/e.json" time_total_per_10k_hexes)" >> "$w/rows"
-  echo "corpus: $f done (exit $rs / $re)" >&2
+  echo "corpus: done (exit $rs / $re): $(tail -n 1 "$w/rows")" >&2
   [ $re -eq 0 ] || [ $re -eq 4 ] || echo "corpus: $f: the extrusion run exited $re" >&2
 }
 # HBL_CORPUS_JOBS workers share the list round-robin (meshes are independent)
