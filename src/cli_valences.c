@@ -37,9 +37,10 @@ static void valences_usage(FILE *f)
 {
     fprintf(f, "usage: hexbl valences IN -o VALENCES.txt [--dump-subproblems DIR] [--dt N]\n"
                "                     [--time-init S] [--time-improve S] [--nodes N]\n"
-               "                     [--propagation prop1|table] [--format FMT]\n"
+               "                     [--propagation prop1|table] [--no-lns] [--format FMT]\n"
                "Ideal valences, decomposition into sub-problems (distance d_t, default 2) and\n"
-               "branch and bound on each. Writes one line per edge \"a b n\" (1-based input\n"
+               "branch and bound on each, then a large neighbourhood search on the incumbent\n"
+               "(--no-lns: branch and bound alone, the whole --time-improve). Writes one line per edge \"a b n\" (1-based input\n"
                "vertex ids, a < b) and prints a summary.\n");
 }
 
@@ -100,6 +101,8 @@ int hbl_cli_valences(int argc, char **argv)
             if (rc < 0 || hbl_cli_parse_double(val, &t)) goto bad;
             if (!strcmp(argv[i - 1], "--time-init")) o.cp.time_init = t == 0 ? 1e-9 : t;
             else o.cp.time_improve = t == 0 ? 1e-9 : t;
+        } else if (!strcmp(argv[i], "--no-lns")) {
+            o.no_lns = 1;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--propagation", &val)) != 0) {
             if (rc < 0) goto bad;
             if (!strcmp(val, "prop1")) o.cp.propagation = HBL_PROP_PROP1;
@@ -165,10 +168,12 @@ int hbl_cli_valences(int argc, char **argv)
     for (int32_t i = 0; i < v.n_sub; i++) {
         const hbl_subproblem_stats *t = &v.sub[i];
         printf("sub %d: unknowns=%d vars=%d polys=%d radius=%d attempts=%d found=%d proved=%d "
-               "stopped=%s t_first_ms=%.3f t_last_ms=%.3f t_total_ms=%.3f nodes=%lld cost=%.6f\n",
+               "stopped=%s t_first_ms=%.3f t_last_ms=%.3f t_total_ms=%.3f nodes=%lld cost=%.6f "
+               "cost_bb=%.6f lns_neighbourhoods=%lld lns_improvements=%lld\n",
                i, t->n_unknowns, t->n_vars, t->n_polys, t->radius, t->attempts, t->found, t->proved,
                hbl_stop_string(t->stopped), t->t_first * 1e3, t->t_last * 1e3, t->t_total * 1e3,
-               (long long)t->nodes, t->cost);
+               (long long)t->nodes, t->cost, t->cost_bb, (long long)t->lns_neighbourhoods,
+               (long long)t->lns_improvements);
     }
     hbl_valences_free(&v);
     hbl_ideal_free(&id);

@@ -256,6 +256,23 @@ int hbli_build_subproblem(const hbl_surface *s, const hbl_ideal *id, const int8_
                           const int8_t *fixed, const int32_t *dist, hbli_subproblem *sp);
 void hbli_subproblem_free(hbli_subproblem *sp);
 
+/* lns.c: large neighbourhood search after the branch and bound of one sub-problem. The
+ * branch and bound gets a third of the improvement budget (time_improve, and max_nodes if
+ * set), then neighbourhoods of the incumbent (K free variables, the rest fixed) are
+ * re-solved with hbl_problem_solve under node budgets until the budget is spent. Same
+ * options and result as hbl_problem_solve; proved only if the whole problem's search
+ * completed. Deterministic except for where time_improve stops it (reproducible with
+ * max_nodes and time_improve < 0). Problems of few free variables, all_solutions, and
+ * unlimited budgets go to hbl_problem_solve unchanged. st may be NULL. */
+typedef struct hbli_lns_stats {
+    double cost_bb;          /* cost after the branch and bound phase */
+    int64_t neighbourhoods;  /* small problems solved */
+    int64_t improvements;    /* of them, those that lowered the cost */
+    int32_t k_final;         /* neighbourhood size at the end */
+} hbli_lns_stats;
+hbl_status hbli_lns_solve(const hbl_problem *p, const hbl_cp_options *opt, hbl_cp_result *res,
+                          hbli_lns_stats *st, hbl_diag *d);
+
 /* ---- layer (layer.c) ---------------------------------------------------------------- */
 
 /* ---- geometry (quality.c, place.c, untangle.c) -------------------------------------- */

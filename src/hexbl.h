@@ -478,6 +478,9 @@ typedef struct hbl_valence_options {
     const int32_t *group_edge;
     hbl_subproblem_fn on_subproblem; /* may be NULL */
     void *user;
+    int no_lns;          /* 1: branch and bound alone on each sub-problem; default 0: it
+                            gets a third of the improvement budget, and a large
+                            neighbourhood search (lns.c) the rest */
 } hbl_valence_options;
 
 typedef struct hbl_subproblem_stats {
@@ -490,6 +493,8 @@ typedef struct hbl_subproblem_stats {
     double cost;         /* Eq. 3 cost of the sub-problem's variables */
     double t_first, t_last, t_total;
     int64_t nodes, fails;
+    double cost_bb;      /* cost after the branch and bound alone (= cost with no_lns) */
+    int64_t lns_neighbourhoods, lns_improvements; /* small problems solved / improving */
 } hbl_subproblem_stats;
 
 typedef struct hbl_valences {

@@ -176,7 +176,9 @@ static int solve_domain(gctx *g, int32_t comp, const int32_t *edges, int32_t ne_
     }
     hbl_cp_result r;
     hbl_diag d2 = {0};
-    hbl_status stt = hbl_problem_solve(&sp.p, &co, &r, &d2);
+    hbli_lns_stats ls = {0};
+    hbl_status stt = g->o.no_lns ? hbl_problem_solve(&sp.p, &co, &r, &d2)
+                                 : hbli_lns_solve(&sp.p, &co, &r, &ls, &d2);
     free(two);
     g->n_solved++;
     if (stt != HBL_OK) {
@@ -200,6 +202,9 @@ static int solve_domain(gctx *g, int32_t comp, const int32_t *edges, int32_t ne_
     st->t_total = r.t_total;
     st->nodes = r.nodes;
     st->fails = r.fails;
+    st->cost_bb = g->o.no_lns ? r.cost : ls.cost_bb;
+    st->lns_neighbourhoods = ls.neighbourhoods;
+    st->lns_improvements = ls.improvements;
     hbli_info(g->d, 2, "sub-problem %d: %d unknowns, %d polygons, radius %d%s: %s%s, %.1f ms, %lld nodes",
               comp, sp.n_unknowns, sp.p.n_polys, radius, whole ? " (whole component)" : "",
               r.found ? "found" : "not found", r.proved ? " proved" : "", r.t_total * 1e3,
