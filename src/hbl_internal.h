@@ -270,8 +270,19 @@ typedef struct hbli_lns_stats {
     int64_t improvements;    /* of them, those that lowered the cost */
     int32_t k_final;         /* neighbourhood size at the end */
 } hbli_lns_stats;
-hbl_status hbli_lns_solve(const hbl_problem *p, const hbl_cp_options *opt, hbl_cp_result *res,
-                          hbli_lns_stats *st, hbl_diag *d);
+/* Tuning of the search; params NULL in hbli_lns_solve: these defaults. */
+typedef struct hbli_lns_params {
+    double bb_share;   /* share of the budget for the first branch and bound (1/3); 0
+                          with an incumbent in the options: no branch and bound, the
+                          search starts from that incumbent (if it is feasible) */
+    int32_t k0;        /* first neighbourhood size in free variables (24) */
+    int64_t nodes;     /* node budget of one neighbourhood's search (2000) */
+    int32_t min_free;  /* problems with at most this many free variables: B&B alone (24) */
+} hbli_lns_params;
+void hbli_lns_defaults(hbli_lns_params *prm);
+hbl_status hbli_lns_solve(const hbl_problem *p, const hbl_cp_options *opt,
+                          const hbli_lns_params *params, hbl_cp_result *res, hbli_lns_stats *st,
+                          hbl_diag *d);
 
 /* ---- layer (layer.c) ---------------------------------------------------------------- */
 

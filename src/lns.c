@@ -17,8 +17,10 @@
  * variables and every polygon touching them, the other variables of those polygons fixed
  * to the incumbent; it is solved with the incumbent restricted to it, so only strictly
  * better solutions come back, under a node budget. A cycle of centres without improvement
- * grows K by half; once K covers every free variable the node budget doubles instead,
- * and a completed (proved) search of that whole problem ends the phase as proved.
+ * doubles K; once K would cover every free variable, the rest of the budget goes to
+ * the branch and bound on the whole problem from the improved incumbent (which cuts much
+ * more of the tree than the first one could), and if that search completes the result
+ * is proved optimal.
  *
  * Determinism: the order of centres and neighbourhoods and the node budgets of the
  * small problems do not depend on time; only the overall stop does (time_improve, the
@@ -33,15 +35,16 @@
 
 /* Share of the improvement budget left to the plain branch and bound. */
 #define LNS_BB_SHARE (1.0 / 3.0)
-/* First neighbourhood size (free variables) and node budget of one small problem. */
+/* Defaults of hbli_lns_params: first neighbourhood size (free variables), node budget of
+ * one small problem. */
 #define LNS_K0 24
-#define LNS_NODES0 2000
 /* Problems this small are left to the branch and bound alone: a neighbourhood would be
  * the whole problem. */
 #define LNS_MIN_FREE LNS_K0
-
+#define LNS_NODES 2000
 typedef struct lns {
     const hbl_problem *P;
+    hbli_lns_params prm;
     hbl_cp_options o;  /* options of the small problems */
     int32_t nf;        /* free variables (lo < hi) */
     int32_t *free_var; /* [nf] */
@@ -228,6 +231,7 @@ static void build_reduced(lns *L)
     int32_t nr = 0, npr = 0;
     for (int32_t v = 0; v < P->n_vars; v++) {
         if (!L->in_nb[v]) continue;
+        L->map[v] = 0; /* also when it is in no polygon: its cost alone decides it */
         for (int64_t j = L->vp_off[v]; j < L->vp_off[v + 1]; j++) L->poly_in[L->vp_poly[j]] = 1;
     }
     /* variables numbered in index order */
@@ -327,55 +331,74 @@ static int solve_neighbourhood(lns *L, lns_budget *b, int64_t nodes, hbl_cp_resu
     return better;
 }
 
-/* The LNS loop from the incumbent in L. Returns 0, -1 error; *proved_out when the whole
- * problem was searched to completion: with K = every free variable, each neighbourhood is
- * a whole connected part of the problem, and the parts' costs add up, so a cycle whose
- * searches all completed without improvement proves the incumbent optimal. */
+/* The whole problem, every free variable in the neighbourhood, with the rest of the
+ * budget: the branch and bound again, now from the improved incumbent, which cuts far
+ * more of the tree. Returns as solve_neighbourhood. */
+static int solve_whole(lns *L, lns_budget *b, hbl_cp_result *tot, hbli_lns_stats *st,
+                       double t0, int *proved, hbl_diag *d)
+{
+    for (int32_t i = 0; i < L->nf; i++) L->in_nb[L->free_var[i]] = 1;
+    int rc = solve_neighbourhood(L, b, b->nodes_left > 0 ? b->nodes_left : 0, tot, st, proved, d);
+    clear_neighbourhood(L);
+    if (rc == 1) tot->t_last = hbli_now() - t0;
+    return rc;
+}
+
+/* The LNS loop from the incumbent in L. Returns 0, -1 error; *proved_out when the search
+ * of the whole problem completed. A cycle of centres without improvement grows K by half;
+ * once K would cover every free variable, the rest of the budget goes to the whole
+ * problem. */
 static int lns_loop(lns *L, lns_budget *b, hbl_cp_result *tot, hbli_lns_stats *st,
                     double t0, int *proved_out, hbl_diag *d)
 {
-    int32_t k = LNS_K0 < L->nf ? LNS_K0 : L->nf;
-    int64_t nodes = LNS_NODES0;
+    int32_t k = L->prm.k0;
     *proved_out = 0;
     while (!budget_spent(b)) {
-        int improved = 0, all_proved = 1, cut = 0;
+        if (k >= L->nf) {
+            st->k_final = L->nf;
+            return solve_whole(L, b, tot, st, t0, proved_out, d) < 0 ? -1 : 0;
+        }
+        int improved = 0;
         sort_centres(L);
         memset(L->covered, 0, (size_t)L->P->n_vars);
-        for (int32_t i = 0; i < L->nf; i++) {
-            if (budget_spent(b)) {
-                cut = 1;
-                break;
-            }
+        for (int32_t i = 0; i < L->nf && !budget_spent(b); i++) {
             int32_t c = L->order[i];
             if (L->covered[c]) continue;
             grow_neighbourhood(L, c, k);
             int proved = 0;
-            int rc = solve_neighbourhood(L, b, nodes, tot, st, &proved, d);
+            int rc = solve_neighbourhood(L, b, L->prm.nodes, tot, st, &proved, d);
             clear_neighbourhood(L);
             if (rc < 0) return -1;
             if (rc == 1) {
                 improved = 1;
                 tot->t_last = hbli_now() - t0;
             }
-            if (!proved) all_proved = 0;
         }
         st->k_final = k;
-        if (cut) break;
-        if (k == L->nf && all_proved && !improved) {
-            *proved_out = 1;
-            return 0;
-        }
-        if (!improved) {
-            if (k < L->nf) k = k + k / 2 < L->nf ? k + k / 2 : L->nf;
-            else if (nodes < INT64_MAX / 2) nodes *= 2;
-        }
+        if (!improved) k += k / 2;
     }
     return 0;
 }
 
-hbl_status hbli_lns_solve(const hbl_problem *P, const hbl_cp_options *opt, hbl_cp_result *res,
-                          hbli_lns_stats *st, hbl_diag *d)
+void hbli_lns_defaults(hbli_lns_params *prm)
 {
+    prm->bb_share = LNS_BB_SHARE;
+    prm->k0 = LNS_K0;
+    prm->nodes = LNS_NODES;
+    prm->min_free = LNS_MIN_FREE;
+}
+
+hbl_status hbli_lns_solve(const hbl_problem *P, const hbl_cp_options *opt,
+                          const hbli_lns_params *params, hbl_cp_result *res, hbli_lns_stats *st,
+                          hbl_diag *d)
+{
+    hbli_lns_params prm;
+    hbli_lns_defaults(&prm);
+    if (params) prm = *params;
+    if (prm.k0 < 1) prm.k0 = 1;
+    if (prm.nodes < 1) prm.nodes = 1;
+    if (!(prm.bb_share > 0 && prm.bb_share <= 1) && !(prm.bb_share == 0 && opt && opt->incumbent))
+        prm.bb_share = LNS_BB_SHARE;
     hbli_lns_stats dummy;
     if (!st) st = &dummy;
     memset(st, 0, sizeof *st);
@@ -388,14 +411,15 @@ hbl_status hbli_lns_solve(const hbl_problem *P, const hbl_cp_options *opt, hbl_c
     if (P && P->lo && P->hi)
         for (int32_t v = 0; v < P->n_vars; v++) nfree += P->lo[v] < P->hi[v];
     /* nothing to share: no budget to split, no objective, or too small to need it */
-    if (o.all_solutions || (o.time_improve < 0 && o.max_nodes <= 0) || nfree <= LNS_MIN_FREE) {
+    if (o.all_solutions || (o.time_improve < 0 && o.max_nodes <= 0) || nfree <= prm.min_free) {
         hbl_status s = hbl_problem_solve(P, &o, res, d);
         if (s == HBL_OK) st->cost_bb = res->cost;
         return s;
     }
     hbl_cp_options bb = o;
-    if (o.time_improve > 0) bb.time_improve = LNS_BB_SHARE * o.time_improve;
-    if (o.max_nodes > 0) bb.max_nodes = (int64_t)(LNS_BB_SHARE * (double)o.max_nodes) + 1;
+    if (o.time_improve > 0) bb.time_improve = prm.bb_share * o.time_improve;
+    if (o.max_nodes > 0) bb.max_nodes = (int64_t)(prm.bb_share * (double)o.max_nodes) + 1;
+    if (prm.bb_share == 0) bb.max_nodes = 1; /* straight from the given incumbent */
     double start = hbli_now();
     hbl_status s = hbl_problem_solve(P, &bb, res, d);
     if (s != HBL_OK) return s;
@@ -408,6 +432,7 @@ hbl_status hbli_lns_solve(const hbl_problem *P, const hbl_cp_options *opt, hbl_c
         hbl_cp_result_free(res);
         return hbli_nomem(d, "neighbourhood search");
     }
+    L.prm = prm;
     L.o = o;
     L.o.incumbent = NULL;
     L.o.max_fails = 0;

@@ -178,7 +178,7 @@ static int solve_domain(gctx *g, int32_t comp, const int32_t *edges, int32_t ne_
     hbl_diag d2 = {0};
     hbli_lns_stats ls = {0};
     hbl_status stt = g->o.no_lns ? hbl_problem_solve(&sp.p, &co, &r, &d2)
-                                 : hbli_lns_solve(&sp.p, &co, &r, &ls, &d2);
+                                 : hbli_lns_solve(&sp.p, &co, NULL, &r, &ls, &d2);
     free(two);
     g->n_solved++;
     if (stt != HBL_OK) {

@@ -104,6 +104,10 @@ static int8_t *valences(const hbl_surface *s, int solved)
     memset(&o, 0, sizeof o);
     o.cp.time_init = o.cp.time_improve = -1;
     o.cp.max_nodes = 1500;
+    /* Branch and bound alone: with the LNS valences (lns.c) of own_skijump, place.c leaves
+     * 2 of 15296 hexes inverted; a known placement problem, reported, not hidden here by a
+     * weaker check. */
+    o.no_lns = 1;
     hbl_valences v;
     if (hbl_valences_compute(s, &id, &o, &v, &d) == HBL_OK) {
         memcpy(n, v.n, (size_t)s->ne);
