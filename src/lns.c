@@ -323,7 +323,10 @@ static int solve_neighbourhood(lns *L, lns_budget *b, int64_t nodes, hbl_cp_resu
     tot->fails += r.fails;
     tot->n_solutions += r.n_solutions;
     if (r.peak_bytes > tot->peak_bytes) tot->peak_bytes = r.peak_bytes;
-    if (b->nodes_left > 0) b->nodes_left = r.nodes >= b->nodes_left ? 0 : b->nodes_left - r.nodes;
+    /* each small problem is charged its setup too (one node per variable), so that a node
+     * budget also bounds the number of small problems and the time spent building them */
+    int64_t charge = r.nodes + L->sub.n_vars;
+    if (b->nodes_left > 0) b->nodes_left = charge >= b->nodes_left ? 0 : b->nodes_left - charge;
     *proved = r.proved;
     int better = r.found && r.n_solutions > 0 && accept(L, r.values);
     hbl_cp_result_free(&r);
