@@ -262,6 +262,33 @@ void hbli_subproblem_free(hbli_subproblem *sp);
  * polygon whose propagation did it); 0 if propagation alone finds no conflict (or P is
  * malformed); -1 on allocation failure. */
 int hbli_problem_root_conflict(const hbl_problem *P, int32_t *poly);
+/* lns.c: large neighbourhood search after the branch and bound of one sub-problem. The
+ * branch and bound gets a third of the improvement budget (time_improve, and max_nodes if
+ * set), then neighbourhoods of the incumbent (K free variables, the rest fixed) are
+ * re-solved with hbl_problem_solve under node budgets until the budget is spent. Same
+ * options and result as hbl_problem_solve; proved only if the whole problem's search
+ * completed. Deterministic except for where time_improve stops it (reproducible with
+ * max_nodes and time_improve < 0). Problems of few free variables, all_solutions, and
+ * unlimited budgets go to hbl_problem_solve unchanged. st may be NULL. */
+typedef struct hbli_lns_stats {
+    double cost_bb;          /* cost after the branch and bound phase */
+    int64_t neighbourhoods;  /* small problems solved */
+    int64_t improvements;    /* of them, those that lowered the cost */
+    int32_t k_final;         /* neighbourhood size at the end */
+} hbli_lns_stats;
+/* Tuning of the search; params NULL in hbli_lns_solve: these defaults. */
+typedef struct hbli_lns_params {
+    double bb_share;   /* share of the budget for the first branch and bound (1/3); 0
+                          with an incumbent in the options: no branch and bound, the
+                          search starts from that incumbent (if it is feasible) */
+    int32_t k0;        /* first neighbourhood size in free variables (24) */
+    int64_t nodes;     /* node budget of one neighbourhood's search (2000) */
+    int32_t min_free;  /* problems with at most this many free variables: B&B alone (24) */
+} hbli_lns_params;
+void hbli_lns_defaults(hbli_lns_params *prm);
+hbl_status hbli_lns_solve(const hbl_problem *p, const hbl_cp_options *opt,
+                          const hbli_lns_params *params, hbl_cp_result *res, hbli_lns_stats *st,
+                          hbl_diag *d);
 
 /* ---- layer (layer.c) ---------------------------------------------------------------- */
 

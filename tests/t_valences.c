@@ -238,6 +238,9 @@ static hbl_valence_options det_options(void)
     /* node budgets, not time, so that the result cannot depend on the machine's load */
     o.cp.time_init = o.cp.time_improve = -1;
     o.cp.max_nodes = 1500;
+    /* the branch and bound alone: with LNS a third of 1500 nodes goes to it and the corpus
+     * run takes 6x longer; tests/t_lns.c checks the search itself */
+    o.no_lns = 1;
     return o;
 }
 
