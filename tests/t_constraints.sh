@@ -30,24 +30,7 @@ f 2 3 7 6
 X
 # Square pyramid, one triangle per side: base 1, sides 2..5 around the apex (vertex 5),
 # ridges 2-3 (edge 2-5), 3-4 (3-5), 4-5 (4-5), 5-2 (1-5).
-P="$T_TMP/pyr.obj"
-cat >"$P" <<'X'
-v -1 -1 0
-v 1 -1 0
-v 1 1 0
-v -1 1 0
-v 0 0 1.2
-g base
-f 1 4 3 2
-g side1
-f 1 2 5
-g side2
-f 2 3 5
-g side3
-f 3 4 5
-g side4
-f 4 1 5
-X
+P=tests/data/tagged/pyramid.obj
 # front/left edge (1-5) prescribed 2: a cube corner (three convex edges) can only be
 # (1,1,1) or (2,2,2), so the 2 spreads to every edge
 expect_rc 0 "fix-curve feasible" -- "$HEXBL" valences "$C" -o "$T_TMP/c.txt" --fix-curve 3,5=2

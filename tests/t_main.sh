@@ -89,27 +89,10 @@ head -c 40 "$T/x.out" | grep -q MeshVersionFormatted && ok || bad "--out-format 
 [ "$rc" -eq 0 ] && grep -q '^    "fixed_edges": 8,$' "$T/fc.json" && ok || bad "--fix-curve 1,2=2: exit $rc, $(grep fixed_edges "$T/fc.json")"
 expect_rc 1 "--fix-curve on no curve" -- "$HEXBL" tests/data/cube41.msh -o "$T/fc2.msh" --fix-curve 1,7=2
 [ ! -e "$T/fc2.msh" ] && ok || bad "--fix-curve on no curve: output written"
-# an impossible prescription: a square pyramid whose four sides are OBJ groups 2..5 around
-# the apex (vertex 5); its four ridges at valence 1 ask for (1,1,1,1) at the apex, which no
+# an impossible prescription: tests/data/tagged/pyramid.obj, a square pyramid whose four
+# sides are OBJ groups 2..5 around the apex (vertex 5); its four ridges at valence 1 ask for (1,1,1,1) at the apex, which no
 # disk triangulation has (paper Fig. 5.a): exit 2, the apex named, no output file
-cat >"$T/pyr.obj" <<'X'
-v -1 -1 0
-v 1 -1 0
-v 1 1 0
-v -1 1 0
-v 0 0 1.2
-g base
-f 1 4 3 2
-g side1
-f 1 2 5
-g side2
-f 2 3 5
-g side3
-f 3 4 5
-g side4
-f 4 1 5
-X
-expect_rc 2 "--fix-curve infeasible" -- "$HEXBL" "$T/pyr.obj" -o "$T/fc3.msh" \
+expect_rc 2 "--fix-curve infeasible" -- "$HEXBL" tests/data/tagged/pyramid.obj -o "$T/fc3.msh" \
   --fix-curve 2,3=1 --fix-curve 3,4=1 --fix-curve 4,5=1 --fix-curve 5,2=1
 grep -q "vertex 5 at (0, 0, 1.2)" "$T/err" && ok || bad "infeasible --fix-curve: apex not named: $(cat "$T/err")"
 [ ! -e "$T/fc3.msh" ] && ok || bad "infeasible --fix-curve: output written"
