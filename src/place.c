@@ -714,13 +714,43 @@ nomem:
 
 /* ---- targets ---------------------------------------------------------------------------- */
 
+/* Longest edge of hex h's corners as placed (0 if the hex is collapsed to a point). */
+static double hex_longest_edge(const double p[8][3])
+{
+    double mx = 0;
+    for (int c = 0; c < 8; c++)
+        for (int k = 0; k < 3; k++) {
+            double e[3];
+            hbli_sub3(p[hbli_hex_corner[c][k + 1]], p[c], e);
+            double n = norm3(e);
+            if (n > mx) mx = n;
+        }
+    return mx;
+}
+
 /* Orthogonal target corners with the placed edge lengths (no edge shorter than a tenth
- * of the longest at that corner, so a collapsed edge does not ask for a flat corner). */
+ * of the longest at that corner, so a collapsed edge does not ask for a flat corner). A
+ * corner whose three edges all collapsed takes a tenth of its hex's longest edge, and a
+ * hex collapsed to a point the layer's mean edge: a target must be a positive box. */
 static void hex_targets(const hbl_layer *l, double *ref)
 {
+    double mean = 0;
+    int64_t cnt = 0;
     for (int64_t h = 0; h < l->n_hexes; h++) {
         double p[8][3];
         hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
+        double m = hex_longest_edge((const double(*)[3])p);
+        if (m > 0 && isfinite(m)) {
+            mean += m;
+            cnt++;
+        }
+    }
+    mean = cnt ? mean / (double)cnt : 1.0;
+    for (int64_t h = 0; h < l->n_hexes; h++) {
+        double p[8][3];
+        hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
+        double hmx = hex_longest_edge((const double(*)[3])p);
+        if (!(hmx > 0) || !isfinite(hmx)) hmx = mean;
         for (int c = 0; c < 8; c++) {
             double len[3], mx = 0;
             for (int k = 0; k < 3; k++) {
@@ -729,6 +759,7 @@ static void hex_targets(const hbl_layer *l, double *ref)
                 len[k] = norm3(e);
                 if (len[k] > mx) mx = len[k];
             }
+            if (!(mx > 0) || !isfinite(mx)) mx = hmx;
             double *r = ref + 72 * h + 9 * c;
             memset(r, 0, 9 * sizeof(double));
             for (int k = 0; k < 3; k++) r[3 * k + k] = len[k] > 0.1 * mx ? len[k] : 0.1 * mx;
