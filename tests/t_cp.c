@@ -11,6 +11,7 @@
 #include "test.h"
 
 #include "hbl_internal.h"
+#include "testproblem.h"
 
 #include <dirent.h>
 #include <stdint.h>
@@ -26,19 +27,6 @@ typedef struct built {
     int64_t cap;
 } built;
 
-static int alloc_problem(hbl_problem *p, int nv, int np, int64_t nvp)
-{
-    memset(p, 0, sizeof *p);
-    p->n_vars = nv;
-    p->n_polys = np;
-    p->lo = calloc((size_t)nv + 1, 1);
-    p->hi = calloc((size_t)nv + 1, 1);
-    p->ideal = calloc((size_t)nv + 1, sizeof *p->ideal);
-    p->priority = calloc((size_t)nv + 1, sizeof *p->priority);
-    p->poly_off = calloc((size_t)np + 1, sizeof *p->poly_off);
-    p->poly_var = calloc((size_t)nvp + 1, sizeof *p->poly_var);
-    return p->lo && p->hi && p->ideal && p->priority && p->poly_off && p->poly_var ? 0 : -1;
-}
 
 /* Exhaustive reference: number of feasible assignments and the minimum cost. */
 typedef struct enum_result {
@@ -144,7 +132,7 @@ static int random_problem(uint64_t *s, hbl_problem *p)
         if (sizes[q] > nv) sizes[q] = nv;
         total += sizes[q];
     }
-    if (alloc_problem(p, nv, np, total)) return -1;
+    if (tp_alloc_problem(p, nv, np, total)) return -1;
     int64_t prod = 1;
     for (int v = 0; v < nv; v++) {
         int kind = (int)(rng(s) % 6);
@@ -263,7 +251,7 @@ static int patch_problem(const hbl_problem *src, uint64_t *s, int max_unknowns, 
         if (keep[q])
             for (int64_t j = src->poly_off[q]; j < src->poly_off[q + 1]; j++)
                 if (id[src->poly_var[j]] < 0) id[src->poly_var[j]] = n_new++;
-    int rc = alloc_problem(p, n_new, np, nvp);
+    int rc = tp_alloc_problem(p, n_new, np, nvp);
     if (rc == 0) {
         for (int v = 0; v < nv; v++) {
             if (id[v] < 0) continue;
@@ -337,7 +325,7 @@ TEST(prop1_encoding_matches_oracle)
     int bad = 0, total = 0;
     for (int m = 3; m <= 8; m++) {
         hbl_problem p;
-        if (alloc_problem(&p, m, 1, m)) {
+        if (tp_alloc_problem(&p, m, 1, m)) {
             CHECKF(0, "allocation failed");
             hbl_problem_free(&p);
             return;

@@ -14,6 +14,7 @@
 #include "test.h"
 
 #include "hbl_internal.h"
+#include "testproblem.h"
 
 #include <stdint.h>
 
@@ -23,19 +24,6 @@ static uint64_t rng(uint64_t *s)
     return *s >> 33;
 }
 
-static int alloc_problem(hbl_problem *p, int nv, int np, int64_t nvp)
-{
-    memset(p, 0, sizeof *p);
-    p->n_vars = nv;
-    p->n_polys = np;
-    p->lo = calloc((size_t)nv + 1, 1);
-    p->hi = calloc((size_t)nv + 1, 1);
-    p->ideal = calloc((size_t)nv + 1, sizeof *p->ideal);
-    p->priority = calloc((size_t)nv + 1, sizeof *p->priority);
-    p->poly_off = calloc((size_t)np + 1, sizeof *p->poly_off);
-    p->poly_var = calloc((size_t)nvp + 1, sizeof *p->poly_var);
-    return p->lo && p->hi && p->ideal && p->priority && p->poly_off && p->poly_var ? 0 : -1;
-}
 
 static int poly_ok(int m, const int *n)
 {
@@ -102,7 +90,7 @@ static int chain_problem(uint64_t *s, hbl_problem *p)
         sizes[q] = 3 + (int)(rng(s) % 4);
         total += sizes[q];
     }
-    if (alloc_problem(p, nv, np, total)) return -1;
+    if (tp_alloc_problem(p, nv, np, total)) return -1;
     int64_t prod = 1;
     for (int v = 0; v < nv; v++) {
         int lo = 1 + (int)(rng(s) % 2), hi = lo + 1 + (int)(rng(s) % 2);

@@ -30,22 +30,6 @@
 
 /* ---- independent computations -------------------------------------------------------- */
 
-static int hex_inverted(const double *xyz, const int32_t *h)
-{
-    static const int corner[8][4] = {{0, 1, 3, 4}, {1, 2, 0, 5}, {2, 3, 1, 6}, {3, 0, 2, 7},
-                                     {4, 7, 5, 0}, {5, 4, 6, 1}, {6, 5, 7, 2}, {7, 6, 4, 3}};
-    for (int c = 0; c < 8; c++) {
-        double e[3][3];
-        for (int k = 0; k < 3; k++)
-            for (int j = 0; j < 3; j++)
-                e[k][j] = xyz[3 * (int64_t)h[corner[c][k + 1]] + j] - xyz[3 * (int64_t)h[c] + j];
-        double det = e[0][0] * (e[1][1] * e[2][2] - e[1][2] * e[2][1]) -
-                     e[0][1] * (e[1][0] * e[2][2] - e[1][2] * e[2][0]) +
-                     e[0][2] * (e[1][0] * e[2][1] - e[1][1] * e[2][0]);
-        if (!(det > 0)) return 1;
-    }
-    return 0;
-}
 
 static double energy4(int32_t ne, const double *x, const int8_t *n, int all2)
 {
@@ -227,7 +211,7 @@ static void check_run(const char *name, const hbl_soup *in, int use_arrays, doub
            dv.message);
     CHECKF(wall_is_qs(in, l), "%s: the wall is not Q_s", name);
     int64_t inverted = 0;
-    for (int64_t h = 0; h < l->n_hexes; h++) inverted += hex_inverted(l->xyz, l->hex_vtx + 8 * h);
+    for (int64_t h = 0; h < l->n_hexes; h++) inverted += tm_hex_inverted(l->xyz, l->hex_vtx + 8 * h);
     CHECKF(inverted == 0, "%s: %lld inverted hexes", name, (long long)inverted);
     CHECK(r->quality.n_inverted == inverted);
 

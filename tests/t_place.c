@@ -61,22 +61,6 @@ static double winding(const hbl_surface *s, const double *p)
 }
 
 /* Corner determinants recomputed here (hex order of CONVENTIONS.md B.8). */
-static int hex_inverted(const double *xyz, const int32_t *h)
-{
-    static const int corner[8][4] = {{0, 1, 3, 4}, {1, 2, 0, 5}, {2, 3, 1, 6}, {3, 0, 2, 7},
-                                     {4, 7, 5, 0}, {5, 4, 6, 1}, {6, 5, 7, 2}, {7, 6, 4, 3}};
-    for (int c = 0; c < 8; c++) {
-        double e[3][3];
-        for (int k = 0; k < 3; k++)
-            for (int j = 0; j < 3; j++)
-                e[k][j] = xyz[3 * (int64_t)h[corner[c][k + 1]] + j] - xyz[3 * (int64_t)h[c] + j];
-        double det = e[0][0] * (e[1][1] * e[2][2] - e[1][2] * e[2][1]) -
-                     e[0][1] * (e[1][0] * e[2][2] - e[1][2] * e[2][0]) +
-                     e[0][2] * (e[1][0] * e[2][1] - e[1][1] * e[2][0]);
-        if (!(det > 0)) return 1;
-    }
-    return 0;
-}
 
 static int load_surface(const char *path, hbl_surface *s)
 {
@@ -149,7 +133,7 @@ static void check_geometry(const char *name, const hbl_surface *s, int solved)
     st = hbl_layer_geometry(s, &l, NULL, &r, &d);
     CHECKF(st == HBL_OK, "%s: geometry: %s", name, d.message);
     int64_t inverted = 0, outside = 0;
-    for (int64_t h = 0; h < l.n_hexes; h++) inverted += hex_inverted(l.xyz, l.hex_vtx + 8 * h);
+    for (int64_t h = 0; h < l.n_hexes; h++) inverted += tm_hex_inverted(l.xyz, l.hex_vtx + 8 * h);
     for (int64_t i = ns; i < l.n_nodes; i++) outside += winding(s, l.xyz + 3 * i) < 0.5;
     CHECKF(inverted == 0, "%s (%s): %lld of %lld hexes inverted (placed: %lld)", name,
            solved ? "solved" : "extrusion", (long long)inverted, (long long)l.n_hexes,

@@ -282,4 +282,23 @@ static inline void tm_octahedron(hbl_soup *out, double r)
     }
 }
 
+/* Hex h (8 node ids into xyz, Gmsh order) has a corner with det <= 0: counted here with our
+ * own corner edges, independently of quality.c. */
+static inline int tm_hex_inverted(const double *xyz, const int32_t *h)
+{
+    static const int corner[8][4] = {{0, 1, 3, 4}, {1, 2, 0, 5}, {2, 3, 1, 6}, {3, 0, 2, 7},
+                                     {4, 7, 5, 0}, {5, 4, 6, 1}, {6, 5, 7, 2}, {7, 6, 4, 3}};
+    for (int c = 0; c < 8; c++) {
+        double e[3][3];
+        for (int k = 0; k < 3; k++)
+            for (int j = 0; j < 3; j++)
+                e[k][j] = xyz[3 * (int64_t)h[corner[c][k + 1]] + j] - xyz[3 * (int64_t)h[c] + j];
+        double det = e[0][0] * (e[1][1] * e[2][2] - e[1][2] * e[2][1]) -
+                     e[0][1] * (e[1][0] * e[2][2] - e[1][2] * e[2][0]) +
+                     e[0][2] * (e[1][0] * e[2][1] - e[1][1] * e[2][0]);
+        if (!(det > 0)) return 1;
+    }
+    return 0;
+}
+
 #endif
