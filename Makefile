@@ -96,7 +96,7 @@ build/bench/libhexbl.a: $(BENCH_LIB_OBJ)
 	ar rcs $@ $^
 build/bench/hexbl: $(BENCH_CLI_OBJ) build/bench/libhexbl.a
 	$(CC) -o $@ $(BENCH_CLI_OBJ) build/bench/libhexbl.a $(LDLIBS)
-build/bench/%: bench/%.c build/bench/libhexbl.a
+build/bench/%: bench/%.c $(wildcard bench/*.h) build/bench/libhexbl.a
 	$(CC) -std=c11 -O2 -DNDEBUG $(WARN) -ffp-contract=off -D_POSIX_C_SOURCE=200809L -Isrc -Itables $(CFLAGS) -o $@ $< build/bench/libhexbl.a $(LDLIBS)
 
 bench: build/bench/hexbl $(BENCH_BIN)

@@ -18,6 +18,7 @@
  * BENCH_CASE=name runs that case only; BENCH_VERBOSE=1 prints the solver's log lines.
  */
 #include "hexbl.h"
+#include "benchmesh.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -28,42 +29,6 @@
 static double cpu(void) { return (double)clock() / CLOCKS_PER_SEC; }
 
 /* Cube sides tagged -x 1, +x 2, -y 3, +y 4, -z 5, +z 6, each an S x S grid. */
-static int cube_soup(int s, hbl_soup *out)
-{
-    memset(out, 0, sizeof *out);
-    int64_t pps = (int64_t)(s + 1) * (s + 1), fps = (int64_t)s * s;
-    out->n_points = 6 * pps;
-    out->n_faces = 6 * fps;
-    out->xyz = malloc((size_t)out->n_points * 3 * sizeof(double));
-    out->face_off = malloc(((size_t)out->n_faces + 1) * sizeof(int64_t));
-    out->face_vtx = malloc((size_t)out->n_faces * 4 * sizeof(int32_t));
-    out->face_tag = malloc((size_t)out->n_faces * sizeof(int32_t));
-    if (!out->xyz || !out->face_off || !out->face_vtx || !out->face_tag) return -1;
-    const double side[6][9] = {
-        {0, 0, 0, 0, 0, 1, 0, 1, 0}, {1, 0, 0, 0, 1, 0, 0, 0, 1}, {0, 0, 0, 1, 0, 0, 0, 0, 1},
-        {0, 1, 0, 0, 0, 1, 1, 0, 0}, {0, 0, 0, 0, 1, 0, 1, 0, 0}, {0, 0, 1, 1, 0, 0, 0, 1, 0}};
-    int64_t p = 0, f = 0;
-    for (int k = 0; k < 6; k++) {
-        const double *o = side[k], *u = side[k] + 3, *w = side[k] + 6;
-        int64_t base = p;
-        for (int i = 0; i <= s; i++)
-            for (int j = 0; j <= s; j++, p++)
-                for (int c = 0; c < 3; c++)
-                    out->xyz[3 * p + c] = o[c] + u[c] * i / (double)s + w[c] * j / (double)s;
-        for (int i = 0; i < s; i++)
-            for (int j = 0; j < s; j++, f++) {
-                int32_t *q = out->face_vtx + 4 * f;
-                q[0] = (int32_t)(base + (int64_t)i * (s + 1) + j);
-                q[1] = (int32_t)(base + (int64_t)(i + 1) * (s + 1) + j);
-                q[2] = (int32_t)(base + (int64_t)(i + 1) * (s + 1) + j + 1);
-                q[3] = (int32_t)(base + (int64_t)i * (s + 1) + j + 1);
-                out->face_off[f] = 4 * f;
-                out->face_tag[f] = k + 1;
-            }
-    }
-    out->face_off[f] = 4 * f;
-    return 0;
-}
 
 /* Tag = dominant outward normal direction (1..6 as on the cube). */
 static void tag_by_normal(hbl_surface *s)
@@ -134,7 +99,7 @@ int main(int argc, char **argv)
     hbl_diag d = {0};
     int cube = !strcmp(argv[1], "cube") && argc > 2;
     if (cube) {
-        if (cube_soup(atoi(argv[2]), &soup)) return 1;
+        if (bench_cube_soup(atoi(argv[2]), &soup)) return 1;
     } else if (hbl_read(argv[1], HBL_FMT_AUTO, &soup, &d) != HBL_OK) {
         fprintf(stderr, "%s\n", d.message);
         return 1;

@@ -70,18 +70,6 @@ static int64_t count_curve_edges(const hbl_surface *s, int32_t ta, int32_t tb)
     return n;
 }
 
-static int all_vertices_realizable(const hbl_surface *s, const int8_t *n)
-{
-    int buf[256];
-    for (int32_t v = 0; v < s->nv; v++) {
-        int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
-        if (m > 256) return 0;
-        for (int64_t k = 0; k < m; k++) buf[k] = n[s->star_edge[o + k]];
-        if (m == 2 ? !(buf[0] == buf[1] && buf[0] >= 2) : !hbl_disk_realizable((int)m, buf))
-            return 0;
-    }
-    return 1;
-}
 
 /* Node budgets, not time: the outcome cannot depend on the machine's load. */
 static hbl_valence_options det_options(void)
@@ -420,7 +408,7 @@ TEST(solve_fixed_curve)
             }
         }
         CHECK(n13 == 3 && n26 == 3);
-        CHECK(all_vertices_realizable(&s, v.n));
+        CHECK(tm_all_vertices_realizable(&s, v.n));
         hbl_valences_free(&v);
         hbl_constraints_free(&c);
     }
@@ -455,7 +443,7 @@ TEST(solve_same_valence_per_curve)
                 for (int64_t i = c.group_off[k]; i < c.group_off[k + 1]; i++)
                     CHECKF(v.n[c.group_edge[i]] == v.n[c.group_edge[c.group_off[k]]],
                            "mesh %d group %d", mesh, k);
-            CHECK(all_vertices_realizable(&s, v.n));
+            CHECK(tm_all_vertices_realizable(&s, v.n));
             hbl_valences_free(&v);
         }
         hbl_constraints_free(&c);
@@ -667,7 +655,7 @@ TEST(budget_is_not_infeasible)
     CHECKF(st == HBL_OK, "%s", d.message);
     if (st == HBL_OK) {
         for (int64_t i = 0; i < c.n_fixed; i++) CHECK(v.n[c.fixed_edge[i]] == 1);
-        CHECK(all_vertices_realizable(&s, v.n));
+        CHECK(tm_all_vertices_realizable(&s, v.n));
         hbl_valences_free(&v);
     }
     /* a one-node budget cannot reach a solution that needs a search */

@@ -201,19 +201,6 @@ static int read_mesh(const char *path, hbl_soup *soup, int *used_local)
 
 /* ---- checks -------------------------------------------------------------------------- */
 
-static int all_vertices_realizable(const hbl_surface *s, const int8_t *n)
-{
-    int buf[256];
-    for (int32_t v = 0; v < s->nv; v++) {
-        int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
-        if (m > 256) return 0;
-        for (int64_t k = 0; k < m; k++) buf[k] = n[s->star_edge[o + k]];
-        /* a two-edge vertex (digon): equal valences, at least 2 */
-        if (m == 2 ? !(buf[0] == buf[1] && buf[0] >= 2) : !hbl_disk_realizable((int)m, buf))
-            return 0;
-    }
-    return 1;
-}
 
 /* HBL_TEST_DUMP=DIR writes every sub-problem as DIR/<mesh>_<index>_<attempt>.hblp (to
  * collect benchmark problems); the test itself writes nothing outside temp dirs. */
@@ -316,7 +303,7 @@ static void check_surface(const char *name, const hbl_surface *s, int *n_seeded)
     hbl_status st = hbl_valences_compute(s, &id, &o, &a, &d);
     CHECKF(st == HBL_OK, "%s: %s", name, d.message);
     if (st == HBL_OK) {
-        CHECKF(all_vertices_realizable(s, a.n), "%s: unrealizable vertex", name);
+        CHECKF(tm_all_vertices_realizable(s, a.n), "%s: unrealizable vertex", name);
         int in_range = 1;
         for (int32_t e = 0; e < s->ne; e++) in_range &= a.n[e] >= 1 && a.n[e] <= 4;
         CHECKF(in_range, "%s", name);
@@ -404,7 +391,7 @@ TEST(user_constraints)
     CHECKF(st == HBL_OK, "%s", d.message);
     if (st == HBL_OK) {
         CHECK(v.n[e0] == 2);
-        CHECK(all_vertices_realizable(&s, v.n));
+        CHECK(tm_all_vertices_realizable(&s, v.n));
         hbl_valences_free(&v);
     }
     /* one valence along all edges with ideal 1 and one flat edge: feasible (all 2) */
@@ -425,7 +412,7 @@ TEST(user_constraints)
         int same = 1;
         for (int32_t i = 0; i < ng; i++) same &= v.n[grp[i]] == v.n[grp[0]];
         CHECK(same);
-        CHECK(all_vertices_realizable(&s, v.n));
+        CHECK(tm_all_vertices_realizable(&s, v.n));
         hbl_valences_free(&v);
     }
     /* a cube corner with its three edges fixed to 1, 1, 2 has no disk triangulation */

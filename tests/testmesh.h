@@ -301,4 +301,20 @@ static inline int tm_hex_inverted(const double *xyz, const int32_t *h)
     return 0;
 }
 
+/* Every vertex sequence of valences n[] (star order) has a disk triangulation, checked
+ * against the tables (hbl_disk_realizable), not the solver. */
+static inline int tm_all_vertices_realizable(const hbl_surface *s, const int8_t *n)
+{
+    int buf[256];
+    for (int32_t v = 0; v < s->nv; v++) {
+        int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
+        if (m > 256) return 0;
+        for (int64_t k = 0; k < m; k++) buf[k] = n[s->star_edge[o + k]];
+        /* a two-edge vertex (digon): equal valences, at least 2 */
+        if (m == 2 ? !(buf[0] == buf[1] && buf[0] >= 2) : !hbl_disk_realizable((int)m, buf))
+            return 0;
+    }
+    return 1;
+}
+
 #endif
