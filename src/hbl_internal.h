@@ -354,4 +354,49 @@ double hbli_untangle_energy(int64_t n_points, const double *xyz, const uint8_t *
                             int64_t n_hexes, const int32_t *hex_vtx, const double *ref,
                             double eps, double theta, double *grad);
 
+/* ---- bounding-volume hierarchy over boxes (bvh.c) -------------------------------------
+ * A static binary tree of axis-aligned boxes (one per item: a wall quad, a Q_I quad, a
+ * triangle), built once by median splits on the longest axis, so that its shape and every
+ * traversal order depend only on the input (deterministic results). Used by the overlap
+ * checks (overlap.c), the proximity field (thickness.c) and the self-intersection test of
+ * the surface. Queries take a callback for the exact primitive test, so the tree knows
+ * nothing of what its items are. */
+typedef struct hbli_bvh_node {
+    double lo[3], hi[3]; /* box of everything below */
+    int32_t first;       /* leaf: first slot in item[]; inner: index of the left child
+                            (the right child is first + 1) */
+    int32_t count;       /* leaf: items in the leaf (>= 1); inner: 0 */
+} hbli_bvh_node;
+typedef struct hbli_bvh {
+    int32_t n_items, n_nodes;
+    hbli_bvh_node *node; /* node[0] is the root (when n_items > 0) */
+    int32_t *item;       /* [n_items] item ids in leaf order */
+} hbli_bvh;
+/* Build over n boxes lo[3 i .. 3 i + 2], hi[...] (lo <= hi; non-finite boxes are an
+ * error, HBL_ERR_INPUT). Memory O(n). */
+hbl_status hbli_bvh_build(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
+                          hbl_diag *d);
+void hbli_bvh_free(hbli_bvh *b);
+/* Every pair i < j of items whose closed boxes overlap, each reported once to pair(user,
+ * i, j) in a deterministic order; a non-zero return stops the walk and is returned. */
+int hbli_bvh_self_pairs(const hbli_bvh *b, int (*pair)(void *user, int32_t i, int32_t j),
+                        void *user);
+/* Every item whose closed box overlaps the box [lo, hi]; visit(user, item) as above. */
+int hbli_bvh_query_box(const hbli_bvh *b, const double lo[3], const double hi[3],
+                       int (*visit)(void *user, int32_t item), void *user);
+/* Nearest item to p: dist2(user, item, p) is the squared distance from p to the item's
+ * primitive (INFINITY to skip an item, e.g. the faces around p's own vertex); subtrees
+ * whose box is farther than the best so far, or than max_d2, are pruned. Returns the best
+ * squared distance (max_d2 when nothing is nearer) and its item in *best (-1: none). */
+double hbli_bvh_nearest(const hbli_bvh *b, const double p[3], double max_d2,
+                        double (*dist2)(void *user, int32_t item, const double p[3]),
+                        void *user, int32_t *best);
+/* First hit of the ray o + t dir, 0 < t < tmax: hit(user, item, o, dir, tmax) returns the
+ * item's hit parameter or INFINITY for none; boxes the ray misses, or meets beyond the
+ * best t so far, are pruned. Returns the best t (tmax when nothing is hit), item in *best. */
+double hbli_bvh_ray(const hbli_bvh *b, const double o[3], const double dir[3], double tmax,
+                    double (*hit)(void *user, int32_t item, const double o[3],
+                                  const double dir[3], double tmax),
+                    void *user, int32_t *best);
+
 #endif /* HBL_INTERNAL_H */
