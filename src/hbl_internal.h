@@ -354,6 +354,17 @@ double hbli_untangle_energy(int64_t n_points, const double *xyz, const uint8_t *
                             int64_t n_hexes, const int32_t *hex_vtx, const double *ref,
                             double eps, double theta, double *grad);
 
+/* ---- exact geometric predicates (predicates.c) ----------------------------------------
+ * Signs (+1, 0, -1) computed exactly for double inputs (an error-bound filter, then an
+ * exact expansion; see predicates.c for the range of coordinates this holds for). */
+/* Sign of det[b - a, c - a, d - a] = ((b - a) x (c - a)) . (d - a): +1 when d lies on the
+ * side of the plane (a, b, c) that (b - a) x (c - a) points to. A hex corner's Jacobian
+ * determinant (hbl_hex_corner_dets) has the sign of hbli_orient3d(P[c], P[n1], P[n2], P[n3]). */
+int hbli_orient3d(const double *a, const double *b, const double *c, const double *d);
+/* Sign of component k (0, 1, 2) of (b - a) x (c - a): the orientation of the triangle
+ * projected along axis k onto the coordinates (k + 1, k + 2) mod 3. */
+int hbli_orient2d_axis(const double *a, const double *b, const double *c, int k);
+
 /* ---- bounding-volume hierarchy over boxes (bvh.c) -------------------------------------
  * A static binary tree of axis-aligned boxes (one per item: a wall quad, a Q_I quad, a
  * triangle), built once by median splits on the longest axis, so that its shape and every

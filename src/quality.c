@@ -6,9 +6,17 @@
  * Everything is sampled at the element corners, which is what Gmsh's mesh statistics do
  * for linear elements (and what the untangler of untangle.c makes positive): a corner
  * matrix is the three edges leaving the corner in the right-handed order of B.8.
+ *
+ * A hex is inverted when some corner determinant is <= 0. The sign of every corner
+ * determinant is exact (hbli_orient3d on the corner and its three neighbours, predicates.c):
+ * a corner whose four points are exactly coplanar has det 0, even where the rounded
+ * double evaluation gives +1e-20; where rounding gave the wrong sign the value is replaced
+ * by +-DBL_MIN (and 0 by 0), so det, min_det, the scaled Jacobian and SICN all agree with
+ * the exact sign, and every count (n_inverted, --strict, the driver's thinning) with them.
  */
 #include "hbl_internal.h"
 
+#include <float.h>
 #include <math.h>
 
 /* Corner c of a hex: (c; n1, n2, n3) with e_k = P[n_k] - P[c] right-handed (B.8). */
@@ -29,24 +37,38 @@ static double det_of_edges(double e[3][3])
     return hbli_dot3(n, e[2]);
 }
 
+/* Corner c's determinant in doubles, with the exact sign (see the header). */
+static double corner_det(const double p[8][3], int c, double e[3][3])
+{
+    double det = det_of_edges(e);
+    const int8_t *k = hbli_hex_corner[c];
+    int s = hbli_orient3d(p[k[0]], p[k[1]], p[k[2]], p[k[3]]);
+    if (s == 0) return 0.0;
+    if (s > 0 && !(det > 0)) return DBL_MIN;
+    if (s < 0 && !(det < 0)) return -DBL_MIN;
+    return det;
+}
+
 void hbl_hex_corner_dets(const double p[8][3], double det[8])
 {
     for (int c = 0; c < 8; c++) {
         double e[3][3];
         corner_edges(p, c, e);
-        det[c] = det_of_edges(e);
+        det[c] = corner_det(p, c, e);
     }
 }
 
 /* Scaled Jacobian of one corner; a zero-length edge makes the corner degenerate, and a
  * degenerate corner must look bad (-1) in a min-reduction, not perfect as Verdict's
  * DBL_MAX would. */
-static double corner_sj(double e[3][3])
+static double corner_sj(double e[3][3], double det)
 {
     double l = sqrt(hbli_dot3(e[0], e[0])) * sqrt(hbli_dot3(e[1], e[1])) * sqrt(hbli_dot3(e[2], e[2]));
     if (!(l > 0) || !isfinite(l)) return -1.0;
-    double q = det_of_edges(e) / l;
+    double q = det / l;
     if (!isfinite(q)) return -1.0;
+    /* a positive det over a huge l may underflow to 0: keep the sign */
+    if (q == 0 && det != 0) q = det > 0 ? DBL_MIN : -DBL_MIN;
     return q > 1 ? 1 : (q < -1 ? -1 : q); /* rounding only */
 }
 
@@ -56,7 +78,7 @@ double hbl_hex_scaled_jacobian(const double p[8][3])
     for (int c = 0; c < 8; c++) {
         double e[3][3];
         corner_edges(p, c, e);
-        double s = corner_sj(e);
+        double s = corner_sj(e, corner_det(p, c, e));
         if (s < q) q = s;
     }
     return q;
@@ -65,18 +87,18 @@ double hbl_hex_scaled_jacobian(const double p[8][3])
 /* 3 det(J) / (|J|_F |adj J|_F) (Gmsh CondNumBasis); the rows of adj J are the cross
  * products of the columns, so the edges serve directly as J's columns. A singular corner
  * gives 0, as in Gmsh. */
-static double corner_sicn(double e[3][3])
+static double corner_sicn(double e[3][3], double det)
 {
     double a[3][3];
     hbli_cross3(e[1], e[2], a[0]);
     hbli_cross3(e[2], e[0], a[1]);
     hbli_cross3(e[0], e[1], a[2]);
-    double det = hbli_dot3(a[2], e[2]);
     if (det == 0) return 0.0;
     double nj = hbli_dot3(e[0], e[0]) + hbli_dot3(e[1], e[1]) + hbli_dot3(e[2], e[2]);
     double na = hbli_dot3(a[0], a[0]) + hbli_dot3(a[1], a[1]) + hbli_dot3(a[2], a[2]);
     double q = 3.0 * det / sqrt(nj * na);
     if (!isfinite(q)) return -1.0;
+    if (q == 0) q = det > 0 ? DBL_MIN : -DBL_MIN; /* underflow: keep the sign */
     return q > 1 ? 1 : (q < -1 ? -1 : q);
 }
 
@@ -86,7 +108,7 @@ double hbl_hex_sicn(const double p[8][3])
     for (int c = 0; c < 8; c++) {
         double e[3][3];
         corner_edges(p, c, e);
-        double s = corner_sicn(e);
+        double s = corner_sicn(e, corner_det(p, c, e));
         if (s < q) q = s;
     }
     return q;
@@ -135,7 +157,7 @@ void hbl_hex_quality(const double p[8][3], hbl_hex_quality_info *out)
     for (int c = 0; c < 8; c++) {
         double e[3][3];
         corner_edges(p, c, e);
-        double det = det_of_edges(e), sj = corner_sj(e), si = corner_sicn(e);
+        double det = corner_det(p, c, e), sj = corner_sj(e, det), si = corner_sicn(e, det);
         out->det[c] = det;
         if (det < out->min_det) out->min_det = det;
         if (sj < out->min_sj) out->min_sj = sj;
