@@ -371,6 +371,7 @@ typedef struct hbli_bvh {
     int32_t n_items, n_nodes;
     hbli_bvh_node *node; /* node[0] is the root (when n_items > 0) */
     int32_t *item;       /* [n_items] item ids in leaf order */
+    double *ibox;        /* [6 n_items] their boxes (lo, hi) in the same order */
 } hbli_bvh;
 /* Build over n boxes lo[3 i .. 3 i + 2], hi[...] (lo <= hi; non-finite boxes are an
  * error, HBL_ERR_INPUT). Memory O(n). */

@@ -1,0 +1,378 @@
+/*
+ * bvh.c -- a static bounding-volume hierarchy over axis-aligned boxes: the proximity
+ * queries of the geometry stage (overlaps of Q_I, the distance to the opposite wall, rays
+ * through the wall) in O(n log n) build and output-sensitive queries, whatever the spread
+ * of the element sizes (a uniform grid sized from the mean element degrades on a small
+ * slab beside a large far-away component; a tree does not).
+ *
+ * Build: top down, each node split at the median of its items' box centres along the
+ * longest axis of their extent (ties broken by item id), down to leaves of at most
+ * LEAF_MAX items. The median split keeps the depth at log2(n / LEAF_MAX) + 1 whatever
+ * the distribution, and the selection is by a fixed rule, so the tree -- and the order
+ * in which every query reports its items -- depends only on the input boxes.
+ *
+ * The tree stores the items' boxes in leaf order, so the pair and box queries touch only
+ * contiguous memory until they call the user's exact test.
+ */
+#include "hbl_internal.h"
+
+#include <math.h>
+
+#define LEAF_MAX 4
+#define STACK_MAX 128 /* far above the depth of a median-split tree of 2^31 items */
+
+/* ---- build ---------------------------------------------------------------------------- */
+
+typedef struct builder {
+    const double *lo, *hi; /* the caller's boxes, by item id */
+    int32_t *item;
+    hbli_bvh_node *node;
+    double *ibox; /* [6 n] boxes in leaf order */
+    int32_t n_nodes;
+} builder;
+
+static double centre(const builder *B, int32_t it, int axis)
+{
+    return B->lo[3 * (int64_t)it + axis] + B->hi[3 * (int64_t)it + axis];
+}
+
+/* Order of items a, b along axis: by box centre, then by id (a strict total order). */
+static int before(const builder *B, int32_t a, int32_t b, int axis)
+{
+    double ca = centre(B, a, axis), cb = centre(B, b, axis);
+    if (ca != cb) return ca < cb;
+    return a < b;
+}
+
+static void swap_items(int32_t *v, int32_t i, int32_t j)
+{
+    int32_t t = v[i];
+    v[i] = v[j];
+    v[j] = t;
+}
+
+/* Rearrange v[0..n) so that v[k] is the item of rank k along axis, those before it in
+ * front and those after it behind (Hoare selection, median-of-three pivots). */
+static void select_kth(const builder *B, int32_t *v, int32_t n, int32_t k, int axis)
+{
+    int32_t l = 0, r = n - 1;
+    while (r > l) {
+        int32_t m = l + (r - l) / 2;
+        if (before(B, v[m], v[l], axis)) swap_items(v, m, l);
+        if (before(B, v[r], v[l], axis)) swap_items(v, r, l);
+        if (before(B, v[r], v[m], axis)) swap_items(v, r, m);
+        int32_t pivot = v[m], i = l, j = r;
+        while (i <= j) {
+            while (before(B, v[i], pivot, axis)) i++;
+            while (before(B, pivot, v[j], axis)) j--;
+            if (i <= j) swap_items(v, i++, j--);
+        }
+        if (k <= j) r = j;
+        else if (k >= i) l = i;
+        else return;
+    }
+}
+
+static void node_box(const builder *B, const int32_t *v, int32_t n, hbli_bvh_node *nd,
+                     double clo[3], double chi[3])
+{
+    for (int c = 0; c < 3; c++) {
+        nd->lo[c] = clo[c] = HUGE_VAL;
+        nd->hi[c] = chi[c] = -HUGE_VAL;
+    }
+    for (int32_t i = 0; i < n; i++) {
+        int64_t o = 3 * (int64_t)v[i];
+        for (int c = 0; c < 3; c++) {
+            nd->lo[c] = fmin(nd->lo[c], B->lo[o + c]);
+            nd->hi[c] = fmax(nd->hi[c], B->hi[o + c]);
+            double x = B->lo[o + c] + B->hi[o + c];
+            clo[c] = fmin(clo[c], x);
+            chi[c] = fmax(chi[c], x);
+        }
+    }
+}
+
+/* Node `at` over item[first .. first + n); its children are allocated as a pair. */
+static void build_node(builder *B, int32_t at, int32_t first, int32_t n)
+{
+    hbli_bvh_node *nd = &B->node[at];
+    double clo[3], chi[3];
+    node_box(B, B->item + first, n, nd, clo, chi);
+    if (n <= LEAF_MAX) {
+        nd->first = first;
+        nd->count = n;
+        for (int32_t i = 0; i < n; i++) {
+            int64_t o = 3 * (int64_t)B->item[first + i], q = 6 * ((int64_t)first + i);
+            for (int c = 0; c < 3; c++) {
+                B->ibox[q + c] = B->lo[o + c];
+                B->ibox[q + 3 + c] = B->hi[o + c];
+            }
+        }
+        return;
+    }
+    int axis = 0;
+    for (int c = 1; c < 3; c++)
+        if (chi[c] - clo[c] > chi[axis] - clo[axis]) axis = c;
+    int32_t half = n / 2;
+    select_kth(B, B->item + first, n, half, axis);
+    int32_t left = B->n_nodes;
+    B->n_nodes += 2;
+    nd->first = left;
+    nd->count = 0;
+    build_node(B, left, first, half);
+    build_node(B, left + 1, first + half, n - half);
+}
+
+hbl_status hbli_bvh_build(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
+                          hbl_diag *d)
+{
+    memset(b, 0, sizeof *b);
+    if (n < 0 || (n > 0 && (!lo || !hi)))
+        return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0, "hbli_bvh_build: bad boxes");
+    for (int64_t i = 0; i < 3 * (int64_t)n; i++)
+        if (!isfinite(lo[i]) || !isfinite(hi[i]) || lo[i] > hi[i])
+            return hbli_fail(d, HBL_ERR_INPUT, "non-finite", 0, i / 3 + 1,
+                             "element %lld has a non-finite or empty bounding box",
+                             (long long)(i / 3 + 1));
+    b->n_items = n;
+    if (n == 0) return HBL_OK;
+    b->item = hbli_malloc((size_t)n, sizeof(int32_t));
+    b->node = hbli_malloc(2 * (size_t)n, sizeof(hbli_bvh_node));
+    b->ibox = hbli_malloc(6 * (size_t)n, sizeof(double));
+    if (!b->item || !b->node || !b->ibox) {
+        hbli_bvh_free(b);
+        return hbli_nomem(d, "bounding-volume hierarchy");
+    }
+    for (int32_t i = 0; i < n; i++) b->item[i] = i;
+    builder B = {lo, hi, b->item, b->node, b->ibox, 1};
+    build_node(&B, 0, 0, n);
+    b->n_nodes = B.n_nodes;
+    return HBL_OK;
+}
+
+void hbli_bvh_free(hbli_bvh *b)
+{
+    if (!b) return;
+    free(b->item);
+    free(b->node);
+    free(b->ibox);
+    memset(b, 0, sizeof *b);
+}
+
+/* ---- box queries -------------------------------------------------------------------------- */
+
+static int boxes_meet(const double *alo, const double *ahi, const double *blo, const double *bhi)
+{
+    return alo[0] <= bhi[0] && blo[0] <= ahi[0] && alo[1] <= bhi[1] && blo[1] <= ahi[1] &&
+           alo[2] <= bhi[2] && blo[2] <= ahi[2];
+}
+
+static int item_meets(const hbli_bvh *b, int32_t slot, const double *lo, const double *hi)
+{
+    const double *q = b->ibox + 6 * (int64_t)slot;
+    return boxes_meet(q, q + 3, lo, hi);
+}
+
+static int report_pair(const hbli_bvh *b, int32_t sa, int32_t sb,
+                       int (*pair)(void *, int32_t, int32_t), void *user)
+{
+    const double *qa = b->ibox + 6 * (int64_t)sa, *qb = b->ibox + 6 * (int64_t)sb;
+    if (!boxes_meet(qa, qa + 3, qb, qb + 3)) return 0;
+    int32_t i = b->item[sa], j = b->item[sb];
+    return i < j ? pair(user, i, j) : pair(user, j, i);
+}
+
+/* Pairs with one item under node a and the other under node b (a != b, disjoint). */
+static int cross_pairs(const hbli_bvh *b, int32_t a, int32_t c,
+                       int (*pair)(void *, int32_t, int32_t), void *user)
+{
+    const hbli_bvh_node *A = &b->node[a], *C = &b->node[c];
+    if (!boxes_meet(A->lo, A->hi, C->lo, C->hi)) return 0;
+    if (A->count && C->count) {
+        for (int32_t i = 0; i < A->count; i++)
+            for (int32_t j = 0; j < C->count; j++) {
+                int r = report_pair(b, A->first + i, C->first + j, pair, user);
+                if (r) return r;
+            }
+        return 0;
+    }
+    /* descend the inner node (the wider one when both are inner) */
+    int split_a = !A->count && (C->count || A->hi[0] - A->lo[0] + A->hi[1] - A->lo[1] +
+                                                    A->hi[2] - A->lo[2] >=
+                                                C->hi[0] - C->lo[0] + C->hi[1] - C->lo[1] +
+                                                    C->hi[2] - C->lo[2]);
+    int r;
+    if (split_a) {
+        if ((r = cross_pairs(b, A->first, c, pair, user))) return r;
+        return cross_pairs(b, A->first + 1, c, pair, user);
+    }
+    if ((r = cross_pairs(b, a, C->first, pair, user))) return r;
+    return cross_pairs(b, a, C->first + 1, pair, user);
+}
+
+static int self_pairs(const hbli_bvh *b, int32_t a, int (*pair)(void *, int32_t, int32_t),
+                      void *user)
+{
+    const hbli_bvh_node *A = &b->node[a];
+    int r;
+    if (A->count) {
+        for (int32_t i = 0; i < A->count; i++)
+            for (int32_t j = i + 1; j < A->count; j++)
+                if ((r = report_pair(b, A->first + i, A->first + j, pair, user))) return r;
+        return 0;
+    }
+    if ((r = self_pairs(b, A->first, pair, user))) return r;
+    if ((r = self_pairs(b, A->first + 1, pair, user))) return r;
+    return cross_pairs(b, A->first, A->first + 1, pair, user);
+}
+
+int hbli_bvh_self_pairs(const hbli_bvh *b, int (*pair)(void *user, int32_t i, int32_t j),
+                        void *user)
+{
+    return b->n_items > 0 ? self_pairs(b, 0, pair, user) : 0;
+}
+
+int hbli_bvh_query_box(const hbli_bvh *b, const double lo[3], const double hi[3],
+                       int (*visit)(void *user, int32_t item), void *user)
+{
+    if (b->n_items == 0) return 0;
+    int32_t stack[STACK_MAX], top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+        const hbli_bvh_node *nd = &b->node[stack[--top]];
+        if (!boxes_meet(nd->lo, nd->hi, lo, hi)) continue;
+        if (nd->count) {
+            for (int32_t i = 0; i < nd->count; i++)
+                if (item_meets(b, nd->first + i, lo, hi)) {
+                    int r = visit(user, b->item[nd->first + i]);
+                    if (r) return r;
+                }
+            continue;
+        }
+        /* right pushed first: the left subtree is visited first */
+        stack[top++] = nd->first + 1;
+        stack[top++] = nd->first;
+    }
+    return 0;
+}
+
+/* ---- nearest item and first hit --------------------------------------------------------- */
+
+static double box_dist2(const hbli_bvh_node *nd, const double p[3])
+{
+    double s = 0;
+    for (int c = 0; c < 3; c++) {
+        double t = p[c] < nd->lo[c] ? nd->lo[c] - p[c] : p[c] > nd->hi[c] ? p[c] - nd->hi[c] : 0;
+        s += t * t;
+    }
+    return s;
+}
+
+double hbli_bvh_nearest(const hbli_bvh *b, const double p[3], double max_d2,
+                        double (*dist2)(void *user, int32_t item, const double p[3]),
+                        void *user, int32_t *best)
+{
+    *best = -1;
+    double bd = max_d2;
+    if (b->n_items == 0) return bd;
+    int32_t stack[STACK_MAX], top = 0;
+    double sd[STACK_MAX];
+    stack[top] = 0;
+    sd[top++] = box_dist2(&b->node[0], p);
+    while (top > 0) {
+        top--;
+        if (!(sd[top] < bd)) continue;
+        const hbli_bvh_node *nd = &b->node[stack[top]];
+        if (nd->count) {
+            for (int32_t i = 0; i < nd->count; i++) {
+                int32_t it = b->item[nd->first + i];
+                double dd = dist2(user, it, p);
+                /* equal distances: the smaller id, so the answer does not depend on the
+                 * tree's shape */
+                if (dd < bd || (dd == bd && *best >= 0 && it < *best)) {
+                    bd = dd;
+                    *best = it;
+                }
+            }
+            continue;
+        }
+        int32_t l = nd->first, r = nd->first + 1;
+        double dl = box_dist2(&b->node[l], p), dr = box_dist2(&b->node[r], p);
+        /* nearer child on top of the stack: visited first, it tightens bd soonest */
+        if (dl <= dr) {
+            stack[top] = r, sd[top++] = dr;
+            stack[top] = l, sd[top++] = dl;
+        } else {
+            stack[top] = l, sd[top++] = dl;
+            stack[top] = r, sd[top++] = dr;
+        }
+    }
+    return bd;
+}
+
+/* Entry parameter of the ray into a node's box (INFINITY when it misses within tmax). */
+static double box_entry(const hbli_bvh_node *nd, const double o[3], const double inv[3],
+                        double tmax)
+{
+    double t0 = 0, t1 = tmax;
+    for (int c = 0; c < 3; c++) {
+        if (isinf(inv[c])) { /* parallel to the slab: inside it or never */
+            if (o[c] < nd->lo[c] || o[c] > nd->hi[c]) return INFINITY;
+            continue;
+        }
+        double a = (nd->lo[c] - o[c]) * inv[c], z = (nd->hi[c] - o[c]) * inv[c];
+        if (a > z) {
+            double t = a;
+            a = z;
+            z = t;
+        }
+        t0 = a > t0 ? a : t0;
+        t1 = z < t1 ? z : t1;
+        if (t0 > t1) return INFINITY;
+    }
+    return t0;
+}
+
+double hbli_bvh_ray(const hbli_bvh *b, const double o[3], const double dir[3], double tmax,
+                    double (*hit)(void *user, int32_t item, const double o[3],
+                                  const double dir[3], double tmax),
+                    void *user, int32_t *best)
+{
+    *best = -1;
+    double bt = tmax;
+    if (b->n_items == 0) return bt;
+    double inv[3];
+    for (int c = 0; c < 3; c++) inv[c] = dir[c] != 0 ? 1.0 / dir[c] : INFINITY;
+    int32_t stack[STACK_MAX], top = 0;
+    double st[STACK_MAX];
+    double t0 = box_entry(&b->node[0], o, inv, bt);
+    if (isinf(t0)) return bt;
+    stack[top] = 0;
+    st[top++] = t0;
+    while (top > 0) {
+        top--;
+        if (!(st[top] <= bt)) continue;
+        const hbli_bvh_node *nd = &b->node[stack[top]];
+        if (nd->count) {
+            for (int32_t i = 0; i < nd->count; i++) {
+                int32_t it = b->item[nd->first + i];
+                double t = hit(user, it, o, dir, bt);
+                if (t < bt || (t == bt && *best >= 0 && it < *best)) {
+                    bt = t;
+                    *best = it;
+                }
+            }
+            continue;
+        }
+        int32_t l = nd->first, r = nd->first + 1;
+        double tl = box_entry(&b->node[l], o, inv, bt), tr = box_entry(&b->node[r], o, inv, bt);
+        if (tl <= tr) {
+            if (!isinf(tr)) stack[top] = r, st[top++] = tr;
+            if (!isinf(tl)) stack[top] = l, st[top++] = tl;
+        } else {
+            if (!isinf(tl)) stack[top] = l, st[top++] = tl;
+            if (!isinf(tr)) stack[top] = r, st[top++] = tr;
+        }
+    }
+    return bt;
+}

@@ -1,0 +1,281 @@
+/* t_bvh.c -- the bounding-volume hierarchy of bvh.c against brute force: self pairs, box
+ * queries, nearest items and first ray hits on random boxes of widely spread sizes (the
+ * case a uniform grid handles badly), on degenerate inputs (one item, equal boxes, flat
+ * boxes), and the same answers in the same order from two builds. */
+#include "test.h"
+
+#include "hbl_internal.h"
+
+#include <stdint.h>
+
+/* Deterministic generator (xorshift64*), so a failure reproduces. */
+static uint64_t rng_state = 88172645463325252ull;
+static double urand(void)
+{
+    rng_state ^= rng_state >> 12;
+    rng_state ^= rng_state << 25;
+    rng_state ^= rng_state >> 27;
+    return (double)((rng_state * 2685821657736338717ull) >> 11) / 9007199254740992.0;
+}
+
+/* n boxes: most small, some of them huge (sizes spread over 4 decades), some flat. */
+static void random_boxes(int32_t n, double *lo, double *hi)
+{
+    for (int32_t i = 0; i < n; i++) {
+        double size = pow(10.0, -3.0 + 4.0 * urand() * urand() * urand());
+        for (int c = 0; c < 3; c++) {
+            double x = 10 * urand(), e = (i % 7 == 3 && c == 2) ? 0 : size * urand();
+            lo[3 * i + c] = x;
+            hi[3 * i + c] = x + e;
+        }
+    }
+}
+
+static int meet(const double *lo, const double *hi, int32_t i, int32_t j)
+{
+    for (int c = 0; c < 3; c++)
+        if (lo[3 * i + c] > hi[3 * j + c] || lo[3 * j + c] > hi[3 * i + c]) return 0;
+    return 1;
+}
+
+typedef struct pairs {
+    int32_t n, cap;
+    uint8_t *seen; /* [n_items^2] count of reports of (i, j) */
+    int32_t n_items;
+    int bad_order;
+    int32_t *log; /* reported pairs in order */
+} pairs;
+
+static int on_pair(void *u, int32_t i, int32_t j)
+{
+    pairs *P = u;
+    if (!(i < j)) P->bad_order = 1;
+    else P->seen[(int64_t)i * P->n_items + j]++;
+    if (P->n < P->cap) {
+        P->log[2 * P->n] = i;
+        P->log[2 * P->n + 1] = j;
+    }
+    P->n++;
+    return 0;
+}
+
+TEST(self_pairs_match_brute_force)
+{
+    const int32_t sizes[] = {0, 1, 2, 5, 37, 600};
+    for (size_t s = 0; s < sizeof sizes / sizeof *sizes; s++) {
+        int32_t n = sizes[s];
+        double *lo = malloc(3 * (size_t)(n + 1) * sizeof(double));
+        double *hi = malloc(3 * (size_t)(n + 1) * sizeof(double));
+        random_boxes(n, lo, hi);
+        hbli_bvh b;
+        CHECK(hbli_bvh_build(&b, n, lo, hi, NULL) == HBL_OK);
+        pairs P = {0, 1 << 20, calloc((size_t)n * (size_t)n + 1, 1), n, 0,
+                   malloc(sizeof(int32_t) << 21)};
+        hbli_bvh_self_pairs(&b, on_pair, &P);
+        CHECK(!P.bad_order);
+        int64_t expect = 0, wrong = 0;
+        for (int32_t i = 0; i < n; i++)
+            for (int32_t j = i + 1; j < n; j++) {
+                int m = meet(lo, hi, i, j);
+                expect += m;
+                wrong += P.seen[(int64_t)i * n + j] != (uint8_t)m;
+            }
+        CHECKF(wrong == 0 && P.n == expect, "n=%d: %lld pairs reported, %lld expected, %lld wrong",
+               n, (long long)P.n, (long long)expect, (long long)wrong);
+        /* a second build gives the same pairs in the same order */
+        hbli_bvh b2;
+        CHECK(hbli_bvh_build(&b2, n, lo, hi, NULL) == HBL_OK);
+        pairs Q = {0, 1 << 20, calloc((size_t)n * (size_t)n + 1, 1), n, 0,
+                   malloc(sizeof(int32_t) << 21)};
+        hbli_bvh_self_pairs(&b2, on_pair, &Q);
+        CHECK(Q.n == P.n && memcmp(Q.log, P.log, 2 * sizeof(int32_t) * (size_t)P.n) == 0);
+        hbli_bvh_free(&b2);
+        free(Q.seen);
+        free(Q.log);
+        free(P.seen);
+        free(P.log);
+        hbli_bvh_free(&b);
+        free(lo);
+        free(hi);
+    }
+}
+
+TEST(equal_boxes_all_pair)
+{
+    /* 50 identical boxes (the median split cannot separate them): every pair, once */
+    enum { N = 50 };
+    double lo[3 * N], hi[3 * N];
+    for (int i = 0; i < 3 * N; i++) {
+        lo[i] = 1;
+        hi[i] = 2;
+    }
+    hbli_bvh b;
+    CHECK(hbli_bvh_build(&b, N, lo, hi, NULL) == HBL_OK);
+    pairs P = {0, 1 << 12, calloc(N * N, 1), N, 0, malloc(sizeof(int32_t) << 13)};
+    hbli_bvh_self_pairs(&b, on_pair, &P);
+    int once = 1;
+    for (int i = 0; i < N; i++)
+        for (int j = i + 1; j < N; j++) once &= P.seen[i * N + j] == 1;
+    CHECK(P.n == N * (N - 1) / 2 && once && !P.bad_order);
+    free(P.seen);
+    free(P.log);
+    hbli_bvh_free(&b);
+}
+
+TEST(bad_boxes_refused)
+{
+    double lo[6] = {0, 0, 0, 0, NAN, 0}, hi[6] = {1, 1, 1, 1, 1, 1};
+    hbl_diag d = {0};
+    hbli_bvh b;
+    CHECK(hbli_bvh_build(&b, 2, lo, hi, &d) == HBL_ERR_INPUT);
+    CHECK(strstr(d.message, "element 2") != NULL);
+    double lo2[3] = {0, 2, 0}, hi2[3] = {1, 1, 1}; /* lo > hi */
+    CHECK(hbli_bvh_build(&b, 1, lo2, hi2, NULL) == HBL_ERR_INPUT);
+}
+
+typedef struct visit_log {
+    uint8_t *hit;
+    int32_t n;
+} visit_log;
+
+static int on_visit(void *u, int32_t i)
+{
+    visit_log *V = u;
+    V->hit[i]++;
+    V->n++;
+    return 0;
+}
+
+TEST(box_query_matches_brute_force)
+{
+    enum { N = 400 };
+    double lo[3 * N], hi[3 * N];
+    random_boxes(N, lo, hi);
+    hbli_bvh b;
+    CHECK(hbli_bvh_build(&b, N, lo, hi, NULL) == HBL_OK);
+    for (int q = 0; q < 50; q++) {
+        double qlo[3], qhi[3];
+        for (int c = 0; c < 3; c++) {
+            qlo[c] = 10 * urand();
+            qhi[c] = qlo[c] + 2 * urand();
+        }
+        uint8_t hit[N] = {0};
+        visit_log V = {hit, 0};
+        hbli_bvh_query_box(&b, qlo, qhi, on_visit, &V);
+        int wrong = 0;
+        for (int32_t i = 0; i < N; i++) {
+            int m = 1;
+            for (int c = 0; c < 3; c++)
+                if (lo[3 * i + c] > qhi[c] || qlo[c] > hi[3 * i + c]) m = 0;
+            wrong += hit[i] != m;
+        }
+        CHECK(wrong == 0);
+    }
+    hbli_bvh_free(&b);
+}
+
+/* Items are points (the boxes' low corners); item 7 is excluded as a caller would exclude
+ * the faces around its own vertex. */
+static double point_dist2(void *u, int32_t it, const double p[3])
+{
+    const double *x = (const double *)u + 3 * (int64_t)it;
+    if (it == 7) return INFINITY;
+    double s = 0;
+    for (int c = 0; c < 3; c++) s += (x[c] - p[c]) * (x[c] - p[c]);
+    return s;
+}
+
+TEST(nearest_matches_brute_force)
+{
+    enum { N = 500 };
+    double lo[3 * N], hi[3 * N];
+    random_boxes(N, lo, hi);
+    hbli_bvh b;
+    CHECK(hbli_bvh_build(&b, N, lo, lo, NULL) == HBL_OK); /* point boxes */
+    int wrong = 0;
+    for (int q = 0; q < 200; q++) {
+        double p[3] = {12 * urand() - 1, 12 * urand() - 1, 12 * urand() - 1};
+        int32_t best, bf = -1;
+        double d = hbli_bvh_nearest(&b, p, INFINITY, point_dist2, lo, &best);
+        double bd = INFINITY;
+        for (int32_t i = 0; i < N; i++) {
+            double di = point_dist2(lo, i, p);
+            if (di < bd) bd = di, bf = i;
+        }
+        wrong += best != bf || d != bd;
+        /* with a cap below the answer nothing is found */
+        int32_t none;
+        double capped = hbli_bvh_nearest(&b, p, 0.5 * bd, point_dist2, lo, &none);
+        wrong += none != -1 || capped != 0.5 * bd;
+    }
+    CHECK(wrong == 0);
+    hbli_bvh_free(&b);
+}
+
+/* Items are boxes; the hit parameter is the ray's entry into the box. */
+typedef struct boxes {
+    const double *lo, *hi;
+} boxes;
+
+static double box_hit(void *u, int32_t it, const double o[3], const double dir[3], double tmax)
+{
+    const boxes *B = u;
+    double t0 = 0, t1 = tmax;
+    for (int c = 0; c < 3; c++) {
+        double l = B->lo[3 * it + c], h = B->hi[3 * it + c];
+        if (dir[c] == 0) {
+            if (o[c] < l || o[c] > h) return INFINITY;
+            continue;
+        }
+        double a = (l - o[c]) / dir[c], z = (h - o[c]) / dir[c];
+        if (a > z) {
+            double t = a;
+            a = z;
+            z = t;
+        }
+        if (a > t0) t0 = a;
+        if (z < t1) t1 = z;
+        if (t0 > t1) return INFINITY;
+    }
+    return t0 > 0 ? t0 : INFINITY;
+}
+
+TEST(ray_matches_brute_force)
+{
+    enum { N = 300 };
+    double lo[3 * N], hi[3 * N];
+    random_boxes(N, lo, hi);
+    for (int i = 0; i < 3 * N; i++) hi[i] += 0.3; /* big enough to be hit */
+    boxes B = {lo, hi};
+    hbli_bvh b;
+    CHECK(hbli_bvh_build(&b, N, lo, hi, NULL) == HBL_OK);
+    int wrong = 0, hits = 0;
+    for (int q = 0; q < 300; q++) {
+        double o[3] = {-1, 10 * urand(), 10 * urand()};
+        double dir[3] = {1, urand() - 0.5, urand() - 0.5};
+        if (q % 10 == 0) dir[1] = dir[2] = 0; /* axis-parallel rays */
+        int32_t best, bf = -1;
+        double t = hbli_bvh_ray(&b, o, dir, 100, box_hit, &B, &best), bt = 100;
+        for (int32_t i = 0; i < N; i++) {
+            double ti = box_hit(&B, i, o, dir, 100);
+            if (ti < bt || (ti == bt && bf >= 0 && i < bf)) bt = ti, bf = i;
+        }
+        wrong += best != bf || t != bt;
+        hits += best >= 0;
+    }
+    CHECK(wrong == 0);
+    CHECKF(hits > 30, "%d rays hit", hits); /* the test means something: many rays hit */
+    hbli_bvh_free(&b);
+}
+
+int main(int argc, char **argv)
+{
+    TEST_MAIN_BEGIN(argc, argv);
+    RUN(self_pairs_match_brute_force);
+    RUN(equal_boxes_all_pair);
+    RUN(bad_boxes_refused);
+    RUN(box_query_matches_brute_force);
+    RUN(nearest_matches_brute_force);
+    RUN(ray_matches_brute_force);
+    TEST_MAIN_END();
+}
