@@ -365,6 +365,11 @@ int hbli_orient3d(const double *a, const double *b, const double *c, const doubl
  * projected along axis k onto the coordinates (k + 1, k + 2) mod 3. */
 int hbli_orient2d_axis(const double *a, const double *b, const double *c, int k);
 
+/* overlap.c: the triangle-pair predicate of hbl_layer_overlaps (see overlap.c's header),
+ * on corner ids t, u (ids equal = the same node) and their points; for the tests. */
+int hbli_triangles_overlap(const int32_t t[3], const double *const pt[3], const int32_t u[3],
+                           const double *const pu[3]);
+
 /* ---- bounding-volume hierarchy over boxes (bvh.c) -------------------------------------
  * A static binary tree of axis-aligned boxes (one per item: a wall quad, a Q_I quad, a
  * triangle), built once by median splits on the longest axis, so that its shape and every

@@ -592,7 +592,9 @@ double hbl_quad_sicn(const double p[4][3], const double *n);
  * the top, 4-7 above them). Corner c's matrix is the three edges leaving it in the
  * right-handed order of CONVENTIONS.md B.8, so a unit cube has every corner det = 1.
  */
-/* The 8 corner Jacobian determinants det[e1 e2 e3]. */
+/* The 8 corner Jacobian determinants det[e1 e2 e3], in doubles but with the exact sign
+ * (an exactly coplanar corner gives 0, a rounding that flipped the sign gives +-DBL_MIN);
+ * everything below derives from them, and a hex is inverted when one is <= 0. */
 void hbl_hex_corner_dets(const double p[8][3], double det[8]);
 /* Scaled Jacobian: min over the 8 corners of det / (|e1||e2||e3|), in [-1, 1]; a corner
  * with a zero-length edge counts as -1 (degenerate is bad, not perfect). */
@@ -762,10 +764,35 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                               hbl_diag *d);
 void hbl_geometry_result_free(hbl_geometry_result *r);
 
-/* Intersecting triangle pairs of Q_I with Q_I and with Q_s (each quad split 0-1-2, 0-2-3;
- * pairs of quads sharing a node skipped; touching counts as apart). Uniform grid.
- * *pairs (owned by the caller, free()) gets 2 *n quad ids as in hbl_geometry_result. */
+/*
+ * Overlapping quad pairs of Q_I with Q_I and of Q_I with Q_s (overlap.c's header has the
+ * whole definition). Each quad is the closed triangles 0-1-2 and 0-2-3; two quads overlap
+ * when a triangle of each meet outside the hull of their common nodes (by id): with no
+ * common node, touching counts (a corner on the other quad, crossings along an edge,
+ * coplanar overlap); with one common node, any other common point; with a common edge, a
+ * flat fold onto the neighbour. So a fold of Q_I around a shared node is found, and a Q_I
+ * quad that leaves the wall at a node or edge it legitimately shares with Q_s (n_e = 1
+ * ridges, chords of D_v) counts only if it meets the wall beyond it. Every sign is exact
+ * (no tolerance), candidates come from bounding-volume trees (memory linear in the quads
+ * plus the pairs found). *pairs (owned by the caller, free()) gets 2 *n quad ids as in
+ * hbl_geometry_result, sorted, smaller id first. Errors: HBL_ERR_USAGE (no layer),
+ * HBL_ERR_INPUT (non-finite coordinate, node index out of range), HBL_ERR_NOMEM.
+ */
 hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, hbl_diag *d);
+
+/*
+ * Layer nodes that should be inside the volume and are not: every node off the wall (id
+ * >= nv + ne + nf, i.e. not a vertex, mid-edge or face-centre node of Q_s) that is not
+ * strictly inside the volume bounded by Q_s (outside it, or exactly on it). Exact (ray
+ * parity with a symbolically tilted ray, robust where the ray meets wall edges and
+ * vertices). *nodes (owned by the caller, free()) gets the *n node ids (0-based,
+ * increasing). For the driver: a hex with such a node sticks out of the volume even when
+ * no quad pair overlaps (e.g. a layer thicker than a slab folded through it), so the
+ * thickness should be reduced at the surface vertex of each hex holding one (corner 0).
+ * Errors as hbl_layer_overlaps.
+ */
+hbl_status hbl_layer_outside_nodes(const hbl_layer *l, int64_t *n, int32_t **nodes,
+                                   hbl_diag *d);
 
 /* ------------------------------------------------------------------------------------ */
 /* The whole pipeline (pipeline.c, report.c; paper 4.1-4.5, 5.1)                        */

@@ -1,117 +1,348 @@
 /*
- * overlap.c -- self-intersections of the layer's inner boundary Q_I and intersections of
- * Q_I with the wall Q_s (paper 5.4: where the layer is too thick for the volume, e.g. in
- * thin parts or opposite concave regions, its inner boundary crosses itself or the wall).
+ * overlap.c -- the geometric checks of a placed layer (paper 5.4, 5.7): where the layer is
+ * too thick for the volume (thin parts, opposite concave regions) its inner boundary Q_I
+ * crosses itself or the wall Q_s, and its nodes leave the volume.
  *
- * Each quad is split into the triangles (0,1,2) and (0,2,3). Candidate pairs come from a
- * uniform grid, hashed so that its memory is linear in the number of quads whatever the
- * extent: each quad is entered in every cell its bounding box touches, and a pair is tested
- * only in the cell holding the low corner of the two boxes' intersection, so each pair is
- * tested once. Two triangles cross when an edge of one crosses the other (for triangles
- * that are not coplanar this is exactly the intersection); every sign is a 3x3
- * determinant in doubles, and a zero counts as "apart", so touching is not an overlap.
+ * Point sets. Each quad (q0, q1, q2, q3) is the two closed triangles (q0, q1, q2) and
+ * (q0, q2, q3). A triangle is degenerate when its three corners are collinear (then it is
+ * the segment they span); a degenerate triangle of a hex face gives that hex a corner
+ * determinant of exactly 0 (the corner at q1 or q3 has two parallel edges), so the hex
+ * counts as inverted (quality.c).
+ *
+ * Overlap. Two distinct quads overlap when a triangle T of one and a triangle U of the
+ * other meet outside the hull of the nodes they have in common (nodes compared by id;
+ * distinct nodes at equal positions are distinct points that touch):
+ *   - no common node: T and U meet at all. Touching counts: a corner on the other
+ *     triangle, an edge through the other's edge, coplanar overlap, a crossing exactly
+ *     along an edge of either;
+ *   - one common node v: T and U meet at a point other than v, e.g. an edge of one piercing
+ *     the other beyond v, or the two coplanar and overlapping in the angle at v (a fold of
+ *     Q_I around a node, which the check before this one skipped entirely);
+ *   - two common nodes v, w: T and U meet outside the segment [v, w]. For two proper
+ *     triangles this happens only when they are coplanar with their third corners on the
+ *     same side of vw (a fold flat onto the neighbour); in different planes two triangles
+ *     sharing an edge meet exactly along it;
+ *   - three common nodes: the triangles coincide, which counts as an overlap.
+ * A degenerate triangle is tested exactly against triangles it has no node in common
+ * with; against one it shares nodes with, only the pieces that cannot reach the common
+ * hull are tested (its edges with no common end and through no common node, and, with one
+ * common node and a proper other triangle, its edges from that node) -- what is skipped
+ * lies in a hex already counted inverted.
+ * Pairs tested: Q_I with Q_I and Q_I with Q_s; Q_s with itself is the input surface.
+ *
+ * Which node sharing is legitimate follows from the ids: Q_I and Q_s share the wall nodes
+ * mid(e) and ctr(f) wherever a triangle of D_v has a boundary vertex of the disk at a top
+ * corner or a boundary edge at a top edge (n_e = 1 on convex ridges, chords of D_v): there
+ * Q_I leaves the wall at the shared node or edge, and the pair is an overlap only if it
+ * meets the wall beyond it. No other contact of Q_I with the wall is legitimate.
+ *
+ * Exactness: every decision is a sign of orient3d or of a projected orient2d, computed
+ * exactly (predicates.c), so no tie rule is needed: a zero is a zero, and touching is
+ * decided as touching. The tests are the usual ones: a segment meets a proper triangle iff
+ * it does not lie on one side of its plane and the line's side signs against the three
+ * edges agree (or, coplanar, an end lies inside or it meets an edge in the plane's
+ * projection on a coordinate plane it is not perpendicular to); the part of an edge [v, q]
+ * beyond a common node v lies in the other triangle iff q is in its plane and q - v in its
+ * closed angle at v.
+ *
+ * Outside nodes. A layer node off the wall (id >= nv + ne + nf) is outside when it is not
+ * strictly inside the volume bounded by Q_s: outside it, or exactly on it. The test is the
+ * parity of the crossings of Q_s's triangles by the ray from the node along +x, tilted
+ * symbolically by (0, e, e^2) for an infinitesimal e (simulation of simplicity on the ray
+ * direction): the tilted ray passes through no edge or vertex of the wall, so every sign
+ * is that of the first non-zero one of three exact determinants and the parity is the
+ * point's inside indicator, whatever the ray grazes.
+ *
+ * Candidates come from bounding-volume hierarchies (bvh.c) of the Q_I and of the Q_s
+ * quad boxes: Q_I pairs from the self pairs of the Q_I tree, Q_I-Q_s pairs and the ray's
+ * candidates from box queries in the wall tree. Memory is linear in the number of quads
+ * plus the pairs found; time is output sensitive, whatever the spread of quad sizes.
  */
 #include "hbl_internal.h"
 
 #include <math.h>
 
-typedef struct cell_entry {
-    uint64_t hash;
-    int32_t ix, iy, iz;
-    int32_t quad;
-} cell_entry;
+/* ---- exact primitives ------------------------------------------------------------------- */
 
-static int entry_cmp(const void *pa, const void *pb)
+static int same_point(const double *a, const double *b)
 {
-    const cell_entry *a = pa, *b = pb;
-    if (a->hash != b->hash) return a->hash < b->hash ? -1 : 1;
-    if (a->ix != b->ix) return a->ix < b->ix ? -1 : 1;
-    if (a->iy != b->iy) return a->iy < b->iy ? -1 : 1;
-    if (a->iz != b->iz) return a->iz < b->iz ? -1 : 1;
-    return (a->quad > b->quad) - (a->quad < b->quad);
+    return a[0] == b[0] && a[1] == b[1] && a[2] == b[2];
 }
 
-static uint64_t cell_hash(int32_t x, int32_t y, int32_t z)
+/* An axis k along which the projection of triangle abc is not degenerate, -1 if a, b, c
+ * are collinear (or coincide). */
+static int tri_axis(const double *a, const double *b, const double *c)
 {
-    uint64_t h = (uint64_t)(uint32_t)x * 0x9E3779B97F4A7C15ull;
-    h ^= (uint64_t)(uint32_t)y * 0xC2B2AE3D27D4EB4Full + (h << 6) + (h >> 2);
-    h ^= (uint64_t)(uint32_t)z * 0x165667B19E3779F9ull + (h << 6) + (h >> 2);
-    return h;
+    for (int k = 0; k < 3; k++)
+        if (hbli_orient2d_axis(a, b, c, k)) return k;
+    return -1;
 }
 
-static double orient(const double *a, const double *b, const double *c, const double *p)
+/* p in the closed segment [a, b], given p, a, b collinear. */
+static int between(const double *p, const double *a, const double *b)
 {
-    double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-    double v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-    double w[3] = {p[0] - a[0], p[1] - a[1], p[2] - a[2]};
-    return u[0] * (v[1] * w[2] - v[2] * w[1]) - u[1] * (v[0] * w[2] - v[2] * w[0]) +
-           u[2] * (v[0] * w[1] - v[1] * w[0]);
+    for (int k = 0; k < 3; k++) {
+        double lo = a[k] < b[k] ? a[k] : b[k], hi = a[k] < b[k] ? b[k] : a[k];
+        if (p[k] < lo || p[k] > hi) return 0;
+    }
+    return 1;
 }
 
-/* Does the open segment pq cross the open triangle abc? */
-static int segment_crosses(const double *p, const double *q, const double *a, const double *b,
-                           const double *c)
+static int on_segment(const double *p, const double *a, const double *b)
 {
-    double sp = orient(a, b, c, p), sq = orient(a, b, c, q);
-    if (!((sp > 0 && sq < 0) || (sp < 0 && sq > 0))) return 0;
-    double s1 = orient(p, q, a, b), s2 = orient(p, q, b, c), s3 = orient(p, q, c, a);
-    return (s1 > 0 && s2 > 0 && s3 > 0) || (s1 < 0 && s2 < 0 && s3 < 0);
+    return tri_axis(p, a, b) < 0 && between(p, a, b);
 }
 
-static int triangles_cross(const double *t[3], const double *u[3])
+/* Closed segments [p, q] and [a, b] meet. */
+static int seg_seg(const double *p, const double *q, const double *a, const double *b)
+{
+    if (same_point(p, q)) return on_segment(p, a, b);
+    if (same_point(a, b)) return on_segment(a, p, q);
+    if (hbli_orient3d(p, q, a, b)) return 0; /* not coplanar */
+    int k = tri_axis(p, q, a);
+    if (k < 0) k = tri_axis(p, q, b);
+    if (k < 0) /* all four on one line */
+        return between(p, a, b) || between(q, a, b) || between(a, p, q) || between(b, p, q);
+    int o1 = hbli_orient2d_axis(p, q, a, k), o2 = hbli_orient2d_axis(p, q, b, k);
+    int o3 = hbli_orient2d_axis(a, b, p, k), o4 = hbli_orient2d_axis(a, b, q, k);
+    /* not all four collinear: the usual straddle test is exact, touching included */
+    return o1 * o2 <= 0 && o3 * o4 <= 0;
+}
+
+/* p (in the plane of the proper triangle abc, projected along k) in the closed triangle. */
+static int in_tri_2d(const double *p, const double *a, const double *b, const double *c, int k)
+{
+    int s = hbli_orient2d_axis(a, b, c, k);
+    return s * hbli_orient2d_axis(a, b, p, k) >= 0 && s * hbli_orient2d_axis(b, c, p, k) >= 0 &&
+           s * hbli_orient2d_axis(c, a, p, k) >= 0;
+}
+
+/* Closed segment [p, q] meets the closed triangle abc (which may be degenerate). */
+static int seg_tri(const double *p, const double *q, const double *a, const double *b,
+                   const double *c)
+{
+    int k = tri_axis(a, b, c);
+    if (k < 0) return seg_seg(p, q, a, b) || seg_seg(p, q, b, c) || seg_seg(p, q, c, a);
+    int sp = hbli_orient3d(a, b, c, p), sq = hbli_orient3d(a, b, c, q);
+    if (sp * sq > 0) return 0;
+    if (sp == 0 && sq == 0) /* in the plane */
+        return in_tri_2d(p, a, b, c, k) || in_tri_2d(q, a, b, c, k) || seg_seg(p, q, a, b) ||
+               seg_seg(p, q, b, c) || seg_seg(p, q, c, a);
+    /* the segment meets the plane at one point; the line through it passes through the
+     * closed triangle iff its side signs against the three edges do not disagree */
+    int s1 = hbli_orient3d(p, q, a, b), s2 = hbli_orient3d(p, q, b, c),
+        s3 = hbli_orient3d(p, q, c, a);
+    return (s1 >= 0 && s2 >= 0 && s3 >= 0) || (s1 <= 0 && s2 <= 0 && s3 <= 0);
+}
+
+/* The edge [v, q] goes from v, a corner of the proper triangle (v, c, d), into it: q is in
+ * its plane and q - v in its closed angle at v (q != v). */
+static int enters_at(const double *v, const double *q, const double *c, const double *d)
+{
+    if (same_point(v, q) || hbli_orient3d(v, c, d, q)) return 0;
+    int k = tri_axis(v, c, d);
+    int s = hbli_orient2d_axis(v, c, d, k);
+    return s * hbli_orient2d_axis(v, c, q, k) >= 0 && s * hbli_orient2d_axis(v, q, d, k) >= 0;
+}
+
+/* ---- triangle pairs ------------------------------------------------------------------- */
+
+/* Edges of triangle X (ids x, points px) against triangle Y (ids y, points py), with the
+ * common ids marked in cx[] (corner i of X is common) and cy[]; k common ids. */
+static int edges_meet(const int32_t *x, const double *const *px, const int *cx, int x_proper,
+                      const int32_t *y, const double *const *py, const int *cy, int y_proper,
+                      int k)
 {
     for (int i = 0; i < 3; i++) {
-        if (segment_crosses(t[i], t[(i + 1) % 3], u[0], u[1], u[2])) return 1;
-        if (segment_crosses(u[i], u[(i + 1) % 3], t[0], t[1], t[2])) return 1;
+        int j = (i + 1) % 3;
+        if (cx[i] && cx[j]) continue; /* inside the common hull */
+        if (cx[i] || cx[j]) {
+            /* from a common node v: beyond v only through Y's angle at v */
+            int s = cx[i] ? i : j, o = cx[i] ? j : i;
+            if (!y_proper || (k == 2 && !x_proper)) continue;
+            int m = 0; /* Y's corner with the id of X's corner s */
+            while (y[m] != x[s]) m++;
+            if (enters_at(py[m], px[o], py[(m + 1) % 3], py[(m + 2) % 3])) return 1;
+            continue;
+        }
+        /* an edge with no common end: through a common node only if X is degenerate (its
+         * pieces are the edges from that node) */
+        int through = 0;
+        for (int m = 0; m < 3 && !through; m++)
+            if (cy[m] && on_segment(py[m], px[i], px[j])) through = 1;
+        if (!through && seg_tri(px[i], px[j], py[0], py[1], py[2])) return 1;
     }
     return 0;
 }
 
-static int quads_share_node(const int32_t *a, const int32_t *b)
+/* The corners of triangle pu not marked common all strictly on one side of the plane of
+ * triangle pt (never when pt is degenerate). */
+static int one_side(const double *const *pt, const double *const *pu, const int *cu)
 {
-    for (int i = 0; i < 4; i++)
-        for (int j = 0; j < 4; j++)
-            if (a[i] == b[j]) return 1;
-    return 0;
+    int side = 0;
+    for (int j = 0; j < 3; j++) {
+        if (cu[j]) continue;
+        int s = hbli_orient3d(pt[0], pt[1], pt[2], pu[j]);
+        if (s == 0 || (side && s != side)) return 0;
+        side = s;
+    }
+    return side != 0;
 }
 
-static int quads_cross(const double *xyz, const int32_t *a, const int32_t *b)
+/* Triangles with corner ids t, u (points pt, pu) overlap in the sense of the header. */
+static int tri_pair_overlap(const int32_t *t, const double *const *pt, const int32_t *u,
+                            const double *const *pu)
 {
-    static const int split[2][3] = {{0, 1, 2}, {0, 2, 3}};
+    int ct[3] = {0, 0, 0}, cu[3] = {0, 0, 0}, k = 0;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++)
+            if (t[i] == u[j]) {
+                ct[i] = cu[j] = 1;
+                k++;
+            }
+    if (k >= 3) return 1;
+    /* closed boxes apart: nothing in common (exact: comparisons only) */
+    for (int c = 0; c < 3; c++) {
+        double tlo = pt[0][c], thi = pt[0][c], ulo = pu[0][c], uhi = pu[0][c];
+        for (int i = 1; i < 3; i++) {
+            tlo = pt[i][c] < tlo ? pt[i][c] : tlo;
+            thi = pt[i][c] > thi ? pt[i][c] : thi;
+            ulo = pu[i][c] < ulo ? pu[i][c] : ulo;
+            uhi = pu[i][c] > uhi ? pu[i][c] : uhi;
+        }
+        if (thi < ulo || uhi < tlo) return 0;
+    }
+    /* the corners of one that are not common strictly on one side of the other's plane:
+     * the first meets that plane only in the common hull, so nothing beyond it (a
+     * degenerate triangle has no plane: every sign is 0 and nothing is decided here) */
+    if (one_side(pt, pu, cu) || one_side(pu, pt, ct)) return 0;
+    int tp = tri_axis(pt[0], pt[1], pt[2]) >= 0, up = tri_axis(pu[0], pu[1], pu[2]) >= 0;
+    return edges_meet(t, pt, ct, tp, u, pu, cu, up, k) ||
+           edges_meet(u, pu, cu, up, t, pt, ct, tp, k);
+}
+
+static const int quad_split[2][3] = {{0, 1, 2}, {0, 2, 3}};
+
+static int quads_overlap(const double *xyz, const int32_t *a, const int32_t *b)
+{
     for (int i = 0; i < 2; i++)
         for (int j = 0; j < 2; j++) {
-            const double *t[3], *u[3];
+            int32_t t[3], u[3];
+            const double *pt[3], *pu[3];
             for (int k = 0; k < 3; k++) {
-                t[k] = xyz + 3 * (int64_t)a[split[i][k]];
-                u[k] = xyz + 3 * (int64_t)b[split[j][k]];
+                t[k] = a[quad_split[i][k]];
+                u[k] = b[quad_split[j][k]];
+                pt[k] = xyz + 3 * (int64_t)t[k];
+                pu[k] = xyz + 3 * (int64_t)u[k];
             }
-            if (triangles_cross(t, u)) return 1;
+            if (tri_pair_overlap(t, pt, u, pu)) return 1;
         }
     return 0;
 }
 
-typedef struct qbox {
-    double lo[3], hi[3];
-} qbox;
-
-static const int32_t *quad_of(const hbl_layer *l, int64_t q)
+/* For the tests: the triangle predicate on explicit corner ids and points. */
+int hbli_triangles_overlap(const int32_t t[3], const double *const pt[3], const int32_t u[3],
+                           const double *const pu[3])
 {
-    return q < l->n_wall ? l->wall_vtx + 4 * q : l->inner_vtx + 4 * (q - l->n_wall);
+    return tri_pair_overlap(t, pt, u, pu);
 }
 
-/* Cell index of coordinate x along axis c, clamped to the int32 range. */
-static int32_t cell_of(double x, double origin, double size)
+/* ---- trees ------------------------------------------------------------------------------ */
+
+static hbl_status check_layer(const hbl_layer *l, const char *fn, hbl_diag *d)
 {
-    double c = floor((x - origin) / size);
-    if (c > 1e9) c = 1e9;
-    if (c < -1e9) c = -1e9;
-    return (int32_t)c;
+    if (!l || !l->xyz || (l->n_wall && !l->wall_vtx) || (l->n_inner && !l->inner_vtx) ||
+        l->n_wall > INT32_MAX || l->n_inner > INT32_MAX)
+        return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0, "%s: no layer", fn);
+    for (int64_t i = 0; i < 3 * l->n_nodes; i++)
+        if (!isfinite(l->xyz[i]))
+            return hbli_fail(d, HBL_ERR_INPUT, "non-finite", 0, i / 3 + 1,
+                             "layer node %lld has a non-finite coordinate", (long long)(i / 3 + 1));
+    int64_t nq = 4 * (l->n_wall + l->n_inner);
+    for (int64_t i = 0; i < nq; i++) {
+        int32_t v = i < 4 * l->n_wall ? l->wall_vtx[i] : l->inner_vtx[i - 4 * l->n_wall];
+        if (v < 0 || v >= l->n_nodes)
+            return hbli_fail(d, HBL_ERR_INPUT, "bad-index", 0, i / 4 + 1,
+                             "%s: quad %lld has node %ld out of range", fn,
+                             (long long)(i / 4 + 1), (long)v);
+    }
+    return HBL_OK;
 }
 
-typedef struct pair_list {
-    int32_t *v;
+/* Tree over n quads v[4 n]. */
+static hbl_status quad_tree(const double *xyz, int64_t n, const int32_t *v, hbli_bvh *t,
+                            hbl_diag *d)
+{
+    memset(t, 0, sizeof *t);
+    double *lo = hbli_malloc((size_t)n * 3, sizeof(double));
+    double *hi = hbli_malloc((size_t)n * 3, sizeof(double));
+    hbl_status st = HBL_OK;
+    if (!lo || !hi) st = hbli_nomem(d, "quad boxes");
+    for (int64_t q = 0; st == HBL_OK && q < n; q++)
+        for (int c = 0; c < 3; c++) {
+            double a = INFINITY, b = -INFINITY;
+            for (int k = 0; k < 4; k++) {
+                double x = xyz[3 * (int64_t)v[4 * q + k] + c];
+                a = x < a ? x : a;
+                b = x > b ? x : b;
+            }
+            lo[3 * q + c] = a;
+            hi[3 * q + c] = b;
+        }
+    if (st == HBL_OK) st = hbli_bvh_build(t, (int32_t)n, lo, hi, d);
+    free(lo);
+    free(hi);
+    return st;
+}
+
+static void quad_box(const double *xyz, const int32_t *v, double *lo, double *hi)
+{
+    for (int c = 0; c < 3; c++) {
+        lo[c] = INFINITY;
+        hi[c] = -INFINITY;
+        for (int k = 0; k < 4; k++) {
+            double x = xyz[3 * (int64_t)v[k] + c];
+            lo[c] = x < lo[c] ? x : lo[c];
+            hi[c] = x > hi[c] ? x : hi[c];
+        }
+    }
+}
+
+/* ---- overlaps ---------------------------------------------------------------------------- */
+
+typedef struct pair_ctx {
+    const hbl_layer *l;
+    int32_t inner;   /* the inner quad of the wall queries */
+    int32_t *v;      /* found pairs */
     int64_t n, cap;
-} pair_list;
+} pair_ctx;
+
+static int add_pair(pair_ctx *c, int64_t a, int64_t b)
+{
+    if (hbli_grow((void **)&c->v, &c->cap, 2 * c->n + 2, sizeof(int32_t))) return -1;
+    c->v[2 * c->n] = (int32_t)(a < b ? a : b);
+    c->v[2 * c->n + 1] = (int32_t)(a < b ? b : a);
+    c->n++;
+    return 0;
+}
+
+static int inner_pair(void *user, int32_t i, int32_t j)
+{
+    pair_ctx *c = user;
+    const hbl_layer *l = c->l;
+    if (!quads_overlap(l->xyz, l->inner_vtx + 4 * (int64_t)i, l->inner_vtx + 4 * (int64_t)j))
+        return 0;
+    return add_pair(c, l->n_wall + i, l->n_wall + j);
+}
+
+static int wall_pair(void *user, int32_t w)
+{
+    pair_ctx *c = user;
+    const hbl_layer *l = c->l;
+    if (!quads_overlap(l->xyz, l->inner_vtx + 4 * (int64_t)c->inner, l->wall_vtx + 4 * (int64_t)w))
+        return 0;
+    return add_pair(c, w, l->n_wall + c->inner);
+}
 
 static int pair_cmp(const void *pa, const void *pb)
 {
@@ -120,117 +351,131 @@ static int pair_cmp(const void *pa, const void *pb)
     return (a[1] > b[1]) - (a[1] < b[1]);
 }
 
-/* Test the pairs of one cell (entries [i0, i1) share the cell). */
-static int test_cell(const hbl_layer *l, const qbox *box, const cell_entry *e, int64_t i0,
-                     int64_t i1, double size, const double *origin, pair_list *out)
-{
-    for (int64_t i = i0; i < i1; i++)
-        for (int64_t j = i + 1; j < i1; j++) {
-            int32_t a = e[i].quad, b = e[j].quad;
-            if (a < l->n_wall && b < l->n_wall) continue; /* the wall itself is valid */
-            const qbox *A = &box[a], *B = &box[b];
-            int apart = 0;
-            double low[3];
-            for (int c = 0; c < 3; c++) {
-                if (A->hi[c] < B->lo[c] || B->hi[c] < A->lo[c]) apart = 1;
-                low[c] = A->lo[c] > B->lo[c] ? A->lo[c] : B->lo[c];
-            }
-            if (apart) continue;
-            if (cell_of(low[0], origin[0], size) != e[i].ix ||
-                cell_of(low[1], origin[1], size) != e[i].iy ||
-                cell_of(low[2], origin[2], size) != e[i].iz)
-                continue; /* tested in the cell of the boxes' low corner */
-            const int32_t *qa = quad_of(l, a), *qb = quad_of(l, b);
-            if (quads_share_node(qa, qb) || !quads_cross(l->xyz, qa, qb)) continue;
-            if (hbli_grow((void **)&out->v, &out->cap, 2 * out->n + 2, sizeof(int32_t))) return -1;
-            out->v[2 * out->n] = a < b ? a : b;
-            out->v[2 * out->n + 1] = a < b ? b : a;
-            out->n++;
-        }
-    return 0;
-}
-
-/* Boxes of all quads, the grid's origin and its cell size (the mean largest box extent,
- * so a typical quad touches a few cells). */
-static void quad_boxes(const hbl_layer *l, int64_t nq, qbox *box, double *origin, double *size)
-{
-    double sum = 0;
-    for (int c = 0; c < 3; c++) origin[c] = HUGE_VAL;
-    for (int64_t q = 0; q < nq; q++) {
-        const int32_t *v = quad_of(l, q);
-        double ext = 0;
-        for (int c = 0; c < 3; c++) {
-            double lo = HUGE_VAL, hi = -HUGE_VAL;
-            for (int k = 0; k < 4; k++) {
-                double x = l->xyz[3 * (int64_t)v[k] + c];
-                lo = x < lo ? x : lo;
-                hi = x > hi ? x : hi;
-            }
-            box[q].lo[c] = lo;
-            box[q].hi[c] = hi;
-            if (hi - lo > ext) ext = hi - lo;
-            if (lo < origin[c]) origin[c] = lo;
-        }
-        sum += ext;
-    }
-    *size = nq > 0 && sum > 0 ? sum / (double)nq : 1.0;
-}
-
 hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, hbl_diag *d)
 {
     *n = 0;
     *pairs = NULL;
-    if (!l || !l->xyz)
-        return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0, "hbl_layer_overlaps: no layer");
-    int64_t nq = l->n_wall + l->n_inner;
-    for (int64_t i = 0; i < 3 * l->n_nodes; i++)
-        if (!isfinite(l->xyz[i]))
-            return hbli_fail(d, HBL_ERR_INPUT, "non-finite", 0, i / 3 + 1,
-                             "layer node %lld has a non-finite coordinate", (long long)(i / 3 + 1));
-    qbox *box = hbli_malloc((size_t)nq, sizeof(qbox));
-    if (!box) return hbli_nomem(d, "overlap boxes");
-    double origin[3], size;
-    quad_boxes(l, nq, box, origin, &size);
-    int64_t ne = 0, cap = 0;
-    cell_entry *e = NULL;
-    hbl_status st = HBL_OK;
-    for (int64_t q = 0; q < nq && st == HBL_OK; q++) {
-        int32_t lo[3], hi[3];
-        for (int c = 0; c < 3; c++) {
-            lo[c] = cell_of(box[q].lo[c], origin[c], size);
-            hi[c] = cell_of(box[q].hi[c], origin[c], size);
-            /* a quad over 64 cells wide (64 times the mean size) is entered in its first 64
-             * cells only, to bound the memory: a crossing beyond them is not seen */
-            if (hi[c] - lo[c] > 64) hi[c] = lo[c] + 64;
-        }
-        for (int32_t x = lo[0]; x <= hi[0] && st == HBL_OK; x++)
-            for (int32_t y = lo[1]; y <= hi[1] && st == HBL_OK; y++)
-                for (int32_t z = lo[2]; z <= hi[2]; z++) {
-                    if (hbli_grow((void **)&e, &cap, ne + 1, sizeof(cell_entry))) {
-                        st = hbli_nomem(d, "overlap grid");
-                        break;
-                    }
-                    e[ne++] = (cell_entry){cell_hash(x, y, z), x, y, z, (int32_t)q};
-                }
+    hbl_status st = check_layer(l, "hbl_layer_overlaps", d);
+    if (st != HBL_OK) return st;
+    hbli_bvh ti, tw;
+    st = quad_tree(l->xyz, l->n_inner, l->inner_vtx, &ti, d);
+    if (st == HBL_OK) st = quad_tree(l->xyz, l->n_wall, l->wall_vtx, &tw, d);
+    else memset(&tw, 0, sizeof tw);
+    pair_ctx c = {l, 0, NULL, 0, 0};
+    if (st == HBL_OK && hbli_bvh_self_pairs(&ti, inner_pair, &c)) st = hbli_nomem(d, "overlap pairs");
+    for (int64_t q = 0; st == HBL_OK && q < l->n_inner; q++) {
+        double lo[3], hi[3];
+        quad_box(l->xyz, l->inner_vtx + 4 * q, lo, hi);
+        c.inner = (int32_t)q;
+        if (hbli_bvh_query_box(&tw, lo, hi, wall_pair, &c)) st = hbli_nomem(d, "overlap pairs");
     }
-    pair_list out = {NULL, 0, 0};
-    if (st == HBL_OK) {
-        qsort(e, (size_t)ne, sizeof(cell_entry), entry_cmp);
-        for (int64_t i = 0; i < ne && st == HBL_OK;) {
-            int64_t j = i + 1;
-            while (j < ne && e[j].ix == e[i].ix && e[j].iy == e[i].iy && e[j].iz == e[i].iz) j++;
-            if (test_cell(l, box, e, i, j, size, origin, &out)) st = hbli_nomem(d, "overlap pairs");
-            i = j;
-        }
-    }
-    free(e);
-    free(box);
+    hbli_bvh_free(&ti);
+    hbli_bvh_free(&tw);
     if (st != HBL_OK) {
-        free(out.v);
+        free(c.v);
         return st;
     }
-    if (out.n) qsort(out.v, (size_t)out.n, 2 * sizeof(int32_t), pair_cmp);
-    *n = out.n;
-    *pairs = out.v;
+    if (c.n) qsort(c.v, (size_t)c.n, 2 * sizeof(int32_t), pair_cmp);
+    *n = c.n;
+    *pairs = c.v;
+    return HBL_OK;
+}
+
+/* ---- nodes outside the volume -------------------------------------------------------------- */
+
+/* Sign of det[dir, a - p, b - p] for the tilted direction dir = (1, e, e^2): the first
+ * non-zero component of (a - p) x (b - p); 0 only when p, a, b are collinear. */
+static int ray_side(const double *p, const double *a, const double *b)
+{
+    for (int k = 0; k < 3; k++) {
+        int s = hbli_orient2d_axis(p, a, b, k);
+        if (s) return s;
+    }
+    return 0;
+}
+
+typedef struct ray_ctx {
+    const hbl_layer *l;
+    const double *p;
+    int crossings;
+    int on_wall;
+} ray_ctx;
+
+/* One triangle abc of the wall against the tilted ray from p: counts a crossing, or
+ * notes that p lies on the triangle. */
+static void ray_triangle(ray_ctx *c, const double *a, const double *b, const double *c3)
+{
+    const double *p = c->p;
+    int k = tri_axis(a, b, c3);
+    if (k < 0) { /* a segment: a generic ray misses it; p may lie on it */
+        if (on_segment(p, a, b) || on_segment(p, b, c3) || on_segment(p, c3, a)) c->on_wall = 1;
+        return;
+    }
+    int op = hbli_orient3d(a, b, c3, p);
+    if (op == 0) { /* p in the plane: on the triangle, or the ray leaves the plane at p */
+        if (in_tri_2d(p, a, b, c3, k)) c->on_wall = 1;
+        return;
+    }
+    /* normal . dir has the sign of the first non-zero normal component, k's or before */
+    int nd = 0;
+    for (int m = 0; m < 3 && !nd; m++) nd = hbli_orient2d_axis(a, b, c3, m);
+    if (nd == op) return; /* the ray goes away from the plane */
+    int s1 = ray_side(p, a, b), s2 = ray_side(p, b, c3), s3 = ray_side(p, c3, a);
+    if (s1 == s2 && s2 == s3) c->crossings++;
+}
+
+static int ray_quad(void *user, int32_t w)
+{
+    ray_ctx *c = user;
+    const int32_t *q = c->l->wall_vtx + 4 * (int64_t)w;
+    for (int i = 0; i < 2; i++) {
+        const double *x[3];
+        for (int k = 0; k < 3; k++) x[k] = c->l->xyz + 3 * (int64_t)q[quad_split[i][k]];
+        ray_triangle(c, x[0], x[1], x[2]);
+    }
+    return c->on_wall; /* on the wall: no need to look further */
+}
+
+hbl_status hbl_layer_outside_nodes(const hbl_layer *l, int64_t *n, int32_t **nodes,
+                                   hbl_diag *d)
+{
+    *n = 0;
+    *nodes = NULL;
+    hbl_status st = check_layer(l, "hbl_layer_outside_nodes", d);
+    if (st != HBL_OK) return st;
+    int64_t first = (int64_t)l->nv + l->ne + l->nf;
+    if (first < 0 || first > l->n_nodes)
+        return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0,
+                         "hbl_layer_outside_nodes: %lld surface nodes in a layer of %lld",
+                         (long long)first, (long long)l->n_nodes);
+    hbli_bvh tw;
+    st = quad_tree(l->xyz, l->n_wall, l->wall_vtx, &tw, d);
+    if (st != HBL_OK) return st;
+    double xmax = -INFINITY;
+    for (int64_t i = 0; i < 4 * l->n_wall; i++) {
+        double x = l->xyz[3 * (int64_t)l->wall_vtx[i]];
+        xmax = x > xmax ? x : xmax;
+    }
+    int32_t *out = NULL;
+    int64_t cnt = 0, cap = 0;
+    for (int64_t v = first; v < l->n_nodes; v++) {
+        const double *p = l->xyz + 3 * v;
+        ray_ctx c = {l, p, 0, 0};
+        if (l->n_wall && p[0] <= xmax) {
+            double hi[3] = {xmax, p[1], p[2]};
+            hbli_bvh_query_box(&tw, p, hi, ray_quad, &c);
+        }
+        if (c.on_wall || c.crossings % 2 == 0) {
+            if (hbli_grow((void **)&out, &cap, cnt + 1, sizeof(int32_t))) {
+                free(out);
+                hbli_bvh_free(&tw);
+                return hbli_nomem(d, "outside nodes");
+            }
+            out[cnt++] = (int32_t)v;
+        }
+    }
+    hbli_bvh_free(&tw);
+    *n = cnt;
+    *nodes = out;
     return HBL_OK;
 }

@@ -8,17 +8,20 @@
  * evaluated exactly as a floating-point expansion (a sum of non-overlapping doubles of
  * increasing magnitude, whose sign is the sign of its largest component).
  *
- * The exact stage is deliberately simple rather than fast (it runs only for nearly or
- * exactly degenerate inputs): coordinate differences are two-term expansions (Two-Diff),
- * products are formed term by term with Two-Product (Dekker's split) and every partial
- * result is accumulated with Grow-Expansion, which is exact and keeps the expansion
- * non-overlapping under round-to-nearest.
+ * The exact stage runs only for nearly or exactly degenerate inputs (exactly coplanar
+ * points are common in a layer: a node at the mean of two others, flat faces), so it is
+ * kept short: coordinate differences are two-term expansions (Two-Diff), the determinant is
+ * expanded into products of three doubles, each written exactly as four doubles with
+ * Two-Product (Dekker's split), and the sign of their sum is found by error-free Two-Sum
+ * passes (sum_sign), with Grow-Expansion as the proved fallback.
  *
  * Assumptions: IEEE 754 doubles, round to nearest, no extended precision and no
  * contraction into fused multiply-adds (the Makefile builds with -ffp-contract=off; the
- * pragma below asks the same of compilers that honour it). Exact for coordinates whose
- * magnitudes lie between about 1e-140 and 1e140 (or are 0): beyond that the products of
- * the exact stage may underflow or the split may overflow.
+ * pragma below asks the same of compilers that honour it). Exact as long as no product
+ * of two (orient2d) or three (orient3d) coordinate differences underflows and none
+ * overflows: differences between 1e-90 and 1e90 in magnitude (or exactly 0), which any
+ * mesh in floating point meets; beyond that the exact stage's products may underflow or
+ * the split may overflow.
  */
 #include "hbl_internal.h"
 
@@ -94,45 +97,61 @@ static int grow(int n, const double *e, double b, double *h)
     return k;
 }
 
-/* acc += e * f for expansions e, f; acc holds *n components and room for *n + 2 m k more
- * (m, k the lengths of e and f). */
-static void add_product(int *n, double *acc, int m, const double *e, int k, const double *f)
-{
-    for (int i = 0; i < m; i++)
-        for (int j = 0; j < k; j++) {
-            double x, y;
-            two_product(e[i], f[j], &x, &y);
-            *n = grow(*n, acc, y, acc);
-            *n = grow(*n, acc, x, acc);
-        }
-}
-
-/* acc -= e * f (as add_product with -e, which is exact). */
-static void sub_product(int *n, double *acc, int m, const double *e, int k, const double *f)
-{
-    double ne[64];
-    for (int i = 0; i < m; i++) ne[i] = -e[i];
-    add_product(n, acc, m, ne, k, f);
-}
-
 static int expansion_sign(int n, const double *e)
 {
     double top = e[n - 1]; /* the largest component; its magnitude exceeds all the others' */
     return (top > 0) - (top < 0);
 }
 
-/* The difference a - b as an expansion of 1 or 2 components in d; returns its length. */
+/*
+ * Exact sign of t[0] + ... + t[m-1] (t is overwritten; m <= 256). Passes of Two-Sum along
+ * the vector (each an error-free transformation: the exact sum never changes) push the
+ * sum into the last entry and leave the rounding errors behind it, zeros dropped; as soon
+ * as the last entry outweighs all the others together, its sign is the sign of the sum.
+ * That takes one to three passes in practice. After 16 passes without that, the terms are
+ * accumulated one by one with Grow-Expansion, whose largest component has the sign of the
+ * sum (a proved, slower bound on the work).
+ */
+static int sum_sign(int m, double *t)
+{
+    for (int pass = 0; pass < 16; pass++) {
+        int k = 0;
+        double q = 0;
+        for (int i = 0; i < m; i++) {
+            double s, e;
+            two_sum(q, t[i], &s, &e);
+            if (e != 0) t[k++] = e;
+            q = s;
+        }
+        if (k == 0) return (q > 0) - (q < 0);
+        double rest = 0;
+        for (int i = 0; i < k; i++) rest += fabs(t[i]);
+        /* rest is within (1 + k eps) of the exact sum of magnitudes */
+        if (fabs(q) > rest * (1 + 1e-12)) return (q > 0) - (q < 0);
+        t[k++] = q;
+        m = k;
+    }
+    double h[260];
+    int n = 0;
+    for (int i = 0; i < m; i++) n = grow(n, h, t[i], h);
+    return expansion_sign(n, h);
+}
+
+/* The difference a - b exactly as d[0] + d[1]; returns 1 when d[1] == 0 (exact in one). */
 static int diff2(double a, double b, double *d)
 {
-    double x, y;
-    two_diff(a, b, &x, &y);
-    if (y == 0) {
-        d[0] = x;
-        return 1;
-    }
-    d[0] = y;
-    d[1] = x;
-    return 2;
+    two_diff(a, b, &d[0], &d[1]);
+    return d[1] == 0 ? 1 : 2;
+}
+
+/* Append the exact product x y z as four doubles; returns the new count. */
+static int put_product3(double *t, int m, double x, double y, double z)
+{
+    double p, e;
+    two_product(x, y, &p, &e);
+    two_product(p, z, &t[m], &t[m + 1]);
+    two_product(e, z, &t[m + 2], &t[m + 3]);
+    return m + 4;
 }
 
 /* ---- orient2d -------------------------------------------------------------------------- */
@@ -141,14 +160,21 @@ static int diff2(double a, double b, double *d)
  * projected orientation has the sign of component k of (b - a) x (c - a). */
 static int orient2d_exact(const double *a, const double *b, const double *c, int i, int j)
 {
-    double bx[2], by[2], cx[2], cy[2], acc[40];
+    double bx[2], by[2], cx[2], cy[2], t[16];
     int nbx = diff2(b[i], a[i], bx), nby = diff2(b[j], a[j], by);
     int ncx = diff2(c[i], a[i], cx), ncy = diff2(c[j], a[j], cy);
-    int n = 0;
-    add_product(&n, acc, nbx, bx, ncy, cy);
-    sub_product(&n, acc, nby, by, ncx, cx);
-    if (n == 0) return 0;
-    return expansion_sign(n, acc);
+    int m = 0;
+    for (int p = 0; p < nbx; p++)
+        for (int q = 0; q < ncy; q++) {
+            two_product(bx[p], cy[q], &t[m], &t[m + 1]);
+            m += 2;
+        }
+    for (int p = 0; p < nby; p++)
+        for (int q = 0; q < ncx; q++) {
+            two_product(-by[p], cx[q], &t[m], &t[m + 1]);
+            m += 2;
+        }
+    return sum_sign(m, t);
 }
 
 int hbli_orient2d_axis(const double *a, const double *b, const double *c, int k)
@@ -160,7 +186,9 @@ int hbli_orient2d_axis(const double *a, const double *b, const double *c, int k)
      * (two differences, one product), the difference one more: |error| <= 4.5 eps
      * (|l| + |r|) with eps = 2^-53, bounded here by 5.5e-16 (|l| + |r|); the absolute
      * term covers underflow */
-    double bound = 5.5e-16 * (fabs(l) + fabs(r)) + 1e-300;
+    double perm = fabs(l) + fabs(r);
+    if (perm == 0) return 0; /* both products have a zero factor (no underflow, see top) */
+    double bound = 5.5e-16 * perm + 1e-300;
     if (det > bound) return 1;
     if (det < -bound) return -1;
     return orient2d_exact(a, b, c, i, j);
@@ -177,20 +205,21 @@ static int orient3d_exact(const double *a, const double *b, const double *c, con
         nv[k] = diff2(c[k], a[k], v[k]);
         nw[k] = diff2(d[k], a[k], w[k]);
     }
-    /* det[u v w] = sum over k of u_k (v_{k+1} w_{k+2} - v_{k+2} w_{k+1}) */
-    double acc[200];
-    int n = 0;
+    /* det[u v w] = sum over k of u_k (v_i w_j - v_j w_i), (i, j) = (k+1, k+2) mod 3: each
+     * product of three two-term differences is up to 8 products of doubles, each 4
+     * doubles exactly: at most 192 terms, 24 when every difference is exact */
+    double t[192];
+    int m = 0;
     for (int k = 0; k < 3; k++) {
         int i = (k + 1) % 3, j = (k + 2) % 3;
-        double minor[20];
-        int nm = 0;
-        add_product(&nm, minor, nv[i], v[i], nw[j], w[j]);
-        sub_product(&nm, minor, nv[j], v[j], nw[i], w[i]);
-        if (nm == 1 && minor[0] == 0) continue;
-        add_product(&n, acc, nu[k], u[k], nm, minor);
+        for (int p = 0; p < nu[k]; p++)
+            for (int q = 0; q < nv[i]; q++)
+                for (int r = 0; r < nw[j]; r++) m = put_product3(t, m, u[k][p], v[i][q], w[j][r]);
+        for (int p = 0; p < nu[k]; p++)
+            for (int q = 0; q < nv[j]; q++)
+                for (int r = 0; r < nw[i]; r++) m = put_product3(t, m, -u[k][p], v[j][q], w[i][r]);
     }
-    if (n == 0) return 0;
-    return expansion_sign(n, acc);
+    return sum_sign(m, t);
 }
 
 int hbli_orient3d(const double *a, const double *b, const double *c, const double *d)
@@ -206,6 +235,7 @@ int hbli_orient3d(const double *a, const double *b, const double *c, const doubl
      * roundings (three differences, two products, the minor's difference, and two
      * additions): |error| <= 8.1 eps perm for eps = 2^-53, i.e. below 9.0e-16 perm; the
      * computed perm is within a few eps of its exact value, hence the margin to 1e-15 */
+    if (perm == 0) return 0; /* every term has a zero factor (no underflow, see top) */
     double bound = 1e-15 * perm + 1e-300;
     if (det > bound) return 1;
     if (det < -bound) return -1;
