@@ -770,9 +770,8 @@ void hbl_geometry_result_free(hbl_geometry_result *r);
  * when a triangle of each meet outside the hull of their common nodes (by id): with no
  * common node, touching counts (a corner on the other quad, crossings along an edge,
  * coplanar overlap); with one common node, any other common point; with a common edge, a
- * flat fold onto the neighbour. So a fold of Q_I around a shared node is found, and a Q_I
- * quad that leaves the wall at a node or edge it legitimately shares with Q_s (n_e = 1
- * ridges, chords of D_v) counts only if it meets the wall beyond it. Every sign is exact
+ * flat fold onto the neighbour. So a fold of Q_I around a shared node is found; Q_I of
+ * hbl_layer_build shares no node with Q_s, so any contact with the wall counts. Every sign is exact
  * (no tolerance), candidates come from bounding-volume trees (memory linear in the quads
  * plus the pairs found). *pairs (owned by the caller, free()) gets 2 *n quad ids as in
  * hbl_geometry_result, sorted, smaller id first. Errors: HBL_ERR_USAGE (no layer),

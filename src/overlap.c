@@ -30,11 +30,14 @@
  * lies in a hex already counted inverted.
  * Pairs tested: Q_I with Q_I and Q_I with Q_s; Q_s with itself is the input surface.
  *
- * Which node sharing is legitimate follows from the ids: Q_I and Q_s share the wall nodes
- * mid(e) and ctr(f) wherever a triangle of D_v has a boundary vertex of the disk at a top
- * corner or a boundary edge at a top edge (n_e = 1 on convex ridges, chords of D_v): there
- * Q_I leaves the wall at the shared node or edge, and the pair is an overlap only if it
- * meets the wall beyond it. No other contact of Q_I with the wall is legitimate.
+ * Legitimate sharing. Q_I quads share nodes and edges with their Q_I neighbours: that
+ * is the adjacency the rules above exclude. With the wall they share nothing: layer.c's
+ * Q_I is the set of hex faces at interior dual vertices d of the D_v, (P(d), Q(d, d'),
+ * R(t), Q(d, d'')), and a node at an interior vertex, at an edge from it or at a triangle
+ * is never a wall node (n_e = 1 ridges included: there the inner boundary passes inside
+ * the ridge, and where every edge of a component has n_e = 1 it has no Q_I at all). So
+ * every contact of Q_I with Q_s is an overlap; a shared node, if a caller's layer had one,
+ * would be judged by the same rules.
  *
  * Exactness: every decision is a sign of orient3d or of a projected orient2d, computed
  * exactly (predicates.c), so no tie rule is needed: a zero is a zero, and touching is

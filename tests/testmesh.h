@@ -317,4 +317,77 @@ static inline int tm_all_vertices_realizable(const hbl_surface *s, const int8_t 
     return 1;
 }
 
+/* ---- boxes (overlap tests) ---------------------------------------------------------------- */
+
+/* Append the boundary of the box [lo, hi] to b, side a of it split n[b] x n[c] along the
+ * two other axes (b, c) = (a + 1, a + 2) mod 3. Outward (counter-clockwise seen from
+ * outside) unless inward: then every face is reversed, which makes the box a cavity when it
+ * lies inside another one. Corner coordinates are computed by one expression per axis, so
+ * faces meet at bitwise equal points. */
+static inline void tm_box_add(tm_builder *b, const double lo[3], const double hi[3],
+                              const int n[3], int inward, int32_t tag)
+{
+    for (int a = 0; a < 3; a++)
+        for (int side = 0; side < 2; side++) {
+            int u = (a + 1) % 3, w = (a + 2) % 3;
+            if (side == 0) { /* normal -e_a: (e_w, e_u) is counter-clockwise seen from it */
+                int t = u;
+                u = w;
+                w = t;
+            }
+            for (int i = 0; i < n[u]; i++)
+                for (int j = 0; j < n[w]; j++) {
+                    int32_t v[4];
+                    const int di[4] = {0, 1, 1, 0}, dj[4] = {0, 0, 1, 1};
+                    for (int k = 0; k < 4; k++) {
+                        double x[3];
+                        x[a] = side ? hi[a] : lo[a];
+                        x[u] = lo[u] + (hi[u] - lo[u]) * (double)(i + di[k]) / n[u];
+                        x[w] = lo[w] + (hi[w] - lo[w]) * (double)(j + dj[k]) / n[w];
+                        v[k] = tm_point(b, x[0], x[1], x[2]);
+                    }
+                    if (inward) {
+                        int32_t t = v[1];
+                        v[1] = v[3];
+                        v[3] = t;
+                    }
+                    tm_face(b, 4, v, tag);
+                }
+        }
+}
+
+/* One box [0, sx] x [0, sy] x [0, sz] split n[] (a slab when sz is small). */
+static inline void tm_box(hbl_soup *out, double sx, double sy, double sz, const int n[3])
+{
+    memset(out, 0, sizeof *out);
+    tm_builder b = {out, 0, 0, 0, 0};
+    double lo[3] = {0, 0, 0}, hi[3] = {sx, sy, sz};
+    tm_box_add(&b, lo, hi, n, 0, 1);
+}
+
+/* Two unit cubes side by side along x, gap apart (two components), each side split sub. */
+static inline void tm_two_cubes(hbl_soup *out, double gap, int sub)
+{
+    memset(out, 0, sizeof *out);
+    tm_builder b = {out, 0, 0, 0, 0};
+    int n[3] = {sub, sub, sub};
+    double lo1[3] = {0, 0, 0}, hi1[3] = {1, 1, 1};
+    double lo2[3] = {1 + gap, 0, 0}, hi2[3] = {2 + gap, 1, 1};
+    tm_box_add(&b, lo1, hi1, n, 0, 1);
+    tm_box_add(&b, lo2, hi2, n, 0, 2);
+}
+
+/* The unit cube with a cubic cavity [0.25, 0.75]^2 x [0.25, 1 - gap]: its top wall is gap
+ * below the cube's (a thin plate between two components). */
+static inline void tm_cavity_near_wall(hbl_soup *out, double gap, int sub)
+{
+    memset(out, 0, sizeof *out);
+    tm_builder b = {out, 0, 0, 0, 0};
+    int n[3] = {sub, sub, sub};
+    double lo1[3] = {0, 0, 0}, hi1[3] = {1, 1, 1};
+    double lo2[3] = {0.25, 0.25, 0.25}, hi2[3] = {0.75, 0.75, 1 - gap};
+    tm_box_add(&b, lo1, hi1, n, 0, 1);
+    tm_box_add(&b, lo2, hi2, n, 1, 2);
+}
+
 #endif
