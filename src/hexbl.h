@@ -670,6 +670,11 @@ typedef struct hbl_untangle_result {
     int budget_hit;           /* 1 if a time / iteration budget stopped a problem */
     int64_t outer_iterations, inner_iterations, evaluations; /* summed over problems */
     double seconds;
+    int64_t cavities_grown;   /* cavities given up unsolved because the harmonic positions
+                                 of their free vertices (the locked rim interpolated) left
+                                 a corner inverted by more than half its target: the
+                                 tangle is a large motion the rim holds back, so the
+                                 cavity grows (not counted in n_problems) */
 } hbl_untangle_result;
 
 /*

@@ -546,6 +546,7 @@ static hbl_status problem_targets(const mesh *M, problem *P, hbl_diag *d)
 typedef struct solve_stats {
     int64_t outer, inner, evals, cg;
     int budget_hit;
+    int too_small; /* the cavity was given up unsolved: its rim is in the way */
 } solve_stats;
 
 static int64_t count_inverted(const mesh *M, const problem *P)
@@ -1045,6 +1046,17 @@ static int valid_and_slow(void *user, double f_prev, double f)
     return P->eps > 1e-9 && P->dmin > 0 && f_prev - f <= 1e-4 * fabs(f);
 }
 
+/* A cavity too small for its tangle: the smooth (harmonic) interpolation of its locked
+ * rim still has a corner inverted by more than half a target volume (D < -0.5; a good
+ * corner has D ~ 1). The tangle then is not local but a large motion that the locked
+ * rim holds back, as along the walls of the twisted grid, where the first cavity (the
+ * wall hexes grown by 2 layers, the interior locked straight) has harmonic D- = -7.9 at
+ * n = 34 while the whole mesh has +0.74: L-BFGS spent 6,483 iterations (188 s) in that
+ * cavity, 40 outer iterations, before it was grown, and 16 on the whole mesh. Such a
+ * cavity is grown at once, unsolved (the test costs one Laplace solve). On the layer
+ * cavities of the corpus the harmonic D- is above -0.09 (the start D- above -0.64). */
+#define CAVITY_TOO_SMALL 0.5
+
 /* Rule A of UNTANGLE.md 3 around L-BFGS. Keeps the result only if it has no more
  * inverted hexes than the start (the mesh never gets worse by our hand). */
 static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options *o,
@@ -1056,7 +1068,10 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
     int64_t n = 3 * P->nf;
     double *x = hbli_malloc((size_t)n, sizeof(double));
     double *x_start = hbli_malloc((size_t)n, sizeof(double));
-    double *work = hbli_malloc(hbli_lbfgs_work_size(n, m), sizeof(double));
+    /* the harmonic positions need 5 n doubles of the L-BFGS workspace (CG vectors) */
+    size_t nwork = hbli_lbfgs_work_size(n, m);
+    if (nwork < 5 * (size_t)n) nwork = 5 * (size_t)n;
+    double *work = hbli_malloc(nwork, sizeof(double));
     double *hist = hbli_malloc((size_t)(2 * m), sizeof(double));
     if (!x || !x_start || !work || !hist) {
         free(x), free(x_start), free(work), free(hist);
@@ -1070,14 +1085,24 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
 
     P->theta = o->theta;
     P->eps = o->eps0 > 0 ? o->eps0 : 1.0;
-    if (o->harmonic_start && inv_before > 0) {
-        /* work's S/Y area serves as CG scratch (4 n doubles; 2 m n >= 4 n for m >= 2) */
-        double *xh = work + 4 * (size_t)n;
+    if (inv_before > 0 && (o->harmonic_start || !last_resort)) {
+        /* work's first 4 n doubles serve as CG scratch, its last n hold the result: apart
+         * from the gradient g (written only after the CG) for every m */
+        double *xh = work + nwork - (size_t)n;
         memcpy(xh, x, sizeof(double) * (size_t)n);
-        if (m >= 4 && harmonic_start(M, P, xh, work) == 0) {
-            double e_in = problem_energy(P, x, g), e_h = problem_energy(P, xh, g);
+        if (harmonic_start(M, P, xh, work) == 0) {
+            double e_in = problem_energy(P, x, g), d_in = P->dmin;
+            double e_h = problem_energy(P, xh, g), d_h = P->dmin;
             st->evals += 2;
-            if (e_h < e_in) memcpy(x, xh, sizeof(double) * (size_t)n);
+            hbli_info(d, 2, "untangle: %lld free, %lld hexes, start E %.6g D- %.4g, "
+                      "harmonic E %.6g D- %.4g", (long long)P->nf, (long long)P->nh, e_in,
+                      d_in, e_h, d_h);
+            if (!last_resort && d_h < -CAVITY_TOO_SMALL) {
+                st->too_small = 1;
+                free(x), free(x_start), free(work), free(hist);
+                return HBL_OK;
+            }
+            if (o->harmonic_start && e_h < e_in) memcpy(x, xh, sizeof(double) * (size_t)n);
         }
     }
 
@@ -1245,14 +1270,15 @@ static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_optio
         hbl_status st = problem_build(M, W, W->list, n, nc, &P, d);
         if (st == HBL_OK) st = problem_targets(M, &P, d);
         if (st == HBL_OK) {
-            solve_stats ss = {0, 0, 0, 0, 0};
+            solve_stats ss = {0, 0, 0, 0, 0, 0};
             st = problem_solve(M, &P, o, last_resort || n == M->nh, deadline, &ss, d);
-            r->n_problems++;
-            if (P.nf > r->max_free) r->max_free = P.nf;
+            r->n_problems += !ss.too_small;
+            if (!ss.too_small && P.nf > r->max_free) r->max_free = P.nf;
             r->outer_iterations += ss.outer;
             r->inner_iterations += ss.inner;
             r->evaluations += ss.evals;
             r->budget_hit |= ss.budget_hit;
+            r->cavities_grown += ss.too_small;
         }
         problem_free(&P);
         if (st != HBL_OK) return st;
@@ -1356,11 +1382,12 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
         }
         r->whole_mesh |= nm == n_hexes;
         double tr = hbli_now();
-        int64_t np0 = r->n_problems;
+        int64_t np0 = r->n_problems, grown0 = r->cavities_grown;
         st = solve_components(&M, &W, &o, r->rounds + 1 == o.max_rounds, deadline, r, d);
-        hbli_info(d, 2, "untangle round %d: %lld seeds, k %d, %lld hexes in %lld cavities, "
-                  "%.3f s", r->rounds + 1, (long long)n_seed, k, (long long)nm,
-                  (long long)(r->n_problems - np0), hbli_now() - tr);
+        hbli_info(d, 2, "untangle round %d: %lld seeds, k %d, %lld hexes in %lld cavities "
+                  "(%lld more too small), %.3f s", r->rounds + 1, (long long)n_seed, k,
+                  (long long)nm, (long long)(r->n_problems - np0),
+                  (long long)(r->cavities_grown - grown0), hbli_now() - tr);
         r->rounds++;
         if (st != HBL_OK) goto done;
         if (deadline > 0 && hbli_now() > deadline) {
@@ -1373,9 +1400,10 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
         if (n_seed == 0 || nm == n_hexes) break;
         /* two larger cavities in a row that repaired nothing: what is left is not in
          * the cavities' way but pinned (the geometry stage then thins the layer there),
-         * and growing on to the whole mesh would cost minutes for nothing */
+         * and growing on to the whole mesh would cost minutes for nothing. A round
+         * whose cavities were found too small and grown unsolved tried nothing there. */
         int64_t inv = count_all_inverted(&M);
-        no_gain = inv >= inv_prev ? no_gain + 1 : 0;
+        no_gain = inv >= inv_prev && r->cavities_grown == grown0 ? no_gain + 1 : 0;
         inv_prev = inv;
         if (no_gain >= 2 && inv > 0) break;
         k = k > 0 ? 2 * k : 1;
