@@ -654,6 +654,20 @@ typedef struct hbl_untangle_options {
     double time_limit;   /* seconds for the whole call, 0 = none */
     int precondition;    /* 1: L-BFGS with a weighted-Laplacian model of the Hessian as its
                             initial inverse Hessian (default); 0: the scaled identity */
+    /* Optional bound (both NULL by default: none): a non-fixed vertex v with radius[v] > 0
+     * that the untangler moves stays within radius[v] of anchor[3v..3v+2]. anchor:
+     * [3 n_points], radius: [n_points] (<= 0: no bound on that vertex). Enforced by a
+     * penalty k (d - r)^2 added to the energy for a vertex at distance d > r from its
+     * anchor (0 inside the ball; k = 100 n_v / s^2, n_v the corner terms around v,
+     * s = min(r, target size): steep enough that the Winslow terms pull a vertex at most
+     * about s/200 out), then a final projection onto the sphere of every vertex still
+     * outside, each kept only if no valid hex around it becomes inverted. So the bound
+     * can be missed (by the penalty's small overshoot) only where keeping it would
+     * invert a hex; untangling comes first. Vertices no cavity frees stay where they are,
+     * inside their ball or not. A thin layer keeps its thickness this way: anchor = the
+     * placed position, radius = a fraction of the layer thickness. */
+    const double *anchor;
+    const double *radius;
 } hbl_untangle_options;
 
 void hbl_untangle_default_options(hbl_untangle_options *o);

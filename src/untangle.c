@@ -49,6 +49,8 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     o->outer_ftol = 1e-5;
     o->time_limit = 0;
     o->precondition = 1;
+    o->anchor = NULL;
+    o->radius = NULL;
 }
 
 /* ---- the regularised determinant ---------------------------------------------------- */
@@ -83,6 +85,9 @@ typedef struct problem {
     double h;            /* length scale of the targets */
     double eps, theta;
     double dmin;         /* min det J over active corners at the last evaluation */
+    int64_t nb;          /* free vertices with a bound (hbl_untangle_options anchor/radius) */
+    int32_t *bvtx;       /* [nb] their local ids */
+    double *bnd;         /* [5 nb] anchor x y z, radius r, stiffness k: k (d - r)^2 */
 } problem;
 
 static void problem_free(problem *P)
@@ -93,6 +98,8 @@ static void problem_free(problem *P)
     free(P->active);
     free(P->sinv);
     free(P->w);
+    free(P->bvtx);
+    free(P->bnd);
     memset(P, 0, sizeof *P);
 }
 
@@ -176,6 +183,27 @@ static double hex_corner_energy(hex_terms *T, unsigned act, double eps, double t
     return E;
 }
 
+/* The bound of hbl_untangle_options (anchor, radius): k (d - r)^2 for a free vertex at
+ * distance d > r from its anchor, 0 inside the ball, added to E and its gradient. */
+static double bound_energy(const problem *P, const double *x, double *grad)
+{
+    double E = 0;
+    for (int64_t b = 0; b < P->nb; b++) {
+        const double *B = P->bnd + 5 * b;
+        const double *p = x + 3 * (int64_t)P->bvtx[b];
+        double u[3] = {p[0] - B[0], p[1] - B[1], p[2] - B[2]};
+        double dist = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+        if (!(dist > B[3])) continue;
+        double t = dist - B[3], a = 2.0 * B[4] * t / dist;
+        E += B[4] * t * t;
+        double *g = grad + 3 * (int64_t)P->bvtx[b];
+        g[0] += a * u[0];
+        g[1] += a * u[1];
+        g[2] += a * u[2];
+    }
+    return E;
+}
+
 /* E(x) and its gradient over the free coordinates x [3 nf] (hbli_fg_fn). */
 static double problem_energy(void *user, const double *x, double *grad)
 {
@@ -251,7 +279,7 @@ static double problem_energy(void *user, const double *x, double *grad)
             }
     }
     P->dmin = dmin;
-    return E;
+    return E + bound_energy(P, x, grad);
 }
 
 /* Signed volume of a hex with bilinear faces by the divergence theorem from origin o,
@@ -310,6 +338,7 @@ typedef struct mesh {
     const double *ref;
     int64_t *vh_off; /* [np+1] */
     int32_t *vh;     /* [8 nh] hexes around each vertex */
+    const double *anchor, *radius; /* the bound of hbl_untangle_options, or NULL */
 } mesh;
 
 static int is_fixed(const mesh *M, int32_t v) { return M->fixed && M->fixed[v]; }
@@ -539,6 +568,91 @@ static hbl_status problem_targets(const mesh *M, problem *P, hbl_diag *d)
     for (int64_t i = 0; i < 8 * P->nh; i++) P->w[i] /= mean;
     P->h = cbrt(mean);
     return HBL_OK;
+}
+
+/* The bound of a free vertex v with radius r > 0: the penalty k (d - r)^2 beyond r, with
+ * k = BOUND_WEIGHT n_v / s^2, n_v the active corners around v (so that the penalty grows
+ * with the Winslow terms that can pull v out) and s = min(r, h) (h the target size), at
+ * least 1e-6 h. Why this form: a quadratic is C1 at the sphere (L-BFGS needs no more),
+ * zero inside, so it leaves the untangling alone wherever the bound holds; outside, a
+ * Winslow pull F ~ n_v c / h (c the corner terms' O(1) sensitivity) meets the restoring
+ * force 2 k (d - r), so the overshoot is d - r ~ c s^2 / (2 BOUND_WEIGHT h), about s / 200
+ * for weight 100 and c ~ 1 (measured before the projection: 0.13% of the radius with
+ * anchors half a cell off a grid, 3.6% on a layer 100 times thinner than its targets,
+ * where the pull is far above 1; tests/t_untangle.c). Steeper weights only stiffen the
+ * problem (the preconditioner carries the penalty's Hessian, precond_assemble); the
+ * final projection (project_into_balls) removes what overshoot is left. */
+#define BOUND_WEIGHT 100.0
+
+static hbl_status problem_bounds(const mesh *M, problem *P, hbl_diag *d)
+{
+    if (!M->anchor || !M->radius || P->nf == 0) return HBL_OK;
+    int64_t nb = 0;
+    for (int64_t i = 0; i < P->nf; i++) nb += M->radius[P->free_vtx[i]] > 0;
+    if (nb == 0) return HBL_OK;
+    P->bvtx = hbli_malloc((size_t)nb, sizeof *P->bvtx);
+    P->bnd = hbli_malloc(5 * (size_t)nb, sizeof *P->bnd);
+    int32_t *slot = hbli_malloc((size_t)P->nf, sizeof *slot);
+    if (!P->bvtx || !P->bnd || !slot) {
+        free(slot);
+        return hbli_nomem(d, "untangling bounds");
+    }
+    for (int64_t i = 0, b = 0; i < P->nf; i++) {
+        slot[i] = -1;
+        int32_t v = P->free_vtx[i];
+        if (!(M->radius[v] > 0)) continue;
+        slot[i] = (int32_t)b;
+        P->bvtx[b] = (int32_t)i;
+        double *B = P->bnd + 5 * b++;
+        memcpy(B, M->anchor + 3 * (int64_t)v, 3 * sizeof(double));
+        B[3] = M->radius[v];
+        B[4] = 0; /* the corner count, for now */
+    }
+    for (int64_t t = 0; t < P->nh; t++) {
+        const int32_t *v = P->hv + 8 * t;
+        for (int c = 0; c < 8; c++) {
+            if (!(P->active[t] & (1u << c))) continue;
+            for (int k = 0; k < 4; k++) {
+                int32_t l = v[hbli_hex_corner[c][k]];
+                if (l >= 0 && slot[l] >= 0) P->bnd[5 * (int64_t)slot[l] + 4] += 1.0;
+            }
+        }
+    }
+    for (int64_t b = 0; b < nb; b++) {
+        double *B = P->bnd + 5 * b;
+        double sc = B[3] < P->h ? B[3] : P->h;
+        if (sc < 1e-6 * P->h) sc = 1e-6 * P->h;
+        B[4] *= BOUND_WEIGHT / (sc * sc);
+    }
+    P->nb = nb;
+    free(slot);
+    return HBL_OK;
+}
+
+/* After a solve: every bounded free vertex still outside its ball is moved onto the
+ * sphere (towards its anchor) unless that makes a valid hex around it invalid (a corner
+ * det <= 0), vertex by vertex in order (deterministic). On the mesh's xyz. */
+static void project_into_balls(mesh *M, const problem *P)
+{
+    for (int64_t b = 0; b < P->nb; b++) {
+        const double *B = P->bnd + 5 * b;
+        int32_t v = P->free_vtx[P->bvtx[b]];
+        double *p = M->xyz + 3 * (int64_t)v, old[3] = {p[0], p[1], p[2]};
+        double u[3] = {p[0] - B[0], p[1] - B[1], p[2] - B[2]};
+        double dist = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+        if (!(dist > B[3])) continue;
+        uint64_t valid = 0; /* bit j: hex j around v was valid before the move */
+        int64_t a0 = M->vh_off[v], a1 = M->vh_off[v + 1];
+        if (a1 - a0 > 64) continue; /* (not in a hex mesh of sane valences) */
+        for (int64_t a = a0; a < a1; a++)
+            if (!hex_inversion(M, M->vh[a])) valid |= UINT64_C(1) << (a - a0);
+        double f = B[3] / dist;
+        for (int i = 0; i < 3; i++) p[i] = B[i] + f * u[i];
+        int ok = 1;
+        for (int64_t a = a0; a < a1 && ok; a++)
+            if ((valid >> (a - a0) & 1) && hex_inversion(M, M->vh[a])) ok = 0;
+        if (!ok) memcpy(p, old, sizeof old);
+    }
 }
 
 /* ---- solving one problem --------------------------------------------------------------- */
@@ -874,6 +988,27 @@ static void block_inverse(const double *a, double *b)
  * the best of 0.02..1 on the grids of ../shared/untangle (iterations and evaluations). */
 #define PRECOND_BARRIER 0.1
 
+/* The bound penalty's Hessian on the diagonal blocks: 2k (u u' + (t / d) (I - u u')) for
+ * a vertex at distance d = r + t > r from its anchor, u the unit direction from it. */
+static void bound_hessian(const problem *P, const double *x, double *diag)
+{
+    for (int64_t b = 0; b < P->nb; b++) {
+        const double *B = P->bnd + 5 * b;
+        const double *p = x + 3 * (int64_t)P->bvtx[b];
+        double u[3] = {p[0] - B[0], p[1] - B[1], p[2] - B[2]};
+        double dist = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+        if (!(dist > B[3])) continue;
+        double q = (dist - B[3]) / dist, k2 = 2.0 * B[4];
+        double *D = diag + 9 * (int64_t)P->bvtx[b];
+        for (int i = 0; i < 3; i++) {
+            u[i] /= dist;
+            D[4 * i] += k2 * q;
+        }
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) D[3 * i + j] += k2 * (1.0 - q) * u[i] * u[j];
+    }
+}
+
 static void precond_assemble(precond *C, const double *x)
 {
     const problem *P = C->P;
@@ -951,6 +1086,7 @@ static void precond_assemble(precond *C, const double *x)
             }
         }
     }
+    bound_hessian(P, x, C->diag);
     for (int64_t i = 0; i < P->nf; i++) block_inverse(C->diag + 9 * i, C->dinv + 9 * i);
 }
 
@@ -1170,7 +1306,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
          * outer iteration, and while eps >> |D-| the inverted corners barely count; on
          * layer cavities that took 60 outer iterations (and whole-layer fallbacks) where
          * the cap needs a handful. No effect where the first outer iteration untangles. */
-        if (dmin < 0) {
+        if (!(dmin > 0)) {
             double eb = sqrt(1e-6 + 0.04 * dmin * dmin);
             if (eb < P->eps) P->eps = eb;
         }
@@ -1183,7 +1319,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
          * shows as D- -> 0- in step with eps, the energy growing like 1/eps: once D- is
          * a thousandth of a good corner's and eps below 1e-2, three such iterations (ten
          * for the whole mesh) end the problem instead of up to max_outer more. */
-        if (dmin < 0 && -dmin < 1e-3 && P->eps < 1e-2) flat++;
+        if (!(dmin > 0) && dmin > -1e-3 && P->eps < 1e-2) flat++;
         else flat = 0;
         if (flat >= (last_resort ? 10 : 3)) break;
         /* A cavity that stays tangled may be too small to absorb the motion (its locked
@@ -1207,6 +1343,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
     }
     /* accept the result unless it inverted more hexes than it started with */
     scatter(P, x, M->xyz);
+    project_into_balls(M, P);
     if (count_inverted(M, P) > inv_before) scatter(P, x_start, M->xyz);
     if (use_pc) {
         st->cg += C.cg_iterations;
@@ -1269,6 +1406,7 @@ static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_optio
         problem P;
         hbl_status st = problem_build(M, W, W->list, n, nc, &P, d);
         if (st == HBL_OK) st = problem_targets(M, &P, d);
+        if (st == HBL_OK) st = problem_bounds(M, &P, d);
         if (st == HBL_OK) {
             solve_stats ss = {0, 0, 0, 0, 0, 0};
             st = problem_solve(M, &P, o, last_resort || n == M->nh, deadline, &ss, d);
@@ -1350,7 +1488,7 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
     hbl_status st = check_input(n_points, xyz, n_hexes, hex_vtx, &o, d);
     if (st != HBL_OK) return st;
 
-    mesh M = {n_points, n_hexes, xyz, fixed, hex_vtx, ref, NULL, NULL};
+    mesh M = {n_points, n_hexes, xyz, fixed, hex_vtx, ref, NULL, NULL, o.anchor, o.radius};
     scratch W = {0};
     st = build_adjacency(&M, d);
     if (st != HBL_OK) goto done;
@@ -1440,7 +1578,8 @@ double hbli_untangle_energy(int64_t n_points, const double *xyz, const uint8_t *
                             int64_t n_hexes, const int32_t *hex_vtx, const double *ref,
                             double eps, double theta, double *grad)
 {
-    mesh M = {n_points, n_hexes, (double *)(uintptr_t)xyz, fixed, hex_vtx, ref, NULL, NULL};
+    mesh M = {n_points, n_hexes, (double *)(uintptr_t)xyz, fixed, hex_vtx, ref, NULL, NULL,
+              NULL, NULL};
     scratch W = {0};
     problem P;
     double E = NAN;

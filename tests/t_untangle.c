@@ -612,6 +612,235 @@ TEST(budget_is_reported)
     grid_free(&g);
 }
 
+/* A corner of zero volume is inverted (det <= 0, not < 0): the centre of a 2x2x2 grid
+ * moved exactly onto the fixed centre of the bottom face gives its four lower hexes two
+ * corners of det exactly 0 each (a zero edge) and none negative; they are counted, seeded
+ * and repaired. */
+TEST(zero_volume_corner_is_inverted)
+{
+    grid g;
+    grid_make(&g, 2);
+    int32_t c = gid(2, 1, 1, 1);
+    g.xyz[3 * c + 2] = 0.0; /* onto (1/2, 1/2, 0), a fixed vertex */
+    int64_t zero = 0, negative = 0;
+    for (int64_t h = 0; h < g.nh; h++) {
+        double p[8][3], det[8];
+        hbli_hex_gather(g.xyz, g.hv + 8 * h, p);
+        hbl_hex_corner_dets((const double(*)[3])p, det);
+        for (int k = 0; k < 8; k++) {
+            zero += det[k] == 0.0;
+            negative += det[k] < 0.0;
+        }
+    }
+    CHECKF(zero == 8 && negative == 0, "%lld zero, %lld negative corners", (long long)zero,
+           (long long)negative);
+    CHECK(count_inverted(&g) == 4);
+    hbl_untangle_options o;
+    hbl_untangle_default_options(&o);
+    o.harmonic_start = 0; /* the optimiser, not the Laplace start, repairs it */
+    hbl_untangle_result r;
+    hbl_diag d = {0};
+    CHECKF(hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, &o, &r, &d) == HBL_OK, "%s",
+           d.message);
+    CHECK(r.inverted_before == 4);
+    CHECK(r.inverted_after == 0 && count_inverted(&g) == 0);
+    CHECKF(min_sj(&g) > 0.9, "min SJ %g", min_sj(&g));
+    grid_free(&g);
+}
+
+/* Distance of every bounded free vertex from its anchor over its radius (max), and how
+ * many sit at their sphere (ratio above 0.99): the bound is respected and active. */
+static double bound_ratio(const grid *g, const double *anchor, const double *radius,
+                          int64_t *at_sphere)
+{
+    double worst = 0;
+    *at_sphere = 0;
+    for (int64_t v = 0; v < g->np; v++) {
+        if (g->fixed[v] || !(radius[v] > 0)) continue;
+        double dd = 0;
+        for (int k = 0; k < 3; k++)
+            dd += (g->xyz[3 * v + k] - anchor[3 * v + k]) * (g->xyz[3 * v + k] - anchor[3 * v + k]);
+        double q = sqrt(dd) / radius[v];
+        if (q > worst) worst = q;
+        *at_sphere += q > 0.99;
+    }
+    return worst;
+}
+
+/* Bound active and respected: anchors half a cell off the grid in random directions,
+ * radius 0.3 cell, so the untangled optimum (the grid) lies outside every ball; from a
+ * tangled start the result is untangled, every free vertex within its radius, most of
+ * them on their sphere (the bound is what holds them), and without the bound the same
+ * start goes back to the grid, outside the balls. */
+TEST(bound_is_respected)
+{
+    const int n = 6;
+    const double hc = 1.0 / n;
+    grid g, free_run;
+    grid_make(&g, n);
+    double *anchor = malloc(sizeof(double) * 3 * (size_t)g.np);
+    double *radius = malloc(sizeof(double) * (size_t)g.np);
+    uint64_t s = 77;
+    for (int64_t v = 0; v < g.np; v++) {
+        double u[3], l = 0;
+        do {
+            l = 0;
+            for (int k = 0; k < 3; k++) {
+                u[k] = rng_uniform(&s);
+                l += u[k] * u[k];
+            }
+        } while (l < 0.01 || l > 1);
+        for (int k = 0; k < 3; k++) anchor[3 * v + k] = g.xyz[3 * v + k] + 0.5 * hc * u[k] / sqrt(l);
+        radius[v] = g.fixed[v] ? 0.0 : 0.3 * hc;
+    }
+    grid_perturb(&g, 1.0, 31);
+    CHECK(count_inverted(&g) > 0);
+    grid_make(&free_run, n);
+    memcpy(free_run.xyz, g.xyz, sizeof(double) * 3 * (size_t)g.np);
+    hbl_untangle_options o;
+    hbl_untangle_default_options(&o);
+    o.anchor = anchor;
+    o.radius = radius;
+    o.sj_threshold = 1.01; /* every hex is a seed: every free vertex is bounded and moved */
+    hbl_untangle_result r;
+    hbl_diag d = {0};
+    CHECKF(hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, &o, &r, &d) == HBL_OK, "%s",
+           d.message);
+    CHECK(count_inverted(&g) == 0 && r.inverted_after == 0);
+    int64_t at = 0, n_free = 0;
+    for (int64_t v = 0; v < g.np; v++) n_free += !g.fixed[v];
+    double worst = bound_ratio(&g, anchor, radius, &at);
+    CHECKF(worst <= 1.0 + 1e-12, "a vertex at %.6f radii from its anchor", worst);
+    CHECKF(at >= n_free / 2, "%lld of %lld free vertices on their sphere", (long long)at,
+           (long long)n_free);
+    CHECKF(min_sj(&g) > 0.3, "min SJ %g", min_sj(&g));
+    o.anchor = o.radius = NULL;
+    CHECK(hbl_untangle(free_run.np, free_run.xyz, free_run.fixed, free_run.nh, free_run.hv,
+                       NULL, &o, &r, &d) == HBL_OK);
+    double worst_free = bound_ratio(&free_run, anchor, radius, &at);
+    CHECKF(worst_free > 1.2, "unbounded run at most %.3f radii from the anchors", worst_free);
+    free(anchor);
+    free(radius);
+    grid_free(&g);
+    grid_free(&free_run);
+}
+
+/* A thin layer kept thin: one layer of hexes on a fixed wall z = 0, the inner nodes free
+ * and tangled, targets 100 times thicker than the layer (the Winslow energy pulls the
+ * inner nodes out by about 0.1), anchors at the wanted thickness 1e-3 with radius 5e-4:
+ * the inner nodes end within their balls and the layer is untangled. */
+TEST(bound_keeps_a_thin_layer_thin)
+{
+    const int nx = 5;
+    const double th = 1e-3, target = 0.1, rad = 5e-4;
+    int64_t np = (nx + 1) * (nx + 1) * 2, nh = nx * nx;
+    double *xyz = malloc(sizeof(double) * 3 * (size_t)np);
+    double *anchor = malloc(sizeof(double) * 3 * (size_t)np);
+    double *radius = malloc(sizeof(double) * (size_t)np);
+    uint8_t *fixed = malloc((size_t)np);
+    int32_t *hv = malloc(sizeof(int32_t) * 8 * (size_t)nh);
+    double *ref = malloc(sizeof(double) * 72 * (size_t)nh);
+    uint64_t s = 3;
+    const double hc = 1.0 / nx;
+    for (int k = 0; k < 2; k++)
+        for (int j = 0; j <= nx; j++)
+            for (int i = 0; i <= nx; i++) {
+                int64_t v = i + (nx + 1) * (j + (nx + 1) * k);
+                double p[3] = {i * hc, j * hc, k * th};
+                memcpy(anchor + 3 * v, p, sizeof p);
+                fixed[v] = (uint8_t)(k == 0);
+                radius[v] = k == 0 ? 0.0 : rad;
+                if (k == 1) { /* tangled: pushed sideways by up to 0.4 cell, through the wall */
+                    p[0] += 0.4 * hc * rng_uniform(&s);
+                    p[1] += 0.4 * hc * rng_uniform(&s);
+                    p[2] = th * (0.5 + 1.5 * rng_uniform(&s));
+                }
+                memcpy(xyz + 3 * v, p, sizeof p);
+            }
+    for (int j = 0, h = 0; j < nx; j++)
+        for (int i = 0; i < nx; i++, h++) {
+            int32_t *v = hv + 8 * h;
+            v[0] = (int32_t)(i + (nx + 1) * j);
+            v[1] = v[0] + 1;
+            v[2] = v[0] + 1 + (nx + 1);
+            v[3] = v[0] + (nx + 1);
+            for (int c = 0; c < 4; c++) v[4 + c] = v[c] + (nx + 1) * (nx + 1);
+            double box[8][3] = {{0, 0, 0},  {hc, 0, 0},      {hc, hc, 0},      {0, hc, 0},
+                                {0, 0, target}, {hc, 0, target}, {hc, hc, target}, {0, hc, target}};
+            for (int c = 0; c < 8; c++)
+                for (int e = 0; e < 3; e++)
+                    for (int q = 0; q < 3; q++)
+                        ref[72 * h + 9 * c + 3 * e + q] = box[hbli_hex_corner[c][e + 1]][q] - box[c][q];
+        }
+    hbl_mesh_quality q0;
+    hbl_mesh_hex_quality(xyz, nh, hv, &q0);
+    CHECK(q0.n_inverted > 0);
+    hbl_untangle_options o;
+    hbl_untangle_default_options(&o);
+    o.anchor = anchor;
+    o.radius = radius;
+    o.sj_threshold = 1.01;
+    hbl_untangle_result r;
+    hbl_diag d = {0};
+    CHECKF(hbl_untangle(np, xyz, fixed, nh, hv, ref, &o, &r, &d) == HBL_OK, "%s", d.message);
+    hbl_mesh_quality q1;
+    hbl_mesh_hex_quality(xyz, nh, hv, &q1);
+    CHECK(q1.n_inverted == 0 && r.inverted_after == 0);
+    double worst = 0, zmax = 0;
+    for (int64_t v = (nx + 1) * (nx + 1); v < np; v++) {
+        double dd = 0;
+        for (int k = 0; k < 3; k++) dd += (xyz[3 * v + k] - anchor[3 * v + k]) * (xyz[3 * v + k] - anchor[3 * v + k]);
+        if (sqrt(dd) / rad > worst) worst = sqrt(dd) / rad;
+        if (xyz[3 * v + 2] > zmax) zmax = xyz[3 * v + 2];
+    }
+    CHECKF(worst <= 1.0 + 1e-12, "an inner node at %.4f radii from its anchor (max z %g)", worst, zmax);
+    free(xyz);
+    free(anchor);
+    free(radius);
+    free(fixed);
+    free(hv);
+    free(ref);
+}
+
+/* time_limit: a problem that needs seconds, given a fraction of that, returns within
+ * about 10% of the budget plus one iteration, says budget_hit / HBL_ERR_BUDGET, keeps
+ * the fixed vertices and leaves no more inverted hexes than it was given. */
+TEST(time_limit_returns_promptly)
+{
+    grid g;
+    grid_make(&g, 14);
+    grid_perturb(&g, 1.0, 13);
+    double *before = malloc(sizeof(double) * 3 * (size_t)g.np);
+    memcpy(before, g.xyz, sizeof(double) * 3 * (size_t)g.np);
+    int64_t inv0 = count_inverted(&g);
+    hbl_untangle_options o;
+    hbl_untangle_default_options(&o);
+    o.harmonic_start = 0; /* the slow way: the plain optimiser on the whole mesh */
+    o.precondition = 0;
+    o.cavity_layers = 0;
+    o.time_limit = 0.3;
+    hbl_untangle_result r;
+    hbl_diag d = {0};
+    double t0 = hbli_now();
+    hbl_status st = hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, &o, &r, &d);
+    double t = hbli_now() - t0;
+    /* one iteration: its evaluations at the measured cost of one, generously */
+    double per_eval = r.evaluations > 0 ? r.seconds / (double)r.evaluations : 0;
+    double slack = 0.1 * o.time_limit + 25 * per_eval + 0.05;
+    if (st == HBL_OK) {
+        CHECKF(t <= o.time_limit + slack, "finished in %.3f s", t); /* a fast machine */
+    } else {
+        CHECK(st == HBL_ERR_BUDGET);
+        CHECK(r.budget_hit);
+        CHECKF(t <= o.time_limit + slack, "%.3f s for a %.3f s budget (slack %.3f s)", t,
+               o.time_limit, slack);
+        CHECK(r.inverted_after <= inv0 && r.inverted_after == count_inverted(&g));
+    }
+    CHECK(fixed_unchanged(&g, before));
+    free(before);
+    grid_free(&g);
+}
+
 TEST(rejects_bad_arguments)
 {
     grid g;
@@ -738,6 +967,10 @@ int main(int argc, char **argv)
     RUN(reports_unrepairable_hex);
     RUN(budget_is_reported);
     RUN(rejects_bad_arguments);
+    RUN(zero_volume_corner_is_inverted);
+    RUN(bound_is_respected);
+    RUN(bound_keeps_a_thin_layer_thin);
+    RUN(time_limit_returns_promptly);
     RUN(shared_n10_perturb);
     RUN(shared_n10_twist120);
     RUN(shared_n10_twist120_msh);
