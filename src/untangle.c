@@ -678,6 +678,114 @@ static void scatter(const problem *P, const double *x, double *xyz)
 
 /* ---- harmonic start ---------------------------------------------------------------- */
 
+/* The vertex pairs of corner c that carry an entry: the three edges (c, n_k) always;
+ * the face diagonals (n_k, n_l) only with general targets (g_nk . g_nl = 0 for cubes). */
+static int corner_pairs(int general, int8_t pr[6][2])
+{
+    int n = 0;
+    for (int k = 1; k < 4; k++) {
+        pr[n][0] = 0;
+        pr[n++][1] = (int8_t)k;
+    }
+    if (general)
+        for (int k = 1; k < 4; k++)
+            for (int l = k + 1; l < 4; l++) {
+                pr[n][0] = (int8_t)k;
+                pr[n++][1] = (int8_t)l;
+            }
+    return n;
+}
+
+/* Sorted insertion of u into the unique list l[0..n): returns the new length. */
+static int64_t insert_unique(int32_t *l, int64_t n, int32_t u)
+{
+    int64_t k = n;
+    while (k > 0 && l[k - 1] > u) k--;
+    if (k > 0 && l[k - 1] == u) return n;
+    memmove(l + k + 1, l + k, sizeof *l * (size_t)(n - k));
+    l[k] = u;
+    return n + 1;
+}
+
+/* Neighbours of every free vertex in CSR (off [nf+1], returned array), each listed once,
+ * sorted: the vertices joined to it by a pair of corner_pairs(general) in an active
+ * corner (the hex edges; with general targets the corners' face diagonals too).
+ * with_locked: locked neighbours too (as ~global id, as in P->hv), else free ones only.
+ * *mixed (if not NULL): set when some pair joins a free and a locked vertex. Built vertex
+ * by vertex from a vertex-to-hex incidence in two passes (count, fill), so that no array
+ * holds the pairs with their repeats (each hex edge comes 8 times; that array was the
+ * peak of the memory on large problems). NULL if out of memory. */
+static int32_t *vertex_neighbours(const problem *P, int general, int with_locked,
+                                  int64_t *off, int *mixed)
+{
+    int64_t nf = P->nf;
+    int8_t pr[6][2];
+    int npair = corner_pairs(general, pr);
+    int64_t *io = hbli_calloc((size_t)nf + 1, sizeof *io);
+    int32_t *inc = NULL, *buf = NULL, *nb = NULL;
+    if (!io) goto out;
+    for (int64_t t = 0; t < P->nh; t++)
+        for (int i = 0; i < 8; i++) {
+            int32_t a = P->hv[8 * t + i];
+            int dup = 0;
+            for (int j = 0; j < i; j++) dup |= P->hv[8 * t + j] == a;
+            if (a >= 0 && !dup) io[a + 1]++;
+        }
+    int64_t kmax = 0;
+    for (int64_t i = 0; i < nf; i++) {
+        if (io[i + 1] > kmax) kmax = io[i + 1];
+        io[i + 1] += io[i];
+    }
+    inc = hbli_malloc((size_t)io[nf], sizeof *inc);
+    buf = hbli_malloc((size_t)(kmax * 8 * npair), sizeof *buf);
+    if (!inc || !buf) goto out;
+    for (int64_t t = 0; t < P->nh; t++)
+        for (int i = 0; i < 8; i++) {
+            int32_t a = P->hv[8 * t + i];
+            int dup = 0;
+            for (int j = 0; j < i; j++) dup |= P->hv[8 * t + j] == a;
+            if (a >= 0 && !dup) inc[io[a]++] = (int32_t)t;
+        }
+    for (int64_t i = nf; i > 0; i--) io[i] = io[i - 1]; /* back to the starts */
+    io[0] = 0;
+    if (mixed) *mixed = 0;
+    for (int pass = 0; pass < 2; pass++) {
+        int64_t w = 0;
+        for (int64_t i = 0; i < nf; i++) {
+            int64_t n = 0;
+            for (int64_t q = io[i]; q < io[i + 1]; q++) {
+                int64_t t = inc[q];
+                const int32_t *v = P->hv + 8 * t;
+                for (int c = 0; c < 8; c++) {
+                    if (!(P->active[t] & (1u << c))) continue;
+                    const int8_t *cn = hbli_hex_corner[c];
+                    for (int k = 0; k < npair; k++) {
+                        int32_t a = v[cn[pr[k][0]]], b = v[cn[pr[k][1]]];
+                        if (a == b || (a != (int32_t)i && b != (int32_t)i)) continue;
+                        int32_t u = a == (int32_t)i ? b : a;
+                        if (mixed && u < 0) *mixed = 1;
+                        if (u >= 0 || with_locked) n = insert_unique(buf, n, u);
+                    }
+                }
+            }
+            if (pass == 0) off[i + 1] = n;
+            else memcpy(nb + w, buf, sizeof *nb * (size_t)n);
+            w += n;
+        }
+        if (pass == 0) {
+            off[0] = 0;
+            for (int64_t i = 0; i < nf; i++) off[i + 1] += off[i];
+            nb = hbli_malloc((size_t)off[nf], sizeof *nb);
+            if (!nb) goto out;
+        }
+    }
+out:
+    free(io);
+    free(inc);
+    free(buf);
+    return nb;
+}
+
 /* y = A x for the graph Laplacian of the free vertices (unit edge weights), locked
  * neighbours (nb < 0, ~global id) dropped: they are in the right-hand side. */
 static void laplacian_apply(int64_t nf, const int64_t *off, const int32_t *nb,
@@ -699,48 +807,6 @@ static void laplacian_apply(int64_t nf, const int64_t *off, const int32_t *nb,
     }
 }
 
-/* Edge neighbours of every free vertex in CSR (off [nf+1], nb), each listed once: a hex
- * corner's three edge neighbours are the other vertices of its corner tet. NULL if out of
- * memory. */
-static int32_t *edge_neighbours(const problem *P, int64_t *off)
-{
-    int64_t nf = P->nf;
-    for (int64_t i = 0; i <= nf; i++) off[i] = 0;
-    for (int64_t t = 0; t < 8 * P->nh; t++)
-        if (P->hv[t] >= 0) off[P->hv[t] + 1] += 3;
-    for (int64_t i = 0; i < nf; i++) off[i + 1] += off[i];
-    int32_t *nb = hbli_malloc((size_t)off[nf], sizeof *nb);
-    int64_t *pos = hbli_malloc((size_t)nf + 1, sizeof *pos);
-    if (!nb || !pos) {
-        free(nb);
-        free(pos);
-        return NULL;
-    }
-    memcpy(pos, off, sizeof *pos * (size_t)nf);
-    for (int64_t t = 0; t < P->nh; t++) {
-        const int32_t *v = P->hv + 8 * t;
-        for (int c = 0; c < 8; c++)
-            if (v[c] >= 0)
-                for (int k = 1; k < 4; k++) nb[pos[v[c]]++] = v[hbli_hex_corner[c][k]];
-    }
-    /* sort each short list (insertion sort) and drop repeats, compacting in place */
-    int64_t w = 0;
-    for (int64_t i = 0; i < nf; i++) {
-        int64_t b = off[i], e = off[i + 1];
-        for (int64_t k = b + 1; k < e; k++)
-            for (int64_t j = k; j > b && nb[j - 1] > nb[j]; j--) {
-                int32_t tmp = nb[j];
-                nb[j] = nb[j - 1];
-                nb[j - 1] = tmp;
-            }
-        off[i] = w;
-        for (int64_t k = b; k < e; k++)
-            if (k == b || nb[k] != nb[k - 1]) nb[w++] = nb[k];
-    }
-    off[nf] = w;
-    free(pos);
-    return nb;
-}
 
 /* Free vertices at the discrete harmonic positions given the locked ones (each vertex the
  * average of its hex-edge neighbours), by conjugate gradients from x. The structured
@@ -751,7 +817,7 @@ static int harmonic_start(const mesh *M, const problem *P, double *x, double *wo
 {
     int64_t nf = P->nf, n = 3 * nf;
     int64_t *off = hbli_malloc((size_t)nf + 1, sizeof *off);
-    int32_t *nb = off ? edge_neighbours(P, off) : NULL;
+    int32_t *nb = off ? vertex_neighbours(P, 0, 1, off, NULL) : NULL;
     int rc = -1;
     if (!nb) goto out;
     int64_t locked_edges = 0;
@@ -841,89 +907,20 @@ static void precond_free(precond *C)
     memset(C, 0, sizeof *C);
 }
 
-/* The vertex pairs of corner c that carry an entry: the three edges (c, n_k) always;
- * the face diagonals (n_k, n_l) only with general targets (g_nk . g_nl = 0 for cubes). */
-static int corner_pairs(int general, int8_t pr[6][2])
-{
-    int n = 0;
-    for (int k = 1; k < 4; k++) {
-        pr[n][0] = 0;
-        pr[n++][1] = (int8_t)k;
-    }
-    if (general)
-        for (int k = 1; k < 4; k++)
-            for (int l = k + 1; l < 4; l++) {
-                pr[n][0] = (int8_t)k;
-                pr[n++][1] = (int8_t)l;
-            }
-    return n;
-}
 
 static int precond_build(precond *C, const problem *P)
 {
     memset(C, 0, sizeof *C);
     C->P = P;
     int64_t nf = P->nf;
-    int8_t pr[6][2];
-    int npair = corner_pairs(P->sinv != NULL, pr);
     C->off = hbli_calloc((size_t)nf + 1, sizeof *C->off);
     C->diag = hbli_malloc(9 * (size_t)nf, sizeof *C->diag);
     C->dinv = hbli_malloc(9 * (size_t)nf, sizeof *C->dinv);
     C->cg = hbli_malloc(9 * (size_t)nf, sizeof *C->cg);
     if (!C->off || !C->diag || !C->dinv || !C->cg) goto nomem;
-    for (int64_t t = 0; t < P->nh; t++) {
-        const int32_t *v = P->hv + 8 * t;
-        for (int c = 0; c < 8; c++) {
-            if (!(P->active[t] & (1u << c))) continue;
-            const int8_t *cn = hbli_hex_corner[c];
-            for (int q = 0; q < npair; q++) {
-                int32_t a = v[cn[pr[q][0]]], b = v[cn[pr[q][1]]];
-                if (a >= 0 && b >= 0 && a != b) {
-                    C->off[a + 1]++;
-                    C->off[b + 1]++;
-                }
-                C->dirichlet |= (a >= 0) != (b >= 0);
-            }
-        }
-    }
-    for (int64_t i = 0; i < nf; i++) C->off[i + 1] += C->off[i];
-    C->col = hbli_malloc((size_t)C->off[nf] + 1, sizeof *C->col);
-    int64_t *pos = hbli_malloc((size_t)nf + 1, sizeof *pos);
-    if (!C->col || !pos) {
-        free(pos);
-        goto nomem;
-    }
-    memcpy(pos, C->off, sizeof *pos * (size_t)nf);
-    for (int64_t t = 0; t < P->nh; t++) {
-        const int32_t *v = P->hv + 8 * t;
-        for (int c = 0; c < 8; c++) {
-            if (!(P->active[t] & (1u << c))) continue;
-            const int8_t *cn = hbli_hex_corner[c];
-            for (int q = 0; q < npair; q++) {
-                int32_t a = v[cn[pr[q][0]]], b = v[cn[pr[q][1]]];
-                if (a >= 0 && b >= 0 && a != b) {
-                    C->col[pos[a]++] = b;
-                    C->col[pos[b]++] = a;
-                }
-            }
-        }
-    }
-    free(pos);
-    /* sort each short row (insertion sort) and drop repeats, compacting in place */
-    int64_t w = 0;
-    for (int64_t i = 0; i < nf; i++) {
-        int64_t b = C->off[i], e = C->off[i + 1];
-        for (int64_t k = b + 1; k < e; k++)
-            for (int64_t j = k; j > b && C->col[j - 1] > C->col[j]; j--) {
-                int32_t tmp = C->col[j];
-                C->col[j] = C->col[j - 1];
-                C->col[j - 1] = tmp;
-            }
-        C->off[i] = w;
-        for (int64_t k = b; k < e; k++)
-            if (k == b || C->col[k] != C->col[k - 1]) C->col[w++] = C->col[k];
-    }
-    C->off[nf] = w;
+    C->col = vertex_neighbours(P, P->sinv != NULL, 0, C->off, &C->dirichlet);
+    if (!C->col) goto nomem;
+    int64_t w = C->off[nf];
     if (!C->dirichlet) {
         /* nothing locked: M is singular along translations, and with eps large a good
          * model only finds sooner the degenerate minimum of E_eps of a mesh free to
