@@ -721,6 +721,18 @@ static int32_t *vertex_neighbours(const problem *P, int general, int with_locked
     int64_t nf = P->nf;
     int8_t pr[6][2];
     int npair = corner_pairs(general, pr);
+    /* per hex position q: the partner positions r of its pairs and the corner c whose
+     * activity carries the pair (at most 3 + 3 edges and 6 face diagonals) */
+    int8_t tab[8][12][2];
+    int ntab[8] = {0};
+    for (int c = 0; c < 8; c++)
+        for (int k = 0; k < npair; k++) {
+            int a = hbli_hex_corner[c][pr[k][0]], b = hbli_hex_corner[c][pr[k][1]];
+            tab[a][ntab[a]][0] = (int8_t)b;
+            tab[a][ntab[a]++][1] = (int8_t)c;
+            tab[b][ntab[b]][0] = (int8_t)a;
+            tab[b][ntab[b]++][1] = (int8_t)c;
+        }
     int64_t *io = hbli_calloc((size_t)nf + 1, sizeof *io);
     int32_t *inc = NULL, *buf = NULL, *nb = NULL;
     if (!io) goto out;
@@ -737,7 +749,7 @@ static int32_t *vertex_neighbours(const problem *P, int general, int with_locked
         io[i + 1] += io[i];
     }
     inc = hbli_malloc((size_t)io[nf], sizeof *inc);
-    buf = hbli_malloc((size_t)(kmax * 8 * npair), sizeof *buf);
+    buf = hbli_malloc((size_t)(kmax * 8 * 12), sizeof *buf);
     if (!inc || !buf) goto out;
     for (int64_t t = 0; t < P->nh; t++)
         for (int i = 0; i < 8; i++) {
@@ -756,13 +768,11 @@ static int32_t *vertex_neighbours(const problem *P, int general, int with_locked
             for (int64_t q = io[i]; q < io[i + 1]; q++) {
                 int64_t t = inc[q];
                 const int32_t *v = P->hv + 8 * t;
-                for (int c = 0; c < 8; c++) {
-                    if (!(P->active[t] & (1u << c))) continue;
-                    const int8_t *cn = hbli_hex_corner[c];
-                    for (int k = 0; k < npair; k++) {
-                        int32_t a = v[cn[pr[k][0]]], b = v[cn[pr[k][1]]];
-                        if (a == b || (a != (int32_t)i && b != (int32_t)i)) continue;
-                        int32_t u = a == (int32_t)i ? b : a;
+                for (int a = 0; a < 8; a++) {
+                    if (v[a] != (int32_t)i) continue;
+                    for (int k = 0; k < ntab[a]; k++) {
+                        int32_t u = v[tab[a][k][0]];
+                        if (u == (int32_t)i || !(P->active[t] & (1u << tab[a][k][1]))) continue;
                         if (mixed && u < 0) *mixed = 1;
                         if (u >= 0 || with_locked) n = insert_unique(buf, n, u);
                     }
