@@ -6,12 +6,36 @@
 B=${1:-build/bench}
 SHARED=${HBL_SHARED:-../shared}
 DIR="$SHARED/untangle"
-if [ ! -d "$DIR" ]; then
-  echo "SKIP bench_untangle: $DIR not found"
-  exit 0
-fi
 if [ ! -x "$B/bench_untangle" ]; then
   echo "SKIP bench_untangle: $B/bench_untangle not built"
+  exit 0
+fi
+
+# The twisted grid built in memory for any n (bench_untangle twist:N; twist:22 is the
+# shared hex_n22_twist120 file to within 2 ulp): the cost should grow like the size.
+# Anchor: the best public implementation on the 97k grid (n = 46, README.md of
+# ../shared/untangle); goals of issue 11: n = 46 in <= 6 s, n = 100 in <= 90 s, under 1 KB
+# per hex, min SJ within 0.01 of 0.56. n = 100 (1M hexes, ~1 GB) only with HBL_BENCH_LONG=1.
+twist_table() {
+sizes="22 34 46 64"
+[ -n "${HBL_BENCH_LONG:-}" ] && sizes="$sizes 100"
+printf '%-18s %6s %6s %7s %7s %5s %6s %6s %6s %7s %7s | %7s %7s | %6s\n' \
+  case hexes inv0 wall_s cpu_s outer inner evals inv1 minSJ peakMB anc_s goal_s B/hex
+for n in $sizes; do
+  line=$(taskset -c 0 "$B/bench_untangle" "twist:$n" "twist_n$n" 2>/dev/null ||
+         "$B/bench_untangle" "twist:$n" "twist_n$n")
+  hexes=$(echo "$line" | awk '{print $2}')
+  mb=$(echo "$line" | awk '{print $11}')
+  bph=$(awk -v m="$mb" -v h="$hexes" 'BEGIN { if (h > 0) printf "%.0f", m * 1048576 / h; else print "-" }')
+  case $n in 46) anc=29.3 goal=6 ;; 100) anc=- goal=90 ;; *) anc=- goal=- ;; esac
+  printf '%s | %7s %7s | %6s\n' "$line" "$anc" "$goal" "$bph"
+done
+}
+echo "# twisted grids, defaults"
+twist_table
+
+if [ ! -d "$DIR" ]; then
+  echo "SKIP bench_untangle: $DIR not found"
   exit 0
 fi
 T=$(mktemp -d "${TMPDIR:-/tmp}/hexbl-bench-XXXXXX") || exit 1
@@ -43,6 +67,7 @@ echo "$anchors" | while read -r c at asj amb; do
   printf '%s | %7s %7s %6s | %6s %6s\n' "$line" "$at" "$asj" "$amb" "$su" "$mp"
 done
 }
+
 
 echo "# defaults (harmonic start on: on these structured grids the Laplace solution is the"
 echo "# rest grid for perturb and collapse, so those rows measure mostly the CG start)"

@@ -823,7 +823,8 @@ static void laplacian_apply(int64_t nf, const int64_t *off, const int32_t *nb,
  * answer of a Laplace problem undoes smooth, large displacements (a collapse, a twist)
  * that a first-order optimiser of the Winslow energy needs hundreds of steps for; the
  * caller keeps it only if its energy is lower. Returns 0 if it converged. */
-static int harmonic_start(const mesh *M, const problem *P, double *x, double *work)
+static int harmonic_start(const mesh *M, const problem *P, double *x, double *work,
+                          double deadline)
 {
     int64_t nf = P->nf, n = 3 * nf;
     int64_t *off = hbli_malloc((size_t)nf + 1, sizeof *off);
@@ -857,6 +858,9 @@ static int harmonic_start(const mesh *M, const problem *P, double *x, double *wo
             rc = 0;
             break;
         }
+        /* past the deadline: not converged, so unused (the caller's L-BFGS then stops at
+         * once); checked every 16 iterations, a clock read costing about one */
+        if (deadline > 0 && (it & 15) == 15 && hbli_now() > deadline) break;
         laplacian_apply(nf, off, nb, p, q);
         double pq = 0;
         for (int64_t i = 0; i < n; i++) pq += p[i] * q[i];
@@ -1233,7 +1237,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
          * from the gradient g (written only after the CG) for every m */
         double *xh = work + nwork - (size_t)n;
         memcpy(xh, x, sizeof(double) * (size_t)n);
-        if (harmonic_start(M, P, xh, work) == 0) {
+        if (harmonic_start(M, P, xh, work, deadline) == 0) {
             double e_in = problem_energy(P, x, g), d_in = P->dmin;
             double e_h = problem_energy(P, xh, g), d_h = P->dmin;
             st->evals += 2;

@@ -141,6 +141,21 @@ static void grid_twist_boundary(grid *g, double angle)
     }
 }
 
+/* The twisted grid of ../shared/untangle/README.md at any n: the boundary rotated about
+ * the vertical axis through the centre by 120 degrees times (z - 1/2), the interior left
+ * straight (bench_untangle's twist:N, with the vertex numbering of this file). */
+static void grid_twist_shared(grid *g, int n)
+{
+    grid_make(g, n);
+    for (int64_t v = 0; v < g->np; v++) {
+        if (!g->fixed[v]) continue;
+        double *p = g->xyz + 3 * v, t = 2.0943951023931955 * (p[2] - 0.5);
+        double x = p[0] - 0.5, y = p[1] - 0.5;
+        p[0] = 0.5 + cos(t) * x - sin(t) * y;
+        p[1] = 0.5 + sin(t) * x + cos(t) * y;
+    }
+}
+
 static int64_t count_inverted(const grid *g)
 {
     hbl_mesh_quality q;
@@ -841,6 +856,47 @@ TEST(time_limit_returns_promptly)
     grid_free(&g);
 }
 
+/* The twisted grid: its first cavity (the wall hexes grown by 2 layers, the interior
+ * locked straight) can never absorb the twist; it is found too small from its harmonic
+ * positions and grown, unsolved, instead of costing thousands of L-BFGS iterations. At
+ * n = 16 the first cavity is 76% of the mesh, so whole_fraction 0.9 keeps it a cavity. */
+static void twist_case(int n, double whole_fraction, int64_t max_inner)
+{
+    grid g;
+    grid_twist_shared(&g, n);
+    double *before = malloc(sizeof(double) * 3 * (size_t)g.np);
+    memcpy(before, g.xyz, sizeof(double) * 3 * (size_t)g.np);
+    CHECK(count_inverted(&g) > 0);
+    hbl_untangle_options o;
+    hbl_untangle_default_options(&o);
+    o.whole_fraction = whole_fraction;
+    hbl_untangle_result r;
+    hbl_diag d = {0};
+    CHECKF(hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, &o, &r, &d) == HBL_OK,
+           "n %d: %s", n, d.message);
+    CHECK(count_inverted(&g) == 0 && r.inverted_after == 0);
+    CHECK(fixed_unchanged(&g, before));
+    CHECKF(min_sj(&g) >= 0.55, "n %d: min SJ %.4f (the fixed corners allow 0.56)", n, min_sj(&g));
+    CHECKF(r.cavities_grown >= 1, "n %d: no cavity found too small", n);
+    CHECKF(r.inner_iterations <= max_inner, "n %d: %lld L-BFGS iterations", n,
+           (long long)r.inner_iterations);
+    free(before);
+    grid_free(&g);
+}
+
+TEST(twisted_grid_cavity_grows)
+{
+    twist_case(16, 0.9, 60);
+}
+
+TEST(twisted_grid_n34_n46)
+{
+    if (!getenv("HBL_LONG")) SKIP("n = 34, 46 twisted grids run in make check-long");
+    /* before the cavity test: 6,483 L-BFGS iterations at n = 34, 17,111 at n = 46 */
+    twist_case(34, 0.5, 100);
+    twist_case(46, 0.5, 100);
+}
+
 TEST(rejects_bad_arguments)
 {
     grid g;
@@ -971,6 +1027,8 @@ int main(int argc, char **argv)
     RUN(bound_is_respected);
     RUN(bound_keeps_a_thin_layer_thin);
     RUN(time_limit_returns_promptly);
+    RUN(twisted_grid_cavity_grows);
+    RUN(twisted_grid_n34_n46);
     RUN(shared_n10_perturb);
     RUN(shared_n10_twist120);
     RUN(shared_n10_twist120_msh);
