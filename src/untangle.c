@@ -107,7 +107,7 @@ static void problem_free(problem *P)
  * error < 3.5%) and four Newton steps y <- y (4 - x y^3) / 3 (error < 1e-15, measured
  * over 1e-30..1e30); libm's cbrt was a third of the energy's time. Outside the normal
  * range, cbrt. */
-static double inv_cbrt(double x)
+static inline double inv_cbrt(double x)
 {
     if (!(x >= DBL_MIN && x <= DBL_MAX)) return 1.0 / cbrt(x);
     uint64_t i;
@@ -115,7 +115,11 @@ static double inv_cbrt(double x)
     memcpy(&i, &x, sizeof i);
     i = UINT64_C(0x553EF0FF289DD796) - i / 3;
     memcpy(&y, &i, sizeof y);
-    for (int k = 0; k < 4; k++) y = y * (4.0 - x * y * y * y) * (1.0 / 3.0);
+    /* unrolled: the loop's counter was a fifth of this function's instructions */
+    y = y * (4.0 - x * y * y * y) * (1.0 / 3.0);
+    y = y * (4.0 - x * y * y * y) * (1.0 / 3.0);
+    y = y * (4.0 - x * y * y * y) * (1.0 / 3.0);
+    y = y * (4.0 - x * y * y * y) * (1.0 / 3.0);
     return y;
 }
 
@@ -127,7 +131,7 @@ typedef struct hex_terms {
     double J[8][3][3], K[8][3][3], D[8], fro[8];
 } hex_terms;
 
-static void corner_cofactors(hex_terms *T, int c)
+static inline void corner_cofactors(hex_terms *T, int c)
 {
     double(*J)[3] = T->J[c];
     double(*K)[3] = T->K[c];
@@ -147,22 +151,28 @@ static void corner_cofactors(hex_terms *T, int c)
     T->fro[c] = fro;
 }
 
-/* E/dJ of the eight corners (rows d) into G, weights w; returns their energy. */
+/* E/dJ of the eight corners (rows d) into G, weights w; returns their energy. With cube
+ * targets T holds the raw edges (J = sc T->J): D and |J|^2 arrive scaled (sc^3, sc^2),
+ * and G is dE/d(edges) = sc dE/dJ = (a sc^2) T->J + (b sc^3) T->K, so no corner needs its
+ * J scaled and unscaled again; with general targets gs = ks = 1 and G = dE/dJ. Corners
+ * not in act get no G. */
 static double hex_corner_energy(hex_terms *T, unsigned act, double eps, double theta,
-                                const double *w, double G[8][3][3], double *dmin)
+                                const double *w, double gs, double ks, double G[8][3][3],
+                                double *dmin)
 {
     const double e2 = eps * eps, ie2 = 1.0 / e2;
     double ic2[8], ichi[8], chip[8];
     for (int c = 0; c < 8; c++) {
         double D = T->D[c];
         double r = sqrt(e2 + D * D);
-        /* chi = (D + r)/2 for D > 0, else via 1/chi = 2 (r - D) / eps^2 (no cancellation):
-         * one division either way */
+        /* chi = (D + r)/2 for D > 0, else via 1/chi = 2 (r - D) / eps^2 (no cancellation);
+         * 1/a and 1/r from the one division 1/(a r) (a r >= eps^2 / 2 > 0: eps >= 1e-10) */
         double a = D > 0 ? 0.5 * (D + r) : 2.0 * (r - D) * ie2;
-        double b = 1.0 / a;
+        double q = 1.0 / (a * r);
+        double b = r * q;
         double chi = D > 0 ? a : b;
         ichi[c] = D > 0 ? b : a;
-        chip[c] = chi / r;
+        chip[c] = chi * (a * q);
         double y = inv_cbrt(chi);
         ic2[c] = y * y; /* chi^(-2/3) */
     }
@@ -171,16 +181,47 @@ static double hex_corner_energy(hex_terms *T, unsigned act, double eps, double t
         if (!(act & (1u << c))) continue;
         double D = T->D[c], wc = w ? w[c] : 1.0;
         double f = T->fro[c] * ic2[c], g = (1.0 + D * D) * ichi[c];
-        double a = wc * (1 - theta) * 2.0 * ic2[c];
-        double b = wc * ichi[c] *
+        double a = gs * wc * (1 - theta) * 2.0 * ic2[c];
+        double b = ks * wc * ichi[c] *
                    ((1 - theta) * (-2.0 / 3.0) * f * chip[c] + theta * (2.0 * D - g * chip[c]));
-        for (int i = 0; i < 3; i++)
-            for (int j = 0; j < 3; j++) G[c][i][j] = a * T->J[c][i][j] + b * T->K[c][i][j];
+        const double *Jc = &T->J[c][0][0], *Kc = &T->K[c][0][0];
+        double *Gc = &G[c][0][0];
+        for (int i = 0; i < 9; i++) Gc[i] = a * Jc[i] + b * Kc[i];
         E += wc * ((1 - theta) * f + theta * g);
         if (D < dm) dm = D;
     }
     *dmin = dm;
     return E;
+}
+
+/* The corners of hbli_hex_corner (quality.c) as literal indices, so that after inlining
+ * every access below is a fixed offset (through the table, the index loads and loop
+ * counters were most of the energy's instructions). */
+#define HEX_CORNERS(X)                                                                   \
+    X(0, 1, 3, 4) X(1, 2, 0, 5) X(2, 3, 1, 6) X(3, 0, 2, 7) X(4, 7, 5, 0) X(5, 4, 6, 1)    \
+        X(6, 5, 7, 2) X(7, 6, 4, 3)
+
+/* Em[i][k] = coordinate i of the edge from corner c to its k-th neighbour (a, b, d). */
+static inline void corner_edges3(const double p[8][3], int c, int a, int b, int d,
+                                 double Em[3][3])
+{
+    for (int i = 0; i < 3; i++) {
+        Em[i][0] = p[a][i] - p[c][i];
+        Em[i][1] = p[b][i] - p[c][i];
+        Em[i][2] = p[d][i] - p[c][i];
+    }
+}
+
+/* dE/dEm (Gd[i][k]) to the corner's vertices: edge k's to its far end, minus the sum to c. */
+static inline void corner_scatter(double gl[8][3], int c, int a, int b, int d,
+                                  const double Gd[3][3])
+{
+    for (int i = 0; i < 3; i++) {
+        gl[a][i] += Gd[i][0];
+        gl[b][i] += Gd[i][1];
+        gl[d][i] += Gd[i][2];
+        gl[c][i] -= Gd[i][0] + Gd[i][1] + Gd[i][2];
+    }
 }
 
 /* The bound of hbl_untangle_options (anchor, radius): k (d - r)^2 for a free vertex at
@@ -215,6 +256,7 @@ static double problem_energy(void *user, const double *x, double *grad)
     const uint8_t *active = P->active;
     memset(grad, 0, sizeof(double) * 3 * (size_t)P->nf);
     double E = 0, dmin = DBL_MAX;
+    const double gs = sinv ? 1.0 : sc * sc, ks = sinv ? 1.0 : sc * sc * sc;
     hex_terms T;
     double G[8][3][3];
     for (int64_t h = 0; h < P->nh; h++) {
@@ -229,47 +271,46 @@ static double problem_energy(void *user, const double *x, double *grad)
         }
         unsigned act = active[h];
         const double *Sh = sinv ? sinv + 72 * h : NULL;
-        for (int c = 0; c < 8; c++) {
-            const int8_t *cn = hbli_hex_corner[c];
-            double(*J)[3] = T.J[c];
-            if (Sh) {
-                /* J = Em S^-1 with Em[i][k] = coordinate i of edge k */
+#define EDGES(c, a, b, d) corner_edges3((const double(*)[3])p, c, a, b, d, T.J[c]);
+        HEX_CORNERS(EDGES)
+#undef EDGES
+        if (Sh) {
+            /* J = Em S^-1 */
+            for (int c = 0; c < 8; c++) {
                 const double *Si = Sh + 9 * c;
                 double Em[3][3];
-                for (int k = 0; k < 3; k++)
-                    for (int i = 0; i < 3; i++) Em[i][k] = p[cn[k + 1]][i] - p[c][i];
+                memcpy(Em, T.J[c], sizeof Em);
                 for (int i = 0; i < 3; i++)
                     for (int j = 0; j < 3; j++)
-                        J[i][j] = Em[i][0] * Si[j] + Em[i][1] * Si[3 + j] + Em[i][2] * Si[6 + j];
-            } else {
-                for (int k = 0; k < 3; k++)
-                    for (int i = 0; i < 3; i++) J[i][k] = (p[cn[k + 1]][i] - p[c][i]) * sc;
+                        T.J[c][i][j] = Em[i][0] * Si[j] + Em[i][1] * Si[3 + j] + Em[i][2] * Si[6 + j];
             }
-            corner_cofactors(&T, c);
         }
-        E += hex_corner_energy(&T, act, eps, theta, wt ? wt + 8 * h : NULL, G, &dmin);
-        for (int c = 0; c < 8; c++) {
-            if (!(act & (1u << c))) continue;
-            const int8_t *cn = hbli_hex_corner[c];
-            double dE[3][3];
-            if (Sh) {
-                /* dE/dEm = G S^-T */
+        for (int c = 0; c < 8; c++) corner_cofactors(&T, c);
+        if (!Sh) {
+            const double s2 = sc * sc, s3 = s2 * sc;
+            for (int c = 0; c < 8; c++) {
+                T.D[c] *= s3;
+                T.fro[c] *= s2;
+            }
+        }
+        E += hex_corner_energy(&T, act, eps, theta, wt ? wt + 8 * h : NULL, gs, ks, G, &dmin);
+        if (Sh) {
+            /* dE/dEm = G S^-T, in place */
+            for (int c = 0; c < 8; c++) {
+                if (!(act & (1u << c))) continue;
                 const double *Si = Sh + 9 * c;
+                double Gc[3][3];
+                memcpy(Gc, G[c], sizeof Gc);
                 for (int k = 0; k < 3; k++)
                     for (int i = 0; i < 3; i++)
-                        dE[k][i] = G[c][i][0] * Si[3 * k] + G[c][i][1] * Si[3 * k + 1] +
-                                   G[c][i][2] * Si[3 * k + 2];
-            } else {
-                for (int k = 0; k < 3; k++)
-                    for (int i = 0; i < 3; i++) dE[k][i] = G[c][i][k] * sc;
+                        G[c][i][k] = Gc[i][0] * Si[3 * k] + Gc[i][1] * Si[3 * k + 1] +
+                                     Gc[i][2] * Si[3 * k + 2];
             }
-            /* edge k's derivative goes to vertex n_k, minus their sum to the corner */
-            for (int k = 0; k < 3; k++)
-                for (int i = 0; i < 3; i++) {
-                    gl[cn[k + 1]][i] += dE[k][i];
-                    gl[c][i] -= dE[k][i];
-                }
         }
+#define SCATTER(c, a, b, d) \
+        if (act & (1u << c)) corner_scatter(gl, c, a, b, d, (const double(*)[3])G[c]);
+        HEX_CORNERS(SCATTER)
+#undef SCATTER
         for (int i = 0; i < 8; i++)
             if (v[i] >= 0) {
                 double *gd = grad + 3 * (int64_t)v[i];
@@ -1020,6 +1061,78 @@ static void bound_hessian(const problem *P, const double *x, double *diag)
     }
 }
 
+/* The barrier weight of precond_assemble for a corner with det J = D and |J|^2 = fro
+ * (weight w), and its Laplacian weight 2 w chi^(-2/3) in *lap. */
+static double precond_barrier(double D, double fro, double eps, double th, double w,
+                              double *lap)
+{
+    double chi = hbli_chi(D, eps), chip = chi / sqrt(eps * eps + D * D);
+    double y = inv_cbrt(chi), ic2 = y * y;
+    *lap = 2.0 * w * ic2;
+    return PRECOND_BARRIER * w * chip * chip / chi *
+           ((1 - th) * (10.0 / 9.0) * fro * ic2 / chi + th * 2.0 * (1 + D * D) / chi);
+}
+
+/* precond_assemble with cube targets (g_k = sc e_k, g_0 = -sc (1,1,1), weights 1): per
+ * corner, the Laplacian weight goes to its three hex edges (g_0.g_k = -sc^2), the
+ * barrier's u_i = K g_i are columns of the cofactors, and the edge weights of both
+ * corners of a hex edge are summed before the one slot search per direction. */
+static void precond_assemble_cube(precond *C, const double *x)
+{
+    static const int8_t edge[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
+                                       {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+    int8_t eid[8][3]; /* hex edge of corner c's edge k */
+    for (int c = 0; c < 8; c++)
+        for (int k = 0; k < 3; k++) {
+            int a = c, b = hbli_hex_corner[c][k + 1];
+            for (int e = 0; e < 12; e++)
+                if ((edge[e][0] == a && edge[e][1] == b) || (edge[e][0] == b && edge[e][1] == a))
+                    eid[c][k] = (int8_t)e;
+        }
+    const problem *P = C->P;
+    const double sc = P->sinv_scalar, s2 = sc * sc, s3 = s2 * sc, th = P->theta, eps = P->eps;
+    hex_terms T;
+    for (int64_t t = 0; t < P->nh; t++) {
+        const int32_t *v = P->hv + 8 * t;
+        unsigned act = P->active[t];
+        double p[8][3], ew[12] = {0};
+        for (int i = 0; i < 8; i++) {
+            const double *q = v[i] >= 0 ? x + 3 * (int64_t)v[i] : P->xyz + 3 * (int64_t)~v[i];
+            p[i][0] = q[0], p[i][1] = q[1], p[i][2] = q[2];
+        }
+#define EDGES(c, a, b, d) corner_edges3((const double(*)[3])p, c, a, b, d, T.J[c]);
+        HEX_CORNERS(EDGES)
+#undef EDGES
+        for (int c = 0; c < 8; c++) {
+            if (!(act & (1u << c))) continue;
+            corner_cofactors(&T, c);
+            double lap, hb = precond_barrier(s3 * T.D[c], s2 * T.fro[c], eps, th, 1.0, &lap);
+            hb *= s3 * s3; /* u = sc^3 (columns of the raw cofactors) */
+            const int8_t *cn = hbli_hex_corner[c];
+            const double(*K)[3] = (const double(*)[3])T.K[c];
+            for (int i = 0; i < 4; i++) {
+                int32_t A = v[cn[i]];
+                if (A < 0) continue;
+                double u[3], l = lap * s2 * (i == 0 ? 3.0 : 1.0);
+                for (int d = 0; d < 3; d++)
+                    u[d] = i == 0 ? -(K[d][0] + K[d][1] + K[d][2]) : K[d][i - 1];
+                double *B = C->diag + 9 * (int64_t)A;
+                for (int d = 0; d < 3; d++) {
+                    B[4 * d] += l;
+                    for (int e = 0; e < 3; e++) B[3 * d + e] += hb * u[d] * u[e];
+                }
+            }
+            for (int k = 0; k < 3; k++) ew[eid[c][k]] -= lap * s2;
+        }
+        for (int e = 0; e < 12; e++) {
+            int32_t A = v[edge[e][0]], B = v[edge[e][1]];
+            if (A < 0 || B < 0 || A == B || ew[e] == 0) continue;
+            C->val[precond_slot(C, A, B)] += ew[e];
+            C->val[precond_slot(C, B, A)] += ew[e];
+        }
+    }
+}
+
 static void precond_assemble(precond *C, const double *x)
 {
     const problem *P = C->P;
@@ -1028,6 +1141,12 @@ static void precond_assemble(precond *C, const double *x)
     int npair = corner_pairs(general, pr);
     memset(C->val, 0, sizeof *C->val * (size_t)C->off[P->nf]);
     memset(C->diag, 0, sizeof *C->diag * 9 * (size_t)P->nf);
+    if (!general) {
+        precond_assemble_cube(C, x);
+        bound_hessian(P, x, C->diag);
+        for (int64_t i = 0; i < P->nf; i++) block_inverse(C->diag + 9 * i, C->dinv + 9 * i);
+        return;
+    }
     const double sc = P->sinv_scalar, th = P->theta, eps = P->eps;
     for (int64_t t = 0; t < P->nh; t++) {
         const int32_t *v = P->hv + 8 * t;
