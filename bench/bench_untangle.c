@@ -6,7 +6,7 @@
  *
  * It parses the few MEDIT sections it needs itself, so that it measures the untangler
  * alone. Usage: bench_untangle FILE.mesh [NAME] [--theta T] [--layers K] [--harmonic 0|1]
- * [--precond 0|1] [--m M] [--gtol G] [--ftol F] [--eps0 E] [--sj S] [--time T]
+ * [--precond 0|1] [--m M] [--gtol G] [--ftol F] [--pftol F] [--eps0 E] [--sj S] [--time T]
  *
  * Instead of FILE.mesh, "twist:N" builds the twisted grid of ../shared/untangle/README.md
  * for any N in memory (N^3 hexes; twist:22 is hex_n22_twist120_init.mesh to within 2 ulp
@@ -127,6 +127,7 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--m")) o.lbfgs_m = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--gtol")) o.inner_gtol = atof(argv[++i]);
         else if (!strcmp(argv[i], "--ftol")) o.inner_ftol = atof(argv[++i]);
+        else if (!strcmp(argv[i], "--pftol")) o.polish_ftol = atof(argv[++i]);
         else if (!strcmp(argv[i], "--eps0")) o.eps0 = atof(argv[++i]);
         else if (!strcmp(argv[i], "--sj")) o.sj_threshold = atof(argv[++i]);
         else if (!strcmp(argv[i], "--precond")) o.precondition = atoi(argv[++i]);

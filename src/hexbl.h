@@ -668,6 +668,8 @@ typedef struct hbl_untangle_options {
      * placed position, radius = a fraction of the layer thickness. */
     const double *anchor;
     const double *radius;
+    double polish_ftol;  /* inner_ftol once the mesh is valid (eps at its floor: polishing,
+                            not untangling), if larger (1e-6) */
 } hbl_untangle_options;
 
 void hbl_untangle_default_options(hbl_untangle_options *o);

@@ -16,7 +16,13 @@
  *  - problems are cavities: the bad hexes grown by k layers, one connected component at
  *    a time, everything outside locked; a cavity is given up only once its worst corner
  *    stops improving with eps near |D-|, then k grows, and the last resort is the whole
- *    mesh;
+ *    mesh; a cavity whose harmonic positions (below) still leave a corner below -1/2 of
+ *    its target is too small for its tangle and grows at once, unsolved (CAVITY_TOO_SMALL:
+ *    on the twisted grid that wall cavity cost 17,111 L-BFGS iterations at n = 46);
+ *  - a corner is inverted when its determinant is <= 0 (zero volume counts, as in
+ *    quality.c): in the counts, the seeds and every validity test of the loop (D- > 0);
+ *  - optionally a free vertex is held within a radius of an anchor (a penalty beyond the
+ *    radius and a final projection, problem_bounds), e.g. to keep a thin layer thin;
  *  - a tangled problem may start from the harmonic positions of its free vertices (graph
  *    Laplacian of the hex edges solved by CG, the locked vertices as boundary values; the
  *    paper's placement uses Laplacian smoothing the same way), kept only when its energy
@@ -51,6 +57,10 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     o->precondition = 1;
     o->anchor = NULL;
     o->radius = NULL;
+    /* 1e-6: ten times finer than the outer test (outer_ftol); at inner_ftol's 1e-7 the
+     * last 11 of 27 L-BFGS iterations on the 262k-hex twisted grid (valid from the
+     * harmonic start) gained 5e-6 of E and no min SJ */
+    o->polish_ftol = 1e-6;
 }
 
 /* ---- the regularised determinant ---------------------------------------------------- */
@@ -1408,6 +1418,10 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
         double E1;
         hbli_lbfgs_stats ls;
         if (use_pc) C.calls = 0; /* weights at the new eps */
+        /* the polishing of a valid mesh (eps at its floor) stops at the looser polish_ftol;
+         * while tangled, inner_ftol (the eps schedule reads the energy's decrease) */
+        lp.ftol = P->eps <= 1e-9 && o->polish_ftol > o->inner_ftol ? o->polish_ftol
+                                                                    : o->inner_ftol;
         int why = hbli_lbfgs_minimize(n, x, &E1, work, hist, &lp, problem_energy, P, &ls);
         st->outer++;
         st->inner += ls.iterations;
