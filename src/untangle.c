@@ -16,7 +16,13 @@
  *  - problems are cavities: the bad hexes grown by k layers, one connected component at
  *    a time, everything outside locked; a cavity is given up only once its worst corner
  *    stops improving with eps near |D-|, then k grows, and the last resort is the whole
- *    mesh;
+ *    mesh; a cavity whose harmonic positions (below) still leave a corner below -1/2 of
+ *    its target is too small for its tangle and grows at once, unsolved (CAVITY_TOO_SMALL:
+ *    on the twisted grid that wall cavity cost 17,111 L-BFGS iterations at n = 46);
+ *  - a corner is inverted when its determinant is <= 0 (zero volume counts, as in
+ *    quality.c): in the counts, the seeds and every validity test of the loop (D- > 0);
+ *  - optionally a free vertex is held within a radius of an anchor (a penalty beyond the
+ *    radius and a final projection, problem_bounds), e.g. to keep a thin layer thin;
  *  - a tangled problem may start from the harmonic positions of its free vertices (graph
  *    Laplacian of the hex edges solved by CG, the locked vertices as boundary values; the
  *    paper's placement uses Laplacian smoothing the same way), kept only when its energy
@@ -49,6 +55,12 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     o->outer_ftol = 1e-5;
     o->time_limit = 0;
     o->precondition = 1;
+    o->anchor = NULL;
+    o->radius = NULL;
+    /* 1e-6: ten times finer than the outer test (outer_ftol); at inner_ftol's 1e-7 the
+     * last 11 of 27 L-BFGS iterations on the 262k-hex twisted grid (valid from the
+     * harmonic start) gained 5e-6 of E and no min SJ */
+    o->polish_ftol = 1e-6;
 }
 
 /* ---- the regularised determinant ---------------------------------------------------- */
@@ -83,6 +95,9 @@ typedef struct problem {
     double h;            /* length scale of the targets */
     double eps, theta;
     double dmin;         /* min det J over active corners at the last evaluation */
+    int64_t nb;          /* free vertices with a bound (hbl_untangle_options anchor/radius) */
+    int32_t *bvtx;       /* [nb] their local ids */
+    double *bnd;         /* [5 nb] anchor x y z, radius r, stiffness k: k (d - r)^2 */
 } problem;
 
 static void problem_free(problem *P)
@@ -93,6 +108,8 @@ static void problem_free(problem *P)
     free(P->active);
     free(P->sinv);
     free(P->w);
+    free(P->bvtx);
+    free(P->bnd);
     memset(P, 0, sizeof *P);
 }
 
@@ -100,7 +117,7 @@ static void problem_free(problem *P)
  * error < 3.5%) and four Newton steps y <- y (4 - x y^3) / 3 (error < 1e-15, measured
  * over 1e-30..1e30); libm's cbrt was a third of the energy's time. Outside the normal
  * range, cbrt. */
-static double inv_cbrt(double x)
+static inline double inv_cbrt(double x)
 {
     if (!(x >= DBL_MIN && x <= DBL_MAX)) return 1.0 / cbrt(x);
     uint64_t i;
@@ -108,7 +125,11 @@ static double inv_cbrt(double x)
     memcpy(&i, &x, sizeof i);
     i = UINT64_C(0x553EF0FF289DD796) - i / 3;
     memcpy(&y, &i, sizeof y);
-    for (int k = 0; k < 4; k++) y = y * (4.0 - x * y * y * y) * (1.0 / 3.0);
+    /* unrolled: the loop's counter was a fifth of this function's instructions */
+    y = y * (4.0 - x * y * y * y) * (1.0 / 3.0);
+    y = y * (4.0 - x * y * y * y) * (1.0 / 3.0);
+    y = y * (4.0 - x * y * y * y) * (1.0 / 3.0);
+    y = y * (4.0 - x * y * y * y) * (1.0 / 3.0);
     return y;
 }
 
@@ -120,7 +141,7 @@ typedef struct hex_terms {
     double J[8][3][3], K[8][3][3], D[8], fro[8];
 } hex_terms;
 
-static void corner_cofactors(hex_terms *T, int c)
+static inline void corner_cofactors(hex_terms *T, int c)
 {
     double(*J)[3] = T->J[c];
     double(*K)[3] = T->K[c];
@@ -140,22 +161,28 @@ static void corner_cofactors(hex_terms *T, int c)
     T->fro[c] = fro;
 }
 
-/* E/dJ of the eight corners (rows d) into G, weights w; returns their energy. */
+/* E/dJ of the eight corners (rows d) into G, weights w; returns their energy. With cube
+ * targets T holds the raw edges (J = sc T->J): D and |J|^2 arrive scaled (sc^3, sc^2),
+ * and G is dE/d(edges) = sc dE/dJ = (a sc^2) T->J + (b sc^3) T->K, so no corner needs its
+ * J scaled and unscaled again; with general targets gs = ks = 1 and G = dE/dJ. Corners
+ * not in act get no G. */
 static double hex_corner_energy(hex_terms *T, unsigned act, double eps, double theta,
-                                const double *w, double G[8][3][3], double *dmin)
+                                const double *w, double gs, double ks, double G[8][3][3],
+                                double *dmin)
 {
     const double e2 = eps * eps, ie2 = 1.0 / e2;
     double ic2[8], ichi[8], chip[8];
     for (int c = 0; c < 8; c++) {
         double D = T->D[c];
         double r = sqrt(e2 + D * D);
-        /* chi = (D + r)/2 for D > 0, else via 1/chi = 2 (r - D) / eps^2 (no cancellation):
-         * one division either way */
+        /* chi = (D + r)/2 for D > 0, else via 1/chi = 2 (r - D) / eps^2 (no cancellation);
+         * 1/a and 1/r from the one division 1/(a r) (a r >= eps^2 / 2 > 0: eps >= 1e-10) */
         double a = D > 0 ? 0.5 * (D + r) : 2.0 * (r - D) * ie2;
-        double b = 1.0 / a;
+        double q = 1.0 / (a * r);
+        double b = r * q;
         double chi = D > 0 ? a : b;
         ichi[c] = D > 0 ? b : a;
-        chip[c] = chi / r;
+        chip[c] = chi * (a * q);
         double y = inv_cbrt(chi);
         ic2[c] = y * y; /* chi^(-2/3) */
     }
@@ -164,15 +191,67 @@ static double hex_corner_energy(hex_terms *T, unsigned act, double eps, double t
         if (!(act & (1u << c))) continue;
         double D = T->D[c], wc = w ? w[c] : 1.0;
         double f = T->fro[c] * ic2[c], g = (1.0 + D * D) * ichi[c];
-        double a = wc * (1 - theta) * 2.0 * ic2[c];
-        double b = wc * ichi[c] *
+        double a = gs * wc * (1 - theta) * 2.0 * ic2[c];
+        double b = ks * wc * ichi[c] *
                    ((1 - theta) * (-2.0 / 3.0) * f * chip[c] + theta * (2.0 * D - g * chip[c]));
-        for (int i = 0; i < 3; i++)
-            for (int j = 0; j < 3; j++) G[c][i][j] = a * T->J[c][i][j] + b * T->K[c][i][j];
+        const double *Jc = &T->J[c][0][0], *Kc = &T->K[c][0][0];
+        double *Gc = &G[c][0][0];
+        for (int i = 0; i < 9; i++) Gc[i] = a * Jc[i] + b * Kc[i];
         E += wc * ((1 - theta) * f + theta * g);
         if (D < dm) dm = D;
     }
     *dmin = dm;
+    return E;
+}
+
+/* The corners of hbli_hex_corner (quality.c) as literal indices, so that after inlining
+ * every access below is a fixed offset (through the table, the index loads and loop
+ * counters were most of the energy's instructions). */
+#define HEX_CORNERS(X)                                                                   \
+    X(0, 1, 3, 4) X(1, 2, 0, 5) X(2, 3, 1, 6) X(3, 0, 2, 7) X(4, 7, 5, 0) X(5, 4, 6, 1)    \
+        X(6, 5, 7, 2) X(7, 6, 4, 3)
+
+/* Em[i][k] = coordinate i of the edge from corner c to its k-th neighbour (a, b, d). */
+static inline void corner_edges3(const double p[8][3], int c, int a, int b, int d,
+                                 double Em[3][3])
+{
+    for (int i = 0; i < 3; i++) {
+        Em[i][0] = p[a][i] - p[c][i];
+        Em[i][1] = p[b][i] - p[c][i];
+        Em[i][2] = p[d][i] - p[c][i];
+    }
+}
+
+/* dE/dEm (Gd[i][k]) to the corner's vertices: edge k's to its far end, minus the sum to c. */
+static inline void corner_scatter(double gl[8][3], int c, int a, int b, int d,
+                                  const double Gd[3][3])
+{
+    for (int i = 0; i < 3; i++) {
+        gl[a][i] += Gd[i][0];
+        gl[b][i] += Gd[i][1];
+        gl[d][i] += Gd[i][2];
+        gl[c][i] -= Gd[i][0] + Gd[i][1] + Gd[i][2];
+    }
+}
+
+/* The bound of hbl_untangle_options (anchor, radius): k (d - r)^2 for a free vertex at
+ * distance d > r from its anchor, 0 inside the ball, added to E and its gradient. */
+static double bound_energy(const problem *P, const double *x, double *grad)
+{
+    double E = 0;
+    for (int64_t b = 0; b < P->nb; b++) {
+        const double *B = P->bnd + 5 * b;
+        const double *p = x + 3 * (int64_t)P->bvtx[b];
+        double u[3] = {p[0] - B[0], p[1] - B[1], p[2] - B[2]};
+        double dist = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+        if (!(dist > B[3])) continue;
+        double t = dist - B[3], a = 2.0 * B[4] * t / dist;
+        E += B[4] * t * t;
+        double *g = grad + 3 * (int64_t)P->bvtx[b];
+        g[0] += a * u[0];
+        g[1] += a * u[1];
+        g[2] += a * u[2];
+    }
     return E;
 }
 
@@ -187,6 +266,7 @@ static double problem_energy(void *user, const double *x, double *grad)
     const uint8_t *active = P->active;
     memset(grad, 0, sizeof(double) * 3 * (size_t)P->nf);
     double E = 0, dmin = DBL_MAX;
+    const double gs = sinv ? 1.0 : sc * sc, ks = sinv ? 1.0 : sc * sc * sc;
     hex_terms T;
     double G[8][3][3];
     for (int64_t h = 0; h < P->nh; h++) {
@@ -201,47 +281,46 @@ static double problem_energy(void *user, const double *x, double *grad)
         }
         unsigned act = active[h];
         const double *Sh = sinv ? sinv + 72 * h : NULL;
-        for (int c = 0; c < 8; c++) {
-            const int8_t *cn = hbli_hex_corner[c];
-            double(*J)[3] = T.J[c];
-            if (Sh) {
-                /* J = Em S^-1 with Em[i][k] = coordinate i of edge k */
+#define EDGES(c, a, b, d) corner_edges3((const double(*)[3])p, c, a, b, d, T.J[c]);
+        HEX_CORNERS(EDGES)
+#undef EDGES
+        if (Sh) {
+            /* J = Em S^-1 */
+            for (int c = 0; c < 8; c++) {
                 const double *Si = Sh + 9 * c;
                 double Em[3][3];
-                for (int k = 0; k < 3; k++)
-                    for (int i = 0; i < 3; i++) Em[i][k] = p[cn[k + 1]][i] - p[c][i];
+                memcpy(Em, T.J[c], sizeof Em);
                 for (int i = 0; i < 3; i++)
                     for (int j = 0; j < 3; j++)
-                        J[i][j] = Em[i][0] * Si[j] + Em[i][1] * Si[3 + j] + Em[i][2] * Si[6 + j];
-            } else {
-                for (int k = 0; k < 3; k++)
-                    for (int i = 0; i < 3; i++) J[i][k] = (p[cn[k + 1]][i] - p[c][i]) * sc;
+                        T.J[c][i][j] = Em[i][0] * Si[j] + Em[i][1] * Si[3 + j] + Em[i][2] * Si[6 + j];
             }
-            corner_cofactors(&T, c);
         }
-        E += hex_corner_energy(&T, act, eps, theta, wt ? wt + 8 * h : NULL, G, &dmin);
-        for (int c = 0; c < 8; c++) {
-            if (!(act & (1u << c))) continue;
-            const int8_t *cn = hbli_hex_corner[c];
-            double dE[3][3];
-            if (Sh) {
-                /* dE/dEm = G S^-T */
+        for (int c = 0; c < 8; c++) corner_cofactors(&T, c);
+        if (!Sh) {
+            const double s2 = sc * sc, s3 = s2 * sc;
+            for (int c = 0; c < 8; c++) {
+                T.D[c] *= s3;
+                T.fro[c] *= s2;
+            }
+        }
+        E += hex_corner_energy(&T, act, eps, theta, wt ? wt + 8 * h : NULL, gs, ks, G, &dmin);
+        if (Sh) {
+            /* dE/dEm = G S^-T, in place */
+            for (int c = 0; c < 8; c++) {
+                if (!(act & (1u << c))) continue;
                 const double *Si = Sh + 9 * c;
+                double Gc[3][3];
+                memcpy(Gc, G[c], sizeof Gc);
                 for (int k = 0; k < 3; k++)
                     for (int i = 0; i < 3; i++)
-                        dE[k][i] = G[c][i][0] * Si[3 * k] + G[c][i][1] * Si[3 * k + 1] +
-                                   G[c][i][2] * Si[3 * k + 2];
-            } else {
-                for (int k = 0; k < 3; k++)
-                    for (int i = 0; i < 3; i++) dE[k][i] = G[c][i][k] * sc;
+                        G[c][i][k] = Gc[i][0] * Si[3 * k] + Gc[i][1] * Si[3 * k + 1] +
+                                     Gc[i][2] * Si[3 * k + 2];
             }
-            /* edge k's derivative goes to vertex n_k, minus their sum to the corner */
-            for (int k = 0; k < 3; k++)
-                for (int i = 0; i < 3; i++) {
-                    gl[cn[k + 1]][i] += dE[k][i];
-                    gl[c][i] -= dE[k][i];
-                }
         }
+#define SCATTER(c, a, b, d) \
+        if (act & (1u << c)) corner_scatter(gl, c, a, b, d, (const double(*)[3])G[c]);
+        HEX_CORNERS(SCATTER)
+#undef SCATTER
         for (int i = 0; i < 8; i++)
             if (v[i] >= 0) {
                 double *gd = grad + 3 * (int64_t)v[i];
@@ -251,7 +330,7 @@ static double problem_energy(void *user, const double *x, double *grad)
             }
     }
     P->dmin = dmin;
-    return E;
+    return E + bound_energy(P, x, grad);
 }
 
 /* Signed volume of a hex with bilinear faces by the divergence theorem from origin o,
@@ -310,6 +389,7 @@ typedef struct mesh {
     const double *ref;
     int64_t *vh_off; /* [np+1] */
     int32_t *vh;     /* [8 nh] hexes around each vertex */
+    const double *anchor, *radius; /* the bound of hbl_untangle_options, or NULL */
 } mesh;
 
 static int is_fixed(const mesh *M, int32_t v) { return M->fixed && M->fixed[v]; }
@@ -541,11 +621,97 @@ static hbl_status problem_targets(const mesh *M, problem *P, hbl_diag *d)
     return HBL_OK;
 }
 
+/* The bound of a free vertex v with radius r > 0: the penalty k (d - r)^2 beyond r, with
+ * k = BOUND_WEIGHT n_v / s^2, n_v the active corners around v (so that the penalty grows
+ * with the Winslow terms that can pull v out) and s = min(r, h) (h the target size), at
+ * least 1e-6 h. Why this form: a quadratic is C1 at the sphere (L-BFGS needs no more),
+ * zero inside, so it leaves the untangling alone wherever the bound holds; outside, a
+ * Winslow pull F ~ n_v c / h (c the corner terms' O(1) sensitivity) meets the restoring
+ * force 2 k (d - r), so the overshoot is d - r ~ c s^2 / (2 BOUND_WEIGHT h), about s / 200
+ * for weight 100 and c ~ 1 (measured before the projection: 0.13% of the radius with
+ * anchors half a cell off a grid, 3.6% on a layer 100 times thinner than its targets,
+ * where the pull is far above 1; tests/t_untangle.c). Steeper weights only stiffen the
+ * problem (the preconditioner carries the penalty's Hessian, precond_assemble); the
+ * final projection (project_into_balls) removes what overshoot is left. */
+#define BOUND_WEIGHT 100.0
+
+static hbl_status problem_bounds(const mesh *M, problem *P, hbl_diag *d)
+{
+    if (!M->anchor || !M->radius || P->nf == 0) return HBL_OK;
+    int64_t nb = 0;
+    for (int64_t i = 0; i < P->nf; i++) nb += M->radius[P->free_vtx[i]] > 0;
+    if (nb == 0) return HBL_OK;
+    P->bvtx = hbli_malloc((size_t)nb, sizeof *P->bvtx);
+    P->bnd = hbli_malloc(5 * (size_t)nb, sizeof *P->bnd);
+    int32_t *slot = hbli_malloc((size_t)P->nf, sizeof *slot);
+    if (!P->bvtx || !P->bnd || !slot) {
+        free(slot);
+        return hbli_nomem(d, "untangling bounds");
+    }
+    for (int64_t i = 0, b = 0; i < P->nf; i++) {
+        slot[i] = -1;
+        int32_t v = P->free_vtx[i];
+        if (!(M->radius[v] > 0)) continue;
+        slot[i] = (int32_t)b;
+        P->bvtx[b] = (int32_t)i;
+        double *B = P->bnd + 5 * b++;
+        memcpy(B, M->anchor + 3 * (int64_t)v, 3 * sizeof(double));
+        B[3] = M->radius[v];
+        B[4] = 0; /* the corner count, for now */
+    }
+    for (int64_t t = 0; t < P->nh; t++) {
+        const int32_t *v = P->hv + 8 * t;
+        for (int c = 0; c < 8; c++) {
+            if (!(P->active[t] & (1u << c))) continue;
+            for (int k = 0; k < 4; k++) {
+                int32_t l = v[hbli_hex_corner[c][k]];
+                if (l >= 0 && slot[l] >= 0) P->bnd[5 * (int64_t)slot[l] + 4] += 1.0;
+            }
+        }
+    }
+    for (int64_t b = 0; b < nb; b++) {
+        double *B = P->bnd + 5 * b;
+        double sc = B[3] < P->h ? B[3] : P->h;
+        if (sc < 1e-6 * P->h) sc = 1e-6 * P->h;
+        B[4] *= BOUND_WEIGHT / (sc * sc);
+    }
+    P->nb = nb;
+    free(slot);
+    return HBL_OK;
+}
+
+/* After a solve: every bounded free vertex still outside its ball is moved onto the
+ * sphere (towards its anchor) unless that makes a valid hex around it invalid (a corner
+ * det <= 0), vertex by vertex in order (deterministic). On the mesh's xyz. */
+static void project_into_balls(mesh *M, const problem *P)
+{
+    for (int64_t b = 0; b < P->nb; b++) {
+        const double *B = P->bnd + 5 * b;
+        int32_t v = P->free_vtx[P->bvtx[b]];
+        double *p = M->xyz + 3 * (int64_t)v, old[3] = {p[0], p[1], p[2]};
+        double u[3] = {p[0] - B[0], p[1] - B[1], p[2] - B[2]};
+        double dist = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+        if (!(dist > B[3])) continue;
+        uint64_t valid = 0; /* bit j: hex j around v was valid before the move */
+        int64_t a0 = M->vh_off[v], a1 = M->vh_off[v + 1];
+        if (a1 - a0 > 64) continue; /* (not in a hex mesh of sane valences) */
+        for (int64_t a = a0; a < a1; a++)
+            if (!hex_inversion(M, M->vh[a])) valid |= UINT64_C(1) << (a - a0);
+        double f = B[3] / dist;
+        for (int i = 0; i < 3; i++) p[i] = B[i] + f * u[i];
+        int ok = 1;
+        for (int64_t a = a0; a < a1 && ok; a++)
+            if ((valid >> (a - a0) & 1) && hex_inversion(M, M->vh[a])) ok = 0;
+        if (!ok) memcpy(p, old, sizeof old);
+    }
+}
+
 /* ---- solving one problem --------------------------------------------------------------- */
 
 typedef struct solve_stats {
     int64_t outer, inner, evals, cg;
     int budget_hit;
+    int too_small; /* the cavity was given up unsolved: its rim is in the way */
 } solve_stats;
 
 static int64_t count_inverted(const mesh *M, const problem *P)
@@ -562,6 +728,124 @@ static void scatter(const problem *P, const double *x, double *xyz)
 }
 
 /* ---- harmonic start ---------------------------------------------------------------- */
+
+/* The vertex pairs of corner c that carry an entry: the three edges (c, n_k) always;
+ * the face diagonals (n_k, n_l) only with general targets (g_nk . g_nl = 0 for cubes). */
+static int corner_pairs(int general, int8_t pr[6][2])
+{
+    int n = 0;
+    for (int k = 1; k < 4; k++) {
+        pr[n][0] = 0;
+        pr[n++][1] = (int8_t)k;
+    }
+    if (general)
+        for (int k = 1; k < 4; k++)
+            for (int l = k + 1; l < 4; l++) {
+                pr[n][0] = (int8_t)k;
+                pr[n++][1] = (int8_t)l;
+            }
+    return n;
+}
+
+/* Sorted insertion of u into the unique list l[0..n): returns the new length. */
+static int64_t insert_unique(int32_t *l, int64_t n, int32_t u)
+{
+    int64_t k = n;
+    while (k > 0 && l[k - 1] > u) k--;
+    if (k > 0 && l[k - 1] == u) return n;
+    memmove(l + k + 1, l + k, sizeof *l * (size_t)(n - k));
+    l[k] = u;
+    return n + 1;
+}
+
+/* Neighbours of every free vertex in CSR (off [nf+1], returned array), each listed once,
+ * sorted: the vertices joined to it by a pair of corner_pairs(general) in an active
+ * corner (the hex edges; with general targets the corners' face diagonals too).
+ * with_locked: locked neighbours too (as ~global id, as in P->hv), else free ones only.
+ * *mixed (if not NULL): set when some pair joins a free and a locked vertex. Built vertex
+ * by vertex from a vertex-to-hex incidence in two passes (count, fill), so that no array
+ * holds the pairs with their repeats (each hex edge comes 8 times; that array was the
+ * peak of the memory on large problems). NULL if out of memory. */
+static int32_t *vertex_neighbours(const problem *P, int general, int with_locked,
+                                  int64_t *off, int *mixed)
+{
+    int64_t nf = P->nf;
+    int8_t pr[6][2];
+    int npair = corner_pairs(general, pr);
+    /* per hex position q: the partner positions r of its pairs and the corner c whose
+     * activity carries the pair (at most 3 + 3 edges and 6 face diagonals) */
+    int8_t tab[8][12][2];
+    int ntab[8] = {0};
+    for (int c = 0; c < 8; c++)
+        for (int k = 0; k < npair; k++) {
+            int a = hbli_hex_corner[c][pr[k][0]], b = hbli_hex_corner[c][pr[k][1]];
+            tab[a][ntab[a]][0] = (int8_t)b;
+            tab[a][ntab[a]++][1] = (int8_t)c;
+            tab[b][ntab[b]][0] = (int8_t)a;
+            tab[b][ntab[b]++][1] = (int8_t)c;
+        }
+    int64_t *io = hbli_calloc((size_t)nf + 1, sizeof *io);
+    int32_t *inc = NULL, *buf = NULL, *nb = NULL;
+    if (!io) goto out;
+    for (int64_t t = 0; t < P->nh; t++)
+        for (int i = 0; i < 8; i++) {
+            int32_t a = P->hv[8 * t + i];
+            int dup = 0;
+            for (int j = 0; j < i; j++) dup |= P->hv[8 * t + j] == a;
+            if (a >= 0 && !dup) io[a + 1]++;
+        }
+    int64_t kmax = 0;
+    for (int64_t i = 0; i < nf; i++) {
+        if (io[i + 1] > kmax) kmax = io[i + 1];
+        io[i + 1] += io[i];
+    }
+    inc = hbli_malloc((size_t)io[nf], sizeof *inc);
+    buf = hbli_malloc((size_t)(kmax * 8 * 12), sizeof *buf);
+    if (!inc || !buf) goto out;
+    for (int64_t t = 0; t < P->nh; t++)
+        for (int i = 0; i < 8; i++) {
+            int32_t a = P->hv[8 * t + i];
+            int dup = 0;
+            for (int j = 0; j < i; j++) dup |= P->hv[8 * t + j] == a;
+            if (a >= 0 && !dup) inc[io[a]++] = (int32_t)t;
+        }
+    for (int64_t i = nf; i > 0; i--) io[i] = io[i - 1]; /* back to the starts */
+    io[0] = 0;
+    if (mixed) *mixed = 0;
+    for (int pass = 0; pass < 2; pass++) {
+        int64_t w = 0;
+        for (int64_t i = 0; i < nf; i++) {
+            int64_t n = 0;
+            for (int64_t q = io[i]; q < io[i + 1]; q++) {
+                int64_t t = inc[q];
+                const int32_t *v = P->hv + 8 * t;
+                for (int a = 0; a < 8; a++) {
+                    if (v[a] != (int32_t)i) continue;
+                    for (int k = 0; k < ntab[a]; k++) {
+                        int32_t u = v[tab[a][k][0]];
+                        if (u == (int32_t)i || !(P->active[t] & (1u << tab[a][k][1]))) continue;
+                        if (mixed && u < 0) *mixed = 1;
+                        if (u >= 0 || with_locked) n = insert_unique(buf, n, u);
+                    }
+                }
+            }
+            if (pass == 0) off[i + 1] = n;
+            else memcpy(nb + w, buf, sizeof *nb * (size_t)n);
+            w += n;
+        }
+        if (pass == 0) {
+            off[0] = 0;
+            for (int64_t i = 0; i < nf; i++) off[i + 1] += off[i];
+            nb = hbli_malloc((size_t)off[nf], sizeof *nb);
+            if (!nb) goto out;
+        }
+    }
+out:
+    free(io);
+    free(inc);
+    free(buf);
+    return nb;
+}
 
 /* y = A x for the graph Laplacian of the free vertices (unit edge weights), locked
  * neighbours (nb < 0, ~global id) dropped: they are in the right-hand side. */
@@ -584,59 +868,18 @@ static void laplacian_apply(int64_t nf, const int64_t *off, const int32_t *nb,
     }
 }
 
-/* Edge neighbours of every free vertex in CSR (off [nf+1], nb), each listed once: a hex
- * corner's three edge neighbours are the other vertices of its corner tet. NULL if out of
- * memory. */
-static int32_t *edge_neighbours(const problem *P, int64_t *off)
-{
-    int64_t nf = P->nf;
-    for (int64_t i = 0; i <= nf; i++) off[i] = 0;
-    for (int64_t t = 0; t < 8 * P->nh; t++)
-        if (P->hv[t] >= 0) off[P->hv[t] + 1] += 3;
-    for (int64_t i = 0; i < nf; i++) off[i + 1] += off[i];
-    int32_t *nb = hbli_malloc((size_t)off[nf], sizeof *nb);
-    int64_t *pos = hbli_malloc((size_t)nf + 1, sizeof *pos);
-    if (!nb || !pos) {
-        free(nb);
-        free(pos);
-        return NULL;
-    }
-    memcpy(pos, off, sizeof *pos * (size_t)nf);
-    for (int64_t t = 0; t < P->nh; t++) {
-        const int32_t *v = P->hv + 8 * t;
-        for (int c = 0; c < 8; c++)
-            if (v[c] >= 0)
-                for (int k = 1; k < 4; k++) nb[pos[v[c]]++] = v[hbli_hex_corner[c][k]];
-    }
-    /* sort each short list (insertion sort) and drop repeats, compacting in place */
-    int64_t w = 0;
-    for (int64_t i = 0; i < nf; i++) {
-        int64_t b = off[i], e = off[i + 1];
-        for (int64_t k = b + 1; k < e; k++)
-            for (int64_t j = k; j > b && nb[j - 1] > nb[j]; j--) {
-                int32_t tmp = nb[j];
-                nb[j] = nb[j - 1];
-                nb[j - 1] = tmp;
-            }
-        off[i] = w;
-        for (int64_t k = b; k < e; k++)
-            if (k == b || nb[k] != nb[k - 1]) nb[w++] = nb[k];
-    }
-    off[nf] = w;
-    free(pos);
-    return nb;
-}
 
 /* Free vertices at the discrete harmonic positions given the locked ones (each vertex the
  * average of its hex-edge neighbours), by conjugate gradients from x. The structured
  * answer of a Laplace problem undoes smooth, large displacements (a collapse, a twist)
  * that a first-order optimiser of the Winslow energy needs hundreds of steps for; the
  * caller keeps it only if its energy is lower. Returns 0 if it converged. */
-static int harmonic_start(const mesh *M, const problem *P, double *x, double *work)
+static int harmonic_start(const mesh *M, const problem *P, double *x, double *work,
+                          double deadline)
 {
     int64_t nf = P->nf, n = 3 * nf;
     int64_t *off = hbli_malloc((size_t)nf + 1, sizeof *off);
-    int32_t *nb = off ? edge_neighbours(P, off) : NULL;
+    int32_t *nb = off ? vertex_neighbours(P, 0, 1, off, NULL) : NULL;
     int rc = -1;
     if (!nb) goto out;
     int64_t locked_edges = 0;
@@ -666,6 +909,9 @@ static int harmonic_start(const mesh *M, const problem *P, double *x, double *wo
             rc = 0;
             break;
         }
+        /* past the deadline: not converged, so unused (the caller's L-BFGS then stops at
+         * once); checked every 16 iterations, a clock read costing about one */
+        if (deadline > 0 && (it & 15) == 15 && hbli_now() > deadline) break;
         laplacian_apply(nf, off, nb, p, q);
         double pq = 0;
         for (int64_t i = 0; i < n; i++) pq += p[i] * q[i];
@@ -726,89 +972,20 @@ static void precond_free(precond *C)
     memset(C, 0, sizeof *C);
 }
 
-/* The vertex pairs of corner c that carry an entry: the three edges (c, n_k) always;
- * the face diagonals (n_k, n_l) only with general targets (g_nk . g_nl = 0 for cubes). */
-static int corner_pairs(int general, int8_t pr[6][2])
-{
-    int n = 0;
-    for (int k = 1; k < 4; k++) {
-        pr[n][0] = 0;
-        pr[n++][1] = (int8_t)k;
-    }
-    if (general)
-        for (int k = 1; k < 4; k++)
-            for (int l = k + 1; l < 4; l++) {
-                pr[n][0] = (int8_t)k;
-                pr[n++][1] = (int8_t)l;
-            }
-    return n;
-}
 
 static int precond_build(precond *C, const problem *P)
 {
     memset(C, 0, sizeof *C);
     C->P = P;
     int64_t nf = P->nf;
-    int8_t pr[6][2];
-    int npair = corner_pairs(P->sinv != NULL, pr);
     C->off = hbli_calloc((size_t)nf + 1, sizeof *C->off);
     C->diag = hbli_malloc(9 * (size_t)nf, sizeof *C->diag);
     C->dinv = hbli_malloc(9 * (size_t)nf, sizeof *C->dinv);
     C->cg = hbli_malloc(9 * (size_t)nf, sizeof *C->cg);
     if (!C->off || !C->diag || !C->dinv || !C->cg) goto nomem;
-    for (int64_t t = 0; t < P->nh; t++) {
-        const int32_t *v = P->hv + 8 * t;
-        for (int c = 0; c < 8; c++) {
-            if (!(P->active[t] & (1u << c))) continue;
-            const int8_t *cn = hbli_hex_corner[c];
-            for (int q = 0; q < npair; q++) {
-                int32_t a = v[cn[pr[q][0]]], b = v[cn[pr[q][1]]];
-                if (a >= 0 && b >= 0 && a != b) {
-                    C->off[a + 1]++;
-                    C->off[b + 1]++;
-                }
-                C->dirichlet |= (a >= 0) != (b >= 0);
-            }
-        }
-    }
-    for (int64_t i = 0; i < nf; i++) C->off[i + 1] += C->off[i];
-    C->col = hbli_malloc((size_t)C->off[nf] + 1, sizeof *C->col);
-    int64_t *pos = hbli_malloc((size_t)nf + 1, sizeof *pos);
-    if (!C->col || !pos) {
-        free(pos);
-        goto nomem;
-    }
-    memcpy(pos, C->off, sizeof *pos * (size_t)nf);
-    for (int64_t t = 0; t < P->nh; t++) {
-        const int32_t *v = P->hv + 8 * t;
-        for (int c = 0; c < 8; c++) {
-            if (!(P->active[t] & (1u << c))) continue;
-            const int8_t *cn = hbli_hex_corner[c];
-            for (int q = 0; q < npair; q++) {
-                int32_t a = v[cn[pr[q][0]]], b = v[cn[pr[q][1]]];
-                if (a >= 0 && b >= 0 && a != b) {
-                    C->col[pos[a]++] = b;
-                    C->col[pos[b]++] = a;
-                }
-            }
-        }
-    }
-    free(pos);
-    /* sort each short row (insertion sort) and drop repeats, compacting in place */
-    int64_t w = 0;
-    for (int64_t i = 0; i < nf; i++) {
-        int64_t b = C->off[i], e = C->off[i + 1];
-        for (int64_t k = b + 1; k < e; k++)
-            for (int64_t j = k; j > b && C->col[j - 1] > C->col[j]; j--) {
-                int32_t tmp = C->col[j];
-                C->col[j] = C->col[j - 1];
-                C->col[j - 1] = tmp;
-            }
-        C->off[i] = w;
-        for (int64_t k = b; k < e; k++)
-            if (k == b || C->col[k] != C->col[k - 1]) C->col[w++] = C->col[k];
-    }
-    C->off[nf] = w;
+    C->col = vertex_neighbours(P, P->sinv != NULL, 0, C->off, &C->dirichlet);
+    if (!C->col) goto nomem;
+    int64_t w = C->off[nf];
     if (!C->dirichlet) {
         /* nothing locked: M is singular along translations, and with eps large a good
          * model only finds sooner the degenerate minimum of E_eps of a mesh free to
@@ -873,6 +1050,99 @@ static void block_inverse(const double *a, double *b)
  * the best of 0.02..1 on the grids of ../shared/untangle (iterations and evaluations). */
 #define PRECOND_BARRIER 0.1
 
+/* The bound penalty's Hessian on the diagonal blocks: 2k (u u' + (t / d) (I - u u')) for
+ * a vertex at distance d = r + t > r from its anchor, u the unit direction from it. */
+static void bound_hessian(const problem *P, const double *x, double *diag)
+{
+    for (int64_t b = 0; b < P->nb; b++) {
+        const double *B = P->bnd + 5 * b;
+        const double *p = x + 3 * (int64_t)P->bvtx[b];
+        double u[3] = {p[0] - B[0], p[1] - B[1], p[2] - B[2]};
+        double dist = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
+        if (!(dist > B[3])) continue;
+        double q = (dist - B[3]) / dist, k2 = 2.0 * B[4];
+        double *D = diag + 9 * (int64_t)P->bvtx[b];
+        for (int i = 0; i < 3; i++) {
+            u[i] /= dist;
+            D[4 * i] += k2 * q;
+        }
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) D[3 * i + j] += k2 * (1.0 - q) * u[i] * u[j];
+    }
+}
+
+/* The barrier weight of precond_assemble for a corner with det J = D and |J|^2 = fro
+ * (weight w), and its Laplacian weight 2 w chi^(-2/3) in *lap. */
+static double precond_barrier(double D, double fro, double eps, double th, double w,
+                              double *lap)
+{
+    double chi = hbli_chi(D, eps), chip = chi / sqrt(eps * eps + D * D);
+    double y = inv_cbrt(chi), ic2 = y * y;
+    *lap = 2.0 * w * ic2;
+    return PRECOND_BARRIER * w * chip * chip / chi *
+           ((1 - th) * (10.0 / 9.0) * fro * ic2 / chi + th * 2.0 * (1 + D * D) / chi);
+}
+
+/* precond_assemble with cube targets (g_k = sc e_k, g_0 = -sc (1,1,1), weights 1): per
+ * corner, the Laplacian weight goes to its three hex edges (g_0.g_k = -sc^2), the
+ * barrier's u_i = K g_i are columns of the cofactors, and the edge weights of both
+ * corners of a hex edge are summed before the one slot search per direction. */
+static void precond_assemble_cube(precond *C, const double *x)
+{
+    static const int8_t edge[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
+                                       {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+    int8_t eid[8][3]; /* hex edge of corner c's edge k */
+    for (int c = 0; c < 8; c++)
+        for (int k = 0; k < 3; k++) {
+            int a = c, b = hbli_hex_corner[c][k + 1];
+            for (int e = 0; e < 12; e++)
+                if ((edge[e][0] == a && edge[e][1] == b) || (edge[e][0] == b && edge[e][1] == a))
+                    eid[c][k] = (int8_t)e;
+        }
+    const problem *P = C->P;
+    const double sc = P->sinv_scalar, s2 = sc * sc, s3 = s2 * sc, th = P->theta, eps = P->eps;
+    hex_terms T;
+    for (int64_t t = 0; t < P->nh; t++) {
+        const int32_t *v = P->hv + 8 * t;
+        unsigned act = P->active[t];
+        double p[8][3], ew[12] = {0};
+        for (int i = 0; i < 8; i++) {
+            const double *q = v[i] >= 0 ? x + 3 * (int64_t)v[i] : P->xyz + 3 * (int64_t)~v[i];
+            p[i][0] = q[0], p[i][1] = q[1], p[i][2] = q[2];
+        }
+#define EDGES(c, a, b, d) corner_edges3((const double(*)[3])p, c, a, b, d, T.J[c]);
+        HEX_CORNERS(EDGES)
+#undef EDGES
+        for (int c = 0; c < 8; c++) {
+            if (!(act & (1u << c))) continue;
+            corner_cofactors(&T, c);
+            double lap, hb = precond_barrier(s3 * T.D[c], s2 * T.fro[c], eps, th, 1.0, &lap);
+            hb *= s3 * s3; /* u = sc^3 (columns of the raw cofactors) */
+            const int8_t *cn = hbli_hex_corner[c];
+            const double(*K)[3] = (const double(*)[3])T.K[c];
+            for (int i = 0; i < 4; i++) {
+                int32_t A = v[cn[i]];
+                if (A < 0) continue;
+                double u[3], l = lap * s2 * (i == 0 ? 3.0 : 1.0);
+                for (int d = 0; d < 3; d++)
+                    u[d] = i == 0 ? -(K[d][0] + K[d][1] + K[d][2]) : K[d][i - 1];
+                double *B = C->diag + 9 * (int64_t)A;
+                for (int d = 0; d < 3; d++) {
+                    B[4 * d] += l;
+                    for (int e = 0; e < 3; e++) B[3 * d + e] += hb * u[d] * u[e];
+                }
+            }
+            for (int k = 0; k < 3; k++) ew[eid[c][k]] -= lap * s2;
+        }
+        for (int e = 0; e < 12; e++) {
+            int32_t A = v[edge[e][0]], B = v[edge[e][1]];
+            if (A < 0 || B < 0 || A == B || ew[e] == 0) continue;
+            C->val[precond_slot(C, A, B)] += ew[e];
+            C->val[precond_slot(C, B, A)] += ew[e];
+        }
+    }
+}
+
 static void precond_assemble(precond *C, const double *x)
 {
     const problem *P = C->P;
@@ -881,6 +1151,12 @@ static void precond_assemble(precond *C, const double *x)
     int npair = corner_pairs(general, pr);
     memset(C->val, 0, sizeof *C->val * (size_t)C->off[P->nf]);
     memset(C->diag, 0, sizeof *C->diag * 9 * (size_t)P->nf);
+    if (!general) {
+        precond_assemble_cube(C, x);
+        bound_hessian(P, x, C->diag);
+        for (int64_t i = 0; i < P->nf; i++) block_inverse(C->diag + 9 * i, C->dinv + 9 * i);
+        return;
+    }
     const double sc = P->sinv_scalar, th = P->theta, eps = P->eps;
     for (int64_t t = 0; t < P->nh; t++) {
         const int32_t *v = P->hv + 8 * t;
@@ -950,6 +1226,7 @@ static void precond_assemble(precond *C, const double *x)
             }
         }
     }
+    bound_hessian(P, x, C->diag);
     for (int64_t i = 0; i < P->nf; i++) block_inverse(C->diag + 9 * i, C->dinv + 9 * i);
 }
 
@@ -1045,6 +1322,17 @@ static int valid_and_slow(void *user, double f_prev, double f)
     return P->eps > 1e-9 && P->dmin > 0 && f_prev - f <= 1e-4 * fabs(f);
 }
 
+/* A cavity too small for its tangle: the smooth (harmonic) interpolation of its locked
+ * rim still has a corner inverted by more than half a target volume (D < -0.5; a good
+ * corner has D ~ 1). The tangle then is not local but a large motion that the locked
+ * rim holds back, as along the walls of the twisted grid, where the first cavity (the
+ * wall hexes grown by 2 layers, the interior locked straight) has harmonic D- = -7.9 at
+ * n = 34 while the whole mesh has +0.74: L-BFGS spent 6,483 iterations (188 s) in that
+ * cavity, 40 outer iterations, before it was grown, and 16 on the whole mesh. Such a
+ * cavity is grown at once, unsolved (the test costs one Laplace solve). On the layer
+ * cavities of the corpus the harmonic D- is above -0.09 (the start D- above -0.64). */
+#define CAVITY_TOO_SMALL 0.5
+
 /* Rule A of UNTANGLE.md 3 around L-BFGS. Keeps the result only if it has no more
  * inverted hexes than the start (the mesh never gets worse by our hand). */
 static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options *o,
@@ -1056,7 +1344,10 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
     int64_t n = 3 * P->nf;
     double *x = hbli_malloc((size_t)n, sizeof(double));
     double *x_start = hbli_malloc((size_t)n, sizeof(double));
-    double *work = hbli_malloc(hbli_lbfgs_work_size(n, m), sizeof(double));
+    /* the harmonic positions need 5 n doubles of the L-BFGS workspace (CG vectors) */
+    size_t nwork = hbli_lbfgs_work_size(n, m);
+    if (nwork < 5 * (size_t)n) nwork = 5 * (size_t)n;
+    double *work = hbli_malloc(nwork, sizeof(double));
     double *hist = hbli_malloc((size_t)(2 * m), sizeof(double));
     if (!x || !x_start || !work || !hist) {
         free(x), free(x_start), free(work), free(hist);
@@ -1070,14 +1361,24 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
 
     P->theta = o->theta;
     P->eps = o->eps0 > 0 ? o->eps0 : 1.0;
-    if (o->harmonic_start && inv_before > 0) {
-        /* work's S/Y area serves as CG scratch (4 n doubles; 2 m n >= 4 n for m >= 2) */
-        double *xh = work + 4 * (size_t)n;
+    if (inv_before > 0 && (o->harmonic_start || !last_resort)) {
+        /* work's first 4 n doubles serve as CG scratch, its last n hold the result: apart
+         * from the gradient g (written only after the CG) for every m */
+        double *xh = work + nwork - (size_t)n;
         memcpy(xh, x, sizeof(double) * (size_t)n);
-        if (m >= 4 && harmonic_start(M, P, xh, work) == 0) {
-            double e_in = problem_energy(P, x, g), e_h = problem_energy(P, xh, g);
+        if (harmonic_start(M, P, xh, work, deadline) == 0) {
+            double e_in = problem_energy(P, x, g), d_in = P->dmin;
+            double e_h = problem_energy(P, xh, g), d_h = P->dmin;
             st->evals += 2;
-            if (e_h < e_in) memcpy(x, xh, sizeof(double) * (size_t)n);
+            hbli_info(d, 2, "untangle: %lld free, %lld hexes, start E %.6g D- %.4g, "
+                      "harmonic E %.6g D- %.4g", (long long)P->nf, (long long)P->nh, e_in,
+                      d_in, e_h, d_h);
+            if (!last_resort && d_h < -CAVITY_TOO_SMALL) {
+                st->too_small = 1;
+                free(x), free(x_start), free(work), free(hist);
+                return HBL_OK;
+            }
+            if (o->harmonic_start && e_h < e_in) memcpy(x, xh, sizeof(double) * (size_t)n);
         }
     }
 
@@ -1117,6 +1418,10 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
         double E1;
         hbli_lbfgs_stats ls;
         if (use_pc) C.calls = 0; /* weights at the new eps */
+        /* the polishing of a valid mesh (eps at its floor) stops at the looser polish_ftol;
+         * while tangled, inner_ftol (the eps schedule reads the energy's decrease) */
+        lp.ftol = P->eps <= 1e-9 && o->polish_ftol > o->inner_ftol ? o->polish_ftol
+                                                                    : o->inner_ftol;
         int why = hbli_lbfgs_minimize(n, x, &E1, work, hist, &lp, problem_energy, P, &ls);
         st->outer++;
         st->inner += ls.iterations;
@@ -1145,7 +1450,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
          * outer iteration, and while eps >> |D-| the inverted corners barely count; on
          * layer cavities that took 60 outer iterations (and whole-layer fallbacks) where
          * the cap needs a handful. No effect where the first outer iteration untangles. */
-        if (dmin < 0) {
+        if (!(dmin > 0)) {
             double eb = sqrt(1e-6 + 0.04 * dmin * dmin);
             if (eb < P->eps) P->eps = eb;
         }
@@ -1158,7 +1463,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
          * shows as D- -> 0- in step with eps, the energy growing like 1/eps: once D- is
          * a thousandth of a good corner's and eps below 1e-2, three such iterations (ten
          * for the whole mesh) end the problem instead of up to max_outer more. */
-        if (dmin < 0 && -dmin < 1e-3 && P->eps < 1e-2) flat++;
+        if (!(dmin > 0) && dmin > -1e-3 && P->eps < 1e-2) flat++;
         else flat = 0;
         if (flat >= (last_resort ? 10 : 3)) break;
         /* A cavity that stays tangled may be too small to absorb the motion (its locked
@@ -1182,6 +1487,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
     }
     /* accept the result unless it inverted more hexes than it started with */
     scatter(P, x, M->xyz);
+    project_into_balls(M, P);
     if (count_inverted(M, P) > inv_before) scatter(P, x_start, M->xyz);
     if (use_pc) {
         st->cg += C.cg_iterations;
@@ -1244,15 +1550,17 @@ static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_optio
         problem P;
         hbl_status st = problem_build(M, W, W->list, n, nc, &P, d);
         if (st == HBL_OK) st = problem_targets(M, &P, d);
+        if (st == HBL_OK) st = problem_bounds(M, &P, d);
         if (st == HBL_OK) {
-            solve_stats ss = {0, 0, 0, 0, 0};
+            solve_stats ss = {0, 0, 0, 0, 0, 0};
             st = problem_solve(M, &P, o, last_resort || n == M->nh, deadline, &ss, d);
-            r->n_problems++;
-            if (P.nf > r->max_free) r->max_free = P.nf;
+            r->n_problems += !ss.too_small;
+            if (!ss.too_small && P.nf > r->max_free) r->max_free = P.nf;
             r->outer_iterations += ss.outer;
             r->inner_iterations += ss.inner;
             r->evaluations += ss.evals;
             r->budget_hit |= ss.budget_hit;
+            r->cavities_grown += ss.too_small;
         }
         problem_free(&P);
         if (st != HBL_OK) return st;
@@ -1324,7 +1632,7 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
     hbl_status st = check_input(n_points, xyz, n_hexes, hex_vtx, &o, d);
     if (st != HBL_OK) return st;
 
-    mesh M = {n_points, n_hexes, xyz, fixed, hex_vtx, ref, NULL, NULL};
+    mesh M = {n_points, n_hexes, xyz, fixed, hex_vtx, ref, NULL, NULL, o.anchor, o.radius};
     scratch W = {0};
     st = build_adjacency(&M, d);
     if (st != HBL_OK) goto done;
@@ -1356,11 +1664,12 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
         }
         r->whole_mesh |= nm == n_hexes;
         double tr = hbli_now();
-        int64_t np0 = r->n_problems;
+        int64_t np0 = r->n_problems, grown0 = r->cavities_grown;
         st = solve_components(&M, &W, &o, r->rounds + 1 == o.max_rounds, deadline, r, d);
-        hbli_info(d, 2, "untangle round %d: %lld seeds, k %d, %lld hexes in %lld cavities, "
-                  "%.3f s", r->rounds + 1, (long long)n_seed, k, (long long)nm,
-                  (long long)(r->n_problems - np0), hbli_now() - tr);
+        hbli_info(d, 2, "untangle round %d: %lld seeds, k %d, %lld hexes in %lld cavities "
+                  "(%lld more too small), %.3f s", r->rounds + 1, (long long)n_seed, k,
+                  (long long)nm, (long long)(r->n_problems - np0),
+                  (long long)(r->cavities_grown - grown0), hbli_now() - tr);
         r->rounds++;
         if (st != HBL_OK) goto done;
         if (deadline > 0 && hbli_now() > deadline) {
@@ -1373,9 +1682,10 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
         if (n_seed == 0 || nm == n_hexes) break;
         /* two larger cavities in a row that repaired nothing: what is left is not in
          * the cavities' way but pinned (the geometry stage then thins the layer there),
-         * and growing on to the whole mesh would cost minutes for nothing */
+         * and growing on to the whole mesh would cost minutes for nothing. A round
+         * whose cavities were found too small and grown unsolved tried nothing there. */
         int64_t inv = count_all_inverted(&M);
-        no_gain = inv >= inv_prev ? no_gain + 1 : 0;
+        no_gain = inv >= inv_prev && r->cavities_grown == grown0 ? no_gain + 1 : 0;
         inv_prev = inv;
         if (no_gain >= 2 && inv > 0) break;
         k = k > 0 ? 2 * k : 1;
@@ -1412,7 +1722,8 @@ double hbli_untangle_energy(int64_t n_points, const double *xyz, const uint8_t *
                             int64_t n_hexes, const int32_t *hex_vtx, const double *ref,
                             double eps, double theta, double *grad)
 {
-    mesh M = {n_points, n_hexes, (double *)(uintptr_t)xyz, fixed, hex_vtx, ref, NULL, NULL};
+    mesh M = {n_points, n_hexes, (double *)(uintptr_t)xyz, fixed, hex_vtx, ref, NULL, NULL,
+              NULL, NULL};
     scratch W = {0};
     problem P;
     double E = NAN;
