@@ -726,6 +726,17 @@ typedef struct hbl_geometry_options {
                                (sj_threshold 0, cavities up to the whole layer), then one
                                bounded pass over the poor hexes (2 rounds, never the whole
                                layer) */
+    int sphere_layout;      /* 1: at configurations that are neither the fan nor a ridge
+                               fan, where the rule's inner directions leave a hex corner at
+                               v below 0.2 (scaled Jacobian), lay D_v out on the sphere by
+                               maximin sweeps (kept where it reaches 0.1, not at vertices
+                               with a star quad of SICN < 0.1). Off by default: with solved
+                               valences (12/2026) it raised the min SICN after untangling
+                               on 9 of 40 meshes (hexme_s10 0.24 -> 0.46, mambo_S8 0.18 ->
+                               0.27, hexme_n07 0.20 -> 0.31), lowered it by < 0.01 on 3,
+                               but mambo_S24 ended with 27 inverted hexes instead of 24
+                               (near-degenerate ones in its 1-degree pinch, far from any
+                               vertex it changed: the untangling rounds there are chaotic) */
 } hbl_geometry_options;
 
 typedef struct hbl_geometry_result {
@@ -761,6 +772,18 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                               const hbl_geometry_options *o, hbl_geometry_result *r,
                               hbl_diag *d);
 void hbl_geometry_result_free(hbl_geometry_result *r);
+
+/* Inward directions of the surface vertices (place.c), for callers that choose simpler
+ * configurations where the placement cannot be valid: at vertex v, the unit direction d
+ * that maximises mu_v = min over v's face corners of c_k . d, c_k the unit inward normal
+ * of the corner of face f_k at v (minus the cross product of its two edges from v; the
+ * sign of the hex corner at v whose other edges run to mid(e_k) and mid(e_k+1) when the
+ * layer edge from v goes along d). mu_v <= 0: no direction is inward for every corner
+ * (a fan, i.e. the extrusion, at v cannot be placed without an inverted hex corner
+ * there, whatever the thickness). Any output may be NULL: dir [3 nv], margin [nv] (mu_v),
+ * none [nv] (1 where mu_v <= 0). Returns the number of such vertices. Deterministic, no
+ * allocation. */
+int32_t hbl_inward_directions(const hbl_surface *s, double *dir, double *margin, uint8_t *none);
 
 /* Intersecting triangle pairs of Q_I with Q_I and with Q_s (each quad split 0-1-2, 0-2-3;
  * pairs of quads sharing a node skipped; touching counts as apart). Uniform grid.

@@ -34,6 +34,28 @@
  * off by default. A node shared by several vertices takes the mean of their proposals,
  * each with the smallest thickness of the vertices that place it.
  *
+ * Spherical layout (option sphere_layout, off by default; improve_layout): the corner at
+ * v of the hex of triangle (d1, d2, d3) of D_v has its three edges along the directions
+ * of d1, d2, d3, so its scaled Jacobian is the determinant of those unit directions. At a configuration
+ * that is neither the fan nor a ridge fan, when the rule above leaves a corner below 0.2,
+ * Gauss-Seidel sweeps move each interior dual vertex to the maximin direction of its
+ * triangles (maximin_direction: the centre of the smallest spherical cap of a few unit
+ * normals, exact by enumeration), which raises the smallest corner at v; kept only when
+ * it reaches 0.1 everywhere, and not at vertices with a star quad of SICN < 0.1.
+ * Measured with solved valences (12/2026, 38 corpus and built meshes + 2 mambo ones):
+ * min SICN after untangling up on 9 (hexme_s10 0.24 -> 0.46, mambo_S8 0.18 -> 0.27,
+ * hexme_n07 0.20 -> 0.31, own_corner_notch 0.24 -> 0.29, own_box_minus_pyramid
+ * 0.21 -> 0.26, hexme_n01 0.30 -> 0.35, hexme_n12 0.34 -> 0.37, mambo_S1 0.0009 ->
+ * 0.002), down by < 0.01 on 3 (own_pyramid, hexme_n08, mambo_qtorus_cyl), the rest equal,
+ * except mambo_S24: 27 hexes left inverted instead of 24, all near-degenerate (SICN >
+ * -0.002, wall quads of SICN 0.04-0.05) in its pinch, where the layout changed no vertex
+ * (the untangling rounds there flip such hexes either way); hence off by default.
+ *
+ * hbl_inward_directions tells, per surface vertex, the maximin direction of its face
+ * corners' inward normals and whether any direction is inward for all of them (a fan,
+ * i.e. the extrusion, at a vertex without one cannot be placed without an inverted
+ * corner there): for callers that choose simpler or other configurations.
+ *
  * Driver rounds (5.4): overlaps (overlap.c) and inverted hexes of the placement halve the
  * thickness at their vertices and neighbours before any untangling, as long as that
  * lowers their number (else the previous thicknesses are restored); then the untangler
@@ -172,6 +194,7 @@ typedef struct pscratch {
     int spread;              /* irregular: interior directions by harmonic_directions */
     double *hp;              /* [3 nvd] their tangent-plane positions */
     const int32_t *star_face; /* v's star faces */
+    int layout;              /* hbl_geometry_options.sphere_layout */
 } pscratch;
 
 static int scratch_fit(pscratch *p, int32_t nvd)
@@ -243,6 +266,135 @@ static void offset_vector(const double *const *n, int cnt, double *d)
     double len = norm3(d);
     if (len > 2.5)
         for (int i = 0; i < 3; i++) d[i] *= 2.5 / len;
+}
+
+/* min over the unit normals n[0..cnt-1] of n_f . d */
+static double min_dot(const double *const *n, int cnt, const double *d)
+{
+    double mn = HUGE_VAL;
+    for (int f = 0; f < cnt; f++) {
+        double t = hbli_dot3(n[f], d);
+        if (t < mn) mn = t;
+    }
+    return mn;
+}
+
+/* The unit direction d that maximises mu = min_f n_f . d over the unit normals
+ * n[0..cnt-1]: the centre of the smallest spherical cap that holds them, mu the cosine of
+ * its radius. mu > 0: d is inward for every face (n_f . d >= mu); mu <= 0: no direction
+ * is, d is the best compromise. Exact: at the optimum 1, 2 or 3 normals are active and d
+ * is equidistant from them (n_i; the midpoint of n_i, n_j or, when mu < 0, its antipode;
+ * the two poles of the circle through n_i, n_j, n_k), so every such candidate is tried, in a fixed order (ties keep
+ * the first). The star of a vertex has few faces; beyond 24 only the first 24 are
+ * candidates (every normal is still in the minimum). cnt = 0: d = 0, mu = 0. */
+static double maximin_direction(const double *const *n, int cnt, double *d)
+{
+    double best = -HUGE_VAL;
+    d[0] = d[1] = d[2] = 0;
+    if (cnt <= 0) return 0;
+    int cc = cnt < 24 ? cnt : 24;
+    for (int i = 0; i < cc; i++) {
+        double mu = min_dot(n, cnt, n[i]);
+        if (mu > best) {
+            best = mu;
+            memcpy(d, n[i], 3 * sizeof(double));
+        }
+    }
+    for (int i = 0; i < cc; i++)
+        for (int j = i + 1; j < cc; j++) {
+            double c[3] = {n[i][0] + n[j][0], n[i][1] + n[j][1], n[i][2] + n[j][2]};
+            if (!(norm3(c) > 1e-12)) {
+                /* antipodal pair: the best lies on the great circle between them, at a
+                 * projection of another normal or (all on one line) anywhere */
+                int ax = fabs(n[i][0]) <= fabs(n[i][1]) && fabs(n[i][0]) <= fabs(n[i][2]) ? 0
+                         : fabs(n[i][1]) <= fabs(n[i][2])                                 ? 1
+                                                                                          : 2;
+                double e[3] = {0, 0, 0}, q[3];
+                e[ax] = 1;
+                for (int k = -1; k < cc; k++) {
+                    const double *src = k < 0 ? e : n[k];
+                    double t = hbli_dot3(src, n[i]);
+                    for (int r = 0; r < 3; r++) q[r] = src[r] - t * n[i][r];
+                    if (!(norm3(q) > 1e-12)) continue;
+                    normalize3(q);
+                    double mu = min_dot(n, cnt, q);
+                    if (mu > best) {
+                        best = mu;
+                        memcpy(d, q, sizeof q);
+                    }
+                }
+                continue;
+            }
+            normalize3(c);
+            for (int sg = 0; sg < 2; sg++) {
+                double mu = min_dot(n, cnt, c);
+                if (mu > best) {
+                    best = mu;
+                    memcpy(d, c, sizeof c);
+                }
+                for (int t = 0; t < 3; t++) c[t] = -c[t];
+            }
+        }
+    for (int i = 0; i < cc; i++)
+        for (int j = i + 1; j < cc; j++)
+            for (int k = j + 1; k < cc; k++) {
+                double a[3], b[3], c[3];
+                hbli_sub3(n[j], n[i], a);
+                hbli_sub3(n[k], n[i], b);
+                hbli_cross3(a, b, c);
+                if (!(norm3(c) > 1e-12)) continue;
+                normalize3(c);
+                for (int sg = 0; sg < 2; sg++) {
+                    double mu = min_dot(n, cnt, c);
+                    if (mu > best) {
+                        best = mu;
+                        memcpy(d, c, sizeof c);
+                    }
+                    for (int t = 0; t < 3; t++) c[t] = -c[t];
+                }
+            }
+    return best;
+}
+
+/* Unit inward corner normals of v's star: for face f_k between star edges e_k and e_k+1,
+ * minus (x_k - v) x (x_k+1 - v) normalised (x_k the other end of e_k), the direction in
+ * which the layer edge from v must leave for the hex corner at v on that face (edges to
+ * mid(e_k), mid(e_k+1) and the inner node) to be positive. Degenerate corners (parallel
+ * edges) are left out. Returns their count (at most cap). */
+static int corner_normals(const hbl_surface *s, int32_t v, double (*cn)[3], int cap)
+{
+    const double *x = s->xyz + 3 * (int64_t)v;
+    int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
+    int cnt = 0;
+    for (int64_t k = 0; k < m && cnt < cap; k++) {
+        double a[3], b[3], c[3];
+        hbli_sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + k], v), x, a);
+        hbli_sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + (k + 1) % m], v), x, b);
+        hbli_cross3(b, a, c);
+        double lc = norm3(c), la = norm3(a), lb = norm3(b);
+        if (!(lc > 1e-12 * la * lb)) continue;
+        for (int i = 0; i < 3; i++) cn[cnt][i] = c[i] / lc;
+        cnt++;
+    }
+    return cnt;
+}
+
+int32_t hbl_inward_directions(const hbl_surface *s, double *dir, double *margin, uint8_t *none)
+{
+    int32_t n_none = 0;
+    if (!s) return 0;
+    for (int32_t v = 0; v < s->nv; v++) {
+        double cn[64][3], d[3];
+        const double *np[64];
+        int cnt = corner_normals(s, v, cn, 64);
+        for (int k = 0; k < cnt; k++) np[k] = cn[k];
+        double mu = maximin_direction(np, cnt, d);
+        if (dir) memcpy(dir + 3 * (int64_t)v, d, sizeof d);
+        if (margin) margin[v] = mu;
+        if (none) none[v] = !(mu > 0);
+        n_none += !(mu > 0);
+    }
+    return n_none;
 }
 
 /* Is the set {a, b} (dual vertices, -1 = absent) a wall node of D_v with m boundary
@@ -414,6 +566,88 @@ static void harmonic_directions(const int32_t *tri, int64_t nt, int32_t m, int32
     }
 }
 
+/* The corner at v of the hex of triangle t = (d1, d2, d3) (d1 = tri[1], d2 = tri[0],
+ * d3 = tri[2], as place_nodes reads them) has its edges along the directions u of its
+ * three dual vertices, so its scaled Jacobian is det(u_d1, u_d2, u_d3): the layout of
+ * D_v on the unit sphere is good when every triangle is positive and far from flat. For
+ * an interior dual vertex a the determinants of its triangles are linear in u_a,
+ * c_t . u_a (c_t the cross product of the other two in cyclic order), so sweeps of
+ * "u_a := the maximin direction of its triangles' normalised c_t" (Gauss-Seidel, fixed
+ * order) raise the smallest corner of v's hexes; boundary directions stay. */
+/* Smallest corner det(u_d1, u_d2, u_d3) over the triangles of D_v (unit directions). */
+static double layout_min_det(const int32_t *tri, int64_t nt, const pscratch *p)
+{
+    double mn = HUGE_VAL;
+    for (int64_t t = 0; t < nt; t++) {
+        const int32_t *r = tri + 3 * t;
+        double c[3], u[3][3];
+        for (int j = 0; j < 3; j++) {
+            memcpy(u[j], p->dir + 3 * r[j], sizeof u[j]);
+            normalize3(u[j]);
+        }
+        hbli_cross3(u[0], u[2], c); /* det(u_d1, u_d2, u_d3) = u[1] . (u[0] x u[2]) */
+        double dt = hbli_dot3(u[1], c);
+        if (dt < mn) mn = dt;
+    }
+    return mn;
+}
+
+static void sphere_layout(const int32_t *tri, int64_t nt, int32_t m, int32_t nvd, pscratch *p,
+                          int sweeps)
+{
+    for (int sw = 0; sw < sweeps; sw++)
+        for (int32_t a = m; a < nvd; a++) {
+            double cn[64][3];
+            const double *cs[64];
+            int cnt = 0;
+            for (int64_t t = 0; t < nt && cnt < 64; t++) {
+                const int32_t *r = tri + 3 * t;
+                int32_t d[3] = {r[1], r[0], r[2]};
+                int j = d[0] == a ? 0 : d[1] == a ? 1 : d[2] == a ? 2 : -1;
+                if (j < 0) continue;
+                hbli_cross3(p->dir + 3 * d[(j + 1) % 3], p->dir + 3 * d[(j + 2) % 3], cn[cnt]);
+                if (!(norm3(cn[cnt]) > 1e-12)) continue;
+                normalize3(cn[cnt]);
+                cs[cnt] = cn[cnt];
+                cnt++;
+            }
+            if (cnt < 2) continue;
+            double w[3], cur = min_dot(cs, cnt, p->dir + 3 * a);
+            if (maximin_direction(cs, cnt, w) > cur) memcpy(p->dir + 3 * a, w, sizeof w);
+        }
+}
+
+/* Gates of the spherical layout (measured on the corpus with solved valences, see the
+ * file header): it replaces the rule's directions only where their smallest corner is
+ * poor, where every star quad is fair (at distorted wall quads the untangler's margin is
+ * tiny and it does better from the rule's start), and only when it reaches a fair corner
+ * everywhere (else the configuration is hard and the rule's start is kept). */
+#define LAYOUT_POOR 0.2   /* apply when the rule's min det(u_d1, u_d2, u_d3) is below */
+#define LAYOUT_QUAD 0.1   /* skip when a star quad has SICN below */
+#define LAYOUT_FAIR 0.1   /* keep only when the layout's min det reaches */
+
+/* The spherical layout at a configuration that is neither the fan nor a ridge fan, behind
+ * the gates above. */
+static void improve_layout(const hbl_surface *s, const int32_t *tri, int64_t nt, int32_t m,
+                           int32_t nvd, pscratch *p)
+{
+    if (nvd - m > 64 || nvd <= m || !(layout_min_det(tri, nt, p) < LAYOUT_POOR)) return;
+    for (int32_t k = 0; k < m; k++) {
+        int32_t f = p->star_face[k];
+        int64_t fo = s->f_off[f];
+        if (s->f_off[f + 1] - fo != 4) continue;
+        double q4[4][3];
+        for (int c = 0; c < 4; c++)
+            memcpy(q4[c], s->xyz + 3 * (int64_t)s->f_vtx[fo + c], sizeof q4[c]);
+        if (!(hbl_quad_sicn((const double(*)[3])q4, NULL) >= LAYOUT_QUAD)) return;
+    }
+    double keep[3 * 64];
+    size_t bytes = (size_t)(3 * (nvd - m)) * sizeof(double);
+    memcpy(keep, p->dir + 3 * m, bytes);
+    sphere_layout(tri, nt, m, nvd, p, 10);
+    if (!(layout_min_det(tri, nt, p) >= LAYOUT_FAIR)) memcpy(p->dir + 3 * m, keep, bytes);
+}
+
 /* Offsets and directions of the dual vertices of D_v. */
 static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t v,
                               pscratch *p)
@@ -437,6 +671,9 @@ static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t 
     int fan = nvd == m + 1 && nt == m;
     p->fan = fan;
     {
+        /* (the maximin direction of the star faces instead, wherever this one has less
+         * than half its margin, measured worse after untangling: extrusions of mambo_S24
+         * 18 -> 20, mambo_S9 27 -> 33, own_pinched_ridge 5 -> 6 inverted hexes) */
         const double *fnv[64];
         int cnt = 0;
         for (int32_t k = 0; k < m && cnt < 64; k++) fnv[cnt++] = p->fn + 3 * (int64_t)p->star_face[k];
@@ -467,6 +704,7 @@ static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t 
     /* (the ideal features too measured the same on the corpus: their rule is kept) */
     p->spread = !fan && !p->ridge && l->v_class[v] == HBL_CLASS_IRREGULAR;
     if (p->spread) harmonic_directions(tri, nt, m, nvd, n, p);
+    if (p->layout && !fan && !p->ridge) improve_layout(s, tri, nt, m, nvd, p);
 }
 
 /* Lengths along the inward in-face directions u[0..k-1] (k = 2 or 3) that put the point
@@ -582,14 +820,14 @@ static void propose(const double *x, const int32_t *S, int ns, int32_t m, double
 
 /* Inner node positions for thickness h[v] at every vertex. */
 static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *h,
-                              uint8_t *ruled, hbl_diag *d)
+                              int layout, uint8_t *ruled, hbl_diag *d)
 {
     int64_t ns = (int64_t)s->nv + s->ne + s->nf;
     int64_t ni = l->n_nodes - ns;
     double *sum = hbli_calloc((size_t)(ni > 0 ? ni : 1) * 3, sizeof(double));
     int32_t *cnt = hbli_calloc((size_t)(ni > 0 ? ni : 1), sizeof(int32_t));
     double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
-    pscratch p = {.fn = fn};
+    pscratch p = {.fn = fn, .layout = layout};
     hbl_status st = HBL_OK;
     if (!sum || !cnt || !fn) st = hbli_nomem(d, "placement");
     else face_normals(s, fn);
@@ -923,7 +1161,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     for (int round = 0; st == HBL_OK && round <= retries; round++) {
         double t0 = hbli_now();
         for (int32_t v = 0; v < s->nv; v++) h[v] = base[v] * scale[v];
-        st = place_nodes(s, l, h, ruled, d);
+        st = place_nodes(s, l, h, o && o->sphere_layout, ruled, d);
         if (st == HBL_OK && o && o->laplace_irregular) st = smooth_irregular(s, l, ruled, d);
         if (st != HBL_OK) break;
         if (round == 0) r->inverted_placed = count_inverted(l);
