@@ -122,21 +122,21 @@ static void voxel_soup(hbl_soup *out, int nx, int ny, int nz, const unsigned cha
     }
 }
 
-static void tm_cube(hbl_soup *out, int sub)
+static inline void tm_cube(hbl_soup *out, int sub)
 {
     unsigned char f[1] = {1};
     voxel_soup(out, 1, 1, 1, f, sub);
 }
 
 /* L-block: 2x2x1 voxels minus one, extruded in z. Concave vertical edge at (1,1,z). */
-static void tm_lblock(hbl_soup *out, int sub)
+static inline void tm_lblock(hbl_soup *out, int sub)
 {
     unsigned char f[4] = {1, 1, 1, 0};
     voxel_soup(out, 2, 2, 1, f, sub);
 }
 
 /* Square pyramid: base [-a/2,a/2]^2 at z=0 as one quad, apex (0,0,h), 4 triangles. */
-static void tm_pyramid(hbl_soup *out, double a, double h)
+static inline void tm_pyramid(hbl_soup *out, double a, double h)
 {
     memset(out, 0, sizeof *out);
     tm_builder b = {out, 0, 0, 0, 0};
@@ -168,7 +168,7 @@ static inline void tm_tag_faces(hbl_soup *s, int32_t (*tag_of)(const double c[3]
 }
 
 /* Reverse the corner order of face f of a soup (to test orientation repair). */
-static void tm_flip(hbl_soup *s, int64_t f)
+static inline void tm_flip(hbl_soup *s, int64_t f)
 {
     int64_t o = s->face_off[f], n = s->face_off[f + 1] - o;
     for (int64_t i = 0, j = n - 1; i < j; i++, j--) {
