@@ -399,4 +399,30 @@ double hbli_bvh_ray(const hbli_bvh *b, const double o[3], const double dir[3], d
                                   const double dir[3], double tmax),
                     void *user, int32_t *best);
 
+/* ---- thickness field (thickness.c) ----------------------------------------------------
+ * The layer's thickness per wall vertex before placement: capped by the distance to the
+ * opposite wall reached through the inside, then graded over the surface edges. fn: the
+ * inward unit face normals [3 nf]. See thickness.c for the rules. */
+typedef struct hbli_thickness_params {
+    double fraction;  /* h_v <= fraction x distance to the opposite wall; <= 0: no cap */
+    double gradation; /* h_v <= (1 + gradation) h_w over every surface edge; < 0: none */
+} hbli_thickness_params;
+typedef struct hbli_thickness_stats {
+    int32_t n_proximity; /* vertices the proximity cap lowered */
+    int32_t n_graded;    /* decreases made by the gradation sweep */
+    double seconds;
+} hbli_thickness_stats;
+/* Lower h[nv] in place (never raises it). st may be NULL. */
+hbl_status hbli_thickness_field(const hbl_surface *s, const double *fn,
+                                const hbli_thickness_params *p, double *h,
+                                hbli_thickness_stats *st, hbl_diag *d);
+/* Distance from every vertex to the opposite wall (INFINITY: none nearer than radius[v];
+ * radius[v] <= 0: not asked). */
+hbl_status hbli_wall_proximity(const hbl_surface *s, const double *fn, const double *radius,
+                               double *dist, hbl_diag *d);
+/* The largest field below h with h_v <= (1 + g) h_w on every edge; *n_lowered (may be
+ * NULL) counts the decreases. g < 0: nothing. */
+hbl_status hbli_thickness_grade(const hbl_surface *s, double g, double *h, int32_t *n_lowered,
+                                hbl_diag *d);
+
 #endif /* HBL_INTERNAL_H */

@@ -1,0 +1,364 @@
+/*
+ * thickness.c -- the layer's thickness field before placement (paper 5.4: layers from
+ * facing walls must not meet): a cap from the distance to the opposite wall, then a bound
+ * on the ratio between neighbouring vertices.
+ *
+ * Proximity. For every wall vertex v (position x, inward unit normal n_v: the corner-angle
+ * weighted mean of its faces' inward normals) the distance to the nearest wall reached
+ * through the inside, within the radius R_v = h_v / fraction beyond which it cannot
+ * matter, is the smaller of two queries against a bounding-volume hierarchy of the wall
+ * faces (bvh.c; a face is the fan of triangles from its corner 0, as Q_s is split
+ * elsewhere):
+ *  - the ray x + t n_v, 0 < t < R_v: its first crossing of a face not incident to v, when
+ *    that face is crossed from its inner side (fn . n_v < 0): the ray starts inside the
+ *    volume, so what it meets first is the wall where it leaves, whatever that wall's
+ *    orientation; a first crossing from the outer side means the ray left the volume
+ *    through v's own neighbourhood (a saddle), and that vertex gets no ray cap;
+ *  - the closest point c of the faces f that (a) are not incident to v, (b) face v's wall
+ *    (fn_f . n_v <= -1/2: within 60 degrees of anti-parallel, so the faces of v's own sheet,
+ *    of a convex ridge (90 degrees) or of a concave corner are never "opposite") and (c)
+ *    have x on their inner side ((x - c) . fn_f > 0: the volume lies between them and v,
+ *    so the gap between two separate components, seen from the outer side of the other
+ *    component's faces, never counts, while the wall of a cavity inside a solid does).
+ * The cap is h_v <= fraction x distance: two facing layers then fill at most 2 x fraction
+ * of the gap (0.4: 80 %). The closest-point query finds walls off the normal (fins,
+ * curved thin parts, the rim of a slab); the ray finds the far side of convex acute
+ * wedges (distance d tan alpha at distance d from the ridge) that the facing rule alone
+ * sees as d sin alpha only when alpha < 60 degrees.
+ *
+ * Gradation. h_v <= (1 + g) h_w over every surface edge (v, w): thinning one vertex alone
+ * would fold the hexes of its neighbours. Dijkstra's sweep with the product for the sum:
+ * vertices leave a binary heap in increasing h (ties by vertex id, so the result does not
+ * depend on anything but the input), each lowering its neighbours to (1 + g) h. It only
+ * ever lowers h, and the result is the largest field below the input that satisfies the
+ * bound.
+ */
+#include "hbl_internal.h"
+
+#include <math.h>
+
+/* ---- geometry of one face ---------------------------------------------------------------- */
+
+static int face_has_vertex(const hbl_surface *s, int32_t f, int32_t v)
+{
+    for (int64_t k = s->f_off[f]; k < s->f_off[f + 1]; k++)
+        if (s->f_vtx[k] == v) return 1;
+    return 0;
+}
+
+/* Closest point to p of triangle abc (Ericson, Real-Time Collision Detection 5.1.5). */
+static void closest_on_triangle(const double *p, const double *a, const double *b,
+                                const double *c, double *q)
+{
+    double ab[3], ac[3], ap[3], bp[3], cp[3];
+    hbli_sub3(b, a, ab);
+    hbli_sub3(c, a, ac);
+    hbli_sub3(p, a, ap);
+    double d1 = hbli_dot3(ab, ap), d2 = hbli_dot3(ac, ap);
+    if (d1 <= 0 && d2 <= 0) {
+        memcpy(q, a, 3 * sizeof(double));
+        return;
+    }
+    hbli_sub3(p, b, bp);
+    double d3 = hbli_dot3(ab, bp), d4 = hbli_dot3(ac, bp);
+    if (d3 >= 0 && d4 <= d3) {
+        memcpy(q, b, 3 * sizeof(double));
+        return;
+    }
+    double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+        double t = d1 / (d1 - d3);
+        for (int i = 0; i < 3; i++) q[i] = a[i] + t * ab[i];
+        return;
+    }
+    hbli_sub3(p, c, cp);
+    double d5 = hbli_dot3(ab, cp), d6 = hbli_dot3(ac, cp);
+    if (d6 >= 0 && d5 <= d6) {
+        memcpy(q, c, 3 * sizeof(double));
+        return;
+    }
+    double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+        double t = d2 / (d2 - d6);
+        for (int i = 0; i < 3; i++) q[i] = a[i] + t * ac[i];
+        return;
+    }
+    double va = d3 * d6 - d5 * d4;
+    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+        double t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        for (int i = 0; i < 3; i++) q[i] = b[i] + t * (c[i] - b[i]);
+        return;
+    }
+    double den = va + vb + vc;
+    if (!(den != 0)) { /* degenerate triangle */
+        memcpy(q, a, 3 * sizeof(double));
+        return;
+    }
+    double v = vb / den, w = vc / den;
+    for (int i = 0; i < 3; i++) q[i] = a[i] + v * ab[i] + w * ac[i];
+}
+
+/* Ray o + t dir against triangle abc (Moller-Trumbore, both sides): t > 0, or INFINITY. */
+static double ray_triangle(const double *o, const double *dir, const double *a,
+                           const double *b, const double *c)
+{
+    double e1[3], e2[3], pv[3], tv[3], qv[3];
+    hbli_sub3(b, a, e1);
+    hbli_sub3(c, a, e2);
+    hbli_cross3(dir, e2, pv);
+    double det = hbli_dot3(e1, pv);
+    if (!(fabs(det) > 0)) return INFINITY;
+    double inv = 1 / det;
+    hbli_sub3(o, a, tv);
+    double u = hbli_dot3(tv, pv) * inv;
+    if (u < 0 || u > 1) return INFINITY;
+    hbli_cross3(tv, e1, qv);
+    double w = hbli_dot3(dir, qv) * inv;
+    if (w < 0 || u + w > 1) return INFINITY;
+    double t = hbli_dot3(e2, qv) * inv;
+    return t > 0 ? t : INFINITY;
+}
+
+/* ---- proximity ------------------------------------------------------------------------------ */
+
+typedef struct prox_ctx {
+    const hbl_surface *s;
+    const double *fn; /* inward unit face normals */
+    int32_t v;        /* the query vertex */
+    const double *nv; /* its inward unit normal */
+} prox_ctx;
+
+/* Squared distance from p to face f, if f is an opposite wall of the query vertex. */
+static double opposite_dist2(void *user, int32_t f, const double p[3])
+{
+    const prox_ctx *c = user;
+    const hbl_surface *s = c->s;
+    const double *nf = c->fn + 3 * (int64_t)f;
+    if (!(hbli_dot3(nf, c->nv) <= -0.5) || face_has_vertex(s, f, c->v)) return INFINITY;
+    int64_t o = s->f_off[f], k = s->f_off[f + 1] - o;
+    const double *a = s->xyz + 3 * (int64_t)s->f_vtx[o];
+    double best = INFINITY, bq[3] = {0, 0, 0};
+    for (int64_t i = 1; i + 1 < k; i++) {
+        double q[3], w[3];
+        closest_on_triangle(p, a, s->xyz + 3 * (int64_t)s->f_vtx[o + i],
+                            s->xyz + 3 * (int64_t)s->f_vtx[o + i + 1], q);
+        hbli_sub3(p, q, w);
+        double d2 = hbli_dot3(w, w);
+        if (d2 < best) {
+            best = d2;
+            memcpy(bq, q, sizeof bq);
+        }
+    }
+    double w[3];
+    hbli_sub3(p, bq, w);
+    if (!(hbli_dot3(w, nf) > 0)) return INFINITY; /* p not on the inner side of f */
+    return best;
+}
+
+/* First crossing of face f by the ray (faces incident to the query vertex skipped). */
+static double ray_face(void *user, int32_t f, const double o[3], const double dir[3],
+                       double tmax)
+{
+    const prox_ctx *c = user;
+    const hbl_surface *s = c->s;
+    (void)tmax;
+    if (face_has_vertex(s, f, c->v)) return INFINITY;
+    int64_t off = s->f_off[f], k = s->f_off[f + 1] - off;
+    const double *a = s->xyz + 3 * (int64_t)s->f_vtx[off];
+    double best = INFINITY;
+    for (int64_t i = 1; i + 1 < k; i++) {
+        double t = ray_triangle(o, dir, a, s->xyz + 3 * (int64_t)s->f_vtx[off + i],
+                                s->xyz + 3 * (int64_t)s->f_vtx[off + i + 1]);
+        if (t < best) best = t;
+    }
+    return best;
+}
+
+/* Inward unit normal at v: its faces' inward normals weighted by their corner angles. */
+static void vertex_normal(const hbl_surface *s, const double *fn, int32_t v, double *n)
+{
+    n[0] = n[1] = n[2] = 0;
+    const double *x = s->xyz + 3 * (int64_t)v;
+    for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++) {
+        int32_t f = s->star_face[k];
+        int64_t o = s->f_off[f], m = s->f_off[f + 1] - o, i = 0;
+        while (i < m && s->f_vtx[o + i] != v) i++;
+        if (i == m) continue;
+        double a[3], b[3];
+        hbli_sub3(s->xyz + 3 * (int64_t)s->f_vtx[o + (i + 1) % m], x, a);
+        hbli_sub3(s->xyz + 3 * (int64_t)s->f_vtx[o + (i + m - 1) % m], x, b);
+        double c[3];
+        hbli_cross3(a, b, c);
+        double ang = atan2(sqrt(hbli_dot3(c, c)), hbli_dot3(a, b));
+        for (int j = 0; j < 3; j++) n[j] += ang * fn[3 * (int64_t)f + j];
+    }
+    double len = sqrt(hbli_dot3(n, n));
+    if (len > 0)
+        for (int j = 0; j < 3; j++) n[j] /= len;
+}
+
+hbl_status hbli_wall_proximity(const hbl_surface *s, const double *fn, const double *radius,
+                               double *dist, hbl_diag *d)
+{
+    hbli_bvh bvh;
+    memset(&bvh, 0, sizeof bvh);
+    double *lo = hbli_malloc((size_t)s->nf * 3, sizeof(double));
+    double *hi = hbli_malloc((size_t)s->nf * 3, sizeof(double));
+    if (!lo || !hi) {
+        free(lo);
+        free(hi);
+        return hbli_nomem(d, "proximity");
+    }
+    for (int32_t f = 0; f < s->nf; f++) {
+        double *l = lo + 3 * (int64_t)f, *h = hi + 3 * (int64_t)f;
+        for (int j = 0; j < 3; j++) {
+            l[j] = INFINITY;
+            h[j] = -INFINITY;
+        }
+        for (int64_t k = s->f_off[f]; k < s->f_off[f + 1]; k++)
+            for (int j = 0; j < 3; j++) {
+                double c = s->xyz[3 * (int64_t)s->f_vtx[k] + j];
+                if (c < l[j]) l[j] = c;
+                if (c > h[j]) h[j] = c;
+            }
+    }
+    hbl_status st = hbli_bvh_build(&bvh, s->nf, lo, hi, d);
+    free(lo);
+    free(hi);
+    if (st != HBL_OK) return st;
+    for (int32_t v = 0; v < s->nv; v++) {
+        double R = radius[v];
+        dist[v] = INFINITY;
+        if (!(R > 0)) continue;
+        double n[3];
+        vertex_normal(s, fn, v, n);
+        if (!(hbli_dot3(n, n) > 0)) continue;
+        const double *x = s->xyz + 3 * (int64_t)v;
+        prox_ctx c = {s, fn, v, n};
+        int32_t hit = -1;
+        double t = hbli_bvh_ray(&bvh, x, n, R, ray_face, &c, &hit);
+        if (hit >= 0 && hbli_dot3(fn + 3 * (int64_t)hit, n) < 0 && t < dist[v]) dist[v] = t;
+        double r2 = dist[v] < R ? dist[v] * dist[v] : R * R;
+        int32_t near = -1;
+        double d2 = hbli_bvh_nearest(&bvh, x, r2, opposite_dist2, &c, &near);
+        if (near >= 0 && sqrt(d2) < dist[v]) dist[v] = sqrt(d2);
+    }
+    hbli_bvh_free(&bvh);
+    return HBL_OK;
+}
+
+/* ---- gradation ------------------------------------------------------------------------------ */
+
+/* Min-heap of vertices keyed by (h, id), with positions for decrease-key. */
+typedef struct vheap {
+    int32_t n, *a, *pos;
+    const double *h;
+} vheap;
+
+static int vless(const vheap *q, int32_t x, int32_t y)
+{
+    return q->h[x] < q->h[y] || (q->h[x] == q->h[y] && x < y);
+}
+
+static void vswap(vheap *q, int32_t i, int32_t j)
+{
+    int32_t t = q->a[i];
+    q->a[i] = q->a[j];
+    q->a[j] = t;
+    q->pos[q->a[i]] = i;
+    q->pos[q->a[j]] = j;
+}
+
+static void vup(vheap *q, int32_t i)
+{
+    while (i > 0 && vless(q, q->a[i], q->a[(i - 1) / 2])) {
+        vswap(q, i, (i - 1) / 2);
+        i = (i - 1) / 2;
+    }
+}
+
+static void vdown(vheap *q, int32_t i)
+{
+    for (;;) {
+        int32_t l = 2 * i + 1, r = l + 1, m = i;
+        if (l < q->n && vless(q, q->a[l], q->a[m])) m = l;
+        if (r < q->n && vless(q, q->a[r], q->a[m])) m = r;
+        if (m == i) return;
+        vswap(q, i, m);
+        i = m;
+    }
+}
+
+hbl_status hbli_thickness_grade(const hbl_surface *s, double g, double *h, int32_t *n_lowered,
+                                hbl_diag *d)
+{
+    if (n_lowered) *n_lowered = 0;
+    if (!(g >= 0) || s->nv == 0) return HBL_OK;
+    vheap q = {s->nv, hbli_malloc((size_t)s->nv, sizeof(int32_t)),
+               hbli_malloc((size_t)s->nv, sizeof(int32_t)), h};
+    if (!q.a || !q.pos) {
+        free(q.a);
+        free(q.pos);
+        return hbli_nomem(d, "thickness gradation");
+    }
+    for (int32_t v = 0; v < s->nv; v++) {
+        q.a[v] = v;
+        q.pos[v] = v;
+    }
+    for (int32_t i = s->nv / 2; i-- > 0;) vdown(&q, i);
+    int32_t lowered = 0;
+    double f = 1 + g;
+    while (q.n > 0) {
+        int32_t v = q.a[0];
+        vswap(&q, 0, q.n - 1);
+        q.n--;
+        q.pos[v] = -1;
+        vdown(&q, 0);
+        double cap = f * h[v];
+        for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++) {
+            int32_t e = s->star_edge[k];
+            int32_t w = s->e_vtx[2 * e] == v ? s->e_vtx[2 * e + 1] : s->e_vtx[2 * e];
+            if (q.pos[w] < 0 || !(cap < h[w])) continue;
+            h[w] = cap;
+            vup(&q, q.pos[w]);
+            lowered++;
+        }
+    }
+    free(q.a);
+    free(q.pos);
+    if (n_lowered) *n_lowered = lowered;
+    return HBL_OK;
+}
+
+/* ---- the field -------------------------------------------------------------------------------- */
+
+hbl_status hbli_thickness_field(const hbl_surface *s, const double *fn,
+                                const hbli_thickness_params *p, double *h,
+                                hbli_thickness_stats *st, hbl_diag *d)
+{
+    hbli_thickness_stats z;
+    if (!st) st = &z;
+    memset(st, 0, sizeof *st);
+    double t0 = hbli_now();
+    hbl_status rc = HBL_OK;
+    if (p->fraction > 0 && s->nv > 0) {
+        double *buf = hbli_malloc((size_t)s->nv * 2, sizeof(double));
+        if (!buf) return hbli_nomem(d, "thickness field");
+        double *radius = buf, *dist = buf + s->nv;
+        for (int32_t v = 0; v < s->nv; v++) radius[v] = h[v] / p->fraction;
+        rc = hbli_wall_proximity(s, fn, radius, dist, d);
+        for (int32_t v = 0; v < s->nv && rc == HBL_OK; v++) {
+            /* never 0 (a surface that touches itself): gradation could not recover */
+            double cap = fmax(p->fraction * dist[v], 1e-6 * h[v]);
+            if (cap < h[v]) {
+                h[v] = cap;
+                st->n_proximity++;
+            }
+        }
+        free(buf);
+    }
+    if (rc == HBL_OK && p->gradation >= 0)
+        rc = hbli_thickness_grade(s, p->gradation, h, &st->n_graded, d);
+    st->seconds = hbli_now() - t0;
+    return rc;
+}
