@@ -406,7 +406,9 @@ double hbli_bvh_ray(const hbli_bvh *b, const double o[3], const double dir[3], d
  * inward unit face normals [3 nf]. See thickness.c for the rules. */
 typedef struct hbli_thickness_params {
     double fraction;  /* h_v <= fraction x distance to the opposite wall; <= 0: no cap */
-    double gradation; /* h_v <= (1 + gradation) h_w over every surface edge; < 0: none */
+    double gradation; /* s_v <= (1 + gradation) s_w over every surface edge, s = h / asked
+                         (asked NULL: s = h); < 0: none */
+    const double *asked; /* [nv] the thickness asked, or NULL */
 } hbli_thickness_params;
 typedef struct hbli_thickness_stats {
     int32_t n_proximity; /* vertices the proximity cap lowered */
@@ -421,9 +423,9 @@ hbl_status hbli_thickness_field(const hbl_surface *s, const double *fn,
  * radius[v] <= 0: not asked). */
 hbl_status hbli_wall_proximity(const hbl_surface *s, const double *fn, const double *radius,
                                double *dist, hbl_diag *d);
-/* The largest field below h with h_v <= (1 + g) h_w on every edge; *n_lowered (may be
- * NULL) counts the decreases. g < 0: nothing. */
-hbl_status hbli_thickness_grade(const hbl_surface *s, double g, double *h, int32_t *n_lowered,
-                                hbl_diag *d);
+/* The largest field below h with s_v <= (1 + g) s_w on every edge, s = h / asked (asked
+ * NULL: s = h); *n_lowered (may be NULL) counts the decreases. g < 0: nothing. */
+hbl_status hbli_thickness_grade(const hbl_surface *s, double g, const double *asked, double *h,
+                                int32_t *n_lowered, hbl_diag *d);
 
 #endif /* HBL_INTERNAL_H */

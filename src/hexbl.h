@@ -726,6 +726,16 @@ typedef struct hbl_geometry_options {
                                (sj_threshold 0, cavities up to the whole layer), then one
                                bounded pass over the poor hexes (2 rounds, never the whole
                                layer) */
+    /* Thickness from proximity (thickness.c), before placement: the layer must not meet
+     * the layer of a facing wall (thin slabs, fins, channels, nested shells). */
+    double proximity_fraction; /* H_v <= F x the distance from v to the nearest wall
+                               reached through the inside (faces within 60 degrees of
+                               facing v, with v on their inner side, or the first wall
+                               along v's inward normal); 0: 0.4 (two facing layers fill at
+                               most 80 % of the gap) */
+    double thickness_gradation; /* then H_v <= (1 + G) H_w over every surface edge (a
+                               Dijkstra sweep that only lowers H): 0: 0.25; < 0: none */
+    int no_proximity;       /* 1: no proximity cap (the gradation still applies) */
 } hbl_geometry_options;
 
 typedef struct hbl_geometry_result {
@@ -738,6 +748,11 @@ typedef struct hbl_geometry_result {
     int64_t n_thinned;          /* surface vertices whose thickness was reduced */
     hbl_untangle_result untangle; /* of the last round */
     double t_place, t_untangle, t_overlap, seconds;
+    double frac_full_thickness; /* wall vertices whose final thickness (after proximity,
+                                   wedge caps, gradation and the overlap rounds) is at
+                                   least 0.9 x the thickness asked (H or ratio x edge) */
+    double t_thickness;        /* seconds of the thickness field (proximity, gradation) */
+    int32_t n_proximity;       /* wall vertices thinned by the proximity cap */
 } hbl_geometry_result;
 
 /*

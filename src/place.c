@@ -80,8 +80,8 @@ static void inward_normal(const hbl_surface *s, int32_t v, double *n)
     normalize3(n);
 }
 
-/* Base thickness at every vertex: absolute, or ratio x mean Q_s edge length (v, mid e). */
-static void base_thickness(const hbl_surface *s, double H, double ratio, double *h)
+/* Asked thickness at every vertex: absolute, or ratio x mean Q_s edge length (v, mid e). */
+static void asked_thickness(const hbl_surface *s, double H, double ratio, double *h)
 {
     for (int32_t v = 0; v < s->nv; v++) {
         if (H > 0) {
@@ -111,13 +111,22 @@ static double line_distance(const double *p, const double *a, const double *b)
     return lu > 0 ? norm3(c) / lu : norm3(w);
 }
 
-/* Thickness caps in acute convex wedges (interior dihedral alpha < 90 degrees): a node
- * copied at distance H from one side, at distance d from the ridge, is still inside the
- * wedge only if H < d tan(alpha). Every vertex of the two faces of such an edge gets
- * h <= 0.7 d tan(alpha) (the ridge's own vertices with half the smallest d of the face, the
- * distance of their mid-edge copies), so the placement does not start folded and the
- * thinning rounds and the untangler have less to undo. Flat and right-angled edges are
- * left alone. fn: inward unit face normals. */
+/* Thickness caps in acute convex wedges (interior dihedral alpha < 90 degrees), so the
+ * placement does not start folded and the thinning rounds and the untangler have less to
+ * undo:
+ *  - a node copied at distance H from one side, at distance d from the ridge, is still
+ *    inside the wedge only if H < d tan(alpha): every vertex of the two faces gets
+ *    h <= 0.7 d tan(alpha);
+ *  - the ridge's own vertices: their copies sit at distance H from both faces, on the
+ *    bisector, H / tan(alpha / 2) from the ridge along each face, which must stay short of
+ *    the faces' other corners: h <= 0.7 d tan(alpha / 2), d the smallest distance of the
+ *    two faces' other corners from the ridge (the rule before was 0.35 d tan(alpha),
+ *    the same for small angles).
+ * Right-angled, flat and concave edges are left alone: the same ridge rule at right
+ * angles (h <= 0.7 d) thinned 17 % of mambo_S7's vertices once graded and made 5 times
+ * more hexes inverted by the placement (a convex ridge of valence 1 needs its hex as
+ * thick as a fair part of its quads, a lower bound, not an upper one). fn: inward unit
+ * face normals. */
 static void cap_acute_wedges(const hbl_surface *s, const double *fn, double *h)
 {
     for (int32_t e = 0; e < s->ne; e++) {
@@ -135,10 +144,11 @@ static void cap_acute_wedges(const hbl_surface *s, const double *fn, double *h)
             side += hbli_dot3(w, n0);
         }
         if (!(side > 0)) continue;
-        double tana = sqrt(fmax(0.0, 1 - cosa * cosa)) / cosa;
+        double sina = sqrt(fmax(0.0, 1 - cosa * cosa));
+        double tana = sina / cosa, tanh = sina / (1 + cosa);
+        double dmin = HUGE_VAL;
         for (int j = 0; j < 2; j++) {
             int32_t f = j ? f1 : f0;
-            double dmin = HUGE_VAL;
             for (int64_t k = s->f_off[f]; k < s->f_off[f + 1]; k++) {
                 int32_t w = s->f_vtx[k];
                 if (w == a || w == b) continue;
@@ -146,13 +156,54 @@ static void cap_acute_wedges(const hbl_surface *s, const double *fn, double *h)
                 if (dw < dmin) dmin = dw;
                 if (0.7 * dw * tana < h[w]) h[w] = 0.7 * dw * tana;
             }
-            if (dmin < HUGE_VAL)
-                for (int k = 0; k < 2; k++) {
-                    int32_t w = k ? b : a;
-                    if (0.35 * dmin * tana < h[w]) h[w] = 0.35 * dmin * tana;
-                }
         }
+        if (dmin < HUGE_VAL)
+            for (int k = 0; k < 2; k++) {
+                int32_t w = k ? b : a;
+                if (0.7 * dmin * tanh < h[w]) h[w] = 0.7 * dmin * tanh;
+            }
     }
+}
+
+static void face_normals(const hbl_surface *s, double *fn);
+
+/* Base thickness before placement: the asked one, capped by the distance to the opposite
+ * wall (thickness.c) and in acute convex wedges, then graded over the surface edges. */
+static hbl_status base_thickness(const hbl_surface *s, const hbl_geometry_options *o, double H,
+                                 double ratio, double *h, hbl_geometry_result *r, hbl_diag *d)
+{
+    asked_thickness(s, H, ratio, h);
+    double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
+    double *asked = hbli_malloc((size_t)s->nv, sizeof(double));
+    if (!fn || !asked) {
+        free(fn);
+        free(asked);
+        return hbli_nomem(d, "layer geometry");
+    }
+    face_normals(s, fn);
+    memcpy(asked, h, (size_t)s->nv * sizeof(double));
+    hbli_thickness_params prox = {0.4, -1, NULL}, grade = {0, 0.25, asked};
+    if (o && o->proximity_fraction > 0) prox.fraction = o->proximity_fraction;
+    if (o && o->no_proximity) prox.fraction = 0;
+    if (o && o->thickness_gradation != 0) grade.gradation = o->thickness_gradation;
+    hbli_thickness_stats ts, tg;
+    hbl_status st = hbli_thickness_field(s, fn, &prox, h, &ts, d);
+    if (st == HBL_OK && !(o && o->no_wedge_caps)) cap_acute_wedges(s, fn, h);
+    if (st == HBL_OK) st = hbli_thickness_field(s, fn, &grade, h, &tg, d);
+    r->t_thickness = ts.seconds + tg.seconds;
+    r->n_proximity = ts.n_proximity;
+    free(fn);
+    free(asked);
+    return st;
+}
+
+/* Share of the vertices whose final thickness base x scale is >= 0.9 x the asked one. */
+static double full_fraction(int32_t nv, const double *asked, const double *base,
+                            const double *scale)
+{
+    int64_t n = 0;
+    for (int32_t v = 0; v < nv; v++) n += base[v] * scale[v] >= 0.9 * asked[v];
+    return nv ? (double)n / (double)nv : 1.0;
 }
 
 /* ---- placement ------------------------------------------------------------------------ */
@@ -906,15 +957,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     if (!base || !scale || !prev_scale || !h || !mark || !ruled || !fixed || !ref || !inner_hex)
         st = hbli_nomem(d, "layer geometry");
     if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
+    if (st == HBL_OK) st = base_thickness(s, o, H, ratio, base, r, d);
     if (st == HBL_OK) {
-        base_thickness(s, H, ratio, base);
-        double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
-        if (!fn) st = hbli_nomem(d, "layer geometry");
-        else if (!(o && o->no_wedge_caps)) {
-            face_normals(s, fn);
-            cap_acute_wedges(s, fn, base);
-        }
-        free(fn);
         for (int32_t v = 0; v < s->nv; v++) scale[v] = 1;
         for (int64_t i = 0; i < l->n_nodes; i++) fixed[i] = i < ns;
     }
@@ -994,6 +1038,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     }
     if (st == HBL_OK) {
         for (int32_t v = 0; v < s->nv; v++) r->n_thinned += scale[v] < 1;
+        asked_thickness(s, H, ratio, h);
+        r->frac_full_thickness = full_fraction(s->nv, h, base, scale);
         hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &r->quality);
         if (r->n_overlaps)
             hbli_warn(d, "layer geometry: %lld overlapping quad pairs remain after %d rounds",

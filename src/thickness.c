@@ -26,12 +26,16 @@
  * wedges (distance d tan alpha at distance d from the ridge) that the facing rule alone
  * sees as d sin alpha only when alpha < 60 degrees.
  *
- * Gradation. h_v <= (1 + g) h_w over every surface edge (v, w): thinning one vertex alone
- * would fold the hexes of its neighbours. Dijkstra's sweep with the product for the sum:
- * vertices leave a binary heap in increasing h (ties by vertex id, so the result does not
- * depend on anything but the input), each lowering its neighbours to (1 + g) h. It only
- * ever lowers h, and the result is the largest field below the input that satisfies the
- * bound.
+ * Gradation, of the thinning factor s = h / H_asked: s_v <= (1 + g) s_w over every surface
+ * edge (v, w): thinning one vertex alone would fold the hexes of its neighbours. Grading
+ * the factor rather than h itself leaves the asked field alone where nothing was capped
+ * (with a thickness ratio it follows the mesh size, which may change faster than 1 + g
+ * from one vertex to the next: grading h thinned 10 % of mambo_S7's vertices for
+ * nothing); with an absolute thickness the two are the same. Dijkstra's sweep with the
+ * product for the sum: vertices leave a binary heap in increasing s (ties by vertex id,
+ * so the result depends on nothing but the input), each lowering its neighbours to
+ * (1 + g) s. It only ever lowers h, and the result is the largest field below the input
+ * that satisfies the bound.
  */
 #include "hbl_internal.h"
 
@@ -289,18 +293,22 @@ static void vdown(vheap *q, int32_t i)
     }
 }
 
-hbl_status hbli_thickness_grade(const hbl_surface *s, double g, double *h, int32_t *n_lowered,
-                                hbl_diag *d)
+hbl_status hbli_thickness_grade(const hbl_surface *s, double g, const double *asked, double *h,
+                                int32_t *n_lowered, hbl_diag *d)
 {
     if (n_lowered) *n_lowered = 0;
     if (!(g >= 0) || s->nv == 0) return HBL_OK;
+    double *f_ = asked ? hbli_malloc((size_t)s->nv, sizeof(double)) : h;
     vheap q = {s->nv, hbli_malloc((size_t)s->nv, sizeof(int32_t)),
-               hbli_malloc((size_t)s->nv, sizeof(int32_t)), h};
-    if (!q.a || !q.pos) {
+               hbli_malloc((size_t)s->nv, sizeof(int32_t)), f_};
+    if (!q.a || !q.pos || !f_) {
         free(q.a);
         free(q.pos);
+        if (asked) free(f_);
         return hbli_nomem(d, "thickness gradation");
     }
+    if (asked)
+        for (int32_t v = 0; v < s->nv; v++) f_[v] = asked[v] > 0 ? h[v] / asked[v] : 1;
     for (int32_t v = 0; v < s->nv; v++) {
         q.a[v] = v;
         q.pos[v] = v;
@@ -314,15 +322,20 @@ hbl_status hbli_thickness_grade(const hbl_surface *s, double g, double *h, int32
         q.n--;
         q.pos[v] = -1;
         vdown(&q, 0);
-        double cap = f * h[v];
+        double cap = f * f_[v];
         for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++) {
             int32_t e = s->star_edge[k];
             int32_t w = s->e_vtx[2 * e] == v ? s->e_vtx[2 * e + 1] : s->e_vtx[2 * e];
-            if (q.pos[w] < 0 || !(cap < h[w])) continue;
-            h[w] = cap;
+            if (q.pos[w] < 0 || !(cap < f_[w])) continue;
+            f_[w] = cap;
             vup(&q, q.pos[w]);
             lowered++;
         }
+    }
+    if (asked) {
+        for (int32_t v = 0; v < s->nv; v++)
+            if (asked[v] > 0 && f_[v] * asked[v] < h[v]) h[v] = f_[v] * asked[v];
+        free(f_);
     }
     free(q.a);
     free(q.pos);
@@ -358,7 +371,7 @@ hbl_status hbli_thickness_field(const hbl_surface *s, const double *fn,
         free(buf);
     }
     if (rc == HBL_OK && p->gradation >= 0)
-        rc = hbli_thickness_grade(s, p->gradation, h, &st->n_graded, d);
+        rc = hbli_thickness_grade(s, p->gradation, p->asked, h, &st->n_graded, d);
     st->seconds = hbli_now() - t0;
     return rc;
 }
