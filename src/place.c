@@ -779,10 +779,27 @@ static double hex_longest_edge(const double p[8][3])
     return mx;
 }
 
-/* Orthogonal target corners with the placed edge lengths (no edge shorter than a tenth
- * of the longest at that corner, so a collapsed edge does not ask for a flat corner). A
- * corner whose three edges all collapsed takes a tenth of its hex's longest edge, and a
- * hex collapsed to a point the layer's mean edge: a target must be a positive box. */
+/* The three families of parallel hex edges (Gmsh order): 0-1 (bottom and top, along
+ * the first side), 0-3 (along the second side), 0-4 (across the layer). */
+static int edge_family(int a, int b)
+{
+    static const int8_t fam[8][8] = {
+        {-1, 0, -1, 1, 2, -1, -1, -1}, {0, -1, 1, -1, -1, 2, -1, -1},
+        {-1, 1, -1, 0, -1, -1, 2, -1}, {1, -1, 0, -1, -1, -1, -1, 2},
+        {2, -1, -1, -1, -1, 0, -1, 1}, {-1, 2, -1, -1, 0, -1, 1, -1},
+        {-1, -1, 2, -1, -1, 1, -1, 0}, {-1, -1, -1, 2, 1, -1, 0, -1}};
+    return fam[a][b];
+}
+
+/* Orthogonal target corners with the placed edge lengths. An edge shorter than a tenth of
+ * the longest of its family (the four parallel edges of the hex) gets that tenth, so a
+ * collapsed edge does not ask for a flat corner while a thin layer, whose four edges
+ * across it are all short, keeps its thickness (a floor from the corner's longest edge,
+ * as before, made the targets of a layer of thickness 1e-4 on faces of size 0.1 a
+ * hundred times too thick, and the untangler inflated it to match). A family collapsed
+ * as a whole falls back on a tenth of the corner's longest edge, a corner whose three
+ * edges all collapsed on a tenth of its hex's longest edge, and a hex collapsed to a
+ * point on the layer's mean edge: a target must be a positive box. */
 static void hex_targets(const hbl_layer *l, double *ref)
 {
     double mean = 0;
@@ -802,6 +819,16 @@ static void hex_targets(const hbl_layer *l, double *ref)
         hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
         double hmx = hex_longest_edge((const double(*)[3])p);
         if (!(hmx > 0) || !isfinite(hmx)) hmx = mean;
+        double fmx[3] = {0, 0, 0};
+        for (int c = 0; c < 8; c++)
+            for (int k = 0; k < 3; k++) {
+                int b = hbli_hex_corner[c][k + 1];
+                double e[3];
+                hbli_sub3(p[b], p[c], e);
+                double n = norm3(e);
+                int fam = edge_family(c, b);
+                if (fam >= 0 && n > fmx[fam] && isfinite(n)) fmx[fam] = n;
+            }
         for (int c = 0; c < 8; c++) {
             double len[3], mx = 0;
             for (int k = 0; k < 3; k++) {
@@ -813,7 +840,11 @@ static void hex_targets(const hbl_layer *l, double *ref)
             if (!(mx > 0) || !isfinite(mx)) mx = hmx;
             double *r = ref + 72 * h + 9 * c;
             memset(r, 0, 9 * sizeof(double));
-            for (int k = 0; k < 3; k++) r[3 * k + k] = len[k] > 0.1 * mx ? len[k] : 0.1 * mx;
+            for (int k = 0; k < 3; k++) {
+                int fam = edge_family(c, hbli_hex_corner[c][k + 1]);
+                double floor = fam >= 0 && fmx[fam] > 0 ? 0.1 * fmx[fam] : 0.1 * mx;
+                r[3 * k + k] = len[k] > floor ? len[k] : floor;
+            }
         }
     }
 }
