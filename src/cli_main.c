@@ -38,6 +38,11 @@ static void main_usage(FILE *f)
             "  --dump-subproblems DIR  write every sub-problem as DIR/sub_<i>_a<attempt>.hblp\n"
             "  --thickness H           absolute layer thickness\n"
             "  --thickness-ratio R     thickness R x the local Q_s edge length (default 0.5)\n"
+            "  --proximity-fraction F  thickness at most F x the distance to the opposite wall\n"
+            "                          reached through the inside (default 0.4)\n"
+            "  --thickness-gradation G thinning factor changes by at most 1 + G from a vertex\n"
+            "                          to its neighbour (default 0.25; negative: none)\n"
+            "  --no-proximity          no proximity cap on the thickness\n"
             "  --no-untangle           placement only\n"
             "  --no-geometry           topology only: the provisional node positions\n"
             "  --no-compare            skip the extrusion comparison (its quality in the report)\n"
@@ -97,6 +102,7 @@ static int parse_main_args(int argc, char **argv, main_args *a)
         }
         if (!strcmp(arg, "--extrude")) o->extrude = 1;
         else if (!strcmp(arg, "--no-untangle")) o->geometry.no_untangle = 1;
+        else if (!strcmp(arg, "--no-proximity")) o->geometry.no_proximity = 1;
         else if (!strcmp(arg, "--no-compare")) o->compare_extrusion = 0;
         else if (!strcmp(arg, "--no-geometry")) o->no_geometry = 1;
         else if (!strcmp(arg, "--same-valence-per-curve")) o->same_valence_per_curve = 1;
@@ -137,6 +143,14 @@ static int parse_main_args(int argc, char **argv, main_args *a)
             if (rc < 0 || hbl_cli_parse_double(val, &o->geometry.thickness_ratio) ||
                 !(o->geometry.thickness_ratio > 0) || o->geometry.thickness_ratio > 100)
                 return 1;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--proximity-fraction", &val)) != 0) {
+            if (rc < 0 || hbl_cli_parse_double(val, &o->geometry.proximity_fraction) ||
+                !(o->geometry.proximity_fraction > 0) || o->geometry.proximity_fraction > 1)
+                return 1;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--thickness-gradation", &val)) != 0) {
+            double g;
+            if (rc < 0 || hbl_cli_parse_double(val, &g) || !isfinite(g) || g > 100) return 1;
+            o->geometry.thickness_gradation = g == 0 ? 1e-12 : g; /* 0 is the default */
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--fix-curve", &val)) != 0) {
             if (rc < 0 || o->n_rules >= MAX_RULES || parse_rule(val, &a->rules[o->n_rules])) {
                 fprintf(stderr, "error: --fix-curve wants A,B=N (entity tags A != B, N 1..4)\n");
