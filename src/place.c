@@ -849,6 +849,29 @@ static void hex_targets(const hbl_layer *l, double *ref)
     }
 }
 
+/* HOOK (issue 11, untangler bounds): the rule is that untangling and smoothing keep every
+ * inner node within the thickness asked of it. Once hbl_untangle_options carries the
+ * per-vertex anchor / radius arrays of the untangle branch (a free vertex stays within
+ * the ball radius[i] around anchor[i]), define HBL_UNTANGLE_BOUNDS: the driver then passes
+ * the placed positions as anchors and half of each node's thickness (the smallest h of
+ * the vertices that place it, as the placement uses it) as radii, so a node may move
+ * between 0.5 and 1.5 times its thickness from the wall but never across a thin part. Not
+ * compiled until then (the fields do not exist on main). */
+#ifdef HBL_UNTANGLE_BOUNDS
+static void node_bounds(const hbl_surface *s, const hbl_layer *l, const double *h,
+                        double *anchor, double *radius)
+{
+    int64_t ns = (int64_t)s->nv + s->ne + s->nf;
+    for (int64_t i = 0; i < l->n_nodes; i++) radius[i] = i < ns ? 0 : HUGE_VAL;
+    for (int32_t v = 0; v < s->nv; v++)
+        for (int64_t t = 8 * l->disk_off[v]; t < 8 * l->disk_off[v + 1]; t++) {
+            int32_t node = l->hex_vtx[t];
+            if (node >= ns && 0.5 * h[v] < radius[node]) radius[node] = 0.5 * h[v];
+        }
+    memcpy(anchor, l->xyz, (size_t)l->n_nodes * 3 * sizeof(double));
+}
+#endif
+
 /* ---- overlaps: thinning ---------------------------------------------------------------- */
 
 /* Surface vertex whose configuration holds quad q (Q_s id, or n_wall + Q_I id). */
@@ -987,6 +1010,11 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     hbl_status st = HBL_OK;
     if (!base || !scale || !prev_scale || !h || !mark || !ruled || !fixed || !ref || !inner_hex)
         st = hbli_nomem(d, "layer geometry");
+#ifdef HBL_UNTANGLE_BOUNDS /* HOOK: see node_bounds */
+    double *bound_anchor = hbli_malloc((size_t)l->n_nodes * 3, sizeof(double));
+    double *bound_radius = hbli_malloc((size_t)l->n_nodes, sizeof(double));
+    if ((!bound_anchor || !bound_radius) && st == HBL_OK) st = hbli_nomem(d, "layer geometry");
+#endif
     if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
     if (st == HBL_OK) st = base_thickness(s, o, H, ratio, base, r, d);
     if (st == HBL_OK) {
@@ -1040,6 +1068,11 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         int64_t inverted = 0;
         if (do_untangle) {
             hex_targets(l, ref);
+#ifdef HBL_UNTANGLE_BOUNDS /* HOOK: see node_bounds */
+            node_bounds(s, l, h, bound_anchor, bound_radius);
+            uo.anchor = bound_anchor;
+            uo.radius = bound_radius;
+#endif
             hbl_diag ud = {0};
             ud.log = d ? d->log : NULL;
             ud.log_user = d ? d->log_user : NULL;
@@ -1089,5 +1122,9 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     free(fixed);
     free(ref);
     free(inner_hex);
+#ifdef HBL_UNTANGLE_BOUNDS
+    free(bound_anchor);
+    free(bound_radius);
+#endif
     return st;
 }
