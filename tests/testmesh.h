@@ -13,6 +13,7 @@
 
 #include "hexbl.h"
 
+#include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -315,6 +316,165 @@ static inline int tm_all_vertices_realizable(const hbl_surface *s, const int8_t 
             return 0;
     }
     return 1;
+}
+
+/* ---- shapes for the thickness field (t_thickness): thin parts from voxels by remapping
+ * coordinates ----------------------------------------------------------------------------- */
+
+/* Map coordinate `axis` of every point piecewise linearly: the integer knot i (0 .. n-1)
+ * goes to to[i], linear in between (and beyond the ends, from the nearest interval). On a
+ * voxel_soup this turns unit voxels into thin slabs, fins, channels and shells. */
+static inline void tm_remap_axis(hbl_soup *s, int axis, int n, const double *to)
+{
+    for (int64_t p = 0; p < s->n_points; p++) {
+        double *x = s->xyz + 3 * p + axis;
+        int i = (int)floor(*x);
+        if (i < 0) i = 0;
+        if (i > n - 2) i = n - 2;
+        double t = *x - i;
+        *x = to[i] + t * (to[i + 1] - to[i]);
+    }
+}
+
+/* Append soup b (moved by (dx, dy, dz)) to soup a: a second component. b is freed. */
+static inline void tm_append(hbl_soup *a, hbl_soup *b, double dx, double dy, double dz)
+{
+    tm_builder t = {a, a->n_points * 3, a->n_faces + 1, a->n_faces ? a->face_off[a->n_faces] : 0,
+                    a->n_faces};
+    int32_t base = (int32_t)a->n_points;
+    for (int64_t p = 0; p < b->n_points; p++)
+        tm_point(&t, b->xyz[3 * p] + dx, b->xyz[3 * p + 1] + dy, b->xyz[3 * p + 2] + dz);
+    for (int64_t f = 0; f < b->n_faces; f++) {
+        int64_t o = b->face_off[f], n = b->face_off[f + 1] - o;
+        int32_t v[16];
+        for (int64_t k = 0; k < n && k < 16; k++) v[k] = base + b->face_vtx[o + k];
+        tm_face(&t, (int)n, v, b->face_tag ? b->face_tag[f] : 0);
+    }
+    hbl_soup_free(b);
+}
+
+/* A slab [0,1] x [0,1] x [0,t]: n x n quads on the top and bottom, one row of quads
+ * (height t) around the rim. */
+static inline void tm_slab(hbl_soup *out, double t, int n)
+{
+    unsigned char *f = malloc((size_t)n * (size_t)n);
+    memset(f, 1, (size_t)n * (size_t)n);
+    voxel_soup(out, n, n, 1, f, 1);
+    free(f);
+    double *k = malloc((size_t)(n + 1) * sizeof(double));
+    for (int i = 0; i <= n; i++) k[i] = (double)i / n;
+    tm_remap_axis(out, 0, n + 1, k);
+    tm_remap_axis(out, 1, n + 1, k);
+    const double z[2] = {0, t};
+    tm_remap_axis(out, 2, 2, z);
+    free(k);
+}
+
+/* Two blocks [0,1] x [0,1] x [0,2+w] and [2,3] x ... joined by a channel x in [1,2],
+ * z in [1,1+w] (a slot-shaped part of the volume of height w). */
+static inline void tm_channel(hbl_soup *out, double w, int sub)
+{
+    unsigned char f[9];
+    for (int z = 0; z < 3; z++)
+        for (int x = 0; x < 3; x++) f[z * 3 + x] = x != 1 || z == 1;
+    voxel_soup(out, 3, 1, 3, f, sub);
+    const double z[4] = {0, 1, 1 + w, 2 + w};
+    tm_remap_axis(out, 2, 4, z);
+}
+
+/* A base [0,1+2w] x [0,1] x [0,1] with two fins of width w on top (x in [0,w] and
+ * [1+w,1+2w], z in [1,2]) and the slot between them. */
+static inline void tm_fins(hbl_soup *out, double w, int sub)
+{
+    unsigned char f[6] = {1, 1, 1, 1, 0, 1};
+    voxel_soup(out, 3, 1, 2, f, sub);
+    const double x[4] = {0, w, 1 + w, 1 + 2 * w};
+    tm_remap_axis(out, 0, 4, x);
+}
+
+/* Nested shells: the box [0,1]^3 with the cavity [w,1-w]^3 (walls of thickness w). */
+static inline void tm_thin_shell(hbl_soup *out, double w, int sub)
+{
+    tm_cavity_box(out, sub);
+    const double k[4] = {0, w, 1 - w, 1};
+    for (int a = 0; a < 3; a++) tm_remap_axis(out, a, 4, k);
+}
+
+/* Two unit cubes side by side, a gap of g between them (two components). */
+static inline void tm_cube_pair(hbl_soup *out, double g, int sub)
+{
+    unsigned char f[3] = {1, 0, 1};
+    voxel_soup(out, 3, 1, 1, f, sub);
+    const double x[4] = {0, 1, 1 + g, 2 + g};
+    tm_remap_axis(out, 0, 4, x);
+}
+
+/* A wedge prism (knife edge) of dihedral angle alpha (radians) along y, length 1, depth 1
+ * from the edge: cross-section the triangle (0,0), (1, -tan(alpha/2)), (1, tan(alpha/2))
+ * in (x, z); faces split sub x sub (triangle ends: fans of quads from the centroid). */
+static inline void tm_knife(hbl_soup *out, double alpha, int sub)
+{
+    memset(out, 0, sizeof *out);
+    tm_builder b = {out, 0, 0, 0, 0};
+    double th = tan(alpha / 2);
+    /* grid points of the cross-section triangle, barycentric steps 1/sub: row i (x = i/sub),
+     * column j from -i..i by 2 (z = j th / sub): use a quad grid in (x, s), s in [-1, 1] */
+    int n = sub;
+    /* side faces: x in [0,1] (n steps), y in [0,1] (n steps); top z = +x th, bottom -x th */
+    for (int side = 0; side < 2; side++) {
+        double sg = side ? 1 : -1;
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++) {
+                double x0 = (double)i / n, x1 = (double)(i + 1) / n;
+                double y0 = (double)j / n, y1 = (double)(j + 1) / n;
+                int32_t p[4] = {tm_point(&b, x0, y0, sg * x0 * th), tm_point(&b, x1, y0, sg * x1 * th),
+                                tm_point(&b, x1, y1, sg * x1 * th), tm_point(&b, x0, y1, sg * x0 * th)};
+                /* outward: top (+z side) normal ~ +z, counter-clockwise seen from above */
+                int32_t q[4] = {p[0], p[1], p[2], p[3]};
+                if (!side) {
+                    q[1] = p[3];
+                    q[3] = p[1];
+                }
+                tm_face(&b, 4, q, side ? 1 : 2);
+            }
+    }
+    /* back face x = 1: z in [-th, th] (n steps), y in [0,1] (n steps), outward +x */
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) {
+            double z0 = (-1 + 2.0 * i / n) * 1.0 * th, z1 = (-1 + 2.0 * (i + 1) / n) * 1.0 * th;
+            double y0 = (double)j / n, y1 = (double)(j + 1) / n;
+            int32_t q[4] = {tm_point(&b, 1, y0, z0), tm_point(&b, 1, y1, z0), tm_point(&b, 1, y1, z1),
+                            tm_point(&b, 1, y0, z1)};
+            tm_face(&b, 4, q, 3);
+        }
+    /* end caps y = 0 (outward -y) and y = 1 (+y): the triangle, rows of quads between
+     * the lines x = i/n, each row split into n quads in z (the first row's quads have two
+     * corners at the edge point: degenerate, so the apex row is a fan of triangles) */
+    for (int cap = 0; cap < 2; cap++) {
+        double y = cap;
+        for (int i = 0; i < n; i++)
+            for (int k = 0; k < n; k++) {
+                double x0 = (double)i / n, x1 = (double)(i + 1) / n;
+                double a0 = -1 + 2.0 * k / n, a1 = -1 + 2.0 * (k + 1) / n;
+                int32_t p00 = tm_point(&b, x0, y, a0 * x0 * th), p01 = tm_point(&b, x0, y, a1 * x0 * th);
+                int32_t p10 = tm_point(&b, x1, y, a0 * x1 * th), p11 = tm_point(&b, x1, y, a1 * x1 * th);
+                if (i == 0) {
+                    int32_t t3[3] = {p00, p10, p11};
+                    if (cap) {
+                        t3[1] = p11;
+                        t3[2] = p10;
+                    }
+                    tm_face(&b, 3, t3, 4 + cap);
+                } else {
+                    int32_t q[4] = {p00, p10, p11, p01};
+                    if (cap) {
+                        q[1] = p01;
+                        q[3] = p10;
+                    }
+                    tm_face(&b, 4, q, 4 + cap);
+                }
+            }
+    }
 }
 
 #endif
