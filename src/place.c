@@ -779,28 +779,22 @@ static double hex_longest_edge(const double p[8][3])
     return mx;
 }
 
-/* The three families of parallel hex edges (Gmsh order): 0-1 (bottom and top, along
- * the first side), 0-3 (along the second side), 0-4 (across the layer). */
-static int edge_family(int a, int b)
-{
-    static const int8_t fam[8][8] = {
-        {-1, 0, -1, 1, 2, -1, -1, -1}, {0, -1, 1, -1, -1, 2, -1, -1},
-        {-1, 1, -1, 0, -1, -1, 2, -1}, {1, -1, 0, -1, -1, -1, -1, 2},
-        {2, -1, -1, -1, -1, 0, -1, 1}, {-1, 2, -1, -1, 0, -1, 1, -1},
-        {-1, -1, 2, -1, -1, 1, -1, 0}, {-1, -1, -1, 2, 1, -1, 0, -1}};
-    return fam[a][b];
-}
+/* Is the hex edge a-b one of the four across the layer (0-4, 1-5, 2-6, 3-7)? */
+static int edge_across(int a, int b) { return a - b == 4 || b - a == 4; }
 
-/* Orthogonal target corners with the placed edge lengths. An edge shorter than a tenth of
- * the longest of its family (the four parallel edges of the hex) gets that tenth, so a
- * collapsed edge does not ask for a flat corner while a thin layer, whose four edges
- * across it are all short, keeps its thickness (a floor from the corner's longest edge,
- * as before, made the targets of a layer of thickness 1e-4 on faces of size 0.1 a
- * hundred times too thick, and the untangler inflated it to match). A family collapsed
- * as a whole falls back on a tenth of the corner's longest edge, a corner whose three
- * edges all collapsed on a tenth of its hex's longest edge, and a hex collapsed to a
- * point on the layer's mean edge: a target must be a positive box. */
-static void hex_targets(const hbl_layer *l, double *ref)
+/* Orthogonal target corners with the placed edge lengths, no edge shorter than a tenth of
+ * the corner's longest (so a collapsed edge does not ask for a flat corner), except across
+ * the layer (the family of edges 0-4, 1-5, 2-6, 3-7, from the wall into the volume): there
+ * the floor is only as thick as the layer is asked to be, half the thickness h of the
+ * hex's vertex, or a tenth of the longest edge of that family if more. The corner's floor
+ * alone made the targets of a layer of thickness 1e-4 on faces of size 0.1 a hundred times
+ * too thick, and the untangler inflated it to match; the family's floor alone, whatever
+ * h, lowered mambo_S8's minimum SICN after untangling from 0.18 to 0.08 (corners thin by
+ * accident, not by request, kept thin). A corner whose three edges all collapsed takes a
+ * tenth of its hex's longest edge, and a hex collapsed to a point the layer's mean edge: a
+ * target must be a positive box. h: thickness per surface vertex (NULL: the corner's floor
+ * everywhere). */
+static void hex_targets(const hbl_layer *l, const double *h_v, double *ref)
 {
     double mean = 0;
     int64_t cnt = 0;
@@ -819,16 +813,13 @@ static void hex_targets(const hbl_layer *l, double *ref)
         hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
         double hmx = hex_longest_edge((const double(*)[3])p);
         if (!(hmx > 0) || !isfinite(hmx)) hmx = mean;
-        double fmx[3] = {0, 0, 0};
-        for (int c = 0; c < 8; c++)
-            for (int k = 0; k < 3; k++) {
-                int b = hbli_hex_corner[c][k + 1];
-                double e[3];
-                hbli_sub3(p[b], p[c], e);
-                double n = norm3(e);
-                int fam = edge_family(c, b);
-                if (fam >= 0 && n > fmx[fam] && isfinite(n)) fmx[fam] = n;
-            }
+        double across = 0; /* longest edge across the layer */
+        for (int c = 0; c < 4; c++) {
+            double e[3];
+            hbli_sub3(p[c + 4], p[c], e);
+            double n = norm3(e);
+            if (n > across && isfinite(n)) across = n;
+        }
         for (int c = 0; c < 8; c++) {
             double len[3], mx = 0;
             for (int k = 0; k < 3; k++) {
@@ -841,8 +832,9 @@ static void hex_targets(const hbl_layer *l, double *ref)
             double *r = ref + 72 * h + 9 * c;
             memset(r, 0, 9 * sizeof(double));
             for (int k = 0; k < 3; k++) {
-                int fam = edge_family(c, hbli_hex_corner[c][k + 1]);
-                double floor = fam >= 0 && fmx[fam] > 0 ? 0.1 * fmx[fam] : 0.1 * mx;
+                double floor = 0.1 * mx;
+                if (h_v && edge_across(c, hbli_hex_corner[c][k + 1]))
+                    floor = fmin(floor, fmax(0.1 * across, 0.5 * h_v[l->hex_vtx[8 * h]]));
                 r[3 * k + k] = len[k] > floor ? len[k] : floor;
             }
         }
@@ -1067,7 +1059,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         double t2 = hbli_now();
         int64_t inverted = 0;
         if (do_untangle) {
-            hex_targets(l, ref);
+            hex_targets(l, h, ref);
 #ifdef HBL_UNTANGLE_BOUNDS /* HOOK: see node_bounds */
             node_bounds(s, l, h, bound_anchor, bound_radius);
             uo.anchor = bound_anchor;

@@ -305,6 +305,7 @@ TEST(thin_slab_retries)
     hbl_geometry_options o;
     memset(&o, 0, sizeof o);
     o.thickness = 0.7;
+    o.no_proximity = 1; /* the proximity cap (thickness.c) would prevent the overlap */
     o.max_retries = -1;
     hbl_geometry_result r;
     CHECK(hbl_layer_geometry(&s, &l, &o, &r, &d) == HBL_OK);
@@ -545,6 +546,7 @@ static int64_t placed_outside(const hbl_surface *s, int solved, int no_caps)
     o.no_untangle = o.no_overlaps = 1;
     o.max_retries = -1;
     o.no_wedge_caps = no_caps;
+    o.no_proximity = 1; /* the wedge caps alone, not the proximity cap of thickness.c */
     hbl_geometry_result r;
     int64_t out = -1;
     if (hbl_layer_geometry(s, &l, &o, &r, &d) == HBL_OK) {
