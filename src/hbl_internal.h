@@ -406,8 +406,8 @@ double hbli_bvh_ray(const hbli_bvh *b, const double o[3], const double dir[3], d
  * inward unit face normals [3 nf]. See thickness.c for the rules. */
 typedef struct hbli_thickness_params {
     double fraction;  /* h_v <= fraction x distance to the opposite wall; <= 0: no cap */
-    double gradation; /* s_v <= (1 + gradation) s_w over every surface edge, s = h / asked
-                         (asked NULL: s = h); < 0: none */
+    double gradation; /* h_w <= max((1 + g) s_v asked_w, h_v + g |vw|) over every surface
+                         edge, s = h / asked (asked NULL: s = h); < 0: none */
     const double *asked; /* [nv] the thickness asked, or NULL */
 } hbli_thickness_params;
 typedef struct hbli_thickness_stats {
@@ -423,8 +423,9 @@ hbl_status hbli_thickness_field(const hbl_surface *s, const double *fn,
  * radius[v] <= 0: not asked). */
 hbl_status hbli_wall_proximity(const hbl_surface *s, const double *fn, const double *radius,
                                double *dist, hbl_diag *d);
-/* The largest field below h with s_v <= (1 + g) s_w on every edge, s = h / asked (asked
- * NULL: s = h); *n_lowered (may be NULL) counts the decreases. g < 0: nothing. */
+/* The largest field below h with h_w <= max((1 + g) s_v asked_w, h_v + g |vw|) on every
+ * edge, s = h / asked (asked NULL: s = h); *n_lowered (may be NULL) counts the decreases.
+ * g < 0: nothing. */
 hbl_status hbli_thickness_grade(const hbl_surface *s, double g, const double *asked, double *h,
                                 int32_t *n_lowered, hbl_diag *d);
 

@@ -733,12 +733,14 @@ typedef struct hbl_geometry_options {
                                facing v, with v on their inner side, or the first wall
                                along v's inward normal); 0: 0.4 (two facing layers fill at
                                most 80 % of the gap) */
-    double thickness_gradation; /* then, after the caps in acute wedges, the thinning
-                               factor s = H_v / H_asked obeys s_v <= (1 + G) s_w over every
-                               surface edge (a Dijkstra sweep that only lowers H): a thinned
-                               spot fades out over a few rings instead of folding the hexes
-                               of its neighbours; 0: 0.25; < 0: none */
-    int no_proximity;       /* 1: no proximity cap (the wedge caps and the gradation still
+    double thickness_gradation; /* then, over every surface edge (v, w), the thinning
+                               factor s = H / H_asked grows by at most 1 + G, or the
+                               thickness by at most G x |vw|, whichever allows more (a
+                               Dijkstra sweep that only lowers H): a thinned spot fades out
+                               over a few rings instead of folding the hexes of its
+                               neighbours; 0: 0.25; < 0: none. The caps in acute wedges
+                               (no_wedge_caps) come after it. */
+    int no_proximity;       /* 1: no proximity cap (the gradation and the wedge caps still
                                apply) */
 } hbl_geometry_options;
 

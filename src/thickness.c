@@ -3,39 +3,48 @@
  * facing walls must not meet): a cap from the distance to the opposite wall, then a bound
  * on the ratio between neighbouring vertices.
  *
- * Proximity. For every wall vertex v (position x, inward unit normal n_v: the corner-angle
- * weighted mean of its faces' inward normals) the distance to the nearest wall reached
- * through the inside, within the radius R_v = h_v / fraction beyond which it cannot
- * matter, is the smaller of two queries against a bounding-volume hierarchy of the wall
- * faces (bvh.c; a face is the fan of triangles from its corner 0, as Q_s is split
- * elsewhere):
- *  - the ray x + t n_v, 0 < t < R_v: its first crossing of a face not incident to v, when
- *    that face is crossed from its inner side (fn . n_v < 0): the ray starts inside the
- *    volume, so what it meets first is the wall where it leaves, whatever that wall's
- *    orientation; a first crossing from the outer side means the ray left the volume
- *    through v's own neighbourhood (a saddle), and that vertex gets no ray cap;
- *  - the closest point c of the faces f that (a) are not incident to v, (b) face v's wall
- *    (fn_f . n_v <= -1/2: within 60 degrees of anti-parallel, so the faces of v's own sheet,
- *    of a convex ridge (90 degrees) or of a concave corner are never "opposite") and (c)
- *    have x on their inner side ((x - c) . fn_f > 0: the volume lies between them and v,
- *    so the gap between two separate components, seen from the outer side of the other
- *    component's faces, never counts, while the wall of a cavity inside a solid does).
- * The cap is h_v <= fraction x distance: two facing layers then fill at most 2 x fraction
- * of the gap (0.4: 80 %). The closest-point query finds walls off the normal (fins,
- * curved thin parts, the rim of a slab); the ray finds the far side of convex acute
- * wedges (distance d tan alpha at distance d from the ridge) that the facing rule alone
- * sees as d sin alpha only when alpha < 60 degrees.
+ * Proximity. For every wall vertex v (position x, inward unit normal n_v: the area
+ * weighted mean of its corners' inward normals) the distance to the nearest wall reached
+ * through the inside, within the radius R_v = h_v / fraction beyond which it cannot matter:
+ * the closest point c, found with a bounding-volume hierarchy of the wall faces (bvh.c;
+ * a face is the fan of triangles from its corner 0, as Q_s is split elsewhere), of the
+ * faces f that
+ *  (a) are not incident to v;
+ *  (b) face v's wall: fn_f . n_v <= -1/2, within 60 degrees of anti-parallel. The faces of
+ *      v's own sheet, of a convex ridge (90 degrees) or of a concave corner are never
+ *      "opposite", whatever the k-ring they are in: on a slab of one row of rim quads the
+ *      opposite face is two rings away, so a k-ring rule could not tell it from the own
+ *      sheet;
+ *  (c) have x on their inner side, (x - c) . fn_f > 0: the volume lies between them and v.
+ *      The gap between two separate components is seen from the outer side of the other
+ *      component's faces and never counts (each layer lies inside its own volume), while
+ *      the wall of a cavity inside a solid (a nested shell) does;
+ *  (d) are in front of v (c - x within 60 degrees of n_v) and do not touch it (|c - x|
+ *      above 1e-3 of v's mean edge): mambo_M5 folds onto itself in places (two quads of
+ *      an edge at a dihedral angle of 0, v at 1e-16 from the other one), no layer fits
+ *      there whatever its thickness, and the gradation carried that cap over the whole
+ *      model (97 % of its vertices thinned).
+ * The cap is h_v <= fraction x |x - c|: two facing layers then fill at most 2 x fraction
+ * of the gap (0.4: 80 %). A convex wedge of angle alpha < 60 degrees is seen at
+ * d sin(alpha) from a vertex at distance d from its ridge (the wedge caps of place.c add
+ * 0.7 d tan(alpha) below 90 degrees). A first version also cast a ray along n_v (the
+ * first crossing, if from the inner side): it found nothing more on the corpus and the
+ * test shapes once the wedge caps run, and cost 40 % of the field's time.
  *
- * Gradation, of the thinning factor s = h / H_asked: s_v <= (1 + g) s_w over every surface
- * edge (v, w): thinning one vertex alone would fold the hexes of its neighbours. Grading
- * the factor rather than h itself leaves the asked field alone where nothing was capped
- * (with a thickness ratio it follows the mesh size, which may change faster than 1 + g
- * from one vertex to the next: grading h thinned 10 % of mambo_S7's vertices for
- * nothing); with an absolute thickness the two are the same. Dijkstra's sweep with the
- * product for the sum: vertices leave a binary heap in increasing s (ties by vertex id,
- * so the result depends on nothing but the input), each lowering its neighbours to
- * (1 + g) s. It only ever lowers h, and the result is the largest field below the input
- * that satisfies the bound.
+ * Gradation: over every surface edge (v, w), h_w <= max((1 + g) s_v H_w, h_v + g |vw|),
+ * s = h / H_asked: the thinning factor may grow by 1 + g per edge, or the thickness by g
+ * per unit of length, whichever allows more. Thinning one vertex alone would fold the
+ * hexes of its neighbours; the slope bound is what keeps the inner surface from tilting
+ * too fast, the ratio alone carried tiny caps over many rings (a wall at 2 % of the edge
+ * length by a sliver of mambo_S24 thinned 4 % of the model and made 30 more hexes
+ * inverted). Grading the factor rather than h itself leaves the asked field alone where
+ * nothing was capped (with a thickness ratio it follows the mesh size, which may change
+ * faster than 1 + g from one vertex to the next: grading h thinned 10 % of mambo_S7's
+ * vertices for nothing); with an absolute thickness the two are the same. Dijkstra's
+ * sweep with the bound for the sum (it never lies below h_v): vertices leave a binary
+ * heap in increasing h (ties by vertex id, so the result depends on nothing but the
+ * input), each lowering its neighbours to the bound. It only ever lowers h, and the
+ * result is the largest field below the input that satisfies the bound.
  */
 #include "hbl_internal.h"
 
@@ -102,27 +111,6 @@ static void closest_on_triangle(const double *p, const double *a, const double *
     for (int i = 0; i < 3; i++) q[i] = a[i] + v * ab[i] + w * ac[i];
 }
 
-/* Ray o + t dir against triangle abc (Moller-Trumbore, both sides): t > 0, or INFINITY. */
-static double ray_triangle(const double *o, const double *dir, const double *a,
-                           const double *b, const double *c)
-{
-    double e1[3], e2[3], pv[3], tv[3], qv[3];
-    hbli_sub3(b, a, e1);
-    hbli_sub3(c, a, e2);
-    hbli_cross3(dir, e2, pv);
-    double det = hbli_dot3(e1, pv);
-    if (!(fabs(det) > 0)) return INFINITY;
-    double inv = 1 / det;
-    hbli_sub3(o, a, tv);
-    double u = hbli_dot3(tv, pv) * inv;
-    if (u < 0 || u > 1) return INFINITY;
-    hbli_cross3(tv, e1, qv);
-    double w = hbli_dot3(dir, qv) * inv;
-    if (w < 0 || u + w > 1) return INFINITY;
-    double t = hbli_dot3(e2, qv) * inv;
-    return t > 0 ? t : INFINITY;
-}
-
 /* ---- proximity ------------------------------------------------------------------------------ */
 
 typedef struct prox_ctx {
@@ -130,6 +118,8 @@ typedef struct prox_ctx {
     const double *fn; /* inward unit face normals */
     int32_t v;        /* the query vertex */
     const double *nv; /* its inward unit normal */
+    double touch2;    /* squared distance below which a face touches v (1e-3 x its mean
+                         edge): a fold of the surface, not a thin part */
 } prox_ctx;
 
 /* Squared distance from p to face f, if f is an opposite wall of the query vertex. */
@@ -156,45 +146,28 @@ static double opposite_dist2(void *user, int32_t f, const double p[3])
     double w[3];
     hbli_sub3(p, bq, w);
     if (!(hbli_dot3(w, nf) > 0)) return INFINITY; /* p not on the inner side of f */
+    /* c in front of v, within 60 degrees of its normal; and not touching v: a surface
+     * folded onto itself leaves no room for any layer there, the cap could not help */
+    if (!(-hbli_dot3(w, c->nv) >= 0.5 * sqrt(best)) || !(best > c->touch2)) return INFINITY;
     return best;
 }
 
-/* First crossing of face f by the ray (faces incident to the query vertex skipped). */
-static double ray_face(void *user, int32_t f, const double o[3], const double dir[3],
-                       double tmax)
-{
-    const prox_ctx *c = user;
-    const hbl_surface *s = c->s;
-    (void)tmax;
-    if (face_has_vertex(s, f, c->v)) return INFINITY;
-    int64_t off = s->f_off[f], k = s->f_off[f + 1] - off;
-    const double *a = s->xyz + 3 * (int64_t)s->f_vtx[off];
-    double best = INFINITY;
-    for (int64_t i = 1; i + 1 < k; i++) {
-        double t = ray_triangle(o, dir, a, s->xyz + 3 * (int64_t)s->f_vtx[off + i],
-                                s->xyz + 3 * (int64_t)s->f_vtx[off + i + 1]);
-        if (t < best) best = t;
-    }
-    return best;
-}
-
-/* Inward unit normal at v: its faces' inward normals weighted by their corner angles. */
-static void vertex_normal(const hbl_surface *s, const double *fn, int32_t v, double *n)
+/* Inward unit normal at v: the sum of its corners' cross products (each face's inward
+ * normal weighted by its corner's area). */
+static void vertex_normal(const hbl_surface *s, int32_t v, double *n)
 {
     n[0] = n[1] = n[2] = 0;
     const double *x = s->xyz + 3 * (int64_t)v;
-    for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++) {
-        int32_t f = s->star_face[k];
-        int64_t o = s->f_off[f], m = s->f_off[f + 1] - o, i = 0;
-        while (i < m && s->f_vtx[o + i] != v) i++;
-        if (i == m) continue;
-        double a[3], b[3];
-        hbli_sub3(s->xyz + 3 * (int64_t)s->f_vtx[o + (i + 1) % m], x, a);
-        hbli_sub3(s->xyz + 3 * (int64_t)s->f_vtx[o + (i + m - 1) % m], x, b);
-        double c[3];
-        hbli_cross3(a, b, c);
-        double ang = atan2(sqrt(hbli_dot3(c, c)), hbli_dot3(a, b));
-        for (int j = 0; j < 3; j++) n[j] += ang * fn[3 * (int64_t)f + j];
+    int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
+    for (int64_t k = 0; k < m; k++) {
+        int32_t e0 = s->star_edge[o + k], e1 = s->star_edge[o + (k + 1) % m];
+        int32_t a = s->e_vtx[2 * e0] == v ? s->e_vtx[2 * e0 + 1] : s->e_vtx[2 * e0];
+        int32_t b = s->e_vtx[2 * e1] == v ? s->e_vtx[2 * e1 + 1] : s->e_vtx[2 * e1];
+        double u[3], w[3], c[3];
+        hbli_sub3(s->xyz + 3 * (int64_t)a, x, u);
+        hbli_sub3(s->xyz + 3 * (int64_t)b, x, w);
+        hbli_cross3(u, w, c);
+        for (int j = 0; j < 3; j++) n[j] -= c[j];
     }
     double len = sqrt(hbli_dot3(n, n));
     if (len > 0)
@@ -235,17 +208,21 @@ hbl_status hbli_wall_proximity(const hbl_surface *s, const double *fn, const dou
         dist[v] = INFINITY;
         if (!(R > 0)) continue;
         double n[3];
-        vertex_normal(s, fn, v, n);
+        vertex_normal(s, v, n);
         if (!(hbli_dot3(n, n) > 0)) continue;
-        const double *x = s->xyz + 3 * (int64_t)v;
-        prox_ctx c = {s, fn, v, n};
-        int32_t hit = -1;
-        double t = hbli_bvh_ray(&bvh, x, n, R, ray_face, &c, &hit);
-        if (hit >= 0 && hbli_dot3(fn + 3 * (int64_t)hit, n) < 0 && t < dist[v]) dist[v] = t;
-        double r2 = dist[v] < R ? dist[v] * dist[v] : R * R;
+        double len = 0;
+        for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++) {
+            int32_t e = s->star_edge[k];
+            double u[3];
+            hbli_sub3(s->xyz + 3 * (int64_t)s->e_vtx[2 * e], s->xyz + 3 * (int64_t)s->e_vtx[2 * e + 1], u);
+            len += sqrt(hbli_dot3(u, u));
+        }
+        len = 1e-3 * len / (double)(s->star_off[v + 1] - s->star_off[v]);
+        prox_ctx c = {s, fn, v, n, len * len};
         int32_t near = -1;
-        double d2 = hbli_bvh_nearest(&bvh, x, r2, opposite_dist2, &c, &near);
-        if (near >= 0 && sqrt(d2) < dist[v]) dist[v] = sqrt(d2);
+        double d2 = hbli_bvh_nearest(&bvh, s->xyz + 3 * (int64_t)v, R * R, opposite_dist2, &c,
+                                     &near);
+        if (near >= 0) dist[v] = sqrt(d2);
     }
     hbli_bvh_free(&bvh);
     return HBL_OK;
@@ -298,44 +275,38 @@ hbl_status hbli_thickness_grade(const hbl_surface *s, double g, const double *as
 {
     if (n_lowered) *n_lowered = 0;
     if (!(g >= 0) || s->nv == 0) return HBL_OK;
-    double *f_ = asked ? hbli_malloc((size_t)s->nv, sizeof(double)) : h;
     vheap q = {s->nv, hbli_malloc((size_t)s->nv, sizeof(int32_t)),
-               hbli_malloc((size_t)s->nv, sizeof(int32_t)), f_};
-    if (!q.a || !q.pos || !f_) {
+               hbli_malloc((size_t)s->nv, sizeof(int32_t)), h};
+    if (!q.a || !q.pos) {
         free(q.a);
         free(q.pos);
-        if (asked) free(f_);
         return hbli_nomem(d, "thickness gradation");
     }
-    if (asked)
-        for (int32_t v = 0; v < s->nv; v++) f_[v] = asked[v] > 0 ? h[v] / asked[v] : 1;
     for (int32_t v = 0; v < s->nv; v++) {
         q.a[v] = v;
         q.pos[v] = v;
     }
     for (int32_t i = s->nv / 2; i-- > 0;) vdown(&q, i);
     int32_t lowered = 0;
-    double f = 1 + g;
     while (q.n > 0) {
         int32_t v = q.a[0];
         vswap(&q, 0, q.n - 1);
         q.n--;
         q.pos[v] = -1;
         vdown(&q, 0);
-        double cap = f * f_[v];
         for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++) {
             int32_t e = s->star_edge[k];
             int32_t w = s->e_vtx[2 * e] == v ? s->e_vtx[2 * e + 1] : s->e_vtx[2 * e];
-            if (q.pos[w] < 0 || !(cap < f_[w])) continue;
-            f_[w] = cap;
+            if (q.pos[w] < 0) continue;
+            double u[3];
+            hbli_sub3(s->xyz + 3 * (int64_t)w, s->xyz + 3 * (int64_t)v, u);
+            double ratio = asked && asked[v] > 0 ? asked[w] / asked[v] : 1;
+            double cap = fmax((1 + g) * h[v] * ratio, h[v] + g * sqrt(hbli_dot3(u, u)));
+            if (!(cap < h[w])) continue;
+            h[w] = cap;
             vup(&q, q.pos[w]);
             lowered++;
         }
-    }
-    if (asked) {
-        for (int32_t v = 0; v < s->nv; v++)
-            if (asked[v] > 0 && f_[v] * asked[v] < h[v]) h[v] = f_[v] * asked[v];
-        free(f_);
     }
     free(q.a);
     free(q.pos);

@@ -13,7 +13,8 @@
  *    inner node inside the volume (winding number); every inner node of a vertex's hexes
  *    strictly nearer to that vertex's own wall than to the opposite wall (faces within
  *    60 degrees of facing it), i.e. a layer never reaches the mid-surface;
- *  - the field: h_v <= (1 + g) h_w on every edge, h never above the asked thickness, the
+ *  - the field: h_w <= max((1 + g) h_v / a_v a_w, h_v + g |vw|) on every edge (a: asked),
+ *    the largest such field below the input; h never above the asked thickness, the
  *    proximity distance of a slab vertex is the slab's thickness, a cavity wall counts, a
  *    gap between two components does not, a component far away changes nothing;
  *  - a thin slab with a tiny asked thickness stays within it after untangling;
@@ -458,8 +459,20 @@ TEST(shapes)
     (void)ls;
 }
 
-/* The gradation: the largest field below the input with s_v <= (1 + g) s_w on every edge,
- * s = h / asked; nothing rises. */
+/* The gradation: the largest field below the input with h_w <= max((1 + g) s_v a_w,
+ * h_v + g |vw|) on every edge (s = h / a, a the asked thickness); nothing rises. */
+static double grade_bound(const hbl_surface *s, const double *a, const double *h, int32_t v,
+                          int32_t w, double g)
+{
+    double L = 0;
+    for (int c = 0; c < 3; c++) {
+        double u = s->xyz[3 * (int64_t)w + c] - s->xyz[3 * (int64_t)v + c];
+        L += u * u;
+    }
+    double r = (1 + g) * h[v] / a[v] * a[w], t = h[v] + g * sqrt(L);
+    return r > t ? r : t;
+}
+
 TEST(gradation_bound)
 {
     hbl_soup soup;
@@ -485,8 +498,8 @@ TEST(gradation_bound)
     int ok = 1, tight = 1;
     for (int32_t e = 0; e < s.ne; e++) {
         int32_t a = s.e_vtx[2 * e], b = s.e_vtx[2 * e + 1];
-        double sa = h[a] / asked[a], sb = h[b] / asked[b];
-        ok &= sa <= (1 + g) * sb * (1 + 1e-12) && sb <= (1 + g) * sa * (1 + 1e-12);
+        ok &= h[b] <= grade_bound(&s, asked, h, a, b, g) * (1 + 1e-12);
+        ok &= h[a] <= grade_bound(&s, asked, h, b, a, g) * (1 + 1e-12);
     }
     for (int32_t v = 0; v < s.nv; v++) {
         ok &= h[v] <= h0[v];
@@ -495,7 +508,7 @@ TEST(gradation_bound)
             int held = 0;
             for (int64_t k = s.star_off[v]; k < s.star_off[v + 1]; k++) {
                 int32_t e = s.star_edge[k], w = s.e_vtx[2 * e] == v ? s.e_vtx[2 * e + 1] : s.e_vtx[2 * e];
-                held |= fabs(h[v] / asked[v] - (1 + g) * h[w] / asked[w]) <= 1e-12 * h[v] / asked[v];
+                held |= fabs(h[v] - grade_bound(&s, asked, h, w, v, g)) <= 1e-12 * h[v];
             }
             tight &= held;
         }
