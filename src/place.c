@@ -117,16 +117,15 @@ static double line_distance(const double *p, const double *a, const double *b)
  *  - a node copied at distance H from one side, at distance d from the ridge, is still
  *    inside the wedge only if H < d tan(alpha): every vertex of the two faces gets
  *    h <= 0.7 d tan(alpha);
- *  - the ridge's own vertices: their copies sit at distance H from both faces, on the
- *    bisector, H / tan(alpha / 2) from the ridge along each face, which must stay short of
- *    the faces' other corners: h <= 0.7 d tan(alpha / 2), d the smallest distance of the
- *    two faces' other corners from the ridge (the rule before was 0.35 d tan(alpha),
- *    the same for small angles).
- * Right-angled, flat and concave edges are left alone: the same ridge rule at right
- * angles (h <= 0.7 d) thinned 17 % of mambo_S7's vertices once graded and made 5 times
- * more hexes inverted by the placement (a convex ridge of valence 1 needs its hex as
- * thick as a fair part of its quads, a lower bound, not an upper one). fn: inward unit
- * face normals. */
+ *  - the ridge's own vertices get h <= 0.35 d tan(alpha), d the smallest distance of the
+ *    two faces' other corners from the ridge (the distance of their mid-edge copies).
+ * Right-angled, flat and concave edges are left alone. Measured: a ridge rule from the
+ * reach of the offset corner along the faces, h <= 0.7 d tan(alpha / 2), the same for
+ * small angles, made mambo_S24's and M5's placements more inverted (159 and 371 hexes
+ * against 132 and 351); extended to right angles (h <= 0.7 d) it thinned 17 % of
+ * mambo_S7's vertices and made 5 times more hexes inverted (a convex ridge of valence 1
+ * needs its hex as thick as a fair part of its quads: a lower bound, not an upper one).
+ * fn: inward unit face normals. */
 static void cap_acute_wedges(const hbl_surface *s, const double *fn, double *h)
 {
     for (int32_t e = 0; e < s->ne; e++) {
@@ -145,7 +144,7 @@ static void cap_acute_wedges(const hbl_surface *s, const double *fn, double *h)
         }
         if (!(side > 0)) continue;
         double sina = sqrt(fmax(0.0, 1 - cosa * cosa));
-        double tana = sina / cosa, tanh = sina / (1 + cosa);
+        double tana = sina / cosa;
         double dmin = HUGE_VAL;
         for (int j = 0; j < 2; j++) {
             int32_t f = j ? f1 : f0;
@@ -160,7 +159,7 @@ static void cap_acute_wedges(const hbl_surface *s, const double *fn, double *h)
         if (dmin < HUGE_VAL)
             for (int k = 0; k < 2; k++) {
                 int32_t w = k ? b : a;
-                if (0.7 * dmin * tanh < h[w]) h[w] = 0.7 * dmin * tanh;
+                if (0.35 * dmin * tana < h[w]) h[w] = 0.35 * dmin * tana;
             }
     }
 }
@@ -168,7 +167,7 @@ static void cap_acute_wedges(const hbl_surface *s, const double *fn, double *h)
 static void face_normals(const hbl_surface *s, double *fn);
 
 /* Base thickness before placement: the asked one, capped by the distance to the opposite
- * wall (thickness.c) and in acute convex wedges, then graded over the surface edges. */
+ * wall and graded over the surface edges (thickness.c), then capped in acute wedges. */
 static hbl_status base_thickness(const hbl_surface *s, const hbl_geometry_options *o, double H,
                                  double ratio, double *h, hbl_geometry_result *r, hbl_diag *d)
 {
@@ -182,15 +181,16 @@ static hbl_status base_thickness(const hbl_surface *s, const hbl_geometry_option
     }
     face_normals(s, fn);
     memcpy(asked, h, (size_t)s->nv * sizeof(double));
-    hbli_thickness_params prox = {0.4, -1, NULL}, grade = {0, 0.25, asked};
-    if (o && o->proximity_fraction > 0) prox.fraction = o->proximity_fraction;
-    if (o && o->no_proximity) prox.fraction = 0;
-    if (o && o->thickness_gradation != 0) grade.gradation = o->thickness_gradation;
-    hbli_thickness_stats ts, tg;
-    hbl_status st = hbli_thickness_field(s, fn, &prox, h, &ts, d);
+    hbli_thickness_params tp = {0.4, 0.25, asked};
+    if (o && o->proximity_fraction > 0) tp.fraction = o->proximity_fraction;
+    if (o && o->no_proximity) tp.fraction = 0;
+    if (o && o->thickness_gradation != 0) tp.gradation = o->thickness_gradation;
+    hbli_thickness_stats ts;
+    hbl_status st = hbli_thickness_field(s, fn, &tp, h, &ts, d);
+    /* after the gradation: graded, the wedge caps spread over their neighbourhood and
+     * made mambo_S24's placement 3.5 times more inverted (449 hexes against 127) */
     if (st == HBL_OK && !(o && o->no_wedge_caps)) cap_acute_wedges(s, fn, h);
-    if (st == HBL_OK) st = hbli_thickness_field(s, fn, &grade, h, &tg, d);
-    r->t_thickness = ts.seconds + tg.seconds;
+    r->t_thickness = ts.seconds;
     r->n_proximity = ts.n_proximity;
     free(fn);
     free(asked);
