@@ -416,4 +416,33 @@ double hbli_bvh_ray(const hbli_bvh *b, const double o[3], const double dir[3], d
                                   const double dir[3], double tmax),
                     void *user, int32_t *best);
 
+/* ---- thickness field (thickness.c) ----------------------------------------------------
+ * The layer's thickness per wall vertex before placement: capped by the distance to the
+ * opposite wall reached through the inside, then graded over the surface edges. fn: the
+ * inward unit face normals [3 nf]. See thickness.c for the rules. */
+typedef struct hbli_thickness_params {
+    double fraction;  /* h_v <= fraction x distance to the opposite wall; <= 0: no cap */
+    double gradation; /* h_w <= max((1 + g) s_v asked_w, h_v + g |vw|) over every surface
+                         edge, s = h / asked (asked NULL: s = h); < 0: none */
+    const double *asked; /* [nv] the thickness asked, or NULL */
+} hbli_thickness_params;
+typedef struct hbli_thickness_stats {
+    int32_t n_proximity; /* vertices the proximity cap lowered */
+    int32_t n_graded;    /* decreases made by the gradation sweep */
+    double seconds;
+} hbli_thickness_stats;
+/* Lower h[nv] in place (never raises it). st may be NULL. */
+hbl_status hbli_thickness_field(const hbl_surface *s, const double *fn,
+                                const hbli_thickness_params *p, double *h,
+                                hbli_thickness_stats *st, hbl_diag *d);
+/* Distance from every vertex to the opposite wall (INFINITY: none nearer than radius[v];
+ * radius[v] <= 0: not asked). */
+hbl_status hbli_wall_proximity(const hbl_surface *s, const double *fn, const double *radius,
+                               double *dist, hbl_diag *d);
+/* The largest field below h with h_w <= max((1 + g) s_v asked_w, h_v + g |vw|) on every
+ * edge, s = h / asked (asked NULL: s = h); *n_lowered (may be NULL) counts the decreases.
+ * g < 0: nothing. */
+hbl_status hbli_thickness_grade(const hbl_surface *s, double g, const double *asked, double *h,
+                                int32_t *n_lowered, hbl_diag *d);
+
 #endif /* HBL_INTERNAL_H */

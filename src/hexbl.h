@@ -760,6 +760,22 @@ typedef struct hbl_geometry_options {
                                but mambo_S24 ended with 27 inverted hexes instead of 24
                                (near-degenerate ones in its 1-degree pinch, far from any
                                vertex it changed: the untangling rounds there are chaotic) */
+    /* Thickness from proximity (thickness.c), before placement: the layer must not meet
+     * the layer of a facing wall (thin slabs, fins, channels, nested shells). */
+    double proximity_fraction; /* H_v <= F x the distance from v to the nearest wall
+                               reached through the inside (faces within 60 degrees of
+                               facing v, with v on their inner side, or the first wall
+                               along v's inward normal); 0: 0.4 (two facing layers fill at
+                               most 80 % of the gap) */
+    double thickness_gradation; /* then, over every surface edge (v, w), the thinning
+                               factor s = H / H_asked grows by at most 1 + G, or the
+                               thickness by at most G x |vw|, whichever allows more (a
+                               Dijkstra sweep that only lowers H): a thinned spot fades out
+                               over a few rings instead of folding the hexes of its
+                               neighbours; 0: 0.25; < 0: none. The caps in acute wedges
+                               (no_wedge_caps) come after it. */
+    int no_proximity;       /* 1: no proximity cap (the gradation and the wedge caps still
+                               apply) */
 } hbl_geometry_options;
 
 typedef struct hbl_geometry_result {
@@ -772,6 +788,11 @@ typedef struct hbl_geometry_result {
     int64_t n_thinned;          /* surface vertices whose thickness was reduced */
     hbl_untangle_result untangle; /* of the last round */
     double t_place, t_untangle, t_overlap, seconds;
+    double frac_full_thickness; /* wall vertices whose final thickness (after proximity,
+                                   wedge caps, gradation and the overlap rounds) is at
+                                   least 0.9 x the thickness asked (H or ratio x edge) */
+    double t_thickness;        /* seconds of the thickness field (proximity, gradation) */
+    int32_t n_proximity;       /* wall vertices thinned by the proximity cap */
 } hbl_geometry_result;
 
 /*

@@ -102,8 +102,8 @@ static void inward_normal(const hbl_surface *s, int32_t v, double *n)
     normalize3(n);
 }
 
-/* Base thickness at every vertex: absolute, or ratio x mean Q_s edge length (v, mid e). */
-static void base_thickness(const hbl_surface *s, double H, double ratio, double *h)
+/* Asked thickness at every vertex: absolute, or ratio x mean Q_s edge length (v, mid e). */
+static void asked_thickness(const hbl_surface *s, double H, double ratio, double *h)
 {
     for (int32_t v = 0; v < s->nv; v++) {
         if (H > 0) {
@@ -133,13 +133,21 @@ static double line_distance(const double *p, const double *a, const double *b)
     return lu > 0 ? norm3(c) / lu : norm3(w);
 }
 
-/* Thickness caps in acute convex wedges (interior dihedral alpha < 90 degrees): a node
- * copied at distance H from one side, at distance d from the ridge, is still inside the
- * wedge only if H < d tan(alpha). Every vertex of the two faces of such an edge gets
- * h <= 0.7 d tan(alpha) (the ridge's own vertices with half the smallest d of the face, the
- * distance of their mid-edge copies), so the placement does not start folded and the
- * thinning rounds and the untangler have less to undo. Flat and right-angled edges are
- * left alone. fn: inward unit face normals. */
+/* Thickness caps in acute convex wedges (interior dihedral alpha < 90 degrees), so the
+ * placement does not start folded and the thinning rounds and the untangler have less to
+ * undo:
+ *  - a node copied at distance H from one side, at distance d from the ridge, is still
+ *    inside the wedge only if H < d tan(alpha): every vertex of the two faces gets
+ *    h <= 0.7 d tan(alpha);
+ *  - the ridge's own vertices get h <= 0.35 d tan(alpha), d the smallest distance of the
+ *    two faces' other corners from the ridge (the distance of their mid-edge copies).
+ * Right-angled, flat and concave edges are left alone. Measured: a ridge rule from the
+ * reach of the offset corner along the faces, h <= 0.7 d tan(alpha / 2), the same for
+ * small angles, made mambo_S24's and M5's placements more inverted (159 and 371 hexes
+ * against 132 and 351); extended to right angles (h <= 0.7 d) it thinned 17 % of
+ * mambo_S7's vertices and made 5 times more hexes inverted (a convex ridge of valence 1
+ * needs its hex as thick as a fair part of its quads: a lower bound, not an upper one).
+ * fn: inward unit face normals. */
 static void cap_acute_wedges(const hbl_surface *s, const double *fn, double *h)
 {
     for (int32_t e = 0; e < s->ne; e++) {
@@ -157,10 +165,11 @@ static void cap_acute_wedges(const hbl_surface *s, const double *fn, double *h)
             side += hbli_dot3(w, n0);
         }
         if (!(side > 0)) continue;
-        double tana = sqrt(fmax(0.0, 1 - cosa * cosa)) / cosa;
+        double sina = sqrt(fmax(0.0, 1 - cosa * cosa));
+        double tana = sina / cosa;
+        double dmin = HUGE_VAL;
         for (int j = 0; j < 2; j++) {
             int32_t f = j ? f1 : f0;
-            double dmin = HUGE_VAL;
             for (int64_t k = s->f_off[f]; k < s->f_off[f + 1]; k++) {
                 int32_t w = s->f_vtx[k];
                 if (w == a || w == b) continue;
@@ -168,13 +177,55 @@ static void cap_acute_wedges(const hbl_surface *s, const double *fn, double *h)
                 if (dw < dmin) dmin = dw;
                 if (0.7 * dw * tana < h[w]) h[w] = 0.7 * dw * tana;
             }
-            if (dmin < HUGE_VAL)
-                for (int k = 0; k < 2; k++) {
-                    int32_t w = k ? b : a;
-                    if (0.35 * dmin * tana < h[w]) h[w] = 0.35 * dmin * tana;
-                }
         }
+        if (dmin < HUGE_VAL)
+            for (int k = 0; k < 2; k++) {
+                int32_t w = k ? b : a;
+                if (0.35 * dmin * tana < h[w]) h[w] = 0.35 * dmin * tana;
+            }
     }
+}
+
+static void face_normals(const hbl_surface *s, double *fn);
+
+/* Base thickness before placement: the asked one, capped by the distance to the opposite
+ * wall and graded over the surface edges (thickness.c), then capped in acute wedges. */
+static hbl_status base_thickness(const hbl_surface *s, const hbl_geometry_options *o, double H,
+                                 double ratio, double *h, hbl_geometry_result *r, hbl_diag *d)
+{
+    asked_thickness(s, H, ratio, h);
+    double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
+    double *asked = hbli_malloc((size_t)s->nv, sizeof(double));
+    if (!fn || !asked) {
+        free(fn);
+        free(asked);
+        return hbli_nomem(d, "layer geometry");
+    }
+    face_normals(s, fn);
+    memcpy(asked, h, (size_t)s->nv * sizeof(double));
+    hbli_thickness_params tp = {0.4, 0.25, asked};
+    if (o && o->proximity_fraction > 0) tp.fraction = o->proximity_fraction;
+    if (o && o->no_proximity) tp.fraction = 0;
+    if (o && o->thickness_gradation != 0) tp.gradation = o->thickness_gradation;
+    hbli_thickness_stats ts;
+    hbl_status st = hbli_thickness_field(s, fn, &tp, h, &ts, d);
+    /* after the gradation: graded, the wedge caps spread over their neighbourhood and
+     * made mambo_S24's placement 3.5 times more inverted (449 hexes against 127) */
+    if (st == HBL_OK && !(o && o->no_wedge_caps)) cap_acute_wedges(s, fn, h);
+    r->t_thickness = ts.seconds;
+    r->n_proximity = ts.n_proximity;
+    free(fn);
+    free(asked);
+    return st;
+}
+
+/* Share of the vertices whose final thickness base x scale is >= 0.9 x the asked one. */
+static double full_fraction(int32_t nv, const double *asked, const double *base,
+                            const double *scale)
+{
+    int64_t n = 0;
+    for (int32_t v = 0; v < nv; v++) n += base[v] * scale[v] >= 0.9 * asked[v];
+    return nv ? (double)n / (double)nv : 1.0;
 }
 
 /* ---- placement ------------------------------------------------------------------------ */
@@ -966,11 +1017,22 @@ static double hex_longest_edge(const double p[8][3])
     return mx;
 }
 
-/* Orthogonal target corners with the placed edge lengths (no edge shorter than a tenth
- * of the longest at that corner, so a collapsed edge does not ask for a flat corner). A
- * corner whose three edges all collapsed takes a tenth of its hex's longest edge, and a
- * hex collapsed to a point the layer's mean edge: a target must be a positive box. */
-static void hex_targets(const hbl_layer *l, double *ref)
+/* Is the hex edge a-b one of the four across the layer (0-4, 1-5, 2-6, 3-7)? */
+static int edge_across(int a, int b) { return a - b == 4 || b - a == 4; }
+
+/* Orthogonal target corners with the placed edge lengths, no edge shorter than a tenth of
+ * the corner's longest (so a collapsed edge does not ask for a flat corner), except across
+ * the layer (the family of edges 0-4, 1-5, 2-6, 3-7, from the wall into the volume): there
+ * the floor is only as thick as the layer is asked to be, half the thickness h of the
+ * hex's vertex, or a tenth of the longest edge of that family if more. The corner's floor
+ * alone made the targets of a layer of thickness 1e-4 on faces of size 0.1 a hundred times
+ * too thick, and the untangler inflated it to match; the family's floor alone, whatever
+ * h, lowered mambo_S8's minimum SICN after untangling from 0.18 to 0.08 (corners thin by
+ * accident, not by request, kept thin). A corner whose three edges all collapsed takes a
+ * tenth of its hex's longest edge, and a hex collapsed to a point the layer's mean edge: a
+ * target must be a positive box. h: thickness per surface vertex (NULL: the corner's floor
+ * everywhere). */
+static void hex_targets(const hbl_layer *l, const double *h_v, double *ref)
 {
     double mean = 0;
     int64_t cnt = 0;
@@ -989,6 +1051,13 @@ static void hex_targets(const hbl_layer *l, double *ref)
         hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
         double hmx = hex_longest_edge((const double(*)[3])p);
         if (!(hmx > 0) || !isfinite(hmx)) hmx = mean;
+        double across = 0; /* longest edge across the layer */
+        for (int c = 0; c < 4; c++) {
+            double e[3];
+            hbli_sub3(p[c + 4], p[c], e);
+            double n = norm3(e);
+            if (n > across && isfinite(n)) across = n;
+        }
         for (int c = 0; c < 8; c++) {
             double len[3], mx = 0;
             for (int k = 0; k < 3; k++) {
@@ -1000,10 +1069,38 @@ static void hex_targets(const hbl_layer *l, double *ref)
             if (!(mx > 0) || !isfinite(mx)) mx = hmx;
             double *r = ref + 72 * h + 9 * c;
             memset(r, 0, 9 * sizeof(double));
-            for (int k = 0; k < 3; k++) r[3 * k + k] = len[k] > 0.1 * mx ? len[k] : 0.1 * mx;
+            for (int k = 0; k < 3; k++) {
+                double floor = 0.1 * mx;
+                if (h_v && edge_across(c, hbli_hex_corner[c][k + 1]))
+                    floor = fmin(floor, fmax(0.1 * across, 0.5 * h_v[l->hex_vtx[8 * h]]));
+                r[3 * k + k] = len[k] > floor ? len[k] : floor;
+            }
         }
     }
 }
+
+/* HOOK (issue 11, untangler bounds): the rule is that untangling and smoothing keep every
+ * inner node within the thickness asked of it. Once hbl_untangle_options carries the
+ * per-vertex anchor / radius arrays of the untangle branch (a free vertex stays within
+ * the ball radius[i] around anchor[i]), define HBL_UNTANGLE_BOUNDS: the driver then passes
+ * the placed positions as anchors and half of each node's thickness (the smallest h of
+ * the vertices that place it, as the placement uses it) as radii, so a node may move
+ * between 0.5 and 1.5 times its thickness from the wall but never across a thin part. Not
+ * compiled until then (the fields do not exist on main). */
+#ifdef HBL_UNTANGLE_BOUNDS
+static void node_bounds(const hbl_surface *s, const hbl_layer *l, const double *h,
+                        double *anchor, double *radius)
+{
+    int64_t ns = (int64_t)s->nv + s->ne + s->nf;
+    for (int64_t i = 0; i < l->n_nodes; i++) radius[i] = i < ns ? 0 : HUGE_VAL;
+    for (int32_t v = 0; v < s->nv; v++)
+        for (int64_t t = 8 * l->disk_off[v]; t < 8 * l->disk_off[v + 1]; t++) {
+            int32_t node = l->hex_vtx[t];
+            if (node >= ns && 0.5 * h[v] < radius[node]) radius[node] = 0.5 * h[v];
+        }
+    memcpy(anchor, l->xyz, (size_t)l->n_nodes * 3 * sizeof(double));
+}
+#endif
 
 /* ---- overlaps: thinning ---------------------------------------------------------------- */
 
@@ -1143,16 +1240,14 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     hbl_status st = HBL_OK;
     if (!base || !scale || !prev_scale || !h || !mark || !ruled || !fixed || !ref || !inner_hex)
         st = hbli_nomem(d, "layer geometry");
+#ifdef HBL_UNTANGLE_BOUNDS /* HOOK: see node_bounds */
+    double *bound_anchor = hbli_malloc((size_t)l->n_nodes * 3, sizeof(double));
+    double *bound_radius = hbli_malloc((size_t)l->n_nodes, sizeof(double));
+    if ((!bound_anchor || !bound_radius) && st == HBL_OK) st = hbli_nomem(d, "layer geometry");
+#endif
     if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
+    if (st == HBL_OK) st = base_thickness(s, o, H, ratio, base, r, d);
     if (st == HBL_OK) {
-        base_thickness(s, H, ratio, base);
-        double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
-        if (!fn) st = hbli_nomem(d, "layer geometry");
-        else if (!(o && o->no_wedge_caps)) {
-            face_normals(s, fn);
-            cap_acute_wedges(s, fn, base);
-        }
-        free(fn);
         for (int32_t v = 0; v < s->nv; v++) scale[v] = 1;
         for (int64_t i = 0; i < l->n_nodes; i++) fixed[i] = i < ns;
     }
@@ -1202,7 +1297,12 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         double t2 = hbli_now();
         int64_t inverted = 0;
         if (do_untangle) {
-            hex_targets(l, ref);
+            hex_targets(l, h, ref);
+#ifdef HBL_UNTANGLE_BOUNDS /* HOOK: see node_bounds */
+            node_bounds(s, l, h, bound_anchor, bound_radius);
+            uo.anchor = bound_anchor;
+            uo.radius = bound_radius;
+#endif
             hbl_diag ud = {0};
             ud.log = d ? d->log : NULL;
             ud.log_user = d ? d->log_user : NULL;
@@ -1232,6 +1332,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     }
     if (st == HBL_OK) {
         for (int32_t v = 0; v < s->nv; v++) r->n_thinned += scale[v] < 1;
+        asked_thickness(s, H, ratio, h);
+        r->frac_full_thickness = full_fraction(s->nv, h, base, scale);
         hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &r->quality);
         if (r->n_overlaps)
             hbli_warn(d, "layer geometry: %lld overlapping quad pairs remain after %d rounds",
@@ -1250,5 +1352,9 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     free(fixed);
     free(ref);
     free(inner_hex);
+#ifdef HBL_UNTANGLE_BOUNDS
+    free(bound_anchor);
+    free(bound_radius);
+#endif
     return st;
 }
