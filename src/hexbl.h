@@ -702,6 +702,12 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
 /* Layer geometry (place.c, overlap.c; paper 4.5, 5.1, 5.4)                             */
 /* ------------------------------------------------------------------------------------ */
 
+/* Default time_geometry, s: the corpus's largest layers (~10^6 hexes) place and untangle
+ * in under 30 s on one core; gmshbench_laufrad (185k hexes, thousands of inverted hexes
+ * after the placement) used to untangle for many minutes. 120 s leaves the solver
+ * (~60 s on laufrad) and I/O inside a 300 s run. */
+#define HBL_GEOMETRY_DEFAULT_BUDGET 120.0
+
 /* Zero-initialise, then set what differs from the defaults. */
 typedef struct hbl_geometry_options {
     double thickness;       /* absolute layer thickness H; 0: from thickness_ratio */
@@ -726,6 +732,17 @@ typedef struct hbl_geometry_options {
                                (sj_threshold 0, cavities up to the whole layer), then one
                                bounded pass over the poor hexes (2 rounds, never the whole
                                layer) */
+    double time_geometry;   /* wall seconds for the whole call (placement rounds, untangling,
+                               overlap checks); when it ends the best state reached is kept
+                               (budget_hit). 0: 120 s; < 0: no limit. The first placement and
+                               its overlap check always run; each hbl_untangle call gets the
+                               time that is left (at most its own time_limit) */
+    const double *thickness_scale; /* [nv] or NULL (all 1): factor on each vertex's
+                               thickness H_v to start from, e.g. the scale of an earlier run
+                               (hbl_geometry_result.scale) on the same surface */
+    int no_overlap_thinning; /* 1: overlaps are detected and counted, but only inverted hexes
+                               thin the layer (the degradation's runs, which start from
+                               the thicknesses an earlier run reached) */
 } hbl_geometry_options;
 
 typedef struct hbl_geometry_result {
@@ -738,6 +755,16 @@ typedef struct hbl_geometry_result {
     int64_t n_thinned;          /* surface vertices whose thickness was reduced */
     hbl_untangle_result untangle; /* of the last round */
     double t_place, t_untangle, t_overlap, seconds;
+    int budget_hit;             /* 1: time_geometry ended the rounds (or cut an untangling);
+                                   the positions are the best state seen: fewest inverted
+                                   hexes, then fewest overlaps, then highest min SICN */
+    double time_budget;         /* the budget used, s (inf: none) */
+    int best_round;             /* round (1-based) whose positions are returned */
+    double *scale;              /* [nv] owned: the factor on H_v of the returned positions
+                                   (1 = as asked, halved by each thinning) */
+    int64_t n_full_thickness;   /* surface vertices whose final H_v is at least 0.9 x the
+                                   thickness asked (H or ratio x local edge, before the
+                                   acute-wedge caps and the thinning) */
 } hbl_geometry_result;
 
 /*
@@ -770,6 +797,20 @@ hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, h
 /* ------------------------------------------------------------------------------------ */
 /* The whole pipeline (pipeline.c, report.c; paper 4.1-4.5, 5.1)                        */
 /* ------------------------------------------------------------------------------------ */
+
+/* A surface vertex where hexes stay inverted after the degradation (see hbl_mesh_options),
+ * with the reason: "wall-quad" (a Q_s quad corner at the vertex has non-positive area: the
+ * surface mesh is already bad there), "user-constraint" (a simpler configuration would
+ * change an edge the user fixed), "no-placeable-configuration" (every configuration tried,
+ * down to the extrusion around it, left it inverted), "budget" (time_geometry ended before
+ * the ladder did), "not-tried" (degradation off or out of rounds). */
+typedef struct hbl_stuck_vertex {
+    int32_t vertex;     /* surface vertex, 0-based */
+    int64_t input_id;   /* 1-based input point id (hbl_surface.v_input + 1) */
+    double xyz[3];
+    int64_t hexes;      /* inverted hexes of its configuration */
+    char reason[32];
+} hbl_stuck_vertex;
 
 /* What one run did: filled by hbl_mesh_soup / hbl_mesh_arrays. Times are wall seconds;
  * a stage that did not run has time NAN (null in the JSON). t_read and t_write are the
@@ -816,6 +857,21 @@ typedef struct hbl_report {
     int64_t thinned_vertices;
     int64_t extrusion_hexes;
     int64_t warnings;          /* warnings the diag counted during the run */
+    /* geometry budget and degradation (hbl_mesh_options.no_degrade) */
+    int geometry_budget_hit;   /* time_geometry ended the stage: best state kept */
+    double time_geometry_budget; /* s (inf: none) */
+    double full_thickness_fraction; /* of the surface vertices, those whose final H_v is at
+                                   least 0.9 x the thickness asked */
+    int32_t simplified_vertices; /* vertices whose star valences are no longer the solver's */
+    int32_t degrade_rounds;    /* re-solve, rebuild, place and untangle rounds run */
+    double energy_solved;      /* Eq. 4 of the solver's valences (energy: of those used) */
+    double degrade_energy;     /* energy - energy_solved: what the simplifications cost */
+    int64_t n_stuck;           /* vertices where hexes stay inverted, and why */
+    hbl_stuck_vertex *stuck;   /* [n_stuck] owned (freed with the result) */
+    /* quality figures: Q_s quads (fixed by the surface) and poor hexes */
+    double wall_min_sicn;      /* min SICN of the wall quads Q_s (midpoint subdivision),
+                                  signed against their surface face's normal */
+    int64_t poor_hexes, extrusion_poor_hexes; /* hexes with SICN < 0.2 */
 } hbl_report;
 
 /* The report as pretty-printed JSON (one "key": value per line), starting with a flat
@@ -847,6 +903,23 @@ typedef struct hbl_mesh_options {
     int compare_extrusion;    /* 1: also place and untangle the all-2 extrusion layer and
                                  report its quality (timed apart, t_extrusion) */
     int no_check;             /* 1: skip hbl_layer_validate (cheap: on by default) */
+    /* Degradation (paper 5.4): hexes left inverted by the geometry stage (after its
+     * thinning rounds) are fixed by simpler configurations where they are: the valences
+     * around their vertex are re-solved with its non-2 valences moved one step towards 2,
+     * then with all its edges at 2 (the extrusion there), then with the edges of its 1- and
+     * 2-rings at 2, each time as fixed values of a local sub-problem so that every vertex
+     * stays realizable (last resort: the whole surface component, all-2 being feasible);
+     * the layer is rebuilt, validated, placed and untangled again, within the geometry
+     * budget. The best state (fewest inverted, then overlaps, then highest min SICN) is
+     * kept; the report lists what was simplified and what stays inverted and why. */
+    int no_degrade;           /* 1: keep the solver's configuration whatever the geometry
+                                 (also with geometry.no_untangle, placement only) */
+    int32_t max_degrade_rounds; /* 0: 8 */
+    /* Test and diagnosis hook: surface vertices (0-based) simplified in the first
+     * degradation round as if a hex of theirs stayed inverted (NULL: none); the state
+     * reached replaces the solver's even if it is not better. */
+    const int32_t *force_simplify;
+    int32_t n_force_simplify;
 } hbl_mesh_options;
 
 /* Everything a run produced; free with hbl_mesh_result_free. */

@@ -831,6 +831,7 @@ void hbl_geometry_result_free(hbl_geometry_result *r)
 {
     if (!r) return;
     free(r->overlap);
+    free(r->scale);
     memset(r, 0, sizeof *r);
 }
 
@@ -841,22 +842,44 @@ static int64_t count_inverted(const hbl_layer *l)
     return q.n_inverted;
 }
 
+/* The untangler's own time limit capped by what is left of the stage's budget (deadline 0:
+ * none). Returns 0 when nothing is left. */
+static int budget_limit(hbl_untangle_options *u, double deadline)
+{
+    if (deadline <= 0) return 1;
+    double left = deadline - hbli_now();
+    if (!(left > 0)) return 0;
+    if (!(u->time_limit > 0) || u->time_limit > left) u->time_limit = left;
+    return 1;
+}
+
 /* Untangle with the wall fixed. Two phases by default: the inverted hexes alone (cavities
  * grown up to the whole layer if need be), then one bounded pass over the poor ones (two
  * cavity rounds, never the whole layer: a poor hex at a corner that cannot be better
- * would otherwise grow its cavity to everything). */
+ * would otherwise grow its cavity to everything). Each call gets the time left before
+ * `deadline` (0: none); the second phase is skipped when none is left. */
 static hbl_status untangle_layer(hbl_layer *l, const uint8_t *fixed, const double *ref,
-                                 const hbl_untangle_options *uo, int two_phase,
+                                 const hbl_untangle_options *uo, int two_phase, double deadline,
                                  hbl_untangle_result *r, hbl_diag *d)
 {
-    if (!two_phase)
-        return hbl_untangle(l->n_nodes, l->xyz, fixed, l->n_hexes, l->hex_vtx, ref, uo, r, d);
+    memset(r, 0, sizeof *r);
     hbl_untangle_options a = *uo, b = *uo;
+    if (!budget_limit(&a, deadline)) {
+        r->budget_hit = 1;
+        r->inverted_before = r->inverted_after = count_inverted(l);
+        return HBL_ERR_BUDGET;
+    }
+    if (!two_phase)
+        return hbl_untangle(l->n_nodes, l->xyz, fixed, l->n_hexes, l->hex_vtx, ref, &a, r, d);
     a.sj_threshold = 0;
     b.max_rounds = 2;
     b.whole_fraction = 1;
     hbl_status st = hbl_untangle(l->n_nodes, l->xyz, fixed, l->n_hexes, l->hex_vtx, ref, &a, r, d);
     if (st != HBL_OK) return st;
+    if (!budget_limit(&b, deadline)) {
+        r->budget_hit = 1;
+        return HBL_OK; /* nothing inverted is left: only the smoothing pass is skipped */
+    }
     hbl_untangle_result rb;
     st = hbl_untangle(l->n_nodes, l->xyz, fixed, l->n_hexes, l->hex_vtx, ref, &b, &rb, d);
     r->inverted_after = rb.inverted_after;
@@ -874,6 +897,54 @@ static hbl_status untangle_layer(hbl_layer *l, const uint8_t *fixed, const doubl
     return st;
 }
 
+/* The best positions seen over the rounds, by a fixed rule: fewest inverted hexes, then
+ * fewest overlapping quad pairs, then the highest minimum SICN (the first state wins
+ * ties). Kept with the thickness scale and the overlaps they had. */
+typedef struct best_state {
+    int round;            /* 0: none yet */
+    int64_t inverted, n_overlaps;
+    double min_sicn;
+    double *xyz;          /* inner nodes only */
+    double *scale;
+    int32_t *overlap;
+    hbl_untangle_result untangle;
+} best_state;
+
+static int best_consider(best_state *b, const hbl_layer *l, int64_t ns, const double *scale,
+                         int32_t nv, int64_t n_overlaps, const int32_t *overlap,
+                         const hbl_untangle_result *ur, int round)
+{
+    hbl_mesh_quality q;
+    hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &q);
+    double ms = isfinite(q.min_sicn) ? q.min_sicn : -HUGE_VAL;
+    if (b->round) {
+        if (q.n_inverted != b->inverted) {
+            if (q.n_inverted > b->inverted) return 0;
+        } else if (n_overlaps != b->n_overlaps) {
+            if (n_overlaps > b->n_overlaps) return 0;
+        } else if (!(ms > b->min_sicn)) {
+            return 0;
+        }
+    }
+    int32_t *ov = NULL;
+    if (n_overlaps > 0) {
+        ov = hbli_malloc((size_t)n_overlaps * 2, sizeof(int32_t));
+        if (!ov) return -1;
+        memcpy(ov, overlap, (size_t)n_overlaps * 2 * sizeof(int32_t));
+    }
+    free(b->overlap);
+    b->overlap = ov;
+    b->round = round;
+    b->inverted = q.n_inverted;
+    b->n_overlaps = n_overlaps;
+    b->min_sicn = ms;
+    memcpy(b->xyz, l->xyz + 3 * ns, (size_t)(l->n_nodes - ns) * 3 * sizeof(double));
+    memcpy(b->scale, scale, (size_t)nv * sizeof(double));
+    if (ur) b->untangle = *ur;
+    else memset(&b->untangle, 0, sizeof b->untangle);
+    return 1;
+}
+
 hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                               const hbl_geometry_options *o, hbl_geometry_result *r,
                               hbl_diag *d)
@@ -887,27 +958,41 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     double ratio = o && o->thickness_ratio > 0 ? o->thickness_ratio : 0.5;
     int retries = !o || o->max_retries == 0 ? 4 : o->max_retries < 0 ? 0 : o->max_retries;
     int do_untangle = !o || !o->no_untangle, do_overlaps = !o || !o->no_overlaps;
+    int thin_overlaps = !o || !o->no_overlap_thinning;
+    double budget = !o || o->time_geometry == 0 ? HBL_GEOMETRY_DEFAULT_BUDGET
+                    : o->time_geometry < 0 || !isfinite(o->time_geometry) ? HUGE_VAL
+                                                                           : o->time_geometry;
+    double deadline = isfinite(budget) ? t_start + budget : 0;
+    r->time_budget = budget;
     hbl_untangle_options uo;
     if (o && o->untangle) uo = *o->untangle;
     else hbl_untangle_default_options(&uo);
     int two_phase = !(o && o->untangle);
 
     int64_t ns = (int64_t)s->nv + s->ne + s->nf;
-    double *base = hbli_malloc((size_t)s->nv, sizeof(double));
-    double *scale = hbli_malloc((size_t)s->nv, sizeof(double));
-    double *prev_scale = hbli_malloc((size_t)s->nv, sizeof(double));
-    double *h = hbli_malloc((size_t)s->nv, sizeof(double));
-    uint8_t *mark = hbli_malloc((size_t)s->nv, 1);
-    uint8_t *ruled = hbli_malloc((size_t)s->nv, 1);
+    size_t nvs = (size_t)(s->nv > 0 ? s->nv : 1), nin = (size_t)(l->n_nodes - ns + 1);
+    double *base = hbli_malloc(nvs, sizeof(double));
+    double *asked = hbli_malloc(nvs, sizeof(double));
+    double *scale = hbli_malloc(nvs, sizeof(double));
+    double *prev_scale = hbli_malloc(nvs, sizeof(double));
+    double *h = hbli_malloc(nvs, sizeof(double));
+    uint8_t *mark = hbli_malloc(nvs, 1);
+    uint8_t *ruled = hbli_malloc(nvs, 1);
     uint8_t *fixed = hbli_malloc((size_t)l->n_nodes, 1);
     double *ref = hbli_malloc((size_t)l->n_hexes * 72, sizeof(double));
     int64_t *inner_hex = hbli_malloc((size_t)l->n_inner, sizeof(int64_t));
+    best_state best;
+    memset(&best, 0, sizeof best);
+    best.xyz = hbli_malloc(nin * 3, sizeof(double));
+    best.scale = hbli_malloc(nvs, sizeof(double));
     hbl_status st = HBL_OK;
-    if (!base || !scale || !prev_scale || !h || !mark || !ruled || !fixed || !ref || !inner_hex)
+    if (!base || !asked || !scale || !prev_scale || !h || !mark || !ruled || !fixed || !ref ||
+        !inner_hex || !best.xyz || !best.scale)
         st = hbli_nomem(d, "layer geometry");
     if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
     if (st == HBL_OK) {
         base_thickness(s, H, ratio, base);
+        memcpy(asked, base, (size_t)s->nv * sizeof(double));
         double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
         if (!fn) st = hbli_nomem(d, "layer geometry");
         else if (!(o && o->no_wedge_caps)) {
@@ -915,12 +1000,19 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             cap_acute_wedges(s, fn, base);
         }
         free(fn);
-        for (int32_t v = 0; v < s->nv; v++) scale[v] = 1;
+        for (int32_t v = 0; v < s->nv; v++) {
+            double f = o && o->thickness_scale ? o->thickness_scale[v] : 1;
+            scale[v] = f > 0 && f <= 1 ? f : 1;
+        }
         for (int64_t i = 0; i < l->n_nodes; i++) fixed[i] = i < ns;
     }
     int pre_thinning = 1;
     int64_t last_placed_bad = INT64_MAX;
     for (int round = 0; st == HBL_OK && round <= retries; round++) {
+        if (round > 0 && deadline > 0 && hbli_now() >= deadline) {
+            r->budget_hit = 1;
+            break;
+        }
         double t0 = hbli_now();
         for (int32_t v = 0; v < s->nv; v++) h[v] = base[v] * scale[v];
         st = place_nodes(s, l, h, ruled, d);
@@ -940,7 +1032,12 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             if (do_overlaps) st = hbl_layer_overlaps(l, &r->n_overlaps, &r->overlap, d);
             r->t_overlap += hbli_now() - t1;
             if (st != HBL_OK) break;
-            int64_t bad = r->n_overlaps + count_inverted(l);
+            int64_t bad = (thin_overlaps ? r->n_overlaps : 0) + count_inverted(l);
+            if (best_consider(&best, l, ns, scale, s->nv, r->n_overlaps, r->overlap, NULL,
+                              round + 1) < 0) {
+                st = hbli_nomem(d, "layer geometry");
+                break;
+            }
             /* thinning that did not reduce them will not: they come from the configuration
              * (e.g. irregular valences), the untangler is tried instead */
             if (bad && bad >= last_placed_bad) {
@@ -952,8 +1049,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             last_placed_bad = bad;
             if (bad) {
                 memcpy(prev_scale, scale, (size_t)s->nv * sizeof(double));
-                int64_t thinned = thin_around(s, l, inner_hex, r->n_overlaps, r->overlap, 1,
-                                              scale, mark);
+                int64_t thinned = thin_around(s, l, inner_hex, thin_overlaps ? r->n_overlaps : 0,
+                                              r->overlap, 1, scale, mark);
                 hbli_info(d, 1, "geometry round %d: placement has %lld overlapping quad pairs "
                           "and %lld inverted hexes, thickness halved at %lld vertices",
                           round + 1, (long long)r->n_overlaps,
@@ -963,21 +1060,27 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         }
         double t2 = hbli_now();
         int64_t inverted = 0;
+        int cut = 0;
         if (do_untangle) {
             hex_targets(l, ref);
             hbl_diag ud = {0};
             ud.log = d ? d->log : NULL;
             ud.log_user = d ? d->log_user : NULL;
-            hbl_status us = untangle_layer(l, fixed, ref, &uo, two_phase, &r->untangle, &ud);
+            hbl_status us = untangle_layer(l, fixed, ref, &uo, two_phase, deadline, &r->untangle,
+                                           &ud);
             if (us == HBL_ERR_NOMEM || us == HBL_ERR_USAGE || us == HBL_ERR_INPUT) {
                 if (d && d->status == HBL_OK) *d = ud;
                 st = us;
                 break;
             }
             inverted = r->untangle.inverted_after;
+            /* the untangler's own time_limit is not the stage's budget */
+            cut = r->untangle.budget_hit && deadline > 0 && hbli_now() >= deadline - 1e-3;
             if (us != HBL_OK)
                 hbli_info(d, 1, "geometry round %d: %lld hexes left inverted (%s)", round + 1,
                           (long long)inverted, ud.message);
+        } else {
+            inverted = count_inverted(l);
         }
         double t3 = hbli_now();
         r->t_untangle += t3 - t2;
@@ -986,15 +1089,51 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             r->t_overlap += hbli_now() - t3;
             if (st != HBL_OK) break;
         }
-        if ((r->n_overlaps == 0 && inverted == 0) || round == retries || !do_untangle) break;
-        int64_t thinned = thin_around(s, l, inner_hex, r->n_overlaps, r->overlap, 1, scale, mark);
+        if (best_consider(&best, l, ns, scale, s->nv, r->n_overlaps, r->overlap,
+                          do_untangle ? &r->untangle : NULL, round + 1) < 0) {
+            st = hbli_nomem(d, "layer geometry");
+            break;
+        }
+        if (cut) {
+            r->budget_hit = 1;
+            break;
+        }
+        if (((r->n_overlaps == 0 || !thin_overlaps) && inverted == 0) || round == retries ||
+            !do_untangle)
+            break;
+        int64_t thinned = thin_around(s, l, inner_hex, thin_overlaps ? r->n_overlaps : 0,
+                                      r->overlap, 1, scale, mark);
         hbli_info(d, 1, "geometry round %d: %lld overlapping quad pairs, %lld inverted hexes, "
                   "thickness halved at %lld vertices", round + 1, (long long)r->n_overlaps,
                   (long long)inverted, (long long)thinned);
     }
+    if (st == HBL_OK && best.round) {
+        /* the best state seen, which is the last one unless a later round did worse */
+        memcpy(l->xyz + 3 * ns, best.xyz, (size_t)(l->n_nodes - ns) * 3 * sizeof(double));
+        free(r->overlap);
+        r->overlap = best.overlap;
+        best.overlap = NULL;
+        r->n_overlaps = best.n_overlaps;
+        if (best.untangle.seconds > 0 || best.untangle.n_problems > 0) r->untangle = best.untangle;
+        r->best_round = best.round;
+        r->scale = best.scale;
+        best.scale = NULL;
+    } else if (st == HBL_OK) {
+        r->scale = scale; /* no state evaluated: the positions are the last placement's */
+        scale = NULL;
+    }
     if (st == HBL_OK) {
-        for (int32_t v = 0; v < s->nv; v++) r->n_thinned += scale[v] < 1;
+        for (int32_t v = 0; v < s->nv; v++) {
+            r->n_thinned += r->scale[v] < 1;
+            r->n_full_thickness += base[v] * r->scale[v] >= 0.9 * asked[v];
+        }
         hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &r->quality);
+        if (r->budget_hit)
+            hbli_warn(d, "layer geometry: the time budget of %.3g s ended the stage after %d "
+                      "round%s; the best state seen is kept (round %d: %lld inverted hexes, "
+                      "%lld overlapping quad pairs)",
+                      budget, r->rounds, r->rounds == 1 ? "" : "s", r->best_round,
+                      (long long)r->quality.n_inverted, (long long)r->n_overlaps);
         if (r->n_overlaps)
             hbli_warn(d, "layer geometry: %lld overlapping quad pairs remain after %d rounds",
                       (long long)r->n_overlaps, r->rounds);
@@ -1004,6 +1143,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     }
     r->seconds = hbli_now() - t_start;
     free(base);
+    free(asked);
     free(scale);
     free(prev_scale);
     free(h);
@@ -1012,5 +1152,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     free(fixed);
     free(ref);
     free(inner_hex);
+    free(best.xyz);
+    free(best.scale);
+    free(best.overlap);
     return st;
 }
