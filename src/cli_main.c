@@ -38,6 +38,12 @@ static void main_usage(FILE *f)
             "  --dump-subproblems DIR  write every sub-problem as DIR/sub_<i>_a<attempt>.hblp\n"
             "  --thickness H           absolute layer thickness\n"
             "  --thickness-ratio R     thickness R x the local Q_s edge length (default 0.5)\n"
+            "  --time-geometry S       seconds for placement, untangling and degradation\n"
+            "                          (default 120); when they end, the best state reached is\n"
+            "                          kept and a warning says so\n"
+            "  --no-degrade            keep the solved configuration where hexes stay inverted\n"
+            "                          (default: simpler configurations there, down to the\n"
+            "                          extrusion)\n"
             "  --no-untangle           placement only\n"
             "  --no-geometry           topology only: the provisional node positions\n"
             "  --no-compare            skip the extrusion comparison (its quality in the report)\n"
@@ -98,6 +104,7 @@ static int parse_main_args(int argc, char **argv, main_args *a)
         if (!strcmp(arg, "--extrude")) o->extrude = 1;
         else if (!strcmp(arg, "--no-untangle")) o->geometry.no_untangle = 1;
         else if (!strcmp(arg, "--no-compare")) o->compare_extrusion = 0;
+        else if (!strcmp(arg, "--no-degrade")) o->no_degrade = 1;
         else if (!strcmp(arg, "--no-geometry")) o->no_geometry = 1;
         else if (!strcmp(arg, "--same-valence-per-curve")) o->same_valence_per_curve = 1;
         else if (!strcmp(arg, "--strict")) a->strict = 1;
@@ -129,6 +136,15 @@ static int parse_main_args(int argc, char **argv, main_args *a)
             if (rc < 0 || parse_time(val, &o->valences.cp.time_init)) return 1;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--time-improve", &val)) != 0) {
             if (rc < 0 || parse_time(val, &o->valences.cp.time_improve)) return 1;
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--time-geometry", &val)) != 0) {
+            double tg;
+            if (rc < 0) return 1;
+            if (hbl_cli_parse_double(val, &tg) || !isfinite(tg) || !(tg > 0)) {
+                fprintf(stderr, "error: --time-geometry wants seconds, a finite number > 0 "
+                                "(got '%s')\n", val);
+                return 1;
+            }
+            o->geometry.time_geometry = tg;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--thickness", &val)) != 0) {
             if (rc < 0 || hbl_cli_parse_double(val, &o->geometry.thickness) ||
                 !(o->geometry.thickness > 0) || !isfinite(o->geometry.thickness))

@@ -399,4 +399,43 @@ double hbli_bvh_ray(const hbli_bvh *b, const double o[3], const double dir[3], d
                                   const double dir[3], double tmax),
                     void *user, int32_t *best);
 
+/* ---- degradation (degrade.c, paper 5.4) ----------------------------------------------- */
+
+/* What hbli_degrade needs: the surface, its ideal valences, the options the layer and its
+ * geometry were built with, the user's constraints (kept), the budget's end. */
+typedef struct hbli_degrade_in {
+    const hbl_surface *s;
+    const hbl_ideal *id;
+    const hbl_layer_options *lopt;
+    const hbl_geometry_options *gopt;
+    int64_t n_fixed;
+    const int32_t *fixed_edge;
+    const int8_t *fixed_value;
+    int32_t n_groups;
+    const int64_t *group_off;
+    const int32_t *group_edge;
+    int32_t max_rounds;      /* 0: none (only the list of what stays inverted) */
+    const int32_t *force;    /* vertices simplified in the first round whatever happens */
+    int32_t n_force;
+    double deadline;         /* hbli_now() time the stage ends, 0: none */
+} hbli_degrade_in;
+
+typedef struct hbli_degrade_out {
+    int rounds;              /* rebuild + geometry rounds run */
+    int budget_hit;
+    int32_t simplified;      /* vertices whose star differs from the valences given */
+    int64_t n_stuck;
+    hbl_stuck_vertex *stuck; /* malloc'ed */
+} hbli_degrade_out;
+
+/* Simplify the configuration where hexes stay inverted (see degrade.c): n [ne], the layer
+ * built on it and its geometry result are replaced by the best state reached (the given
+ * one if nothing was better). Errors: memory, or a rebuilt layer the validator rejects. */
+hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
+                        hbl_geometry_result *g, hbli_degrade_out *out, hbl_diag *d);
+/* Min SICN of the Q_s quads, each signed against its surface face's normal (1 if none). */
+double hbli_wall_min_sicn(const hbl_surface *s, const hbl_layer *l);
+/* Hexes whose SICN is below threshold (or not a number). */
+int64_t hbli_count_poor_hexes(const hbl_layer *l, double threshold);
+
 #endif /* HBL_INTERNAL_H */

@@ -11,6 +11,9 @@
 #include <math.h>
 #include <time.h>
 
+/* Hexes below this SICN are counted as poor in the report. */
+#define HBL_POOR_SICN 0.2
+
 /* Processor time of the process in seconds (wall time on a shared machine says little). */
 static double cpu_now(void)
 {
@@ -29,6 +32,9 @@ static void report_init(hbl_report *r, const char *name)
     r->time_init = r->time_improve = NAN;
     r->quality.min_sicn = r->quality.mean_sicn = r->quality.min_sj = r->quality.mean_sj = NAN;
     r->extrusion_quality = r->quality;
+    r->energy_solved = r->degrade_energy = r->time_geometry_budget = NAN;
+    r->full_thickness_fraction = r->wall_min_sicn = NAN;
+    r->extrusion_poor_hexes = -1;
 }
 
 static int cmp_i32(const void *pa, const void *pb)
@@ -84,7 +90,8 @@ static hbl_status report_subproblems(hbl_report *r, const hbl_valences *v, hbl_d
 
 /* Seeds, sub-problems and solve, with the user's curve rules turned into edge
  * constraints first. */
-static hbl_status solve_valences(hbl_mesh_result *out, const hbl_mesh_options *o, hbl_diag *d)
+static hbl_status solve_valences(hbl_mesh_result *out, const hbl_mesh_options *o,
+                                 hbl_valence_options *vop, hbl_constraints *cp, hbl_diag *d)
 {
     hbl_report *r = &out->report;
     hbl_valence_options vo = o->valences;
@@ -117,7 +124,9 @@ static hbl_status solve_valences(hbl_mesh_result *out, const hbl_mesh_options *o
     hbl_status st = hbl_valences_compute(&out->surface, &out->ideal, &vo, &out->valences, d);
     r->t_solve = hbli_now() - t;
     r->cpu_solve = cpu_now() - cpu;
-    hbl_constraints_free(&c);
+    /* the constraints stay the caller's: the degradation keeps them */
+    *cp = c;
+    *vop = vo;
     if (st != HBL_OK) return st;
     st = report_subproblems(r, &out->valences, d);
     if (st != HBL_OK) return st;
@@ -167,6 +176,7 @@ static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options
         r->extrusion_quality = g.quality;
         r->extrusion_overlaps = g.n_overlaps;
         r->extrusion_hexes = l.n_hexes;
+        r->extrusion_poor_hexes = hbli_count_poor_hexes(&l, HBL_POOR_SICN);
         log_quality(d, "extrusion comparison", &g, r->t_extrusion);
     } else {
         hbli_warn(d, "extrusion comparison failed: %s", dd.message);
@@ -180,6 +190,7 @@ static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options
 static void report_layer(hbl_report *r, const hbl_mesh_result *out)
 {
     const hbl_layer *l = &out->layer;
+    r->irregular_vertices = r->feature_vertices = 0;
     r->hexes = l->n_hexes;
     r->nodes = l->n_nodes;
     r->wall_quads = l->n_wall;
@@ -211,9 +222,126 @@ static void report_energy(hbl_report *r, const hbl_mesh_result *out)
         r->changed_from_nstar += v->n[e] != out->ideal.nstar[e];
 }
 
+/* ---- geometry and degradation ------------------------------------------------------------ */
+
+/* The geometry stage's warnings become detail lines: after the degradation the pipeline
+ * says once what is left. */
+static void stage_log(void *user, int level, const char *line)
+{
+    hbl_diag *d = user;
+    if (d && d->log) d->log(d->log_user, level == 0 ? 2 : level, line);
+}
+
+static void pass_error(hbl_diag *d, const hbl_diag *q)
+{
+    if (!d || d->status != HBL_OK || q->status == HBL_OK) return;
+    d->status = q->status;
+    memcpy(d->kind, q->kind, sizeof d->kind);
+    memcpy(d->message, q->message, sizeof d->message);
+    d->line = q->line;
+    d->element = q->element;
+}
+
+/* Placement and untangling within the budget, then the degradation of what stays
+ * inverted (degrade.c) with the time left, then the report's geometry figures. */
+static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o,
+                                 const hbl_valence_options *vo, hbl_diag *d)
+{
+    hbl_report *r = &out->report;
+    const hbl_surface *s = &out->surface;
+    double t = hbli_now(), c = cpu_now();
+    double tg = o->geometry.time_geometry;
+    double budget = tg == 0 ? HBL_GEOMETRY_DEFAULT_BUDGET : tg < 0 || !isfinite(tg) ? INFINITY : tg;
+    double deadline = isfinite(budget) ? t + budget : 0;
+    r->time_geometry_budget = budget;
+    hbl_diag gd = {0};
+    gd.log = stage_log;
+    gd.log_user = d;
+    hbl_status st = hbl_layer_geometry(s, &out->layer, &o->geometry, &out->geometry, &gd);
+    if (st != HBL_OK) {
+        pass_error(d, &gd);
+        return st;
+    }
+    r->inverted_placed = out->geometry.inverted_placed;
+    int64_t inverted0 = out->geometry.quality.n_inverted;
+    hbli_degrade_in din;
+    memset(&din, 0, sizeof din);
+    din.s = s;
+    din.id = &out->ideal;
+    din.lopt = &o->layer;
+    din.gopt = &o->geometry;
+    din.n_fixed = vo->n_fixed;
+    din.fixed_edge = vo->fixed_edge;
+    din.fixed_value = vo->fixed_value;
+    din.n_groups = vo->n_groups;
+    din.group_off = vo->group_off;
+    din.group_edge = vo->group_edge;
+    /* placement only (no_untangle) is a diagnosis of the placement: nothing is degraded */
+    din.max_rounds = o->no_degrade || o->geometry.no_untangle ? 0
+                     : o->max_degrade_rounds > 0             ? o->max_degrade_rounds
+                                                             : 8;
+    din.force = o->force_simplify;
+    din.n_force = o->force_simplify ? o->n_force_simplify : 0;
+    din.deadline = deadline;
+    hbli_degrade_out dout;
+    st = hbli_degrade(&din, out->valences.n, &out->layer, &out->geometry, &dout, d);
+    if (st != HBL_OK) {
+        free(dout.stuck);
+        return st;
+    }
+    r->n_stuck = dout.n_stuck;
+    r->stuck = dout.stuck;
+    r->simplified_vertices = dout.simplified;
+    r->degrade_rounds = dout.rounds;
+    r->geometry_budget_hit = out->geometry.budget_hit || dout.budget_hit;
+    /* the valences used are the degraded ones: energy, classes and sizes follow them */
+    out->valences.energy = hbl_valence_energy(s->ne, out->ideal.x, out->valences.n);
+    report_energy(r, out);
+    r->degrade_energy = r->energy - r->energy_solved;
+    report_layer(r, out);
+    r->t_geometry = hbli_now() - t;
+    r->cpu_geometry = cpu_now() - c;
+    r->geometry = 1;
+    r->quality = out->geometry.quality;
+    r->overlaps = out->geometry.n_overlaps;
+    r->geometry_rounds = out->geometry.rounds;
+    r->thinned_vertices = out->geometry.n_thinned;
+    r->full_thickness_fraction =
+        s->nv > 0 ? (double)out->geometry.n_full_thickness / (double)s->nv : 1.0;
+    if (dout.rounds > 0)
+        hbli_info(d, 1, "degradation: %d round%s, %lld -> %lld inverted hexes, %d vertices "
+                  "simplified (energy %+.6g), %lld vertices thinned",
+                  dout.rounds, dout.rounds == 1 ? "" : "s", (long long)inverted0,
+                  (long long)r->quality.n_inverted, r->simplified_vertices, r->degrade_energy,
+                  (long long)r->thinned_vertices);
+    log_quality(d, "geometry", &out->geometry, r->t_geometry);
+    if (r->geometry_budget_hit)
+        hbli_warn(d, "layer geometry: the time budget (%.3g s) ended the stage; the best state "
+                  "seen is kept (%lld inverted hexes, %lld overlapping quad pairs)",
+                  budget, (long long)r->quality.n_inverted, (long long)r->overlaps);
+    if (r->overlaps)
+        hbli_warn(d, "layer geometry: %lld overlapping quad pairs remain",
+                  (long long)r->overlaps);
+    if (r->quality.n_inverted) {
+        hbli_warn(d, "layer geometry: %lld hexes remain inverted at %lld surface vertices",
+                  (long long)r->quality.n_inverted, (long long)r->n_stuck);
+        for (int64_t i = 0; i < r->n_stuck && i < 10; i++) {
+            const hbl_stuck_vertex *x = &r->stuck[i];
+            hbli_warn(d, "  vertex %lld (%.6g, %.6g, %.6g): %lld inverted hex%s, %s",
+                      (long long)x->input_id, x->xyz[0], x->xyz[1], x->xyz[2],
+                      (long long)x->hexes, x->hexes == 1 ? "" : "es", x->reason);
+        }
+        if (r->n_stuck > 10)
+            hbli_warn(d, "  ... and %lld more vertices (listed in the report)",
+                      (long long)(r->n_stuck - 10));
+    }
+    return HBL_OK;
+}
+
 /* ---- the pipeline ------------------------------------------------------------------------- */
 
-static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o, hbl_diag *d)
+static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
+                             hbl_valence_options *vo, hbl_constraints *uc, hbl_diag *d)
 {
     hbl_report *r = &out->report;
     const hbl_surface *s = &out->surface;
@@ -237,10 +365,12 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o, hb
         r->t_solve = hbli_now() - t;
         hbli_info(d, 1, "valences: extrusion, n_e = 2 on all %d edges", s->ne);
     } else {
-        st = solve_valences(out, o, d);
+        st = solve_valences(out, o, vo, uc, d);
     }
     if (st != HBL_OK) return st;
     report_energy(r, out);
+    r->energy_solved = r->energy;
+    r->degrade_energy = 0;
     hbli_info(d, 1, "energy (Eq. 4) %.6g, extrusion %.6g (%.1f%% lower), %d edges off n*",
               r->energy, r->energy_extrusion, r->energy_reduction_pct, r->changed_from_nstar);
 
@@ -269,22 +399,13 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o, hb
     }
 
     if (!o->no_geometry) {
-        t = hbli_now();
-        double c = cpu_now();
-        st = hbl_layer_geometry(s, &out->layer, &o->geometry, &out->geometry, d);
+        st = geometry_stage(out, o, vo, d);
         if (st != HBL_OK) return st;
-        r->t_geometry = hbli_now() - t;
-        r->cpu_geometry = cpu_now() - c;
-        r->geometry = 1;
-        r->quality = out->geometry.quality;
-        r->overlaps = out->geometry.n_overlaps;
-        r->inverted_placed = out->geometry.inverted_placed;
-        r->geometry_rounds = out->geometry.rounds;
-        r->thinned_vertices = out->geometry.n_thinned;
-        log_quality(d, "geometry", &out->geometry, r->t_geometry);
     } else {
         hbl_mesh_hex_quality(out->layer.xyz, out->layer.n_hexes, out->layer.hex_vtx, &r->quality);
     }
+    r->wall_min_sicn = hbli_wall_min_sicn(s, &out->layer);
+    r->poor_hexes = hbli_count_poor_hexes(&out->layer, HBL_POOR_SICN);
 
     if (o->compare_extrusion && !o->no_geometry) {
         if (all_two(&out->valences)) {
@@ -293,6 +414,7 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o, hb
             r->extrusion_quality = r->quality;
             r->extrusion_overlaps = r->overlaps;
             r->extrusion_hexes = r->hexes;
+            r->extrusion_poor_hexes = r->poor_hexes;
             r->t_extrusion = 0;
         } else {
             st = compare_extrusion(out, o, d);
@@ -332,7 +454,11 @@ hbl_status hbl_mesh_soup(const hbl_soup *soup, const char *name, const hbl_mesh_
                   "%lld faces flipped), %.3f s",
                   s->nv, s->ne, s->nf, s->n_comp, s->n_comp == 1 ? "" : "s",
                   (long long)s->n_merged, (long long)s->n_flipped, r->t_surface);
-        st = run_stages(out, o, d);
+        hbl_valence_options vo = o->valences;
+        hbl_constraints uc;
+        memset(&uc, 0, sizeof uc);
+        st = run_stages(out, o, &vo, &uc, d);
+        hbl_constraints_free(&uc);
     }
     r->t_total = hbli_now() - t0;
     r->cpu_total = cpu_now() - c0;
@@ -375,6 +501,7 @@ void hbl_mesh_result_free(hbl_mesh_result *r)
     hbl_layer_free(&r->layer);
     hbl_geometry_result_free(&r->geometry);
     free(r->report.sub);
+    free(r->report.stuck);
     memset(r, 0, sizeof *r);
 }
 

@@ -169,7 +169,34 @@ static void json_summary(jw *w, const hbl_report *r)
     jw_num(w, "time_total", r->t_total);
     jw_num(w, "time_geometry_per_10k_hexes", per_10k(r->t_geometry, r->hexes));
     jw_num(w, "time_total_per_10k_hexes", per_10k(r->t_total, r->hexes));
+    jw_num(w, "wall_min_sicn", r->wall_min_sicn);
+    jw_int(w, "poor_hexes", r->poor_hexes);
+    if (r->compared) jw_int(w, "extrusion_poor_hexes", r->extrusion_poor_hexes);
+    else jw_null(w, "extrusion_poor_hexes");
+    jw_bool(w, "geometry_budget_hit", r->geometry_budget_hit);
+    jw_int(w, "thinned_vertices", r->thinned_vertices);
+    jw_num(w, "full_thickness_fraction", r->full_thickness_fraction);
+    jw_int(w, "simplified_vertices", r->simplified_vertices);
+    jw_num(w, "degrade_energy", r->degrade_energy);
+    jw_int(w, "stuck_vertices", r->n_stuck);
     jw_close(w, '}');
+}
+
+static void json_stuck(jw *w, const hbl_report *r)
+{
+    jw_open(w, "stuck", '[');
+    for (int64_t i = 0; i < r->n_stuck; i++) {
+        const hbl_stuck_vertex *x = &r->stuck[i];
+        jw_open(w, NULL, '{');
+        jw_int(w, "vertex", x->input_id);
+        jw_open(w, "position", '[');
+        for (int k = 0; k < 3; k++) jw_num(w, NULL, x->xyz[k]);
+        jw_close(w, ']');
+        jw_int(w, "inverted_hexes", x->hexes);
+        jw_str(w, "reason", x->reason);
+        jw_close(w, '}');
+    }
+    jw_close(w, ']');
 }
 
 static void json_quality(jw *w, const char *key, const hbl_mesh_quality *q, int64_t overlaps)
@@ -289,7 +316,10 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
     jw_bool(&w, "ran", r->geometry);
     jw_int(&w, "rounds", r->geometry_rounds);
     jw_int(&w, "inverted_after_placement", r->inverted_placed);
-    jw_int(&w, "thinned_vertices", r->thinned_vertices);
+    jw_num(&w, "time_budget", r->time_geometry_budget);
+    jw_int(&w, "degrade_rounds", r->degrade_rounds);
+    jw_num(&w, "energy_solved", r->energy_solved);
+    json_stuck(&w, r);
     jw_close(&w, '}');
     json_quality(&w, "layer_quality", &r->quality, r->overlaps);
     if (r->compared) json_quality(&w, "extrusion_quality", &r->extrusion_quality,
@@ -341,13 +371,22 @@ hbl_status hbl_report_summary(const hbl_report *r, char **text, hbl_diag *d)
               "inverted, %lld overlaps\n",
               r->quality.min_sicn, r->quality.mean_sicn, r->quality.min_sj, r->quality.mean_sj,
               (long long)r->quality.n_inverted, (long long)r->overlaps);
+    sb_printf(&b, "            %lld hexes with SICN < 0.2; wall quads Q_s SICN min %.3f\n",
+              (long long)r->poor_hexes, r->wall_min_sicn);
     if (r->compared)
         sb_printf(&b,
                   "  extrusion SICN min %.3f mean %.3f, scaled Jacobian min %.3f, %lld inverted, "
-                  "%lld overlaps\n",
+                  "%lld overlaps, %lld with SICN < 0.2\n",
                   r->extrusion_quality.min_sicn, r->extrusion_quality.mean_sicn,
                   r->extrusion_quality.min_sj, (long long)r->extrusion_quality.n_inverted,
-                  (long long)r->extrusion_overlaps);
+                  (long long)r->extrusion_overlaps, (long long)r->extrusion_poor_hexes);
+    if (r->geometry)
+        sb_printf(&b,
+                  "  degraded  %lld vertices thinned (%.1f%% at >= 0.9 x the thickness asked), "
+                  "%d simplified (energy %+.6g), %lld with hexes left inverted%s\n",
+                  (long long)r->thinned_vertices, 100 * r->full_thickness_fraction,
+                  r->simplified_vertices, r->degrade_energy, (long long)r->n_stuck,
+                  r->geometry_budget_hit ? "; geometry budget hit" : "");
     sb_printf(&b, "  time     ");
     sb_time(&b, "read", r->t_read);
     sb_time(&b, "solve", r->t_solve);

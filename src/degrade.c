@@ -1,0 +1,595 @@
+/*
+ * degrade.c -- degrade, never fail (paper 5.4): where hexes stay inverted after the
+ * geometry stage's thinning rounds, the configuration is made simpler where they are, in
+ * order of cost, until they are not:
+ *
+ *   level 1  the non-2 valences of the vertex move one step towards 2 (3 -> at most 2..
+ *            the rest of the domain below 3, 4 -> at most 3, 1 -> at least 2): the
+ *            offending valences are excluded;
+ *   level 2  every edge of the vertex at 2 (the extrusion there);
+ *   level 3  every edge of its 1-ring at 2;  level 4  of its 2-ring.
+ *
+ * A vertex whose star is already all 2 (an extrusion vertex whose hexes are bent by its
+ * neighbours' configurations) starts at level 3. The restrictions are the domains of a
+ * local sub-problem of Eq. 3 (hbli_build_subproblem, the edges around the vertices changed
+ * this round; the edges outside stay as they are and are fixed in its polygons), solved by
+ * branch and bound, so every vertex sequence stays realizable (Prop. 1 / the disk tables);
+ * a sub-problem with no solution is grown (twice), then the whole surface component is
+ * solved with all-2 as incumbent (feasible unless user constraints forbid it). Then the
+ * layer is rebuilt (hbl_layer_build), validated (hbl_layer_validate must pass), placed and
+ * untangled again from the thicknesses reached so far, within the geometry budget. Every
+ * state is compared by the rule of the geometry stage (fewest inverted hexes, then fewest
+ * overlapping quad pairs, then highest minimum SICN) and the best one is kept.
+ *
+ * What stays inverted is blamed on its surface vertex (corner 0 of the hex): the surface
+ * ("wall-quad": a Q_s quad at the vertex is already inverted or flat), the user's fixed
+ * valences or curve groups ("user-constraint"), the ladder's end
+ * ("no-placeable-configuration"), the budget ("budget"), or nothing tried ("not-tried").
+ */
+#include "hbl_internal.h"
+
+#include <math.h>
+
+enum { LEVEL_MAX = 4 };
+
+/* SICN of the Q_s quad of star slot q (vertex v, face f), signed against f's normal
+ * (Newell's, from the face's corners): <= 0 when the surface is inverted or flat there. */
+static double wall_quad_sicn(const hbl_surface *s, const hbl_layer *l, int64_t q)
+{
+    int32_t f = l->wall_vtx[4 * q + 2] - s->nv - s->ne;
+    double n[3] = {0, 0, 0};
+    for (int64_t k = s->f_off[f]; k < s->f_off[f + 1]; k++) {
+        int64_t k1 = k + 1 < s->f_off[f + 1] ? k + 1 : s->f_off[f];
+        const double *a = s->xyz + 3 * (int64_t)s->f_vtx[k], *b = s->xyz + 3 * (int64_t)s->f_vtx[k1];
+        n[0] += (a[1] - b[1]) * (a[2] + b[2]);
+        n[1] += (a[2] - b[2]) * (a[0] + b[0]);
+        n[2] += (a[0] - b[0]) * (a[1] + b[1]);
+    }
+    double p[4][3];
+    for (int c = 0; c < 4; c++)
+        memcpy(p[c], l->xyz + 3 * (int64_t)l->wall_vtx[4 * q + c], 3 * sizeof(double));
+    return hbl_quad_sicn((const double(*)[3])p, n);
+}
+
+double hbli_wall_min_sicn(const hbl_surface *s, const hbl_layer *l)
+{
+    double mn = l->n_wall > 0 ? HUGE_VAL : 1;
+    for (int64_t q = 0; q < l->n_wall; q++) {
+        double v = wall_quad_sicn(s, l, q);
+        if (v < mn || !isfinite(v)) mn = isfinite(v) ? v : -1;
+    }
+    return mn;
+}
+
+int64_t hbli_count_poor_hexes(const hbl_layer *l, double threshold)
+{
+    int64_t n = 0;
+    for (int64_t h = 0; h < l->n_hexes; h++) {
+        double p[8][3];
+        hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
+        double q = hbl_hex_sicn((const double(*)[3])p);
+        n += !(q >= threshold);
+    }
+    return n;
+}
+
+/* ---- one state: valences, layer, geometry ---------------------------------------------- */
+
+typedef struct dstate {
+    int8_t *n;
+    hbl_layer l;
+    hbl_geometry_result g;
+} dstate;
+
+static void dstate_free(dstate *x)
+{
+    free(x->n);
+    hbl_layer_free(&x->l);
+    hbl_geometry_result_free(&x->g);
+    memset(x, 0, sizeof *x);
+}
+
+/* Better by the geometry stage's rule? */
+static int dstate_better(const dstate *a, const dstate *b)
+{
+    if (a->g.quality.n_inverted != b->g.quality.n_inverted)
+        return a->g.quality.n_inverted < b->g.quality.n_inverted;
+    if (a->g.n_overlaps != b->g.n_overlaps) return a->g.n_overlaps < b->g.n_overlaps;
+    return a->g.quality.min_sicn > b->g.quality.min_sicn;
+}
+
+/* Inverted hexes per surface vertex (corner 0) into cnt[nv]; returns the total. */
+static int64_t inverted_per_vertex(const hbl_layer *l, int64_t *cnt)
+{
+    memset(cnt, 0, (size_t)l->nv * sizeof *cnt);
+    int64_t n = 0;
+    for (int32_t v = 0; v < l->nv; v++)
+        for (int64_t h = l->disk_off[v]; h < l->disk_off[v + 1]; h++) {
+            double p[8][3], det[8];
+            hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
+            hbl_hex_corner_dets((const double(*)[3])p, det);
+            int bad = 0;
+            for (int c = 0; c < 8; c++) bad |= !(det[c] > 0);
+            cnt[v] += bad;
+            n += bad;
+        }
+    return n;
+}
+
+/* The geometry stage's log, its warnings told as detail (the stage is run again and
+ * again here; the pipeline says once what is left). */
+static void quiet_log(void *user, int level, const char *line)
+{
+    hbl_diag *d = user;
+    if (d && d->log) d->log(d->log_user, level == 0 ? 2 : level < 2 ? 2 : level, line);
+}
+
+/* The first error of a sub-call's diag into the caller's (its log stays its own). */
+static void pass_error(hbl_diag *d, const hbl_diag *q)
+{
+    if (!d || d->status != HBL_OK || q->status == HBL_OK) return;
+    d->status = q->status;
+    memcpy(d->kind, q->kind, sizeof d->kind);
+    memcpy(d->message, q->message, sizeof d->message);
+    d->line = q->line;
+    d->element = q->element;
+}
+
+/* ---- the ladder ---------------------------------------------------------------------------- */
+
+typedef struct dctx {
+    const hbl_surface *s;
+    const hbl_ideal *id;
+    const hbli_degrade_in *in;
+    int8_t *ufix;    /* [ne] user value or 0 */
+    uint8_t *ugroup; /* [ne] 1: edge of a user group (kept as it is) */
+    int8_t *dlo, *dhi; /* [ne] domain left to the edge by the simplifications */
+    uint8_t *level;  /* [nv] */
+    uint8_t *blocked;  /* [nv] 1: a user constraint stopped a simplification */
+    int32_t *depth;  /* [nv] BFS scratch, -1 */
+    int32_t *queue;  /* [nv] */
+    int32_t *edist;  /* [ne] */
+    int32_t *edges;  /* [ne] */
+    uint8_t *emark;  /* [ne] */
+    hbl_diag *d;
+} dctx;
+
+static int32_t other_end(const hbl_surface *s, int32_t e, int32_t v)
+{
+    return s->e_vtx[2 * e] == v ? s->e_vtx[2 * e + 1] : s->e_vtx[2 * e];
+}
+
+/* Vertices within `radius` edges of the marked ones (depth[] >= 0 on entry for the
+ * sources, -1 elsewhere); returns the number reached, their list in queue[]. */
+static int32_t bfs(dctx *c, int32_t nq, int32_t radius)
+{
+    const hbl_surface *s = c->s;
+    for (int32_t i = 0; i < nq; i++) {
+        int32_t v = c->queue[i];
+        if (c->depth[v] >= radius) continue;
+        for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++) {
+            int32_t w = other_end(s, s->star_edge[k], v);
+            if (c->depth[w] >= 0) continue;
+            c->depth[w] = c->depth[v] + 1;
+            c->queue[nq++] = w;
+        }
+    }
+    return nq;
+}
+
+static void clear_depth(dctx *c, int32_t nq)
+{
+    for (int32_t i = 0; i < nq; i++) c->depth[c->queue[i]] = -1;
+}
+
+/* Restrict edge e to [lo, hi] (within what it has). 0 if a user constraint is in the way. */
+static int restrict_edge(dctx *c, int32_t e, int lo, int hi)
+{
+    if (c->ufix[e] || c->ugroup[e]) return (c->ufix[e] && c->ufix[e] >= lo && c->ufix[e] <= hi);
+    if (lo > c->dlo[e]) c->dlo[e] = (int8_t)lo;
+    if (hi < c->dhi[e]) c->dhi[e] = (int8_t)hi;
+    if (c->dlo[e] > c->dhi[e]) c->dlo[e] = c->dhi[e] = 2; /* 2 is in every domain */
+    return 1;
+}
+
+/* Apply vertex t's level to the domains. */
+static void apply_level(dctx *c, const int8_t *n, int32_t t)
+{
+    const hbl_surface *s = c->s;
+    int ok = 1;
+    if (c->level[t] == 1) {
+        for (int64_t k = s->star_off[t]; k < s->star_off[t + 1]; k++) {
+            int32_t e = s->star_edge[k];
+            if (n[e] > 2) ok &= restrict_edge(c, e, 1, n[e] - 1);
+            else if (n[e] < 2) ok &= restrict_edge(c, e, 2, HBL_CP_MAX_VALUE);
+        }
+    } else {
+        int32_t radius = c->level[t] - 2; /* 0: t's own edges, 1: 1-ring's, 2: 2-ring's */
+        c->queue[0] = t;
+        c->depth[t] = 0;
+        int32_t nq = bfs(c, 1, radius);
+        for (int32_t i = 0; i < nq; i++) {
+            int32_t v = c->queue[i];
+            for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++)
+                ok &= restrict_edge(c, s->star_edge[k], 2, 2);
+        }
+        clear_depth(c, nq);
+    }
+    if (!ok) c->blocked[t] = 1;
+}
+
+/* Re-solve the edges around the targets (queue[0..nt)) with the domains dlo/dhi:
+ * the star edges of the vertices within `radius` (whole: every edge of their surface
+ * components, all-2 as incumbent). n is updated on success. Returns 1 solved, 0 no
+ * solution within the budget, -1 out of memory. */
+static int resolve(dctx *c, int8_t *n, const int32_t *targets, int32_t nt, int32_t radius,
+                   int whole, double deadline, int32_t *n_vars_out, int32_t *n_unknowns_out)
+{
+    const hbl_surface *s = c->s;
+    int32_t nq = 0;
+    for (int32_t i = 0; i < nt; i++)
+        if (c->depth[targets[i]] < 0) {
+            c->depth[targets[i]] = 0;
+            c->queue[nq++] = targets[i];
+        }
+    nq = bfs(c, nq, whole ? INT32_MAX : radius);
+    int32_t ned = 0;
+    for (int32_t i = 0; i < nq; i++) {
+        int32_t v = c->queue[i];
+        for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++) {
+            int32_t e = s->star_edge[k], w = other_end(s, e, v);
+            /* an edge between two vertices at the rim stays out: the rim is fixed */
+            if (!whole && c->depth[v] == radius && c->depth[w] == radius) continue;
+            if (c->emark[e]) continue;
+            c->emark[e] = 1;
+            int32_t dv = c->depth[v], dw = c->depth[w] >= 0 ? c->depth[w] : dv + 1;
+            c->edist[e] = dv < dw ? dv : dw;
+            c->edges[ned++] = e;
+        }
+    }
+    clear_depth(c, nq);
+    /* sorted, as the sub-problem builder wants */
+    int32_t cnt = 0;
+    for (int32_t e = 0; e < s->ne && cnt < ned; e++)
+        if (c->emark[e]) {
+            c->edges[cnt++] = e;
+            c->emark[e] = 0;
+        }
+    /* user groups are kept as they are: fixed at their current (common) value */
+    int8_t *fix = hbli_malloc((size_t)s->ne, 1);
+    int32_t *pri = hbli_malloc((size_t)s->ne, sizeof(int32_t));
+    if (!fix || !pri) {
+        free(fix);
+        free(pri);
+        return -1;
+    }
+    for (int32_t e = 0; e < s->ne; e++) {
+        fix[e] = c->ufix[e] ? c->ufix[e] : c->ugroup[e] ? n[e] : 0;
+        pri[e] = 0;
+    }
+    for (int32_t i = 0; i < cnt; i++) pri[c->edges[i]] = radius + 1 - c->edist[c->edges[i]];
+    hbli_subproblem sp;
+    int rc = hbli_build_subproblem(s, c->id, n, c->edges, cnt, NULL, fix, pri, &sp);
+    free(fix);
+    free(pri);
+    if (rc) return -1;
+    hbl_problem *p = &sp.p;
+    int8_t *inc = hbli_malloc((size_t)(p->n_vars > 0 ? p->n_vars : 1), 1);
+    if (!inc) {
+        hbli_subproblem_free(&sp);
+        return -1;
+    }
+    int32_t nfree = 0;
+    for (int32_t i = 0; i < p->n_vars; i++) {
+        int32_t e = sp.var_edge[i];
+        if (i < cnt && p->lo[i] < p->hi[i]) {
+            if (c->dlo[e] > p->lo[i]) p->lo[i] = c->dlo[e];
+            if (c->dhi[e] < p->hi[i]) p->hi[i] = c->dhi[e];
+            if (p->lo[i] > p->hi[i]) p->lo[i] = p->hi[i] = 2;
+        }
+        nfree += p->lo[i] < p->hi[i];
+        inc[i] = (int8_t)(p->lo[i] <= 2 && 2 <= p->hi[i] ? 2 : p->lo[i]);
+    }
+    *n_vars_out = cnt;
+    *n_unknowns_out = nfree;
+    hbl_cp_options co;
+    memset(&co, 0, sizeof co);
+    double left = deadline > 0 ? deadline - hbli_now() : 30;
+    if (!(left > 0.05)) left = 0.05;
+    co.time_init = left < 10 ? left : 10;
+    co.time_improve = left < 2 ? left : 2;
+    co.max_nodes = whole ? 2000000 : 200000;
+    co.incumbent = whole ? inc : NULL;
+    hbl_cp_result res;
+    memset(&res, 0, sizeof res);
+    hbl_diag sd = {0};
+    hbl_status st = hbl_problem_solve(p, &co, &res, &sd);
+    int out = 0;
+    if (st == HBL_ERR_NOMEM) out = -1;
+    else if (st == HBL_OK && res.found) {
+        for (int32_t i = 0; i < p->n_vars; i++) n[sp.var_edge[i]] = res.values[i];
+        out = 1;
+    }
+    hbl_cp_result_free(&res);
+    hbli_subproblem_free(&sp);
+    free(inc);
+    return out;
+}
+
+static int star_all_two(const hbl_surface *s, const int8_t *n, int32_t v)
+{
+    for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++)
+        if (n[s->star_edge[k]] != 2) return 0;
+    return 1;
+}
+
+static int star_changed(const hbl_surface *s, const int8_t *a, const int8_t *b, int32_t v)
+{
+    for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++)
+        if (a[s->star_edge[k]] != b[s->star_edge[k]]) return 1;
+    return 0;
+}
+
+static hbl_status stuck_list(dctx *c, const dstate *best, const int64_t *cnt, int budget_hit,
+                             int tried, hbli_degrade_out *out)
+{
+    const hbl_surface *s = c->s;
+    int64_t k = 0;
+    for (int32_t v = 0; v < s->nv; v++) k += cnt[v] > 0;
+    out->n_stuck = k;
+    if (!k) return HBL_OK;
+    out->stuck = hbli_calloc((size_t)k, sizeof *out->stuck);
+    if (!out->stuck) return hbli_nomem(c->d, "degradation report");
+    k = 0;
+    for (int32_t v = 0; v < s->nv; v++) {
+        if (!cnt[v]) continue;
+        hbl_stuck_vertex *x = &out->stuck[k++];
+        x->vertex = v;
+        x->input_id = (int64_t)s->v_input[v] + 1;
+        memcpy(x->xyz, s->xyz + 3 * (int64_t)v, sizeof x->xyz);
+        x->hexes = cnt[v];
+        int wall = 0;
+        for (int64_t q = s->star_off[v]; q < s->star_off[v + 1] && !wall; q++)
+            wall = !(wall_quad_sicn(s, &best->l, q) > 0);
+        const char *why = wall                         ? "wall-quad"
+                          : c->blocked[v]              ? "user-constraint"
+                          : c->level[v] >= LEVEL_MAX   ? "no-placeable-configuration"
+                          : budget_hit                 ? "budget"
+                          : tried                      ? "no-placeable-configuration"
+                                                       : "not-tried";
+        snprintf(x->reason, sizeof x->reason, "%s", why);
+    }
+    return HBL_OK;
+}
+
+hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
+                        hbl_geometry_result *g, hbli_degrade_out *out, hbl_diag *d)
+{
+    const hbl_surface *s = in->s;
+    memset(out, 0, sizeof *out);
+    int32_t nv = s->nv, ne = s->ne;
+    dctx c;
+    memset(&c, 0, sizeof c);
+    c.s = s;
+    c.id = in->id;
+    c.in = in;
+    c.d = d;
+    c.ufix = hbli_calloc((size_t)ne + 1, 1);
+    c.ugroup = hbli_calloc((size_t)ne + 1, 1);
+    c.dlo = hbli_malloc((size_t)ne + 1, 1);
+    c.dhi = hbli_malloc((size_t)ne + 1, 1);
+    c.level = hbli_calloc((size_t)nv + 1, 1);
+    c.blocked = hbli_calloc((size_t)nv + 1, 1);
+    c.depth = hbli_malloc((size_t)nv + 1, sizeof(int32_t));
+    c.queue = hbli_malloc((size_t)nv + 1, sizeof(int32_t));
+    c.edist = hbli_malloc((size_t)ne + 1, sizeof(int32_t));
+    c.edges = hbli_malloc((size_t)ne + 1, sizeof(int32_t));
+    c.emark = hbli_calloc((size_t)ne + 1, 1);
+    int64_t *cnt = hbli_malloc((size_t)nv + 1, sizeof(int64_t));
+    int32_t *targets = hbli_malloc((size_t)nv + 1, sizeof(int32_t));
+    int8_t *solved = hbli_malloc((size_t)ne + 1, 1);
+    uint8_t *force = hbli_calloc((size_t)nv + 1, 1);
+    dstate best, cur;
+    memset(&best, 0, sizeof best);
+    memset(&cur, 0, sizeof cur);
+    dstate *curp = &best; /* cur aliases best until a round produces a new state */
+    hbl_status st = HBL_OK;
+    if (!c.ufix || !c.ugroup || !c.dlo || !c.dhi || !c.level || !c.blocked || !c.depth ||
+        !c.queue || !c.edist || !c.edges || !c.emark || !cnt || !targets || !solved || !force) {
+        st = hbli_nomem(d, "degradation");
+        goto done;
+    }
+    memcpy(solved, n, (size_t)ne);
+    for (int32_t v = 0; v < nv; v++) c.depth[v] = -1;
+    for (int32_t e = 0; e < ne; e++) {
+        c.dlo[e] = in->id->lo[e];
+        c.dhi[e] = in->id->hi[e];
+    }
+    for (int64_t i = 0; i < in->n_fixed; i++)
+        if (in->fixed_edge[i] >= 0 && in->fixed_edge[i] < ne)
+            c.ufix[in->fixed_edge[i]] = in->fixed_value[i];
+    for (int32_t gi = 0; gi < in->n_groups; gi++)
+        for (int64_t k = in->group_off[gi]; k < in->group_off[gi + 1]; k++)
+            if (in->group_edge[k] >= 0 && in->group_edge[k] < ne) c.ugroup[in->group_edge[k]] = 1;
+    int any_force = 0;
+    for (int32_t i = 0; i < in->n_force; i++)
+        if (in->force[i] >= 0 && in->force[i] < nv) any_force = force[in->force[i]] = 1;
+
+    /* the caller's state is the first one; the best one goes back to the caller */
+    if (g->budget_hit) out->budget_hit = 1;
+    best.n = hbli_malloc((size_t)ne + 1, 1);
+    if (!best.n) {
+        st = hbli_nomem(d, "degradation");
+        goto done;
+    }
+    memcpy(best.n, n, (size_t)ne);
+    best.l = *l;
+    best.g = *g;
+    memset(l, 0, sizeof *l);
+    memset(g, 0, sizeof *g);
+    int tried = 0;
+    for (int round = 1; round <= in->max_rounds; round++) {
+        int64_t inv = inverted_per_vertex(&curp->l, cnt);
+        if (inv == 0 && !(round == 1 && any_force)) break;
+        if (in->deadline > 0 && hbli_now() >= in->deadline) {
+            out->budget_hit = 1;
+            break;
+        }
+        /* targets: the vertices of the inverted hexes (and the forced ones at first) */
+        int32_t nt = 0;
+        for (int32_t v = 0; v < nv; v++) {
+            if (!(cnt[v] > 0 || (round == 1 && force[v]))) continue;
+            if (c.level[v] >= LEVEL_MAX) continue;
+            if (c.level[v] < 2 && star_all_two(s, curp->n, v)) c.level[v] = 2;
+            c.level[v]++;
+            targets[nt++] = v;
+        }
+        if (nt == 0) break;
+        tried = 1;
+        for (int32_t i = 0; i < nt; i++) apply_level(&c, curp->n, targets[i]);
+        int8_t *nn = hbli_malloc((size_t)ne, 1);
+        if (!nn) {
+            st = hbli_nomem(d, "degradation");
+            break;
+        }
+        memcpy(nn, curp->n, (size_t)ne);
+        int32_t maxlev = 0;
+        for (int32_t i = 0; i < nt; i++)
+            if (c.level[targets[i]] > maxlev) maxlev = c.level[targets[i]];
+        int32_t radius = maxlev - 2 > 0 ? maxlev - 2 + 2 : 2;
+        int32_t nvars = 0, nunk = 0;
+        int rc = 0;
+        for (int attempt = 0; attempt < 4 && rc == 0; attempt++) {
+            rc = resolve(&c, nn, targets, nt, radius << attempt, attempt == 3, in->deadline,
+                         &nvars, &nunk);
+            if (rc == 0)
+                hbli_info(d, 2, "degrade round %d: no solution of the sub-problem of %d edges "
+                          "(%d unknowns)%s", round, nvars, nunk,
+                          attempt < 2 ? ", grown" : attempt == 2 ? ", whole component" : "");
+        }
+        if (rc < 0) {
+            free(nn);
+            st = hbli_nomem(d, "degradation");
+            break;
+        }
+        if (rc == 0) {
+            /* nothing realizable honours the restrictions (user constraints): stop here */
+            for (int32_t i = 0; i < nt; i++) c.blocked[targets[i]] = 1;
+            free(nn);
+            hbli_info(d, 1, "degrade round %d: no configuration satisfies the restrictions at "
+                      "%d vertices", round, nt);
+            break;
+        }
+        for (int32_t v = 0; v < nv; v++)
+            if (!hbli_vertex_realizable(s, nn, v)) {
+                free(nn);
+                st = hbli_fail(d, HBL_ERR_INTERNAL, "degrade-unrealizable", 0,
+                               (int64_t)s->v_input[v] + 1,
+                               "degradation left vertex %lld with a sequence without a disk "
+                               "triangulation", (long long)s->v_input[v] + 1);
+                goto done;
+            }
+        int32_t changed = 0;
+        for (int32_t v = 0; v < nv; v++) changed += star_changed(s, nn, curp->n, v);
+        if (changed == 0) {
+            /* already that simple there (e.g. an extrusion ring): the next level is tried */
+            free(nn);
+            hbli_info(d, 2, "degrade round %d: %d vertices at level %d change nothing", round,
+                      nt, maxlev);
+            continue;
+        }
+        /* rebuild, validate, place and untangle from the thicknesses reached */
+        dstate nx;
+        memset(&nx, 0, sizeof nx);
+        nx.n = nn;
+        hbl_diag qd = {0};
+        qd.log = quiet_log;
+        qd.log_user = d;
+        st = hbl_layer_build(s, nn, in->id, in->lopt, &nx.l, &qd);
+        if (st == HBL_OK) st = hbl_layer_validate(s, nn, &nx.l, &qd);
+        if (st != HBL_OK) {
+            pass_error(d, &qd);
+            dstate_free(&nx);
+            goto done;
+        }
+        hbl_geometry_options go = *in->gopt;
+        go.thickness_scale = curp->g.scale;
+        go.no_overlap_thinning = 1; /* the first run thinned for them already */
+        if (in->deadline > 0) {
+            double left = in->deadline - hbli_now();
+            go.time_geometry = left > 1e-6 ? left : 1e-6;
+        }
+        st = hbl_layer_geometry(s, &nx.l, &go, &nx.g, &qd);
+        if (st != HBL_OK) {
+            pass_error(d, &qd);
+            dstate_free(&nx);
+            goto done;
+        }
+        out->rounds = round;
+        if (nx.g.budget_hit) out->budget_hit = 1;
+        hbli_info(d, 1,
+                  "degrade round %d: %lld inverted hexes at %d vertices simplified (up to level "
+                  "%d), %d edges re-solved (%d unknowns), %d vertices changed: %lld inverted, "
+                  "%lld overlaps, SICN min %.3f",
+                  round, (long long)inv, nt, maxlev, nvars, nunk, changed,
+                  (long long)nx.g.quality.n_inverted, (long long)nx.g.n_overlaps,
+                  nx.g.quality.min_sicn);
+        /* a forced simplification replaces the state it was forced on (which counts as
+         * failed there); otherwise the new state goes on and the best one is kept apart */
+        if (any_force && curp == &best && round == 1) {
+            dstate_free(&best);
+            best = nx;
+            continue;
+        }
+        if (curp != &best) {
+            if (dstate_better(curp, &best)) {
+                dstate_free(&best);
+                best = cur;
+            } else {
+                dstate_free(&cur);
+            }
+        }
+        cur = nx;
+        curp = &cur;
+    }
+    if (curp != &best) {
+        if (st == HBL_OK && dstate_better(&cur, &best)) {
+            dstate_free(&best);
+            best = cur;
+        } else {
+            dstate_free(&cur);
+        }
+        memset(&cur, 0, sizeof cur);
+    }
+    if (st == HBL_OK) {
+        inverted_per_vertex(&best.l, cnt);
+        st = stuck_list(&c, &best, cnt, out->budget_hit, tried, out);
+        for (int32_t v = 0; v < nv; v++) out->simplified += star_changed(s, best.n, solved, v);
+    }
+done:
+    /* back to the caller: the best state (the caller's own if nothing was better) */
+    if (best.n) {
+        memcpy(n, best.n, (size_t)ne);
+        free(best.n);
+        best.n = NULL;
+        *l = best.l;
+        *g = best.g;
+    }
+    if (curp == &cur) dstate_free(&cur);
+    free(c.ufix);
+    free(c.ugroup);
+    free(c.dlo);
+    free(c.dhi);
+    free(c.level);
+    free(c.blocked);
+    free(c.depth);
+    free(c.queue);
+    free(c.edist);
+    free(c.edges);
+    free(c.emark);
+    free(cnt);
+    free(targets);
+    free(solved);
+    free(force);
+    return st;
+}
