@@ -158,7 +158,9 @@ static const char *summary_keys[] = {
     "energy_extrusion", "energy_reduction_pct", "min_sicn", "mean_sicn", "min_sj", "inverted",
     "overlaps", "extrusion_min_sicn", "extrusion_mean_sicn", "extrusion_inverted", "subproblems",
     "subproblems_proved", "time_solve", "time_geometry", "time_total",
-    "time_geometry_per_10k_hexes", "time_total_per_10k_hexes"};
+    "time_geometry_per_10k_hexes", "time_total_per_10k_hexes", "wall_min_sicn", "poor_hexes",
+    "extrusion_poor_hexes", "geometry_budget_hit", "thinned_vertices", "full_thickness_fraction",
+    "simplified_vertices", "degrade_energy", "stuck_vertices"};
 
 static void check_json(const char *name, const hbl_report *r)
 {
@@ -448,6 +450,203 @@ TEST(subproblem_hook_and_budgets)
     hbl_soup_free(&s);
 }
 
+/* ---- geometry budget and degradation --------------------------------------------------- */
+
+typedef struct warn_log {
+    int warnings, budget_warnings;
+} warn_log;
+
+static void warn_count(void *user, int level, const char *line)
+{
+    warn_log *w = user;
+    if (level != 0) return;
+    w->warnings++;
+    if (strstr(line, "budget")) w->budget_warnings++;
+}
+
+/* A 0.01 s budget on a mesh whose placement leaves inverted hexes (so the untangler has
+ * work): the stage returns within twice the budget plus its fixed part (the first
+ * placement and its overlap check, timed by the stage itself), says so in a warning and in
+ * the report, and the layer is still valid and can be written and read back. */
+TEST(geometry_budget)
+{
+    hbl_soup s;
+    CHECK(read_data("tests/data/own_skijump.msh", &s) == 0);
+    if (s.n_faces == 0) return;
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.geometry.time_geometry = 0.01;
+    warn_log w = {0, 0};
+    hbl_diag d = {0};
+    d.log = warn_count;
+    d.log_user = &w;
+    hbl_mesh_result r;
+    CHECKF(hbl_mesh_soup(&s, "skijump", &o, &r, &d) == HBL_OK, "%s", d.message);
+    const hbl_report *rp = &r.report;
+    CHECKF(rp->inverted_placed > 0, "the placement has %lld inverted hexes: no work to cut",
+           (long long)rp->inverted_placed);
+    CHECK(rp->geometry_budget_hit == 1 && r.geometry.budget_hit == 1);
+    CHECK(rp->time_geometry_budget == 0.01);
+    double fixed = r.geometry.t_place + r.geometry.t_overlap;
+    CHECKF(rp->t_geometry <= 2 * 0.01 + fixed + 0.25,
+           "geometry %.3f s with a 0.01 s budget (placement + overlaps %.3f s)", rp->t_geometry,
+           fixed);
+    CHECK(w.budget_warnings >= 1);
+    hbl_diag dv = {0};
+    CHECKF(hbl_layer_validate(&r.surface, r.valences.n, &r.layer, &dv) == HBL_OK, "%s",
+           dv.message);
+    /* the reported quality is that of the positions returned */
+    hbl_mesh_quality q;
+    hbl_mesh_hex_quality(r.layer.xyz, r.layer.n_hexes, r.layer.hex_vtx, &q);
+    CHECK(q.n_inverted == rp->quality.n_inverted && q.min_sicn == rp->quality.min_sicn);
+    /* whatever is left inverted is listed, each place once, with its hexes */
+    int64_t listed = 0;
+    for (int64_t i = 0; i < rp->n_stuck; i++) {
+        listed += rp->stuck[i].hexes;
+        CHECK(rp->stuck[i].vertex >= 0 && rp->stuck[i].vertex < r.surface.nv);
+        CHECK(rp->stuck[i].reason[0] != 0);
+    }
+    CHECK(listed == rp->quality.n_inverted);
+    char *js = NULL;
+    CHECK(hbl_report_json(rp, &js, NULL) == HBL_OK && js);
+    if (js) CHECK(strstr(js, "\"geometry_budget_hit\": true") != NULL);
+    free(js);
+    char *tmp = test_tmpdir();
+    CHECK(tmp != NULL);
+    if (tmp) {
+        char path[4096];
+        snprintf(path, sizeof path, "%s/budget.msh", tmp);
+        hbl_soup out, back;
+        CHECK(hbl_layer_to_soup(&r.layer, &out, NULL) == HBL_OK);
+        CHECK(hbl_write(path, HBL_FMT_AUTO, &out, NULL, NULL) == HBL_OK);
+        CHECK(hbl_read(path, HBL_FMT_AUTO, &back, NULL) == HBL_OK);
+        CHECK(back.n_hexes == r.layer.n_hexes);
+        hbl_soup_free(&out);
+        hbl_soup_free(&back);
+        test_rmdir_rf(tmp);
+    }
+    hbl_mesh_result_free(&r);
+    hbl_soup_free(&s);
+}
+
+static int star_deviation(const hbl_surface *s, const int8_t *n, int32_t v)
+{
+    int dev = 0;
+    for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++)
+        dev += abs(n[s->star_edge[k]] - 2);
+    return dev;
+}
+
+/* The fallback path, forced (hbl_mesh_options.force_simplify) at the irregular vertex of
+ * the paper's Fig. 10 pyramid with the most non-2 valences: its configuration gets simpler (its valences closer to 2),
+ * every vertex stays realizable, the rebuilt layer passes the validator and has no
+ * inverted hex, and the report's degradation figures agree with the valences. */
+TEST(forced_simplification)
+{
+    hbl_soup s;
+    CHECK(read_data("tests/data/tiny_schneiders_pyramid_64q.msh", &s) == 0);
+    if (s.n_faces == 0) return;
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    hbl_mesh_result a, b;
+    CHECK(hbl_mesh_soup(&s, "pyramid", &o, &a, NULL) == HBL_OK);
+    int32_t v = -1; /* the irregular vertex farthest from the extrusion */
+    for (int32_t i = 0; i < a.surface.nv; i++)
+        if (a.layer.v_class[i] == HBL_CLASS_IRREGULAR &&
+            (v < 0 || star_deviation(&a.surface, a.valences.n, i) >
+                          star_deviation(&a.surface, a.valences.n, v)))
+            v = i;
+    CHECK(v >= 0);
+    CHECK(a.report.simplified_vertices == 0 && a.report.degrade_rounds == 0);
+    if (v < 0) goto out;
+    o.force_simplify = &v;
+    o.n_force_simplify = 1;
+    hbl_diag d = {0};
+    CHECKF(hbl_mesh_soup(&s, "pyramid forced", &o, &b, &d) == HBL_OK, "%s", d.message);
+    CHECK(b.report.degrade_rounds >= 1 && b.report.simplified_vertices >= 1);
+    CHECKF(star_deviation(&b.surface, b.valences.n, v) <
+               star_deviation(&a.surface, a.valences.n, v),
+           "vertex %d: deviation from 2 %d, was %d", v,
+           star_deviation(&b.surface, b.valences.n, v),
+           star_deviation(&a.surface, a.valences.n, v));
+    CHECK(tm_all_vertices_realizable(&b.surface, b.valences.n));
+    hbl_diag dv = {0};
+    CHECKF(hbl_layer_validate(&b.surface, b.valences.n, &b.layer, &dv) == HBL_OK, "%s",
+           dv.message);
+    int64_t inverted = 0;
+    for (int64_t h = 0; h < b.layer.n_hexes; h++)
+        inverted += tm_hex_inverted(b.layer.xyz, b.layer.hex_vtx + 8 * h);
+    CHECKF(inverted == 0, "%lld inverted hexes after the simplification", (long long)inverted);
+    CHECK(b.report.quality.n_inverted == 0 && b.report.n_stuck == 0);
+    /* simplified_vertices counts the vertices whose star valences changed */
+    int32_t changed = 0;
+    for (int32_t i = 0; i < b.surface.nv; i++) {
+        int diff = 0;
+        for (int64_t k = b.surface.star_off[i]; k < b.surface.star_off[i + 1]; k++)
+            diff |= a.valences.n[b.surface.star_edge[k]] != b.valences.n[b.surface.star_edge[k]];
+        changed += diff;
+    }
+    CHECK(changed >= 1 && changed == b.report.simplified_vertices);
+    double E = energy4(b.surface.ne, b.ideal.x, b.valences.n, 0);
+    CHECK_NEAR(b.report.energy, E, 1e-9 * (1 + E));
+    CHECK_NEAR(b.report.energy_solved, a.report.energy, 1e-9 * (1 + E));
+    CHECK_NEAR(b.report.degrade_energy, b.report.energy - b.report.energy_solved, 1e-9 * (1 + E));
+    check_json("pyramid forced", &b.report);
+    hbl_mesh_result_free(&b);
+out:
+    hbl_mesh_result_free(&a);
+    hbl_soup_free(&s);
+}
+
+/* A surface that is already bad: one face of a cube made a dart (a reflex corner, its
+ * corner quad in Q_s inverted). No configuration can fix the hex on that quad: it stays,
+ * named in the report with its input vertex, its position and the reason "wall-quad". */
+TEST(wall_quad_blamed)
+{
+    hbl_soup c;
+    cube_arrays(3, 3.0, &c);
+    /* the face x = 3: its quad with corners (3, 1..2, 1..2); move (3, 2, 2) to (3, 1.2, 1.2),
+     * past the quad's diagonal, so the quad is a dart with a reflex corner there */
+    int64_t moved = -1;
+    for (int64_t i = 0; i < c.n_points; i++) {
+        double *p = c.xyz + 3 * i;
+        if (p[0] == 3 && p[1] == 2 && p[2] == 2) {
+            p[1] = 1.2;
+            p[2] = 1.2;
+            moved = i;
+        }
+    }
+    CHECK(moved >= 0);
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    hbl_mesh_result r;
+    hbl_diag d = {0};
+    CHECKF(hbl_mesh_arrays(c.n_points, c.xyz, c.n_faces, c.face_off, c.face_vtx, NULL, &o, &r,
+                           &d) == HBL_OK,
+           "%s", d.message);
+    CHECK(r.report.wall_min_sicn <= 0);
+    CHECK(r.report.quality.n_inverted > 0);
+    int found = 0;
+    for (int64_t i = 0; i < r.report.n_stuck; i++) {
+        const hbl_stuck_vertex *x = &r.report.stuck[i];
+        if (x->input_id == moved + 1) {
+            found = 1;
+            CHECKF(!strcmp(x->reason, "wall-quad"), "reason %s", x->reason);
+            CHECK(x->xyz[0] == 3 && x->xyz[1] == 1.2 && x->xyz[2] == 1.2);
+        }
+    }
+    CHECKF(found, "the reflex corner (input point %lld) is not among the %lld places listed",
+           (long long)moved + 1, (long long)r.report.n_stuck);
+    hbl_diag dv = {0};
+    CHECK(hbl_layer_validate(&r.surface, r.valences.n, &r.layer, &dv) == HBL_OK);
+    char *js = NULL;
+    CHECK(hbl_report_json(&r.report, &js, NULL) == HBL_OK && js);
+    if (js) CHECK(strstr(js, "\"reason\": \"wall-quad\"") != NULL);
+    free(js);
+    hbl_mesh_result_free(&r);
+    hbl_soup_free(&c);
+}
+
 TEST(open_surface_refused)
 {
     hbl_soup c;
@@ -473,6 +672,9 @@ int main(int argc, char **argv)
     RUN(extrude_and_determinism);
     RUN(repaired_and_small_inputs);
     RUN(subproblem_hook_and_budgets);
+    RUN(geometry_budget);
+    RUN(forced_simplification);
+    RUN(wall_quad_blamed);
     RUN(open_surface_refused);
     TEST_MAIN_END();
 }
