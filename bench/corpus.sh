@@ -9,7 +9,9 @@
 # mesh (tab-separated, on stdout), then a summary in the form of section 5.1: topologically
 # valid layers, energy reduction against the extrusion (Eq. 4), min SICN better than the
 # extrusion's, mean of the per-model min and mean SICN, models with inverted hexes, time per
-# 10k hexes. Each run is limited to HBL_CORPUS_TIMEOUT seconds (default 900) when `timeout`
+# 10k hexes, then the geometry budget, the degradation and the poor elements (min SICN of
+# the wall quads Q_s, hexes with SICN < 0.2, vertices thinned and simplified, places left
+# inverted, whole-run wall time). Each run is limited to HBL_CORPUS_TIMEOUT seconds (default 900) when `timeout`
 # exists; a run that fails or times out counts as not valid. HBL_CORPUS_JOBS=N runs N meshes
 # at a time (default 1; times are wall times of each run, so only use N <= free cores). Only POSIX sh, awk and the
 # binary are needed (gzip for .gz inputs). Writes only into a temporary folder.
@@ -58,7 +60,7 @@ run_mesh() { # index file workdir
   valid=$(key "$w/s.json" valid)
   [ $rs -eq 0 ] || [ $rs -eq 4 ] || valid="false(exit $rs)"
   [ -n "$valid" ] || valid=false
-  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$i" "$f" \
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$i" "$f" \
     "$(key "$w/s.json" surface_faces)" "$(key "$w/s.json" hexes)" "$valid" \
     "$(key "$w/s.json" energy)" "$(key "$w/e.json" energy)" \
     "$(key "$w/s.json" energy_reduction_pct)" \
@@ -68,7 +70,12 @@ run_mesh() { # index file workdir
     "$(key "$w/s.json" subproblems)" "$(key "$w/s.json" subproblems_proved)" \
     "$(key "$w/s.json" time_geometry_per_10k_hexes)" \
     "$(key "$w/s.json" time_total_per_10k_hexes)" \
-    "$(key "$w/e.json" time_total_per_10k_hexes)" >> "$w/rows"
+    "$(key "$w/e.json" time_total_per_10k_hexes)" \
+    "$(key "$w/s.json" wall_min_sicn)" "$(key "$w/s.json" poor_hexes)" \
+    "$(key "$w/e.json" poor_hexes)" "$(key "$w/s.json" geometry_budget_hit)" \
+    "$(key "$w/s.json" thinned_vertices)" "$(key "$w/s.json" full_thickness_fraction)" \
+    "$(key "$w/s.json" simplified_vertices)" "$(key "$w/s.json" degrade_energy)" \
+    "$(key "$w/s.json" stuck_vertices)" "$(key "$w/s.json" time_total)" >> "$w/rows"
   echo "corpus: done (exit $rs / $re): $(tail -n 1 "$w/rows")" >&2
   [ $re -eq 0 ] || [ $re -eq 4 ] || echo "corpus: $f: the extrusion run exited $re" >&2
 }
@@ -85,7 +92,7 @@ while [ $k -lt "$JOBS" ]; do
 done
 wait
 cat "$tmp"/w*/rows | sort -n | cut -f2- > "$tmp/rows"
-printf 'mesh\tfaces\thexes\tvalid\tE\tE_extrusion\treduction_pct\tmin_sicn\tmin_sicn_extrusion\tmean_sicn\tmean_sicn_extrusion\tinverted\tinverted_extrusion\tsubproblems\tproved\tgeom_s_per_10k\ttotal_s_per_10k\ttotal_s_per_10k_extrusion\n'
+printf 'mesh\tfaces\thexes\tvalid\tE\tE_extrusion\treduction_pct\tmin_sicn\tmin_sicn_extrusion\tmean_sicn\tmean_sicn_extrusion\tinverted\tinverted_extrusion\tsubproblems\tproved\tgeom_s_per_10k\ttotal_s_per_10k\ttotal_s_per_10k_extrusion\twall_min_sicn\tpoor_hexes\tpoor_hexes_extrusion\tgeometry_budget_hit\tthinned\tfull_thickness_fraction\tsimplified\tdegrade_energy\tstuck_vertices\ttotal_s\n'
 cat "$tmp/rows"
 [ -s "$tmp/rows" ] || { echo "corpus: no mesh found in $DIR" >&2; exit 0; }
 echo
@@ -106,6 +113,10 @@ function median(a, n,   i, j, t) {
   if (num($12) && num($13) && $12 + 0 == 0 && $13 + 0 > 0) fixed++
   if (num($16)) g[++ng] = $16 + 0
   if (num($17)) t[++nt] = $17 + 0
+  if ($22 == "true") budget++
+  if (num($25) && $25 + 0 > 0) simp++
+  if (num($19) && $19 + 0 <= 0) badwall++
+  if (num($28)) { tt[++ntt] = $28 + 0; if ($28 + 0 > tmax) { tmax = $28 + 0; tmaxm = $1 } }
 }
 END {
   printf "summary over %d meshes (paper section 5.1 on 114 MAMBO models in brackets)\n", N
@@ -119,4 +130,6 @@ END {
   printf "  models with inverted hexes        %d (extrusion %d; inverted with extrusion only: %d)   [5, of which 4 also with extrusion; 5 only with extrusion]\n", inv, inve, fixed
   if (ng) printf "  geometry time per 10k hexes       median %.3f s, max %.3f s   [median 1.4 s, max 26 s]\n", median(g, ng), g[ng]
   if (nt) printf "  whole run time per 10k hexes      median %.3f s, max %.3f s\n", median(t, nt), t[nt]
+  printf "  geometry budget hit               %d models; configurations simplified in %d; wall quads with SICN <= 0 in %d\n", budget, simp, badwall
+  if (ntt) printf "  whole run wall time               median %.1f s, max %.1f s (%s)\n", median(tt, ntt), tmax, tmaxm
 }' "$tmp/rows"

@@ -901,7 +901,8 @@ typedef struct hbl_mesh_options {
     int32_t n_rules;
     int same_valence_per_curve;
     int compare_extrusion;    /* 1: also place and untangle the all-2 extrusion layer and
-                                 report its quality (timed apart, t_extrusion) */
+                                 report its quality (timed apart, t_extrusion; its geometry
+                                 gets half of geometry.time_geometry, no degradation) */
     int no_check;             /* 1: skip hbl_layer_validate (cheap: on by default) */
     /* Degradation (paper 5.4): hexes left inverted by the geometry stage (after its
      * thinning rounds) are fixed by simpler configurations where they are: the valences

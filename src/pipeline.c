@@ -167,8 +167,13 @@ static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options
     memset(&g, 0, sizeof g);
     hbl_diag dd;
     memset(&dd, 0, sizeof dd);
+    /* a reference figure, not the product: half the geometry budget, so that a default
+     * run of the largest corpus models stays within 300 s */
+    hbl_geometry_options go = o->geometry;
+    double tg = go.time_geometry;
+    go.time_geometry = tg == 0 ? 0.5 * HBL_GEOMETRY_DEFAULT_BUDGET : tg > 0 ? 0.5 * tg : tg;
     hbl_status st = hbl_layer_build(&out->surface, two, &out->ideal, &o->layer, &l, &dd);
-    if (st == HBL_OK) st = hbl_layer_geometry(&out->surface, &l, &o->geometry, &g, &dd);
+    if (st == HBL_OK) st = hbl_layer_geometry(&out->surface, &l, &go, &g, &dd);
     r->t_extrusion = hbli_now() - t;
     r->cpu_extrusion = cpu_now() - c;
     if (st == HBL_OK) {
@@ -178,6 +183,9 @@ static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options
         r->extrusion_hexes = l.n_hexes;
         r->extrusion_poor_hexes = hbli_count_poor_hexes(&l, HBL_POOR_SICN);
         log_quality(d, "extrusion comparison", &g, r->t_extrusion);
+        if (g.budget_hit)
+            hbli_info(d, 1, "extrusion comparison: its time budget (%.3g s) ended its geometry",
+                      g.time_budget);
     } else {
         hbli_warn(d, "extrusion comparison failed: %s", dd.message);
     }

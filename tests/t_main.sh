@@ -73,6 +73,21 @@ grep -q '^Warning : .*inverted' "$T/err" && ok || bad "strict: no warning about 
 expect_rc 0 "inverted hexes without --strict" -- "$HEXBL" "$P" -o "$T/s2.msh" --no-untangle
 expect_rc 0 "strict on a good layer" -- "$HEXBL" "$P" -o "$T/s3.msh" --strict
 
+# ---- --time-geometry: a tiny budget on a mesh whose placement leaves inverted hexes (the
+# untangler has work): exit 0, a warning, the layer written and valid, the report says so
+SK=tests/data/own_skijump.msh
+expect_rc 0 "tiny geometry budget" -- "$HEXBL" "$SK" -o "$T/b.msh" --time-geometry 0.01 --no-compare --report "$T/b.json"
+grep -q '^Warning : .*budget' "$T/err" && ok || bad "tiny geometry budget: no warning"
+grep -q '^    "geometry_budget_hit": true,$' "$T/b.json" && ok || bad "tiny geometry budget: not in the summary"
+[ -s "$T/b.msh" ] && ok || bad "tiny geometry budget: no output"
+if [ -x /usr/bin/python3 ] && [ -f ../shared/tools/hexcheck.py ] && /usr/bin/python3 -c 'import numpy' 2>/dev/null; then
+  /usr/bin/python3 ../shared/tools/hexcheck.py "$SK" "$T/b.msh" >"$T/hc" 2>&1
+  grep -q '^result: PASS' "$T/hc" && ok || bad "budgeted layer: hexcheck topology: $(tail -n 3 "$T/hc")"
+else
+  skip "hexcheck.py or numpy not found: the budgeted layer's topology not checked independently"
+fi
+grep -q '"time_budget": 0.01' "$T/b.json" && ok || bad "budget not in the geometry object"
+
 # ---- options
 expect_rc 0 "dump sub-problems" -- "$HEXBL" "$P" -o "$T/d.msh" --dump-subproblems "$T/dump" -q
 ls "$T/dump"/sub_*.hblp >/dev/null 2>&1 && ok || bad "no .hblp dumped"
@@ -104,6 +119,10 @@ expect_rc 1 "bad --fix-curve" -- "$HEXBL" "$P" -o "$T/u.msh" --fix-curve 1,1=2
 expect_rc 1 "bad --fix-curve value" -- "$HEXBL" "$P" -o "$T/u.msh" --fix-curve 1,2=7
 expect_rc 1 "extrude with curve rules" -- "$HEXBL" "$P" -o "$T/u.msh" --extrude --fix-curve 1,2=2
 expect_rc 1 "bad --dt" -- "$HEXBL" "$P" -o "$T/u.msh" --dt x
+for v in 0 -1 nan inf x ''; do
+  expect_rc 1 "--time-geometry '$v'" -- "$HEXBL" "$P" -o "$T/u.msh" --time-geometry "$v"
+  grep -q '^error: --time-geometry .*finite number > 0' "$T/err" && ok || bad "--time-geometry '$v': no error line naming the option and range"
+done
 expect_rc 1 "mistyped command" -- "$HEXBL" lyer "$P" -o "$T/u.msh"
 grep -q "unknown command 'lyer'" "$T/err" && ok || bad "mistyped command: no message"
 expect_rc 0 "no geometry" -- "$HEXBL" "$P" -o "$T/g.msh" --no-geometry --report "$T/g.json" -q
