@@ -316,6 +316,48 @@ static int resolve(dctx *c, int8_t *n, const int32_t *targets, int32_t nt, int32
     return out;
 }
 
+/* Same disk triangulation at v in both layers (hence the same hexes, in the same order)? */
+static int same_disk(const hbl_layer *a, const hbl_layer *b, int32_t v)
+{
+    int64_t na = a->disk_off[v + 1] - a->disk_off[v], nb = b->disk_off[v + 1] - b->disk_off[v];
+    if (na != nb || a->disk_nv[v] != b->disk_nv[v]) return 0;
+    return !memcmp(a->disk_tri + 3 * a->disk_off[v], b->disk_tri + 3 * b->disk_off[v],
+                   (size_t)na * 3 * sizeof(int32_t));
+}
+
+/* Warm start of the rebuilt layer nl from the old one: the inner nodes of the hexes of
+ * every vertex whose disk triangulation is unchanged take their old positions and are
+ * kept (not placed again), unless a hex of a changed vertex uses them too. Returns the
+ * keep map [nl->n_nodes] (malloc'ed), NULL on allocation failure. */
+static uint8_t *keep_nodes(const hbl_surface *s, const hbl_layer *ol, hbl_layer *nl)
+{
+    int64_t ns = (int64_t)s->nv + s->ne + s->nf;
+    uint8_t *keep = hbli_calloc((size_t)nl->n_nodes + 1, 1);
+    uint8_t *same = hbli_malloc((size_t)s->nv + 1, 1);
+    if (!keep || !same) {
+        free(keep);
+        free(same);
+        return NULL;
+    }
+    for (int32_t v = 0; v < s->nv; v++) same[v] = (uint8_t)same_disk(ol, nl, v);
+    for (int32_t v = 0; v < s->nv; v++) {
+        if (!same[v]) continue;
+        for (int64_t t = 8 * nl->disk_off[v], u = 8 * ol->disk_off[v]; t < 8 * nl->disk_off[v + 1];
+             t++, u++) {
+            int32_t b = nl->hex_vtx[t], a = ol->hex_vtx[u];
+            if (b < ns) continue;
+            memcpy(nl->xyz + 3 * (int64_t)b, ol->xyz + 3 * (int64_t)a, 3 * sizeof(double));
+            keep[b] = 1;
+        }
+    }
+    for (int32_t v = 0; v < s->nv; v++)
+        if (!same[v])
+            for (int64_t t = 8 * nl->disk_off[v]; t < 8 * nl->disk_off[v + 1]; t++)
+                keep[nl->hex_vtx[t]] = 0;
+    free(same);
+    return keep;
+}
+
 static int star_all_two(const hbl_surface *s, const int8_t *n, int32_t v)
 {
     for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++)
@@ -512,7 +554,15 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
             dstate_free(&nx);
             goto done;
         }
+        /* the vertices whose configuration is unchanged keep their untangled nodes */
+        uint8_t *keep = keep_nodes(s, &curp->l, &nx.l);
+        if (!keep) {
+            dstate_free(&nx);
+            st = hbli_nomem(d, "degradation");
+            goto done;
+        }
         hbl_geometry_options go = *in->gopt;
+        go.keep_nodes = keep;
         go.thickness_scale = curp->g.scale;
         go.no_overlap_thinning = 1; /* the first run thinned for them already */
         if (in->deadline > 0) {
@@ -520,6 +570,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
             go.time_geometry = left > 1e-6 ? left : 1e-6;
         }
         st = hbl_layer_geometry(s, &nx.l, &go, &nx.g, &qd);
+        free(keep);
         if (st != HBL_OK) {
             pass_error(d, &qd);
             dstate_free(&nx);

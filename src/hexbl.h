@@ -743,6 +743,9 @@ typedef struct hbl_geometry_options {
     int no_overlap_thinning; /* 1: overlaps are detected and counted, but only inverted hexes
                                thin the layer (the degradation's runs, which start from
                                the thicknesses an earlier run reached) */
+    const uint8_t *keep_nodes; /* [n_nodes of the layer] or NULL: 1 = the node keeps the
+                               position it has in l->xyz (e.g. from an earlier run) instead
+                               of being placed; the untangler may still move it */
 } hbl_geometry_options;
 
 typedef struct hbl_geometry_result {

@@ -985,10 +985,14 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     memset(&best, 0, sizeof best);
     best.xyz = hbli_malloc(nin * 3, sizeof(double));
     best.scale = hbli_malloc(nvs, sizeof(double));
+    const uint8_t *keep = o ? o->keep_nodes : NULL;
+    double *kept = keep ? hbli_malloc(nin * 3, sizeof(double)) : NULL;
     hbl_status st = HBL_OK;
     if (!base || !asked || !scale || !prev_scale || !h || !mark || !ruled || !fixed || !ref ||
-        !inner_hex || !best.xyz || !best.scale)
+        !inner_hex || !best.xyz || !best.scale || (keep && !kept))
         st = hbli_nomem(d, "layer geometry");
+    if (st == HBL_OK && kept)
+        memcpy(kept, l->xyz + 3 * ns, (size_t)(l->n_nodes - ns) * 3 * sizeof(double));
     if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
     if (st == HBL_OK) {
         base_thickness(s, H, ratio, base);
@@ -1018,6 +1022,9 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         st = place_nodes(s, l, h, ruled, d);
         if (st == HBL_OK && o && o->laplace_irregular) st = smooth_irregular(s, l, ruled, d);
         if (st != HBL_OK) break;
+        if (kept) /* the caller's positions of the nodes it keeps */
+            for (int64_t i = ns; i < l->n_nodes; i++)
+                if (keep[i]) memcpy(l->xyz + 3 * i, kept + 3 * (i - ns), 3 * sizeof(double));
         if (round == 0) r->inverted_placed = count_inverted(l);
         double t1 = hbli_now();
         r->t_place += t1 - t0;
@@ -1155,5 +1162,6 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     free(best.xyz);
     free(best.scale);
     free(best.overlap);
+    free(kept);
     return st;
 }
