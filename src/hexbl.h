@@ -783,7 +783,11 @@ typedef struct hbl_geometry_result {
  * Rounds: while the placement itself has overlaps or inverted hexes and thinning reduces
  * their number, the thickness is halved around them (vertex and its neighbours) before
  * any untangling; after untangling, overlaps and hexes left inverted thin the layer again,
- * up to max_retries rounds in all.
+ * up to max_retries rounds in all. Every state reached (after a placement whose overlaps
+ * were checked, after each untangling) is compared with the best so far by one rule
+ * (fewest inverted hexes, then fewest overlapping quad pairs, then highest min SICN) and
+ * the best one is returned (best_round, scale). The rounds stop when time_geometry ends
+ * (budget_hit, and a warning): the untangler gets the time left at each call.
  * Returns HBL_OK when it ran (inverted hexes or overlaps that remain are in r), an error
  * for bad arguments or memory. r is always filled; free with hbl_geometry_result_free.
  */

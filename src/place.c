@@ -38,7 +38,10 @@
  * thickness at their vertices and neighbours before any untangling, as long as that
  * lowers their number (else the previous thicknesses are restored); then the untangler
  * runs with the wall fixed (inverted hexes first, then a bounded pass over poor ones), and
- * what is left (overlaps, inverted hexes) thins the layer for the next round.
+ * what is left (overlaps, inverted hexes) thins the layer for the next round. The rounds
+ * have a wall-time budget (time_geometry; the untangler gets what is left at each call)
+ * and the stage returns the best state it saw: fewest inverted hexes, then fewest
+ * overlaps, then highest min SICN. What stays inverted is degrade.c's business.
  *
  * Targets: each hex corner's target is an orthogonal corner with the lengths of the
  * placed edges (the tangential size of the surface face and the thickness H), so the
