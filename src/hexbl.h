@@ -879,6 +879,9 @@ typedef struct hbl_report {
     double wall_min_sicn;      /* min SICN of the wall quads Q_s (midpoint subdivision),
                                   signed against their surface face's normal */
     int64_t poor_hexes, extrusion_poor_hexes; /* hexes with SICN < 0.2 */
+    /* where the geometry stage's time went: its first run's placements, untangling and
+     * overlap checks, then the degradation rounds (wall s) */
+    double t_geometry_place, t_geometry_untangle, t_geometry_overlaps, t_degrade;
 } hbl_report;
 
 /* The report as pretty-printed JSON (one "key": value per line), starting with a flat

@@ -33,6 +33,7 @@ static void report_init(hbl_report *r, const char *name)
     r->quality.min_sicn = r->quality.mean_sicn = r->quality.min_sj = r->quality.mean_sj = NAN;
     r->extrusion_quality = r->quality;
     r->energy_solved = r->degrade_energy = r->time_geometry_budget = NAN;
+    r->t_geometry_place = r->t_geometry_untangle = r->t_geometry_overlaps = r->t_degrade = NAN;
     r->full_thickness_fraction = r->wall_min_sicn = NAN;
     r->extrusion_poor_hexes = -1;
 }
@@ -271,6 +272,10 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
         return st;
     }
     r->inverted_placed = out->geometry.inverted_placed;
+    r->t_geometry_place = out->geometry.t_place;
+    r->t_geometry_untangle = out->geometry.t_untangle;
+    r->t_geometry_overlaps = out->geometry.t_overlap;
+    double t_first = hbli_now();
     int64_t inverted0 = out->geometry.quality.n_inverted;
     hbli_degrade_in din;
     memset(&din, 0, sizeof din);
@@ -297,6 +302,7 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
         free(dout.stuck);
         return st;
     }
+    r->t_degrade = hbli_now() - t_first;
     r->n_stuck = dout.n_stuck;
     r->stuck = dout.stuck;
     r->simplified_vertices = dout.simplified;

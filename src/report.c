@@ -317,6 +317,10 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
     jw_int(&w, "rounds", r->geometry_rounds);
     jw_int(&w, "inverted_after_placement", r->inverted_placed);
     jw_num(&w, "time_budget", r->time_geometry_budget);
+    jw_num(&w, "time_placement", r->t_geometry_place);
+    jw_num(&w, "time_untangling", r->t_geometry_untangle);
+    jw_num(&w, "time_overlap_checks", r->t_geometry_overlaps);
+    jw_num(&w, "time_degradation", r->t_degrade);
     jw_int(&w, "degrade_rounds", r->degrade_rounds);
     jw_num(&w, "energy_solved", r->energy_solved);
     json_stuck(&w, r);
