@@ -393,11 +393,13 @@ static hbl_status stuck_list(dctx *c, const dstate *best, const int64_t *cnt, in
         int wall = 0;
         for (int64_t q = s->star_off[v]; q < s->star_off[v + 1] && !wall; q++)
             wall = !(wall_quad_sicn(s, &best->l, q) > 0);
+        /* a vertex the ladder never reached was not tried (rounds off or out), one it
+         * reached but did not finish was stopped by the budget or by nothing changing */
         const char *why = wall                         ? "wall-quad"
                           : c->blocked[v]              ? "user-constraint"
                           : c->level[v] >= LEVEL_MAX   ? "no-placeable-configuration"
                           : budget_hit                 ? "budget"
-                          : tried                      ? "no-placeable-configuration"
+                          : tried && c->level[v] > 0   ? "no-placeable-configuration"
                                                        : "not-tried";
         snprintf(x->reason, sizeof x->reason, "%s", why);
     }
