@@ -389,6 +389,8 @@ static inline void tm_cavity_near_wall(hbl_soup *out, double gap, int sub)
     double lo2[3] = {0.25, 0.25, 0.25}, hi2[3] = {0.75, 0.75, 1 - gap};
     tm_box_add(&b, lo1, hi1, n, 0, 1);
     tm_box_add(&b, lo2, hi2, n, 1, 2);
+}
+
 /* ---- shapes for the thickness field (t_thickness): thin parts from voxels by remapping
  * coordinates ----------------------------------------------------------------------------- */
 
