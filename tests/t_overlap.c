@@ -617,6 +617,7 @@ static int placed_layer(hbl_soup *soup, double H, hbl_mesh_result *res)
     o.geometry.max_retries = -1;
     o.geometry.no_untangle = 1;
     o.geometry.no_overlaps = 1;
+    o.geometry.no_proximity = 1; /* the layer must be too thick: these tests detect it */
     hbl_diag d = {0};
     hbl_status st = hbl_mesh_soup(soup, "t", &o, res, &d);
     hbl_soup_free(soup);
@@ -858,6 +859,7 @@ TEST(slab_beside_fine_far_component)
     o.geometry.max_retries = -1;
     o.geometry.no_untangle = 1;
     o.geometry.no_overlaps = 1;
+    o.geometry.no_proximity = 1; /* the slab's layer must be too thick */
     hbl_diag d = {0};
     CHECK(hbl_mesh_soup(&soup, "t", &o, &res, &d) == HBL_OK);
     hbl_soup_free(&soup);
