@@ -82,12 +82,14 @@ static void node_box(const builder *B, const int32_t *v, int32_t n, hbli_bvh_nod
     }
     for (int32_t i = 0; i < n; i++) {
         int64_t o = 3 * (int64_t)v[i];
+        /* plain comparisons, not fmin/fmax: the boxes are finite (checked), and the
+         * library calls were half of the build time */
         for (int c = 0; c < 3; c++) {
-            nd->lo[c] = fmin(nd->lo[c], B->lo[o + c]);
-            nd->hi[c] = fmax(nd->hi[c], B->hi[o + c]);
-            double x = B->lo[o + c] + B->hi[o + c];
-            clo[c] = fmin(clo[c], x);
-            chi[c] = fmax(chi[c], x);
+            double l = B->lo[o + c], h = B->hi[o + c], x = l + h;
+            if (l < nd->lo[c]) nd->lo[c] = l;
+            if (h > nd->hi[c]) nd->hi[c] = h;
+            if (x < clo[c]) clo[c] = x;
+            if (x > chi[c]) chi[c] = x;
         }
     }
 }
