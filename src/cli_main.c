@@ -60,7 +60,8 @@ static void main_usage(FILE *f)
             "  -v                      more detail on stderr;  -q  errors only\n"
             "exit codes: 0 ok (inverted hexes or overlaps left: a warning), 1 usage, 2 bad\n"
             "input or infeasible constraints (no output written), 3 internal error, 4 with\n"
-            "--strict: inverted hexes or overlaps left (the output is written).\n");
+            "--strict: inverted hexes, overlaps or nodes outside the volume left (the\n"
+            "output is written).\n");
 }
 
 typedef struct main_args {
@@ -295,7 +296,7 @@ static int run_main(main_args *a)
     }
     if (dump.failed && a->verbosity >= 1)
         fprintf(stderr, "Warning : %d sub-problems could not be dumped\n", dump.failed);
-    if (!rc && a->strict && (r->quality.n_inverted > 0 || r->overlaps > 0)) rc = HBL_EXIT_STRICT;
+    if (!rc && a->strict && (r->quality.n_inverted > 0 || r->overlaps > 0 || r->outside_nodes > 0)) rc = HBL_EXIT_STRICT;
     hbl_mesh_result_free(&res);
     return rc;
 }

@@ -94,7 +94,8 @@ static int dstate_better(const dstate *a, const dstate *b)
 {
     if (a->g.quality.n_inverted != b->g.quality.n_inverted)
         return a->g.quality.n_inverted < b->g.quality.n_inverted;
-    if (a->g.n_overlaps != b->g.n_overlaps) return a->g.n_overlaps < b->g.n_overlaps;
+    int64_t ca = a->g.n_overlaps + a->g.n_outside, cb = b->g.n_overlaps + b->g.n_outside;
+    if (ca != cb) return ca < cb;
     return a->g.quality.min_sicn > b->g.quality.min_sicn;
 }
 

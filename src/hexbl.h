@@ -802,6 +802,9 @@ typedef struct hbl_geometry_result {
     hbl_mesh_quality quality;   /* of the final positions */
     int64_t inverted_placed;    /* inverted hexes right after the placement (first round) */
     int64_t n_overlaps;         /* intersecting quad pairs left */
+    int64_t n_outside;          /* inner nodes left outside the volume (hbl_layer_outside_nodes);
+                                   they thin the layer like overlaps */
+    int32_t *outside;           /* [n_outside] their node ids, owned */
     int32_t *overlap;           /* [2 n_overlaps] quad pairs: id < n_wall is Q_s quad id,
                                    else Q_I quad id - n_wall; owned */
     int rounds;                 /* placement + untangling rounds run (1 + overlap retries) */
@@ -815,7 +818,8 @@ typedef struct hbl_geometry_result {
     int32_t n_proximity;       /* wall vertices thinned by the proximity cap */
     int budget_hit;             /* 1: time_geometry ended the rounds (or cut an untangling);
                                    the positions are the best state seen: fewest inverted
-                                   hexes, then fewest overlaps, then highest min SICN */
+                                   hexes, then fewest overlaps plus outside nodes, then
+                                   highest min SICN */
     double time_budget;         /* the budget used, s (inf: none) */
     int best_round;             /* round (1-based) whose positions are returned */
     double *scale;              /* [nv] owned: the factor on H_v of the returned positions
@@ -947,6 +951,7 @@ typedef struct hbl_report {
     /* geometry of the layer and of the extrusion run (0 hexes: quality all 1) */
     hbl_mesh_quality quality, extrusion_quality;
     int64_t overlaps, extrusion_overlaps;
+    int64_t outside_nodes;     /* layer nodes off the wall not strictly inside it */
     int64_t inverted_placed;   /* right after the placement, before untangling */
     int geometry_rounds;
     int64_t thinned_vertices;

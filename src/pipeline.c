@@ -145,10 +145,10 @@ static void log_quality(hbl_diag *d, const char *what, const hbl_geometry_result
 {
     hbli_info(d, 1,
               "%s: SICN min %.3f mean %.3f, scaled Jacobian min %.3f mean %.3f, %lld inverted, "
-              "%lld overlaps, %d round%s, %.3f s",
+              "%lld overlaps, %lld nodes outside, %d round%s, %.3f s",
               what, g->quality.min_sicn, g->quality.mean_sicn, g->quality.min_sj,
               g->quality.mean_sj, (long long)g->quality.n_inverted, (long long)g->n_overlaps,
-              g->rounds, g->rounds == 1 ? "" : "s", t);
+              (long long)g->n_outside, g->rounds, g->rounds == 1 ? "" : "s", t);
 }
 
 /* Place and untangle the all-2 layer too: the baseline the solver's choices are judged
@@ -318,6 +318,7 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     r->geometry = 1;
     r->quality = out->geometry.quality;
     r->overlaps = out->geometry.n_overlaps;
+    r->outside_nodes = out->geometry.n_outside;
     r->geometry_rounds = out->geometry.rounds;
     r->thinned_vertices = out->geometry.n_thinned;
     r->full_thickness_fraction =

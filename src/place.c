@@ -1136,11 +1136,24 @@ static hbl_status inner_quad_hexes(const hbl_layer *l, int64_t *inner_hex, hbl_d
 /* Halve the thickness at the vertices of overlapping quads (and, with `inverted`, of the
  * hexes left inverted: the untangler could not fit the layer there) and their neighbours. */
 static int64_t thin_around(const hbl_surface *s, const hbl_layer *l, const int64_t *inner_hex,
-                           int64_t n_pairs, const int32_t *pairs, int inverted, double *scale,
+                           int64_t n_pairs, const int32_t *pairs, int64_t n_out,
+                           const int32_t *out, uint8_t *node_mark, int inverted, double *scale,
                            uint8_t *mark)
 {
     memset(mark, 0, (size_t)s->nv);
     for (int64_t i = 0; i < 2 * n_pairs; i++) mark[quad_vertex(l, inner_hex, pairs[i])] = 1;
+    /* a node outside the volume: its hexes stick out of the wall even where no quad pair
+     * overlaps (a layer thicker than a slab folds through it); thin at their vertex */
+    if (n_out > 0) {
+        memset(node_mark, 0, (size_t)l->n_nodes);
+        for (int64_t i = 0; i < n_out; i++) node_mark[out[i]] = 1;
+        for (int64_t h = 0; h < l->n_hexes; h++)
+            for (int c = 1; c < 8; c++)
+                if (node_mark[l->hex_vtx[8 * h + c]]) {
+                    mark[l->hex_vtx[8 * h]] = 1;
+                    break;
+                }
+    }
     for (int64_t h = 0; inverted && h < l->n_hexes; h++) {
         double p[8][3];
         hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
@@ -1169,8 +1182,22 @@ void hbl_geometry_result_free(hbl_geometry_result *r)
 {
     if (!r) return;
     free(r->overlap);
+    free(r->outside);
     free(r->scale);
     memset(r, 0, sizeof *r);
+}
+
+/* Overlapping quad pairs and inner nodes outside the volume, into r (both exact, overlap.c). */
+static hbl_status layer_contacts(const hbl_layer *l, hbl_geometry_result *r, hbl_diag *d)
+{
+    free(r->overlap);
+    free(r->outside);
+    r->overlap = NULL;
+    r->outside = NULL;
+    r->n_overlaps = r->n_outside = 0;
+    hbl_status st = hbl_layer_overlaps(l, &r->n_overlaps, &r->overlap, d);
+    if (st == HBL_OK) st = hbl_layer_outside_nodes(l, &r->n_outside, &r->outside, d);
+    return st;
 }
 
 static int64_t count_inverted(const hbl_layer *l)
@@ -1236,11 +1263,12 @@ static hbl_status untangle_layer(hbl_layer *l, const uint8_t *fixed, const doubl
 }
 
 /* The best positions seen over the rounds, by a fixed rule: fewest inverted hexes, then
- * fewest overlapping quad pairs, then the highest minimum SICN (the first state wins
+ * fewest overlapping quad pairs plus nodes outside the volume, then the highest minimum
+ * SICN (the first state wins
  * ties). Kept with the thickness scale and the overlaps they had. */
 typedef struct best_state {
     int round;            /* 0: none yet */
-    int64_t inverted, n_overlaps;
+    int64_t inverted, n_overlaps, n_outside;
     double min_sicn;
     double *xyz;          /* inner nodes only */
     double *scale;
@@ -1250,7 +1278,7 @@ typedef struct best_state {
 
 static int best_consider(best_state *b, const hbl_layer *l, int64_t ns, const double *scale,
                          int32_t nv, int64_t n_overlaps, const int32_t *overlap,
-                         const hbl_untangle_result *ur, int round)
+                         int64_t n_outside, const hbl_untangle_result *ur, int round)
 {
     hbl_mesh_quality q;
     hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &q);
@@ -1258,8 +1286,8 @@ static int best_consider(best_state *b, const hbl_layer *l, int64_t ns, const do
     if (b->round) {
         if (q.n_inverted != b->inverted) {
             if (q.n_inverted > b->inverted) return 0;
-        } else if (n_overlaps != b->n_overlaps) {
-            if (n_overlaps > b->n_overlaps) return 0;
+        } else if (n_overlaps + n_outside != b->n_overlaps + b->n_outside) {
+            if (n_overlaps + n_outside > b->n_overlaps + b->n_outside) return 0;
         } else if (!(ms > b->min_sicn)) {
             return 0;
         }
@@ -1275,6 +1303,7 @@ static int best_consider(best_state *b, const hbl_layer *l, int64_t ns, const do
     b->round = round;
     b->inverted = q.n_inverted;
     b->n_overlaps = n_overlaps;
+    b->n_outside = n_outside;
     b->min_sicn = ms;
     memcpy(b->xyz, l->xyz + 3 * ns, (size_t)(l->n_nodes - ns) * 3 * sizeof(double));
     memcpy(b->scale, scale, (size_t)nv * sizeof(double));
@@ -1315,6 +1344,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     double *prev_scale = hbli_malloc(nvs, sizeof(double));
     double *h = hbli_malloc(nvs, sizeof(double));
     uint8_t *mark = hbli_malloc(nvs, 1);
+    uint8_t *node_mark = hbli_malloc((size_t)l->n_nodes, 1);
     uint8_t *ruled = hbli_malloc(nvs, 1);
     uint8_t *fixed = hbli_malloc((size_t)l->n_nodes, 1);
     double *ref = hbli_malloc((size_t)l->n_hexes * 72, sizeof(double));
@@ -1326,7 +1356,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     const uint8_t *keep = o ? o->keep_nodes : NULL;
     double *kept = keep ? hbli_malloc(nin * 3, sizeof(double)) : NULL;
     hbl_status st = HBL_OK;
-    if (!base || !asked || !scale || !prev_scale || !h || !mark || !ruled || !fixed || !ref ||
+    if (!base || !asked || !scale || !prev_scale || !h || !mark || !node_mark || !ruled ||
+        !fixed || !ref ||
         !inner_hex || !best.xyz || !best.scale || (keep && !kept))
         st = hbli_nomem(d, "layer geometry");
 #ifdef HBL_UNTANGLE_BOUNDS /* HOOK: see node_bounds */
@@ -1372,12 +1403,12 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             /* overlaps and inverted hexes of the placement are thinned before any
              * untangling: an untangler asked to fit a layer that is too thick works hard
              * and may fail (inverted hexes are counted as pairs, so they weigh like them) */
-            if (do_overlaps) st = hbl_layer_overlaps(l, &r->n_overlaps, &r->overlap, d);
+            if (do_overlaps) st = layer_contacts(l, r, d);
             r->t_overlap += hbli_now() - t1;
             if (st != HBL_OK) break;
-            int64_t bad = (thin_overlaps ? r->n_overlaps : 0) + count_inverted(l);
-            if (best_consider(&best, l, ns, scale, s->nv, r->n_overlaps, r->overlap, NULL,
-                              round + 1) < 0) {
+            int64_t bad = (thin_overlaps ? r->n_overlaps + r->n_outside : 0) + count_inverted(l);
+            if (best_consider(&best, l, ns, scale, s->nv, r->n_overlaps, r->overlap,
+                              r->n_outside, NULL, round + 1) < 0) {
                 st = hbli_nomem(d, "layer geometry");
                 break;
             }
@@ -1393,11 +1424,13 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             if (bad) {
                 memcpy(prev_scale, scale, (size_t)s->nv * sizeof(double));
                 int64_t thinned = thin_around(s, l, inner_hex, thin_overlaps ? r->n_overlaps : 0,
-                                              r->overlap, 1, scale, mark);
-                hbli_info(d, 1, "geometry round %d: placement has %lld overlapping quad pairs "
-                          "and %lld inverted hexes, thickness halved at %lld vertices",
-                          round + 1, (long long)r->n_overlaps,
-                          (long long)(bad - r->n_overlaps), (long long)thinned);
+                                              r->overlap, thin_overlaps ? r->n_outside : 0,
+                                              r->outside, node_mark, 1, scale, mark);
+                hbli_info(d, 1, "geometry round %d: placement has %lld overlapping quad pairs, "
+                          "%lld nodes outside the volume and %lld inverted hexes, thickness "
+                          "halved at %lld vertices",
+                          round + 1, (long long)r->n_overlaps, (long long)r->n_outside,
+                          (long long)count_inverted(l), (long long)thinned);
                 continue;
             }
         }
@@ -1433,11 +1466,11 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         double t3 = hbli_now();
         r->t_untangle += t3 - t2;
         if (do_overlaps) {
-            st = hbl_layer_overlaps(l, &r->n_overlaps, &r->overlap, d);
+            st = layer_contacts(l, r, d);
             r->t_overlap += hbli_now() - t3;
             if (st != HBL_OK) break;
         }
-        if (best_consider(&best, l, ns, scale, s->nv, r->n_overlaps, r->overlap,
+        if (best_consider(&best, l, ns, scale, s->nv, r->n_overlaps, r->overlap, r->n_outside,
                           do_untangle ? &r->untangle : NULL, round + 1) < 0) {
             st = hbli_nomem(d, "layer geometry");
             break;
@@ -1446,14 +1479,16 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             r->budget_hit = 1;
             break;
         }
-        if (((r->n_overlaps == 0 || !thin_overlaps) && inverted == 0) || round == retries ||
-            !do_untangle)
+        if (((r->n_overlaps + r->n_outside == 0 || !thin_overlaps) && inverted == 0) ||
+            round == retries || !do_untangle)
             break;
         int64_t thinned = thin_around(s, l, inner_hex, thin_overlaps ? r->n_overlaps : 0,
-                                      r->overlap, 1, scale, mark);
-        hbli_info(d, 1, "geometry round %d: %lld overlapping quad pairs, %lld inverted hexes, "
-                  "thickness halved at %lld vertices", round + 1, (long long)r->n_overlaps,
-                  (long long)inverted, (long long)thinned);
+                                      r->overlap, thin_overlaps ? r->n_outside : 0, r->outside,
+                                      node_mark, 1, scale, mark);
+        hbli_info(d, 1, "geometry round %d: %lld overlapping quad pairs, %lld nodes outside the "
+                  "volume, %lld inverted hexes, thickness halved at %lld vertices", round + 1,
+                  (long long)r->n_overlaps, (long long)r->n_outside, (long long)inverted,
+                  (long long)thinned);
     }
     if (st == HBL_OK && best.round) {
         /* the best state seen, which is the last one unless a later round did worse */
@@ -1462,6 +1497,10 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         r->overlap = best.overlap;
         best.overlap = NULL;
         r->n_overlaps = best.n_overlaps;
+        free(r->outside); /* not kept with the state: listed again for its positions */
+        r->outside = NULL;
+        r->n_outside = 0;
+        if (do_overlaps) st = hbl_layer_outside_nodes(l, &r->n_outside, &r->outside, d);
         if (best.untangle.seconds > 0 || best.untangle.n_problems > 0) r->untangle = best.untangle;
         r->best_round = best.round;
         r->scale = best.scale;
@@ -1494,6 +1533,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     free(prev_scale);
     free(h);
     free(mark);
+    free(node_mark);
     free(ruled);
     free(fixed);
     free(ref);

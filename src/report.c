@@ -158,6 +158,7 @@ static void json_summary(jw *w, const hbl_report *r)
     jw_num(w, "min_sj", r->quality.min_sj);
     jw_int(w, "inverted", r->quality.n_inverted);
     jw_int(w, "overlaps", r->overlaps);
+    jw_int(w, "outside_nodes", r->outside_nodes);
     jw_num(w, "extrusion_min_sicn", r->compared ? r->extrusion_quality.min_sicn : NAN);
     jw_num(w, "extrusion_mean_sicn", r->compared ? r->extrusion_quality.mean_sicn : NAN);
     if (r->compared) jw_int(w, "extrusion_inverted", r->extrusion_quality.n_inverted);
