@@ -1382,6 +1382,12 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
         }
     }
 
+    if (deadline > 0 && hbli_now() > deadline) {
+        /* the deadline passed during the harmonic start: the input stays as it was */
+        st->budget_hit = 1;
+        free(x), free(x_start), free(work), free(hist);
+        return HBL_OK;
+    }
     hbli_lbfgs_params lp;
     hbli_lbfgs_defaults(&lp);
     lp.m = m;
@@ -1429,6 +1435,10 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
         /* E at the start of this eps is L-BFGS's first evaluation; E1 and D- at the end
          * are its last one unless it ended back at a point it had left */
         double Eprev = ls.f_start;
+        if (why == HBLI_LBFGS_DEADLINE) { /* x is kept as it is: no more evaluations */
+            st->budget_hit = 1;
+            break;
+        }
         if (!ls.last_at_x) {
             E1 = problem_energy(P, x, g); /* also sets dmin at x */
             st->evals++;
@@ -1437,10 +1447,6 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
         hbli_info(d, 2, "untangle: %lld free, outer %d: eps %.3g, L-BFGS %lld it (stop %d), "
                   "E %.10g, min det J %.4g", (long long)P->nf, k, P->eps,
                   (long long)ls.iterations, why, E1, dmin);
-        if (why == HBLI_LBFGS_DEADLINE) {
-            st->budget_hit = 1;
-            break;
-        }
         double sigma = 1.0 - E1 / Eprev;
         if (!(sigma > 0.1)) sigma = 0.1;
         double mu = (1.0 - sigma) * hbli_chi(dmin, P->eps);
