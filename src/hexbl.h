@@ -659,8 +659,9 @@ typedef struct hbl_untangle_options {
      * [3 n_points], radius: [n_points] (<= 0: no bound on that vertex). Enforced by a
      * penalty k (d - r)^2 added to the energy for a vertex at distance d > r from its
      * anchor (0 inside the ball; k = 100 n_v / s^2, n_v the corner terms around v,
-     * s = min(r, target size): steep enough that the Winslow terms pull a vertex at most
-     * about s/200 out), then a final projection onto the sphere of every vertex still
+     * s = min(r, target size): the Winslow terms pull a vertex about s/200 out, measured
+     * 0.1% to 3.6% of r, the latter on a layer 100 times thinner than its targets), then
+     * a final projection onto the sphere of every vertex still
      * outside, each kept only if no valid hex around it becomes inverted. So the bound
      * can be missed (by the penalty's small overshoot) only where keeping it would
      * invert a hex; untangling comes first. Vertices no cavity frees stay where they are,
