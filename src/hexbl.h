@@ -734,6 +734,8 @@ typedef struct hbl_geometry_options {
                                valences (12/2026) it raised the min SICN after untangling
                                on 9 of 40 meshes (hexme_s10 0.24 -> 0.46, mambo_S8 0.18 ->
                                0.27, hexme_n07 0.20 -> 0.31), lowered it by < 0.01 on 3,
+                               left gmshbench_crankshaft with 23 inverted hexes instead of
+                               27 (min SICN -0.55 -> -0.001), mambo_S9, M5, S26, S27 equal,
                                but mambo_S24 ended with 27 inverted hexes instead of 24
                                (near-degenerate ones in its 1-degree pinch, far from any
                                vertex it changed: the untangling rounds there are chaotic) */

@@ -46,8 +46,9 @@
  * min SICN after untangling up on 9 (hexme_s10 0.24 -> 0.46, mambo_S8 0.18 -> 0.27,
  * hexme_n07 0.20 -> 0.31, own_corner_notch 0.24 -> 0.29, own_box_minus_pyramid
  * 0.21 -> 0.26, hexme_n01 0.30 -> 0.35, hexme_n12 0.34 -> 0.37, mambo_S1 0.0009 ->
- * 0.002), down by < 0.01 on 3 (own_pyramid, hexme_n08, mambo_qtorus_cyl), the rest equal,
- * except mambo_S24: 27 hexes left inverted instead of 24, all near-degenerate (SICN >
+ * 0.002), down by < 0.01 on 3 (own_pyramid, hexme_n08, mambo_qtorus_cyl), the rest equal;
+ * gmshbench_crankshaft 23 inverted hexes instead of 27 (min SICN -0.55 -> -0.001), mambo_S9,
+ * M5, S26, S27 the same counts; but mambo_S24: 27 hexes left inverted instead of 24, all near-degenerate (SICN >
  * -0.002, wall quads of SICN 0.04-0.05) in its pinch, where the layout changed no vertex
  * (the untangling rounds there flip such hexes either way); hence off by default.
  *
