@@ -833,8 +833,11 @@ static void hex_targets(const hbl_layer *l, const double *h_v, double *ref)
             memset(r, 0, 9 * sizeof(double));
             for (int k = 0; k < 3; k++) {
                 double floor = 0.1 * mx;
-                if (h_v && edge_across(c, hbli_hex_corner[c][k + 1]))
-                    floor = fmin(floor, fmax(0.1 * across, 0.5 * h_v[l->hex_vtx[8 * h]]));
+                if (h_v && edge_across(c, hbli_hex_corner[c][k + 1])) {
+                    /* (0 at a fold, where a wedge cap gives h = 0: the corner's floor) */
+                    double thin = fmax(0.1 * across, 0.5 * h_v[l->hex_vtx[8 * h]]);
+                    if (thin > 0 && thin < floor) floor = thin;
+                }
                 r[3 * k + k] = len[k] > floor ? len[k] : floor;
             }
         }
