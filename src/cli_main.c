@@ -44,6 +44,8 @@ static void main_usage(FILE *f)
             "                          by at most 1 + G, or the thickness by G x the edge\n"
             "                          (default 0.25; negative: none)\n"
             "  --no-proximity          no proximity cap on the thickness\n"
+            "  --node-bound F          untangling keeps each inner node within F x its\n"
+            "                          thickness of its placed position (default 1; <= 0: none)\n"
             "  --time-geometry S       seconds for placement, untangling and degradation\n"
             "                          (default 120); when they end, the best state reached is\n"
             "                          kept and a warning says so\n"
@@ -170,6 +172,13 @@ static int parse_main_args(int argc, char **argv, main_args *a)
             double g;
             if (rc < 0 || hbl_cli_parse_double(val, &g) || !isfinite(g) || g > 100) return 1;
             o->geometry.thickness_gradation = g == 0 ? 1e-12 : g; /* 0 is the default */
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--node-bound", &val)) != 0) {
+            double f;
+            if (rc < 0 || hbl_cli_parse_double(val, &f) || !isfinite(f) || f > 100) {
+                fprintf(stderr, "error: --node-bound wants a number <= 100 (<= 0: no bound)\n");
+                return 1;
+            }
+            o->geometry.node_bound = f > 0 ? f : -1;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--fix-curve", &val)) != 0) {
             if (rc < 0 || o->n_rules >= MAX_RULES || parse_rule(val, &a->rules[o->n_rules])) {
                 fprintf(stderr, "error: --fix-curve wants A,B=N (entity tags A != B, N 1..4)\n");

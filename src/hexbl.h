@@ -785,6 +785,10 @@ typedef struct hbl_geometry_options {
                                (no_wedge_caps) come after it. */
     int no_proximity;       /* 1: no proximity cap (the gradation and the wedge caps still
                                apply) */
+    double node_bound;      /* untangling keeps each inner node within node_bound x its
+                               thickness H of where the placement put it (a penalty in the
+                               untangler's energy, then a projection), so a thinned layer
+                               stays thin; 0: 1.0; < 0: no bound */
     double time_geometry;   /* wall seconds for the whole call (placement rounds, untangling,
                                overlap checks); when it ends the best state reached is kept
                                (budget_hit). 0: 120 s; < 0: no limit. The first placement and

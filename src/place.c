@@ -1086,16 +1086,12 @@ static void hex_targets(const hbl_layer *l, const double *h_v, double *ref)
     }
 }
 
-/* HOOK (issue 11, untangler bounds): the rule is that untangling and smoothing keep every
- * inner node within the thickness asked of it. Once hbl_untangle_options carries the
- * per-vertex anchor / radius arrays of the untangle branch (a free vertex stays within
- * the ball radius[i] around anchor[i]), define HBL_UNTANGLE_BOUNDS: the driver then passes
- * the placed positions as anchors and half of each node's thickness (the smallest h of
- * the vertices that place it, as the placement uses it) as radii, so a node may move
- * between 0.5 and 1.5 times its thickness from the wall but never across a thin part. Not
- * compiled until then (the fields do not exist on main). */
-#ifdef HBL_UNTANGLE_BOUNDS
-static void node_bounds(const hbl_surface *s, const hbl_layer *l, const double *h,
+/* Untangler bounds (issue 11: untangling and smoothing keep every inner node within the
+ * thickness asked of it, so a thinned layer stays thin): each inner node is anchored at its
+ * placed position with radius f x the smallest thickness h of the vertices that place it
+ * (f = o->node_bound, default 1), so it ends at most about (1 + f) H from the wall and
+ * never crosses a thin part it was not placed across. */
+static void node_bounds(const hbl_surface *s, const hbl_layer *l, const double *h, double f,
                         double *anchor, double *radius)
 {
     int64_t ns = (int64_t)s->nv + s->ne + s->nf;
@@ -1103,11 +1099,10 @@ static void node_bounds(const hbl_surface *s, const hbl_layer *l, const double *
     for (int32_t v = 0; v < s->nv; v++)
         for (int64_t t = 8 * l->disk_off[v]; t < 8 * l->disk_off[v + 1]; t++) {
             int32_t node = l->hex_vtx[t];
-            if (node >= ns && 0.5 * h[v] < radius[node]) radius[node] = 0.5 * h[v];
+            if (node >= ns && f * h[v] < radius[node]) radius[node] = f * h[v];
         }
     memcpy(anchor, l->xyz, (size_t)l->n_nodes * 3 * sizeof(double));
 }
-#endif
 
 /* ---- overlaps: thinning ---------------------------------------------------------------- */
 
@@ -1364,11 +1359,11 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         !fixed || !ref ||
         !inner_hex || !best.xyz || !best.scale || (keep && !kept))
         st = hbli_nomem(d, "layer geometry");
-#ifdef HBL_UNTANGLE_BOUNDS /* HOOK: see node_bounds */
-    double *bound_anchor = hbli_malloc((size_t)l->n_nodes * 3, sizeof(double));
-    double *bound_radius = hbli_malloc((size_t)l->n_nodes, sizeof(double));
-    if ((!bound_anchor || !bound_radius) && st == HBL_OK) st = hbli_nomem(d, "layer geometry");
-#endif
+    double bound_f = !o || o->node_bound == 0 ? 1.0 : o->node_bound;
+    double *bound_anchor = bound_f > 0 ? hbli_malloc((size_t)l->n_nodes * 3, sizeof(double)) : NULL;
+    double *bound_radius = bound_f > 0 ? hbli_malloc((size_t)l->n_nodes, sizeof(double)) : NULL;
+    if (bound_f > 0 && (!bound_anchor || !bound_radius) && st == HBL_OK)
+        st = hbli_nomem(d, "layer geometry");
     if (st == HBL_OK && kept)
         memcpy(kept, l->xyz + 3 * ns, (size_t)(l->n_nodes - ns) * 3 * sizeof(double));
     if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
@@ -1443,11 +1438,11 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         int cut = 0;
         if (do_untangle) {
             hex_targets(l, h, ref);
-#ifdef HBL_UNTANGLE_BOUNDS /* HOOK: see node_bounds */
-            node_bounds(s, l, h, bound_anchor, bound_radius);
-            uo.anchor = bound_anchor;
-            uo.radius = bound_radius;
-#endif
+            if (bound_f > 0) {
+                node_bounds(s, l, h, bound_f, bound_anchor, bound_radius);
+                uo.anchor = bound_anchor;
+                uo.radius = bound_radius;
+            }
             hbl_diag ud = {0};
             ud.log = d ? d->log : NULL;
             ud.log_user = d ? d->log_user : NULL;
@@ -1542,10 +1537,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     free(fixed);
     free(ref);
     free(inner_hex);
-#ifdef HBL_UNTANGLE_BOUNDS
     free(bound_anchor);
     free(bound_radius);
-#endif
     free(best.xyz);
     free(best.scale);
     free(best.overlap);
