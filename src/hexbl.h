@@ -669,6 +669,12 @@ typedef struct hbl_untangle_options {
      * invert a hex; untangling comes first. Vertices no cavity frees stay where they are,
      * inside their ball or not. A thin layer keeps its thickness this way: anchor = the
      * placed position, radius = a fraction of the layer thickness. */
+    int no_grow_unsolved;  /* 1: never give a cavity up unsolved for CAVITY_TOO_SMALL (its
+                              harmonic positions leave a corner below -0.5): on boundary
+                              layers such cavities sit at folds the input forces, and
+                              growing them to the whole layer spent the whole geometry
+                              budget on mambo_M5 (48k free vertices, never untangled);
+                              hbl_layer_geometry sets it, the twisted grids do not */
     const double *anchor;
     const double *radius;
     double polish_ftol;  /* inner_ftol once the mesh is valid (eps at its floor: polishing,

@@ -1228,6 +1228,7 @@ static hbl_status untangle_layer(hbl_layer *l, const uint8_t *fixed, const doubl
 {
     memset(r, 0, sizeof *r);
     hbl_untangle_options a = *uo, b = *uo;
+    a.no_grow_unsolved = b.no_grow_unsolved = 1; /* see hbl_untangle_options */
     if (!budget_limit(&a, deadline)) {
         r->budget_hit = 1;
         r->inverted_before = r->inverted_after = count_inverted(l);

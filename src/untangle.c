@@ -55,6 +55,7 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     o->outer_ftol = 1e-5;
     o->time_limit = 0;
     o->precondition = 1;
+    o->no_grow_unsolved = 0;
     o->anchor = NULL;
     o->radius = NULL;
     /* 1e-6: ten times finer than the outer test (outer_ftol); at inner_ftol's 1e-7 the
@@ -1373,7 +1374,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
             hbli_info(d, 2, "untangle: %lld free, %lld hexes, start E %.6g D- %.4g, "
                       "harmonic E %.6g D- %.4g", (long long)P->nf, (long long)P->nh, e_in,
                       d_in, e_h, d_h);
-            if (!last_resort && d_h < -CAVITY_TOO_SMALL) {
+            if (!last_resort && !o->no_grow_unsolved && d_h < -CAVITY_TOO_SMALL) {
                 st->too_small = 1;
                 free(x), free(x_start), free(work), free(hist);
                 return HBL_OK;
