@@ -270,35 +270,6 @@ static int32_t check_inward(const char *name, const hbl_surface *s)
     return n_none;
 }
 
-/* Winding number of closed outward surface s around p (1 inside, 0 outside). */
-static double winding(const hbl_surface *s, const double *p)
-{
-    double total = 0;
-    for (int32_t f = 0; f < s->nf; f++) {
-        int64_t o = s->f_off[f], k = s->f_off[f + 1] - o;
-        for (int64_t i = 1; i + 1 < k; i++) {
-            const double *A = s->xyz + 3 * (int64_t)s->f_vtx[o];
-            const double *B = s->xyz + 3 * (int64_t)s->f_vtx[o + i];
-            const double *C = s->xyz + 3 * (int64_t)s->f_vtx[o + i + 1];
-            double a[3], b[3], c[3];
-            for (int j = 0; j < 3; j++) {
-                a[j] = A[j] - p[j];
-                b[j] = B[j] - p[j];
-                c[j] = C[j] - p[j];
-            }
-            double la = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-            double lb = sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
-            double lc = sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
-            double det = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) +
-                         a[2] * (b[0] * c[1] - b[1] * c[0]);
-            double ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-            double bc = b[0] * c[0] + b[1] * c[1] + b[2] * c[2];
-            double ca = c[0] * a[0] + c[1] * a[1] + c[2] * a[2];
-            total += 2 * atan2(det, la * lb * lc + ab * lc + bc * la + ca * lb);
-        }
-    }
-    return total / (4 * PI);
-}
 
 /* Solved valences with a node budget (reproducible). NULL on failure. */
 static int8_t *solved_valences(const hbl_surface *s)
@@ -334,7 +305,7 @@ typedef struct outcome {
 static int64_t nodes_outside(const hbl_surface *s, const hbl_layer *l)
 {
     int64_t ns = (int64_t)s->nv + s->ne + s->nf, out = 0;
-    for (int64_t i = ns; i < l->n_nodes; i++) out += winding(s, l->xyz + 3 * i) < 0.5;
+    for (int64_t i = ns; i < l->n_nodes; i++) out += tm_winding(s, l->xyz + 3 * i) < 0.5;
     return out;
 }
 

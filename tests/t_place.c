@@ -30,35 +30,6 @@
 
 #include <math.h>
 
-/* Winding number of closed outward surface s around p (1 inside, 0 outside). */
-static double winding(const hbl_surface *s, const double *p)
-{
-    double total = 0;
-    for (int32_t f = 0; f < s->nf; f++) {
-        int64_t o = s->f_off[f], k = s->f_off[f + 1] - o;
-        for (int64_t i = 1; i + 1 < k; i++) {
-            const double *A = s->xyz + 3 * (int64_t)s->f_vtx[o];
-            const double *B = s->xyz + 3 * (int64_t)s->f_vtx[o + i];
-            const double *C = s->xyz + 3 * (int64_t)s->f_vtx[o + i + 1];
-            double a[3], b[3], c[3];
-            for (int j = 0; j < 3; j++) {
-                a[j] = A[j] - p[j];
-                b[j] = B[j] - p[j];
-                c[j] = C[j] - p[j];
-            }
-            double la = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-            double lb = sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
-            double lc = sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
-            double det = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) +
-                         a[2] * (b[0] * c[1] - b[1] * c[0]);
-            double ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-            double bc = b[0] * c[0] + b[1] * c[1] + b[2] * c[2];
-            double ca = c[0] * a[0] + c[1] * a[1] + c[2] * a[2];
-            total += 2 * atan2(det, la * lb * lc + ab * lc + bc * la + ca * lb);
-        }
-    }
-    return total / (4 * 3.14159265358979323846);
-}
 
 /* Corner determinants recomputed here (hex order of CONVENTIONS.md B.8). */
 
@@ -134,7 +105,7 @@ static void check_geometry(const char *name, const hbl_surface *s, int solved)
     CHECKF(st == HBL_OK, "%s: geometry: %s", name, d.message);
     int64_t inverted = 0, outside = 0;
     for (int64_t h = 0; h < l.n_hexes; h++) inverted += tm_hex_inverted(l.xyz, l.hex_vtx + 8 * h);
-    for (int64_t i = ns; i < l.n_nodes; i++) outside += winding(s, l.xyz + 3 * i) < 0.5;
+    for (int64_t i = ns; i < l.n_nodes; i++) outside += tm_winding(s, l.xyz + 3 * i) < 0.5;
     CHECKF(inverted == 0, "%s (%s): %lld of %lld hexes inverted (placed: %lld)", name,
            solved ? "solved" : "extrusion", (long long)inverted, (long long)l.n_hexes,
            (long long)r.inverted_placed);
@@ -552,7 +523,7 @@ static int64_t placed_outside(const hbl_surface *s, int solved, int no_caps)
     if (hbl_layer_geometry(s, &l, &o, &r, &d) == HBL_OK) {
         out = 0;
         for (int64_t i = (int64_t)s->nv + s->ne + s->nf; i < l.n_nodes; i++)
-            out += winding(s, l.xyz + 3 * i) < 0.5;
+            out += tm_winding(s, l.xyz + 3 * i) < 0.5;
     }
     hbl_geometry_result_free(&r);
     hbl_layer_free(&l);

@@ -34,33 +34,6 @@ static int verbose;
 
 static double tnorm(const double *a) { return sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]); }
 
-/* Winding number of closed outward surface s around p (1 inside, 0 outside). */
-static double winding(const hbl_surface *s, const double *p)
-{
-    double total = 0;
-    for (int32_t f = 0; f < s->nf; f++) {
-        int64_t o = s->f_off[f], k = s->f_off[f + 1] - o;
-        for (int64_t i = 1; i + 1 < k; i++) {
-            const double *P[3] = {s->xyz + 3 * (int64_t)s->f_vtx[o],
-                                  s->xyz + 3 * (int64_t)s->f_vtx[o + i],
-                                  s->xyz + 3 * (int64_t)s->f_vtx[o + i + 1]};
-            double a[3], b[3], c[3];
-            for (int j = 0; j < 3; j++) {
-                a[j] = P[0][j] - p[j];
-                b[j] = P[1][j] - p[j];
-                c[j] = P[2][j] - p[j];
-            }
-            double la = tnorm(a), lb = tnorm(b), lc = tnorm(c);
-            double det = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) +
-                         a[2] * (b[0] * c[1] - b[1] * c[0]);
-            double ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-            double bc = b[0] * c[0] + b[1] * c[1] + b[2] * c[2];
-            double ca = c[0] * a[0] + c[1] * a[1] + c[2] * a[2];
-            total += 2 * atan2(det, la * lb * lc + ab * lc + bc * la + ca * lb);
-        }
-    }
-    return total / (4 * 3.14159265358979323846);
-}
 
 /* Distance from p to segment ab. */
 static double seg_dist(const double *p, const double *a, const double *b)
@@ -268,7 +241,7 @@ static layer_stats layer_check(const run *r, double H)
             }
             if (!seen[node]) {
                 seen[node] = 1;
-                if (winding(s, p) < 0.5) ls.outside++;
+                if (tm_winding(s, p) < 0.5) ls.outside++;
                 if (any > ls.max_depth) ls.max_depth = any;
             }
         }

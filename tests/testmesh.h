@@ -550,4 +550,35 @@ static inline void tm_knife(hbl_soup *out, double alpha, int sub)
     }
 }
 
+/* Winding number of the closed outward surface s around p (1 inside, 0 outside): the
+ * test-side point-in-volume predicate, independent of overlap.c's ray parity. */
+static inline double tm_winding(const hbl_surface *s, const double *p)
+{
+    double total = 0;
+    for (int32_t f = 0; f < s->nf; f++) {
+        int64_t o = s->f_off[f], k = s->f_off[f + 1] - o;
+        for (int64_t i = 1; i + 1 < k; i++) {
+            const double *A = s->xyz + 3 * (int64_t)s->f_vtx[o];
+            const double *B = s->xyz + 3 * (int64_t)s->f_vtx[o + i];
+            const double *C = s->xyz + 3 * (int64_t)s->f_vtx[o + i + 1];
+            double a[3], b[3], c[3];
+            for (int j = 0; j < 3; j++) {
+                a[j] = A[j] - p[j];
+                b[j] = B[j] - p[j];
+                c[j] = C[j] - p[j];
+            }
+            double la = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+            double lb = sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+            double lc = sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+            double det = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) +
+                         a[2] * (b[0] * c[1] - b[1] * c[0]);
+            double ab = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+            double bc = b[0] * c[0] + b[1] * c[1] + b[2] * c[2];
+            double ca = c[0] * a[0] + c[1] * a[1] + c[2] * a[2];
+            total += 2 * atan2(det, la * lb * lc + ab * lc + bc * la + ca * lb);
+        }
+    }
+    return total / (4 * 3.14159265358979323846);
+}
+
 #endif
