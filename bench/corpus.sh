@@ -11,7 +11,9 @@
 # extrusion's, mean of the per-model min and mean SICN, models with inverted hexes, time per
 # 10k hexes, then the geometry budget, the degradation and the poor elements (min SICN of
 # the wall quads Q_s, hexes with SICN < 0.2, vertices thinned and simplified, places left
-# inverted, whole-run wall time). Each run is limited to HBL_CORPUS_TIMEOUT seconds (default 900) when `timeout`
+# inverted, whole-run wall time), overlapping quad pairs and inner nodes outside the volume.
+# HBL_CORPUS_HEXCHECK="python3 ../shared/tools/hexcheck.py" also runs that independent checker
+# with --require-positive on every solved layer (column hexcheck, PASS or FAIL). Each run is limited to HBL_CORPUS_TIMEOUT seconds (default 900) when `timeout`
 # exists; a run that fails or times out counts as not valid. HBL_CORPUS_JOBS=N runs N meshes
 # at a time (default 1; times are wall times of each run, so only use N <= free cores). Only POSIX sh, awk and the
 # binary are needed (gzip for .gz inputs). Writes only into a temporary folder.
@@ -50,17 +52,23 @@ run_mesh() { # index file workdir
     *.msh|*.obj|*.off|*.mesh|*.vtk) in="$w/in.${f##*.}"; cp "$DIR/$f" "$in" ;;
     *) return ;;
   esac
-  rm -f "$w/s.json" "$w/e.json"
+  rm -f "$w/s.json" "$w/e.json" "$w/out.msh" "$w/ext.msh"
   run_limited "$HEXBL" "$in" -o "$w/out.msh" --report "$w/s.json" --no-compare -q "$@" \
     2> "$w/s.err"
   rs=$?
-  run_limited "$HEXBL" "$in" -o "$w/out.msh" --extrude --report "$w/e.json" --no-compare -q "$@" \
+  run_limited "$HEXBL" "$in" -o "$w/ext.msh" --extrude --report "$w/e.json" --no-compare -q "$@" \
     2> "$w/e.err"
   re=$?
+  hc=
+  if [ -n "${HBL_CORPUS_HEXCHECK:-}" ]; then
+    # the independent checker on the solved layer; PASS needs positive Jacobians everywhere
+    if [ -s "$w/out.msh" ] && $HBL_CORPUS_HEXCHECK "$in" "$w/out.msh" --require-positive \
+      > "$w/hc.txt" 2>&1; then hc=PASS; else hc=FAIL; fi
+  fi
   valid=$(key "$w/s.json" valid)
   [ $rs -eq 0 ] || [ $rs -eq 4 ] || valid="false(exit $rs)"
   [ -n "$valid" ] || valid=false
-  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$i" "$f" \
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$i" "$f" \
     "$(key "$w/s.json" surface_faces)" "$(key "$w/s.json" hexes)" "$valid" \
     "$(key "$w/s.json" energy)" "$(key "$w/e.json" energy)" \
     "$(key "$w/s.json" energy_reduction_pct)" \
@@ -75,7 +83,8 @@ run_mesh() { # index file workdir
     "$(key "$w/e.json" poor_hexes)" "$(key "$w/s.json" geometry_budget_hit)" \
     "$(key "$w/s.json" thinned_vertices)" "$(key "$w/s.json" full_thickness_fraction)" \
     "$(key "$w/s.json" simplified_vertices)" "$(key "$w/s.json" degrade_energy)" \
-    "$(key "$w/s.json" stuck_vertices)" "$(key "$w/s.json" time_total)" >> "$w/rows"
+    "$(key "$w/s.json" stuck_vertices)" "$(key "$w/s.json" time_total)" \
+    "$(key "$w/s.json" overlaps)" "$(key "$w/s.json" outside_nodes)" "$hc" >> "$w/rows"
   echo "corpus: done (exit $rs / $re): $(tail -n 1 "$w/rows")" >&2
   [ $re -eq 0 ] || [ $re -eq 4 ] || echo "corpus: $f: the extrusion run exited $re" >&2
 }
@@ -92,7 +101,7 @@ while [ $k -lt "$JOBS" ]; do
 done
 wait
 cat "$tmp"/w*/rows | sort -n | cut -f2- > "$tmp/rows"
-printf 'mesh\tfaces\thexes\tvalid\tE\tE_extrusion\treduction_pct\tmin_sicn\tmin_sicn_extrusion\tmean_sicn\tmean_sicn_extrusion\tinverted\tinverted_extrusion\tsubproblems\tproved\tgeom_s_per_10k\ttotal_s_per_10k\ttotal_s_per_10k_extrusion\twall_min_sicn\tpoor_hexes\tpoor_hexes_extrusion\tgeometry_budget_hit\tthinned\tfull_thickness_fraction\tsimplified\tdegrade_energy\tstuck_vertices\ttotal_s\n'
+printf 'mesh\tfaces\thexes\tvalid\tE\tE_extrusion\treduction_pct\tmin_sicn\tmin_sicn_extrusion\tmean_sicn\tmean_sicn_extrusion\tinverted\tinverted_extrusion\tsubproblems\tproved\tgeom_s_per_10k\ttotal_s_per_10k\ttotal_s_per_10k_extrusion\twall_min_sicn\tpoor_hexes\tpoor_hexes_extrusion\tgeometry_budget_hit\tthinned\tfull_thickness_fraction\tsimplified\tdegrade_energy\tstuck_vertices\ttotal_s\toverlaps\toutside_nodes\thexcheck\n'
 cat "$tmp/rows"
 [ -s "$tmp/rows" ] || { echo "corpus: no mesh found in $DIR" >&2; exit 0; }
 echo
@@ -116,6 +125,9 @@ function median(a, n,   i, j, t) {
   if ($22 == "true") budget++
   if (num($25) && $25 + 0 > 0) simp++
   if (num($19) && $19 + 0 <= 0) badwall++
+  if (num($29) && $29 + 0 > 0) ovl++
+  if (num($30) && $30 + 0 > 0) outs++
+  if ($31 == "PASS") hcp++; else if ($31 == "FAIL") { hcf++; hcfl = hcfl " " $1 }
   if (num($28)) { tt[++ntt] = $28 + 0; if ($28 + 0 > tmax) { tmax = $28 + 0; tmaxm = $1 } }
 }
 END {
@@ -131,5 +143,7 @@ END {
   if (ng) printf "  geometry time per 10k hexes       median %.3f s, max %.3f s   [median 1.4 s, max 26 s]\n", median(g, ng), g[ng]
   if (nt) printf "  whole run time per 10k hexes      median %.3f s, max %.3f s\n", median(t, nt), t[nt]
   printf "  geometry budget hit               %d models; configurations simplified in %d; wall quads with SICN <= 0 in %d\n", budget, simp, badwall
+  printf "  models with overlapping quads     %d; with inner nodes outside the volume %d\n", ovl, outs
+  if (hcp + hcf) printf "  hexcheck --require-positive       %d passed, %d failed%s\n", hcp, hcf, hcfl
   if (ntt) printf "  whole run wall time               median %.1f s, max %.1f s (%s)\n", median(tt, ntt), tmax, tmaxm
 }' "$tmp/rows"
