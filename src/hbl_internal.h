@@ -367,6 +367,12 @@ int hbli_orient2d_axis(const double *a, const double *b, const double *c, int k)
 
 /* overlap.c: the triangle-pair predicate of hbl_layer_overlaps (see overlap.c's header),
  * on corner ids t, u (ids equal = the same node) and their points; for the tests. */
+/* One triangle abc against the ray from p along (1, e, e^2) (e a symbolic infinitesimal,
+ * so the ray meets no edge or vertex it does not cross): adds 1 to *crossings when it
+ * crosses the triangle, sets *on_wall when p lies on it. Exact. The parity of the
+ * crossings of a closed surface's triangles tells inside (odd) from outside (even). */
+void hbli_ray_triangle(const double *p, const double *a, const double *b, const double *c,
+                       int *crossings, int *on_wall);
 int hbli_triangles_overlap(const int32_t t[3], const double *const pt[3], const int32_t u[3],
                            const double *const pu[3]);
 

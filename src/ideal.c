@@ -113,7 +113,7 @@ static int64_t next_corner(const hbl_surface *s, int32_t f, int64_t c)
  * edge rays); the betas are summed into omega as they come and corrected at the end.
  */
 static void edge_and_cone_angles(const hbl_surface *s, int32_t e, double *alpha,
-                                 double *omega)
+                                 double *beta_a, double *beta_b, double *into1)
 {
     int32_t a = s->e_vtx[2 * e], b = s->e_vtx[2 * e + 1];
     int32_t f1 = s->e_face[2 * e], f2 = s->e_face[2 * e + 1];
@@ -126,9 +126,8 @@ static void edge_and_cone_angles(const hbl_surface *s, int32_t e, double *alpha,
     corner_normal(s, f2, c2b, n2b);
     hbli_sub3(s->xyz + 3 * (int64_t)b, s->xyz + 3 * (int64_t)a, t);
     if (normalise3(t)) { /* cannot happen: zero-length edges are zero-area faces */
-        *alpha = HBL_PI;
-        omega[a] += HBL_PI;
-        omega[b] += HBL_PI;
+        *alpha = *beta_a = *beta_b = HBL_PI;
+        into1[0] = into1[1] = into1[2] = 0;
         return;
     }
     double m1[3], m2[3];
@@ -139,9 +138,116 @@ static void edge_and_cone_angles(const hbl_surface *s, int32_t e, double *alpha,
     if (normalise3(m1)) face_normal(s, f1, m1);
     if (normalise3(m2)) face_normal(s, f2, m2);
     *alpha = interior_angle(t, m1, m2);
-    omega[a] += interior_angle(t, n1a, n2a);
+    *beta_a = interior_angle(t, n1a, n2a);
     double tb[3] = {-t[0], -t[1], -t[2]};
-    omega[b] += interior_angle(tb, n2b, n1b);
+    *beta_b = interior_angle(tb, n2b, n1b);
+    hbli_cross3(m1, t, into1); /* in face 1's plane, orthogonal to the edge, into face 1 */
+    if (normalise3(into1)) into1[0] = into1[1] = into1[2] = 0;
+}
+
+/*
+ * Folded edges. Where an edge's two faces fold onto each other (an interior angle within
+ * FOLD of 0 or 2 pi) the normals hardly tell a knife edge (angle near 0: a fin) from a
+ * crack (near 2 pi: a slit into the volume); with exactly opposite normals they cannot,
+ * and interior_angle says 0. mambo_S27 has 8 crack edges of exactly coplanar faces that
+ * came out 0 (valence 1 asked where 4 is needed; every hex left inverted there), and on
+ * own_pinched_ridge, whose thin ridge pinches through itself, half of a fin's edges came
+ * out as cracks of 351 to 359.8 degrees. The volume decides instead: the point just
+ * beyond the edge, on the side away from its faces, is inside at a crack and outside at a
+ * fin (exact ray parity against the fan triangles of all faces, bvh.c for the ray). The
+ * edge's angle a is replaced by 2 pi - a when it lies on the wrong side, and so are its
+ * cone angles at both ends that are folded the same way.
+ */
+#define FOLD (10.0 * HBL_PI / 180.0)
+#define FOLD_PROBE 1e-3 /* the probe's distance beyond the edge, in edge lengths */
+
+static int folded(double a) { return a < FOLD || a > 2 * HBL_PI - FOLD; }
+
+typedef struct probe_ctx {
+    const hbl_surface *s;
+    const double *p;
+    int crossings, on_wall;
+} probe_ctx;
+
+static int probe_face(void *user, int32_t f)
+{
+    probe_ctx *c = user;
+    const hbl_surface *s = c->s;
+    int64_t o = s->f_off[f], m = s->f_off[f + 1] - o;
+    const double *x0 = s->xyz + 3 * (int64_t)s->f_vtx[o];
+    for (int64_t k = 1; k + 1 < m; k++)
+        hbli_ray_triangle(c->p, x0, s->xyz + 3 * (int64_t)s->f_vtx[o + k],
+                          s->xyz + 3 * (int64_t)s->f_vtx[o + k + 1], &c->crossings,
+                          &c->on_wall);
+    return c->on_wall;
+}
+
+static hbl_status face_tree(const hbl_surface *s, hbli_bvh *t, double *xmax, hbl_diag *d)
+{
+    double *lo = hbli_malloc((size_t)s->nf * 3, sizeof(double));
+    double *hi = hbli_malloc((size_t)s->nf * 3, sizeof(double));
+    hbl_status st = HBL_OK;
+    memset(t, 0, sizeof *t);
+    *xmax = -INFINITY;
+    if (!lo || !hi) st = hbli_nomem(d, "ideal valences");
+    for (int32_t f = 0; st == HBL_OK && f < s->nf; f++)
+        for (int c = 0; c < 3; c++) {
+            double a = INFINITY, b = -INFINITY;
+            for (int64_t k = s->f_off[f]; k < s->f_off[f + 1]; k++) {
+                double x = s->xyz[3 * (int64_t)s->f_vtx[k] + c];
+                a = x < a ? x : a;
+                b = x > b ? x : b;
+            }
+            lo[3 * f + c] = a;
+            hi[3 * f + c] = b;
+            if (c == 0 && b > *xmax) *xmax = b;
+        }
+    if (st == HBL_OK) st = hbli_bvh_build(t, s->nf, lo, hi, d);
+    free(lo);
+    free(hi);
+    return st;
+}
+
+/* 1 inside, 0 outside, -1 on the surface. */
+static int probe_inside(const hbl_surface *s, const hbli_bvh *t, double xmax, const double *p)
+{
+    probe_ctx c = {s, p, 0, 0};
+    if (p[0] <= xmax) {
+        double hi[3] = {xmax, p[1], p[2]};
+        hbli_bvh_query_box(t, p, hi, probe_face, &c);
+    }
+    return c.on_wall ? -1 : c.crossings % 2;
+}
+
+/* Puts every folded edge's angles on the side the volume says; flip[e] = 1 where done. */
+static hbl_status settle_folds(const hbl_surface *s, double *alpha, double *beta,
+                               const double *into1, hbl_diag *d)
+{
+    int32_t e = 0;
+    while (e < s->ne && !folded(alpha[e])) e++;
+    if (e == s->ne) return HBL_OK; /* the common case: no tree built */
+    hbli_bvh t;
+    double xmax;
+    hbl_status st = face_tree(s, &t, &xmax, d);
+    for (; st == HBL_OK && e < s->ne; e++) {
+        if (!folded(alpha[e])) continue;
+        const double *xa = s->xyz + 3 * (int64_t)s->e_vtx[2 * e];
+        const double *xb = s->xyz + 3 * (int64_t)s->e_vtx[2 * e + 1];
+        double ab[3], p[3];
+        hbli_sub3(xb, xa, ab);
+        double len = sqrt(hbli_dot3(ab, ab));
+        for (int c = 0; c < 3; c++)
+            p[c] = 0.5 * (xa[c] + xb[c]) - FOLD_PROBE * len * into1[3 * (int64_t)e + c];
+        int in = probe_inside(s, &t, xmax, p);
+        if (in < 0 || (in == 1) == (alpha[e] > HBL_PI)) continue;
+        alpha[e] = 2 * HBL_PI - alpha[e];
+        for (int k = 0; k < 2; k++) {
+            double *b = beta + 2 * (int64_t)e + k;
+            if (folded(*b) && (*b > HBL_PI) != (alpha[e] > HBL_PI)) *b = 2 * HBL_PI - *b;
+        }
+    }
+    hbli_bvh_free(&t);
+    return st;
 }
 
 /* Domain of n_e from alpha (section 4.3): convex {1,2}, flat {2,3}, concave {2,3,4}. */
@@ -167,11 +273,29 @@ hbl_status hbl_ideal_compute(const hbl_surface *s, hbl_ideal *out, hbl_diag *d)
         hbl_ideal_free(out);
         return hbli_nomem(d, "ideal valences");
     }
+    double *beta = hbli_malloc((size_t)s->ne * 2, sizeof(double));
+    double *into1 = hbli_malloc((size_t)s->ne * 3, sizeof(double));
+    if (!beta || !into1) {
+        free(beta);
+        free(into1);
+        hbl_ideal_free(out);
+        return hbli_nomem(d, "ideal valences");
+    }
+    for (int32_t e = 0; e < s->ne; e++)
+        edge_and_cone_angles(s, e, &out->alpha[e], &beta[2 * e], &beta[2 * e + 1],
+                             into1 + 3 * (int64_t)e);
+    hbl_status st = settle_folds(s, out->alpha, beta, into1, d);
+    if (st != HBL_OK) {
+        free(beta);
+        free(into1);
+        hbl_ideal_free(out);
+        return st;
+    }
     for (int32_t v = 0; v < s->nv; v++) out->omega[v] = 0;
     for (int32_t e = 0; e < s->ne; e++) {
-        double a;
-        edge_and_cone_angles(s, e, &a, out->omega);
-        out->alpha[e] = a;
+        double a = out->alpha[e];
+        out->omega[s->e_vtx[2 * e]] += beta[2 * e];
+        out->omega[s->e_vtx[2 * e + 1]] += beta[2 * e + 1];
         out->x[e] = a / (0.5 * HBL_PI);
         edge_domain(a, &out->lo[e], &out->hi[e]);
         double r = floor(out->x[e] + 0.5);
@@ -179,6 +303,8 @@ hbl_status hbl_ideal_compute(const hbl_surface *s, hbl_ideal *out, hbl_diag *d)
         if (r > out->hi[e]) r = out->hi[e];
         out->nstar[e] = (int8_t)r;
     }
+    free(beta);
+    free(into1);
     for (int32_t v = 0; v < s->nv; v++) {
         double m = (double)(s->star_off[v + 1] - s->star_off[v]);
         double omega = out->omega[v] - (m - 2.0) * HBL_PI;

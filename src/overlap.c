@@ -404,19 +404,17 @@ typedef struct ray_ctx {
     int on_wall;
 } ray_ctx;
 
-/* One triangle abc of the wall against the tilted ray from p: counts a crossing, or
- * notes that p lies on the triangle. */
-static void ray_triangle(ray_ctx *c, const double *a, const double *b, const double *c3)
+void hbli_ray_triangle(const double *p, const double *a, const double *b, const double *c3,
+                       int *crossings, int *on_wall)
 {
-    const double *p = c->p;
     int k = tri_axis(a, b, c3);
     if (k < 0) { /* a segment: a generic ray misses it; p may lie on it */
-        if (on_segment(p, a, b) || on_segment(p, b, c3) || on_segment(p, c3, a)) c->on_wall = 1;
+        if (on_segment(p, a, b) || on_segment(p, b, c3) || on_segment(p, c3, a)) *on_wall = 1;
         return;
     }
     int op = hbli_orient3d(a, b, c3, p);
     if (op == 0) { /* p in the plane: on the triangle, or the ray leaves the plane at p */
-        if (in_tri_2d(p, a, b, c3, k)) c->on_wall = 1;
+        if (in_tri_2d(p, a, b, c3, k)) *on_wall = 1;
         return;
     }
     /* normal . dir has the sign of the first non-zero normal component, k's or before */
@@ -424,7 +422,7 @@ static void ray_triangle(ray_ctx *c, const double *a, const double *b, const dou
     for (int m = 0; m < 3 && !nd; m++) nd = hbli_orient2d_axis(a, b, c3, m);
     if (nd == op) return; /* the ray goes away from the plane */
     int s1 = ray_side(p, a, b), s2 = ray_side(p, b, c3), s3 = ray_side(p, c3, a);
-    if (s1 == s2 && s2 == s3) c->crossings++;
+    if (s1 == s2 && s2 == s3) (*crossings)++;
 }
 
 static int ray_quad(void *user, int32_t w)
@@ -434,7 +432,7 @@ static int ray_quad(void *user, int32_t w)
     for (int i = 0; i < 2; i++) {
         const double *x[3];
         for (int k = 0; k < 3; k++) x[k] = c->l->xyz + 3 * (int64_t)q[quad_split[i][k]];
-        ray_triangle(c, x[0], x[1], x[2]);
+        hbli_ray_triangle(c->p, x[0], x[1], x[2], &c->crossings, &c->on_wall);
     }
     return c->on_wall; /* on the wall: no need to look further */
 }

@@ -1,12 +1,17 @@
 /*
  * t_corpus.c -- every mesh of ../shared/corpus/index.tsv reads, validates, and matches the
  * index: vertex, quad and triangle counts, genus, outward orientation (nothing flipped),
- * and the minimum quad SICN that Gmsh 4.8.4 reported (our quality.c must agree).
+ * and the minimum quad SICN that Gmsh 4.8.4 reported (our quality.c must agree). At every
+ * folded edge (interior angle within 10 degrees of 0 or 360, where the normals hardly tell
+ * a fin from a crack) the ideal angle is on the side the volume says: a crack (> 180) when
+ * the point just beyond the edge, away from its faces, is inside (tm_winding, independent
+ * of ideal.c's ray parity), a fin otherwise.
  * Skipped, and said so, when ../shared/corpus is absent.
  */
 #include "test.h"
 
 #include "hexbl.h"
+#include "testmesh.h"
 
 #include <ctype.h>
 
@@ -50,8 +55,43 @@ static int parse_row(char *line, row *r)
     return 0;
 }
 
+/* The fold check of the file header on one surface; counts folded and crack edges. */
+static void folds_agree_with_volume(const hbl_surface *s, const hbl_ideal *id, const char *name,
+                                    int *n_folds, int *n_cracks)
+{
+    const double fold = 10.0 * 3.14159265358979323846 / 180.0;
+    for (int32_t e = 0; e < s->ne; e++) {
+        double a = id->alpha[e];
+        if (a > fold && a < 2 * 3.14159265358979323846 - fold) continue;
+        const double *xa = s->xyz + 3 * (int64_t)s->e_vtx[2 * e];
+        const double *xb = s->xyz + 3 * (int64_t)s->e_vtx[2 * e + 1];
+        int32_t f = s->e_face[2 * e];
+        double t[3], mid[3], g[3] = {0, 0, 0};
+        int64_t o = s->f_off[f], m = s->f_off[f + 1] - o;
+        for (int c = 0; c < 3; c++) {
+            t[c] = xb[c] - xa[c];
+            mid[c] = 0.5 * (xa[c] + xb[c]);
+            for (int64_t k = 0; k < m; k++) g[c] += s->xyz[3 * (int64_t)s->f_vtx[o + k] + c] / (double)m;
+            g[c] -= mid[c];
+        }
+        double len = sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+        double gt = (g[0] * t[0] + g[1] * t[1] + g[2] * t[2]) / (len * len);
+        for (int c = 0; c < 3; c++) g[c] -= gt * t[c];
+        double lg = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
+        double p[3];
+        for (int c = 0; c < 3; c++) p[c] = mid[c] - 1e-3 * len * g[c] / lg;
+        int inside = tm_winding(s, p) > 0.5;
+        (*n_folds)++;
+        *n_cracks += inside;
+        CHECKF(inside == (a > 3.14159265358979323846), "%s: edge %d-%d: angle %.2f degrees, but beyond it the volume is %s",
+               name, s->e_vtx[2 * e] + 1, s->e_vtx[2 * e + 1] + 1, a * 180 / 3.14159265358979323846,
+               inside ? "inside (a crack)" : "outside (a fin)");
+    }
+}
+
 TEST(corpus_meshes_match_index)
 {
+    int n_folds = 0, n_cracks = 0;
     char dir[1024], index[1100];
     snprintf(dir, sizeof dir, "%s/corpus", test_shared_dir());
     snprintf(index, sizeof index, "%s/index.tsv", dir);
@@ -101,6 +141,7 @@ TEST(corpus_meshes_match_index)
         CHECKF((2 - chi) / 2 == r.genus, "%s: genus %ld, index %ld", r.file, (2 - chi) / 2, r.genus);
         hbl_ideal id;
         CHECK(hbl_ideal_compute(&s, &id, &d) == HBL_OK);
+        folds_agree_with_volume(&s, &id, r.file, &n_folds, &n_cracks);
         /* the quad SICN minimum against Gmsh's (the index rounds to 4 decimals) */
         if (r.has_sicn && nq > 0) {
             double mn = 2;
@@ -123,8 +164,8 @@ TEST(corpus_meshes_match_index)
         if (!strncmp(path, tmp, strlen(tmp))) remove(path); /* only our unpacked copies */
     }
     fclose(f);
-    printf("corpus: %d of %d meshes read and validated; worst min-SICN difference to Gmsh %.2g\n",
-           n_ok, n_rows, worst_sicn_diff);
+    printf("corpus: %d of %d meshes read and validated; worst min-SICN difference to Gmsh %.2g; "
+           "%d folded edges, %d of them cracks\n", n_ok, n_rows, worst_sicn_diff, n_folds, n_cracks);
     CHECK(n_rows >= 60);
     test_rmdir_rf(tmp);
 }
