@@ -22,7 +22,9 @@
  * overlapping quad pairs, then highest minimum SICN) and the best one is kept.
  *
  * What stays inverted is blamed on its surface vertex (corner 0 of the hex): the surface
- * ("wall-quad": a Q_s quad at the vertex is already inverted or flat), the user's fixed
+ * ("wall-quad": a Q_s quad at the vertex is already inverted or flat; "folded-wall": the
+ * wall folds flat onto itself within a ring of it, hbli_flat_fold_vertices, where no layer
+ * has room and the ladder does not try), the user's fixed
  * valences or curve groups ("user-constraint"), the ladder's end
  * ("no-placeable-configuration"), the budget ("budget"), or nothing tried ("not-tried").
  */
@@ -147,6 +149,7 @@ typedef struct dctx {
     int8_t *dlo, *dhi; /* [ne] domain left to the edge by the simplifications */
     uint8_t *level;  /* [nv] */
     uint8_t *blocked;  /* [nv] 1: a user constraint stopped a simplification */
+    uint8_t *folded;   /* [nv] or NULL: hbli_flat_fold_vertices */
     int32_t *depth;  /* [nv] BFS scratch, -1 */
     int32_t *queue;  /* [nv] */
     int32_t *edist;  /* [ne] */
@@ -397,6 +400,7 @@ static hbl_status stuck_list(dctx *c, const dstate *best, const int64_t *cnt, in
         /* a vertex the ladder never reached was not tried (rounds off or out), one it
          * reached but did not finish was stopped by the budget or by nothing changing */
         const char *why = wall                         ? "wall-quad"
+                          : c->folded && c->folded[v]  ? "folded-wall"
                           : c->blocked[v]              ? "user-constraint"
                           : c->level[v] >= LEVEL_MAX   ? "no-placeable-configuration"
                           : budget_hit                 ? "budget"
@@ -434,13 +438,16 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
     int32_t *targets = hbli_malloc((size_t)nv + 1, sizeof(int32_t));
     int8_t *solved = hbli_malloc((size_t)ne + 1, 1);
     uint8_t *force = hbli_calloc((size_t)nv + 1, 1);
+    int fold_oom = 0;
+    c.folded = hbli_flat_fold_vertices(s, in->id->alpha, &fold_oom);
     dstate best, cur;
     memset(&best, 0, sizeof best);
     memset(&cur, 0, sizeof cur);
     dstate *curp = &best; /* cur aliases best until a round produces a new state */
     hbl_status st = HBL_OK;
     if (!c.ufix || !c.ugroup || !c.dlo || !c.dhi || !c.level || !c.blocked || !c.depth ||
-        !c.queue || !c.edist || !c.edges || !c.emark || !cnt || !targets || !solved || !force) {
+        !c.queue || !c.edist || !c.edges || !c.emark || !cnt || !targets || !solved || !force ||
+        fold_oom) {
         st = hbli_nomem(d, "degradation");
         goto done;
     }
@@ -484,7 +491,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         int32_t nt = 0;
         for (int32_t v = 0; v < nv; v++) {
             if (!(cnt[v] > 0 || (round == 1 && force[v]))) continue;
-            if (c.level[v] >= LEVEL_MAX) continue;
+            if (c.level[v] >= LEVEL_MAX || (c.folded && c.folded[v])) continue;
             if (c.level[v] < 2 && star_all_two(s, curp->n, v)) c.level[v] = 2;
             c.level[v]++;
             targets[nt++] = v;
@@ -636,6 +643,7 @@ done:
     free(c.dhi);
     free(c.level);
     free(c.blocked);
+    free(c.folded);
     free(c.depth);
     free(c.queue);
     free(c.edist);

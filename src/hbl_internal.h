@@ -376,6 +376,12 @@ void hbli_ray_triangle(const double *p, const double *a, const double *b, const 
 int hbli_triangles_overlap(const int32_t t[3], const double *const pt[3], const int32_t u[3],
                            const double *const pu[3]);
 
+/* Vertices where the wall folds flat onto itself (place.c): the endpoints of the edges of
+ * interior angle alpha[e] < HBLI_FOLD_FLAT and their neighbours; a mask [nv], NULL when
+ * there is none (or alpha is NULL) and, with *oom set, when out of memory. */
+#define HBLI_FOLD_FLAT 1e-6
+uint8_t *hbli_flat_fold_vertices(const hbl_surface *s, const double *alpha, int *oom);
+
 /* ---- bounding-volume hierarchy over boxes (bvh.c) -------------------------------------
  * A static binary tree of axis-aligned boxes (one per item: a wall quad, a Q_I quad, a
  * triangle), built once by median splits on the longest axis, so that its shape and every

@@ -809,6 +809,12 @@ typedef struct hbl_geometry_options {
     const uint8_t *keep_nodes; /* [n_nodes of the layer] or NULL: 1 = the node keeps the
                                position it has in l->xyz (e.g. from an earlier run) instead
                                of being placed; the untangler may still move it */
+    const double *edge_alpha; /* [ne] or NULL: the interior dihedral angles (hbl_ideal.alpha).
+                               Where the wall folds flat onto itself (an edge of angle 0: a
+                               fin whose two faces lie on each other) the volume has no
+                               thickness: the hexes of the fold's vertices and of their
+                               neighbours are left out of untangling (they cannot become
+                               positive) and reported as "folded-wall" */
 } hbl_geometry_options;
 
 typedef struct hbl_geometry_result {
@@ -912,7 +918,9 @@ hbl_status hbl_layer_outside_nodes(const hbl_layer *l, int64_t *n, int32_t **nod
 
 /* A surface vertex where hexes stay inverted after the degradation (see hbl_mesh_options),
  * with the reason: "wall-quad" (a Q_s quad corner at the vertex has non-positive area: the
- * surface mesh is already bad there), "user-constraint" (a simpler configuration would
+ * surface mesh is already bad there), "folded-wall" (the wall folds flat onto itself within
+ * one ring of the vertex, an edge of interior angle 0: no thickness for any layer),
+ * "user-constraint" (a simpler configuration would
  * change an edge the user fixed), "no-placeable-configuration" (every configuration tried,
  * down to the extrusion around it, left it inverted), "budget" (time_geometry ended before
  * the ladder did), "not-tried" (degradation off or out of rounds). */

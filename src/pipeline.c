@@ -173,6 +173,7 @@ static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options
     hbl_geometry_options go = o->geometry;
     double tg = go.time_geometry;
     go.time_geometry = tg == 0 ? 0.5 * HBL_GEOMETRY_DEFAULT_BUDGET : tg > 0 ? 0.5 * tg : tg;
+    if (!go.edge_alpha) go.edge_alpha = out->ideal.alpha;
     hbl_status st = hbl_layer_build(&out->surface, two, &out->ideal, &o->layer, &l, &dd);
     if (st == HBL_OK) st = hbl_layer_geometry(&out->surface, &l, &go, &g, &dd);
     r->t_extrusion = hbli_now() - t;
@@ -266,7 +267,9 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     hbl_diag gd = {0};
     gd.log = stage_log;
     gd.log_user = d;
-    hbl_status st = hbl_layer_geometry(s, &out->layer, &o->geometry, &out->geometry, &gd);
+    hbl_geometry_options go = o->geometry;
+    if (!go.edge_alpha) go.edge_alpha = out->ideal.alpha;
+    hbl_status st = hbl_layer_geometry(s, &out->layer, &go, &out->geometry, &gd);
     if (st != HBL_OK) {
         pass_error(d, &gd);
         return st;
@@ -282,7 +285,7 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     din.s = s;
     din.id = &out->ideal;
     din.lopt = &o->layer;
-    din.gopt = &o->geometry;
+    din.gopt = &go;
     din.n_fixed = vo->n_fixed;
     din.fixed_edge = vo->fixed_edge;
     din.fixed_value = vo->fixed_value;

@@ -1222,7 +1222,86 @@ static int budget_limit(hbl_untangle_options *u, double deadline)
  * cavity rounds, never the whole layer: a poor hex at a corner that cannot be better
  * would otherwise grow its cavity to everything). Each call gets the time left before
  * `deadline` (0: none); the second phase is skipped when none is left. */
+uint8_t *hbli_flat_fold_vertices(const hbl_surface *s, const double *alpha, int *oom)
+{
+    *oom = 0;
+    if (!alpha) return NULL;
+    uint8_t *m = NULL;
+    for (int32_t e = 0; e < s->ne; e++) {
+        if (!(alpha[e] < HBLI_FOLD_FLAT)) continue;
+        if (!m && !(m = hbli_calloc((size_t)s->nv, 1))) {
+            *oom = 1;
+            return NULL;
+        }
+        m[s->e_vtx[2 * e]] = m[s->e_vtx[2 * e + 1]] = 2;
+    }
+    if (!m) return m;
+    for (int32_t v = 0; v < s->nv; v++)
+        if (m[v] == 2)
+            for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++) {
+                int32_t w = other_end(s, s->star_edge[k], v);
+                if (!m[w]) m[w] = 1;
+            }
+    return m;
+}
+
+/* The layer without the hexes of the vertices in skip (their corner 0), for the untangler:
+ * hex corners and targets copied into *hv and *rf (owned); 0 when none is skipped (the
+ * layer's own arrays are used), -1 when out of memory. */
+static int64_t hexes_without(const hbl_layer *l, const double *ref, const uint8_t *skip,
+                             int32_t **hv, double **rf)
+{
+    *hv = NULL;
+    *rf = NULL;
+    if (!skip) return 0;
+    int64_t n = 0;
+    for (int64_t h = 0; h < l->n_hexes; h++) n += !skip[l->hex_vtx[8 * h]];
+    if (n == l->n_hexes) return 0;
+    *hv = hbli_malloc((size_t)(n > 0 ? n : 1) * 8, sizeof(int32_t));
+    *rf = hbli_malloc((size_t)(n > 0 ? n : 1) * 72, sizeof(double));
+    if (!*hv || !*rf) {
+        free(*hv);
+        free(*rf);
+        *hv = NULL;
+        *rf = NULL;
+        return -1;
+    }
+    int64_t k = 0;
+    for (int64_t h = 0; h < l->n_hexes; h++) {
+        if (skip[l->hex_vtx[8 * h]]) continue;
+        memcpy(*hv + 8 * k, l->hex_vtx + 8 * h, 8 * sizeof(int32_t));
+        memcpy(*rf + 72 * k, ref + 72 * h, 72 * sizeof(double));
+        k++;
+    }
+    return n;
+}
+
+static hbl_status untangle_hexes(hbl_layer *l, const uint8_t *fixed, int64_t nh,
+                                 const int32_t *hv, const double *ref,
+                                 const hbl_untangle_options *uo, int two_phase, double deadline,
+                                 hbl_untangle_result *r, hbl_diag *d);
+
+/* The untangler on the layer, without the hexes of the vertices in skip (NULL: all). */
 static hbl_status untangle_layer(hbl_layer *l, const uint8_t *fixed, const double *ref,
+                                 const uint8_t *skip, const hbl_untangle_options *uo,
+                                 int two_phase, double deadline, hbl_untangle_result *r,
+                                 hbl_diag *d)
+{
+    int32_t *hv;
+    double *rf;
+    int64_t n = hexes_without(l, ref, skip, &hv, &rf);
+    if (n < 0) return hbli_nomem(d, "layer geometry");
+    hbl_status st = n == 0 && !hv ? untangle_hexes(l, fixed, l->n_hexes, l->hex_vtx, ref, uo,
+                                                   two_phase, deadline, r, d)
+                                  : untangle_hexes(l, fixed, n, hv, rf, uo, two_phase,
+                                                   deadline, r, d);
+    free(hv);
+    free(rf);
+    return st;
+}
+
+static hbl_status untangle_hexes(hbl_layer *l, const uint8_t *fixed, int64_t nh,
+                                 const int32_t *hv, const double *ref,
                                  const hbl_untangle_options *uo, int two_phase, double deadline,
                                  hbl_untangle_result *r, hbl_diag *d)
 {
@@ -1235,18 +1314,18 @@ static hbl_status untangle_layer(hbl_layer *l, const uint8_t *fixed, const doubl
         return HBL_ERR_BUDGET;
     }
     if (!two_phase)
-        return hbl_untangle(l->n_nodes, l->xyz, fixed, l->n_hexes, l->hex_vtx, ref, &a, r, d);
+        return hbl_untangle(l->n_nodes, l->xyz, fixed, nh, hv, ref, &a, r, d);
     a.sj_threshold = 0;
     b.max_rounds = 2;
     b.whole_fraction = 1;
-    hbl_status st = hbl_untangle(l->n_nodes, l->xyz, fixed, l->n_hexes, l->hex_vtx, ref, &a, r, d);
+    hbl_status st = hbl_untangle(l->n_nodes, l->xyz, fixed, nh, hv, ref, &a, r, d);
     if (st != HBL_OK) return st;
     if (!budget_limit(&b, deadline)) {
         r->budget_hit = 1;
         return HBL_OK; /* nothing inverted is left: only the smoothing pass is skipped */
     }
     hbl_untangle_result rb;
-    st = hbl_untangle(l->n_nodes, l->xyz, fixed, l->n_hexes, l->hex_vtx, ref, &b, &rb, d);
+    st = hbl_untangle(l->n_nodes, l->xyz, fixed, nh, hv, ref, &b, &rb, d);
     r->inverted_after = rb.inverted_after;
     r->inverted_locked = rb.inverted_locked;
     r->min_sj_after = rb.min_sj_after;
@@ -1365,6 +1444,9 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     double *bound_radius = bound_f > 0 ? hbli_malloc((size_t)l->n_nodes, sizeof(double)) : NULL;
     if (bound_f > 0 && (!bound_anchor || !bound_radius) && st == HBL_OK)
         st = hbli_nomem(d, "layer geometry");
+    int oom = 0;
+    uint8_t *folded = hbli_flat_fold_vertices(s, o ? o->edge_alpha : NULL, &oom);
+    if (oom && st == HBL_OK) st = hbli_nomem(d, "layer geometry");
     if (st == HBL_OK && kept)
         memcpy(kept, l->xyz + 3 * ns, (size_t)(l->n_nodes - ns) * 3 * sizeof(double));
     if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
@@ -1447,8 +1529,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             hbl_diag ud = {0};
             ud.log = d ? d->log : NULL;
             ud.log_user = d ? d->log_user : NULL;
-            hbl_status us = untangle_layer(l, fixed, ref, &uo, two_phase, deadline, &r->untangle,
-                                           &ud);
+            hbl_status us = untangle_layer(l, fixed, ref, folded, &uo, two_phase, deadline,
+                                           &r->untangle, &ud);
             if (us == HBL_ERR_NOMEM || us == HBL_ERR_USAGE || us == HBL_ERR_INPUT) {
                 if (d && d->status == HBL_OK) *d = ud;
                 st = us;
@@ -1540,6 +1622,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     free(inner_hex);
     free(bound_anchor);
     free(bound_radius);
+    free(folded);
     free(best.xyz);
     free(best.scale);
     free(best.overlap);

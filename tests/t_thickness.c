@@ -540,6 +540,46 @@ TEST(knives)
 }
 
 /* Same input, same positions (bytes). */
+/* hbli_flat_fold_vertices: the endpoints of the zero-angle edges and their neighbours
+ * (brute force over the edge list), nothing without such an edge or without angles. */
+TEST(flat_fold_vertices)
+{
+    hbl_soup soup;
+    tm_cube(&soup, 3);
+    hbl_surface s;
+    hbl_diag d = {0};
+    CHECK(hbl_surface_build(&soup, "cube", &s, &d) == HBL_OK);
+    hbl_soup_free(&soup);
+    double *alpha = malloc((size_t)s.ne * sizeof(double));
+    for (int32_t e = 0; e < s.ne; e++) alpha[e] = 3.14159265358979323846;
+    int oom = 1;
+    CHECK(hbli_flat_fold_vertices(&s, NULL, &oom) == NULL && !oom);
+    CHECK(hbli_flat_fold_vertices(&s, alpha, &oom) == NULL && !oom);
+    int32_t folds[2] = {7 % s.ne, (s.ne / 2) % s.ne};
+    for (int k = 0; k < 2; k++) alpha[folds[k]] = k ? 1e-9 : 0.0;
+    alpha[(s.ne / 3) % s.ne] = 1e-3; /* a thin fin, not a flat fold */
+    uint8_t *m = hbli_flat_fold_vertices(&s, alpha, &oom);
+    CHECK(m != NULL && !oom);
+    uint8_t *end = calloc((size_t)s.nv, 1), *want = calloc((size_t)s.nv, 1);
+    for (int k = 0; k < 2; k++) end[s.e_vtx[2 * folds[k]]] = end[s.e_vtx[2 * folds[k] + 1]] = 1;
+    for (int32_t e = 0; e < s.ne; e++) {
+        int32_t a = s.e_vtx[2 * e], b = s.e_vtx[2 * e + 1];
+        if (end[a] || end[b]) want[a] = want[b] = 1;
+    }
+    int32_t bad = 0, marked = 0;
+    for (int32_t v = 0; m && v < s.nv; v++) {
+        bad += (m[v] != 0) != want[v];
+        marked += m[v] != 0;
+    }
+    CHECKF(bad == 0, "%d vertices marked wrongly (%d marked)", bad, marked);
+    CHECK(marked > 4 && marked < s.nv);
+    free(m);
+    free(end);
+    free(want);
+    free(alpha);
+    hbl_surface_free(&s);
+}
+
 TEST(deterministic)
 {
     hbl_geometry_options go;
@@ -571,6 +611,7 @@ int main(int argc, char **argv)
     RUN(shapes);
     RUN(gradation_bound);
     RUN(knives);
+    RUN(flat_fold_vertices);
     RUN(deterministic);
     TEST_MAIN_END();
 }
