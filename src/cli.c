@@ -43,7 +43,7 @@ static void usage(FILE *f)
         fprintf(f, "  %-10s %s\n", commands[i].name, commands[i].summary);
     fprintf(f, "\noptions:\n  --help     this text\n  --version  print the version\n\n"
                "exit codes: 0 ok, 1 usage, 2 bad input, 3 internal error, 4 --strict:\n"
-               "inverted hexes or overlaps left\n");
+               "inverted hexes, overlaps or inner nodes outside the volume left\n");
 }
 
 int main(int argc, char **argv)

@@ -56,14 +56,15 @@ static void main_usage(FILE *f)
             "  --no-geometry           topology only: the provisional node positions\n"
             "  --no-compare            skip the extrusion comparison (its quality in the report;\n"
             "                          it gets half the geometry budget)\n"
-            "  --strict                exit 4 if hexes are left inverted or quads overlap\n"
+            "  --strict                exit 4 if hexes are left inverted, quads overlap or\n"
+            "                          inner nodes lie outside the volume\n"
             "  --format FMT            format of IN (msh, msh22, obj, off, mesh, vtk)\n"
             "  --out-format FMT        format of OUT and of --inner\n"
             "  -v                      more detail on stderr;  -q  errors only\n"
-            "exit codes: 0 ok (inverted hexes or overlaps left: a warning), 1 usage, 2 bad\n"
-            "input or infeasible constraints (no output written), 3 internal error, 4 with\n"
-            "--strict: inverted hexes, overlaps or nodes outside the volume left (the\n"
-            "output is written).\n");
+            "exit codes: 0 ok (inverted hexes, overlaps or outside nodes left: a warning),\n"
+            "1 usage, 2 bad input or infeasible constraints (no output written), 3 internal\n"
+            "error, 4 with --strict: inverted hexes, overlaps or nodes outside the volume\n"
+            "left (the output is written).\n");
 }
 
 typedef struct main_args {
