@@ -52,6 +52,9 @@ static void main_usage(FILE *f)
             "  --no-degrade            keep the solved configuration where hexes stay inverted\n"
             "                          (default: simpler configurations there, down to the\n"
             "                          extrusion)\n"
+            "  --quality-rounds N      then up to N rounds that simplify the configuration at\n"
+            "                          the worst hexes while the min SICN rises (default 0;\n"
+            "                          each round is a geometry pass)\n"
             "  --no-untangle           placement only\n"
             "  --no-geometry           topology only: the provisional node positions\n"
             "  --no-compare            skip the extrusion comparison (its quality in the report;\n"
@@ -173,6 +176,13 @@ static int parse_main_args(int argc, char **argv, main_args *a)
             double g;
             if (rc < 0 || hbl_cli_parse_double(val, &g) || !isfinite(g) || g > 100) return 1;
             o->geometry.thickness_gradation = g == 0 ? 1e-12 : g; /* 0 is the default */
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--quality-rounds", &val)) != 0) {
+            long n;
+            if (rc < 0 || hbl_cli_parse_long(val, &n) || n < 0 || n > 1000) {
+                fprintf(stderr, "error: --quality-rounds wants an integer 0..1000\n");
+                return 1;
+            }
+            o->quality_rounds = (int32_t)n;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--node-bound", &val)) != 0) {
             double f;
             if (rc < 0 || hbl_cli_parse_double(val, &f) || !isfinite(f) || f > 100) {

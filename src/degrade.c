@@ -18,8 +18,9 @@
  * solved with all-2 as incumbent (feasible unless user constraints forbid it). Then the
  * layer is rebuilt (hbl_layer_build), validated (hbl_layer_validate must pass), placed and
  * untangled again from the thicknesses reached so far, within the geometry budget. Every
- * state is compared by the rule of the geometry stage (fewest inverted hexes, then fewest
- * overlapping quad pairs, then highest minimum SICN) and the best one is kept.
+ * state is compared by the rule of the geometry stage (fewest defects: inverted hexes,
+ * overlapping quad pairs and outside nodes together; then fewest inverted hexes, then
+ * highest minimum SICN) and the best one is kept.
  *
  * What stays inverted is blamed on its surface vertex (corner 0 of the hex): the surface
  * ("wall-quad": a Q_s quad at the vertex is already inverted or flat; "folded-wall": the
@@ -94,12 +95,26 @@ static void dstate_free(dstate *x)
 /* Better by the geometry stage's rule? */
 static int dstate_better(const dstate *a, const dstate *b)
 {
+    int64_t da = a->g.quality.n_inverted + a->g.n_overlaps + a->g.n_outside;
+    int64_t db = b->g.quality.n_inverted + b->g.n_overlaps + b->g.n_outside;
+    if (da != db) return da < db;
     if (a->g.quality.n_inverted != b->g.quality.n_inverted)
         return a->g.quality.n_inverted < b->g.quality.n_inverted;
-    int64_t ca = a->g.n_overlaps + a->g.n_outside, cb = b->g.n_overlaps + b->g.n_outside;
-    if (ca != cb) return ca < cb;
     return a->g.quality.min_sicn > b->g.quality.min_sicn;
 }
+
+/* Quality rounds (once nothing is inverted): the vertices of the worst hexes, those with
+ * SICN <= the layer's minimum + POOR_MARGIN and below POOR_GOAL, whose configuration is
+ * not already the extrusion, take one step towards 2 (levels 1 and 2 only: the rings
+ * around them stay), so the worst element is not one that a simpler configuration would
+ * avoid; the state is kept only if the rule above finds it better (no more defects, a
+ * higher minimum SICN). Up to in->quality_rounds of them (off by default: each costs a
+ * geometry pass over the whole layer). Counts per vertex into cnt[nv]; returns how many
+ * vertices. */
+#define POOR_MARGIN 0.1
+#define POOR_GOAL 0.5
+static int32_t poor_per_vertex(const hbl_surface *s, const int8_t *n, const hbl_layer *l,
+                               const uint8_t *level, const uint8_t *folded, int64_t *cnt);
 
 /* Inverted hexes per surface vertex (corner 0) into cnt[nv]; returns the total. */
 static int64_t inverted_per_vertex(const hbl_layer *l, int64_t *cnt)
@@ -376,6 +391,32 @@ static int star_changed(const hbl_surface *s, const int8_t *a, const int8_t *b, 
     return 0;
 }
 
+static int32_t poor_per_vertex(const hbl_surface *s, const int8_t *n, const hbl_layer *l,
+                               const uint8_t *level, const uint8_t *folded, int64_t *cnt)
+{
+    double mn = HUGE_VAL;
+    for (int32_t v = 0; v < s->nv; v++) cnt[v] = 0;
+    double *q = hbli_malloc((size_t)(l->n_hexes > 0 ? l->n_hexes : 1), sizeof(double));
+    if (!q) return -1;
+    for (int64_t h = 0; h < l->n_hexes; h++) {
+        double p[8][3];
+        hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
+        q[h] = hbl_hex_sicn((const double(*)[3])p);
+        if (q[h] < mn) mn = q[h];
+    }
+    int32_t nt = 0;
+    double thr = fmin(mn + POOR_MARGIN, POOR_GOAL);
+    for (int64_t h = 0; h < l->n_hexes; h++) {
+        int32_t v = l->hex_vtx[8 * h];
+        if (!(q[h] <= thr) || level[v] >= 2 || (folded && folded[v]) || star_all_two(s, n, v))
+            continue;
+        nt += cnt[v] == 0;
+        cnt[v]++;
+    }
+    free(q);
+    return nt;
+}
+
 static hbl_status stuck_list(dctx *c, const dstate *best, const int64_t *cnt, int budget_hit,
                              int tried, hbli_degrade_out *out)
 {
@@ -480,9 +521,22 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
     memset(l, 0, sizeof *l);
     memset(g, 0, sizeof *g);
     int tried = 0;
-    for (int round = 1; round <= in->max_rounds; round++) {
+    int32_t qdone = 0;
+    for (int round = 1; round <= in->max_rounds + in->quality_rounds; round++) {
         int64_t inv = inverted_per_vertex(&curp->l, cnt);
-        if (inv == 0 && !(round == 1 && any_force)) break;
+        if (inv > 0 && round > in->max_rounds) break;
+        int quality = 0;
+        if (inv == 0 && !(round == 1 && any_force)) {
+            if (qdone >= in->quality_rounds || curp->g.n_overlaps + curp->g.n_outside > 0) break;
+            int32_t np = poor_per_vertex(s, curp->n, &curp->l, c.level, c.folded, cnt);
+            if (np < 0) {
+                st = hbli_nomem(d, "degradation");
+                break;
+            }
+            if (np == 0) break;
+            quality = 1;
+            qdone++;
+        }
         if (in->deadline > 0 && hbli_now() >= in->deadline) {
             out->budget_hit = 1;
             break;
@@ -589,10 +643,10 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         out->rounds = round;
         if (nx.g.budget_hit) out->budget_hit = 1;
         hbli_info(d, 1,
-                  "degrade round %d: %lld inverted hexes at %d vertices simplified (up to level "
+                  "degrade round %d: %s at %d vertices simplified (up to level "
                   "%d), %d edges re-solved (%d unknowns), %d vertices changed: %lld inverted, "
                   "%lld overlaps, SICN min %.3f",
-                  round, (long long)inv, nt, maxlev, nvars, nunk, changed,
+                  round, quality ? "the worst hexes" : "inverted hexes", nt, maxlev, nvars, nunk, changed,
                   (long long)nx.g.quality.n_inverted, (long long)nx.g.n_overlaps,
                   nx.g.quality.min_sicn);
         /* a forced simplification replaces the state it was forced on (which counts as

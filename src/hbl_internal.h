@@ -472,6 +472,7 @@ typedef struct hbli_degrade_in {
     const int64_t *group_off;
     const int32_t *group_edge;
     int32_t max_rounds;      /* 0: none (only the list of what stays inverted) */
+    int32_t quality_rounds;  /* hbl_mesh_options.quality_rounds */
     const int32_t *force;    /* vertices simplified in the first round whatever happens */
     int32_t n_force;
     double deadline;         /* hbli_now() time the stage ends, 0: none */

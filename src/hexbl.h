@@ -836,9 +836,9 @@ typedef struct hbl_geometry_result {
     double t_thickness;        /* seconds of the thickness field (proximity, gradation) */
     int32_t n_proximity;       /* wall vertices thinned by the proximity cap */
     int budget_hit;             /* 1: time_geometry ended the rounds (or cut an untangling);
-                                   the positions are the best state seen: fewest inverted
-                                   hexes, then fewest overlaps plus outside nodes, then
-                                   highest min SICN */
+                                   the positions are the best state seen: fewest
+                                   inverted hexes + overlaps + outside nodes, then fewest
+                                   inverted hexes, then highest min SICN */
     double time_budget;         /* the budget used, s (inf: none) */
     int best_round;             /* round (1-based) whose positions are returned */
     double *scale;              /* [nv] owned: the factor on H_v of the returned positions
@@ -860,7 +860,8 @@ typedef struct hbl_geometry_result {
  * any untangling; after untangling, overlaps and hexes left inverted thin the layer again,
  * up to max_retries rounds in all. Every state reached (after a placement whose overlaps
  * were checked, after each untangling) is compared with the best so far by one rule
- * (fewest inverted hexes, then fewest overlapping quad pairs, then highest min SICN) and
+ * (fewest defects: inverted hexes + overlapping quad pairs + outside nodes; then fewest
+ * inverted hexes, then highest min SICN) and
  * the best one is returned (best_round, scale). The rounds stop when time_geometry ends
  * (budget_hit, and a warning): the untangler gets the time left at each call.
  * Returns HBL_OK when it ran (inverted hexes or overlaps that remain are in r), an error
@@ -1035,11 +1036,20 @@ typedef struct hbl_mesh_options {
      * 2-rings at 2, each time as fixed values of a local sub-problem so that every vertex
      * stays realizable (last resort: the whole surface component, all-2 being feasible);
      * the layer is rebuilt, validated, placed and untangled again, within the geometry
-     * budget. The best state (fewest inverted, then overlaps, then highest min SICN) is
+     * budget. The best state (fewest inverted + overlaps + outside nodes, then fewest
+     * inverted, then highest min SICN) is
      * kept; the report lists what was simplified and what stays inverted and why. */
     int no_degrade;           /* 1: keep the solver's configuration whatever the geometry
                                  (also with geometry.no_untangle, placement only) */
     int32_t max_degrade_rounds; /* 0: 8 */
+    int32_t quality_rounds;   /* once nothing is inverted and nothing overlaps: up to this
+                                 many rounds in which the vertices of the worst hexes (SICN
+                                 within 0.1 of the minimum, below 0.5) take one step towards
+                                 the extrusion, kept when the minimum SICN rises (0: none,
+                                 the default; each round costs a geometry pass: measured
+                                 12/2026 with 16 rounds, hexme_n01 0.30 -> 0.41, n07 0.21 ->
+                                 0.40, n11 0.16 -> 0.35, s10 0.24 -> 0.43, at 6 to 25 times
+                                 the run time and a higher Eq. 4 energy) */
     /* Test and diagnosis hook: surface vertices (0-based) simplified in the first
      * degradation round as if a hex of theirs stayed inverted (NULL: none); the state
      * reached replaces the solver's even if it is not better. */

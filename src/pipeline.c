@@ -296,6 +296,7 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     din.max_rounds = o->no_degrade || o->geometry.no_untangle ? 0
                      : o->max_degrade_rounds > 0             ? o->max_degrade_rounds
                                                              : 8;
+    din.quality_rounds = din.max_rounds > 0 && o->quality_rounds > 0 ? o->quality_rounds : 0;
     din.force = o->force_simplify;
     din.n_force = o->force_simplify ? o->n_force_simplify : 0;
     din.deadline = deadline;

@@ -63,8 +63,9 @@
  * runs with the wall fixed (inverted hexes first, then a bounded pass over poor ones), and
  * what is left (overlaps, inverted hexes) thins the layer for the next round. The rounds
  * have a wall-time budget (time_geometry; the untangler gets what is left at each call)
- * and the stage returns the best state it saw: fewest inverted hexes, then fewest
- * overlaps, then highest min SICN. What stays inverted is degrade.c's business.
+ * and the stage returns the best state it saw: fewest defects (inverted hexes, overlapping
+ * quad pairs and outside nodes together), then fewest inverted hexes, then highest min
+ * SICN. What stays inverted is degrade.c's business.
  *
  * Targets: each hex corner's target is an orthogonal corner with the lengths of the
  * placed edges (the tangential size of the surface face and the thickness H), so the
@@ -1035,7 +1036,13 @@ static int edge_across(int a, int b) { return a - b == 4 || b - a == 4; }
  * accident, not by request, kept thin). A corner whose three edges all collapsed takes a
  * tenth of its hex's longest edge, and a hex collapsed to a point the layer's mean edge: a
  * target must be a positive box. h: thickness per surface vertex (NULL: the corner's floor
- * everywhere). */
+ * everywhere). Measured and not kept (12/2026): wall-shaped targets on the hexes of a Q_s
+ * quad (the in-face edges along the wall quad's corner, the across edge along its normal:
+ * the prism on the quad, so a 2-degree wall corner is not asked to open to 90), with
+ * solved valences: min SICN up on hexme_s07 (0.23 -> 0.28), hexme_n11 (0.16 -> 0.19),
+ * gmshbench_submarine (0.014 -> 0.028), down on mambo_S1 (0.022 -> 0.004), S7 (0.018 ->
+ * 0.012), S22 (0.032 -> 0.002), more hexes below 0.2 on S1, S7, M6; only at wall corners
+ * with sin < 0.5, S1 stayed at 0.004. */
 static void hex_targets(const hbl_layer *l, const double *h_v, double *ref)
 {
     double mean = 0;
@@ -1341,10 +1348,13 @@ static hbl_status untangle_hexes(hbl_layer *l, const uint8_t *fixed, int64_t nh,
     return st;
 }
 
-/* The best positions seen over the rounds, by a fixed rule: fewest inverted hexes, then
- * fewest overlapping quad pairs plus nodes outside the volume, then the highest minimum
- * SICN (the first state wins
- * ties). Kept with the thickness scale and the overlaps they had. */
+/* The best positions seen over the rounds, by a fixed rule: fewest defects (inverted
+ * hexes + overlapping quad pairs + nodes outside the volume: each makes the layer
+ * unusable), then fewest inverted hexes, then the highest minimum SICN (the first state
+ * wins ties). Kept with the thickness scale and the overlaps they had. Inverted hexes
+ * first (the rule before 12/2026) kept hexme_n13's round with 0 inverted and 58
+ * overlapping pairs over the next one with 14 inverted and none, which the degradation
+ * then repaired to 0 and 0; mambo_S26 likewise ends with 0 and 0 instead of 0 and 2. */
 typedef struct best_state {
     int round;            /* 0: none yet */
     int64_t inverted, n_overlaps, n_outside;
@@ -1363,10 +1373,12 @@ static int best_consider(best_state *b, const hbl_layer *l, int64_t ns, const do
     hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &q);
     double ms = isfinite(q.min_sicn) ? q.min_sicn : -HUGE_VAL;
     if (b->round) {
-        if (q.n_inverted != b->inverted) {
+        int64_t da = q.n_inverted + n_overlaps + n_outside;
+        int64_t db = b->inverted + b->n_overlaps + b->n_outside;
+        if (da != db) {
+            if (da > db) return 0;
+        } else if (q.n_inverted != b->inverted) {
             if (q.n_inverted > b->inverted) return 0;
-        } else if (n_overlaps + n_outside != b->n_overlaps + b->n_outside) {
-            if (n_overlaps + n_outside > b->n_overlaps + b->n_outside) return 0;
         } else if (!(ms > b->min_sicn)) {
             return 0;
         }

@@ -598,6 +598,41 @@ out:
     hbl_soup_free(&s);
 }
 
+/* Quality rounds: on own_lblock_tri (triangles split into quads, so Q_s has poor corners)
+ * the worst hexes of the solved layer sit at irregular vertices; rounds that simplify
+ * their configurations must leave a valid, realizable layer whose minimum SICN is not
+ * lower (the keep rule) and here higher, at a higher Eq. 4 energy, nothing inverted. */
+TEST(quality_rounds)
+{
+    hbl_soup s;
+    CHECK(read_data("tests/data/own_lblock_tri.msh", &s) == 0);
+    if (s.n_faces == 0) return;
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    hbl_mesh_result a, b;
+    CHECK(hbl_mesh_soup(&s, "lblock_tri", &o, &a, NULL) == HBL_OK);
+    o.quality_rounds = 6;
+    hbl_diag d = {0};
+    CHECKF(hbl_mesh_soup(&s, "lblock_tri quality", &o, &b, &d) == HBL_OK, "%s", d.message);
+    CHECK(a.report.quality.n_inverted == 0 && b.report.quality.n_inverted == 0);
+    CHECKF(b.report.quality.min_sicn > a.report.quality.min_sicn + 0.01,
+           "min SICN %.4f with quality rounds, %.4f without", b.report.quality.min_sicn,
+           a.report.quality.min_sicn);
+    CHECK(b.report.simplified_vertices >= 1);
+    CHECK(b.report.energy >= a.report.energy - 1e-9);
+    CHECK(tm_all_vertices_realizable(&b.surface, b.valences.n));
+    hbl_diag dv = {0};
+    CHECKF(hbl_layer_validate(&b.surface, b.valences.n, &b.layer, &dv) == HBL_OK, "%s",
+           dv.message);
+    int64_t inverted = 0;
+    for (int64_t h = 0; h < b.layer.n_hexes; h++)
+        inverted += tm_hex_inverted(b.layer.xyz, b.layer.hex_vtx + 8 * h);
+    CHECK(inverted == 0);
+    hbl_mesh_result_free(&b);
+    hbl_mesh_result_free(&a);
+    hbl_soup_free(&s);
+}
+
 /* A surface that is already bad: one face of a cube made a dart (a reflex corner, its
  * corner quad in Q_s inverted). No configuration can fix the hex on that quad: it stays,
  * named in the report with its input vertex, its position and the reason "wall-quad". */
@@ -674,6 +709,7 @@ int main(int argc, char **argv)
     RUN(subproblem_hook_and_budgets);
     RUN(geometry_budget);
     RUN(forced_simplification);
+    RUN(quality_rounds);
     RUN(wall_quad_blamed);
     RUN(open_surface_refused);
     TEST_MAIN_END();
