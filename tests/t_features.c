@@ -434,13 +434,46 @@ TEST(knife_half_degree)
            (long long)o.outside);
 }
 
+/* The whole pipeline (geometry, then the degradation) on a shape: nothing inverted (by the
+ * test's own corner determinants), no overlapping quad pair, no inner node outside the
+ * volume (the test's winding number). The geometry stage alone ends the needle with 4
+ * inverted hexes and no overlap (the state with the fewest defects; the rule before
+ * 12/2026 kept one with none inverted and 36 overlapping pairs, which check_clean did not
+ * see); the degradation then simplifies the configurations at the 4. */
+static void check_pipeline_clean(const char *name, hbl_soup *soup, int layout)
+{
+    hbl_mesh_options mo;
+    memset(&mo, 0, sizeof mo);
+    mo.geometry.sphere_layout = layout;
+    hbl_mesh_result res;
+    hbl_diag d = {0};
+    hbl_status st = hbl_mesh_soup(soup, name, &mo, &res, &d);
+    hbl_soup_free(soup);
+    CHECKF(st == HBL_OK, "%s: pipeline: %s", name, d.message);
+    if (st != HBL_OK) return;
+    int64_t inverted = 0;
+    for (int64_t h = 0; h < res.layer.n_hexes; h++)
+        inverted += tm_hex_inverted(res.layer.xyz, res.layer.hex_vtx + 8 * h);
+    CHECKF(inverted == 0 && res.report.quality.n_inverted == 0, "%s: %lld inverted hexes "
+           "(report %lld)", name, (long long)inverted, (long long)res.report.quality.n_inverted);
+    CHECKF(res.report.overlaps == 0, "%s: %lld overlapping quad pairs", name,
+           (long long)res.report.overlaps);
+    int64_t out = nodes_outside(&res.surface, &res.layer);
+    CHECKF(out == 0 && res.report.outside_nodes == 0, "%s: %lld inner nodes outside (report "
+           "%lld)", name, (long long)out, (long long)res.report.outside_nodes);
+    hbl_mesh_result_free(&res);
+}
+
 TEST(needle_pyramid)
 {
     hbl_soup soup;
     needle_pyramid(&soup, 1.0, 12.0, 2);
     outcome o;
     if (run_shape("needle", &soup, 0.01, &o)) return;
-    check_clean("needle pyramid", &o);
+    CHECKF(o.outside_placed == 0 && o.outside == 0, "needle: inner nodes outside: %lld placed, "
+           "%lld after untangling", (long long)o.outside_placed, (long long)o.outside);
+    needle_pyramid(&soup, 1.0, 12.0, 2);
+    check_pipeline_clean("needle pyramid", &soup, 0);
 }
 
 TEST(saddle)
@@ -467,8 +500,7 @@ TEST(sphere_layout_option)
     if (run_shape_opt("knife5_layout", &soup, 0.004, 1, &o)) return;
     check_clean("knife 5 degrees (sphere layout)", &o);
     needle_pyramid(&soup, 1.0, 12.0, 2);
-    if (run_shape_opt("needle_layout", &soup, 0.01, 1, &o)) return;
-    check_clean("needle pyramid (sphere layout)", &o);
+    check_pipeline_clean("needle pyramid (sphere layout)", &soup, 1);
     saddle_box(&soup, 1.0, 2);
     if (run_shape_opt("saddle_layout", &soup, 0, 1, &o)) return;
     check_clean("saddle (sphere layout)", &o);
