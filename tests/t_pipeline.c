@@ -541,6 +541,20 @@ static int star_deviation(const hbl_surface *s, const int8_t *n, int32_t v)
  * the paper's Fig. 10 pyramid with the most non-2 valences: its configuration gets simpler (its valences closer to 2),
  * every vertex stays realizable, the rebuilt layer passes the validator and has no
  * inverted hex, and the report's degradation figures agree with the valences. */
+/* A layer whose configuration the degradation changed: every vertex sequence realizable,
+ * the layer valid for its valences, no hex inverted (the test's own determinants). */
+static void check_changed_layer(const char *name, const hbl_mesh_result *b)
+{
+    CHECKF(tm_all_vertices_realizable(&b->surface, b->valences.n), "%s: unrealizable", name);
+    hbl_diag dv = {0};
+    CHECKF(hbl_layer_validate(&b->surface, b->valences.n, &b->layer, &dv) == HBL_OK, "%s: %s",
+           name, dv.message);
+    int64_t inverted = 0;
+    for (int64_t h = 0; h < b->layer.n_hexes; h++)
+        inverted += tm_hex_inverted(b->layer.xyz, b->layer.hex_vtx + 8 * h);
+    CHECKF(inverted == 0, "%s: %lld inverted hexes", name, (long long)inverted);
+}
+
 TEST(forced_simplification)
 {
     hbl_soup s;
@@ -569,14 +583,7 @@ TEST(forced_simplification)
            "vertex %d: deviation from 2 %d, was %d", v,
            star_deviation(&b.surface, b.valences.n, v),
            star_deviation(&a.surface, a.valences.n, v));
-    CHECK(tm_all_vertices_realizable(&b.surface, b.valences.n));
-    hbl_diag dv = {0};
-    CHECKF(hbl_layer_validate(&b.surface, b.valences.n, &b.layer, &dv) == HBL_OK, "%s",
-           dv.message);
-    int64_t inverted = 0;
-    for (int64_t h = 0; h < b.layer.n_hexes; h++)
-        inverted += tm_hex_inverted(b.layer.xyz, b.layer.hex_vtx + 8 * h);
-    CHECKF(inverted == 0, "%lld inverted hexes after the simplification", (long long)inverted);
+    check_changed_layer("pyramid forced", &b);
     CHECK(b.report.quality.n_inverted == 0 && b.report.n_stuck == 0);
     /* simplified_vertices counts the vertices whose star valences changed */
     int32_t changed = 0;
@@ -620,14 +627,7 @@ TEST(quality_rounds)
            a.report.quality.min_sicn);
     CHECK(b.report.simplified_vertices >= 1);
     CHECK(b.report.energy >= a.report.energy - 1e-9);
-    CHECK(tm_all_vertices_realizable(&b.surface, b.valences.n));
-    hbl_diag dv = {0};
-    CHECKF(hbl_layer_validate(&b.surface, b.valences.n, &b.layer, &dv) == HBL_OK, "%s",
-           dv.message);
-    int64_t inverted = 0;
-    for (int64_t h = 0; h < b.layer.n_hexes; h++)
-        inverted += tm_hex_inverted(b.layer.xyz, b.layer.hex_vtx + 8 * h);
-    CHECK(inverted == 0);
+    check_changed_layer("lblock_tri quality", &b);
     hbl_mesh_result_free(&b);
     hbl_mesh_result_free(&a);
     hbl_soup_free(&s);

@@ -539,7 +539,6 @@ TEST(knives)
     }
 }
 
-/* Same input, same positions (bytes). */
 /* hbli_flat_fold_vertices: the endpoints of the zero-angle edges and their neighbours
  * (brute force over the edge list), nothing without such an edge or without angles. */
 TEST(flat_fold_vertices)
@@ -580,6 +579,7 @@ TEST(flat_fold_vertices)
     hbl_surface_free(&s);
 }
 
+/* Same input, same positions (bytes). */
 TEST(deterministic)
 {
     hbl_geometry_options go;
