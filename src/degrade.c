@@ -435,9 +435,20 @@ static hbl_status stuck_list(dctx *c, const dstate *best, const int64_t *cnt, in
         x->input_id = (int64_t)s->v_input[v] + 1;
         memcpy(x->xyz, s->xyz + 3 * (int64_t)v, sizeof x->xyz);
         x->hexes = cnt[v];
-        int wall = 0;
-        for (int64_t q = s->star_off[v]; q < s->star_off[v + 1] && !wall; q++)
-            wall = !(wall_quad_sicn(s, &best->l, q) > 0);
+        double wmin = HUGE_VAL, hmin = HUGE_VAL;
+        for (int64_t q = s->star_off[v]; q < s->star_off[v + 1]; q++) {
+            double w = wall_quad_sicn(s, &best->l, q);
+            wmin = w < wmin || !isfinite(w) ? (isfinite(w) ? w : -1) : wmin;
+        }
+        int wall = !(wmin > 0);
+        for (int64_t h = best->l.disk_off[v]; h < best->l.disk_off[v + 1]; h++) {
+            double p[8][3];
+            hbli_hex_gather(best->l.xyz, best->l.hex_vtx + 8 * h, p);
+            double q = hbl_hex_sicn((const double(*)[3])p);
+            if (q < hmin) hmin = q;
+        }
+        x->wall_sicn = wmin;
+        x->min_sicn = hmin;
         /* a vertex the ladder never reached was not tried (rounds off or out), one it
          * reached but did not finish was stopped by the budget or by nothing changing */
         const char *why = wall                         ? "wall-quad"

@@ -930,6 +930,9 @@ typedef struct hbl_stuck_vertex {
     int64_t input_id;   /* 1-based input point id (hbl_surface.v_input + 1) */
     double xyz[3];
     int64_t hexes;      /* inverted hexes of its configuration */
+    double wall_sicn;   /* the lowest SICN of its Q_s quads (signed against the input face's
+                           normal): near 0 where the input is nearly degenerate there */
+    double min_sicn;    /* the lowest SICN of its hexes */
     char reason[32];
 } hbl_stuck_vertex;
 

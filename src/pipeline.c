@@ -346,9 +346,11 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
                   (long long)r->quality.n_inverted, (long long)r->n_stuck);
         for (int64_t i = 0; i < r->n_stuck && i < 10; i++) {
             const hbl_stuck_vertex *x = &r->stuck[i];
-            hbli_warn(d, "  vertex %lld (%.6g, %.6g, %.6g): %lld inverted hex%s, %s",
+            hbli_warn(d, "  vertex %lld (%.6g, %.6g, %.6g): %lld inverted hex%s (SICN down to "
+                      "%.2g; its wall quads %.2g), %s",
                       (long long)x->input_id, x->xyz[0], x->xyz[1], x->xyz[2],
-                      (long long)x->hexes, x->hexes == 1 ? "" : "es", x->reason);
+                      (long long)x->hexes, x->hexes == 1 ? "" : "es", x->min_sicn,
+                      x->wall_sicn, x->reason);
         }
         if (r->n_stuck > 10)
             hbli_warn(d, "  ... and %lld more vertices (listed in the report)",

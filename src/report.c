@@ -194,6 +194,8 @@ static void json_stuck(jw *w, const hbl_report *r)
         for (int k = 0; k < 3; k++) jw_num(w, NULL, x->xyz[k]);
         jw_close(w, ']');
         jw_int(w, "inverted_hexes", x->hexes);
+        jw_num(w, "its_wall_quads_sicn", x->wall_sicn);
+        jw_num(w, "its_hexes_sicn", x->min_sicn);
         jw_str(w, "reason", x->reason);
         jw_close(w, '}');
     }

@@ -668,7 +668,11 @@ TEST(wall_quad_blamed)
             found = 1;
             CHECKF(!strcmp(x->reason, "wall-quad"), "reason %s", x->reason);
             CHECK(x->xyz[0] == 3 && x->xyz[1] == 1.2 && x->xyz[2] == 1.2);
+            CHECKF(x->wall_sicn <= 0, "its wall quads' SICN %g", x->wall_sicn);
         }
+        /* every place listed has an inverted hex, so its lowest SICN is <= 0 */
+        CHECKF(x->min_sicn <= 0 && x->hexes > 0, "vertex %lld: %lld inverted, SICN down to %g",
+               (long long)x->input_id, (long long)x->hexes, x->min_sicn);
     }
     CHECKF(found, "the reflex corner (input point %lld) is not among the %lld places listed",
            (long long)moved + 1, (long long)r.report.n_stuck);
@@ -677,6 +681,7 @@ TEST(wall_quad_blamed)
     char *js = NULL;
     CHECK(hbl_report_json(&r.report, &js, NULL) == HBL_OK && js);
     if (js) CHECK(strstr(js, "\"reason\": \"wall-quad\"") != NULL);
+    if (js) CHECK(strstr(js, "\"its_wall_quads_sicn\": ") != NULL);
     free(js);
     hbl_mesh_result_free(&r);
     hbl_soup_free(&c);
