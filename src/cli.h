@@ -51,7 +51,14 @@ typedef struct hbl_cli_dump {
 } hbl_cli_dump;
 void hbl_cli_dump_subproblem(void *user, int32_t index, int32_t attempt, int32_t radius,
                              const hbl_problem *p, const int32_t *var_edge);
-/* Create a directory unless it exists; prints the error and returns -1 on failure. */
+/* Refuse to write over an input or to write two outputs to one file, before any work:
+ * paths[0..n_in-1] are inputs, the rest outputs (NULL and "-" ignored), what[i] names
+ * each in the message ("-o", "--inner", "input"). The files are compared by device and
+ * inode (so symlinks, hard links and "./" spellings are seen through); a file that does
+ * not exist yet by its folder's device and inode and its name. Prints one error line and
+ * returns HBL_EXIT_USAGE on a clash, else 0. At most 16 paths. */
+int hbl_cli_check_files(int n, const char *const *what, const char *const *paths, int n_in);
+/* Create a directory unless it exists (an existing file that is not one is refused); prints the error and returns -1 on failure. */
 int hbl_cli_mkdir(const char *dir);
 /* A --fix-curve argument "TAG1,TAG2=N": the two entity tags (decimal integers) of the
  * faces meeting along a CAD feature curve, and N = 1..4 (the valence of every edge of

@@ -64,6 +64,12 @@ int hbl_cli_convert(int argc, char **argv)
                 to ? to : out);
         return HBL_EXIT_USAGE;
     }
+    {
+        const char *what[] = {"input", "OUT"};
+        const char *paths[] = {in, out};
+        int rc = hbl_cli_check_files(2, what, paths, 1);
+        if (rc) return rc;
+    }
     hbl_soup s;
     hbl_diag d = {0};
     d.log = hbl_cli_log_stderr;

@@ -266,6 +266,13 @@ int hbl_cli_layer(int argc, char **argv)
         fprintf(stderr, "error: cannot tell the output format of %s (use --out-format)\n", out);
         return HBL_EXIT_USAGE;
     }
+    {
+        int file = strcmp(valences, "extrude") && strcmp(valences, "solve");
+        const char *what[] = {"input", "--valences", "-o", "--inner"};
+        const char *paths[] = {in, file ? valences : NULL, out, inner};
+        int rc = hbl_cli_check_files(4, what, paths, 2);
+        if (rc) return rc;
+    }
     hbl_diag d;
     memset(&d, 0, sizeof d);
     d.log = hbl_cli_log_stderr;

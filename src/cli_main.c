@@ -60,7 +60,8 @@ static void main_usage(FILE *f)
             "  --format FMT            format of IN (msh, msh22, obj, off, mesh, vtk)\n"
             "  --out-format FMT        format of OUT and of --inner\n"
             "  -v                      more detail on stderr;  -q  errors only\n"
-            "exit codes: 0 ok (inverted hexes or overlaps left: a warning), 1 usage, 2 bad\n"
+            "exit codes: 0 ok (inverted hexes or overlaps left: a warning), 1 usage (also an\n"
+            "output that is IN or another output), 2 bad\n"
             "input or infeasible constraints (no output written), 3 internal error, 4 with\n"
             "--strict: inverted hexes, overlaps or nodes outside the volume left (the\n"
             "output is written).\n");
@@ -261,6 +262,12 @@ static int run_main(main_args *a)
         fprintf(stderr, "error: cannot tell the output format of %s (use --out-format)\n",
                 a->out);
         return HBL_EXIT_USAGE;
+    }
+    {
+        const char *what[] = {"input", "-o", "--inner", "--report"};
+        const char *paths[] = {a->in, a->out, a->inner, a->report};
+        int rc = hbl_cli_check_files(4, what, paths, 1);
+        if (rc) return rc;
     }
     hbl_cli_dump dump = {a->dump, a->in, 0};
     if (a->dump) {

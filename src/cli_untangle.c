@@ -147,6 +147,12 @@ int hbl_cli_untangle(int argc, char **argv)
         fprintf(stderr, "error: unknown output format '%s'\n", ofmt);
         return HBL_EXIT_USAGE;
     }
+    {
+        const char *what[] = {"input", "-o"};
+        const char *paths[] = {in, out};
+        int rc = hbl_cli_check_files(2, what, paths, 1);
+        if (rc) return rc;
+    }
 
     hbl_diag d = {0};
     d.log = hbl_cli_log_stderr;

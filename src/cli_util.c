@@ -1,6 +1,7 @@
 /*
  * cli_util.c -- helpers shared by the hexbl subcommands.
  */
+#define _POSIX_C_SOURCE 200809L
 #include "cli.h"
 
 #include <errno.h>
@@ -91,8 +92,83 @@ void hbl_cli_dump_subproblem(void *user, int32_t index, int32_t attempt, int32_t
     }
 }
 
+/* What a path names, for hbl_cli_check_files: the file itself (device and inode) when it
+ * exists, else its folder (device and inode) and its last component. */
+typedef struct file_id {
+    int exists, known;
+    dev_t dev;
+    ino_t ino;
+    const char *base; /* last component when !exists */
+    size_t base_len;
+} file_id;
+
+static file_id identify(const char *path)
+{
+    file_id id;
+    memset(&id, 0, sizeof id);
+    struct stat st;
+    if (stat(path, &st) == 0) {
+        id.exists = id.known = 1;
+        id.dev = st.st_dev;
+        id.ino = st.st_ino;
+        return id;
+    }
+    const char *slash = strrchr(path, '/');
+    id.base = slash ? slash + 1 : path;
+    id.base_len = strlen(id.base);
+    char dir[4096];
+    size_t n = slash ? (size_t)(slash - path) : 0;
+    if (slash && n == 0) n = 1; /* "/name": the root */
+    if (n >= sizeof dir) return id;
+    if (slash) memcpy(dir, path, n);
+    else dir[n++] = '.';
+    dir[n] = '\0';
+    if (stat(dir, &st) == 0) {
+        id.known = 1;
+        id.dev = st.st_dev;
+        id.ino = st.st_ino;
+    }
+    return id;
+}
+
+static int same_file(const file_id *a, const file_id *b)
+{
+    if (!a->known || !b->known || a->exists != b->exists || a->dev != b->dev ||
+        a->ino != b->ino)
+        return 0;
+    return a->exists ||
+           (a->base_len == b->base_len && !memcmp(a->base, b->base, a->base_len));
+}
+
+int hbl_cli_check_files(int n, const char *const *what, const char *const *paths, int n_in)
+{
+    file_id id[16];
+    if (n > 16) n = 16;
+    for (int i = 0; i < n; i++) {
+        memset(&id[i], 0, sizeof id[i]);
+        if (paths[i] && strcmp(paths[i], "-") != 0) id[i] = identify(paths[i]);
+    }
+    for (int i = n_in; i < n; i++)
+        for (int j = 0; j < i; j++) {
+            if (!same_file(&id[i], &id[j])) continue;
+            if (j < n_in)
+                fprintf(stderr, "error: %s %s is the input file %s: refusing to overwrite it\n",
+                        what[i], paths[i], paths[j]);
+            else
+                fprintf(stderr, "error: %s %s and %s %s are one file: give each output its "
+                                "own name\n", what[j], paths[j], what[i], paths[i]);
+            return HBL_EXIT_USAGE;
+        }
+    return 0;
+}
+
 int hbl_cli_mkdir(const char *dir)
 {
+    struct stat st;
+    if (stat(dir, &st) == 0 && !S_ISDIR(st.st_mode)) {
+        fprintf(stderr, "error: %s exists and is not a directory\n", dir);
+        return -1;
+    }
     if (mkdir(dir, 0777) == 0 || errno == EEXIST) return 0;
     fprintf(stderr, "error: cannot create %s: %s\n", dir, strerror(errno));
     return -1;

@@ -204,6 +204,14 @@ int hbl_cli_valences(int argc, char **argv)
         }
     }
     if (!in || !out) goto bad;
+    {
+        const char *what[] = {"input", "-o"};
+        const char *paths[] = {in, out};
+        if (hbl_cli_check_files(2, what, paths, 1)) {
+            free(rules);
+            return HBL_EXIT_USAGE;
+        }
+    }
     exit_rc = run_valences(in, out, fmt, dump, &o, rules, n_rules, same_per_curve);
     free(rules);
     return exit_rc;
