@@ -169,13 +169,14 @@ static int solve_valences(const hbl_surface *s, const hbl_ideal *id, int8_t *n, 
 
 /* ---- outputs --------------------------------------------------------------------------------- */
 
-/* Q_I alone (hbl_layer_inner_soup: oriented out of the volume the layer leaves free). */
-static int write_inner(const char *path, const char *fmt_name, const hbl_layer *l, hbl_diag *d)
+/* Q_I alone (hbl_layer_inner_soup: oriented out of the volume the layer leaves free),
+ * staged. */
+static int stage_inner(const char *path, const hbl_layer *l, hbl_output *staged, hbl_diag *d)
 {
     hbl_soup o;
     if (hbl_layer_inner_soup(l, &o, d) != HBL_OK) return hbl_cli_report(d);
-    hbl_format fmt = fmt_name ? hbl_format_from_name(fmt_name) : HBL_FMT_AUTO;
-    int rc = hbl_write(path, fmt, &o, NULL, d) != HBL_OK ? hbl_cli_report(d) : 0;
+    int rc = hbl_write_staged(path, HBL_FMT_AUTO, &o, NULL, staged, d) != HBL_OK
+                 ? hbl_cli_report(d) : 0;
     hbl_soup_free(&o);
     return rc;
 }
@@ -328,9 +329,16 @@ int hbl_cli_layer(int argc, char **argv)
         rc = hbl_cli_report(&d);
         goto done;
     }
-    if (hbl_write(out, out_fmt, &o, NULL, &d) != HBL_OK) rc = hbl_cli_report(&d);
+    /* both files or neither */
+    hbl_output staged[2];
+    memset(staged, 0, sizeof staged);
+    if (hbl_write_staged(out, out_fmt, &o, NULL, &staged[0], &d) != HBL_OK)
+        rc = hbl_cli_report(&d);
     hbl_soup_free(&o);
-    if (!rc && inner) rc = write_inner(inner, NULL, &l, &d);
+    if (!rc && inner) rc = stage_inner(inner, &l, &staged[1], &d);
+    for (int k = 0; k < 2 && !rc; k++)
+        if (hbl_output_commit(&staged[k], &d) != HBL_OK) rc = hbl_cli_report(&d);
+    for (int k = 0; k < 2; k++) hbl_output_discard(&staged[k]);
     if (!rc) {
         printf("layer: %lld nodes, %lld hexes (extrusion %lld, ideal_feature %lld, irregular "
                "%lld), %lld wall quads, %lld inner quads, built in %.3f s",

@@ -220,39 +220,37 @@ static double wall_now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static int write_outputs(const main_args *a, hbl_format out_fmt, const hbl_mesh_result *res,
-                         hbl_diag *d)
+/* The layer and --inner, staged (written under temporary names, not yet renamed). */
+static int stage_outputs(const main_args *a, hbl_format out_fmt, const hbl_mesh_result *res,
+                         hbl_output staged[2], hbl_diag *d)
 {
     hbl_soup o;
     if (hbl_layer_to_soup(&res->layer, &o, d) != HBL_OK) return hbl_cli_report(d);
     int rc = 0;
-    if (hbl_write(a->out, out_fmt, &o, NULL, d) != HBL_OK) rc = hbl_cli_report(d);
+    if (hbl_write_staged(a->out, out_fmt, &o, NULL, &staged[0], d) != HBL_OK)
+        rc = hbl_cli_report(d);
     hbl_soup_free(&o);
     if (rc || !a->inner) return rc;
     if (hbl_layer_inner_soup(&res->layer, &o, d) != HBL_OK) return hbl_cli_report(d);
     hbl_format inner_fmt = a->ofmt ? out_fmt : hbl_format_from_path(a->inner);
     if (inner_fmt == HBL_FMT_AUTO) inner_fmt = out_fmt;
-    if (hbl_write(a->inner, inner_fmt, &o, NULL, d) != HBL_OK) rc = hbl_cli_report(d);
+    if (hbl_write_staged(a->inner, inner_fmt, &o, NULL, &staged[1], d) != HBL_OK)
+        rc = hbl_cli_report(d);
     hbl_soup_free(&o);
     return rc;
 }
 
-static int write_report(const char *path, const hbl_report *r, hbl_diag *d)
+/* The report staged, or printed to stdout for "-" (after the commit, by the caller). */
+static int stage_report(const char *path, const hbl_report *r, hbl_output *staged,
+                        char **json, hbl_diag *d)
 {
-    char *json = NULL;
-    if (hbl_report_json(r, &json, d) != HBL_OK) return hbl_cli_report(d);
-    int rc = 0;
-    if (!strcmp(path, "-")) {
-        fputs(json, stdout);
-    } else {
-        FILE *f = fopen(path, "w");
-        if (!f || fputs(json, f) < 0 || fclose(f) != 0) {
-            fprintf(stderr, "error: cannot write the report %s\n", path);
-            rc = HBL_EXIT_INPUT;
-        }
+    if (hbl_report_json(r, json, d) != HBL_OK) return hbl_cli_report(d);
+    if (!strcmp(path, "-")) return 0;
+    if (hbl_text_write_staged(path, *json, staged, d) != HBL_OK) {
+        fprintf(stderr, "error: cannot write the report: %s\n", d->message);
+        return HBL_EXIT_INPUT;
     }
-    free(json);
-    return rc;
+    return 0;
 }
 
 static int run_main(main_args *a)
@@ -295,16 +293,26 @@ static int run_main(main_args *a)
         hbl_mesh_result_free(&res);
         return rc;
     }
+    /* all outputs or none: every file is written under its temporary name first and
+     * renamed only when all of them are */
     double t1 = wall_now();
-    rc = write_outputs(a, out_fmt, &res, &d);
+    hbl_output staged[3];
+    memset(staged, 0, sizeof staged);
+    char *json = NULL;
+    rc = stage_outputs(a, out_fmt, &res, staged, &d);
     hbl_report *r = &res.report;
     r->t_read = t_read;
     r->t_write = wall_now() - t1;
     r->t_total += t_read + r->t_write;
+    if (!rc && a->report) rc = stage_report(a->report, r, &staged[2], &json, &d);
+    for (int k = 0; k < 3 && !rc; k++)
+        if (hbl_output_commit(&staged[k], &d) != HBL_OK) rc = hbl_cli_report(&d);
+    for (int k = 0; k < 3; k++) hbl_output_discard(&staged[k]);
+    if (!rc && json && !strcmp(a->report, "-")) fputs(json, stdout);
+    free(json);
     if (!rc && a->verbosity >= 1)
         fprintf(stderr, "Info    : wrote %s%s%s, %.3f s\n", a->out, a->inner ? " and " : "",
                 a->inner ? a->inner : "", r->t_write);
-    if (!rc && a->report) rc = write_report(a->report, r, &d);
     if (!rc && a->verbosity >= 1) {
         char *text = NULL;
         if (hbl_report_summary(r, &text, &d) == HBL_OK) fputs(text, stderr);

@@ -35,6 +35,9 @@ void hbli_info(hbl_diag *d, int level, const char *fmt, ...) HBLI_PRINTF(3, 4);
 
 /* Shorthand for allocation failures. */
 hbl_status hbli_nomem(hbl_diag *d, const char *what);
+/* io.c: a new temporary file "<folder of path>/.hbl<pid>_<n>.tmp" open for writing in *f
+ * (its name in *tmp, to free). */
+hbl_status hbli_tmp_create(const char *path, FILE **f, char **tmp, hbl_diag *d);
 
 /* Overflow-checked allocation helpers: NULL on overflow or failure. n may be 0 (then a
  * non-NULL 1-byte block is returned so that callers can treat NULL as failure). */

@@ -340,17 +340,10 @@ hbl_status hbl_problem_write(const char *path, const hbl_problem *P, const char 
             return hbli_fail(d, HBL_ERR_USAGE, "not-expressible", 0, q + 1,
                              "%s: polygon %d has fewer than 3 variables (a two-edge vertex): "
                              ".hblp version 1 cannot hold it", path, q);
-    size_t n = strlen(path) + 16;
-    char *tmp = malloc(n);
-    if (!tmp) return hbli_nomem(d, "file name");
-    snprintf(tmp, n, "%s.tmp%ld", path, (long)getpid());
-    FILE *f = fopen(tmp, "w");
-    if (!f) {
-        hbl_status st = hbli_fail(d, HBL_ERR_IO, "open", 0, 0, "%s: cannot create: %s", tmp,
-                                  strerror(errno));
-        free(tmp);
-        return st;
-    }
+    char *tmp = NULL;
+    FILE *f = NULL;
+    hbl_status tst = hbli_tmp_create(path, &f, &tmp, d);
+    if (tst != HBL_OK) return tst;
     int bad = write_body(f, P, comment);
     if (fclose(f) != 0) bad = 1;
     if (bad || rename(tmp, path) != 0) {

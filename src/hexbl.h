@@ -172,6 +172,24 @@ typedef struct hbl_write_options {
 hbl_status hbl_write(const char *path, hbl_format fmt, const hbl_soup *s,
                      const hbl_write_options *opts, hbl_diag *d);
 
+/* All outputs or none. A staged output is written completely under a short temporary
+ * name in the target's folder (".hbl<pid>_<n>.tmp", whatever the length of the target's
+ * name) and becomes the target only with hbl_output_commit (a rename); hbl_output_discard
+ * removes it. Write every output of a run staged, then commit them all, and a failure
+ * on any of them leaves none. hbl_write is hbl_write_staged + hbl_output_commit. On
+ * failure of a *_staged call nothing is left and *o needs no discard. */
+typedef struct hbl_output {
+    char *path; /* [owned] the target */
+    char *tmp;  /* [owned] the temporary file; NULL once committed or discarded */
+} hbl_output;
+hbl_status hbl_write_staged(const char *path, hbl_format fmt, const hbl_soup *s,
+                            const hbl_write_options *opts, hbl_output *o, hbl_diag *d);
+/* A text file (a report) staged the same way. */
+hbl_status hbl_text_write_staged(const char *path, const char *text, hbl_output *o,
+                                 hbl_diag *d);
+hbl_status hbl_output_commit(hbl_output *o, hbl_diag *d);
+void hbl_output_discard(hbl_output *o);
+
 /* ------------------------------------------------------------------------------------ */
 /* Validated surface (surface.c)                                                        */
 /* ------------------------------------------------------------------------------------ */

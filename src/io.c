@@ -14,6 +14,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 void hbl_soup_free(hbl_soup *s)
@@ -168,49 +170,142 @@ hbl_status hbl_read(const char *path, hbl_format fmt, hbl_soup *out, hbl_diag *d
     return st;
 }
 
-hbl_status hbl_write(const char *path, hbl_format fmt, const hbl_soup *s,
-                     const hbl_write_options *opts, hbl_diag *d)
+/* ---- staged outputs ---------------------------------------------------------------- */
+
+/* A new file with a short name in the folder of path: "<folder>/.hbl<pid>_<n>.tmp", n the
+ * first number not taken (O_EXCL), so the name stays far below the 255-byte limit of a
+ * file name whatever the length of path's own name, and two staged outputs of one process
+ * never collide. The permissions are those fopen() would give (0666 less the umask). */
+hbl_status hbli_tmp_create(const char *path, FILE **f_out, char **tmp_out, hbl_diag *d)
+{
+    *tmp_out = NULL;
+    *f_out = NULL;
+    const char *slash = strrchr(path, '/');
+    size_t dir_len = slash ? (size_t)(slash - path) + 1 : 0;
+    size_t n = dir_len + 48;
+    char *tmp = malloc(n);
+    if (!tmp) return hbli_nomem(d, "file name");
+    memcpy(tmp, path, dir_len);
+    int fd = -1;
+    for (int k = 0; k < 10000 && fd < 0; k++) {
+        snprintf(tmp + dir_len, n - dir_len, ".hbl%ld_%d.tmp", (long)getpid(), k);
+        fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL, 0666);
+        if (fd < 0 && errno != EEXIST) break;
+    }
+    FILE *f = fd >= 0 ? fdopen(fd, "wb") : NULL;
+    if (!f) {
+        int e = errno;
+        if (fd >= 0) {
+            close(fd);
+            remove(tmp);
+        }
+        free(tmp);
+        return hbli_fail(d, HBL_ERR_IO, "cannot-write", 0, 0,
+                         "%s: cannot create a file there: %s", path, strerror(e));
+    }
+    *tmp_out = tmp;
+    *f_out = f;
+    return HBL_OK;
+}
+
+static hbl_status stage_begin(const char *path, hbl_output *o, FILE **f, hbl_diag *d)
+{
+    memset(o, 0, sizeof *o);
+    o->path = malloc(strlen(path) + 1);
+    if (!o->path) return hbli_nomem(d, "file name");
+    strcpy(o->path, path);
+    hbl_status st = hbli_tmp_create(path, f, &o->tmp, d);
+    if (st != HBL_OK) {
+        free(o->path);
+        o->path = NULL;
+    }
+    return st;
+}
+
+/* Close the temporary file; on any failure remove it and return the error. */
+static hbl_status stage_end(hbl_output *o, FILE *f, hbl_status st, hbl_diag *d)
+{
+    if (ferror(f) && st == HBL_OK)
+        st = hbli_fail(d, HBL_ERR_IO, "write-error", 0, 0, "%s: write error", o->path);
+    if (fclose(f) != 0 && st == HBL_OK)
+        st = hbli_fail(d, HBL_ERR_IO, "write-error", 0, 0, "%s: write error: %s", o->path,
+                       strerror(errno));
+    if (st != HBL_OK) hbl_output_discard(o);
+    return st;
+}
+
+hbl_status hbl_write_staged(const char *path, hbl_format fmt, const hbl_soup *s,
+                            const hbl_write_options *opts, hbl_output *o, hbl_diag *d)
 {
     static const hbl_write_options defaults = {0, NULL};
+    memset(o, 0, sizeof *o);
     if (!opts) opts = &defaults;
     if (fmt == HBL_FMT_AUTO) fmt = hbl_format_from_path(path);
     if (fmt == HBL_FMT_AUTO)
         return hbli_fail(d, HBL_ERR_USAGE, "unknown-format", 0, 0,
                          "%s: cannot tell the output format from the extension", path);
-
-    /* temporary name in the same folder, so that rename() is atomic */
-    size_t n = strlen(path) + 32;
-    char *tmp = malloc(n);
-    if (!tmp) return hbli_nomem(d, "file name");
-    snprintf(tmp, n, "%s.tmp.%ld", path, (long)getpid());
-    FILE *f = fopen(tmp, "wb");
-    if (!f) {
-        hbl_status st = hbli_fail(d, HBL_ERR_IO, "cannot-write", 0, 0,
-                                  "%s: cannot create: %s", tmp, strerror(errno));
-        free(tmp);
-        return st;
+    switch (fmt) {
+    case HBL_FMT_MSH41: case HBL_FMT_MSH22: case HBL_FMT_MEDIT: case HBL_FMT_VTK:
+    case HBL_FMT_OBJ: case HBL_FMT_OFF: break;
+    default:
+        return hbli_fail(d, HBL_ERR_USAGE, "unsupported-format", 0, 0,
+                         "%s: cannot write %s files", path, format_label(fmt));
     }
-    hbl_status st;
+    FILE *f;
+    hbl_status st = stage_begin(path, o, &f, d);
+    if (st != HBL_OK) return st;
     switch (fmt) {
     case HBL_FMT_MSH41: st = hbli_write_msh41(f, s, opts, d); break;
     case HBL_FMT_MSH22: st = hbli_write_msh22(f, s, opts, d); break;
     case HBL_FMT_MEDIT: st = hbli_write_medit(f, s, opts, d); break;
     case HBL_FMT_VTK: st = hbli_write_vtk(f, s, opts, d); break;
     case HBL_FMT_OBJ: st = hbli_write_obj(f, s, opts, d); break;
-    case HBL_FMT_OFF: st = hbli_write_off(f, s, opts, d); break;
-    default:
-        st = hbli_fail(d, HBL_ERR_USAGE, "unsupported-format", 0, 0,
-                       "%s: cannot write %s files", path, format_label(fmt));
+    default: st = hbli_write_off(f, s, opts, d); break;
     }
-    if (ferror(f) && st == HBL_OK)
-        st = hbli_fail(d, HBL_ERR_IO, "write-error", 0, 0, "%s: write error", tmp);
-    if (fclose(f) != 0 && st == HBL_OK)
-        st = hbli_fail(d, HBL_ERR_IO, "write-error", 0, 0, "%s: write error: %s", tmp,
+    return stage_end(o, f, st, d);
+}
+
+hbl_status hbl_text_write_staged(const char *path, const char *text, hbl_output *o,
+                                 hbl_diag *d)
+{
+    FILE *f;
+    hbl_status st = stage_begin(path, o, &f, d);
+    if (st != HBL_OK) return st;
+    if (fputs(text, f) < 0)
+        st = hbli_fail(d, HBL_ERR_IO, "write-error", 0, 0, "%s: write error: %s", path,
                        strerror(errno));
-    if (st == HBL_OK && rename(tmp, path) != 0)
+    return stage_end(o, f, st, d);
+}
+
+hbl_status hbl_output_commit(hbl_output *o, hbl_diag *d)
+{
+    if (!o || !o->tmp) return HBL_OK;
+    hbl_status st = HBL_OK;
+    if (rename(o->tmp, o->path) != 0) {
         st = hbli_fail(d, HBL_ERR_IO, "cannot-rename", 0, 0, "cannot rename %s to %s: %s",
-                       tmp, path, strerror(errno));
-    if (st != HBL_OK) remove(tmp);
-    free(tmp);
+                       o->tmp, o->path, strerror(errno));
+        remove(o->tmp);
+    }
+    free(o->tmp);
+    free(o->path);
+    memset(o, 0, sizeof *o);
     return st;
+}
+
+void hbl_output_discard(hbl_output *o)
+{
+    if (!o) return;
+    if (o->tmp) remove(o->tmp);
+    free(o->tmp);
+    free(o->path);
+    memset(o, 0, sizeof *o);
+}
+
+hbl_status hbl_write(const char *path, hbl_format fmt, const hbl_soup *s,
+                     const hbl_write_options *opts, hbl_diag *d)
+{
+    hbl_output o;
+    hbl_status st = hbl_write_staged(path, fmt, s, opts, &o, d);
+    if (st != HBL_OK) return st;
+    return hbl_output_commit(&o, d);
 }

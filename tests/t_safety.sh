@@ -59,4 +59,29 @@ expect_rc 0 "distinct outputs" -- "$HEXBL" "$W/in.msh" -o "$W/out.msh" --inner "
 unchanged "distinct outputs" "$W/in.msh"
 rm -f "$W/out.msh" "$W/i.msh" "$W/r.json"
 
+# ---- 7. all outputs or none; short temporary names
+O=$T/o; mkdir "$O"
+expect_rc 2 "--report cannot be written" -- "$HEXBL" "$P" -o "$O/out.msh" --inner "$O/i.msh" --report "$O/no/such/r.json"
+grep -q '^error: cannot write the report: .*no/such/r.json' "$T/err" && ok || bad "--report cannot be written: message $(cat "$T/err")"
+[ -z "$(leftovers "$O")" ] && ok || bad "--report cannot be written: left $(leftovers "$O")"
+expect_rc 2 "--inner cannot be written" -- "$HEXBL" "$P" -o "$O/out.msh" --inner "$O/no/such/i.msh" --report "$O/r.json"
+grep -q '^error: .*no/such/i.msh' "$T/err" && ok || bad "--inner cannot be written: message $(cat "$T/err")"
+[ -z "$(leftovers "$O")" ] && ok || bad "--inner cannot be written: left $(leftovers "$O")"
+expect_rc 2 "layer --inner cannot be written" -- "$HEXBL" layer "$P" -o "$O/out.msh" --inner "$O/no/such/i.msh"
+[ -z "$(leftovers "$O")" ] && ok || bad "layer --inner cannot be written: left $(leftovers "$O")"
+# an existing output survives a failed run unchanged
+printf 'old\n' >"$O/out.msh"
+expect_rc 2 "failed run over an existing output" -- "$HEXBL" "$P" -o "$O/out.msh" --report "$O/no/r.json"
+[ "$(cat "$O/out.msh")" = old ] && ok || bad "failed run replaced the existing output"
+[ -z "$(leftovers "$O" out.msh)" ] && ok || bad "failed run over an existing output: left $(leftovers "$O" out.msh)"
+rm -f "$O/out.msh"
+# a legal 254-byte name (the limit is 255) for every output
+long=$(printf '%0250d' 0 | tr 0 a)
+expect_rc 0 "254-byte output names" -- "$HEXBL" "$P" -o "$O/$long.msh" --inner "$O/${long}i.vtk" --report "$O/${long}.jsn" -q
+[ -s "$O/$long.msh" ] && [ -s "$O/${long}i.vtk" ] && [ -s "$O/$long.jsn" ] && ok || bad "254-byte output names: not all written"
+[ -z "$(leftovers "$O" "$long.msh" "${long}i.vtk" "$long.jsn")" ] && ok || bad "254-byte names: left $(leftovers "$O" "$long.msh" "${long}i.vtk" "$long.jsn")"
+expect_rc 0 "convert to a 254-byte name" -- "$HEXBL" convert "$P" "$O/${long}c.obj"
+[ -s "$O/${long}c.obj" ] && ok || bad "convert to a 254-byte name: not written"
+rm -f "$O"/*
+
 done_tests
