@@ -7,10 +7,12 @@
  *
  * Exit codes: 0 ok, 1 usage, 2 bad input, 3 internal error, 4 --strict and quality left.
  */
+#define _POSIX_C_SOURCE 200809L
 #include "cli.h"
 
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 
 typedef struct subcommand {
     const char *name;
@@ -65,12 +67,10 @@ int main(int argc, char **argv)
     if (argv[1][0] != '-' && (strchr(argv[1], '.') || strchr(argv[1], '/')))
         return hbl_cli_main(argc - 1, argv + 1);
     if (argv[1][0] != '-') {
-        /* a bare word: a mesh file without extension, or a mistyped command */
-        FILE *f = fopen(argv[1], "rb");
-        if (f) {
-            fclose(f);
-            return hbl_cli_main(argc - 1, argv + 1);
-        }
+        /* a bare word: a mesh file without extension, or a mistyped command (stat, not
+         * open: opening a FIFO would wait for a writer) */
+        struct stat st;
+        if (stat(argv[1], &st) == 0) return hbl_cli_main(argc - 1, argv + 1);
         fprintf(stderr, "error: unknown command '%s', and no such file (hexbl --help)\n",
                 argv[1]);
         return HBL_EXIT_USAGE;

@@ -3,10 +3,12 @@
  * 3.4 Algorithm 1 and 4.1) on a surface mesh, with the extrusion, solver or given
  * valences, written in any writer format; --check runs the validator (validate.c).
  */
+#define _POSIX_C_SOURCE 200809L
 #include "cli.h"
 
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 
 static void layer_usage(FILE *f)
@@ -94,6 +96,11 @@ static int32_t edge_between(const hbl_surface *s, int32_t a, int32_t b)
 static int read_valence_file(const char *path, const hbl_soup *soup, const hbl_surface *s,
                              int8_t *n)
 {
+    struct stat st;
+    if (stat(path, &st) == 0 && !S_ISREG(st.st_mode)) {
+        fprintf(stderr, "error: valence file %s: not a regular file\n", path);
+        return HBL_EXIT_INPUT;
+    }
     FILE *f = fopen(path, "r");
     if (!f) {
         fprintf(stderr, "error: cannot open valence file %s\n", path);

@@ -38,6 +38,9 @@ hbl_status hbli_nomem(hbl_diag *d, const char *what);
 /* io.c: a new temporary file "<folder of path>/.hbl<pid>_<n>.tmp" open for writing in *f
  * (its name in *tmp, to free). */
 hbl_status hbli_tmp_create(const char *path, FILE **f, char **tmp, hbl_diag *d);
+/* io.c: the whole regular file path in *data (NUL-terminated, *size bytes, to free);
+ * anything but a regular file is refused ("not-a-file"), at most its size is read. */
+hbl_status hbli_load_file(const char *path, char **data, size_t *size, hbl_diag *d);
 
 /* Overflow-checked allocation helpers: NULL on overflow or failure. n may be 0 (then a
  * non-NULL 1-byte block is returned so that callers can treat NULL as failure). */

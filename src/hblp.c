@@ -267,28 +267,11 @@ hbl_status hbl_problem_read(const char *path, hbl_problem *out, hbl_diag *d)
 {
     if (!path || !out) return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0, "hbl_problem_read: NULL");
     memset(out, 0, sizeof *out);
-    FILE *f = fopen(path, "rb");
-    if (!f)
-        return hbli_fail(d, HBL_ERR_IO, "open", 0, 0, "%s: cannot open: %s", path, strerror(errno));
     char *buf = NULL;
-    int64_t cap = 0, n = 0;
-    for (;;) {
-        if (hbli_grow((void **)&buf, &cap, n + 65536, 1)) {
-            fclose(f);
-            free(buf);
-            return hbli_nomem(d, "hblp file");
-        }
-        size_t got = fread(buf + n, 1, (size_t)(cap - n), f);
-        n += (int64_t)got;
-        if (got == 0) break;
-    }
-    int err = ferror(f);
-    fclose(f);
-    if (err) {
-        free(buf);
-        return hbli_fail(d, HBL_ERR_IO, "read", 0, 0, "%s: read error", path);
-    }
-    hbl_status st = hbl_problem_read_buffer(buf, (size_t)n, path, out, d);
+    size_t n = 0;
+    hbl_status lst = hbli_load_file(path, &buf, &n, d);
+    if (lst != HBL_OK) return lst;
+    hbl_status st = hbl_problem_read_buffer(buf, n, path, out, d);
     free(buf);
     return st;
 }

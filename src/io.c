@@ -10,6 +10,7 @@
 #include "hbl_internal.h"
 
 #include <errno.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -104,52 +105,60 @@ hbl_status hbl_read_buffer(const char *data, size_t size, hbl_format fmt, const 
 }
 
 /* Load a whole file. The buffer gets a terminating NUL (not counted in *size) so that
- * readers can stop on it safely. */
-static hbl_status load_file(const char *path, char **data, size_t *size, hbl_diag *d)
+ * readers can stop on it safely. Only a regular file is read (a directory, a FIFO, a
+ * device such as /dev/zero is refused before any byte is read: opened without blocking,
+ * then fstat), and never more than its size at the time it was opened, so what a reader
+ * gets, and allocates from, is bounded by the file's size. */
+hbl_status hbli_load_file(const char *path, char **data, size_t *size, hbl_diag *d)
 {
-    FILE *f = fopen(path, "rb");
-    if (!f)
+    *data = NULL;
+    *size = 0;
+    int fd = open(path, O_RDONLY | O_NONBLOCK);
+    if (fd < 0)
         return hbli_fail(d, HBL_ERR_IO, "cannot-open", 0, 0, "%s: cannot open: %s", path,
                          strerror(errno));
-    /* one allocation of the file's size when it can be known (a regular file); a pipe or
-     * a file that grows meanwhile falls back to doubling */
-    size_t cap = 0;
-    if (fseek(f, 0, SEEK_END) == 0) {
-        long n = ftell(f);
-        if (n > 0 && (unsigned long)n < SIZE_MAX - 65536) cap = (size_t)n + 1;
-        rewind(f);
+    struct stat st;
+    if (fstat(fd, &st) != 0) {
+        int e = errno;
+        close(fd);
+        return hbli_fail(d, HBL_ERR_IO, "cannot-open", 0, 0, "%s: cannot open: %s", path,
+                         strerror(e));
     }
-    char *buf = NULL;
+    if (!S_ISREG(st.st_mode)) {
+        close(fd);
+        return hbli_fail(d, HBL_ERR_IO, "not-a-file", 0, 0, "%s: not a regular file (%s)",
+                         path, S_ISDIR(st.st_mode) ? "a directory"
+                               : S_ISFIFO(st.st_mode) ? "a FIFO"
+                               : S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode) ? "a device"
+                                                                             : "a special file");
+    }
+    int fl = fcntl(fd, F_GETFL);
+    if (fl >= 0) (void)fcntl(fd, F_SETFL, fl & ~O_NONBLOCK);
+    if (st.st_size < 0 || (uint64_t)st.st_size >= (uint64_t)SIZE_MAX - 1) {
+        close(fd);
+        return hbli_fail(d, HBL_ERR_IO, "too-large", 0, 0, "%s: file too large", path);
+    }
+    size_t cap = (size_t)st.st_size;
+    char *buf = malloc(cap + 1);
+    if (!buf) {
+        close(fd);
+        return hbli_nomem(d, path);
+    }
     size_t len = 0;
-    if (cap) {
-        buf = malloc(cap + 1);
-        if (!buf) {
-            fclose(f);
-            return hbli_nomem(d, path);
+    while (len < cap) {
+        ssize_t got = read(fd, buf + len, cap - len);
+        if (got < 0 && errno == EINTR) continue;
+        if (got < 0) {
+            int e = errno;
+            free(buf);
+            close(fd);
+            return hbli_fail(d, HBL_ERR_IO, "read-error", 0, 0, "%s: read error: %s", path,
+                             strerror(e));
         }
+        if (got == 0) break; /* the file shrank meanwhile: what is there */
+        len += (size_t)got;
     }
-    for (;;) {
-        if (cap - len == 0 || !buf) {
-            size_t nc = cap ? cap * 2 : 1 << 20;
-            char *nb = realloc(buf, nc + 1);
-            if (!nb) {
-                free(buf);
-                fclose(f);
-                return hbli_nomem(d, path);
-            }
-            buf = nb;
-            cap = nc;
-        }
-        size_t got = fread(buf + len, 1, cap - len, f);
-        len += got;
-        if (got == 0) break;
-    }
-    int err = ferror(f);
-    fclose(f);
-    if (err) {
-        free(buf);
-        return hbli_fail(d, HBL_ERR_IO, "read-error", 0, 0, "%s: read error", path);
-    }
+    close(fd);
     buf[len] = '\0';
     *data = buf;
     *size = len;
@@ -163,7 +172,7 @@ hbl_status hbl_read(const char *path, hbl_format fmt, hbl_soup *out, hbl_diag *d
     if (fmt == HBL_FMT_AUTO) return unknown_format(path, d);
     char *data = NULL;
     size_t size = 0;
-    hbl_status st = load_file(path, &data, &size, d);
+    hbl_status st = hbli_load_file(path, &data, &size, d);
     if (st != HBL_OK) return st;
     st = hbl_read_buffer(data, size, fmt, path, out, d);
     free(data);

@@ -59,6 +59,36 @@ expect_rc 0 "distinct outputs" -- "$HEXBL" "$W/in.msh" -o "$W/out.msh" --inner "
 unchanged "distinct outputs" "$W/in.msh"
 rm -f "$W/out.msh" "$W/i.msh" "$W/r.json"
 
+# ---- 2. only regular files are read: a directory, a FIFO, a device: exit 2 at once
+N=$T/n; mkdir "$N" "$N/dir.msh"
+TO=""; command -v timeout >/dev/null 2>&1 && TO="timeout 20"
+specials="$N/dir.msh /dev/zero"
+if mkfifo "$N/fifo.msh" 2>/dev/null; then specials="$specials $N/fifo.msh"; else skip "mkfifo failed: no FIFO input"; fi
+for f in $specials; do
+  for cmd in "" info convert solve; do
+    case $cmd in
+      "") args="$f -o $N/out.msh --format msh" ;;
+      info) args="info $f --format msh" ;;
+      convert) args="convert $f $N/out.obj --format msh" ;;
+      solve) args="solve $f" ;;
+    esac
+    # shellcheck disable=SC2086
+    expect_rc 2 "input $f ($cmd)" -- $TO "$HEXBL" $args
+    grep -q "^error: not-a-file: $f: not a regular file" "$T/err" && ok || bad "input $f ($cmd): message $(cat "$T/err")"
+  done
+  [ -z "$(leftovers "$N" dir.msh fifo.msh)" ] && ok || bad "input $f: left $(leftovers "$N" dir.msh fifo.msh)"
+done
+if [ -p "$N/fifo.msh" ]; then
+  # a bare word (no extension) that is a FIFO: not opened (that would wait for a writer)
+  (cd "$N" && $TO "$H" fifo.msh -o out.msh --format msh >/dev/null 2>"$T/err"); rc=$?
+  [ "$rc" -eq 2 ] && ok || bad "FIFO input from its folder: exit $rc"
+  mv "$N/fifo.msh" "$N/fifo"
+  (cd "$N" && $TO "$H" fifo -o out.msh --format msh >/dev/null 2>"$T/err"); rc=$?
+  [ "$rc" -eq 2 ] && grep -q 'not a regular file' "$T/err" && ok || bad "bare-word FIFO input: exit $rc $(cat "$T/err")"
+  expect_rc 2 "layer --valences FIFO" -- $TO "$HEXBL" layer "$P" -o "$N/out.msh" --valences "$N/fifo"
+  grep -q 'not a regular file' "$T/err" && ok || bad "layer --valences FIFO: message $(cat "$T/err")"
+fi
+
 # ---- 7. all outputs or none; short temporary names
 O=$T/o; mkdir "$O"
 expect_rc 2 "--report cannot be written" -- "$HEXBL" "$P" -o "$O/out.msh" --inner "$O/i.msh" --report "$O/no/such/r.json"
