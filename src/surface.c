@@ -762,11 +762,19 @@ hbl_status hbl_surface_build(const hbl_soup *soup, const char *name, hbl_surface
         hbl_soup_free(&tmp);
         return hbli_nomem(d, "surface copy");
     }
-    memcpy(tmp.xyz, soup->xyz, (size_t)soup->n_points * 3 * sizeof(double));
-    memcpy(tmp.face_off, soup->face_off, ((size_t)soup->n_faces + 1) * sizeof(int64_t));
-    memcpy(tmp.face_vtx, soup->face_vtx, (size_t)nc * sizeof(int32_t));
-    if (tmp.face_tag) memcpy(tmp.face_tag, soup->face_tag, (size_t)soup->n_faces * sizeof(int32_t));
-    if (tmp.face_line) memcpy(tmp.face_line, soup->face_line, (size_t)soup->n_faces * sizeof(int64_t));
+    /* a soup without points or faces has NULL arrays: memcpy from NULL is undefined even
+     * for 0 bytes, so copy only what is there */
+    if (soup->n_points > 0)
+        memcpy(tmp.xyz, soup->xyz, (size_t)soup->n_points * 3 * sizeof(double));
+    if (soup->face_off)
+        memcpy(tmp.face_off, soup->face_off, ((size_t)soup->n_faces + 1) * sizeof(int64_t));
+    else
+        tmp.face_off[0] = 0;
+    if (nc > 0) memcpy(tmp.face_vtx, soup->face_vtx, (size_t)nc * sizeof(int32_t));
+    if (tmp.face_tag && soup->n_faces > 0)
+        memcpy(tmp.face_tag, soup->face_tag, (size_t)soup->n_faces * sizeof(int32_t));
+    if (tmp.face_line && soup->n_faces > 0)
+        memcpy(tmp.face_line, soup->face_line, (size_t)soup->n_faces * sizeof(int64_t));
     return hbl_surface_build_take(&tmp, name, out, d);
 }
 
