@@ -38,6 +38,17 @@ int hbl_cli_read(const char *path, const char *fmt_name, hbl_soup *soup, hbl_dia
  * (stored in *val, *i advanced), -1 if it is `name` with no value, 0 otherwise. */
 int hbl_cli_opt(int argc, char **argv, int *i, const char *name, const char **val);
 
+/* A numeric option's value, checked before any work: a finite number (an integer for
+ * hbl_cli_int) within [lo, hi], or with lo_open / hi_open the bound itself excluded.
+ * Else prints one line "error: OPT 'VALUE': <what is wrong>, expected ... in [lo, hi]"
+ * (what names the expected kind, e.g. "seconds"; NULL: "a number") and returns -1.
+ * val NULL (the option ended the command line): "error: OPT needs a value". */
+int hbl_cli_num(const char *opt, const char *val, const char *what, double lo, int lo_open,
+                double hi, int hi_open, double *out);
+int hbl_cli_int(const char *opt, const char *val, long lo, long hi, long *out);
+/* An option that ended the command line without its value: one error line, returns 1. */
+int hbl_cli_missing(const char *opt);
+
 /* Strict number parsing for options: 0 ok, -1 bad. */
 int hbl_cli_parse_double(const char *s, double *out);
 int hbl_cli_parse_long(const char *s, long *out);
@@ -58,12 +69,17 @@ void hbl_cli_dump_subproblem(void *user, int32_t index, int32_t attempt, int32_t
  * not exist yet by its folder's device and inode and its name. Prints one error line and
  * returns HBL_EXIT_USAGE on a clash, else 0. At most 16 paths. */
 int hbl_cli_check_files(int n, const char *const *what, const char *const *paths, int n_in);
-/* Create a directory unless it exists (an existing file that is not one is refused); prints the error and returns -1 on failure. */
+/* Create a directory unless it exists (an existing file that is not one is refused:
+ * returns -2, a usage error); prints the error and returns -1 on failure. */
 int hbl_cli_mkdir(const char *dir);
 /* A --fix-curve argument "TAG1,TAG2=N": the two entity tags (decimal integers) of the
  * faces meeting along a CAD feature curve, and N = 1..4 (the valence of every edge of
  * the curve) or "same" (one valence along the curve, value 0). 0 ok, nonzero bad syntax
  * (then *r is unchanged). Equal tags parse: the library refuses them. */
 int hbl_cli_parse_curve_rule(const char *arg, hbl_curve_rule *r);
+/* The --fix-curve option of the main job and of `hexbl valences` (one parser for both):
+ * hbl_cli_parse_curve_rule, equal tags refused too; on error prints one line naming the
+ * option, the value and what is expected, and returns -1. */
+int hbl_cli_curve_option(const char *val, hbl_curve_rule *r);
 
 #endif

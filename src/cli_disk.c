@@ -179,9 +179,7 @@ int hbl_cli_disk(int argc, char **argv)
         return HBL_EXIT_USAGE;
     }
     double w = 0.0; /* the fewest triangles */
-    if (wstr && hbl_cli_parse_double(wstr, &w) != 0) {
-        fprintf(stderr, "error: --w needs a number, got '%s'\n", wstr);
+    if (wstr && hbl_cli_num("--w", wstr, NULL, -1e9, 0, 1e9, 0, &w) != 0)
         return HBL_EXIT_USAGE;
-    }
     return query(seq, w);
 }

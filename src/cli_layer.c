@@ -209,13 +209,14 @@ static int parse_args(int argc, char **argv, const char **in, const char **out,
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--thickness", &val)) != 0) {
-            if (rc < 0 || hbl_cli_parse_double(val, &geo->thickness) || !(geo->thickness > 0))
+            if (hbl_cli_num("--thickness", rc < 0 ? NULL : val, NULL, 0, 1, 1e15, 0,
+                            &geo->thickness))
                 return 1;
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--thickness-ratio", &val)) != 0) {
-            if (rc < 0 || hbl_cli_parse_double(val, &geo->thickness_ratio) ||
-                !(geo->thickness_ratio > 0) || geo->thickness_ratio > 100)
+            if (hbl_cli_num("--thickness-ratio", rc < 0 ? NULL : val, NULL, 0, 1, 100, 0,
+                            &geo->thickness_ratio))
                 return 1;
             continue;
         }
@@ -245,7 +246,7 @@ static int parse_args(int argc, char **argv, const char **in, const char **out,
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--fraction", &val)) != 0) {
-            if (rc < 0 || hbl_cli_parse_double(val, frac) || !(*frac > 0) || *frac > 10) return 1;
+            if (hbl_cli_num("--fraction", rc < 0 ? NULL : val, NULL, 0, 1, 10, 0, frac)) return 1;
             continue;
         }
         if (argv[i][0] == '-' || *in) return 1;

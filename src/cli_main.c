@@ -31,8 +31,9 @@ static void main_usage(FILE *f)
             "  --dt N                  distance threshold of the decomposition (default 2)\n"
             "  --time-init S           seconds to a first solution per sub-problem (default 30)\n"
             "  --time-improve S        seconds of improvement per sub-problem (default 3)\n"
-            "  --fix-curve A,B=N       valence N (1..4) on every edge between the faces of\n"
-            "                          entity tags A and B (repeatable)\n"
+            "  --fix-curve A,B=N       valence N (1..4, or same: one along each chain) on every\n"
+            "                          edge between the faces of entity tags A and B\n"
+            "                          (repeatable)\n"
             "  --same-valence-per-curve  every feature curve (pair of adjacent tags) takes one\n"
             "                          valence along its whole length\n"
             "  --dump-subproblems DIR  write every sub-problem as DIR/sub_<i>_a<attempt>.hblp\n"
@@ -60,11 +61,15 @@ static void main_usage(FILE *f)
             "  --format FMT            format of IN (msh, msh22, obj, off, mesh, vtk)\n"
             "  --out-format FMT        format of OUT and of --inner\n"
             "  -v                      more detail on stderr;  -q  errors only\n"
+            "Every value is checked before IN is read: finite numbers, --dt in [1, 1000000],\n"
+            "seconds in [0, 1e9] (--time-geometry > 0), --thickness in (0, 1e15],\n"
+            "--thickness-ratio in (0, 100], --proximity-fraction in (0, 1],\n"
+            "--thickness-gradation and --node-bound <= 100; a bad one is an error line\n"
+            "naming the option, the value and the range, exit 1.\n"
             "exit codes: 0 ok (inverted hexes or overlaps left: a warning), 1 usage (also an\n"
-            "output that is IN or another output), 2 bad\n"
-            "input or infeasible constraints (no output written), 3 internal error, 4 with\n"
-            "--strict: inverted hexes, overlaps or nodes outside the volume left (the\n"
-            "output is written).\n");
+            "output that is IN or another output), 2 bad input or infeasible constraints\n"
+            "(no output written), 3 internal error, 4 with --strict: inverted hexes,\n"
+            "overlaps or nodes outside the volume left (the output is written).\n");
 }
 
 typedef struct main_args {
@@ -75,30 +80,32 @@ typedef struct main_args {
     hbl_curve_rule rules[MAX_RULES];
 } main_args;
 
-/* "A,B=N": tags A != B, N in 1..4. */
-static int parse_rule(const char *s, hbl_curve_rule *r)
-{
-    long a, b, n;
-    char tail;
-    if (sscanf(s, "%ld,%ld=%ld%c", &a, &b, &n, &tail) != 3) return -1;
-    if (a == b || a < INT32_MIN || a > INT32_MAX || b < INT32_MIN || b > INT32_MAX || n < 1 ||
-        n > HBL_CP_MAX_VALUE)
-        return -1;
-    r->tag_a = (int32_t)a;
-    r->tag_b = (int32_t)b;
-    r->value = (int8_t)n;
-    return 0;
-}
+/* The ranges of the numeric options (README and --help say the same). */
+#define MAX_SECONDS 1e9   /* about 31 years: any budget a user means */
+#define MAX_THICKNESS 1e15 /* absolute: the mesh is not read yet; thicker than the model is
+                             capped by the proximity rule anyway */
 
-static int parse_time(const char *v, double *out)
+static int parse_time(const char *opt, const char *v, double *out)
 {
     double t;
-    if (hbl_cli_parse_double(v, &t) || !(t >= 0) || !isfinite(t)) return -1;
+    if (hbl_cli_num(opt, v, "seconds", 0, 0, MAX_SECONDS, 0, &t)) return -1;
     *out = t == 0 ? 1e-9 : t; /* 0 means "the default" in the library: keep it "none" */
     return 0;
 }
 
-/* 0 ok, 1 usage error, -1 --help printed. */
+static int takes_value(const char *arg)
+{
+    static const char *const names[] = {
+        "-o", "--inner", "--report", "--dump-subproblems", "--format", "--out-format", "--dt",
+        "--time-init", "--time-improve", "--time-geometry", "--thickness", "--thickness-ratio",
+        "--proximity-fraction", "--thickness-gradation", "--node-bound", "--fix-curve"};
+    for (size_t k = 0; k < sizeof names / sizeof names[0]; k++)
+        if (!strcmp(arg, names[k])) return 1;
+    return 0;
+}
+
+/* 0 ok, 1 usage error (one error line printed), -1 --help printed. Every value is
+ * checked here, before the mesh is read. */
 static int parse_main_args(int argc, char **argv, main_args *a)
 {
     hbl_mesh_options *o = &a->opt;
@@ -107,7 +114,6 @@ static int parse_main_args(int argc, char **argv, main_args *a)
     a->in = argv[0];
     for (int i = 1; i < argc; i++) {
         const char *val = NULL, *arg = argv[i];
-        int rc;
         if (!strcmp(arg, "--help") || !strcmp(arg, "-h")) {
             main_usage(stdout);
             return -1;
@@ -122,69 +128,56 @@ static int parse_main_args(int argc, char **argv, main_args *a)
         else if (!strcmp(arg, "--strict")) a->strict = 1;
         else if (!strcmp(arg, "-v")) a->verbosity = 2;
         else if (!strcmp(arg, "-q")) a->verbosity = 0;
-        else if ((rc = hbl_cli_opt(argc, argv, &i, "-o", &val)) != 0) {
-            if (rc < 0) return 1;
-            a->out = val;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--inner", &val)) != 0) {
-            if (rc < 0) return 1;
-            a->inner = val;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--report", &val)) != 0) {
-            if (rc < 0) return 1;
-            a->report = val;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--dump-subproblems", &val)) != 0) {
-            if (rc < 0) return 1;
-            a->dump = val;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--format", &val)) != 0) {
-            if (rc < 0) return 1;
-            a->fmt = val;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--out-format", &val)) != 0) {
-            if (rc < 0) return 1;
-            a->ofmt = val;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--dt", &val)) != 0) {
+        else if (!takes_value(arg)) {
+            fprintf(stderr, "error: unknown option or extra argument '%s'\n", arg);
+            return 1;
+        } else if (i + 1 >= argc) {
+            return hbl_cli_missing(arg);
+        } else if ((val = argv[++i]) == NULL) {
+            return 1;
+        } else if (!strcmp(arg, "-o")) a->out = val;
+        else if (!strcmp(arg, "--inner")) a->inner = val;
+        else if (!strcmp(arg, "--report")) a->report = val;
+        else if (!strcmp(arg, "--dump-subproblems")) a->dump = val;
+        else if (!strcmp(arg, "--format")) a->fmt = val;
+        else if (!strcmp(arg, "--out-format")) a->ofmt = val;
+        else if (!strcmp(arg, "--dt")) {
             long n;
-            if (rc < 0 || hbl_cli_parse_long(val, &n) || n < 1 || n > 1000000) return 1;
+            if (hbl_cli_int(arg, val, 1, 1000000, &n)) return 1;
             o->valences.dt = (int32_t)n;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--time-init", &val)) != 0) {
-            if (rc < 0 || parse_time(val, &o->valences.cp.time_init)) return 1;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--time-improve", &val)) != 0) {
-            if (rc < 0 || parse_time(val, &o->valences.cp.time_improve)) return 1;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--time-geometry", &val)) != 0) {
-            double tg;
-            if (rc < 0) return 1;
-            if (hbl_cli_parse_double(val, &tg) || !isfinite(tg) || !(tg > 0)) {
-                fprintf(stderr, "error: --time-geometry wants seconds, a finite number > 0 "
-                                "(got '%s')\n", val);
+        } else if (!strcmp(arg, "--time-init")) {
+            if (parse_time(arg, val, &o->valences.cp.time_init)) return 1;
+        } else if (!strcmp(arg, "--time-improve")) {
+            if (parse_time(arg, val, &o->valences.cp.time_improve)) return 1;
+        } else if (!strcmp(arg, "--time-geometry")) {
+            if (hbl_cli_num(arg, val, "seconds, a finite number > 0", 0, 1, MAX_SECONDS, 0,
+                            &o->geometry.time_geometry))
                 return 1;
-            }
-            o->geometry.time_geometry = tg;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--thickness", &val)) != 0) {
-            if (rc < 0 || hbl_cli_parse_double(val, &o->geometry.thickness) ||
-                !(o->geometry.thickness > 0) || !isfinite(o->geometry.thickness))
+        } else if (!strcmp(arg, "--thickness")) {
+            if (hbl_cli_num(arg, val, NULL, 0, 1, MAX_THICKNESS, 0, &o->geometry.thickness))
                 return 1;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--thickness-ratio", &val)) != 0) {
-            if (rc < 0 || hbl_cli_parse_double(val, &o->geometry.thickness_ratio) ||
-                !(o->geometry.thickness_ratio > 0) || o->geometry.thickness_ratio > 100)
+        } else if (!strcmp(arg, "--thickness-ratio")) {
+            if (hbl_cli_num(arg, val, NULL, 0, 1, 100, 0, &o->geometry.thickness_ratio))
                 return 1;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--proximity-fraction", &val)) != 0) {
-            if (rc < 0 || hbl_cli_parse_double(val, &o->geometry.proximity_fraction) ||
-                !(o->geometry.proximity_fraction > 0) || o->geometry.proximity_fraction > 1)
+        } else if (!strcmp(arg, "--proximity-fraction")) {
+            if (hbl_cli_num(arg, val, NULL, 0, 1, 1, 0, &o->geometry.proximity_fraction))
                 return 1;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--thickness-gradation", &val)) != 0) {
+        } else if (!strcmp(arg, "--thickness-gradation")) {
             double g;
-            if (rc < 0 || hbl_cli_parse_double(val, &g) || !isfinite(g) || g > 100) return 1;
+            if (hbl_cli_num(arg, val, "a number (negative: no bound)", -HUGE_VAL, 1, 100, 0, &g))
+                return 1;
             o->geometry.thickness_gradation = g == 0 ? 1e-12 : g; /* 0 is the default */
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--node-bound", &val)) != 0) {
+        } else if (!strcmp(arg, "--node-bound")) {
             double f;
-            if (rc < 0 || hbl_cli_parse_double(val, &f) || !isfinite(f) || f > 100) {
-                fprintf(stderr, "error: --node-bound wants a number <= 100 (<= 0: no bound)\n");
+            if (hbl_cli_num(arg, val, "a number (<= 0: no bound)", -HUGE_VAL, 1, 100, 0, &f))
                 return 1;
-            }
             o->geometry.node_bound = f > 0 ? f : -1;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--fix-curve", &val)) != 0) {
-            if (rc < 0 || o->n_rules >= MAX_RULES || parse_rule(val, &a->rules[o->n_rules])) {
-                fprintf(stderr, "error: --fix-curve wants A,B=N (entity tags A != B, N 1..4)\n");
+        } else if (!strcmp(arg, "--fix-curve")) {
+            if (o->n_rules >= MAX_RULES) {
+                fprintf(stderr, "error: --fix-curve: more than %d rules\n", MAX_RULES);
                 return 1;
             }
+            if (hbl_cli_curve_option(val, &a->rules[o->n_rules])) return 1;
             o->n_rules++;
         } else {
             fprintf(stderr, "error: unknown option or extra argument '%s'\n", arg);
@@ -269,7 +262,8 @@ static int run_main(main_args *a)
     }
     hbl_cli_dump dump = {a->dump, a->in, 0};
     if (a->dump) {
-        if (hbl_cli_mkdir(a->dump)) return HBL_EXIT_INPUT;
+        int mk = hbl_cli_mkdir(a->dump);
+        if (mk) return mk == -2 ? HBL_EXIT_USAGE : HBL_EXIT_INPUT;
         a->opt.valences.on_subproblem = hbl_cli_dump_subproblem;
         a->opt.valences.user = &dump;
     }
@@ -335,7 +329,7 @@ int hbl_cli_main(int argc, char **argv)
     int rc = parse_main_args(argc, argv, a);
     if (rc < 0) rc = HBL_EXIT_OK;
     else if (rc > 0) {
-        main_usage(stderr);
+        fprintf(stderr, "usage: hexbl IN -o OUT [options]  (hexbl IN --help lists them)\n");
         rc = HBL_EXIT_USAGE;
     } else {
         rc = run_main(a);

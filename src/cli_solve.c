@@ -4,6 +4,8 @@
  */
 #include "cli.h"
 
+#include <limits.h>
+
 #include <stdlib.h>
 #include <string.h>
 
@@ -42,7 +44,8 @@ int hbl_cli_solve(int argc, char **argv)
         if ((rc = hbl_cli_opt(argc, argv, &i, "--time-init", &val)) != 0 ||
             (rc = hbl_cli_opt(argc, argv, &i, "--time-improve", &val)) != 0) {
             double t;
-            if (rc < 0 || hbl_cli_parse_double(val, &t)) goto bad;
+            if (hbl_cli_num(argv[i - (rc > 0)], rc < 0 ? NULL : val, "seconds", 0, 0, 1e9, 0, &t))
+                goto bad;
             if (!strcmp(argv[i - 1], "--time-init")) o.time_init = t == 0 ? 1e-9 : t;
             else o.time_improve = t == 0 ? 1e-9 : t;
             continue;
@@ -50,7 +53,7 @@ int hbl_cli_solve(int argc, char **argv)
         if ((rc = hbl_cli_opt(argc, argv, &i, "--nodes", &val)) != 0 ||
             (rc = hbl_cli_opt(argc, argv, &i, "--fails", &val)) != 0) {
             long n;
-            if (rc < 0 || hbl_cli_parse_long(val, &n) || n < 0) goto bad;
+            if (hbl_cli_int(argv[i - (rc > 0)], rc < 0 ? NULL : val, 0, LONG_MAX, &n)) goto bad;
             if (!strcmp(argv[i - 1], "--nodes")) o.max_nodes = n;
             else o.max_fails = n;
             continue;

@@ -102,19 +102,20 @@ int hbl_cli_untangle(int argc, char **argv)
             fixed_mode = val;
         } else if ((r = hbl_cli_opt(argc, argv, &i, "--theta", &val)) != 0) {
             if (r < 0) goto missing;
-            if (hbl_cli_parse_double(val, &dv) || !(dv >= 0 && dv <= 1)) goto bad;
+            if (hbl_cli_num("--theta", val, NULL, 0, 0, 1, 0, &dv)) return HBL_EXIT_USAGE;
             o.theta = dv;
         } else if ((r = hbl_cli_opt(argc, argv, &i, "--sj", &val)) != 0) {
             if (r < 0) goto missing;
-            if (hbl_cli_parse_double(val, &dv) || !(dv >= -1 && dv <= 2)) goto bad;
+            if (hbl_cli_num("--sj", val, NULL, -1, 0, 2, 0, &dv)) return HBL_EXIT_USAGE;
             o.sj_threshold = dv;
         } else if ((r = hbl_cli_opt(argc, argv, &i, "--time-limit", &val)) != 0) {
             if (r < 0) goto missing;
-            if (hbl_cli_parse_double(val, &dv) || !(dv >= 0)) goto bad;
+            if (hbl_cli_num("--time-limit", val, "seconds", 0, 0, 1e9, 0, &dv))
+                return HBL_EXIT_USAGE;
             o.time_limit = dv;
         } else if ((r = hbl_cli_opt(argc, argv, &i, "--layers", &val)) != 0) {
             if (r < 0) goto missing;
-            if (hbl_cli_parse_long(val, &lv) || lv < 0 || lv > 1000) goto bad;
+            if (hbl_cli_int("--layers", val, 0, 1000, &lv)) return HBL_EXIT_USAGE;
             o.cavity_layers = (int)lv;
         } else if ((r = hbl_cli_opt(argc, argv, &i, "--format", &val)) != 0) {
             if (r < 0) goto missing;
@@ -133,9 +134,6 @@ int hbl_cli_untangle(int argc, char **argv)
         continue;
     missing:
         fprintf(stderr, "error: %s needs a value\n", argv[i]);
-        return HBL_EXIT_USAGE;
-    bad:
-        fprintf(stderr, "error: bad value '%s' for %s\n", val, argv[i - 1]);
         return HBL_EXIT_USAGE;
     }
     if (!in || !out) {

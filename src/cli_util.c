@@ -5,6 +5,7 @@
 #include "cli.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -71,6 +72,69 @@ int hbl_cli_parse_long(const char *s, long *out)
     errno = 0;
     long v = strtol(s, &end, 10);
     if (end == s || *end != '\0' || errno) return -1;
+    *out = v;
+    return 0;
+}
+
+static void fmt_bound(char *buf, size_t n, double x)
+{
+    if (x == HUGE_VAL) snprintf(buf, n, "inf");
+    else if (x == -HUGE_VAL) snprintf(buf, n, "-inf");
+    else snprintf(buf, n, "%g", x);
+}
+
+int hbl_cli_missing(const char *opt)
+{
+    fprintf(stderr, "error: %s needs a value\n", opt);
+    return 1;
+}
+
+int hbl_cli_num(const char *opt, const char *val, const char *what, double lo, int lo_open,
+                double hi, int hi_open, double *out)
+{
+    if (!val) return -hbl_cli_missing(opt);
+    char a[32], b[32];
+    fmt_bound(a, sizeof a, lo);
+    fmt_bound(b, sizeof b, hi);
+    double v;
+    const char *wrong = NULL;
+    if (hbl_cli_parse_double(val, &v)) {
+        char *end = NULL;
+        (void)strtod(val, &end);
+        wrong = end != val && *end == '\0' ? "out of range" : "not a number";
+    } else if (!isfinite(v)) {
+        wrong = "not finite";
+    } else if (v < lo || (lo_open && v == lo) || v > hi || (hi_open && v == hi)) {
+        wrong = "out of range";
+    }
+    if (wrong) {
+        fprintf(stderr, "error: %s '%s': %s, expected %s in %c%s, %s%c\n", opt, val, wrong,
+                what ? what : "a number", lo_open ? '(' : '[', a, b, hi_open ? ')' : ']');
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+int hbl_cli_int(const char *opt, const char *val, long lo, long hi, long *out)
+{
+    if (!val) return -hbl_cli_missing(opt);
+    long v;
+    const char *wrong = NULL;
+    if (hbl_cli_parse_long(val, &v)) {
+        char *end = NULL;
+        errno = 0;
+        (void)strtol(val, &end, 10);
+        wrong = end != val && *end == '\0' && errno == ERANGE ? "out of range"
+                                                                 : "not an integer";
+    } else if (v < lo || v > hi) {
+        wrong = "out of range";
+    }
+    if (wrong) {
+        fprintf(stderr, "error: %s '%s': %s, expected an integer in [%ld, %ld]\n", opt, val,
+                wrong, lo, hi);
+        return -1;
+    }
     *out = v;
     return 0;
 }
@@ -166,8 +230,8 @@ int hbl_cli_mkdir(const char *dir)
 {
     struct stat st;
     if (stat(dir, &st) == 0 && !S_ISDIR(st.st_mode)) {
-        fprintf(stderr, "error: %s exists and is not a directory\n", dir);
-        return -1;
+        fprintf(stderr, "error: --dump-subproblems '%s': exists and is not a directory\n", dir);
+        return -2;
     }
     if (mkdir(dir, 0777) == 0 || errno == EEXIST) return 0;
     fprintf(stderr, "error: cannot create %s: %s\n", dir, strerror(errno));
@@ -204,6 +268,19 @@ int hbl_cli_parse_curve_rule(const char *arg, hbl_curve_rule *r)
     } else {
         if (val[0] < '1' || val[0] > '0' + HBL_CP_MAX_VALUE || val[1] != '\0') return -1;
         x.value = (int8_t)(val[0] - '0');
+    }
+    *r = x;
+    return 0;
+}
+
+int hbl_cli_curve_option(const char *val, hbl_curve_rule *r)
+{
+    hbl_curve_rule x;
+    if (!val) return -hbl_cli_missing("--fix-curve");
+    if (hbl_cli_parse_curve_rule(val, &x) || x.tag_a == x.tag_b) {
+        fprintf(stderr, "error: --fix-curve '%s': expected TAG1,TAG2=N, two different integer "
+                        "entity tags and N in [1, %d] or \"same\"\n", val, HBL_CP_MAX_VALUE);
+        return -1;
     }
     *r = x;
     return 0;

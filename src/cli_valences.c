@@ -7,6 +7,7 @@
 #include "cli.h"
 
 #include <errno.h>
+#include <limits.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -56,7 +57,8 @@ static int run_valences(const char *in, const char *out, const char *fmt, const 
                         hbl_valence_options *o, const hbl_curve_rule *rules, int32_t n_rules,
                         int same_per_curve)
 {
-    if (dump && hbl_cli_mkdir(dump)) return HBL_EXIT_INPUT;
+    int mk = dump ? hbl_cli_mkdir(dump) : 0;
+    if (mk) return mk == -2 ? HBL_EXIT_USAGE : HBL_EXIT_INPUT;
     hbl_diag d;
     memset(&d, 0, sizeof d);
     d.log = hbl_cli_log_stderr;
@@ -163,16 +165,17 @@ int hbl_cli_valences(int argc, char **argv)
             fmt = val;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--dt", &val)) != 0) {
             long n;
-            if (rc < 0 || hbl_cli_parse_long(val, &n) || n < 0 || n > 1000000) goto bad;
+            if (hbl_cli_int("--dt", rc < 0 ? NULL : val, 0, 1000000, &n)) goto bad;
             o.dt = (int32_t)n;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--nodes", &val)) != 0) {
             long n;
-            if (rc < 0 || hbl_cli_parse_long(val, &n) || n < 0) goto bad;
+            if (hbl_cli_int("--nodes", rc < 0 ? NULL : val, 0, LONG_MAX, &n)) goto bad;
             o.cp.max_nodes = n;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--time-init", &val)) != 0 ||
                    (rc = hbl_cli_opt(argc, argv, &i, "--time-improve", &val)) != 0) {
             double t;
-            if (rc < 0 || hbl_cli_parse_double(val, &t)) goto bad;
+            if (hbl_cli_num(argv[i - (rc > 0)], rc < 0 ? NULL : val, "seconds", 0, 0, 1e9, 0, &t))
+                goto bad;
             if (!strcmp(argv[i - 1], "--time-init")) o.cp.time_init = t == 0 ? 1e-9 : t;
             else o.cp.time_improve = t == 0 ? 1e-9 : t;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--propagation", &val)) != 0) {
@@ -182,11 +185,7 @@ int hbl_cli_valences(int argc, char **argv)
             else goto bad;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--fix-curve", &val)) != 0) {
             hbl_curve_rule r;
-            if (rc < 0 || hbl_cli_parse_curve_rule(val, &r)) {
-                fprintf(stderr, "error: --fix-curve %s: expected TAG1,TAG2=N with N 1..%d or "
-                                "\"same\"\n", rc < 0 ? "" : val, HBL_CP_MAX_VALUE);
-                goto bad;
-            }
+            if (hbl_cli_curve_option(rc < 0 ? NULL : val, &r)) goto bad;
             hbl_curve_rule *nr = realloc(rules, ((size_t)n_rules + 1) * sizeof *nr);
             if (!nr) {
                 fprintf(stderr, "error: out of memory\n");

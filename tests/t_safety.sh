@@ -114,4 +114,86 @@ expect_rc 0 "convert to a 254-byte name" -- "$HEXBL" convert "$P" "$O/${long}c.o
 [ -s "$O/${long}c.obj" ] && ok || bad "convert to a 254-byte name: not written"
 rm -f "$O"/*
 
+# ---- 4, 8. every numeric option checked before the mesh is read (the input here does
+# not exist: a read would exit 2), one error line naming option, value and range, then
+# the usage hint
+NX=$T/does-not-exist.msh
+check_opt() { # check_opt OPTION VALUE...
+  opt=$1; shift
+  for v in "$@"; do
+    expect_rc 1 "$opt '$v'" -- "$HEXBL" "$NX" -o "$T/u.msh" "$opt" "$v"
+    n=$(grep -c '^error: ' "$T/err")
+    if [ "$n" -eq 1 ] && grep -q "^error: $opt '$v': .*expected .* in [[(].*, .*[])]\$" "$T/err" &&
+       grep -q '^usage: hexbl IN -o OUT' "$T/err" && [ "$(wc -l < "$T/err")" -eq 2 ]; then ok
+    else bad "$opt '$v': message $(cat "$T/err")"; fi
+  done
+}
+check_opt --dt nan inf -inf -1 0 1e300 1.5 abc ''
+check_opt --time-init nan inf -inf -1 1e300 abc
+check_opt --time-improve nan inf -inf -1 1e300 abc
+check_opt --time-geometry nan inf -inf -1 0 1e300 abc
+check_opt --thickness nan inf -inf -1 0 1e200 1e300 1e999 abc ''
+check_opt --thickness-ratio nan inf -inf -1 0 1e300 abc
+check_opt --proximity-fraction nan inf -inf -1 0 1e300 abc
+check_opt --thickness-gradation nan inf -inf 1e300 abc
+check_opt --node-bound nan inf -inf 1e300 abc
+[ ! -e "$T/u.msh" ] && ok || bad "a bad option value left an output"
+# values in range pass the check (then the missing input: exit 2)
+for a in "--dt 1" "--time-init 0" "--time-geometry 1e-3" "--thickness 1e15" "--thickness-gradation -1" \
+         "--thickness-gradation 0" "--node-bound 0" "--node-bound -1" "--proximity-fraction 1"; do
+  # shellcheck disable=SC2086
+  expect_rc 2 "in range: $a" -- "$HEXBL" "$NX" -o "$T/u.msh" $a
+done
+# a huge thickness is a layer, not an internal error
+expect_rc 0 "--thickness 1e15 runs" -- "$HEXBL" "$P" -o "$T/u.msh" --thickness 1e15 --no-compare -q
+rm -f "$T/u.msh"
+# an option without its value
+for o in -o --inner --report --thickness --dt --fix-curve --dump-subproblems; do
+  expect_rc 1 "$o without a value" -- "$HEXBL" "$NX" -o "$T/u.msh" "$o"
+  grep -q "^error: $o needs a value\$" "$T/err" && grep -q '^usage: ' "$T/err" && ok || bad "$o without a value: message $(cat "$T/err")"
+done
+# the stage commands check theirs the same way
+expect_rc 1 "layer --thickness 1e200" -- "$HEXBL" layer "$NX" -o "$T/u.msh" --thickness 1e200
+grep -q "^error: --thickness '1e200': out of range" "$T/err" && ok || bad "layer --thickness: $(head -n 1 "$T/err")"
+expect_rc 1 "layer --fraction nan" -- "$HEXBL" layer "$NX" -o "$T/u.msh" --fraction nan
+expect_rc 1 "valences --time-init nan" -- "$HEXBL" valences "$NX" -o "$T/u.txt" --time-init nan
+grep -q "^error: --time-init 'nan': not finite" "$T/err" && ok || bad "valences --time-init nan: $(head -n 1 "$T/err")"
+expect_rc 1 "valences --dt -1" -- "$HEXBL" valences "$NX" -o "$T/u.txt" --dt -1
+expect_rc 1 "solve --time-improve inf" -- "$HEXBL" solve "$NX" --time-improve inf
+expect_rc 1 "untangle --time-limit inf" -- "$HEXBL" untangle "$NX" -o "$T/u.msh" --time-limit inf
+expect_rc 1 "disk --w nan" -- "$HEXBL" disk 3,3,3,3 --w nan
+# one --fix-curve parser for the main job and valences: the same verdicts
+for a in " 1,3=2" "+1,3=2" "1, 3=2" "1,1=2" "1,3=0" "1,3=5" "1,3=2x" "1,3" "a,b=same"; do
+  expect_rc 1 "main --fix-curve '$a'" -- "$HEXBL" "$NX" -o "$T/u.msh" --fix-curve "$a"
+  grep -q "^error: --fix-curve '$a': expected TAG1,TAG2=N" "$T/err" && ok || bad "main --fix-curve '$a': $(head -n 1 "$T/err")"
+  expect_rc 1 "valences --fix-curve '$a'" -- "$HEXBL" valences "$NX" -o "$T/u.txt" --fix-curve "$a"
+  grep -q "^error: --fix-curve '$a': expected TAG1,TAG2=N" "$T/err" && ok || bad "valences --fix-curve '$a': $(head -n 1 "$T/err")"
+done
+for a in "1,3=2" "-1,3=4" "1,3=same"; do
+  expect_rc 2 "main --fix-curve '$a' parses" -- "$HEXBL" "$NX" -o "$T/u.msh" --fix-curve "$a"
+  expect_rc 2 "valences --fix-curve '$a' parses" -- "$HEXBL" valences "$NX" -o "$T/u.txt" --fix-curve "$a"
+done
+# --dump-subproblems naming an existing regular file: refused, the file untouched
+cp "$P" "$T/dumpfile"
+expect_rc 1 "--dump-subproblems FILE" -- "$HEXBL" "$P" -o "$T/u.msh" --dump-subproblems "$T/dumpfile"
+grep -q "^error: --dump-subproblems '$T/dumpfile': exists and is not a directory" "$T/err" && ok || bad "--dump-subproblems FILE: $(cat "$T/err")"
+expect_rc 1 "valences --dump-subproblems FILE" -- "$HEXBL" valences "$P" -o "$T/u.txt" --dump-subproblems "$T/dumpfile"
+cmp -s "$P" "$T/dumpfile" && [ ! -e "$T/u.msh" ] && [ ! -e "$T/u.txt" ] && ok || bad "--dump-subproblems FILE: file changed or output left"
+rm -f "$T/dumpfile"
+
+# ---- 9. inputs without faces (these are in tests/data/bad, which t_main.sh also runs:
+# under SANITIZE=1 they used to abort on a memcpy from NULL)
+for f in tests/data/bad/empty.obj tests/data/bad/garbage.obj tests/data/bad/nodes_only.msh tests/data/bad/lines_only.msh; do
+  for cmd in info layer valences; do
+    case $cmd in
+      info) expect_rc 2 "$cmd $f" -- "$HEXBL" info "$f" ;;
+      layer) expect_rc 2 "$cmd $f" -- "$HEXBL" layer "$f" -o "$T/u.msh" ;;
+      valences) expect_rc 2 "$cmd $f" -- "$HEXBL" valences "$f" -o "$T/u.txt" ;;
+    esac
+    [ "$(grep -c '^error: ' "$T/err")" -eq 1 ] && ok || bad "$cmd $f: $(cat "$T/err")"
+  done
+  expect_rc 2 "main job $f" -- "$HEXBL" "$f" -o "$T/u.msh" --report "$T/u.json"
+  [ ! -e "$T/u.msh" ] && [ ! -e "$T/u.json" ] && [ ! -e "$T/u.txt" ] && ok || bad "$f: output written"
+done
+
 done_tests
