@@ -152,6 +152,118 @@ hbl_status hbli_bvh_build(hbli_bvh *b, int32_t n, const double *lo, const double
     return HBL_OK;
 }
 
+/* ---- build along a space-filling curve --------------------------------------------------- */
+
+/* 10 bits of x spread to every third bit. */
+static uint32_t spread3(uint32_t x)
+{
+    x &= 0x3ff;
+    x = (x | (x << 16)) & 0x030000ff;
+    x = (x | (x << 8)) & 0x0300f00f;
+    x = (x | (x << 4)) & 0x030c30c3;
+    x = (x | (x << 2)) & 0x09249249;
+    return x;
+}
+
+/* Node `at` over the sorted item[first .. first + n): halves by rank, boxes bottom up. */
+static void morton_node(builder *B, int32_t at, int32_t first, int32_t n)
+{
+    hbli_bvh_node *nd = &B->node[at];
+    if (n <= LEAF_MAX) {
+        nd->first = first;
+        nd->count = n;
+        for (int c = 0; c < 3; c++) {
+            nd->lo[c] = HUGE_VAL;
+            nd->hi[c] = -HUGE_VAL;
+        }
+        for (int32_t i = 0; i < n; i++) {
+            int64_t o = 3 * (int64_t)B->item[first + i], q = 6 * ((int64_t)first + i);
+            for (int c = 0; c < 3; c++) {
+                double l = B->lo[o + c], h = B->hi[o + c];
+                B->ibox[q + c] = l;
+                B->ibox[q + 3 + c] = h;
+                if (l < nd->lo[c]) nd->lo[c] = l;
+                if (h > nd->hi[c]) nd->hi[c] = h;
+            }
+        }
+        return;
+    }
+    int32_t half = n / 2, left = B->n_nodes;
+    B->n_nodes += 2;
+    nd->first = left;
+    nd->count = 0;
+    morton_node(B, left, first, half);
+    morton_node(B, left + 1, first + half, n - half);
+    nd = &B->node[at];
+    const hbli_bvh_node *l = &B->node[left], *r = &B->node[left + 1];
+    for (int c = 0; c < 3; c++) {
+        nd->lo[c] = l->lo[c] < r->lo[c] ? l->lo[c] : r->lo[c];
+        nd->hi[c] = l->hi[c] > r->hi[c] ? l->hi[c] : r->hi[c];
+    }
+}
+
+hbl_status hbli_bvh_build_morton(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
+                                 hbl_diag *d)
+{
+    memset(b, 0, sizeof *b);
+    if (n < 0 || (n > 0 && (!lo || !hi)))
+        return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0, "hbli_bvh_build: bad boxes");
+    double glo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, ghi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    for (int64_t i = 0; i < 3 * (int64_t)n; i++) {
+        if (!isfinite(lo[i]) || !isfinite(hi[i]) || lo[i] > hi[i])
+            return hbli_fail(d, HBL_ERR_INPUT, "non-finite", 0, i / 3 + 1,
+                             "element %lld has a non-finite or empty bounding box",
+                             (long long)(i / 3 + 1));
+        int c = (int)(i % 3);
+        double x = 0.5 * lo[i] + 0.5 * hi[i];
+        if (x < glo[c]) glo[c] = x;
+        if (x > ghi[c]) ghi[c] = x;
+    }
+    b->n_items = n;
+    if (n == 0) return HBL_OK;
+    b->item = hbli_malloc((size_t)n, sizeof(int32_t));
+    b->node = hbli_malloc(2 * (size_t)n, sizeof(hbli_bvh_node));
+    b->ibox = hbli_malloc(6 * (size_t)n, sizeof(double));
+    uint32_t *key = hbli_malloc((size_t)n, sizeof(uint32_t));
+    int32_t *tmp = hbli_malloc((size_t)n, sizeof(int32_t));
+    if (!b->item || !b->node || !b->ibox || !key || !tmp) {
+        free(key);
+        free(tmp);
+        hbli_bvh_free(b);
+        return hbli_nomem(d, "bounding-volume hierarchy");
+    }
+    /* Morton code of each box centre on a 1024^3 grid over the centres' extent */
+    double scale[3];
+    for (int c = 0; c < 3; c++) scale[c] = ghi[c] > glo[c] ? 1023.0 / (ghi[c] - glo[c]) : 0;
+    for (int32_t i = 0; i < n; i++) {
+        uint32_t code = 0;
+        for (int c = 0; c < 3; c++) {
+            double x = (0.5 * lo[3 * (int64_t)i + c] + 0.5 * hi[3 * (int64_t)i + c] - glo[c]) *
+                       scale[c];
+            uint32_t q = x <= 0 ? 0 : x >= 1023 ? 1023 : (uint32_t)x;
+            code |= spread3(q) << c;
+        }
+        key[i] = code;
+        b->item[i] = i;
+    }
+    /* stable radix sort by code, 4 passes of 8 bits: ties keep the id order */
+    for (int pass = 0; pass < 4; pass++) {
+        int32_t count[257];
+        memset(count, 0, sizeof count);
+        int sh = 8 * pass;
+        for (int32_t i = 0; i < n; i++) count[((key[b->item[i]] >> sh) & 0xff) + 1]++;
+        for (int k = 0; k < 256; k++) count[k + 1] += count[k];
+        for (int32_t i = 0; i < n; i++) tmp[count[(key[b->item[i]] >> sh) & 0xff]++] = b->item[i];
+        memcpy(b->item, tmp, (size_t)n * sizeof(int32_t));
+    }
+    free(key);
+    free(tmp);
+    builder B = {lo, hi, b->item, b->node, b->ibox, 1};
+    morton_node(&B, 0, 0, n);
+    b->n_nodes = B.n_nodes;
+    return HBL_OK;
+}
+
 void hbli_bvh_free(hbli_bvh *b)
 {
     if (!b) return;

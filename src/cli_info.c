@@ -25,14 +25,15 @@ typedef struct info {
 
 static void usage(FILE *f)
 {
-    fprintf(f, "usage: hexbl info FILE [--format NAME] [--json]\n\n"
-               "Reads a surface mesh, validates it (watertight, manifold, orientable; faces\n"
-               "re-oriented outward), computes the dihedral angle of every edge and the solid\n"
+    fprintf(f, "usage: hexbl info FILE [--format NAME] [--json] [--allow-self-intersections]\n\n"
+               "Reads a surface mesh, validates it (watertight, manifold, orientable, not\n"
+               "crossing itself; faces re-oriented outward), computes the dihedral angle of every edge and the solid\n"
                "angle of every vertex, and prints counts, genus per component, bounding box,\n"
                "edges by class (convex < 135 deg <= flat <= 225 deg < concave) with a histogram\n"
                "of the dihedral angles, the vertex valence histogram and the SICN of the quads.\n\n"
                "  --format NAME  msh, msh22, obj, off, mesh, vtk (default: from the extension)\n"
-               "  --json         one JSON object on stdout instead of text\n\n"
+               "  --json         one JSON object on stdout instead of text\n"
+               "  --allow-self-intersections  skip the test of faces crossing each other\n\n"
                "Refusals go to stderr as one line 'error: <kind>: <message>', exit code 2.\n");
 }
 
@@ -172,7 +173,7 @@ static void print_json(const char *path, const hbl_surface *s, const info *in, i
 int hbl_cli_info(int argc, char **argv)
 {
     const char *path = NULL, *fmt = NULL;
-    int json = 0;
+    int json = 0, allow_x = 0;
     for (int i = 1; i < argc; i++) {
         int r;
         if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
@@ -180,6 +181,8 @@ int hbl_cli_info(int argc, char **argv)
             return HBL_EXIT_OK;
         } else if (!strcmp(argv[i], "--json"))
             json = 1;
+        else if (!strcmp(argv[i], "--allow-self-intersections"))
+            allow_x = 1;
         else if ((r = hbl_cli_opt(argc, argv, &i, "--format", &fmt)) != 0) {
             if (r < 0) {
                 fprintf(stderr, "error: --format needs a value\n");
@@ -207,6 +210,10 @@ int hbl_cli_info(int argc, char **argv)
     hbl_surface s;
     int64_t skipped = soup.skipped_elements;
     if (hbl_surface_build_take(&soup, path, &s, &d) != HBL_OK) return hbl_cli_report(&d);
+    if (!allow_x && hbl_surface_check_self_intersections(&s, path, &d) != HBL_OK) {
+        hbl_surface_free(&s);
+        return hbl_cli_report(&d);
+    }
     hbl_ideal id;
     if (hbl_ideal_compute(&s, &id, &d) != HBL_OK) {
         hbl_surface_free(&s);

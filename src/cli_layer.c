@@ -17,6 +17,7 @@ static void layer_usage(FILE *f)
             "usage: hexbl layer IN -o OUT [--valences extrude|solve|FILE] [--inner INNER_OUT]\n"
             "                  [--check] [--thickness H | --thickness-ratio R] [--no-geometry]\n"
             "                  [--fraction F] [--format FMT] [--out-format FMT]\n"
+            "                  [--allow-self-intersections]\n"
             "Builds the all-hex boundary layer on the surface IN, conformal with its\n"
             "midpoint subdivision, and writes it to OUT (format from the extension):\n"
             "hexahedra with their class (extrusion / ideal_feature / irregular), the wall\n"
@@ -35,6 +36,8 @@ static void layer_usage(FILE *f)
             "                      placement, untangling or overlap handling)\n"
             "  --fraction F        with --no-geometry: inner nodes at F x the local edge\n"
             "                      length (default 0.3)\n"
+            "  --allow-self-intersections  build on a surface that crosses itself (by\n"
+            "                      default refused, exit 2)\n"
             "The summary line gives the hex quality (min/mean SICN and scaled Jacobian,\n"
             "inverted hexes) and the overlapping quad pairs of Q_I that remain.\n");
 }
@@ -190,8 +193,8 @@ static int stage_inner(const char *path, const hbl_layer *l, hbl_output *staged,
 
 static int parse_args(int argc, char **argv, const char **in, const char **out,
                       const char **valences, const char **inner, int *check, double *frac,
-                      hbl_geometry_options *geo, int *no_geometry, const char **fmt,
-                      const char **ofmt)
+                      hbl_geometry_options *geo, int *no_geometry, int *allow_x,
+                      const char **fmt, const char **ofmt)
 {
     for (int i = 1; i < argc; i++) {
         const char *val = NULL;
@@ -206,6 +209,10 @@ static int parse_args(int argc, char **argv, const char **in, const char **out,
         }
         if (!strcmp(argv[i], "--no-geometry")) {
             *no_geometry = 1;
+            continue;
+        }
+        if (!strcmp(argv[i], "--allow-self-intersections")) {
+            *allow_x = 1;
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--thickness", &val)) != 0) {
@@ -259,12 +266,12 @@ int hbl_cli_layer(int argc, char **argv)
 {
     const char *in = NULL, *out = NULL, *valences = "extrude", *inner = NULL, *fmt = NULL,
                *ofmt = NULL;
-    int check = 0, no_geometry = 0;
+    int check = 0, no_geometry = 0, allow_x = 0;
     double frac = 0.3;
     hbl_geometry_options geo;
     memset(&geo, 0, sizeof geo);
     int pa = parse_args(argc, argv, &in, &out, &valences, &inner, &check, &frac, &geo,
-                        &no_geometry, &fmt, &ofmt);
+                        &no_geometry, &allow_x, &fmt, &ofmt);
     if (pa < 0) return HBL_EXIT_OK;
     if (pa > 0) {
         layer_usage(stderr);
@@ -296,7 +303,9 @@ int hbl_cli_layer(int argc, char **argv)
     int rc = hbl_cli_read(in, fmt, &soup, &d);
     if (rc) return rc;
     double t0 = 0, t_build = 0, t_check = 0;
-    if (hbl_surface_build(&soup, in, &s, &d) != HBL_OK || hbl_ideal_compute(&s, &id, &d) != HBL_OK) {
+    if (hbl_surface_build(&soup, in, &s, &d) != HBL_OK ||
+        (!allow_x && hbl_surface_check_self_intersections(&s, in, &d) != HBL_OK) ||
+        hbl_ideal_compute(&s, &id, &d) != HBL_OK) {
         rc = hbl_cli_report(&d);
         goto done;
     }

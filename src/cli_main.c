@@ -58,6 +58,8 @@ static void main_usage(FILE *f)
             "  --no-compare            skip the extrusion comparison (its quality in the report;\n"
             "                          it gets half the geometry budget)\n"
             "  --strict                exit 4 if hexes are left inverted or quads overlap\n"
+            "  --allow-self-intersections  mesh IN even if it crosses itself (by default\n"
+            "                          refused, exit 2, naming two crossing faces and a point)\n"
             "  --format FMT            format of IN (msh, msh22, obj, off, mesh, vtk)\n"
             "  --out-format FMT        format of OUT and of --inner\n"
             "  -v                      more detail on stderr;  -q  errors only\n"
@@ -126,6 +128,7 @@ static int parse_main_args(int argc, char **argv, main_args *a)
         else if (!strcmp(arg, "--no-geometry")) o->no_geometry = 1;
         else if (!strcmp(arg, "--same-valence-per-curve")) o->same_valence_per_curve = 1;
         else if (!strcmp(arg, "--strict")) a->strict = 1;
+        else if (!strcmp(arg, "--allow-self-intersections")) o->allow_self_intersections = 1;
         else if (!strcmp(arg, "-v")) a->verbosity = 2;
         else if (!strcmp(arg, "-q")) a->verbosity = 0;
         else if (!takes_value(arg)) {

@@ -17,6 +17,7 @@ static void valences_usage(FILE *f)
                "                     [--time-init S] [--time-improve S] [--nodes N]\n"
                "                     [--propagation prop1|table] [--no-lns] [--format FMT]\n"
                "                     [--fix-curve TAG1,TAG2=N|same]... [--same-valence-per-curve]\n"
+               "                     [--allow-self-intersections]\n"
                "Ideal valences, decomposition into sub-problems (distance d_t, default 2) and\n"
                "branch and bound on each, then a large neighbourhood search on the incumbent\n"
                "(--no-lns: branch and bound alone, the whole --time-improve). Writes one line\n"
@@ -55,7 +56,7 @@ static int write_valences(const char *path, const hbl_surface *s, const hbl_vale
 /* Read, validate, ideal valences, curve constraints, solve, write. An exit code. */
 static int run_valences(const char *in, const char *out, const char *fmt, const char *dump,
                         hbl_valence_options *o, const hbl_curve_rule *rules, int32_t n_rules,
-                        int same_per_curve)
+                        int same_per_curve, int allow_x)
 {
     int mk = dump ? hbl_cli_mkdir(dump) : 0;
     if (mk) return mk == -2 ? HBL_EXIT_USAGE : HBL_EXIT_INPUT;
@@ -68,6 +69,11 @@ static int run_valences(const char *in, const char *out, const char *fmt, const 
     hbl_surface s;
     if (hbl_surface_build(&soup, in, &s, &d) != HBL_OK) {
         hbl_soup_free(&soup);
+        return hbl_cli_report(&d);
+    }
+    if (!allow_x && hbl_surface_check_self_intersections(&s, in, &d) != HBL_OK) {
+        hbl_soup_free(&soup);
+        hbl_surface_free(&s);
         return hbl_cli_report(&d);
     }
     hbl_soup_free(&soup);
@@ -144,7 +150,7 @@ int hbl_cli_valences(int argc, char **argv)
     memset(&o, 0, sizeof o);
     hbl_curve_rule *rules = NULL;
     int32_t n_rules = 0;
-    int same_per_curve = 0;
+    int same_per_curve = 0, allow_x = 0;
     int exit_rc = HBL_EXIT_OK;
     for (int i = 1; i < argc; i++) {
         int rc;
@@ -196,6 +202,8 @@ int hbl_cli_valences(int argc, char **argv)
             rules[n_rules++] = r;
         } else if (!strcmp(argv[i], "--same-valence-per-curve")) {
             same_per_curve = 1;
+        } else if (!strcmp(argv[i], "--allow-self-intersections")) {
+            allow_x = 1;
         } else if (argv[i][0] == '-' || in) {
             goto bad;
         } else {
@@ -211,7 +219,7 @@ int hbl_cli_valences(int argc, char **argv)
             return HBL_EXIT_USAGE;
         }
     }
-    exit_rc = run_valences(in, out, fmt, dump, &o, rules, n_rules, same_per_curve);
+    exit_rc = run_valences(in, out, fmt, dump, &o, rules, n_rules, same_per_curve, allow_x);
     free(rules);
     return exit_rc;
 bad:

@@ -399,6 +399,12 @@ typedef struct hbli_bvh {
  * error, HBL_ERR_INPUT). Memory O(n). */
 hbl_status hbli_bvh_build(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
                           hbl_diag *d);
+/* The same tree layout built faster, for one-shot queries (the self-intersection test):
+ * items sorted along a Morton curve of their box centres (ties by id), halved by rank,
+ * boxes bottom up. O(n) after an O(n) radix sort; looser boxes than hbli_bvh_build's
+ * median splits, and another (still deterministic) traversal order. */
+hbl_status hbli_bvh_build_morton(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
+                                 hbl_diag *d);
 void hbli_bvh_free(hbli_bvh *b);
 /* Every pair i < j of items whose closed boxes overlap, each reported once to pair(user,
  * i, j) in a deterministic order; a non-zero return stops the walk and is returned. */

@@ -241,6 +241,16 @@ hbl_status hbl_surface_build_take(hbl_soup *soup, const char *name, hbl_surface 
                                   hbl_diag *d);
 void hbl_surface_free(hbl_surface *s);
 
+/* A surface that crosses itself has no inside: HBL_ERR_INPUT, kind "self-intersection",
+ * naming two crossing faces (1-based input face ids; d->element the first) and a point
+ * where they meet. Faces are fans of triangles from their first corner; two faces cross
+ * when they meet outside the vertices and edge they have in common (exact predicates:
+ * touching counts, a gap however small does not). A bounding-volume hierarchy keeps it
+ * O(n log n). hbl_surface_build does not run it; hbl_mesh_soup does unless
+ * allow_self_intersections. name: for the message (NULL: "surface"). */
+hbl_status hbl_surface_check_self_intersections(const hbl_surface *s, const char *name,
+                                                hbl_diag *d);
+
 /* ------------------------------------------------------------------------------------ */
 /* Ideal valences (ideal.c, paper section 3 and 4.3)                                    */
 /* ------------------------------------------------------------------------------------ */
@@ -1038,6 +1048,7 @@ typedef struct hbl_mesh_options {
                                  report its quality (timed apart, t_extrusion; its geometry
                                  gets half of geometry.time_geometry, no degradation) */
     int no_check;             /* 1: skip hbl_layer_validate (cheap: on by default) */
+    int allow_self_intersections; /* 1: skip hbl_surface_check_self_intersections */
     /* Degradation (paper 5.4): hexes left inverted by the geometry stage (after its
      * thinning rounds) are fixed by simpler configurations where they are: the valences
      * around their vertex are re-solved with its non-2 valences moved one step towards 2,

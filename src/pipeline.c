@@ -457,6 +457,8 @@ hbl_status hbl_mesh_soup(const hbl_soup *soup, const char *name, const hbl_mesh_
     int64_t warnings0 = d ? d->n_warnings : 0;
     double t0 = hbli_now(), c0 = cpu_now();
     hbl_status st = hbl_surface_build(soup, name, &out->surface, d);
+    if (st == HBL_OK && !o->allow_self_intersections)
+        st = hbl_surface_check_self_intersections(&out->surface, name, d);
     r->t_surface = hbli_now() - t0;
     if (st == HBL_OK) {
         const hbl_surface *s = &out->surface;

@@ -89,6 +89,54 @@ if [ -p "$N/fifo.msh" ]; then
   grep -q 'not a regular file' "$T/err" && ok || bad "layer --valences FIFO: message $(cat "$T/err")"
 fi
 
+# ---- 3. a surface that crosses itself has no inside: refused (exit 2, two faces and a
+# point named), --allow-self-intersections skips the test; touching and nearly touching
+# shapes are accepted
+X=tests/data/selfx
+for f in two_cubes poke knot; do
+  expect_rc 2 "self-intersecting $f" -- "$HEXBL" "$X/$f.obj" -o "$T/x.msh" --report "$T/x.json"
+  grep -q "^error: self-intersection: $X/$f.obj: faces [0-9]* and [0-9]* cross at (-*[0-9.e+-]*, -*[0-9.e+-]*, -*[0-9.e+-]*): .*--allow-self-intersections" "$T/err" && [ "$(grep -c '^error: ' "$T/err")" -eq 1 ] && ok || bad "self-intersecting $f: message $(cat "$T/err")"
+  [ ! -e "$T/x.msh" ] && [ ! -e "$T/x.json" ] && ok || bad "self-intersecting $f: output written"
+  expect_rc 2 "info $f" -- "$HEXBL" info "$X/$f.obj"
+  grep -q '^error: self-intersection: ' "$T/err" && ok || bad "info $f: $(cat "$T/err")"
+  expect_rc 2 "layer $f" -- "$HEXBL" layer "$X/$f.obj" -o "$T/x.msh"
+  expect_rc 2 "valences $f" -- "$HEXBL" valences "$X/$f.obj" -o "$T/x.txt"
+  expect_rc 0 "info $f --allow-self-intersections" -- "$HEXBL" info "$X/$f.obj" --allow-self-intersections
+  expect_rc 0 "layer $f --allow-self-intersections" -- "$HEXBL" layer "$X/$f.obj" -o "$T/x.msh" --no-geometry --allow-self-intersections
+  rm -f "$T/x.msh" "$T/x.txt"
+done
+# the face of two_cubes.obj that is named really is one of the first cube's and the
+# other one of the second's (faces 1-6 and 7-12)
+"$HEXBL" info "$X/two_cubes.obj" 2>"$T/err" >/dev/null
+a=$(sed -n 's/.*faces \([0-9]*\) and \([0-9]*\) cross.*/\1/p' "$T/err"); b=$(sed -n 's/.*faces \([0-9]*\) and \([0-9]*\) cross.*/\2/p' "$T/err")
+[ "${a:-0}" -ge 1 ] && [ "${a:-0}" -le 6 ] && [ "${b:-0}" -ge 7 ] && [ "${b:-0}" -le 12 ] && ok || bad "two_cubes: faces $a and $b named"
+expect_rc 0 "main job two_cubes --allow-self-intersections" -- "$HEXBL" "$X/two_cubes.obj" -o "$T/x.msh" --allow-self-intersections --no-geometry -q
+[ -s "$T/x.msh" ] && ok || bad "--allow-self-intersections: no layer written"
+rm -f "$T/x.msh"
+for f in near_cubes touch_cubes dent; do
+  expect_rc 0 "not crossing: $f" -- "$HEXBL" "$X/$f.obj" -o "$T/x.msh" --no-compare -q
+  [ -s "$T/x.msh" ] && ok || bad "not crossing: $f: no layer"
+  rm -f "$T/x.msh"
+done
+# every model of the shared corpus is still accepted
+C=../shared/corpus
+if [ -d "$C" ]; then
+  n=0
+  for f in "$C"/*.msh "$C"/*.obj "$C"/*.off "$C"/*.msh.gz; do
+    [ -f "$f" ] || continue
+    case $f in
+      *.gz) g=$T/$(basename "$f" .gz); gzip -dc "$f" >"$g" || { bad "gzip -dc $f"; continue; } ;;
+      *) g=$f ;;
+    esac
+    "$HEXBL" info "$g" >/dev/null 2>"$T/err"; rc=$?
+    [ "$rc" -eq 0 ] && n=$((n + 1)) || bad "corpus $f refused: exit $rc $(head -c 300 "$T/err")"
+    case $f in *.gz) rm -f "$g" ;; esac
+  done
+  [ "$n" -gt 0 ] && ok || bad "no corpus model read"
+else
+  skip "../shared/corpus not found: corpus acceptance of the self-intersection test not checked"
+fi
+
 # ---- 7. all outputs or none; short temporary names
 O=$T/o; mkdir "$O"
 expect_rc 2 "--report cannot be written" -- "$HEXBL" "$P" -o "$O/out.msh" --inner "$O/i.msh" --report "$O/no/such/r.json"

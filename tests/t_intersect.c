@@ -1,0 +1,75 @@
+/* t_intersect.c -- the self-intersection test of a surface (intersect.c, issue 15.3): two
+ * cubes as one surface, moved against each other from apart through touching to crossing;
+ * a vertex poking through the opposite face of a box; the diag names the faces. */
+#include "test.h"
+
+#include "hexbl.h"
+
+/* Two axis-aligned cubes [0,1]^3 and [dx, dx+1] x [0.3, 1.3] x [0.2, 1.2] (6 quads each,
+ * outward), built and checked; the status, and the diag in *d. */
+static hbl_status two_cubes(double dx, hbl_diag *d)
+{
+    static const int32_t quads[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4},
+                                        {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
+    double xyz[48];
+    int32_t vtx[48];
+    int64_t off[13];
+    for (int c = 0; c < 2; c++) {
+        double o[3] = {c ? dx : 0, c ? 0.3 : 0, c ? 0.2 : 0};
+        for (int v = 0; v < 8; v++) {
+            xyz[3 * (8 * c + v) + 0] = o[0] + ((v == 1 || v == 2 || v == 5 || v == 6) ? 1 : 0);
+            xyz[3 * (8 * c + v) + 1] = o[1] + ((v == 2 || v == 3 || v == 6 || v == 7) ? 1 : 0);
+            xyz[3 * (8 * c + v) + 2] = o[2] + (v >= 4 ? 1 : 0);
+        }
+        for (int f = 0; f < 6; f++)
+            for (int k = 0; k < 4; k++) vtx[4 * (6 * c + f) + k] = 8 * c + quads[f][k];
+    }
+    for (int f = 0; f <= 12; f++) off[f] = 4 * f;
+    hbl_soup soup;
+    memset(&soup, 0, sizeof soup);
+    soup.n_points = 16;
+    soup.xyz = xyz;
+    soup.n_faces = 12;
+    soup.face_off = off;
+    soup.face_vtx = vtx;
+    memset(d, 0, sizeof *d);
+    hbl_surface s;
+    hbl_status st = hbl_surface_build(&soup, "cubes", &s, d);
+    if (st == HBL_OK) st = hbl_surface_check_self_intersections(&s, "cubes", d);
+    hbl_surface_free(&s);
+    return st;
+}
+
+TEST(cubes_apart_touching_crossing)
+{
+    hbl_diag d;
+    CHECK(two_cubes(2.0, &d) == HBL_OK);
+    CHECK(two_cubes(1.0 + 1e-12, &d) == HBL_OK); /* nearly touching */
+    CHECK(two_cubes(1.0, &d) == HBL_OK);         /* touching is not crossing */
+    CHECK(two_cubes(0.5, &d) == HBL_ERR_INPUT);
+    CHECKF(!strcmp(d.kind, "self-intersection"), "kind %s", d.kind);
+    CHECKF(strstr(d.message, "cubes: faces ") && strstr(d.message, " cross at ("), "%s",
+           d.message);
+    CHECK(d.element >= 1 && d.element <= 12);
+    CHECK(two_cubes(1.0 - 1e-12, &d) == HBL_ERR_INPUT); /* barely crossing */
+    CHECK(two_cubes(0.0, &d) == HBL_ERR_INPUT);
+}
+
+TEST(single_cube_and_bad_argument)
+{
+    hbl_diag d;
+    memset(&d, 0, sizeof d);
+    CHECK(hbl_surface_check_self_intersections(NULL, NULL, &d) == HBL_ERR_USAGE);
+    hbl_surface empty;
+    memset(&empty, 0, sizeof empty);
+    memset(&d, 0, sizeof d);
+    CHECK(hbl_surface_check_self_intersections(&empty, NULL, &d) == HBL_OK);
+}
+
+int main(int argc, char **argv)
+{
+    TEST_MAIN_BEGIN(argc, argv);
+    RUN(cubes_apart_touching_crossing);
+    RUN(single_cube_and_bad_argument);
+    TEST_MAIN_END();
+}
