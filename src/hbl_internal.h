@@ -375,6 +375,18 @@ int hbli_orient2d_axis(const double *a, const double *b, const double *c, int k)
  * on corner ids t, u (ids equal = the same node) and their points; for the tests. */
 int hbli_triangles_overlap(const int32_t t[3], const double *const pt[3], const int32_t u[3],
                            const double *const pu[3]);
+/* overlap.c: hbl_layer_overlaps by testing every pair of intersecting quad boxes (the
+ * candidates before the star rules); the same result, quadratic at high-valence nodes.
+ * For the tests. */
+hbl_status hbli_layer_overlaps_reference(const hbl_layer *l, int64_t *n, int32_t **pairs,
+                                         hbl_diag *d);
+/* overlap.c: squared distance from p to the triangle abc (floating point). */
+double hbli_point_triangle_d2(const double *p, const double *a, const double *b,
+                              const double *c);
+/* overlap.c: a box holding the part of triangle (xyz + 3 v[k]) outside the balls of radius
+ * r[v[k]] (> 0; r NULL or r[.] <= 0: no ball) around its corners. */
+void hbli_clipped_triangle_box(const double *xyz, const int32_t v[3], const double *r,
+                               double *lo, double *hi);
 
 /* ---- bounding-volume hierarchy over boxes (bvh.c) -------------------------------------
  * A static binary tree of axis-aligned boxes (one per item: a wall quad, a Q_I quad, a

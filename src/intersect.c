@@ -42,6 +42,7 @@
 #include <stdlib.h>
 
 #define NEAR_RINGS 2
+#define FAN_MIN 48 /* faces at a vertex from which its faces' boxes are clipped */
 #define FOLD_COS 0.70710678118654752 /* cos 45 degrees */
 
 typedef struct tri_set {
@@ -52,6 +53,7 @@ typedef struct tri_set {
     int64_t local;              /* crossings of neighbouring faces, not counted */
     int64_t folds;              /* crossings of faces folded flat onto each other, idem */
     int32_t *mark, *queue, epoch; /* near_faces: [nv] stamps, [nv] breadth-first queue */
+    int32_t skip;                 /* face_d2: faces with this vertex are skipped */
 } tri_set;
 
 static void sub3(const double *a, const double *b, double *r)
@@ -166,6 +168,23 @@ static int faces_meet(tri_set *T, int32_t f, int cf, int32_t g, int cg)
         }
     }
     return 0;
+}
+
+/* Squared distance from p to face f (its fan triangles), INFINITY if f has T->skip. */
+static double face_d2(void *user, int32_t f, const double p[3])
+{
+    const tri_set *T = user;
+    const hbl_surface *s = T->s;
+    if (in_face(s, f, T->skip)) return INFINITY;
+    double best = INFINITY;
+    int64_t n = s->f_off[f + 1] - s->f_off[f];
+    for (int64_t k = 0; k + 2 < n; k++) {
+        int32_t t[3];
+        face_tri(s, f, 0, k, t);
+        double d2 = hbli_point_triangle_d2(p, P(T, t[0]), P(T, t[1]), P(T, t[2]));
+        best = d2 < best ? d2 : best;
+    }
+    return best;
 }
 
 /* f and g are neighbours: a vertex of g is within NEAR_RINGS vertex rings of f (ring 0:
@@ -366,6 +385,48 @@ hbl_status hbl_surface_check_self_intersections(const hbl_surface *s, const char
     hbli_bvh tree;
     memset(&tree, 0, sizeof tree);
     if (st == HBL_OK && s->nf > 0) st = hbli_bvh_build_morton(&tree, s->nf, lo, hi, d);
+    /* Where many faces meet at a vertex v (a fan), all their boxes hold v and every pair
+     * of them would be a candidate. Faces that do not contain v stay rho_v away from it
+     * (their distance to v), and faces sharing v are skipped: so a face at v needs only
+     * its part outside the ball of radius rho_v / 2 around v, whose box is much smaller. */
+    double *r = NULL;
+    int any = 0;
+    for (int32_t v = 0; st == HBL_OK && v < s->nv; v++)
+        if (s->star_off[v + 1] - s->star_off[v] >= FAN_MIN) any = 1;
+    if (st == HBL_OK && any) {
+        r = hbli_malloc((size_t)s->nv, sizeof(double));
+        if (!r) st = hbli_nomem(d, "self-intersection test");
+        for (int32_t v = 0; st == HBL_OK && v < s->nv; v++) {
+            r[v] = 0;
+            if (s->star_off[v + 1] - s->star_off[v] < FAN_MIN) continue;
+            T.skip = v;
+            int32_t hit;
+            double d2 = hbli_bvh_nearest(&tree, s->xyz + 3 * (int64_t)v, INFINITY, face_d2, &T,
+                                         &hit);
+            if (isfinite(d2) && d2 > 0) r[v] = 0.5 * sqrt(d2) * (1 - 1e-9);
+        }
+        for (int32_t f = 0; st == HBL_OK && f < s->nf; f++) {
+            double *l = lo + 3 * (int64_t)f, *h = hi + 3 * (int64_t)f;
+            for (int a = 0; a < 3; a++) {
+                l[a] = HUGE_VAL;
+                h[a] = -HUGE_VAL;
+            }
+            int64_t n = s->f_off[f + 1] - s->f_off[f];
+            for (int64_t k = 0; k + 2 < n; k++) {
+                int32_t t[3];
+                double tl[3], th[3];
+                face_tri(s, f, 0, k, t);
+                hbli_clipped_triangle_box(s->xyz, t, r, tl, th);
+                for (int a = 0; a < 3; a++) {
+                    l[a] = tl[a] < l[a] ? tl[a] : l[a];
+                    h[a] = th[a] > h[a] ? th[a] : h[a];
+                }
+            }
+        }
+        hbli_bvh_free(&tree);
+        if (st == HBL_OK) st = hbli_bvh_build_morton(&tree, s->nf, lo, hi, d);
+    }
+    free(r);
     free(lo);
     free(hi);
     T.hit_f = T.hit_g = -1;

@@ -354,7 +354,10 @@ static int pair_cmp(const void *pa, const void *pb)
     return (a[1] > b[1]) - (a[1] < b[1]);
 }
 
-hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, hbl_diag *d)
+/* The candidates of every pair of intersecting quad boxes, tested exactly: what
+ * hbl_layer_overlaps computes, the slow way (for the tests). */
+hbl_status hbli_layer_overlaps_reference(const hbl_layer *l, int64_t *n, int32_t **pairs,
+                                         hbl_diag *d)
 {
     *n = 0;
     *pairs = NULL;
@@ -381,6 +384,506 @@ hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, h
     if (c.n) qsort(c.v, (size_t)c.n, 2 * sizeof(int32_t), pair_cmp);
     *n = c.n;
     *pairs = c.v;
+    return HBL_OK;
+}
+
+/* ---- candidate pairs around high-valence nodes (stars) ---------------------------------
+ *
+ * Boxes of quads that share a node all contain it, so where many quads meet at one node
+ * (the fan of a vertex of valence m: m slivers around the vertex on Q_s and around the
+ * inner node above it on Q_I) every pair of them is a candidate, m^2 exact tests per
+ * check. The candidates are therefore gathered per triangle of the quads (q0 q1 q2, q0
+ * q2 q3), with two rules for the nodes of at least STAR_MIN triangles, the star centres:
+ *   - triangles that share a centre c are paired through their wedges at c: two such
+ *     triangles meet beyond c iff their wedges do (their intersection is convex and
+ *     contains c, so with a point p != c it contains [c, p]), i.e. iff the arcs the
+ *     wedges cut from the unit sphere around c meet: a small tree over the arcs' boxes
+ *     (chord box grown by the sagitta) pairs only neighbouring wedges;
+ *   - every other triangle stays at least rho_c away from c (rho_c: its distance to the
+ *     nearest triangle not containing c), so a triangle at c meets them only outside the
+ *     ball of radius rho_c / 2 around c: its box is that of the triangle with the corner
+ *     at c cut off there. The triangles of a star are kept in a tree of their own, so the
+ *     pairs inside a star (already covered by the arcs) are never enumerated.
+ * Each candidate triangle pair is decided by the exact test at once (tri_pair_overlap,
+ * what quads_overlap runs on the four triangle pairs of two quads), and the quad pairs of
+ * the overlapping ones are made unique: the result is that of testing every pair of
+ * intersecting quad boxes (hbli_layer_overlaps_reference). */
+
+#define STAR_MIN 48 /* triangles at a node that make it a star centre */
+
+typedef struct cand_set {
+    int32_t *v; /* quad pairs (a < b), ids in the overlap numbering (wall first) */
+    int64_t n, cap;
+    int failed;
+} cand_set;
+
+static void cand_add(cand_set *c, int64_t a, int64_t b)
+{
+    if (a == b || c->failed) return;
+    if (hbli_grow((void **)&c->v, &c->cap, 2 * c->n + 2, sizeof(int32_t))) {
+        c->failed = 1;
+        return;
+    }
+    c->v[2 * c->n] = (int32_t)(a < b ? a : b);
+    c->v[2 * c->n + 1] = (int32_t)(a < b ? b : a);
+    c->n++;
+}
+
+/* The triangles of one side (Q_I or Q_s): triangle 2 q + i is quad q's quad_split[i]. */
+typedef struct tri_side {
+    const double *xyz;
+    const int32_t *qv; /* [4 nq] */
+    int64_t nq;
+    int64_t base;      /* id of quad 0 in the overlap numbering */
+} tri_side;
+
+static void tri_corners(const tri_side *S, int64_t t, int32_t c[3])
+{
+    const int32_t *q = S->qv + 4 * (t / 2);
+    for (int k = 0; k < 3; k++) c[k] = q[quad_split[t % 2][k]];
+}
+
+/* Squared distance from p to the triangle abc (Ericson, Real-Time Collision Detection
+ * 5.1.5), floating point. */
+double hbli_point_triangle_d2(const double *p, const double *a, const double *b,
+                              const double *c)
+{
+    double ab[3], ac[3], ap[3], x[3];
+    for (int k = 0; k < 3; k++) {
+        ab[k] = b[k] - a[k];
+        ac[k] = c[k] - a[k];
+        ap[k] = p[k] - a[k];
+    }
+    double d1 = ab[0] * ap[0] + ab[1] * ap[1] + ab[2] * ap[2];
+    double d2 = ac[0] * ap[0] + ac[1] * ap[1] + ac[2] * ap[2];
+    if (d1 <= 0 && d2 <= 0) {
+        for (int k = 0; k < 3; k++) x[k] = a[k];
+    } else {
+        double bp[3], cp[3];
+        for (int k = 0; k < 3; k++) {
+            bp[k] = p[k] - b[k];
+            cp[k] = p[k] - c[k];
+        }
+        double d3 = ab[0] * bp[0] + ab[1] * bp[1] + ab[2] * bp[2];
+        double d4 = ac[0] * bp[0] + ac[1] * bp[1] + ac[2] * bp[2];
+        double d5 = ab[0] * cp[0] + ab[1] * cp[1] + ab[2] * cp[2];
+        double d6 = ac[0] * cp[0] + ac[1] * cp[1] + ac[2] * cp[2];
+        double vc = d1 * d4 - d3 * d2, vb = d5 * d2 - d1 * d6, va = d3 * d6 - d5 * d4;
+        if (d3 >= 0 && d4 <= d3) {
+            for (int k = 0; k < 3; k++) x[k] = b[k];
+        } else if (d6 >= 0 && d5 <= d6) {
+            for (int k = 0; k < 3; k++) x[k] = c[k];
+        } else if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+            double v = d1 / (d1 - d3);
+            for (int k = 0; k < 3; k++) x[k] = a[k] + v * ab[k];
+        } else if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+            double w = d2 / (d2 - d6);
+            for (int k = 0; k < 3; k++) x[k] = a[k] + w * ac[k];
+        } else if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0) {
+            double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+            for (int k = 0; k < 3; k++) x[k] = b[k] + w * (c[k] - b[k]);
+        } else {
+            double den = va + vb + vc;
+            double v = den != 0 ? vb / den : 0, w = den != 0 ? vc / den : 0;
+            for (int k = 0; k < 3; k++) x[k] = a[k] + ab[k] * v + ac[k] * w;
+        }
+    }
+    double s = 0;
+    for (int k = 0; k < 3; k++) s += (p[k] - x[k]) * (p[k] - x[k]);
+    return s;
+}
+
+typedef struct near_ctx {
+    const tri_side *S;
+    int32_t node; /* triangles containing it are skipped (-1: none) */
+} near_ctx;
+
+static double near_tri(void *user, int32_t t, const double p[3])
+{
+    const near_ctx *c = user;
+    int32_t v[3];
+    tri_corners(c->S, t, v);
+    if (v[0] == c->node || v[1] == c->node || v[2] == c->node) return INFINITY;
+    const double *x = c->S->xyz;
+    return hbli_point_triangle_d2(p, x + 3 * (int64_t)v[0], x + 3 * (int64_t)v[1], x + 3 * (int64_t)v[2]);
+}
+
+static void tri_box(const double *xyz, const int32_t v[3], double *lo, double *hi)
+{
+    for (int c = 0; c < 3; c++) {
+        lo[c] = INFINITY;
+        hi[c] = -INFINITY;
+        for (int k = 0; k < 3; k++) {
+            double x = xyz[3 * (int64_t)v[k] + c];
+            lo[c] = x < lo[c] ? x : lo[c];
+            hi[c] = x > hi[c] ? x : hi[c];
+        }
+    }
+}
+
+/* Box of triangle v minus the balls of radius r[node] (> 0 for centres) around its
+ * corners: the box of the cut points (the part outside the corner triangles, each inside
+ * its ball), grown a little for the rounding of the cut points. */
+void hbli_clipped_triangle_box(const double *xyz, const int32_t v[3], const double *r,
+                               double *lo, double *hi)
+{
+    double pts[6][3];
+    int np = 0;
+    for (int k = 0; k < 3; k++) {
+        const double *x = xyz + 3 * (int64_t)v[k];
+        double rk = r ? r[v[k]] : 0;
+        if (!(rk > 0)) {
+            for (int c = 0; c < 3; c++) pts[np][c] = x[c];
+            np++;
+            continue;
+        }
+        const double *y = xyz + 3 * (int64_t)v[(k + 1) % 3], *z = xyz + 3 * (int64_t)v[(k + 2) % 3];
+        double ly = 0, lz = 0;
+        for (int c = 0; c < 3; c++) {
+            ly += (y[c] - x[c]) * (y[c] - x[c]);
+            lz += (z[c] - x[c]) * (z[c] - x[c]);
+        }
+        double lmax = sqrt(ly > lz ? ly : lz);
+        double sc = lmax > rk ? rk / lmax : 1;
+        for (int c = 0; c < 3; c++) {
+            pts[np][c] = x[c] + sc * (y[c] - x[c]);
+            pts[np + 1][c] = x[c] + sc * (z[c] - x[c]);
+        }
+        np += 2;
+    }
+    for (int c = 0; c < 3; c++) {
+        lo[c] = INFINITY;
+        hi[c] = -INFINITY;
+        for (int k = 0; k < np; k++) {
+            lo[c] = pts[k][c] < lo[c] ? pts[k][c] : lo[c];
+            hi[c] = pts[k][c] > hi[c] ? pts[k][c] : hi[c];
+        }
+    }
+    double m = 0;
+    for (int c = 0; c < 3; c++) {
+        double e = fabs(lo[c]) > fabs(hi[c]) ? fabs(lo[c]) : fabs(hi[c]);
+        m = e > m ? e : m;
+    }
+    m *= 1e-12;
+    for (int c = 0; c < 3; c++) {
+        lo[c] -= m;
+        hi[c] += m;
+    }
+}
+
+/* Box of the arc the wedge of triangle (c, a, b) at c cuts from the unit sphere around c:
+ * the chord box grown by the sagitta 1 - cos(theta / 2), plus slack for the rounding;
+ * the whole sphere's box for a degenerate wedge. */
+static void arc_box(const double *c, const double *a, const double *b, double *lo, double *hi)
+{
+    double u[3], w[3], nu = 0, nw = 0;
+    for (int k = 0; k < 3; k++) {
+        u[k] = a[k] - c[k];
+        w[k] = b[k] - c[k];
+        nu += u[k] * u[k];
+        nw += w[k] * w[k];
+    }
+    nu = sqrt(nu);
+    nw = sqrt(nw);
+    if (!(nu > 0) || !(nw > 0) || !isfinite(nu) || !isfinite(nw)) {
+        for (int k = 0; k < 3; k++) {
+            lo[k] = -2;
+            hi[k] = 2;
+        }
+        return;
+    }
+    double cs = 0;
+    for (int k = 0; k < 3; k++) {
+        u[k] /= nu;
+        w[k] /= nw;
+        cs += u[k] * w[k];
+    }
+    double half = (1 + cs) / 2;
+    double sag = 1 - sqrt(half > 0 ? half : 0) + 1e-9;
+    for (int k = 0; k < 3; k++) {
+        lo[k] = (u[k] < w[k] ? u[k] : w[k]) - sag;
+        hi[k] = (u[k] > w[k] ? u[k] : w[k]) + sag;
+    }
+}
+
+typedef struct cand_ctx {
+    cand_set *cs;
+    const tri_side *A, *B; /* items of the query / of the tree */
+    const int32_t *amap, *bmap; /* tree item -> triangle id (NULL: identity) */
+    int64_t t;             /* the query triangle (box queries) */
+    int self;              /* self pairs within one side */
+} cand_ctx;
+
+/* Triangle ta of side A and triangle tb of side B overlap (the exact predicate): then
+ * their quads are a pair. Deciding here keeps the pair list short; a quad pair is
+ * listed once per overlapping triangle pair, made unique at the end. */
+static void cand_test(cand_ctx *c, const tri_side *A, int64_t ta, const tri_side *B,
+                      int64_t tb)
+{
+    if (A->base + ta / 2 == B->base + tb / 2) return; /* the two triangles of one quad */
+    int32_t t[3], u[3];
+    tri_corners(A, ta, t);
+    tri_corners(B, tb, u);
+    const double *pt[3], *pu[3];
+    for (int k = 0; k < 3; k++) {
+        pt[k] = A->xyz + 3 * (int64_t)t[k];
+        pu[k] = B->xyz + 3 * (int64_t)u[k];
+    }
+    if (tri_pair_overlap(t, pt, u, pu)) cand_add(c->cs, A->base + ta / 2, B->base + tb / 2);
+}
+
+static int cand_self(void *user, int32_t i, int32_t j)
+{
+    cand_ctx *c = user;
+    int64_t ti = c->bmap ? c->bmap[i] : i, tj = c->bmap ? c->bmap[j] : j;
+    cand_test(c, c->B, ti, c->B, tj);
+    return c->cs->failed;
+}
+
+static int cand_query(void *user, int32_t j)
+{
+    cand_ctx *c = user;
+    int64_t tj = c->bmap ? c->bmap[j] : j;
+    cand_test(c, c->A, c->t, c->B, tj);
+    return c->cs->failed;
+}
+
+/* Tree over the clipped boxes of the triangles ids[0..n). */
+static hbl_status clipped_tree(const tri_side *S, const int32_t *ids, int64_t n,
+                               const double *r, hbli_bvh *t, hbl_diag *d)
+{
+    memset(t, 0, sizeof *t);
+    double *lo = hbli_malloc((size_t)n * 3, sizeof(double));
+    double *hi = hbli_malloc((size_t)n * 3, sizeof(double));
+    hbl_status st = HBL_OK;
+    if (n > 0 && (!lo || !hi)) st = hbli_nomem(d, "overlap boxes");
+    for (int64_t i = 0; st == HBL_OK && i < n; i++) {
+        int32_t v[3];
+        tri_corners(S, ids[i], v);
+        hbli_clipped_triangle_box(S->xyz, v, r, lo + 3 * i, hi + 3 * i);
+    }
+    if (st == HBL_OK && n > 0) st = hbli_bvh_build(t, (int32_t)n, lo, hi, d);
+    free(lo);
+    free(hi);
+    return st;
+}
+
+/* Candidate quad pairs of the overlap test (see above). */
+static hbl_status overlap_candidates(const hbl_layer *l, cand_set *cs, hbl_diag *d)
+{
+    tri_side I = {l->xyz, l->inner_vtx, l->n_inner, l->n_wall};
+    tri_side W = {l->xyz, l->wall_vtx, l->n_wall, 0};
+    int64_t ni = 2 * l->n_inner, nw = 2 * l->n_wall, nn = l->n_nodes;
+    hbl_status st = HBL_OK;
+    int32_t *cnt = hbli_malloc((size_t)nn, sizeof(int32_t));
+    double *r = hbli_malloc((size_t)nn, sizeof(double)); /* clip radius, 0: not a centre */
+    int32_t *star = hbli_malloc((size_t)nn, sizeof(int32_t)); /* node -> star index */
+    int32_t *tstar = hbli_malloc((size_t)(ni > 0 ? ni : 1), sizeof(int32_t));
+    int32_t *order = hbli_malloc((size_t)(ni > 0 ? ni : 1), sizeof(int32_t));
+    int32_t *wall_ids = hbli_malloc((size_t)(nw > 0 ? nw : 1), sizeof(int32_t));
+    int64_t *star_off = NULL;
+    int32_t *centre = NULL, n_star = 0;
+    hbli_bvh tw, ti_full, tw_full, *ts = NULL;
+    memset(&tw, 0, sizeof tw);
+    memset(&ti_full, 0, sizeof ti_full);
+    memset(&tw_full, 0, sizeof tw_full);
+    if (!cnt || !r || !star || !tstar || !order || !wall_ids) {
+        st = hbli_nomem(d, "overlap candidates");
+        goto done;
+    }
+    /* star centres: nodes of at least STAR_MIN inner triangles, or of wall triangles */
+    for (int64_t v = 0; v < nn; v++) {
+        cnt[v] = 0;
+        r[v] = 0;
+        star[v] = -1;
+    }
+    for (int64_t k = 0; k < 4 * l->n_inner; k++) cnt[l->inner_vtx[k]]++;
+    for (int64_t k = 0; k < 4 * l->n_wall; k++) cnt[l->wall_vtx[k]]++;
+    /* (a node is in up to 2 triangles per incident quad: count quads, compare with half) */
+    int any = 0;
+    for (int64_t v = 0; v < nn; v++)
+        if (2 * cnt[v] >= STAR_MIN) any = 1;
+    if (any) {
+        /* the distance of every centre to the triangles not containing it: trees over the
+         * full triangle boxes */
+        double *lo = hbli_malloc((size_t)(ni > nw ? ni : nw) * 3 + 3, sizeof(double));
+        double *hi = hbli_malloc((size_t)(ni > nw ? ni : nw) * 3 + 3, sizeof(double));
+        if (!lo || !hi) st = hbli_nomem(d, "overlap boxes");
+        for (int side = 0; st == HBL_OK && side < 2; side++) {
+            const tri_side *S = side ? &W : &I;
+            int64_t n = side ? nw : ni;
+            for (int64_t t = 0; t < n; t++) {
+                int32_t v[3];
+                tri_corners(S, t, v);
+                tri_box(S->xyz, v, lo + 3 * t, hi + 3 * t);
+            }
+            if (n > 0) st = hbli_bvh_build(side ? &tw_full : &ti_full, (int32_t)n, lo, hi, d);
+        }
+        free(lo);
+        free(hi);
+        for (int64_t v = 0; st == HBL_OK && v < nn; v++) {
+            if (2 * cnt[v] < STAR_MIN) continue;
+            int inner = v >= l->nv + l->ne + l->nf; /* Q_I nodes are never wall nodes */
+            const double *p = l->xyz + 3 * v;
+            double best = INFINITY;
+            int32_t hit;
+            near_ctx nc = {&I, (int32_t)v};
+            if (ni > 0) best = hbli_bvh_nearest(&ti_full, p, best, near_tri, &nc, &hit);
+            if (inner && nw > 0) {
+                near_ctx nw_c = {&W, -1};
+                double b2 = hbli_bvh_nearest(&tw_full, p, best, near_tri, &nw_c, &hit);
+                best = b2 < best ? b2 : best;
+            }
+            /* (a wall centre: its wall triangles are tested against inner ones only) */
+            if (isfinite(best) && best > 0) r[v] = 0.5 * sqrt(best) * (1 - 1e-9);
+            if (r[v] > 0 && inner) n_star++;
+        }
+    }
+    if (st != HBL_OK) goto done;
+    /* inner triangles: each in the star of one of its centre corners (the first), or in
+     * the main group (-1); order[] lists the main group then each star's */
+    centre = hbli_malloc((size_t)(n_star > 0 ? n_star : 1), sizeof(int32_t));
+    star_off = hbli_malloc((size_t)n_star + 2, sizeof(int64_t));
+    ts = hbli_malloc((size_t)(n_star > 0 ? n_star : 1), sizeof(hbli_bvh));
+    if (!centre || !star_off || !ts) {
+        st = hbli_nomem(d, "overlap candidates");
+        goto done;
+    }
+    for (int32_t k = 0; k < n_star; k++) memset(&ts[k], 0, sizeof ts[k]);
+    {
+        int32_t k = 0;
+        for (int64_t v = l->nv + l->ne + l->nf; v < nn; v++)
+            if (r[v] > 0) {
+                centre[k] = (int32_t)v;
+                star[v] = k++;
+            }
+    }
+    for (int64_t k = 0; k < n_star + 2; k++) star_off[k] = 0;
+    for (int64_t t = 0; t < ni; t++) {
+        int32_t v[3];
+        tri_corners(&I, t, v);
+        tstar[t] = -1;
+        for (int k = 0; k < 3 && tstar[t] < 0; k++) tstar[t] = star[v[k]];
+        star_off[tstar[t] + 2]++;
+    }
+    for (int64_t k = 0; k < n_star + 1; k++) star_off[k + 1] += star_off[k];
+    for (int64_t t = 0; t < ni; t++) order[star_off[tstar[t] + 1]++] = (int32_t)t;
+    /* star_off[g] .. star_off[g + 1]: group g - 1 (g = 0: main) */
+    for (int64_t k = n_star; k >= 0; k--) star_off[k + 1] = star_off[k];
+    star_off[0] = 0;
+    for (int64_t t = 0; t < nw; t++) wall_ids[t] = (int32_t)t;
+    /* trees over the clipped boxes: the wall, the main inner group, each star */
+    st = clipped_tree(&W, wall_ids, nw, r, &tw, d);
+    hbli_bvh tmain;
+    memset(&tmain, 0, sizeof tmain);
+    if (st == HBL_OK) st = clipped_tree(&I, order, star_off[1], r, &tmain, d);
+    for (int32_t k = 0; st == HBL_OK && k < n_star; k++)
+        st = clipped_tree(&I, order + star_off[k + 1], star_off[k + 2] - star_off[k + 1], r,
+                          &ts[k], d);
+    if (st == HBL_OK) {
+        /* inner pairs: within the main group; a star with the main group and with the
+         * later stars; Q_I with Q_s */
+        cand_ctx c = {cs, &I, &I, NULL, order, 0, 1};
+        if (star_off[1] > 0) hbli_bvh_self_pairs(&tmain, cand_self, &c);
+        for (int64_t t = 0; t < ni && !cs->failed; t++) {
+            int32_t v[3];
+            double lo[3], hi[3];
+            tri_corners(&I, t, v);
+            hbli_clipped_triangle_box(l->xyz, v, r, lo, hi);
+            c.t = t;
+            int g = tstar[t];
+            if (g >= 0) {
+                c.bmap = order;
+                if (star_off[1] > 0) hbli_bvh_query_box(&tmain, lo, hi, cand_query, &c);
+                for (int32_t k = g + 1; k < n_star && !cs->failed; k++) {
+                    c.bmap = order + star_off[k + 1];
+                    hbli_bvh_query_box(&ts[k], lo, hi, cand_query, &c);
+                }
+            }
+            cand_ctx cw = {cs, &I, &W, NULL, NULL, t, 0};
+            if (nw > 0) hbli_bvh_query_box(&tw, lo, hi, cand_query, &cw);
+        }
+    }
+    hbli_bvh_free(&tmain);
+    /* pairs inside each star, through the wedges at its centre */
+    for (int32_t k = 0; st == HBL_OK && k < n_star && !cs->failed; k++) {
+        int32_t cv = centre[k];
+        const double *pc = l->xyz + 3 * (int64_t)cv;
+        int64_t m = 0;
+        for (int64_t t = 0; t < ni; t++) {
+            int32_t v[3];
+            tri_corners(&I, t, v);
+            if (v[0] == cv || v[1] == cv || v[2] == cv) order[m++] = (int32_t)t;
+        }
+        double *lo = hbli_malloc((size_t)m * 3, sizeof(double));
+        double *hi = hbli_malloc((size_t)m * 3, sizeof(double));
+        if (!lo || !hi) {
+            free(lo);
+            free(hi);
+            st = hbli_nomem(d, "overlap arcs");
+            break;
+        }
+        for (int64_t i = 0; i < m; i++) {
+            int32_t v[3];
+            tri_corners(&I, order[i], v);
+            int j = v[0] == cv ? 0 : v[1] == cv ? 1 : 2;
+            arc_box(pc, l->xyz + 3 * (int64_t)v[(j + 1) % 3], l->xyz + 3 * (int64_t)v[(j + 2) % 3],
+                    lo + 3 * i, hi + 3 * i);
+        }
+        hbli_bvh ta;
+        st = hbli_bvh_build(&ta, (int32_t)m, lo, hi, d);
+        free(lo);
+        free(hi);
+        cand_ctx c = {cs, &I, &I, NULL, order, 0, 1};
+        if (st == HBL_OK) hbli_bvh_self_pairs(&ta, cand_self, &c);
+        hbli_bvh_free(&ta);
+    }
+    if (st == HBL_OK && cs->failed) st = hbli_nomem(d, "overlap pairs");
+done:
+    for (int32_t k = 0; ts && k < n_star; k++) hbli_bvh_free(&ts[k]);
+    free(ts);
+    hbli_bvh_free(&tw);
+    hbli_bvh_free(&ti_full);
+    hbli_bvh_free(&tw_full);
+    free(cnt);
+    free(r);
+    free(star);
+    free(tstar);
+    free(order);
+    free(wall_ids);
+    free(star_off);
+    free(centre);
+    return st;
+}
+
+hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, hbl_diag *d)
+{
+    *n = 0;
+    *pairs = NULL;
+    hbl_status st = check_layer(l, "hbl_layer_overlaps", d);
+    if (st != HBL_OK) return st;
+    cand_set cs = {NULL, 0, 0, 0};
+    st = overlap_candidates(l, &cs, d);
+    if (st != HBL_OK) {
+        free(cs.v);
+        return st;
+    }
+    if (cs.n) qsort(cs.v, (size_t)cs.n, 2 * sizeof(int32_t), pair_cmp);
+    /* every listed pair overlaps (a triangle pair of theirs does): made unique, sorted */
+    int64_t out = 0;
+    for (int64_t k = 0; k < cs.n; k++) {
+        if (k > 0 && cs.v[2 * k] == cs.v[2 * k - 2] && cs.v[2 * k + 1] == cs.v[2 * k - 1])
+            continue;
+        cs.v[2 * out] = cs.v[2 * k];
+        cs.v[2 * out + 1] = cs.v[2 * k + 1];
+        out++;
+    }
+    if (out == 0) {
+        free(cs.v);
+        cs.v = NULL;
+    }
+    *n = out;
+    *pairs = cs.v;
     return HBL_OK;
 }
 

@@ -66,10 +66,85 @@ TEST(single_cube_and_bad_argument)
     CHECK(hbl_surface_check_self_intersections(&empty, NULL, &d) == HBL_OK);
 }
 
+/* A bipyramid with m triangles at each apex (0, 0, +-1) over the unit circle, and, if
+ * cube, a small cube (half size h) centred at c as a second component. */
+static hbl_status fan(int m, int cube, const double c[3], double h, hbl_diag *d)
+{
+    int np = m + 2 + (cube ? 8 : 0), nf = 2 * m + (cube ? 6 : 0);
+    double *xyz = malloc((size_t)np * 3 * sizeof(double));
+    int64_t *off = malloc(((size_t)nf + 1) * sizeof(int64_t));
+    int32_t *vtx = malloc((size_t)nf * 4 * sizeof(int32_t));
+    for (int k = 0; k < m; k++) {
+        double a = 2 * 3.14159265358979323846 * k / m;
+        xyz[3 * k] = cos(a);
+        xyz[3 * k + 1] = sin(a);
+        xyz[3 * k + 2] = 0;
+    }
+    double apex[6] = {0, 0, 1, 0, 0, -1};
+    memcpy(xyz + 3 * m, apex, sizeof apex);
+    int64_t o = 0;
+    int f = 0;
+    for (int k = 0; k < m; k++) {
+        int j = (k + 1) % m;
+        off[f++] = o;
+        vtx[o++] = k;
+        vtx[o++] = j;
+        vtx[o++] = m;
+        off[f++] = o;
+        vtx[o++] = j;
+        vtx[o++] = k;
+        vtx[o++] = m + 1;
+    }
+    if (cube) {
+        static const int32_t quads[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4},
+                                            {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
+        int b = m + 2;
+        for (int v = 0; v < 8; v++) {
+            xyz[3 * (b + v)] = c[0] + ((v == 1 || v == 2 || v == 5 || v == 6) ? h : -h);
+            xyz[3 * (b + v) + 1] = c[1] + ((v == 2 || v == 3 || v == 6 || v == 7) ? h : -h);
+            xyz[3 * (b + v) + 2] = c[2] + (v >= 4 ? h : -h);
+        }
+        for (int q = 0; q < 6; q++) {
+            off[f++] = o;
+            for (int k = 0; k < 4; k++) vtx[o++] = b + quads[q][k];
+        }
+    }
+    off[f] = o;
+    hbl_soup soup;
+    memset(&soup, 0, sizeof soup);
+    soup.n_points = np;
+    soup.xyz = xyz;
+    soup.n_faces = nf;
+    soup.face_off = off;
+    soup.face_vtx = vtx;
+    memset(d, 0, sizeof *d);
+    hbl_surface s;
+    hbl_status st = hbl_surface_build(&soup, "fan", &s, d);
+    if (st == HBL_OK) st = hbl_surface_check_self_intersections(&s, "fan", d);
+    hbl_surface_free(&s);
+    free(xyz);
+    free(off);
+    free(vtx);
+    return st;
+}
+
+TEST(fans)
+{
+    hbl_diag d;
+    double near_apex[3] = {0.05, 0, 0.95}, inside[3] = {0.2, 0, 0.2};
+    CHECK(fan(400, 0, NULL, 0, &d) == HBL_OK);
+    /* a small cube through the cone near the apex, where the boxes of the fan's faces are
+     * cut around the apex: still found */
+    CHECK(fan(400, 1, near_apex, 0.04, &d) == HBL_ERR_INPUT);
+    CHECKF(strstr(d.message, "cross at"), "%s", d.message);
+    CHECK(fan(400, 1, inside, 0.05, &d) == HBL_OK); /* a cavity: no crossing */
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
     RUN(cubes_apart_touching_crossing);
     RUN(single_cube_and_bad_argument);
+    RUN(fans);
     TEST_MAIN_END();
 }

@@ -881,6 +881,90 @@ TEST(slab_beside_fine_far_component)
     hbl_mesh_result_free(&res);
 }
 
+/* ---- high-valence nodes: the star rules give the pairs of the plain box test --------- */
+
+/* A drum: two fans of m triangles (top z = h, bottom z = 0) and m side quads; its centre
+ * vertices have valence m, their layer a star of 2 m triangles on Q_s and on Q_I. */
+static void drum_soup(hbl_soup *s, int m, double h)
+{
+    memset(s, 0, sizeof *s);
+    s->n_points = 2 * m + 2;
+    s->xyz = malloc((size_t)s->n_points * 3 * sizeof(double));
+    s->n_faces = 3 * m;
+    s->face_off = malloc(((size_t)s->n_faces + 1) * sizeof(int64_t));
+    s->face_vtx = malloc((size_t)m * 10 * sizeof(int32_t));
+    for (int z = 0; z < 2; z++)
+        for (int k = 0; k < m; k++) {
+            double a = 2 * 3.14159265358979323846 * k / m;
+            double *p = s->xyz + 3 * (z * m + k);
+            p[0] = cos(a);
+            p[1] = sin(a);
+            p[2] = z ? h : 0;
+        }
+    double *c = s->xyz + 3 * 2 * m;
+    c[0] = c[1] = c[2] = 0;
+    c[3] = c[4] = 0;
+    c[5] = h;
+    int64_t o = 0, f = 0;
+    for (int k = 0; k < m; k++) {
+        int j = (k + 1) % m;
+        int32_t bot[3] = {j, k, 2 * m}, top[3] = {m + k, m + j, 2 * m + 1},
+                side[4] = {k, j, m + j, m + k};
+        s->face_off[f++] = o;
+        for (int i = 0; i < 3; i++) s->face_vtx[o++] = bot[i];
+        s->face_off[f++] = o;
+        for (int i = 0; i < 3; i++) s->face_vtx[o++] = top[i];
+        s->face_off[f++] = o;
+        for (int i = 0; i < 4; i++) s->face_vtx[o++] = side[i];
+    }
+    s->face_off[f] = o;
+}
+
+TEST(stars_same_pairs_as_boxes)
+{
+    hbl_soup soup;
+    drum_soup(&soup, 96, 1.0);
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.no_geometry = 1;
+    o.extrude = 1;
+    hbl_mesh_result res;
+    hbl_diag d = {0};
+    CHECK(hbl_mesh_soup(&soup, "drum", &o, &res, &d) == HBL_OK);
+    hbl_soup_free(&soup);
+    hbl_layer *l = &res.layer;
+    double *orig = malloc((size_t)l->n_nodes * 3 * sizeof(double));
+    memcpy(orig, l->xyz, (size_t)l->n_nodes * 3 * sizeof(double));
+    int64_t ns = (int64_t)l->nv + l->ne + l->nf;
+    uint64_t seed = 4242;
+    int64_t total = 0;
+    /* the layer as built, then inner nodes jittered more and more (folds around the
+     * centres, contacts with the wall), continuous and on a coarse lattice */
+    for (int trial = 0; trial < 8; trial++) {
+        double amp = trial == 0 ? 0 : 0.02 * (double)(1 << (trial / 2));
+        for (int64_t v = ns; v < l->n_nodes; v++)
+            for (int c = 0; c < 3; c++) {
+                double x = orig[3 * v + c] + amp * (double)rnd_range(&seed, -1000, 1000) / 1000;
+                if (trial % 2) x = round(x * 16) / 16;
+                l->xyz[3 * v + c] = x;
+            }
+        int64_t n1, n2;
+        int32_t *p1, *p2;
+        CHECK(hbl_layer_overlaps(l, &n1, &p1, &d) == HBL_OK);
+        CHECK(hbli_layer_overlaps_reference(l, &n2, &p2, &d) == HBL_OK);
+        CHECKF(n1 == n2, "trial %d: %lld pairs, the box test %lld", trial, (long long)n1,
+               (long long)n2);
+        if (n1 == n2 && n1 > 0) CHECK(!memcmp(p1, p2, (size_t)n1 * 2 * sizeof(int32_t)));
+        total += n2;
+        free(p1);
+        free(p2);
+    }
+    CHECK(total > 0); /* the jitter made overlaps, some of them inside the stars */
+    memcpy(l->xyz, orig, (size_t)l->n_nodes * 3 * sizeof(double));
+    free(orig);
+    hbl_mesh_result_free(&res);
+}
+
 int main(int argc, char **argv)
 {
     (void)tm_flip; /* testmesh.h helpers this file does not need */
@@ -895,5 +979,6 @@ int main(int argc, char **argv)
     RUN(nearly_touching_components);
     RUN(zero_determinant_is_inverted);
     RUN(slab_beside_fine_far_component);
+    RUN(stars_same_pairs_as_boxes);
     TEST_MAIN_END();
 }
