@@ -25,6 +25,7 @@
 
 typedef struct builder {
     const double *lo, *hi; /* the caller's boxes, by item id */
+    const uint32_t *key;   /* Morton codes by item id (hbli_bvh_build_morton only) */
     int32_t *item;
     hbli_bvh_node *node;
     double *ibox; /* [6 n] boxes in leaf order */
@@ -146,7 +147,7 @@ hbl_status hbli_bvh_build(hbli_bvh *b, int32_t n, const double *lo, const double
         return hbli_nomem(d, "bounding-volume hierarchy");
     }
     for (int32_t i = 0; i < n; i++) b->item[i] = i;
-    builder B = {lo, hi, b->item, b->node, b->ibox, 1};
+    builder B = {lo, hi, NULL, b->item, b->node, b->ibox, 1};
     build_node(&B, 0, 0, n);
     b->n_nodes = B.n_nodes;
     return HBL_OK;
@@ -188,7 +189,21 @@ static void morton_node(builder *B, int32_t at, int32_t first, int32_t n)
         }
         return;
     }
+    /* split where the highest bit in which the codes of the range differ turns to 1
+     * (an octree cell boundary: compact halves), by rank when the codes are all equal */
     int32_t half = n / 2, left = B->n_nodes;
+    uint32_t ka = B->key[B->item[first]], kb = B->key[B->item[first + n - 1]];
+    if (ka != kb) {
+        uint32_t x = ka ^ kb, bit = 1u << 31;
+        while (!(x & bit)) bit >>= 1;
+        int32_t lo = 0, hi = n - 1; /* first rank whose code has the bit set */
+        while (lo < hi) {
+            int32_t mid = lo + (hi - lo) / 2;
+            if (B->key[B->item[first + mid]] & bit) hi = mid;
+            else lo = mid + 1;
+        }
+        half = lo;
+    }
     B->n_nodes += 2;
     nd->first = left;
     nd->count = 0;
@@ -256,10 +271,10 @@ hbl_status hbli_bvh_build_morton(hbli_bvh *b, int32_t n, const double *lo, const
         for (int32_t i = 0; i < n; i++) tmp[count[(key[b->item[i]] >> sh) & 0xff]++] = b->item[i];
         memcpy(b->item, tmp, (size_t)n * sizeof(int32_t));
     }
-    free(key);
     free(tmp);
-    builder B = {lo, hi, b->item, b->node, b->ibox, 1};
+    builder B = {lo, hi, key, b->item, b->node, b->ibox, 1};
     morton_node(&B, 0, 0, n);
+    free(key);
     b->n_nodes = B.n_nodes;
     return HBL_OK;
 }

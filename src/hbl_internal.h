@@ -412,7 +412,8 @@ typedef struct hbli_bvh {
 hbl_status hbli_bvh_build(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
                           hbl_diag *d);
 /* The same tree layout built faster, for one-shot queries (the self-intersection test):
- * items sorted along a Morton curve of their box centres (ties by id), halved by rank,
+ * items sorted along a Morton curve of their box centres (ties by id), split where the
+ * highest differing bit of the codes changes (octree cell boundaries; by rank on ties),
  * boxes bottom up. O(n) after an O(n) radix sort; looser boxes than hbli_bvh_build's
  * median splits, and another (still deterministic) traversal order. */
 hbl_status hbli_bvh_build_morton(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
