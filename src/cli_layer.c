@@ -228,27 +228,27 @@ static int parse_args(int argc, char **argv, const char **in, const char **out,
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "-o", &val)) != 0) {
-            if (rc < 0) return 1;
+            if (rc < 0) return hbl_cli_missing(argv[i]);
             *out = val;
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--valences", &val)) != 0) {
-            if (rc < 0) return 1;
+            if (rc < 0) return hbl_cli_missing(argv[i]);
             *valences = val;
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--inner", &val)) != 0) {
-            if (rc < 0) return 1;
+            if (rc < 0) return hbl_cli_missing(argv[i]);
             *inner = val;
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--format", &val)) != 0) {
-            if (rc < 0) return 1;
+            if (rc < 0) return hbl_cli_missing(argv[i]);
             *fmt = val;
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--out-format", &val)) != 0) {
-            if (rc < 0) return 1;
+            if (rc < 0) return hbl_cli_missing(argv[i]);
             *ofmt = val;
             continue;
         }
@@ -256,10 +256,17 @@ static int parse_args(int argc, char **argv, const char **in, const char **out,
             if (hbl_cli_num("--fraction", rc < 0 ? NULL : val, NULL, 0, 1, 10, 0, frac)) return 1;
             continue;
         }
-        if (argv[i][0] == '-' || *in) return 1;
+        if (argv[i][0] == '-' || *in) {
+            fprintf(stderr, "error: unknown option or extra argument '%s'\n", argv[i]);
+            return 1;
+        }
         *in = argv[i];
     }
-    return *in && *out ? 0 : 1;
+    if (!*in || !*out) {
+        fprintf(stderr, "error: %s\n", !*in ? "no input file" : "no output file (-o OUT)");
+        return 1;
+    }
+    return 0;
 }
 
 int hbl_cli_layer(int argc, char **argv)

@@ -159,15 +159,15 @@ int hbl_cli_valences(int argc, char **argv)
             return HBL_EXIT_OK;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "-o", &val)) != 0) {
-            if (rc < 0) goto bad;
+            if (rc < 0 && hbl_cli_missing(argv[i])) goto bad;
             out = val;
         } else if (!strcmp(argv[i], "--no-lns")) {
             o.no_lns = 1;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--dump-subproblems", &val)) != 0) {
-            if (rc < 0) goto bad;
+            if (rc < 0 && hbl_cli_missing(argv[i])) goto bad;
             dump = val;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--format", &val)) != 0) {
-            if (rc < 0) goto bad;
+            if (rc < 0 && hbl_cli_missing(argv[i])) goto bad;
             fmt = val;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--dt", &val)) != 0) {
             long n;
@@ -185,10 +185,13 @@ int hbl_cli_valences(int argc, char **argv)
             if (!strcmp(argv[i - 1], "--time-init")) o.cp.time_init = t == 0 ? 1e-9 : t;
             else o.cp.time_improve = t == 0 ? 1e-9 : t;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--propagation", &val)) != 0) {
-            if (rc < 0) goto bad;
+            if (rc < 0 && hbl_cli_missing(argv[i])) goto bad;
             if (!strcmp(val, "prop1")) o.cp.propagation = HBL_PROP_PROP1;
             else if (!strcmp(val, "table")) o.cp.propagation = HBL_PROP_TABLE;
-            else goto bad;
+            else {
+                fprintf(stderr, "error: --propagation '%s': expected prop1 or table\n", val);
+                goto bad;
+            }
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--fix-curve", &val)) != 0) {
             hbl_curve_rule r;
             if (hbl_cli_curve_option(rc < 0 ? NULL : val, &r)) goto bad;
@@ -205,12 +208,16 @@ int hbl_cli_valences(int argc, char **argv)
         } else if (!strcmp(argv[i], "--allow-self-intersections")) {
             allow_x = 1;
         } else if (argv[i][0] == '-' || in) {
+            fprintf(stderr, "error: unknown option or extra argument '%s'\n", argv[i]);
             goto bad;
         } else {
             in = argv[i];
         }
     }
-    if (!in || !out) goto bad;
+    if (!in || !out) {
+        fprintf(stderr, "error: %s\n", !in ? "no input file" : "no output file (-o VALENCES.txt)");
+        goto bad;
+    }
     {
         const char *what[] = {"input", "-o"};
         const char *paths[] = {in, out};

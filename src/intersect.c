@@ -42,7 +42,7 @@
 #include <stdlib.h>
 
 #define NEAR_RINGS 2
-#define FAN_MIN 48 /* faces at a vertex from which its faces' boxes are clipped */
+#define FAN_MIN 64 /* faces at a vertex from which its faces' boxes are clipped */
 #define FOLD_COS 0.70710678118654752 /* cos 45 degrees */
 
 typedef struct tri_set {

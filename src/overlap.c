@@ -409,7 +409,8 @@ hbl_status hbli_layer_overlaps_reference(const hbl_layer *l, int64_t *n, int32_t
  * the overlapping ones are made unique: the result is that of testing every pair of
  * intersecting quad boxes (hbli_layer_overlaps_reference). */
 
-#define STAR_MIN 48 /* triangles at a node that make it a star centre */
+#define STAR_MIN 256 /* triangles at a node that make it a star centre (below, the m^2
+                         pairs of the plain boxes cost less than the star rules) */
 
 typedef struct cand_set {
     int32_t *v; /* quad pairs (a < b), ids in the overlap numbering (wall first) */
@@ -668,6 +669,18 @@ static hbl_status clipped_tree(const tri_side *S, const int32_t *ids, int64_t n,
     return st;
 }
 
+/* Some node is a star centre (the count of overlap_candidates). */
+static int has_star(const hbl_layer *l)
+{
+    int32_t *cnt = calloc((size_t)(l->n_nodes > 0 ? l->n_nodes : 1), sizeof(int32_t));
+    if (!cnt) return 1; /* overlap_candidates reports the lack of memory */
+    int any = 0;
+    for (int64_t k = 0; k < 4 * l->n_inner && !any; k++) any = 2 * ++cnt[l->inner_vtx[k]] >= STAR_MIN;
+    for (int64_t k = 0; k < 4 * l->n_wall && !any; k++) any = 2 * ++cnt[l->wall_vtx[k]] >= STAR_MIN;
+    free(cnt);
+    return any;
+}
+
 /* Candidate quad pairs of the overlap test (see above). */
 static hbl_status overlap_candidates(const hbl_layer *l, cand_set *cs, hbl_diag *d)
 {
@@ -862,6 +875,8 @@ hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, h
     *pairs = NULL;
     hbl_status st = check_layer(l, "hbl_layer_overlaps", d);
     if (st != HBL_OK) return st;
+    /* without star centres the plain quad boxes are faster (half the items) */
+    if (!has_star(l)) return hbli_layer_overlaps_reference(l, n, pairs, d);
     cand_set cs = {NULL, 0, 0, 0};
     st = overlap_candidates(l, &cs, d);
     if (st != HBL_OK) {

@@ -923,7 +923,7 @@ static void drum_soup(hbl_soup *s, int m, double h)
 TEST(stars_same_pairs_as_boxes)
 {
     hbl_soup soup;
-    drum_soup(&soup, 96, 1.0);
+    drum_soup(&soup, 160, 1.0);
     hbl_mesh_options o;
     memset(&o, 0, sizeof o);
     o.no_geometry = 1;

@@ -210,6 +210,13 @@ expect_rc 1 "valences --dt -1" -- "$HEXBL" valences "$NX" -o "$T/u.txt" --dt -1
 expect_rc 1 "solve --time-improve inf" -- "$HEXBL" solve "$NX" --time-improve inf
 expect_rc 1 "untangle --time-limit inf" -- "$HEXBL" untangle "$NX" -o "$T/u.msh" --time-limit inf
 expect_rc 1 "disk --w nan" -- "$HEXBL" disk 3,3,3,3 --w nan
+# the stage commands name a missing value too
+for c in layer valences; do
+  expect_rc 1 "$c -o without a value" -- "$HEXBL" $c "$NX" -o
+  grep -q '^error: -o needs a value$' "$T/err" && ok || bad "$c -o without a value: $(head -n 1 "$T/err")"
+  expect_rc 1 "$c unknown option" -- "$HEXBL" $c "$NX" -o "$T/u.x" --bogus
+  grep -q "^error: unknown option or extra argument '--bogus'" "$T/err" && ok || bad "$c --bogus: $(head -n 1 "$T/err")"
+done
 # one --fix-curve parser for the main job and valences: the same verdicts
 for a in " 1,3=2" "+1,3=2" "1, 3=2" "1,1=2" "1,3=0" "1,3=5" "1,3=2x" "1,3" "a,b=same"; do
   expect_rc 1 "main --fix-curve '$a'" -- "$HEXBL" "$NX" -o "$T/u.msh" --fix-curve "$a"
