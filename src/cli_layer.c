@@ -3,10 +3,12 @@
  * 3.4 Algorithm 1 and 4.1) on a surface mesh, with the extrusion, solver or given
  * valences, written in any writer format; --check runs the validator (validate.c).
  */
+#define _POSIX_C_SOURCE 200809L
 #include "cli.h"
 
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 
 static void layer_usage(FILE *f)
@@ -15,6 +17,7 @@ static void layer_usage(FILE *f)
             "usage: hexbl layer IN -o OUT [--valences extrude|solve|FILE] [--inner INNER_OUT]\n"
             "                  [--check] [--thickness H | --thickness-ratio R] [--no-geometry]\n"
             "                  [--fraction F] [--format FMT] [--out-format FMT]\n"
+            "                  [--allow-self-intersections]\n"
             "Builds the all-hex boundary layer on the surface IN, conformal with its\n"
             "midpoint subdivision, and writes it to OUT (format from the extension):\n"
             "hexahedra with their class (extrusion / ideal_feature / irregular), the wall\n"
@@ -33,6 +36,8 @@ static void layer_usage(FILE *f)
             "                      placement, untangling or overlap handling)\n"
             "  --fraction F        with --no-geometry: inner nodes at F x the local edge\n"
             "                      length (default 0.3)\n"
+            "  --allow-self-intersections  build on a surface that crosses itself (by\n"
+            "                      default refused, exit 2)\n"
             "The summary line gives the hex quality (min/mean SICN and scaled Jacobian,\n"
             "inverted hexes) and the overlapping quad pairs of Q_I that remain.\n");
 }
@@ -94,6 +99,11 @@ static int32_t edge_between(const hbl_surface *s, int32_t a, int32_t b)
 static int read_valence_file(const char *path, const hbl_soup *soup, const hbl_surface *s,
                              int8_t *n)
 {
+    struct stat st;
+    if (stat(path, &st) == 0 && !S_ISREG(st.st_mode)) {
+        fprintf(stderr, "error: valence file %s: not a regular file\n", path);
+        return HBL_EXIT_INPUT;
+    }
     FILE *f = fopen(path, "r");
     if (!f) {
         fprintf(stderr, "error: cannot open valence file %s\n", path);
@@ -169,21 +179,22 @@ static int solve_valences(const hbl_surface *s, const hbl_ideal *id, int8_t *n, 
 
 /* ---- outputs --------------------------------------------------------------------------------- */
 
-/* Q_I alone (hbl_layer_inner_soup: oriented out of the volume the layer leaves free). */
-static int write_inner(const char *path, const char *fmt_name, const hbl_layer *l, hbl_diag *d)
+/* Q_I alone (hbl_layer_inner_soup: oriented out of the volume the layer leaves free),
+ * staged. */
+static int stage_inner(const char *path, const hbl_layer *l, hbl_output *staged, hbl_diag *d)
 {
     hbl_soup o;
     if (hbl_layer_inner_soup(l, &o, d) != HBL_OK) return hbl_cli_report(d);
-    hbl_format fmt = fmt_name ? hbl_format_from_name(fmt_name) : HBL_FMT_AUTO;
-    int rc = hbl_write(path, fmt, &o, NULL, d) != HBL_OK ? hbl_cli_report(d) : 0;
+    int rc = hbl_write_staged(path, HBL_FMT_AUTO, &o, NULL, staged, d) != HBL_OK
+                 ? hbl_cli_report(d) : 0;
     hbl_soup_free(&o);
     return rc;
 }
 
 static int parse_args(int argc, char **argv, const char **in, const char **out,
                       const char **valences, const char **inner, int *check, double *frac,
-                      hbl_geometry_options *geo, int *no_geometry, const char **fmt,
-                      const char **ofmt)
+                      hbl_geometry_options *geo, int *no_geometry, int *allow_x,
+                      const char **fmt, const char **ofmt)
 {
     for (int i = 1; i < argc; i++) {
         const char *val = NULL;
@@ -200,62 +211,74 @@ static int parse_args(int argc, char **argv, const char **in, const char **out,
             *no_geometry = 1;
             continue;
         }
+        if (!strcmp(argv[i], "--allow-self-intersections")) {
+            *allow_x = 1;
+            continue;
+        }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--thickness", &val)) != 0) {
-            if (rc < 0 || hbl_cli_parse_double(val, &geo->thickness) || !(geo->thickness > 0))
+            if (hbl_cli_num("--thickness", rc < 0 ? NULL : val, NULL, 0, 1, 1e15, 0,
+                            &geo->thickness))
                 return 1;
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--thickness-ratio", &val)) != 0) {
-            if (rc < 0 || hbl_cli_parse_double(val, &geo->thickness_ratio) ||
-                !(geo->thickness_ratio > 0) || geo->thickness_ratio > 100)
+            if (hbl_cli_num("--thickness-ratio", rc < 0 ? NULL : val, NULL, 0, 1, 100, 0,
+                            &geo->thickness_ratio))
                 return 1;
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "-o", &val)) != 0) {
-            if (rc < 0) return 1;
+            if (rc < 0) return hbl_cli_missing(argv[i]);
             *out = val;
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--valences", &val)) != 0) {
-            if (rc < 0) return 1;
+            if (rc < 0) return hbl_cli_missing(argv[i]);
             *valences = val;
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--inner", &val)) != 0) {
-            if (rc < 0) return 1;
+            if (rc < 0) return hbl_cli_missing(argv[i]);
             *inner = val;
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--format", &val)) != 0) {
-            if (rc < 0) return 1;
+            if (rc < 0) return hbl_cli_missing(argv[i]);
             *fmt = val;
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--out-format", &val)) != 0) {
-            if (rc < 0) return 1;
+            if (rc < 0) return hbl_cli_missing(argv[i]);
             *ofmt = val;
             continue;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "--fraction", &val)) != 0) {
-            if (rc < 0 || hbl_cli_parse_double(val, frac) || !(*frac > 0) || *frac > 10) return 1;
+            if (hbl_cli_num("--fraction", rc < 0 ? NULL : val, NULL, 0, 1, 10, 0, frac)) return 1;
             continue;
         }
-        if (argv[i][0] == '-' || *in) return 1;
+        if (argv[i][0] == '-' || *in) {
+            fprintf(stderr, "error: unknown option or extra argument '%s'\n", argv[i]);
+            return 1;
+        }
         *in = argv[i];
     }
-    return *in && *out ? 0 : 1;
+    if (!*in || !*out) {
+        fprintf(stderr, "error: %s\n", !*in ? "no input file" : "no output file (-o OUT)");
+        return 1;
+    }
+    return 0;
 }
 
 int hbl_cli_layer(int argc, char **argv)
 {
     const char *in = NULL, *out = NULL, *valences = "extrude", *inner = NULL, *fmt = NULL,
                *ofmt = NULL;
-    int check = 0, no_geometry = 0;
+    int check = 0, no_geometry = 0, allow_x = 0;
     double frac = 0.3;
     hbl_geometry_options geo;
     memset(&geo, 0, sizeof geo);
     int pa = parse_args(argc, argv, &in, &out, &valences, &inner, &check, &frac, &geo,
-                        &no_geometry, &fmt, &ofmt);
+                        &no_geometry, &allow_x, &fmt, &ofmt);
     if (pa < 0) return HBL_EXIT_OK;
     if (pa > 0) {
         layer_usage(stderr);
@@ -265,6 +288,13 @@ int hbl_cli_layer(int argc, char **argv)
     if (out_fmt == HBL_FMT_AUTO) {
         fprintf(stderr, "error: cannot tell the output format of %s (use --out-format)\n", out);
         return HBL_EXIT_USAGE;
+    }
+    {
+        int file = strcmp(valences, "extrude") && strcmp(valences, "solve");
+        const char *what[] = {"input", "--valences", "-o", "--inner"};
+        const char *paths[] = {in, file ? valences : NULL, out, inner};
+        int rc = hbl_cli_check_files(4, what, paths, 2);
+        if (rc) return rc;
     }
     hbl_diag d;
     memset(&d, 0, sizeof d);
@@ -280,7 +310,9 @@ int hbl_cli_layer(int argc, char **argv)
     int rc = hbl_cli_read(in, fmt, &soup, &d);
     if (rc) return rc;
     double t0 = 0, t_build = 0, t_check = 0;
-    if (hbl_surface_build(&soup, in, &s, &d) != HBL_OK || hbl_ideal_compute(&s, &id, &d) != HBL_OK) {
+    if (hbl_surface_build(&soup, in, &s, &d) != HBL_OK ||
+        (!allow_x && hbl_surface_check_self_intersections(&s, in, &d) != HBL_OK) ||
+        hbl_ideal_compute(&s, &id, &d) != HBL_OK) {
         rc = hbl_cli_report(&d);
         goto done;
     }
@@ -321,9 +353,16 @@ int hbl_cli_layer(int argc, char **argv)
         rc = hbl_cli_report(&d);
         goto done;
     }
-    if (hbl_write(out, out_fmt, &o, NULL, &d) != HBL_OK) rc = hbl_cli_report(&d);
+    /* both files or neither */
+    hbl_output staged[2];
+    memset(staged, 0, sizeof staged);
+    if (hbl_write_staged(out, out_fmt, &o, NULL, &staged[0], &d) != HBL_OK)
+        rc = hbl_cli_report(&d);
     hbl_soup_free(&o);
-    if (!rc && inner) rc = write_inner(inner, NULL, &l, &d);
+    if (!rc && inner) rc = stage_inner(inner, &l, &staged[1], &d);
+    for (int k = 0; k < 2 && !rc; k++)
+        if (hbl_output_commit(&staged[k], &d) != HBL_OK) rc = hbl_cli_report(&d);
+    for (int k = 0; k < 2; k++) hbl_output_discard(&staged[k]);
     if (!rc) {
         printf("layer: %lld nodes, %lld hexes (extrusion %lld, ideal_feature %lld, irregular "
                "%lld), %lld wall quads, %lld inner quads, built in %.3f s",

@@ -1,9 +1,11 @@
 /*
  * cli_util.c -- helpers shared by the hexbl subcommands.
  */
+#define _POSIX_C_SOURCE 200809L
 #include "cli.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -74,6 +76,69 @@ int hbl_cli_parse_long(const char *s, long *out)
     return 0;
 }
 
+static void fmt_bound(char *buf, size_t n, double x)
+{
+    if (x == HUGE_VAL) snprintf(buf, n, "inf");
+    else if (x == -HUGE_VAL) snprintf(buf, n, "-inf");
+    else snprintf(buf, n, "%g", x);
+}
+
+int hbl_cli_missing(const char *opt)
+{
+    fprintf(stderr, "error: %s needs a value\n", opt);
+    return 1;
+}
+
+int hbl_cli_num(const char *opt, const char *val, const char *what, double lo, int lo_open,
+                double hi, int hi_open, double *out)
+{
+    if (!val) return -hbl_cli_missing(opt);
+    char a[32], b[32];
+    fmt_bound(a, sizeof a, lo);
+    fmt_bound(b, sizeof b, hi);
+    double v;
+    const char *wrong = NULL;
+    if (hbl_cli_parse_double(val, &v)) {
+        char *end = NULL;
+        (void)strtod(val, &end);
+        wrong = end != val && *end == '\0' ? "out of range" : "not a number";
+    } else if (!isfinite(v)) {
+        wrong = "not finite";
+    } else if (v < lo || (lo_open && v == lo) || v > hi || (hi_open && v == hi)) {
+        wrong = "out of range";
+    }
+    if (wrong) {
+        fprintf(stderr, "error: %s '%s': %s, expected %s in %c%s, %s%c\n", opt, val, wrong,
+                what ? what : "a number", lo_open ? '(' : '[', a, b, hi_open ? ')' : ']');
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+int hbl_cli_int(const char *opt, const char *val, long lo, long hi, long *out)
+{
+    if (!val) return -hbl_cli_missing(opt);
+    long v;
+    const char *wrong = NULL;
+    if (hbl_cli_parse_long(val, &v)) {
+        char *end = NULL;
+        errno = 0;
+        (void)strtol(val, &end, 10);
+        wrong = end != val && *end == '\0' && errno == ERANGE ? "out of range"
+                                                                 : "not an integer";
+    } else if (v < lo || v > hi) {
+        wrong = "out of range";
+    }
+    if (wrong) {
+        fprintf(stderr, "error: %s '%s': %s, expected an integer in [%ld, %ld]\n", opt, val,
+                wrong, lo, hi);
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
 void hbl_cli_dump_subproblem(void *user, int32_t index, int32_t attempt, int32_t radius,
                              const hbl_problem *p, const int32_t *var_edge)
 {
@@ -91,8 +156,83 @@ void hbl_cli_dump_subproblem(void *user, int32_t index, int32_t attempt, int32_t
     }
 }
 
+/* What a path names, for hbl_cli_check_files: the file itself (device and inode) when it
+ * exists, else its folder (device and inode) and its last component. */
+typedef struct file_id {
+    int exists, known;
+    dev_t dev;
+    ino_t ino;
+    const char *base; /* last component when !exists */
+    size_t base_len;
+} file_id;
+
+static file_id identify(const char *path)
+{
+    file_id id;
+    memset(&id, 0, sizeof id);
+    struct stat st;
+    if (stat(path, &st) == 0) {
+        id.exists = id.known = 1;
+        id.dev = st.st_dev;
+        id.ino = st.st_ino;
+        return id;
+    }
+    const char *slash = strrchr(path, '/');
+    id.base = slash ? slash + 1 : path;
+    id.base_len = strlen(id.base);
+    char dir[4096];
+    size_t n = slash ? (size_t)(slash - path) : 0;
+    if (slash && n == 0) n = 1; /* "/name": the root */
+    if (n >= sizeof dir) return id;
+    if (slash) memcpy(dir, path, n);
+    else dir[n++] = '.';
+    dir[n] = '\0';
+    if (stat(dir, &st) == 0) {
+        id.known = 1;
+        id.dev = st.st_dev;
+        id.ino = st.st_ino;
+    }
+    return id;
+}
+
+static int same_file(const file_id *a, const file_id *b)
+{
+    if (!a->known || !b->known || a->exists != b->exists || a->dev != b->dev ||
+        a->ino != b->ino)
+        return 0;
+    return a->exists ||
+           (a->base_len == b->base_len && !memcmp(a->base, b->base, a->base_len));
+}
+
+int hbl_cli_check_files(int n, const char *const *what, const char *const *paths, int n_in)
+{
+    file_id id[16];
+    if (n > 16) n = 16;
+    for (int i = 0; i < n; i++) {
+        memset(&id[i], 0, sizeof id[i]);
+        if (paths[i] && strcmp(paths[i], "-") != 0) id[i] = identify(paths[i]);
+    }
+    for (int i = n_in; i < n; i++)
+        for (int j = 0; j < i; j++) {
+            if (!same_file(&id[i], &id[j])) continue;
+            if (j < n_in)
+                fprintf(stderr, "error: %s %s is the input file %s: refusing to overwrite it\n",
+                        what[i], paths[i], paths[j]);
+            else
+                fprintf(stderr, "error: %s %s and %s %s are one file: give each output its "
+                                "own name\n", what[j], paths[j], what[i], paths[i]);
+            return HBL_EXIT_USAGE;
+        }
+    return 0;
+}
+
 int hbl_cli_mkdir(const char *dir)
 {
+    struct stat st;
+    if (stat(dir, &st) == 0 && !S_ISDIR(st.st_mode)) {
+        fprintf(stderr, "error: --dump-subproblems '%s': exists and is not a directory\n", dir);
+        return -2;
+    }
     if (mkdir(dir, 0777) == 0 || errno == EEXIST) return 0;
     fprintf(stderr, "error: cannot create %s: %s\n", dir, strerror(errno));
     return -1;
@@ -128,6 +268,19 @@ int hbl_cli_parse_curve_rule(const char *arg, hbl_curve_rule *r)
     } else {
         if (val[0] < '1' || val[0] > '0' + HBL_CP_MAX_VALUE || val[1] != '\0') return -1;
         x.value = (int8_t)(val[0] - '0');
+    }
+    *r = x;
+    return 0;
+}
+
+int hbl_cli_curve_option(const char *val, hbl_curve_rule *r)
+{
+    hbl_curve_rule x;
+    if (!val) return -hbl_cli_missing("--fix-curve");
+    if (hbl_cli_parse_curve_rule(val, &x) || x.tag_a == x.tag_b) {
+        fprintf(stderr, "error: --fix-curve '%s': expected TAG1,TAG2=N, two different integer "
+                        "entity tags and N in [1, %d] or \"same\"\n", val, HBL_CP_MAX_VALUE);
+        return -1;
     }
     *r = x;
     return 0;

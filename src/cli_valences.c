@@ -7,6 +7,7 @@
 #include "cli.h"
 
 #include <errno.h>
+#include <limits.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -16,6 +17,7 @@ static void valences_usage(FILE *f)
                "                     [--time-init S] [--time-improve S] [--nodes N]\n"
                "                     [--propagation prop1|table] [--no-lns] [--format FMT]\n"
                "                     [--fix-curve TAG1,TAG2=N|same]... [--same-valence-per-curve]\n"
+               "                     [--allow-self-intersections]\n"
                "Ideal valences, decomposition into sub-problems (distance d_t, default 2) and\n"
                "branch and bound on each, then a large neighbourhood search on the incumbent\n"
                "(--no-lns: branch and bound alone, the whole --time-improve). Writes one line\n"
@@ -54,9 +56,10 @@ static int write_valences(const char *path, const hbl_surface *s, const hbl_vale
 /* Read, validate, ideal valences, curve constraints, solve, write. An exit code. */
 static int run_valences(const char *in, const char *out, const char *fmt, const char *dump,
                         hbl_valence_options *o, const hbl_curve_rule *rules, int32_t n_rules,
-                        int same_per_curve)
+                        int same_per_curve, int allow_x)
 {
-    if (dump && hbl_cli_mkdir(dump)) return HBL_EXIT_INPUT;
+    int mk = dump ? hbl_cli_mkdir(dump) : 0;
+    if (mk) return mk == -2 ? HBL_EXIT_USAGE : HBL_EXIT_INPUT;
     hbl_diag d;
     memset(&d, 0, sizeof d);
     d.log = hbl_cli_log_stderr;
@@ -66,6 +69,11 @@ static int run_valences(const char *in, const char *out, const char *fmt, const 
     hbl_surface s;
     if (hbl_surface_build(&soup, in, &s, &d) != HBL_OK) {
         hbl_soup_free(&soup);
+        return hbl_cli_report(&d);
+    }
+    if (!allow_x && hbl_surface_check_self_intersections(&s, in, &d) != HBL_OK) {
+        hbl_soup_free(&soup);
+        hbl_surface_free(&s);
         return hbl_cli_report(&d);
     }
     hbl_soup_free(&soup);
@@ -142,7 +150,7 @@ int hbl_cli_valences(int argc, char **argv)
     memset(&o, 0, sizeof o);
     hbl_curve_rule *rules = NULL;
     int32_t n_rules = 0;
-    int same_per_curve = 0;
+    int same_per_curve = 0, allow_x = 0;
     int exit_rc = HBL_EXIT_OK;
     for (int i = 1; i < argc; i++) {
         int rc;
@@ -151,42 +159,42 @@ int hbl_cli_valences(int argc, char **argv)
             return HBL_EXIT_OK;
         }
         if ((rc = hbl_cli_opt(argc, argv, &i, "-o", &val)) != 0) {
-            if (rc < 0) goto bad;
+            if (rc < 0 && hbl_cli_missing(argv[i])) goto bad;
             out = val;
         } else if (!strcmp(argv[i], "--no-lns")) {
             o.no_lns = 1;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--dump-subproblems", &val)) != 0) {
-            if (rc < 0) goto bad;
+            if (rc < 0 && hbl_cli_missing(argv[i])) goto bad;
             dump = val;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--format", &val)) != 0) {
-            if (rc < 0) goto bad;
+            if (rc < 0 && hbl_cli_missing(argv[i])) goto bad;
             fmt = val;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--dt", &val)) != 0) {
             long n;
-            if (rc < 0 || hbl_cli_parse_long(val, &n) || n < 0 || n > 1000000) goto bad;
+            if (hbl_cli_int("--dt", rc < 0 ? NULL : val, 0, 1000000, &n)) goto bad;
             o.dt = (int32_t)n;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--nodes", &val)) != 0) {
             long n;
-            if (rc < 0 || hbl_cli_parse_long(val, &n) || n < 0) goto bad;
+            if (hbl_cli_int("--nodes", rc < 0 ? NULL : val, 0, LONG_MAX, &n)) goto bad;
             o.cp.max_nodes = n;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--time-init", &val)) != 0 ||
                    (rc = hbl_cli_opt(argc, argv, &i, "--time-improve", &val)) != 0) {
             double t;
-            if (rc < 0 || hbl_cli_parse_double(val, &t)) goto bad;
+            if (hbl_cli_num(argv[i - (rc > 0)], rc < 0 ? NULL : val, "seconds", 0, 0, 1e9, 0, &t))
+                goto bad;
             if (!strcmp(argv[i - 1], "--time-init")) o.cp.time_init = t == 0 ? 1e-9 : t;
             else o.cp.time_improve = t == 0 ? 1e-9 : t;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--propagation", &val)) != 0) {
-            if (rc < 0) goto bad;
+            if (rc < 0 && hbl_cli_missing(argv[i])) goto bad;
             if (!strcmp(val, "prop1")) o.cp.propagation = HBL_PROP_PROP1;
             else if (!strcmp(val, "table")) o.cp.propagation = HBL_PROP_TABLE;
-            else goto bad;
-        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--fix-curve", &val)) != 0) {
-            hbl_curve_rule r;
-            if (rc < 0 || hbl_cli_parse_curve_rule(val, &r)) {
-                fprintf(stderr, "error: --fix-curve %s: expected TAG1,TAG2=N with N 1..%d or "
-                                "\"same\"\n", rc < 0 ? "" : val, HBL_CP_MAX_VALUE);
+            else {
+                fprintf(stderr, "error: --propagation '%s': expected prop1 or table\n", val);
                 goto bad;
             }
+        } else if ((rc = hbl_cli_opt(argc, argv, &i, "--fix-curve", &val)) != 0) {
+            hbl_curve_rule r;
+            if (hbl_cli_curve_option(rc < 0 ? NULL : val, &r)) goto bad;
             hbl_curve_rule *nr = realloc(rules, ((size_t)n_rules + 1) * sizeof *nr);
             if (!nr) {
                 fprintf(stderr, "error: out of memory\n");
@@ -197,14 +205,28 @@ int hbl_cli_valences(int argc, char **argv)
             rules[n_rules++] = r;
         } else if (!strcmp(argv[i], "--same-valence-per-curve")) {
             same_per_curve = 1;
+        } else if (!strcmp(argv[i], "--allow-self-intersections")) {
+            allow_x = 1;
         } else if (argv[i][0] == '-' || in) {
+            fprintf(stderr, "error: unknown option or extra argument '%s'\n", argv[i]);
             goto bad;
         } else {
             in = argv[i];
         }
     }
-    if (!in || !out) goto bad;
-    exit_rc = run_valences(in, out, fmt, dump, &o, rules, n_rules, same_per_curve);
+    if (!in || !out) {
+        fprintf(stderr, "error: %s\n", !in ? "no input file" : "no output file (-o VALENCES.txt)");
+        goto bad;
+    }
+    {
+        const char *what[] = {"input", "-o"};
+        const char *paths[] = {in, out};
+        if (hbl_cli_check_files(2, what, paths, 1)) {
+            free(rules);
+            return HBL_EXIT_USAGE;
+        }
+    }
+    exit_rc = run_valences(in, out, fmt, dump, &o, rules, n_rules, same_per_curve, allow_x);
     free(rules);
     return exit_rc;
 bad:

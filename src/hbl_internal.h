@@ -35,6 +35,12 @@ void hbli_info(hbl_diag *d, int level, const char *fmt, ...) HBLI_PRINTF(3, 4);
 
 /* Shorthand for allocation failures. */
 hbl_status hbli_nomem(hbl_diag *d, const char *what);
+/* io.c: a new temporary file "<folder of path>/.hbl<pid>_<n>.tmp" open for writing in *f
+ * (its name in *tmp, to free). */
+hbl_status hbli_tmp_create(const char *path, FILE **f, char **tmp, hbl_diag *d);
+/* io.c: the whole regular file path in *data (NUL-terminated, *size bytes, to free);
+ * anything but a regular file is refused ("not-a-file"), at most its size is read. */
+hbl_status hbli_load_file(const char *path, char **data, size_t *size, hbl_diag *d);
 
 /* Overflow-checked allocation helpers: NULL on overflow or failure. n may be 0 (then a
  * non-NULL 1-byte block is returned so that callers can treat NULL as failure). */
@@ -375,6 +381,18 @@ void hbli_ray_triangle(const double *p, const double *a, const double *b, const 
                        int *crossings, int *on_wall);
 int hbli_triangles_overlap(const int32_t t[3], const double *const pt[3], const int32_t u[3],
                            const double *const pu[3]);
+/* overlap.c: hbl_layer_overlaps by testing every pair of intersecting quad boxes (the
+ * candidates before the star rules); the same result, quadratic at high-valence nodes.
+ * For the tests. */
+hbl_status hbli_layer_overlaps_reference(const hbl_layer *l, int64_t *n, int32_t **pairs,
+                                         hbl_diag *d);
+/* overlap.c: squared distance from p to the triangle abc (floating point). */
+double hbli_point_triangle_d2(const double *p, const double *a, const double *b,
+                              const double *c);
+/* overlap.c: a box holding the part of triangle (xyz + 3 v[k]) outside the balls of radius
+ * r[v[k]] (> 0; r NULL or r[.] <= 0: no ball) around its corners. */
+void hbli_clipped_triangle_box(const double *xyz, const int32_t v[3], const double *r,
+                               double *lo, double *hi);
 
 /* Vertices where the wall folds flat onto itself (place.c): the endpoints of the edges of
  * interior angle alpha[e] < HBLI_FOLD_FLAT and their neighbours; a mask [nv], NULL when
@@ -405,6 +423,13 @@ typedef struct hbli_bvh {
  * error, HBL_ERR_INPUT). Memory O(n). */
 hbl_status hbli_bvh_build(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
                           hbl_diag *d);
+/* The same tree layout built faster, for one-shot queries (the self-intersection test):
+ * items sorted along a Morton curve of their box centres (ties by id), split where the
+ * highest differing bit of the codes changes (octree cell boundaries; by rank on ties),
+ * boxes bottom up. O(n) after an O(n) radix sort; looser boxes than hbli_bvh_build's
+ * median splits, and another (still deterministic) traversal order. */
+hbl_status hbli_bvh_build_morton(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
+                                 hbl_diag *d);
 void hbli_bvh_free(hbli_bvh *b);
 /* Every pair i < j of items whose closed boxes overlap, each reported once to pair(user,
  * i, j) in a deterministic order; a non-zero return stops the walk and is returned. */

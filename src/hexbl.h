@@ -172,6 +172,24 @@ typedef struct hbl_write_options {
 hbl_status hbl_write(const char *path, hbl_format fmt, const hbl_soup *s,
                      const hbl_write_options *opts, hbl_diag *d);
 
+/* All outputs or none. A staged output is written completely under a short temporary
+ * name in the target's folder (".hbl<pid>_<n>.tmp", whatever the length of the target's
+ * name) and becomes the target only with hbl_output_commit (a rename); hbl_output_discard
+ * removes it. Write every output of a run staged, then commit them all, and a failure
+ * on any of them leaves none. hbl_write is hbl_write_staged + hbl_output_commit. On
+ * failure of a *_staged call nothing is left and *o needs no discard. */
+typedef struct hbl_output {
+    char *path; /* [owned] the target */
+    char *tmp;  /* [owned] the temporary file; NULL once committed or discarded */
+} hbl_output;
+hbl_status hbl_write_staged(const char *path, hbl_format fmt, const hbl_soup *s,
+                            const hbl_write_options *opts, hbl_output *o, hbl_diag *d);
+/* A text file (a report) staged the same way. */
+hbl_status hbl_text_write_staged(const char *path, const char *text, hbl_output *o,
+                                 hbl_diag *d);
+hbl_status hbl_output_commit(hbl_output *o, hbl_diag *d);
+void hbl_output_discard(hbl_output *o);
+
 /* ------------------------------------------------------------------------------------ */
 /* Validated surface (surface.c)                                                        */
 /* ------------------------------------------------------------------------------------ */
@@ -222,6 +240,16 @@ hbl_status hbl_surface_build(const hbl_soup *s, const char *name, hbl_surface *o
 hbl_status hbl_surface_build_take(hbl_soup *soup, const char *name, hbl_surface *out,
                                   hbl_diag *d);
 void hbl_surface_free(hbl_surface *s);
+
+/* A surface that crosses itself has no inside: HBL_ERR_INPUT, kind "self-intersection",
+ * naming two crossing faces (1-based input face ids; d->element the first) and a point
+ * where they meet. Faces are fans of triangles from their first corner; two faces cross
+ * when they meet outside the vertices and edge they have in common (exact predicates:
+ * touching counts, a gap however small does not). A bounding-volume hierarchy keeps it
+ * O(n log n). hbl_surface_build does not run it; hbl_mesh_soup does unless
+ * allow_self_intersections. name: for the message (NULL: "surface"). */
+hbl_status hbl_surface_check_self_intersections(const hbl_surface *s, const char *name,
+                                                hbl_diag *d);
 
 /* ------------------------------------------------------------------------------------ */
 /* Ideal valences (ideal.c, paper section 3 and 4.3)                                    */
@@ -1032,6 +1060,7 @@ typedef struct hbl_mesh_options {
                                  report its quality (timed apart, t_extrusion; its geometry
                                  gets half of geometry.time_geometry, no degradation) */
     int no_check;             /* 1: skip hbl_layer_validate (cheap: on by default) */
+    int allow_self_intersections; /* 1: skip hbl_surface_check_self_intersections */
     /* Degradation (paper 5.4): hexes left inverted by the geometry stage (after its
      * thinning rounds) are fixed by simpler configurations where they are: the valences
      * around their vertex are re-solved with its non-2 valences moved one step towards 2,
