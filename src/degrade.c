@@ -23,7 +23,9 @@
  * highest minimum SICN) and the best one is kept.
  *
  * What stays inverted is blamed on its surface vertex (corner 0 of the hex): the surface
- * ("wall-quad": a Q_s quad at the vertex is already inverted or flat; "folded-wall": the
+ * ("wall-quad": a Q_s quad at the vertex is already inverted or flat; "wall-crossing":
+ * a face at the vertex crosses a neighbouring face of the input, or lies folded flat on
+ * another, hbl_mesh_result.crossing_face; "folded-wall": the
  * wall folds flat onto itself within a ring of it, hbli_flat_fold_vertices, where no layer
  * has room and the ladder does not try), the user's fixed
  * valences or curve groups ("user-constraint"), the ladder's end
@@ -451,7 +453,11 @@ static hbl_status stuck_list(dctx *c, const dstate *best, const int64_t *cnt, in
         x->min_sicn = hmin;
         /* a vertex the ladder never reached was not tried (rounds off or out), one it
          * reached but did not finish was stopped by the budget or by nothing changing */
+        int crossing = 0;
+        for (int64_t j = s->star_off[v]; c->in->crossing_face && j < s->star_off[v + 1]; j++)
+            crossing |= c->in->crossing_face[s->star_face[j]] != 0;
         const char *why = wall                         ? "wall-quad"
+                          : crossing                   ? "wall-crossing"
                           : c->folded && c->folded[v]  ? "folded-wall"
                           : c->blocked[v]              ? "user-constraint"
                           : c->level[v] >= LEVEL_MAX   ? "no-placeable-configuration"

@@ -400,6 +400,12 @@ void hbli_clipped_triangle_box(const double *xyz, const int32_t v[3], const doub
 #define HBLI_FOLD_FLAT 1e-6
 uint8_t *hbli_flat_fold_vertices(const hbl_surface *s, const double *alpha, int *oom);
 
+/* hbl_surface_check_self_intersections, and face_mark [nf] (or NULL): 1 on both faces of
+ * every crossing it does not count, the local defects (neighbouring faces that cross,
+ * faces folded flat onto each other; intersect.c), which no layer can make valid. */
+hbl_status hbli_surface_self_intersections(const hbl_surface *s, const char *name,
+                                           uint8_t *face_mark, hbl_diag *d);
+
 /* ---- bounding-volume hierarchy over boxes (bvh.c) -------------------------------------
  * A static binary tree of axis-aligned boxes (one per item: a wall quad, a Q_I quad, a
  * triangle), built once by median splits on the longest axis, so that its shape and every
@@ -498,6 +504,7 @@ typedef struct hbli_degrade_in {
     const int32_t *group_edge;
     int32_t max_rounds;      /* 0: none (only the list of what stays inverted) */
     int32_t quality_rounds;  /* hbl_mesh_options.quality_rounds */
+    const uint8_t *crossing_face; /* [nf] or NULL: hbl_mesh_result.crossing_face */
     const int32_t *force;    /* vertices simplified in the first round whatever happens */
     int32_t n_force;
     double deadline;         /* hbli_now() time the stage ends, 0: none */

@@ -947,7 +947,10 @@ hbl_status hbl_layer_outside_nodes(const hbl_layer *l, int64_t *n, int32_t **nod
 
 /* A surface vertex where hexes stay inverted after the degradation (see hbl_mesh_options),
  * with the reason: "wall-quad" (a Q_s quad corner at the vertex has non-positive area: the
- * surface mesh is already bad there), "folded-wall" (the wall folds flat onto itself within
+ * surface mesh is already bad there), "wall-crossing" (a face at the vertex crosses a
+ * neighbouring face of the input or lies folded flat on another: a local self-intersection
+ * that the self-intersection test tolerates, hbl_mesh_result.crossing_face), "folded-wall"
+ * (the wall folds flat onto itself within
  * one ring of the vertex, an edge of interior angle 0: no thickness for any layer),
  * "user-constraint" (a simpler configuration would
  * change an edge the user fixed), "no-placeable-configuration" (every configuration tried,
@@ -1097,6 +1100,10 @@ typedef struct hbl_mesh_result {
     hbl_layer layer;          /* with its geometry */
     hbl_geometry_result geometry;
     hbl_report report;
+    uint8_t *crossing_face;   /* [surface.nf] or NULL: 1 where the input crosses itself
+                                 locally (faces crossing a neighbour, or folded flat onto
+                                 another: what the self-intersection test tolerates); the
+                                 places left inverted there are "wall-crossing" */
 } hbl_mesh_result;
 
 /*

@@ -54,6 +54,7 @@ typedef struct tri_set {
     int64_t folds;              /* crossings of faces folded flat onto each other, idem */
     int32_t *mark, *queue, epoch; /* near_faces: [nv] stamps, [nv] breadth-first queue */
     int32_t skip;                 /* face_d2: faces with this vertex are skipped */
+    uint8_t *face_mark;           /* [nf] or NULL: 1 on both faces of a local defect */
 } tri_set;
 
 static void sub3(const double *a, const double *b, double *r)
@@ -258,10 +259,12 @@ static int test_pair(void *user, int32_t f, int32_t g)
             if ((cf || cg) && !faces_meet(T, f, cf, g, cg)) return 0;
     if (cross_cos(T) < -FOLD_COS) {
         T->folds++;
+        if (T->face_mark) T->face_mark[f] = T->face_mark[g] = 1;
         return 0;
     }
     if (near_faces(T, f, g)) {
         T->local++;
+        if (T->face_mark) T->face_mark[f] = T->face_mark[g] = 1;
         return 0;
     }
     memcpy(T->hit_t, keep_t, sizeof keep_t);
@@ -352,6 +355,12 @@ static void witness(const tri_set *T, double *out)
 hbl_status hbl_surface_check_self_intersections(const hbl_surface *s, const char *name,
                                                 hbl_diag *d)
 {
+    return hbli_surface_self_intersections(s, name, NULL, d);
+}
+
+hbl_status hbli_surface_self_intersections(const hbl_surface *s, const char *name,
+                                           uint8_t *face_mark, hbl_diag *d)
+{
     if (!s || (s->nf > 0 && (!s->f_off || !s->f_vtx || !s->xyz)))
         return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0,
                          "hbl_surface_check_self_intersections: no surface");
@@ -360,6 +369,7 @@ hbl_status hbl_surface_check_self_intersections(const hbl_surface *s, const char
     tri_set T;
     memset(&T, 0, sizeof T);
     T.s = s;
+    T.face_mark = face_mark;
     double *lo = hbli_malloc((size_t)s->nf * 3, sizeof(double));
     double *hi = hbli_malloc((size_t)s->nf * 3, sizeof(double));
     hbl_status st = HBL_OK;

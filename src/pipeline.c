@@ -297,6 +297,7 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
                      : o->max_degrade_rounds > 0             ? o->max_degrade_rounds
                                                              : 8;
     din.quality_rounds = din.max_rounds > 0 && o->quality_rounds > 0 ? o->quality_rounds : 0;
+    din.crossing_face = out->crossing_face;
     din.force = o->force_simplify;
     din.n_force = o->force_simplify ? o->n_force_simplify : 0;
     din.deadline = deadline;
@@ -463,8 +464,12 @@ hbl_status hbl_mesh_soup(const hbl_soup *soup, const char *name, const hbl_mesh_
     int64_t warnings0 = d ? d->n_warnings : 0;
     double t0 = hbli_now(), c0 = cpu_now();
     hbl_status st = hbl_surface_build(soup, name, &out->surface, d);
-    if (st == HBL_OK && !o->allow_self_intersections)
-        st = hbl_surface_check_self_intersections(&out->surface, name, d);
+    if (st == HBL_OK && !o->allow_self_intersections) {
+        out->crossing_face = hbli_calloc((size_t)out->surface.nf + 1, 1);
+        st = out->crossing_face
+                 ? hbli_surface_self_intersections(&out->surface, name, out->crossing_face, d)
+                 : hbli_nomem(d, "self-intersection test");
+    }
     r->t_surface = hbli_now() - t0;
     if (st == HBL_OK) {
         const hbl_surface *s = &out->surface;
@@ -525,6 +530,7 @@ void hbl_mesh_result_free(hbl_mesh_result *r)
     hbl_geometry_result_free(&r->geometry);
     free(r->report.sub);
     free(r->report.stuck);
+    free(r->crossing_face);
     memset(r, 0, sizeof *r);
 }
 

@@ -3,7 +3,9 @@
  * a vertex poking through the opposite face of a box; the diag names the faces. */
 #include "test.h"
 
+#include "hbl_internal.h"
 #include "hexbl.h"
+#include "testmesh.h"
 
 /* Two axis-aligned cubes [0,1]^3 and [dx, dx+1] x [0.3, 1.3] x [0.2, 1.2] (6 quads each,
  * outward), built and checked; the status, and the diag in *d. */
@@ -140,11 +142,74 @@ TEST(fans)
     CHECK(fan(400, 1, inside, 0.05, &d) == HBL_OK); /* a cavity: no crossing */
 }
 
+/* A local defect: the centre vertex of a cube's top face (4 x 4 quads) pushed out past the
+ * side x = 1 and a little down, so its quads cross the side's quads next to them. The test
+ * tolerates it (a warning, no refusal) and marks the crossing faces, and the pipeline
+ * returns the same marks. Hexes left inverted at those faces would be blamed on the input
+ * ("wall-crossing"); on this shape the layer has none, so that part is checked on the
+ * corpus runs (mambo_S24: its 8 places left inverted all sit at its 14 local crossings). */
+TEST(local_defect_marked_and_blamed)
+{
+    hbl_soup soup;
+    tm_cube(&soup, 4);
+    hbl_surface s;
+    hbl_diag d = {0};
+    CHECK(hbl_surface_build(&soup, "cube", &s, &d) == HBL_OK);
+    hbl_soup_free(&soup);
+    int32_t v = -1;
+    for (int32_t i = 0; i < s.nv; i++) {
+        const double *p = s.xyz + 3 * (int64_t)i;
+        if (fabs(p[0] - 0.5) < 1e-12 && fabs(p[1] - 0.5) < 1e-12 && fabs(p[2] - 1) < 1e-12) v = i;
+    }
+    CHECK(v >= 0);
+    if (v < 0) return;
+    s.xyz[3 * v] = 1.1;
+    s.xyz[3 * v + 2] = 0.95;
+    uint8_t *m = calloc((size_t)s.nf, 1);
+    hbl_diag e = {0};
+    CHECK(hbli_surface_self_intersections(&s, "pushed", m, &e) == HBL_OK);
+    int32_t marked = 0, at_v = 0;
+    for (int32_t f = 0; f < s.nf; f++) {
+        marked += m[f];
+        for (int64_t k = s.f_off[f]; k < s.f_off[f + 1]; k++) at_v += m[f] && s.f_vtx[k] == v;
+    }
+    CHECKF(marked > 0 && at_v > 0 && e.n_warnings == 1, "%d faces marked, %d at the vertex, %lld "
+           "warnings", marked, at_v, (long long)e.n_warnings);
+    /* the same through the pipeline */
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    hbl_mesh_result r;
+    hbl_diag dp = {0};
+    hbl_status st = hbl_mesh_arrays(s.nv, s.xyz, s.nf, s.f_off, s.f_vtx, NULL, &o, &r, &dp);
+    CHECKF(st == HBL_OK, "pipeline: %s", dp.message);
+    int same = st == HBL_OK && r.crossing_face && r.surface.nf == s.nf;
+    for (int32_t f = 0; same && f < s.nf; f++) same = (r.crossing_face[f] != 0) == (m[f] != 0);
+    CHECK(same);
+    int blamed = 0, other = 0;
+    for (int64_t i = 0; st == HBL_OK && i < r.report.n_stuck; i++) {
+        const hbl_stuck_vertex *x = &r.report.stuck[i];
+        int on = 0;
+        for (int64_t k = r.surface.star_off[x->vertex]; k < r.surface.star_off[x->vertex + 1]; k++)
+            on |= r.crossing_face[r.surface.star_face[k]] != 0;
+        if (on) blamed += !strcmp(x->reason, "wall-crossing") || !strcmp(x->reason, "wall-quad");
+        else other++;
+    }
+    CHECKF(st != HBL_OK || r.report.quality.n_inverted == 0 || blamed > 0,
+           "%lld inverted hexes, none blamed on the crossing", (long long)r.report.quality.n_inverted);
+    if (st == HBL_OK && getenv("HBL_TEST_VERBOSE"))
+        printf("local defect: %lld inverted, %d places blamed on the crossing, %d elsewhere\n",
+               (long long)r.report.quality.n_inverted, blamed, other);
+    hbl_mesh_result_free(&r);
+    free(m);
+    hbl_surface_free(&s);
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
     RUN(cubes_apart_touching_crossing);
     RUN(single_cube_and_bad_argument);
     RUN(fans);
+    RUN(local_defect_marked_and_blamed);
     TEST_MAIN_END();
 }
