@@ -298,12 +298,13 @@ static hbl_status quad_tree(const double *xyz, int64_t n, const int32_t *v, hbli
     return st;
 }
 
-static void quad_box(const double *xyz, const int32_t *v, double *lo, double *hi)
+/* Bounding box of the n corners v[0..n-1] (node ids into xyz). */
+static void corners_box(const double *xyz, const int32_t *v, int n, double *lo, double *hi)
 {
     for (int c = 0; c < 3; c++) {
         lo[c] = INFINITY;
         hi[c] = -INFINITY;
-        for (int k = 0; k < 4; k++) {
+        for (int k = 0; k < n; k++) {
             double x = xyz[3 * (int64_t)v[k] + c];
             lo[c] = x < lo[c] ? x : lo[c];
             hi[c] = x > hi[c] ? x : hi[c];
@@ -371,7 +372,7 @@ hbl_status hbli_layer_overlaps_reference(const hbl_layer *l, int64_t *n, int32_t
     if (st == HBL_OK && hbli_bvh_self_pairs(&ti, inner_pair, &c)) st = hbli_nomem(d, "overlap pairs");
     for (int64_t q = 0; st == HBL_OK && q < l->n_inner; q++) {
         double lo[3], hi[3];
-        quad_box(l->xyz, l->inner_vtx + 4 * q, lo, hi);
+        corners_box(l->xyz, l->inner_vtx + 4 * q, 4, lo, hi);
         c.inner = (int32_t)q;
         if (hbli_bvh_query_box(&tw, lo, hi, wall_pair, &c)) st = hbli_nomem(d, "overlap pairs");
     }
@@ -507,19 +508,6 @@ static double near_tri(void *user, int32_t t, const double p[3])
     if (v[0] == c->node || v[1] == c->node || v[2] == c->node) return INFINITY;
     const double *x = c->S->xyz;
     return hbli_point_triangle_d2(p, x + 3 * (int64_t)v[0], x + 3 * (int64_t)v[1], x + 3 * (int64_t)v[2]);
-}
-
-static void tri_box(const double *xyz, const int32_t v[3], double *lo, double *hi)
-{
-    for (int c = 0; c < 3; c++) {
-        lo[c] = INFINITY;
-        hi[c] = -INFINITY;
-        for (int k = 0; k < 3; k++) {
-            double x = xyz[3 * (int64_t)v[k] + c];
-            lo[c] = x < lo[c] ? x : lo[c];
-            hi[c] = x > hi[c] ? x : hi[c];
-        }
-    }
 }
 
 /* Box of triangle v minus the balls of radius r[node] (> 0 for centres) around its
@@ -728,7 +716,7 @@ static hbl_status overlap_candidates(const hbl_layer *l, cand_set *cs, hbl_diag 
             for (int64_t t = 0; t < n; t++) {
                 int32_t v[3];
                 tri_corners(S, t, v);
-                tri_box(S->xyz, v, lo + 3 * t, hi + 3 * t);
+                corners_box(S->xyz, v, 3, lo + 3 * t, hi + 3 * t);
             }
             if (n > 0) st = hbli_bvh_build(side ? &tw_full : &ti_full, (int32_t)n, lo, hi, d);
         }
