@@ -71,6 +71,16 @@ void hbli_info(hbl_diag *d, int level, const char *fmt, ...)
     va_end(ap);
 }
 
+void hbli_pass_error(hbl_diag *d, const hbl_diag *q)
+{
+    if (!d || d->status != HBL_OK || q->status == HBL_OK) return;
+    d->status = q->status;
+    memcpy(d->kind, q->kind, sizeof d->kind);
+    memcpy(d->message, q->message, sizeof d->message);
+    d->line = q->line;
+    d->element = q->element;
+}
+
 hbl_status hbli_nomem(hbl_diag *d, const char *what)
 {
     return hbli_fail(d, HBL_ERR_NOMEM, "out-of-memory", 0, 0, "out of memory allocating %s",

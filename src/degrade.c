@@ -144,16 +144,6 @@ static void quiet_log(void *user, int level, const char *line)
     if (d && d->log) d->log(d->log_user, level == 0 ? 2 : level < 2 ? 2 : level, line);
 }
 
-/* The first error of a sub-call's diag into the caller's (its log stays its own). */
-static void pass_error(hbl_diag *d, const hbl_diag *q)
-{
-    if (!d || d->status != HBL_OK || q->status == HBL_OK) return;
-    d->status = q->status;
-    memcpy(d->kind, q->kind, sizeof d->kind);
-    memcpy(d->message, q->message, sizeof d->message);
-    d->line = q->line;
-    d->element = q->element;
-}
 
 /* ---- the ladder ---------------------------------------------------------------------------- */
 
@@ -631,7 +621,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         st = hbl_layer_build(s, nn, in->id, in->lopt, &nx.l, &qd);
         if (st == HBL_OK) st = hbl_layer_validate(s, nn, &nx.l, &qd);
         if (st != HBL_OK) {
-            pass_error(d, &qd);
+            hbli_pass_error(d, &qd);
             dstate_free(&nx);
             goto done;
         }
@@ -653,7 +643,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         st = hbl_layer_geometry(s, &nx.l, &go, &nx.g, &qd);
         free(keep);
         if (st != HBL_OK) {
-            pass_error(d, &qd);
+            hbli_pass_error(d, &qd);
             dstate_free(&nx);
             goto done;
         }

@@ -400,6 +400,10 @@ void hbli_clipped_triangle_box(const double *xyz, const int32_t v[3], const doub
 #define HBLI_FOLD_FLAT 1e-6
 uint8_t *hbli_flat_fold_vertices(const hbl_surface *s, const double *alpha, int *oom);
 
+/* The first error of a sub-call's diag q into the caller's d (q's log stays its own);
+ * nothing when d already holds one or q has none. */
+void hbli_pass_error(hbl_diag *d, const hbl_diag *q);
+
 /* hbl_surface_check_self_intersections, and face_mark [nf] (or NULL): 1 on both faces of
  * every crossing it does not count, the local defects (neighbouring faces that cross,
  * faces folded flat onto each other; intersect.c), which no layer can make valid. */
@@ -458,6 +462,11 @@ double hbli_bvh_ray(const hbli_bvh *b, const double o[3], const double dir[3], d
                     double (*hit)(void *user, int32_t item, const double o[3],
                                   const double dir[3], double tmax),
                     void *user, int32_t *best);
+
+/* Boxes of the surface's faces (surface.c): lo, hi [3 nf] (corner-wise min and max), and
+ * the median-split tree over them (the root box bounds the whole surface). */
+void hbli_face_boxes(const hbl_surface *s, double *lo, double *hi);
+hbl_status hbli_face_tree(const hbl_surface *s, hbli_bvh *t, hbl_diag *d);
 
 /* ---- thickness field (thickness.c) ----------------------------------------------------
  * The layer's thickness per wall vertex before placement: capped by the distance to the

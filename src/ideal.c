@@ -182,32 +182,6 @@ static int probe_face(void *user, int32_t f)
     return c->on_wall;
 }
 
-static hbl_status face_tree(const hbl_surface *s, hbli_bvh *t, double *xmax, hbl_diag *d)
-{
-    double *lo = hbli_malloc((size_t)s->nf * 3, sizeof(double));
-    double *hi = hbli_malloc((size_t)s->nf * 3, sizeof(double));
-    hbl_status st = HBL_OK;
-    memset(t, 0, sizeof *t);
-    *xmax = -INFINITY;
-    if (!lo || !hi) st = hbli_nomem(d, "ideal valences");
-    for (int32_t f = 0; st == HBL_OK && f < s->nf; f++)
-        for (int c = 0; c < 3; c++) {
-            double a = INFINITY, b = -INFINITY;
-            for (int64_t k = s->f_off[f]; k < s->f_off[f + 1]; k++) {
-                double x = s->xyz[3 * (int64_t)s->f_vtx[k] + c];
-                a = x < a ? x : a;
-                b = x > b ? x : b;
-            }
-            lo[3 * f + c] = a;
-            hi[3 * f + c] = b;
-            if (c == 0 && b > *xmax) *xmax = b;
-        }
-    if (st == HBL_OK) st = hbli_bvh_build(t, s->nf, lo, hi, d);
-    free(lo);
-    free(hi);
-    return st;
-}
-
 /* 1 inside, 0 outside, -1 on the surface. */
 static int probe_inside(const hbl_surface *s, const hbli_bvh *t, double xmax, const double *p)
 {
@@ -227,8 +201,8 @@ static hbl_status settle_folds(const hbl_surface *s, double *alpha, double *beta
     while (e < s->ne && !folded(alpha[e])) e++;
     if (e == s->ne) return HBL_OK; /* the common case: no tree built */
     hbli_bvh t;
-    double xmax;
-    hbl_status st = face_tree(s, &t, &xmax, d);
+    hbl_status st = hbli_face_tree(s, &t, d);
+    double xmax = t.n_items > 0 ? t.node[0].hi[0] : -INFINITY; /* the ray's far end */
     for (; st == HBL_OK && e < s->ne; e++) {
         if (!folded(alpha[e])) continue;
         const double *xa = s->xyz + 3 * (int64_t)s->e_vtx[2 * e];

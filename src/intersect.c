@@ -378,20 +378,7 @@ hbl_status hbli_surface_self_intersections(const hbl_surface *s, const char *nam
     if (s->nf > 0 && (!lo || !hi || !T.mark || !T.queue))
         st = hbli_nomem(d, "self-intersection test");
     for (int32_t v = 0; st == HBL_OK && v < s->nv; v++) T.mark[v] = 0;
-    for (int32_t f = 0; st == HBL_OK && f < s->nf; f++) {
-        double *l = lo + 3 * (int64_t)f, *h = hi + 3 * (int64_t)f;
-        for (int a = 0; a < 3; a++) {
-            l[a] = HUGE_VAL;
-            h[a] = -HUGE_VAL;
-        }
-        for (int64_t k = s->f_off[f]; k < s->f_off[f + 1]; k++) {
-            const double *x = s->xyz + 3 * (int64_t)s->f_vtx[k];
-            for (int a = 0; a < 3; a++) {
-                l[a] = x[a] < l[a] ? x[a] : l[a];
-                h[a] = x[a] > h[a] ? x[a] : h[a];
-            }
-        }
-    }
+    if (st == HBL_OK) hbli_face_boxes(s, lo, hi);
     hbli_bvh tree;
     memset(&tree, 0, sizeof tree);
     if (st == HBL_OK && s->nf > 0) st = hbli_bvh_build_morton(&tree, s->nf, lo, hi, d);

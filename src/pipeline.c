@@ -242,15 +242,6 @@ static void stage_log(void *user, int level, const char *line)
     if (d && d->log) d->log(d->log_user, level == 0 ? 2 : level, line);
 }
 
-static void pass_error(hbl_diag *d, const hbl_diag *q)
-{
-    if (!d || d->status != HBL_OK || q->status == HBL_OK) return;
-    d->status = q->status;
-    memcpy(d->kind, q->kind, sizeof d->kind);
-    memcpy(d->message, q->message, sizeof d->message);
-    d->line = q->line;
-    d->element = q->element;
-}
 
 /* Placement and untangling within the budget, then the degradation of what stays
  * inverted (degrade.c) with the time left, then the report's geometry figures. */
@@ -271,7 +262,7 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     if (!go.edge_alpha) go.edge_alpha = out->ideal.alpha;
     hbl_status st = hbl_layer_geometry(s, &out->layer, &go, &out->geometry, &gd);
     if (st != HBL_OK) {
-        pass_error(d, &gd);
+        hbli_pass_error(d, &gd);
         return st;
     }
     r->inverted_placed = out->geometry.inverted_placed;

@@ -335,6 +335,27 @@ static double min_dot(const double *const *n, int cnt, const double *d)
     return mn;
 }
 
+/* A candidate unit direction u of maximin_direction: kept in d when its margin beats *best
+ * (strictly: ties keep the earlier candidate). */
+static void try_direction(const double *const *n, int cnt, const double *u, double *best,
+                          double *d)
+{
+    double mu = min_dot(n, cnt, u);
+    if (mu > *best) {
+        *best = mu;
+        memcpy(d, u, 3 * sizeof(double));
+    }
+}
+
+/* u, then -u. */
+static void try_both_ways(const double *const *n, int cnt, const double *u, double *best,
+                          double *d)
+{
+    double m[3] = {-u[0], -u[1], -u[2]};
+    try_direction(n, cnt, u, best, d);
+    try_direction(n, cnt, m, best, d);
+}
+
 /* The unit direction d that maximises mu = min_f n_f . d over the unit normals
  * n[0..cnt-1]: the centre of the smallest spherical cap that holds them, mu the cosine of
  * its radius. mu > 0: d is inward for every face (n_f . d >= mu); mu <= 0: no direction
@@ -349,13 +370,7 @@ static double maximin_direction(const double *const *n, int cnt, double *d)
     d[0] = d[1] = d[2] = 0;
     if (cnt <= 0) return 0;
     int cc = cnt < 24 ? cnt : 24;
-    for (int i = 0; i < cc; i++) {
-        double mu = min_dot(n, cnt, n[i]);
-        if (mu > best) {
-            best = mu;
-            memcpy(d, n[i], 3 * sizeof(double));
-        }
-    }
+    for (int i = 0; i < cc; i++) try_direction(n, cnt, n[i], &best, d);
     for (int i = 0; i < cc; i++)
         for (int j = i + 1; j < cc; j++) {
             double c[3] = {n[i][0] + n[j][0], n[i][1] + n[j][1], n[i][2] + n[j][2]};
@@ -373,23 +388,12 @@ static double maximin_direction(const double *const *n, int cnt, double *d)
                     for (int r = 0; r < 3; r++) q[r] = src[r] - t * n[i][r];
                     if (!(norm3(q) > 1e-12)) continue;
                     normalize3(q);
-                    double mu = min_dot(n, cnt, q);
-                    if (mu > best) {
-                        best = mu;
-                        memcpy(d, q, sizeof q);
-                    }
+                    try_direction(n, cnt, q, &best, d);
                 }
                 continue;
             }
             normalize3(c);
-            for (int sg = 0; sg < 2; sg++) {
-                double mu = min_dot(n, cnt, c);
-                if (mu > best) {
-                    best = mu;
-                    memcpy(d, c, sizeof c);
-                }
-                for (int t = 0; t < 3; t++) c[t] = -c[t];
-            }
+            try_both_ways(n, cnt, c, &best, d);
         }
     for (int i = 0; i < cc; i++)
         for (int j = i + 1; j < cc; j++)
@@ -400,14 +404,7 @@ static double maximin_direction(const double *const *n, int cnt, double *d)
                 hbli_cross3(a, b, c);
                 if (!(norm3(c) > 1e-12)) continue;
                 normalize3(c);
-                for (int sg = 0; sg < 2; sg++) {
-                    double mu = min_dot(n, cnt, c);
-                    if (mu > best) {
-                        best = mu;
-                        memcpy(d, c, sizeof c);
-                    }
-                    for (int t = 0; t < 3; t++) c[t] = -c[t];
-                }
+                try_both_ways(n, cnt, c, &best, d);
             }
     return best;
 }

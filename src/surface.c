@@ -797,3 +797,36 @@ void hbl_surface_free(hbl_surface *s)
     free(s->f_comp);
     memset(s, 0, sizeof *s);
 }
+
+void hbli_face_boxes(const hbl_surface *s, double *lo, double *hi)
+{
+    for (int32_t f = 0; f < s->nf; f++) {
+        double *l = lo + 3 * (int64_t)f, *h = hi + 3 * (int64_t)f;
+        for (int j = 0; j < 3; j++) {
+            l[j] = INFINITY;
+            h[j] = -INFINITY;
+        }
+        for (int64_t k = s->f_off[f]; k < s->f_off[f + 1]; k++)
+            for (int j = 0; j < 3; j++) {
+                double c = s->xyz[3 * (int64_t)s->f_vtx[k] + j];
+                if (c < l[j]) l[j] = c;
+                if (c > h[j]) h[j] = c;
+            }
+    }
+}
+
+hbl_status hbli_face_tree(const hbl_surface *s, hbli_bvh *t, hbl_diag *d)
+{
+    memset(t, 0, sizeof *t);
+    double *lo = hbli_malloc((size_t)s->nf * 3, sizeof(double));
+    double *hi = hbli_malloc((size_t)s->nf * 3, sizeof(double));
+    hbl_status st = HBL_OK;
+    if (!lo || !hi) st = hbli_nomem(d, "face boxes");
+    if (st == HBL_OK) {
+        hbli_face_boxes(s, lo, hi);
+        st = hbli_bvh_build(t, s->nf, lo, hi, d);
+    }
+    free(lo);
+    free(hi);
+    return st;
+}

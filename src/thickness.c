@@ -178,30 +178,7 @@ hbl_status hbli_wall_proximity(const hbl_surface *s, const double *fn, const dou
                                double *dist, hbl_diag *d)
 {
     hbli_bvh bvh;
-    memset(&bvh, 0, sizeof bvh);
-    double *lo = hbli_malloc((size_t)s->nf * 3, sizeof(double));
-    double *hi = hbli_malloc((size_t)s->nf * 3, sizeof(double));
-    if (!lo || !hi) {
-        free(lo);
-        free(hi);
-        return hbli_nomem(d, "proximity");
-    }
-    for (int32_t f = 0; f < s->nf; f++) {
-        double *l = lo + 3 * (int64_t)f, *h = hi + 3 * (int64_t)f;
-        for (int j = 0; j < 3; j++) {
-            l[j] = INFINITY;
-            h[j] = -INFINITY;
-        }
-        for (int64_t k = s->f_off[f]; k < s->f_off[f + 1]; k++)
-            for (int j = 0; j < 3; j++) {
-                double c = s->xyz[3 * (int64_t)s->f_vtx[k] + j];
-                if (c < l[j]) l[j] = c;
-                if (c > h[j]) h[j] = c;
-            }
-    }
-    hbl_status st = hbli_bvh_build(&bvh, s->nf, lo, hi, d);
-    free(lo);
-    free(hi);
+    hbl_status st = hbli_face_tree(s, &bvh, d);
     if (st != HBL_OK) return st;
     for (int32_t v = 0; v < s->nv; v++) {
         double R = radius[v];

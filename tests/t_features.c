@@ -271,31 +271,8 @@ static int32_t check_inward(const char *name, const hbl_surface *s)
 }
 
 
-/* Solved valences with a node budget (reproducible). NULL on failure. */
-static int8_t *solved_valences(const hbl_surface *s)
-{
-    int8_t *n = malloc((size_t)s->ne + 1);
-    hbl_ideal id;
-    hbl_diag d = {0};
-    if (!n || hbl_ideal_compute(s, &id, &d) != HBL_OK) {
-        free(n);
-        return NULL;
-    }
-    hbl_valence_options o;
-    memset(&o, 0, sizeof o);
-    o.cp.time_init = o.cp.time_improve = -1;
-    o.cp.max_nodes = 1500;
-    hbl_valences v;
-    if (hbl_valences_compute(s, &id, &o, &v, &d) == HBL_OK) {
-        memcpy(n, v.n, (size_t)s->ne);
-        hbl_valences_free(&v);
-    } else {
-        free(n);
-        n = NULL;
-    }
-    hbl_ideal_free(&id);
-    return n;
-}
+/* Solved valences with a node budget (reproducible), with the LNS. NULL on failure. */
+static int8_t *solved_valences(const hbl_surface *s) { return tm_valences(s, 1, 0); }
 
 typedef struct outcome {
     int64_t hexes, inverted, inverted_placed, outside_placed, outside, overlaps;

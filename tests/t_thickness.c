@@ -135,34 +135,8 @@ static void run_free(run *r)
     memset(r, 0, sizeof *r);
 }
 
-/* Valences: 0 extrusion, 1 solved with a node budget (reproducible). */
-static int8_t *valences(const hbl_surface *s, int solved)
-{
-    int8_t *n = malloc((size_t)s->ne + 1);
-    memset(n, 2, (size_t)s->ne);
-    if (!solved) return n;
-    hbl_ideal id;
-    hbl_diag d = {0};
-    if (hbl_ideal_compute(s, &id, &d) != HBL_OK) {
-        free(n);
-        return NULL;
-    }
-    hbl_valence_options o;
-    memset(&o, 0, sizeof o);
-    o.cp.time_init = o.cp.time_improve = -1;
-    o.cp.max_nodes = 1500;
-    o.no_lns = 1;
-    hbl_valences v;
-    if (hbl_valences_compute(s, &id, &o, &v, &d) == HBL_OK) {
-        memcpy(n, v.n, (size_t)s->ne);
-        hbl_valences_free(&v);
-    } else {
-        free(n);
-        n = NULL;
-    }
-    hbl_ideal_free(&id);
-    return n;
-}
+/* Valences: 0 extrusion, 1 solved with a node budget (reproducible), branch and bound alone. */
+static int8_t *valences(const hbl_surface *s, int solved) { return tm_valences(s, solved, 1); }
 
 /* Surface, layer and geometry of a soup (freed). 0 on success. */
 static int run_soup(hbl_soup *soup, int solved, const hbl_geometry_options *go, run *r)

@@ -550,6 +550,38 @@ static inline void tm_knife(hbl_soup *out, double alpha, int sub)
     }
 }
 
+/* Valences for the layer tests: all 2 (solved = 0), or solved by branch and bound with a
+ * node budget (reproducible, no time limits), with or without the LNS (no_lns). NULL on
+ * failure; free() it. */
+static inline int8_t *tm_valences(const hbl_surface *s, int solved, int no_lns)
+{
+    int8_t *n = malloc((size_t)s->ne + 1);
+    if (!n) return NULL;
+    memset(n, 2, (size_t)s->ne);
+    if (!solved) return n;
+    hbl_ideal id;
+    hbl_diag d = {0};
+    if (hbl_ideal_compute(s, &id, &d) != HBL_OK) {
+        free(n);
+        return NULL;
+    }
+    hbl_valence_options o;
+    memset(&o, 0, sizeof o);
+    o.cp.time_init = o.cp.time_improve = -1;
+    o.cp.max_nodes = 1500;
+    o.no_lns = no_lns;
+    hbl_valences v;
+    if (hbl_valences_compute(s, &id, &o, &v, &d) == HBL_OK) {
+        memcpy(n, v.n, (size_t)s->ne);
+        hbl_valences_free(&v);
+    } else {
+        free(n);
+        n = NULL;
+    }
+    hbl_ideal_free(&id);
+    return n;
+}
+
 /* Winding number of the closed outward surface s around p (1 inside, 0 outside): the
  * test-side point-in-volume predicate, independent of overlap.c's ray parity. */
 static inline double tm_winding(const hbl_surface *s, const double *p)
