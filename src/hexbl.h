@@ -837,7 +837,8 @@ typedef struct hbl_geometry_options {
     const uint8_t *keep_nodes; /* [n_nodes of the layer] or NULL: 1 = the node keeps the
                                position it has in l->xyz (e.g. from an earlier run) instead
                                of being placed; the untangler may still move it */
-    const double *edge_alpha; /* [ne] or NULL: the interior dihedral angles (hbl_ideal.alpha).
+    const double *edge_alpha; /* [ne] or NULL (computed, as hbl_ideal_compute does): the
+                               interior dihedral angles (hbl_ideal.alpha).
                                Where the wall folds flat onto itself (an edge of angle 0: a
                                fin whose two faces lie on each other) the volume has no
                                thickness: the hexes of the fold's vertices and of their

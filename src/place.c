@@ -1453,8 +1453,18 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     double *bound_radius = bound_f > 0 ? hbli_malloc((size_t)l->n_nodes, sizeof(double)) : NULL;
     if (bound_f > 0 && (!bound_anchor || !bound_radius) && st == HBL_OK)
         st = hbli_nomem(d, "layer geometry");
+    /* Without the caller's angles, compute them: a direct caller (a bench, a host code
+     * that placed its own valences) must not spend the whole budget untangling flat folds. */
+    hbl_ideal own_angles;
+    memset(&own_angles, 0, sizeof own_angles);
+    const double *edge_alpha = o ? o->edge_alpha : NULL;
+    if (!edge_alpha && st == HBL_OK) {
+        st = hbl_ideal_compute(s, &own_angles, d);
+        edge_alpha = own_angles.alpha;
+    }
     int oom = 0;
-    uint8_t *folded = hbli_flat_fold_vertices(s, o ? o->edge_alpha : NULL, &oom);
+    uint8_t *folded = st == HBL_OK ? hbli_flat_fold_vertices(s, edge_alpha, &oom) : NULL;
+    hbl_ideal_free(&own_angles);
     if (oom && st == HBL_OK) st = hbli_nomem(d, "layer geometry");
     if (st == HBL_OK && kept)
         memcpy(kept, l->xyz + 3 * ns, (size_t)(l->n_nodes - ns) * 3 * sizeof(double));
