@@ -95,14 +95,19 @@ static void dstate_free(dstate *x)
 }
 
 /* Better by the geometry stage's rule? */
+int hbli_geometry_better(const hbl_geometry_result *a, const hbl_geometry_result *b)
+{
+    int64_t da = a->quality.n_inverted + a->n_overlaps + a->n_outside;
+    int64_t db = b->quality.n_inverted + b->n_overlaps + b->n_outside;
+    if (da != db) return da < db;
+    if (a->quality.n_inverted != b->quality.n_inverted)
+        return a->quality.n_inverted < b->quality.n_inverted;
+    return a->quality.min_sicn > b->quality.min_sicn;
+}
+
 static int dstate_better(const dstate *a, const dstate *b)
 {
-    int64_t da = a->g.quality.n_inverted + a->g.n_overlaps + a->g.n_outside;
-    int64_t db = b->g.quality.n_inverted + b->g.n_overlaps + b->g.n_outside;
-    if (da != db) return da < db;
-    if (a->g.quality.n_inverted != b->g.quality.n_inverted)
-        return a->g.quality.n_inverted < b->g.quality.n_inverted;
-    return a->g.quality.min_sicn > b->g.quality.min_sicn;
+    return hbli_geometry_better(&a->g, &b->g);
 }
 
 /* Quality rounds (once nothing is inverted): the vertices of the worst hexes, those with

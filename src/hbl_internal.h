@@ -532,6 +532,10 @@ typedef struct hbli_degrade_out {
  * one if nothing was better). Errors: memory, or a rebuilt layer the validator rejects. */
 hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
                         hbl_geometry_result *g, hbli_degrade_out *out, hbl_diag *d);
+/* The geometry stage's rule between two states of one layer (degrade.c): fewest defects
+ * (inverted hexes + overlapping quad pairs + outside nodes), then fewest inverted hexes,
+ * then the higher min SICN. 1 when a is strictly better than b. */
+int hbli_geometry_better(const hbl_geometry_result *a, const hbl_geometry_result *b);
 /* Min SICN of the Q_s quads, each signed against its surface face's normal (1 if none). */
 double hbli_wall_min_sicn(const hbl_surface *s, const hbl_layer *l);
 /* Hexes whose SICN is below threshold (or not a number). */

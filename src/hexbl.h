@@ -823,6 +823,12 @@ typedef struct hbl_geometry_options {
                                thickness H of where the placement put it (a penalty in the
                                untangler's energy, then a projection), so a thinned layer
                                stays thin; 0: 1.0; < 0: no bound */
+    double node_bound_free; /* the same factor's multiple where nothing capped H below the
+                               asked thickness (proximity, gradation, wedge caps, thinning):
+                               room for the untangler to undo a sheared placement; 0: 1 (no
+                               difference). hbl_mesh runs a second geometry pass with 3
+                               where the first one leaves the min SICN below 0.1, and keeps
+                               the better of the two */
     double time_geometry;   /* wall seconds for the whole call (placement rounds, untangling,
                                overlap checks); when it ends the best state reached is kept
                                (budget_hit). 0: 120 s; < 0: no limit. The first placement and

@@ -243,6 +243,66 @@ static void stage_log(void *user, int level, const char *line)
 }
 
 
+/* Below this min SICN the first geometry pass is followed by one with the untangler's node
+ * bounds 3 times looser where nothing capped the thickness (hbl_geometry_options
+ * node_bound_free, place.c's node_bounds has the measurements), and the better state of the
+ * two by the stage's rule is kept. Costs a second pass on poor layers only. */
+#define LOOSE_PASS_BELOW_SICN 0.1
+#define LOOSE_PASS_FREE_FACTOR 3.0
+
+static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
+                                    hbl_geometry_options *go, double deadline,
+                                    hbl_geometry_result *g, hbl_diag *d)
+{
+    if (g->budget_hit || go->no_untangle || go->node_bound < 0 || go->node_bound_free > 0 ||
+        !(g->quality.min_sicn < LOOSE_PASS_BELOW_SICN))
+        return HBL_OK;
+    hbl_geometry_options loose = *go;
+    loose.node_bound_free = LOOSE_PASS_FREE_FACTOR;
+    if (deadline > 0) {
+        double left = deadline - hbli_now();
+        if (!(left > 1.0)) return HBL_OK;
+        loose.time_geometry = left;
+    }
+    size_t bytes = (size_t)l->n_nodes * 3 * sizeof(double);
+    double *first = hbli_malloc(bytes, 1);
+    if (!first) return hbli_nomem(d, "layer geometry");
+    memcpy(first, l->xyz, bytes);
+    hbl_geometry_result g2;
+    hbl_status st = hbl_layer_geometry(s, l, &loose, &g2, d);
+    if (st != HBL_OK) {
+        free(first);
+        return st;
+    }
+    int better = hbli_geometry_better(&g2, g);
+    hbli_info(d, 1, "geometry: second pass with looser node bounds: %lld inverted, %lld "
+              "overlaps, SICN min %.3f (first pass %lld, %lld, %.3f): %s",
+              (long long)g2.quality.n_inverted, (long long)g2.n_overlaps, g2.quality.min_sicn,
+              (long long)g->quality.n_inverted, (long long)g->n_overlaps, g->quality.min_sicn,
+              better ? "kept" : "not kept");
+    if (better) {
+        /* the time of both passes is what the stage cost */
+        g2.t_place += g->t_place;
+        g2.t_untangle += g->t_untangle;
+        g2.t_overlap += g->t_overlap;
+        g2.seconds += g->seconds;
+        g2.inverted_placed = g->inverted_placed;
+        hbl_geometry_result_free(g);
+        *g = g2;
+        *go = loose;
+    } else {
+        g->t_place += g2.t_place;
+        g->t_untangle += g2.t_untangle;
+        g->t_overlap += g2.t_overlap;
+        g->seconds += g2.seconds;
+        if (g2.budget_hit) g->budget_hit = 1;
+        hbl_geometry_result_free(&g2);
+        memcpy(l->xyz, first, bytes);
+    }
+    free(first);
+    return HBL_OK;
+}
+
 /* Placement and untangling within the budget, then the degradation of what stays
  * inverted (degrade.c) with the time left, then the report's geometry figures. */
 static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o,
@@ -261,6 +321,7 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     hbl_geometry_options go = o->geometry;
     if (!go.edge_alpha) go.edge_alpha = out->ideal.alpha;
     hbl_status st = hbl_layer_geometry(s, &out->layer, &go, &out->geometry, &gd);
+    if (st == HBL_OK) st = looser_bound_pass(s, &out->layer, &go, deadline, &out->geometry, &gd);
     if (st != HBL_OK) {
         hbli_pass_error(d, &gd);
         return st;

@@ -1092,19 +1092,33 @@ static void hex_targets(const hbl_layer *l, const double *h_v, double *ref)
 
 /* Untangler bounds (issue 11: untangling and smoothing keep every inner node within the
  * thickness asked of it, so a thinned layer stays thin): each inner node is anchored at its
- * placed position with radius f x the smallest thickness h of the vertices that place it
- * (f = o->node_bound, default 1), so it ends at most about (1 + f) H from the wall and
- * never crosses a thin part it was not placed across. */
-static void node_bounds(const hbl_surface *s, const hbl_layer *l, const double *h, double f,
-                        double *anchor, double *radius)
+ * placed position with radius f x h_v, the smallest over the vertices that place it
+ * (f = o->node_bound, default 1), where v's thickness h_v was capped below the asked one
+ * (proximity, gradation, wedge caps, thinning rounds): such a node ends at most about
+ * (1 + f) H from the wall and never crosses the thin part it was kept from. Where nothing
+ * capped v the radius is f_free (o->node_bound_free) times larger: with 3, the layer cannot
+ * re-inflate there either (the 1e-4 layer in a slab 10 times as thick), but the untangler
+ * may move nodes sideways far enough to undo a sheared placement. Measured with 3 against
+ * 1 (12/2026): the min SICN of the corpus models that lost it when the bound came back
+ * up (gmshbench_component4 0.012 -> 0.10, mambo_S40 0.020 -> 0.08, mambo_M9 0.027 ->
+ * 0.08, M6 0.013 -> 0.024, gmshbench_submarine 0.014 -> 0.08), mambo_S1 keeps the 0
+ * overlaps the bound gives it (29 without any), but hexme_s05 0.40 -> 0.27 and hexme_n08
+ * 0.25 -> 0.15: the untangler's energy, given room, trades the worst corner for the rest.
+ * Hence hbl_mesh's second pass with 3 only where the first one is poor, keeping the
+ * better state. */
+static void node_bounds(const hbl_surface *s, const hbl_layer *l, const double *h,
+                        const double *asked, double f, double f_free, double *anchor,
+                        double *radius)
 {
     int64_t ns = (int64_t)s->nv + s->ne + s->nf;
     for (int64_t i = 0; i < l->n_nodes; i++) radius[i] = i < ns ? 0 : HUGE_VAL;
-    for (int32_t v = 0; v < s->nv; v++)
+    for (int32_t v = 0; v < s->nv; v++) {
+        double rv = f * h[v] * (h[v] < 0.999 * asked[v] ? 1 : f_free);
         for (int64_t t = 8 * l->disk_off[v]; t < 8 * l->disk_off[v + 1]; t++) {
             int32_t node = l->hex_vtx[t];
-            if (node >= ns && f * h[v] < radius[node]) radius[node] = f * h[v];
+            if (node >= ns && rv < radius[node]) radius[node] = rv;
         }
+    }
     memcpy(anchor, l->xyz, (size_t)l->n_nodes * 3 * sizeof(double));
 }
 
@@ -1541,7 +1555,9 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         if (do_untangle) {
             hex_targets(l, h, ref);
             if (bound_f > 0) {
-                node_bounds(s, l, h, bound_f, bound_anchor, bound_radius);
+                node_bounds(s, l, h, asked, bound_f,
+                            o && o->node_bound_free > 0 ? o->node_bound_free : 1,
+                            bound_anchor, bound_radius);
                 uo.anchor = bound_anchor;
                 uo.radius = bound_radius;
             }

@@ -633,6 +633,64 @@ TEST(quality_rounds)
     hbl_soup_free(&s);
 }
 
+/* The looser-bound pass: on own_skijump the first geometry pass leaves the min SICN below
+ * 0.1, so hbl_mesh runs a second one with node_bound_free 3 and keeps the better state by
+ * the stage's rule (fewest inverted + overlaps + outside nodes, then fewest inverted, then
+ * the higher min SICN). A run pinned to 1 (one pass) and one pinned to 3 (one pass) give
+ * the two candidates; the default's positions must be exactly those of the better one. */
+static int geometry_better(const hbl_geometry_result *a, const hbl_geometry_result *b)
+{
+    int64_t da = a->quality.n_inverted + a->n_overlaps + a->n_outside;
+    int64_t db = b->quality.n_inverted + b->n_overlaps + b->n_outside;
+    if (da != db) return da < db;
+    if (a->quality.n_inverted != b->quality.n_inverted)
+        return a->quality.n_inverted < b->quality.n_inverted;
+    return a->quality.min_sicn > b->quality.min_sicn;
+}
+
+TEST(looser_bound_pass)
+{
+    hbl_soup s;
+    CHECK(read_data("tests/data/own_skijump.msh", &s) == 0);
+    if (s.n_faces == 0) return;
+    int kept = 0, not_kept = 0;
+    /* node_bound 1 (the default) and 0.1 (a tight bound that the looser pass relaxes to
+     * 0.3): together they exercise both outcomes of the comparison */
+    const double bounds[2] = {0, 0.1};
+    for (int b = 0; b < 2; b++) {
+        hbl_mesh_options o;
+        memset(&o, 0, sizeof o);
+        o.geometry.node_bound = bounds[b];
+        hbl_mesh_result tight, loose, def;
+        o.geometry.node_bound_free = 1;
+        CHECK(hbl_mesh_soup(&s, "skijump tight", &o, &tight, NULL) == HBL_OK);
+        o.geometry.node_bound_free = 3;
+        CHECK(hbl_mesh_soup(&s, "skijump loose", &o, &loose, NULL) == HBL_OK);
+        o.geometry.node_bound_free = 0;
+        CHECK(hbl_mesh_soup(&s, "skijump", &o, &def, NULL) == HBL_OK);
+        CHECKF(tight.geometry.quality.min_sicn < 0.1, "first pass min SICN %.4f: no second pass",
+               tight.geometry.quality.min_sicn);
+        int loose_wins = geometry_better(&loose.geometry, &tight.geometry);
+        kept += loose_wins;
+        not_kept += !loose_wins;
+        const hbl_mesh_result *want = loose_wins ? &loose : &tight;
+        CHECK(def.layer.n_nodes == want->layer.n_nodes);
+        if (def.layer.n_nodes == want->layer.n_nodes)
+            CHECKF(memcmp(def.layer.xyz, want->layer.xyz,
+                          (size_t)def.layer.n_nodes * 3 * sizeof(double)) == 0,
+                   "node bound %g: the default's positions are not those of the %s pass",
+                   bounds[b], loose_wins ? "looser" : "first");
+        CHECK(!geometry_better(&tight.geometry, &def.geometry));
+        CHECK(def.report.quality.n_inverted == 0);
+        hbl_mesh_result_free(&def);
+        hbl_mesh_result_free(&loose);
+        hbl_mesh_result_free(&tight);
+    }
+    CHECKF(kept >= 1 && not_kept >= 1, "the looser pass won %d times, lost %d: one outcome "
+           "is not exercised", kept, not_kept);
+    hbl_soup_free(&s);
+}
+
 /* A surface that is already bad: one face of a cube made a dart (a reflex corner, its
  * corner quad in Q_s inverted). No configuration can fix the hex on that quad: it stays,
  * named in the report with its input vertex, its position and the reason "wall-quad". */
@@ -715,6 +773,7 @@ int main(int argc, char **argv)
     RUN(geometry_budget);
     RUN(forced_simplification);
     RUN(quality_rounds);
+    RUN(looser_bound_pass);
     RUN(wall_quad_blamed);
     RUN(open_surface_refused);
     TEST_MAIN_END();
