@@ -158,10 +158,20 @@ void hbli_subproblem_free(hbli_subproblem *sp)
     memset(sp, 0, sizeof *sp);
 }
 
+/* A vertex with more edges than the solver's polygons take (HBLI_P1_MAX_M) keeps the
+ * extrusion: its edges are fixed at 2 (the fan, realizable at any valence) and it has no
+ * polygon; its neighbours' polygons see those edges as fixed. Without this a cone whose
+ * apex has 2000 edges was refused with a usage error of the solver. */
+static int star_too_large(const hbl_surface *s, int32_t v)
+{
+    return s->star_off[v + 1] - s->star_off[v] > HBLI_P1_MAX_M;
+}
+
 /*
  * The sub-problem of the sub-domain `edges` (sorted): one variable per edge (one per
  * group for grouped edges, fixed if part of the group lies outside), fixed variables for
- * the other edges of its polygons at n_out, one polygon per vertex touching a variable.
+ * the other edges of its polygons at n_out, one polygon per vertex touching a variable
+ * (star_too_large: none, and its edges fixed at 2).
  * group[e]: group id or -1 (NULL: none). fixed[e]: user value or 0 (NULL: none).
  * in_sub: scratch of ne bytes, all 0 on entry and on return.
  */
@@ -247,6 +257,8 @@ int hbli_build_subproblem(const hbl_surface *s, const hbl_ideal *id, const int8_
         p->priority[v] = dist[e] >= 0 ? dist[e] : maxd + 1;
         if (fixed && fixed[e]) p->lo[v] = p->hi[v] = fixed[e];
         else if (g >= 0 && g_out[g]) p->lo[v] = p->hi[v] = n_out[e];
+        else if (star_too_large(s, s->e_vtx[2 * e]) || star_too_large(s, s->e_vtx[2 * e + 1]))
+            p->lo[v] = p->hi[v] = 2;
         else {
             p->lo[v] = id->lo[e];
             p->hi[v] = id->hi[e];
@@ -266,7 +278,7 @@ int hbli_build_subproblem(const hbl_surface *s, const hbl_ideal *id, const int8_
     int64_t at = 0;
     int32_t q = 0;
     for (int32_t v = 0; v < s->nv; v++) {
-        if (!vmark[v]) continue;
+        if (!vmark[v] || star_too_large(s, v)) continue;
         for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++) {
             int32_t e = s->star_edge[k];
             if (var_of[e] < 0) {

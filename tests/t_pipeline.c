@@ -691,6 +691,60 @@ TEST(looser_bound_pass)
     hbl_soup_free(&s);
 }
 
+/* A vertex with more edges than the solver's polygons take (64): a cone whose apex has
+ * 100 edges over a base that is one 100-gon. Its rim vertices (two 45-degree edges and one
+ * flat one) are seeds, so the apex's star is in a sub-problem; that used to be refused
+ * with the solver's usage error. The apex keeps the extrusion (all its edges at 2), and the
+ * layer is valid for the valences, every vertex realizable. */
+TEST(high_valence_vertex)
+{
+    enum { N = 100 };
+    double xyz[3 * (N + 1)];
+    int64_t off[N + 2];
+    int32_t fv[3 * N + N];
+    xyz[0] = xyz[1] = 0;
+    xyz[2] = 1;
+    for (int i = 0; i < N; i++) {
+        double a = 2 * 3.14159265358979323846 * i / N;
+        xyz[3 * (i + 1)] = cos(a);
+        xyz[3 * (i + 1) + 1] = sin(a);
+        xyz[3 * (i + 1) + 2] = 0;
+    }
+    int64_t k = 0;
+    for (int i = 0; i < N; i++) {
+        off[i] = k;
+        fv[k++] = 0;
+        fv[k++] = 1 + i;
+        fv[k++] = 1 + (i + 1) % N;
+    }
+    off[N] = k;
+    for (int i = N - 1; i >= 0; i--) fv[k++] = 1 + i;
+    off[N + 1] = k;
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.geometry.time_geometry = 20;
+    hbl_mesh_result r;
+    hbl_diag d = {0};
+    CHECKF(hbl_mesh_arrays(N + 1, xyz, N + 1, off, fv, NULL, &o, &r, &d) == HBL_OK, "%s",
+           d.message);
+    if (d.status != HBL_OK) return;
+    int32_t apex = -1;
+    for (int32_t v = 0; v < r.surface.nv; v++)
+        if (r.surface.star_off[v + 1] - r.surface.star_off[v] == N) apex = v;
+    CHECK(apex >= 0);
+    int bad = 0;
+    for (int64_t j = apex >= 0 ? r.surface.star_off[apex] : 0;
+         apex >= 0 && j < r.surface.star_off[apex + 1]; j++)
+        bad += r.valences.n[r.surface.star_edge[j]] != 2;
+    CHECKF(bad == 0, "%d apex edges not at 2", bad);
+    CHECK(r.report.n_sub >= 1);
+    CHECKF(tm_all_vertices_realizable(&r.surface, r.valences.n), "unrealizable vertex");
+    hbl_diag dv = {0};
+    CHECKF(hbl_layer_validate(&r.surface, r.valences.n, &r.layer, &dv) == HBL_OK, "%s",
+           dv.message);
+    hbl_mesh_result_free(&r);
+}
+
 /* A surface that is already bad: one face of a cube made a dart (a reflex corner, its
  * corner quad in Q_s inverted). No configuration can fix the hex on that quad: it stays,
  * named in the report with its input vertex, its position and the reason "wall-quad". */
@@ -774,6 +828,7 @@ int main(int argc, char **argv)
     RUN(forced_simplification);
     RUN(quality_rounds);
     RUN(looser_bound_pass);
+    RUN(high_valence_vertex);
     RUN(wall_quad_blamed);
     RUN(open_surface_refused);
     TEST_MAIN_END();
