@@ -38,7 +38,7 @@ static void usage(FILE *f)
                "(Reberol et al., \"Robust topological construction of all-hexahedral\n"
                "boundary layer meshes\").\n\n"
                "main job:\n"
-               "  hexbl IN -o OUT [--inner FILE] [--report FILE.json] [--extrude] ...\n"
+               "  hexbl IN -o OUT [--inner FILE] [--report FILE.json] [--extrude] [--layers N] ...\n"
                "             read, validate, ideal valences, solve, layer, placement,\n"
                "             untangling, quality, write; summary on stderr\n\ncommands:\n");
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++)

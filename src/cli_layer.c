@@ -325,7 +325,7 @@ int hbl_cli_layer(int argc, char **argv)
     else if (!strcmp(valences, "solve")) rc = solve_valences(&s, &id, n, &d);
     else rc = read_valence_file(valences, &soup, &s, n);
     if (rc) goto done;
-    hbl_layer_options lo = {frac};
+    hbl_layer_options lo = {frac, 0};
     t0 = (double)clock();
     if (hbl_layer_build(&s, n, &id, &lo, &l, &d) != HBL_OK) {
         rc = hbl_cli_report(&d);

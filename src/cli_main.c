@@ -37,7 +37,19 @@ static void main_usage(FILE *f)
             "  --same-valence-per-curve  every feature curve (pair of adjacent tags) takes one\n"
             "                          valence along its whole length\n"
             "  --dump-subproblems DIR  write every sub-problem as DIR/sub_<i>_a<attempt>.hblp\n"
-            "  --thickness H           absolute layer thickness\n"
+            "  --layers N              N graded layers (default 1: the single layer). N > 1:\n"
+            "                          valences solved with n_e >= 2 on every edge (convex\n"
+            "                          ridges extruded, concave ones keep their fans),\n"
+            "                          chord-free configurations, the single layer placed at\n"
+            "                          the total thickness, then every hex split into N, N^2\n"
+            "                          or N^3 along its wall-to-inside edges (not untangled\n"
+            "                          again); hexes carry their layer (1 at the wall): VTK\n"
+            "                          cell array 'layer', MSH physical groups layer_<i>\n"
+            "  --growth G              height ratio of consecutive layers (default 1.2)\n"
+            "  --first-height h        absolute first-layer height; the total thickness is\n"
+            "                          h (G^N - 1) / (G - 1) (not with --thickness or\n"
+            "                          --thickness-ratio, which give the total: then h follows)\n"
+            "  --thickness H           absolute layer thickness (all layers together)\n"
             "  --thickness-ratio R     thickness R x the local Q_s edge length (default 0.5)\n"
             "  --proximity-fraction F  thickness at most F x the distance to the opposite wall\n"
             "                          reached through the inside (default 0.4)\n"
@@ -71,7 +83,8 @@ static void main_usage(FILE *f)
             "Every value is checked before IN is read: finite numbers, --dt in [1, 1000000],\n"
             "seconds in [0, 1e9] (--time-geometry > 0), --thickness in (0, 1e15],\n"
             "--thickness-ratio in (0, 100], --proximity-fraction in (0, 1],\n"
-            "--thickness-gradation and --node-bound <= 100, --quality-rounds in [0, 1000];\n"
+            "--thickness-gradation and --node-bound <= 100, --quality-rounds in [0, 1000],\n"
+            "--layers in [1, 200], --growth in (0, 100], --first-height in (0, 1e15];\n"
             "a bad one is an error line naming the option, the value and the range, exit 1.\n"
             "exit codes: 0 ok (inverted hexes, overlaps or outside nodes left: a warning),\n"
             "1 usage (also an output that is IN or another output), 2 bad input or\n"
@@ -107,7 +120,7 @@ static int takes_value(const char *arg)
         "-o", "--inner", "--report", "--dump-subproblems", "--format", "--out-format", "--dt",
         "--time-init", "--time-improve", "--time-geometry", "--thickness", "--thickness-ratio",
         "--proximity-fraction", "--thickness-gradation", "--node-bound", "--quality-rounds",
-        "--fix-curve"};
+        "--fix-curve", "--layers", "--growth", "--first-height"};
     for (size_t k = 0; k < sizeof names / sizeof names[0]; k++)
         if (!strcmp(arg, names[k])) return 1;
     return 0;
@@ -186,6 +199,14 @@ static int parse_main_args(int argc, char **argv, main_args *a)
             if (hbl_cli_num(arg, val, "a number (<= 0: no bound)", -HUGE_VAL, 1, 100, 0, &f))
                 return 1;
             o->geometry.node_bound = f > 0 ? f : -1;
+        } else if (!strcmp(arg, "--layers")) {
+            long n;
+            if (hbl_cli_int(arg, val, 1, HBL_MAX_LAYERS, &n)) return 1;
+            o->layers = (int32_t)n;
+        } else if (!strcmp(arg, "--growth")) {
+            if (hbl_cli_num(arg, val, NULL, 0, 1, 100, 0, &o->growth)) return 1;
+        } else if (!strcmp(arg, "--first-height")) {
+            if (hbl_cli_num(arg, val, NULL, 0, 1, MAX_THICKNESS, 0, &o->first_height)) return 1;
         } else if (!strcmp(arg, "--fix-curve")) {
             if (o->n_rules >= MAX_RULES) {
                 fprintf(stderr, "error: --fix-curve: more than %d rules\n", MAX_RULES);
@@ -201,6 +222,11 @@ static int parse_main_args(int argc, char **argv, main_args *a)
     o->rules = a->rules;
     if (!a->out) {
         fprintf(stderr, "error: no output file (-o OUT)\n");
+        return 1;
+    }
+    if (o->first_height > 0 && (o->geometry.thickness > 0 || o->geometry.thickness_ratio > 0)) {
+        fprintf(stderr, "error: --first-height gives the total thickness with --layers and "
+                        "--growth: not with --thickness or --thickness-ratio\n");
         return 1;
     }
     if (o->extrude && (o->n_rules > 0 || o->same_valence_per_curve)) {
@@ -232,13 +258,15 @@ static int stage_outputs(const main_args *a, hbl_format out_fmt, const hbl_mesh_
                          hbl_output staged[2], hbl_diag *d)
 {
     hbl_soup o;
-    if (hbl_layer_to_soup(&res->layer, &o, d) != HBL_OK) return hbl_cli_report(d);
+    /* N graded layers: the refined layer is the output (and its Q_I the top of layer N) */
+    const hbl_layer *l = res->refined.n_hexes ? &res->refined : &res->layer;
+    if (hbl_layer_to_soup(l, &o, d) != HBL_OK) return hbl_cli_report(d);
     int rc = 0;
     if (hbl_write_staged(a->out, out_fmt, &o, NULL, &staged[0], d) != HBL_OK)
         rc = hbl_cli_report(d);
     hbl_soup_free(&o);
     if (rc || !a->inner) return rc;
-    if (hbl_layer_inner_soup(&res->layer, &o, d) != HBL_OK) return hbl_cli_report(d);
+    if (hbl_layer_inner_soup(l, &o, d) != HBL_OK) return hbl_cli_report(d);
     hbl_format inner_fmt = a->ofmt ? out_fmt : hbl_format_from_path(a->inner);
     if (inner_fmt == HBL_FMT_AUTO) inner_fmt = out_fmt;
     if (hbl_write_staged(a->inner, inner_fmt, &o, NULL, &staged[1], d) != HBL_OK)

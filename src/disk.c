@@ -506,6 +506,94 @@ hbl_status hbl_disk_lookup(int m, const int n[], double w_target, hbl_disk *out,
     return lookup_beyond(m, n, w_target, out, realizable, d);
 }
 
+/* ---- chord-free triangulations (N graded layers, DESIGN.md) ---------------------------- */
+
+/* A directed triangle edge x -> y between two boundary vertices that is not the boundary
+ * edge x -> x+1 is half of a chord. */
+static int tri_has_chord(int m, int nt, const int32_t *tri)
+{
+    for (int i = 0; i < 3 * nt; i += 3)
+        for (int k = 0; k < 3; k++) {
+            int32_t x = tri[i + k], y = tri[i + (k + 1) % 3];
+            if (x < m && y < m && y != (x + 1) % m) return 1;
+        }
+    return 0;
+}
+
+int hbl_disk_has_chord(const hbl_disk *t)
+{
+    if (!t || !t->tri) return 0;
+    return tri_has_chord(t->m, t->nt, t->tri);
+}
+
+/* Table variant v (of a sequence on m boundary vertices) has a chord? Rotation does not
+ * change the answer. */
+static int variant_has_chord(int m, uint32_t v)
+{
+    const uint8_t *src = hbli_disk_tri + 3 * (size_t)hbli_disk_var_tri[v];
+    int nt = hbli_disk_var_nt[v];
+    for (int i = 0; i < 3 * nt; i += 3)
+        for (int k = 0; k < 3; k++) {
+            int x = src[i + k], y = src[i + (k + 1) % 3];
+            if (x < m && y < m && y != (x + 1) % m) return 1;
+        }
+    return 0;
+}
+
+hbl_status hbl_disk_lookup_chord_free(int m, const int n[], double w_target, hbl_disk *out,
+                                      int *realizable, hbl_diag *d)
+{
+    if (!out || !realizable || !n || m < 3)
+        return hbli_fail(d, HBL_ERR_USAGE, "disk-usage", 0, 0,
+                         "hbl_disk_lookup_chord_free: need m >= 3 and non-NULL n, out, "
+                         "realizable (m = %d)", m);
+    memset(out, 0, sizeof *out);
+    *realizable = 0;
+    for (int i = 0; i < m; i++)
+        if (n[i] < 2) return HBL_OK; /* an ear is a chord (or, m = 3, the bare triangle) */
+    if (isnan(w_target)) w_target = 0;
+    if (in_table_range(m, n)) {
+        int rot = smallest_rotation(m, n);
+        int e = table_find(table_key(m, n, rot));
+        if (e < 0) return HBL_OK;
+        uint32_t best = UINT32_MAX;
+        double bd = HUGE_VAL;
+        for (uint32_t v = hbli_disk_var_off[e]; v < hbli_disk_var_off[e + 1]; v++) {
+            if (variant_has_chord(m, v)) continue;
+            double dv = fabs((double)hbli_disk_var_nt[v] - w_target);
+            if (dv < bd) {
+                bd = dv;
+                best = v;
+            }
+        }
+        if (best != UINT32_MAX) {
+            int32_t nt = hbli_disk_var_nt[best];
+            out->tri = hbli_malloc((size_t)nt * 3, sizeof *out->tri);
+            if (!out->tri) return hbli_nomem(d, "disk triangulation");
+            const uint8_t *src = hbli_disk_tri + 3 * (size_t)hbli_disk_var_tri[best];
+            for (int32_t k = 0; k < 3 * nt; k++) {
+                int32_t x = src[k];
+                out->tri[k] = x < m ? (x + rot) % m : x;
+            }
+            out->m = m;
+            out->nv = hbli_disk_var_nv[best];
+            out->nt = nt;
+            *realizable = 1;
+            return HBL_OK;
+        }
+        /* realizable, but every stored variant has a chord: the strip has none */
+    }
+    hbl_status st = hbli_disk_construct(m, n, out, realizable, d);
+    if (st == HBL_OK && *realizable && hbl_disk_has_chord(out)) {
+        hbl_disk_free(out);
+        *realizable = 0;
+        return hbli_fail(d, HBL_ERR_INTERNAL, "disk-chord", 0, 0,
+                         "disk.c: the strip construction on %d boundary vertices (all "
+                         "valences >= 2) has a chord", m);
+    }
+    return st;
+}
+
 void hbl_disk_free(hbl_disk *t)
 {
     if (!t) return;

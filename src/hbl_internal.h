@@ -532,6 +532,10 @@ typedef struct hbli_degrade_out {
  * one if nothing was better). Errors: memory, or a rebuilt layer the validator rejects. */
 hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
                         hbl_geometry_result *g, hbli_degrade_out *out, hbl_diag *d);
+/* place.c: the thickness asked at every vertex before any cap: H if H > 0, else ratio x
+ * the mean length of its Q_s edges (v, mid e). h [nv]. */
+void hbli_asked_thickness(const hbl_surface *s, double H, double ratio, double *h);
+
 /* Min SICN of the Q_s quads, each signed against its surface face's normal (1 if none). */
 double hbli_wall_min_sicn(const hbl_surface *s, const hbl_layer *l);
 /* Hexes whose SICN is below threshold (or not a number). */

@@ -118,6 +118,8 @@ typedef struct hbl_soup {
     int64_t n_hexes;
     int32_t *hex_vtx;       /* [8*n_hexes], Gmsh/VTK/MEDIT node order */
     int32_t *hex_tag;       /* [n_hexes]: entity tag / class */
+    int32_t *hex_layer;     /* [n_hexes] or NULL: layer of each hex (N graded layers, 1 at
+                               the wall); readers leave it NULL; see hbl_write */
 
     int32_t n_groups;
     hbl_group *groups;      /* [n_groups] or NULL */
@@ -168,7 +170,12 @@ typedef struct hbl_write_options {
  *    "polygon" naming the face. VTK writes it as a polygon (cell 7), OBJ and OFF as is.
  *  - VTK legacy 2.0 layout: faces then hexes, tags as cell array opts->cell_data_name
  *    (default "class"). OBJ: a `g` line whenever the face tag changes (the group's name,
- *    or surface_<tag>). OBJ and OFF cannot store hexahedra (a warning says so). */
+ *    or surface_<tag>). OBJ and OFF cannot store hexahedra (a warning says so).
+ *  - hex_layer (N graded layers): VTK adds the integer cell array "layer" (0 on faces);
+ *    MSH 4.1 makes one volume entity per (class, layer), tag (layer - 1) M + class (M the
+ *    largest class tag), in two physical groups: its class and M + layer, named
+ *    "layer_<layer>"; MSH 2.2 gives each hex the layer's physical group and that entity as
+ *    elementary tag; MEDIT keeps the class as the hex ref (no layer). */
 hbl_status hbl_write(const char *path, hbl_format fmt, const hbl_soup *s,
                      const hbl_write_options *opts, hbl_diag *d);
 
@@ -307,12 +314,22 @@ typedef struct hbl_layer {
     int32_t *disk_tri;      /* [3*disk_off[nv]] */
     int8_t *v_class;        /* [nv] HBL_CLASS_* */
     int64_t n_class[4];     /* hexes per class (index HBL_CLASS_*) */
+    /* N graded layers (hbl_layer_refine): 0 and NULL for a single layer. A refined layer
+     * keeps the node ids of the single one (so Q_s is the same quads on the same nodes),
+     * its disk_off, disk_nv and disk_tri are NULL (hexes are no longer one per triangle),
+     * and hex h lies in layer hex_layer[h] (1 at the wall .. n_layers). */
+    int32_t n_layers;
+    uint8_t *hex_layer;     /* [n_hexes] or NULL */
 } hbl_layer;
 
 typedef struct hbl_layer_options {
     /* Inner node placement (until the geometry stage): distance along the averaged inward
      * normal as a fraction of the mean incident edge length. 0 means the default 0.3. */
     double inner_fraction;
+    /* 1: every D_v without chords (hbl_disk_lookup_chord_free), as N graded layers need
+     * (hbl_layer_refine); a sequence with a valence-1 edge, or a given triangulation with a
+     * chord, then fails (HBL_ERR_INFEASIBLE, kind "no-chord-free-disk"). 0: the default. */
+    int chord_free;
 } hbl_layer_options;
 
 /*
@@ -348,8 +365,68 @@ hbl_status hbl_layer_validate(const hbl_surface *s, const int8_t *n_e, const hbl
 
 /* The layer as a soup for hbl_write: points = nodes, faces = Q_s (tag 1, group "wall")
  * then Q_I (tag 2, "bl_top"), hexes grouped by class with hex_tag = class (groups
- * "extrusion", "ideal_feature", "irregular"). */
+ * "extrusion", "ideal_feature", "irregular"). A refined layer (n_layers > 1) also gives
+ * hex_layer (the soup's, see hbl_soup), hexes grouped by (class, layer). */
 hbl_status hbl_layer_to_soup(const hbl_layer *l, hbl_soup *out, hbl_diag *d);
+
+/* ---- N graded layers (refine.c) ------------------------------------------------------- */
+
+/* Largest number of layers hbl_layer_refine accepts. */
+#define HBL_MAX_LAYERS 200
+
+/* Zero-initialise, then set what differs from the defaults. */
+typedef struct hbl_refine_options {
+    int32_t layers;   /* N: 1..HBL_MAX_LAYERS (0: 1) */
+    double growth;    /* g > 0: height ratio of consecutive layers (0: 1.2; 1: uniform) */
+} hbl_refine_options;
+
+/* Fraction s_j = (g^j - 1) / (g^N - 1) of a transverse edge from its wall end at which
+ * the top of layer j lies (j / N when g = 1); s_0 = 0, s_N = 1 exactly. So the first
+ * height is h1 = H (g - 1) / (g^N - 1) for a total thickness H. */
+double hbl_layer_fraction(int32_t N, double g, int32_t j);
+
+/*
+ * N graded sub-layers of a placed single layer l built on s with chord-free disks
+ * (hbl_layer_options.chord_free; DESIGN.md "Topology of the layer"). The hex edges fall
+ * into parallel classes; a class is transverse when its edges run from the wall side to
+ * the inner side (in hex (d1, d2, d3) at v, direction i with d_i interior in D_v), else a
+ * wall class. Every edge of a transverse class is split at s_1 .. s_{N-1} from its wall
+ * end, so a hex with k transverse directions (1 on a wall quad, 2 in a fan along a concave
+ * edge, 3 at a concave corner) becomes N^k sub-hexes; sub-hex (j_1, j_2, j_3) (0-based
+ * along its transverse directions) is in layer 1 + max_i j_i. Sub-nodes sit at the hex's
+ * trilinear map: an edge's from its two ends, a face's from its four corners, computed
+ * once and shared, so neighbours agree exactly. The single layer's nodes keep their ids
+ * and positions (the wall, Q_s, is unchanged); Q_I becomes the top faces of layer N. The
+ * sub-hexes of single hex h are consecutive, N^k of them, in the order of h. Fails
+ * with HBL_ERR_INFEASIBLE, kind "refine-mixed-class", if an edge is transverse in one hex
+ * and a wall edge in another (a chord in some D_v), "refine-orientation" if two hexes
+ * disagree on its wall end; HBL_ERR_INPUT "too-large" past 2^31 nodes or hexes. With
+ * N = 1 out is a copy of l (with hex_layer all 1). out is freed with hbl_layer_free.
+ */
+hbl_status hbl_layer_refine(const hbl_surface *s, const hbl_layer *l,
+                            const hbl_refine_options *o, hbl_layer *out, hbl_diag *d);
+
+/* What hbl_layer_validate_refined found. */
+typedef struct hbl_refine_check {
+    int64_t expected_hexes;  /* sum over the single layer's hexes of N^k */
+    int64_t wall_quads;      /* Q_s quads */
+    int64_t covered;         /* of them, those from which the walk through opposite faces
+                                meets exactly N hexes, of layers 1, 2, .., N, and ends on
+                                a quad of Q_I */
+    double coverage;         /* covered / wall_quads (1 when there are none) */
+} hbl_refine_check;
+
+/*
+ * Check a refined layer r against the single layer l it came from (on surface s),
+ * recomputing from the hex list: hex count = sum of N^k (k from l's disks); every face in
+ * one or two hexes, the faces in one hex exactly Q_s plus r's Q_I; Q_s the same quads on
+ * the same nodes at the same positions as in l; Q_I closed and consistently oriented
+ * (every edge in two of its quads, once each way); and the coverage walk of every wall
+ * quad (c, may be NULL). Fails with HBL_ERR_INTERNAL, kind "refined-<check>", naming the
+ * first offending element. Memory: about 8 bytes per hash slot, 6 to 12 slots per hex.
+ */
+hbl_status hbl_layer_validate_refined(const hbl_surface *s, const hbl_layer *l,
+                                      const hbl_layer *r, hbl_refine_check *c, hbl_diag *d);
 
 /* ------------------------------------------------------------------------------------ */
 /* Disk triangulations (disk.c + tables/, paper 3.1-3.3) and Proposition 1 (prop1.c)    */
@@ -387,6 +464,19 @@ int hbl_disk_realizable(int m, const int n[]);
 hbl_status hbl_disk_lookup(int m, const int n[], double w_target, hbl_disk *out,
                            int *realizable, hbl_diag *d);
 void hbl_disk_free(hbl_disk *t);
+
+/* Chord-free triangulations, for N graded layers (DESIGN.md "Chord-free disk
+ * triangulations"): a chord is an interior edge between two boundary vertices. */
+/* 1 if t has a chord (m = 2 digons never do). */
+int hbl_disk_has_chord(const hbl_disk *t);
+/* As hbl_disk_lookup, restricted to triangulations without a chord: a sequence with some
+ * n_i < 2 is not realizable this way (an ear is a chord, (1,1,1) has no interior vertex);
+ * otherwise the stored chord-free variant with the triangle count closest to w_target,
+ * else (no stored variant is chord-free, or beyond the tables) the strip of disk.c, which
+ * has none. So every sequence with all n_i >= 2 that hbl_disk_realizable accepts gets
+ * one (tests/t_disk.c checks it over the tables and beyond). */
+hbl_status hbl_disk_lookup_chord_free(int m, const int n[], double w_target, hbl_disk *out,
+                                      int *realizable, hbl_diag *d);
 
 /* Proposition 1 alone (recursive ablation of valence-one vertices, Appendix A), without
  * the tables: 1 if every reduced polygon satisfies the counting conditions. */
@@ -1031,6 +1121,30 @@ typedef struct hbl_report {
     /* where the geometry stage's time went: its first run's placements, untangling and
      * overlap checks, then the degradation rounds (wall s) */
     double t_geometry_place, t_geometry_untangle, t_geometry_overlaps, t_degrade;
+    /* N graded layers (hbl_mesh_options.layers); layers = 1 and the rest NAN / 0 without.
+     * With layers > 1, hexes, nodes, inner_quads, n_class, quality, poor_hexes describe the
+     * refined (output) layer and single_* the single layer it came from. Heights per wall
+     * vertex: the first height is the mean length of the refined hex edges from the
+     * vertex into the volume, the thickness that of the single layer's. */
+    int32_t layers;
+    double growth;
+    double first_height_asked;   /* the absolute h1 asked (first_height), else NAN */
+    double first_height_asked_min, first_height_asked_median, first_height_asked_max;
+                                 /* per wall vertex: s_1 x its asked thickness */
+    double first_height_min, first_height_median, first_height_max; /* achieved */
+    double first_height_within_10pct; /* fraction of wall vertices within 10 % of asked */
+    double thickness_min, thickness_median, thickness_max; /* total achieved */
+    double coverage;             /* hbl_refine_check.coverage (NAN: not checked) */
+    int64_t covered_wall_quads;
+    int refined_valid;           /* 1: hbl_layer_validate_refined passed */
+    int64_t single_hexes, single_nodes;
+    hbl_mesh_quality single_quality;
+    int64_t single_poor_hexes;
+    int64_t refined_overlaps;    /* hbl_layer_overlaps of the refined layer (-1: not run) */
+    double t_refine, t_refine_check; /* s */
+    double refine_hexes_per_s;   /* output hexes / t_refine */
+    double energy_single_layer;  /* Eq. 4 of the unconstrained (n_e >= 1) solution: not
+                                    computed (NAN), a second solve is not cheap */
 } hbl_report;
 
 /* The report as pretty-printed JSON (one "key": value per line), starting with a flat
@@ -1090,6 +1204,23 @@ typedef struct hbl_mesh_options {
      * reached replaces the solver's even if it is not better. */
     const int32_t *force_simplify;
     int32_t n_force_simplify;
+    /* N graded layers (refine.c, issue 12). layers 0 or 1: the single layer, nothing else
+     * changes. layers N >= 2 (up to HBL_MAX_LAYERS): the valences are solved with n_e >= 2
+     * on every edge (hbl_ideal.lo raised to 2: convex ridges get the extrusion's two hexes,
+     * concave ridges and corners keep their fans), every D_v is chord-free
+     * (layer.chord_free), the single layer is placed, untangled and degraded as usual at
+     * the total thickness, then split into N sub-layers (hbl_layer_refine) with heights
+     * growing by `growth` from the wall; the refined layer is hbl_mesh_result.refined.
+     * Total thickness: geometry.thickness / thickness_ratio as for one layer (the first
+     * height follows, h1 = H (g - 1) / (g^N - 1)), or first_height. A curve rule or fixed
+     * valence of 1 is then an error (HBL_ERR_USAGE, kind "valence-1-with-layers"). The
+     * refined layer is not untangled again (the wall is fixed and the sub-nodes follow the
+     * single layer's hexes). */
+    int32_t layers;
+    double growth;            /* g > 0, height of layer j+1 / height of layer j; 0: 1.2 */
+    double first_height;      /* > 0: absolute first height h1, the total thickness is then
+                                 h1 (g^N - 1) / (g - 1) (h1 N when g = 1) and
+                                 geometry.thickness / thickness_ratio must be 0; 0: none */
 } hbl_mesh_options;
 
 /* Everything a run produced; free with hbl_mesh_result_free. */
@@ -1100,6 +1231,9 @@ typedef struct hbl_mesh_result {
     hbl_layer layer;          /* with its geometry */
     hbl_geometry_result geometry;
     hbl_report report;
+    hbl_layer refined;        /* N graded layers (layers > 1): the output layer; empty
+                                 otherwise (then `layer` is the output) */
+    hbl_refine_check refine_check; /* of `refined` (hbl_layer_validate_refined), when run */
     uint8_t *crossing_face;   /* [surface.nf] or NULL: 1 where the input crosses itself
                                  locally (faces crossing a neighbour, or folded flat onto
                                  another: what the self-intersection test tolerates); the

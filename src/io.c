@@ -31,6 +31,7 @@ void hbl_soup_free(hbl_soup *s)
     free(s->face_line);
     free(s->hex_vtx);
     free(s->hex_tag);
+    free(s->hex_layer);
     free(s->groups);
     memset(s, 0, sizeof *s);
 }

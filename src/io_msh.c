@@ -966,6 +966,10 @@ hbl_status hbli_read_msh(const char *data, size_t size, const char *name, hbl_so
  * OBJ group) is written as max_positive_tag + 1 - t. */
 typedef struct msh_tagmap {
     int32_t face_shift, hex_shift; /* max positive tag + 1 */
+    /* soups with hex_layer (N graded layers): the volume entity of hex h is
+     * (layer - 1) * layer_mul + its class tag, with two physical groups, its class tag and
+     * layer_mul + layer ("layer_<layer>"); 0 without hex_layer */
+    int32_t layer_mul;
 } msh_tagmap;
 
 static int32_t max_tag(const int32_t *t, int64_t n)
@@ -983,9 +987,27 @@ static int32_t face_tag_out(const hbl_soup *s, const msh_tagmap *m, int64_t f)
     return out_tag(s->face_tag ? s->face_tag[f] : 0, m->face_shift);
 }
 
-static int32_t hex_tag_out(const hbl_soup *s, const msh_tagmap *m, int64_t h)
+static int32_t hex_class_out(const hbl_soup *s, const msh_tagmap *m, int64_t h)
 {
     return out_tag(s->hex_tag ? s->hex_tag[h] : 0, m->hex_shift);
+}
+
+static int32_t hex_tag_out(const hbl_soup *s, const msh_tagmap *m, int64_t h)
+{
+    int32_t c = hex_class_out(s, m, h);
+    return m->layer_mul ? (s->hex_layer[h] - 1) * m->layer_mul + c : c;
+}
+
+/* Physical groups of a volume entity (one, or class and layer with hex_layer). */
+static int entity_physicals(const msh_tagmap *m, int32_t ent, int32_t phys[2])
+{
+    if (!m->layer_mul) {
+        phys[0] = ent;
+        return 1;
+    }
+    phys[0] = (ent - 1) % m->layer_mul + 1;
+    phys[1] = m->layer_mul + (ent - 1) / m->layer_mul + 1;
+    return 2;
 }
 
 static hbl_status check_shift(const hbl_soup *s, msh_tagmap *m, hbl_diag *d)
@@ -1001,6 +1023,22 @@ static hbl_status check_shift(const hbl_soup *s, msh_tagmap *m, hbl_diag *d)
         return hbli_fail(d, HBL_ERR_USAGE, "bad-tag", 0, 0, "tags span more than 32 bits");
     m->face_shift = a + 1;
     m->hex_shift = b + 1;
+    m->layer_mul = 0;
+    if (s->hex_layer && s->n_hexes > 0) {
+        int32_t mx = 1, lmax = 1;
+        for (int64_t h = 0; h < s->n_hexes; h++) {
+            int32_t c = hex_class_out(s, m, h);
+            if (s->hex_layer[h] < 1)
+                return hbli_fail(d, HBL_ERR_USAGE, "bad-tag", 0, h + 1,
+                                 "hex %lld has layer %d (layers start at 1)", (long long)h + 1,
+                                 s->hex_layer[h]);
+            mx = c > mx ? c : mx;
+            lmax = s->hex_layer[h] > lmax ? s->hex_layer[h] : lmax;
+        }
+        if ((int64_t)mx * lmax + lmax > INT32_MAX)
+            return hbli_fail(d, HBL_ERR_USAGE, "bad-tag", 0, 0, "class and layer tags span more than 32 bits");
+        m->layer_mul = mx;
+    }
     return HBL_OK;
 }
 
@@ -1035,22 +1073,54 @@ static int write_name(FILE *f, const char *nm)
     return fputs("\"\n", f);
 }
 
+/* Volume physical groups with names: the class tags, then (hex_layer) the layers. */
+static int64_t volume_names(const hbl_soup *s, const tag_list *ht, const msh_tagmap *m,
+                            FILE *f)
+{
+    int64_t n = 0;
+    if (!m->layer_mul) {
+        for (int64_t i = 0; i < ht->n; i++) {
+            const char *nm = out_group_name(s, 3, ht->tag[i], m->hex_shift);
+            if (!nm) continue;
+            n++;
+            if (f) fprintf(f, "3 %d ", ht->tag[i]), write_name(f, nm);
+        }
+        return n;
+    }
+    /* classes in order of first appearance, then layers 1, 2, ... */
+    for (int64_t i = 0; i < ht->n; i++) {
+        int32_t c = (ht->tag[i] - 1) % m->layer_mul + 1, seen = 0;
+        for (int64_t j = 0; j < i && !seen; j++) seen = (ht->tag[j] - 1) % m->layer_mul + 1 == c;
+        const char *nm = seen ? NULL : out_group_name(s, 3, c, m->hex_shift);
+        if (!nm) continue;
+        n++;
+        if (f) fprintf(f, "3 %d ", c), write_name(f, nm);
+    }
+    int32_t lmax = 0;
+    for (int64_t i = 0; i < ht->n; i++) {
+        int32_t l = (ht->tag[i] - 1) / m->layer_mul + 1;
+        lmax = l > lmax ? l : lmax;
+    }
+    for (int32_t l = 1; l <= lmax; l++) {
+        n++;
+        if (f) fprintf(f, "3 %d \"layer_%d\"\n", m->layer_mul + l, l);
+    }
+    return n;
+}
+
 static void write_physical_names(FILE *f, const hbl_soup *s, const tag_list *ft,
                                  const tag_list *ht, const msh_tagmap *m)
 {
     int64_t n = 0;
     for (int64_t i = 0; i < ft->n; i++) n += out_group_name(s, 2, ft->tag[i], m->face_shift) != NULL;
-    for (int64_t i = 0; i < ht->n; i++) n += out_group_name(s, 3, ht->tag[i], m->hex_shift) != NULL;
+    n += volume_names(s, ht, m, NULL);
     if (!n) return;
     fprintf(f, "$PhysicalNames\n%lld\n", (long long)n);
     for (int64_t i = 0; i < ft->n; i++) {
         const char *nm = out_group_name(s, 2, ft->tag[i], m->face_shift);
         if (nm) fprintf(f, "2 %d ", ft->tag[i]), write_name(f, nm);
     }
-    for (int64_t i = 0; i < ht->n; i++) {
-        const char *nm = out_group_name(s, 3, ht->tag[i], m->hex_shift);
-        if (nm) fprintf(f, "3 %d ", ht->tag[i]), write_name(f, nm);
-    }
+    volume_names(s, ht, m, f);
     fputs("$EndPhysicalNames\n", f);
 }
 
@@ -1126,8 +1196,15 @@ static void write_entities41(msh_out *o, const hbl_soup *s, const tag_list *ft,
             bbox_of(s, dim, l->tag[i], m, bb);
             put_int(o, l->tag[i], ' ');
             for (int k = 0; k < 6; k++) put_real(o, bb[k], ' ');
-            put_size(o, 1, ' '); /* every entity is its own physical group */
-            put_int(o, l->tag[i], ' ');
+            if (dim == 2) { /* every surface entity is its own physical group */
+                put_size(o, 1, ' ');
+                put_int(o, l->tag[i], ' ');
+            } else {
+                int32_t phys[2];
+                int np = entity_physicals(m, l->tag[i], phys);
+                put_size(o, (uint64_t)np, ' ');
+                for (int k = 0; k < np; k++) put_int(o, phys[k], ' ');
+            }
             if (dim == 2) {
                 put_size(o, 0, '\n');
             } else { /* a volume is bounded by every surface: Gmsh wants the list */
@@ -1288,8 +1365,10 @@ hbl_status hbli_write_msh22(FILE *f, const hbl_soup *s, const hbl_write_options 
             fputc('\n', f);
         }
         for (int64_t h = 0; h < s->n_hexes; h++) {
-            int32_t t = hex_tag_out(s, &m, h);
-            fprintf(f, "%lld 5 2 %d %d", (long long)tag++, t, t);
+            /* one physical group per element in 2.2: the layer's when there are layers */
+            int32_t t = hex_tag_out(s, &m, h), phys[2];
+            int np = entity_physicals(&m, t, phys);
+            fprintf(f, "%lld 5 2 %d %d", (long long)tag++, phys[np - 1], t);
             for (int j = 0; j < 8; j++) fprintf(f, " %d", s->hex_vtx[8 * h + j] + 1);
             fputc('\n', f);
         }

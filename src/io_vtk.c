@@ -478,5 +478,10 @@ hbl_status hbli_write_vtk(FILE *f, const hbl_soup *s, const hbl_write_options *o
     fprintf(f, "CELL_DATA %lld\nSCALARS %s int 1\nLOOKUP_TABLE default\n", (long long)nc, name);
     for (int64_t i = 0; i < s->n_faces; i++) fprintf(f, "%d\n", s->face_tag ? s->face_tag[i] : 0);
     for (int64_t h = 0; h < s->n_hexes; h++) fprintf(f, "%d\n", s->hex_tag ? s->hex_tag[h] : 0);
+    if (s->hex_layer) { /* N graded layers: the layer of every hex (0 on faces) */
+        fputs("SCALARS layer int 1\nLOOKUP_TABLE default\n", f);
+        for (int64_t i = 0; i < s->n_faces; i++) fputs("0\n", f);
+        for (int64_t h = 0; h < s->n_hexes; h++) fprintf(f, "%d\n", s->hex_layer[h]);
+    }
     return HBL_OK;
 }

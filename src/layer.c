@@ -45,6 +45,7 @@ typedef struct lbuild {
     int64_t *walk_off;   /* [2ne+1] per star slot: start of its walk in walk[] */
     int32_t *walk;       /* R(T_1), Q(E_1), ..., R(T_n) of every star slot */
     int32_t *parent;     /* union-find over provisional nodes (index - ns) */
+    int chord_free;      /* hbl_layer_options.chord_free */
 } lbuild;
 
 /* Local view of one disk triangulation while its hexes are built. */
@@ -135,8 +136,20 @@ static hbl_status lookup_disk(lbuild *b, int32_t v, double w, hbl_disk *out)
                        "equal valences >= 2", b->s->v_input[v] + 1, n[0], n[1]);
     } else {
         int ok = 0;
-        st = hbl_disk_lookup(m, n, w, out, &ok, b->d);
-        if (st == HBL_OK && !ok) {
+        st = b->chord_free ? hbl_disk_lookup_chord_free(m, n, w, out, &ok, b->d)
+                           : hbl_disk_lookup(m, n, w, out, &ok, b->d);
+        if (st == HBL_OK && !ok && b->chord_free) {
+            char seq[256];
+            size_t p = 0;
+            for (int32_t k = 0; k < m && p + 8 < sizeof seq; k++)
+                p += (size_t)snprintf(seq + p, sizeof seq - p, "%d%s", n[k], k + 1 < m ? "," : "");
+            const double *x = b->s->xyz + 3 * (int64_t)v;
+            st = hbli_fail(b->d, HBL_ERR_INFEASIBLE, "no-chord-free-disk", 0,
+                           b->s->v_input[v] + 1,
+                           "vertex %d (%g %g %g): no chord-free disk triangulation has the "
+                           "boundary valences (%s) of its edges in star order (graded layers "
+                           "need every n_e >= 2)", b->s->v_input[v] + 1, x[0], x[1], x[2], seq);
+        } else if (st == HBL_OK && !ok) {
             char seq[256];
             size_t p = 0;
             for (int32_t k = 0; k < m && p + 8 < sizeof seq; k++)
@@ -216,6 +229,11 @@ static hbl_status choose_disks(lbuild *b, const hbl_disk *given, const hbl_ideal
         if (given) {
             t = &given[v];
             st = check_given_disk(b, v, t);
+            if (st == HBL_OK && b->chord_free && hbl_disk_has_chord(t))
+                st = hbli_fail(b->d, HBL_ERR_INFEASIBLE, "no-chord-free-disk", 0,
+                               s->v_input[v] + 1,
+                               "vertex %d: the given disk triangulation has a chord (graded "
+                               "layers need chord-free ones)", s->v_input[v] + 1);
         } else if (all_twos(b, v)) {
             /* the extrusion needs no table: the fan is the only triangulation of (2,...,2);
              * written in place, no allocation per vertex */
@@ -762,7 +780,8 @@ static hbl_status build(const hbl_surface *s, const int8_t *n_e, const hbl_disk 
         id = &own;
     }
     double frac = opts && opts->inner_fraction > 0 ? opts->inner_fraction : 0.3;
-    lbuild b = {s, n_e, out, d, s->nv + s->ne + s->nf, NULL, NULL, NULL, NULL};
+    lbuild b = {s, n_e, out, d, s->nv + s->ne + s->nf, NULL, NULL, NULL, NULL,
+                opts && opts->chord_free};
     out->nv = s->nv;
     out->ne = s->ne;
     out->nf = s->nf;
@@ -830,6 +849,7 @@ void hbl_layer_free(hbl_layer *l)
     free(l->disk_nv);
     free(l->disk_tri);
     free(l->v_class);
+    free(l->hex_layer);
     memset(l, 0, sizeof *l);
 }
 
@@ -855,10 +875,11 @@ hbl_status hbl_layer_to_soup(const hbl_layer *l, hbl_soup *out, hbl_diag *d)
     out->n_hexes = l->n_hexes;
     out->hex_vtx = hbli_malloc((size_t)l->n_hexes * 8, sizeof(int32_t));
     out->hex_tag = hbli_malloc((size_t)l->n_hexes, sizeof(int32_t));
+    if (l->hex_layer) out->hex_layer = hbli_malloc((size_t)l->n_hexes, sizeof(int32_t));
     out->n_groups = 5;
     out->groups = hbli_calloc(5, sizeof(hbl_group));
     if (!out->xyz || !out->face_off || !out->face_vtx || !out->face_tag || !out->hex_vtx ||
-        !out->hex_tag || !out->groups) {
+        !out->hex_tag || !out->groups || (l->hex_layer && !out->hex_layer)) {
         hbl_soup_free(out);
         return hbli_nomem(d, "layer soup");
     }
@@ -867,14 +888,18 @@ hbl_status hbl_layer_to_soup(const hbl_layer *l, hbl_soup *out, hbl_diag *d)
     memcpy(out->face_vtx, l->wall_vtx, (size_t)l->n_wall * 4 * sizeof(int32_t));
     memcpy(out->face_vtx + 4 * l->n_wall, l->inner_vtx, (size_t)l->n_inner * 4 * sizeof(int32_t));
     for (int64_t q = 0; q < nq; q++) out->face_tag[q] = q < l->n_wall ? 1 : 2;
-    /* hexes grouped by class (stable), so that each class is one block in the file */
+    /* hexes grouped by class (stable), so that each class is one block in the file; with
+     * layers by (layer, class), one block per MSH entity */
     int64_t h = 0;
-    for (int c = HBL_CLASS_EXTRUSION; c <= HBL_CLASS_IRREGULAR; c++)
-        for (int64_t i = 0; i < l->n_hexes; i++)
-            if (l->hex_class[i] == c) {
-                memcpy(out->hex_vtx + 8 * h, l->hex_vtx + 8 * i, 8 * sizeof(int32_t));
-                out->hex_tag[h++] = c;
-            }
+    int32_t nl = l->hex_layer ? l->n_layers : 1;
+    for (int32_t lay = 1; lay <= nl; lay++)
+        for (int c = HBL_CLASS_EXTRUSION; c <= HBL_CLASS_IRREGULAR; c++)
+            for (int64_t i = 0; i < l->n_hexes; i++)
+                if (l->hex_class[i] == c && (!l->hex_layer || l->hex_layer[i] == lay)) {
+                    memcpy(out->hex_vtx + 8 * h, l->hex_vtx + 8 * i, 8 * sizeof(int32_t));
+                    if (out->hex_layer) out->hex_layer[h] = lay;
+                    out->hex_tag[h++] = c;
+                }
     set_group(&out->groups[0], 2, 1, "wall");
     set_group(&out->groups[1], 2, 2, "bl_top");
     set_group(&out->groups[2], 3, HBL_CLASS_EXTRUSION, "extrusion");

@@ -36,6 +36,16 @@ static void report_init(hbl_report *r, const char *name)
     r->t_geometry_place = r->t_geometry_untangle = r->t_geometry_overlaps = r->t_degrade = NAN;
     r->full_thickness_fraction = r->wall_min_sicn = NAN;
     r->extrusion_poor_hexes = -1;
+    r->layers = 1;
+    r->growth = r->first_height_asked = r->first_height_asked_min = r->first_height_asked_median =
+        r->first_height_asked_max = r->first_height_min = r->first_height_median =
+            r->first_height_max = r->first_height_within_10pct = NAN;
+    r->thickness_min = r->thickness_median = r->thickness_max = r->coverage = NAN;
+    r->t_refine = r->t_refine_check = r->refine_hexes_per_s = r->energy_single_layer = NAN;
+    r->single_quality.min_sicn = r->single_quality.mean_sicn = r->single_quality.min_sj =
+        r->single_quality.mean_sj = NAN;
+    r->single_poor_hexes = -1;
+    r->refined_overlaps = -1;
 }
 
 static int cmp_i32(const void *pa, const void *pb)
@@ -117,6 +127,18 @@ static hbl_status solve_valences(hbl_mesh_result *out, const hbl_mesh_options *o
         r->fixed_edges = vo.n_fixed;
         r->edge_groups = vo.n_groups;
     }
+    if (o->layers > 1)
+        for (int64_t i = 0; i < vo.n_fixed; i++)
+            if (vo.fixed_value && vo.fixed_value[i] < 2) {
+                int32_t e = vo.fixed_edge[i];
+                *cp = c;
+                *vop = vo;
+                return hbli_fail(d, HBL_ERR_USAGE, "valence-1-with-layers", 0, e + 1,
+                                 "%s: edge %d is fixed to valence %d, but %d graded layers "
+                                 "need n_e >= 2 on every edge (a valence-1 edge makes a "
+                                 "hex with no transverse direction)",
+                                 r->input, e + 1, vo.fixed_value[i], o->layers);
+            }
     r->dt = vo.dt > 0 ? vo.dt : 2;
     r->time_init = vo.cp.time_init > 0 ? vo.cp.time_init : vo.cp.time_init < 0 ? INFINITY : 30;
     r->time_improve =
@@ -351,6 +373,174 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     return HBL_OK;
 }
 
+/* ---- N graded layers --------------------------------------------------------------------- */
+
+static int cmp_dbl(const void *pa, const void *pb)
+{
+    double a = *(const double *)pa, b = *(const double *)pb;
+    return (a > b) - (a < b);
+}
+
+/* min, median, max of the finite values of a[0..n) (sorted in place); NAN if none. */
+static void min_med_max(double *a, int64_t n, double *mn, double *md, double *mx)
+{
+    int64_t k = 0;
+    for (int64_t i = 0; i < n; i++)
+        if (isfinite(a[i])) a[k++] = a[i];
+    if (!k) {
+        *mn = *md = *mx = NAN;
+        return;
+    }
+    qsort(a, (size_t)k, sizeof *a, cmp_dbl);
+    *mn = a[0];
+    *mx = a[k - 1];
+    *md = k % 2 ? a[k / 2] : 0.5 * (a[k / 2 - 1] + a[k / 2]);
+}
+
+/* Height of point p above the wall at vertex v: the largest of its distances to the
+ * planes of v's face corners (signed, positive inside), so that a node on the inward
+ * normal of a flat vertex, on the offset corner of a convex ridge, or on one face's normal
+ * in a concave fan is at its distance from the wall it stands on. */
+static double wall_height(const hbl_surface *s, int32_t v, const double *p)
+{
+    const double *x = s->xyz + 3 * (int64_t)v;
+    int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
+    double best = -HUGE_VAL, dp[3];
+    hbli_sub3(p, x, dp);
+    for (int64_t k = 0; k < m; k++) {
+        int32_t e1 = s->star_edge[o + k], e2 = s->star_edge[o + (k + 1) % m];
+        int32_t a = s->e_vtx[2 * e1] == v ? s->e_vtx[2 * e1 + 1] : s->e_vtx[2 * e1];
+        int32_t b = s->e_vtx[2 * e2] == v ? s->e_vtx[2 * e2 + 1] : s->e_vtx[2 * e2];
+        double u[3], w[3], c[3];
+        hbli_sub3(s->xyz + 3 * (int64_t)a, x, u);
+        hbli_sub3(s->xyz + 3 * (int64_t)b, x, w);
+        hbli_cross3(u, w, c); /* outward */
+        double n = sqrt(hbli_dot3(c, c));
+        if (n > 0 && -hbli_dot3(c, dp) / n > best) best = -hbli_dot3(c, dp) / n;
+    }
+    return m ? best : NAN;
+}
+
+/* Mean height above the wall (wall_height) of the ends of the hex edges from each wall
+ * vertex v to a node off the wall, into len[v] (NAN where there is none). */
+static void wall_edge_heights(const hbl_surface *s, const hbl_layer *l, double *len,
+                              int32_t *cnt)
+{
+    static const int8_t E[12][2] = {{0, 1}, {1, 2}, {2, 3}, {3, 0}, {4, 5}, {5, 6},
+                                    {6, 7}, {7, 4}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
+    int64_t ns = (int64_t)l->nv + l->ne + l->nf;
+    for (int32_t v = 0; v < l->nv; v++) len[v] = 0, cnt[v] = 0;
+    for (int64_t h = 0; h < l->n_hexes; h++) {
+        const int32_t *hx = l->hex_vtx + 8 * h;
+        for (int k = 0; k < 12; k++) {
+            int32_t a = hx[E[k][0]], b = hx[E[k][1]];
+            if (b < l->nv) {
+                int32_t x = a;
+                a = b;
+                b = x;
+            }
+            if (a >= l->nv || b < ns) continue;
+            len[a] += wall_height(s, a, l->xyz + 3 * (int64_t)b);
+            cnt[a]++;
+        }
+    }
+    for (int32_t v = 0; v < l->nv; v++) len[v] = cnt[v] ? len[v] / cnt[v] : NAN;
+}
+
+/* First heights and thicknesses achieved against those asked (report). */
+static hbl_status report_heights(hbl_mesh_result *out, const hbl_mesh_options *o, hbl_diag *d)
+{
+    hbl_report *r = &out->report;
+    const hbl_surface *s = &out->surface;
+    int32_t nv = s->nv;
+    double *asked = hbli_malloc((size_t)nv + 1, sizeof(double));
+    double *h1 = hbli_malloc((size_t)nv + 1, sizeof(double));
+    double *H = hbli_malloc((size_t)nv + 1, sizeof(double));
+    double *tmp = hbli_malloc((size_t)nv + 1, sizeof(double));
+    int32_t *cnt = hbli_malloc((size_t)nv + 1, sizeof(int32_t));
+    if (!asked || !h1 || !H || !tmp || !cnt) {
+        free(asked), free(h1), free(H), free(tmp), free(cnt);
+        return hbli_nomem(d, "layer heights");
+    }
+    double s1 = hbl_layer_fraction(o->layers, r->growth, 1);
+    double ratio = o->geometry.thickness_ratio > 0 ? o->geometry.thickness_ratio : 0.5;
+    hbli_asked_thickness(s, o->geometry.thickness, ratio, asked);
+    for (int32_t v = 0; v < nv; v++) asked[v] *= s1;
+    wall_edge_heights(s, &out->refined, h1, cnt);
+    wall_edge_heights(s, &out->layer, H, cnt);
+    int64_t within = 0, n = 0;
+    for (int32_t v = 0; v < nv; v++) {
+        if (!isfinite(h1[v])) continue;
+        n++;
+        within += fabs(h1[v] - asked[v]) <= 0.1 * asked[v];
+    }
+    r->first_height_within_10pct = n ? (double)within / (double)n : NAN;
+    memcpy(tmp, asked, (size_t)nv * sizeof(double));
+    min_med_max(tmp, nv, &r->first_height_asked_min, &r->first_height_asked_median,
+                &r->first_height_asked_max);
+    min_med_max(h1, nv, &r->first_height_min, &r->first_height_median, &r->first_height_max);
+    min_med_max(H, nv, &r->thickness_min, &r->thickness_median, &r->thickness_max);
+    free(asked), free(h1), free(H), free(tmp), free(cnt);
+    return HBL_OK;
+}
+
+/* Split the placed single layer into o->layers graded ones (refine.c), check them, and
+ * make the report describe them. */
+static hbl_status refine_stage(hbl_mesh_result *out, const hbl_mesh_options *o, hbl_diag *d)
+{
+    hbl_report *r = &out->report;
+    r->single_hexes = r->hexes;
+    r->single_nodes = r->nodes;
+    r->single_quality = r->quality;
+    r->single_poor_hexes = r->poor_hexes;
+    hbl_refine_options ro = {o->layers, r->growth};
+    double t = hbli_now();
+    hbl_status st = hbl_layer_refine(&out->surface, &out->layer, &ro, &out->refined, d);
+    r->t_refine = hbli_now() - t;
+    if (st != HBL_OK) return st;
+    const hbl_layer *f = &out->refined;
+    r->refine_hexes_per_s = r->t_refine > 0 ? (double)f->n_hexes / r->t_refine : NAN;
+    if (!o->no_check) {
+        t = hbli_now();
+        st = hbl_layer_validate_refined(&out->surface, &out->layer, f, &out->refine_check, d);
+        r->t_refine_check = hbli_now() - t;
+        if (st != HBL_OK) return st;
+        r->refined_valid = 1;
+        r->coverage = out->refine_check.coverage;
+        r->covered_wall_quads = out->refine_check.covered;
+    }
+    hbl_mesh_hex_quality(f->xyz, f->n_hexes, f->hex_vtx, &r->quality);
+    r->poor_hexes = hbli_count_poor_hexes(f, HBL_POOR_SICN);
+    r->hexes = f->n_hexes;
+    r->nodes = f->n_nodes;
+    r->inner_quads = f->n_inner;
+    memcpy(r->n_class, f->n_class, sizeof r->n_class);
+    if (!o->no_geometry && !o->geometry.no_overlaps) {
+        int64_t n = 0;
+        int32_t *pairs = NULL;
+        st = hbl_layer_overlaps(f, &n, &pairs, d);
+        free(pairs);
+        if (st != HBL_OK) return st;
+        r->refined_overlaps = n;
+    }
+    st = report_heights(out, o, d);
+    if (st != HBL_OK) return st;
+    hbli_info(d, 1,
+              "layers: %d graded (growth %g), %lld -> %lld hexes, %lld nodes (%.3f s, %.3g "
+              "hexes/s), coverage %s%.4g%%, first height %.4g .. %.4g (asked %.4g .. %.4g), "
+              "%lld inverted",
+              o->layers, r->growth, (long long)r->single_hexes, (long long)f->n_hexes,
+              (long long)f->n_nodes, r->t_refine, r->refine_hexes_per_s,
+              isfinite(r->coverage) ? "" : "not checked ", 100 * r->coverage,
+              r->first_height_min, r->first_height_max, r->first_height_asked_min,
+              r->first_height_asked_max, (long long)r->quality.n_inverted);
+    if (r->refined_valid && r->coverage < 1)
+        hbli_warn(d, "layers: only %lld of %lld wall quads have %d stacked hexes",
+                  (long long)r->covered_wall_quads, (long long)out->refine_check.wall_quads,
+                  o->layers);
+    return HBL_OK;
+}
+
 /* ---- the pipeline ------------------------------------------------------------------------- */
 
 static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
@@ -362,6 +552,18 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
     hbl_status st = hbl_ideal_compute(s, &out->ideal, d);
     if (st != HBL_OK) return st;
     r->t_ideal = hbli_now() - t;
+    if (o->layers > 1) {
+        /* graded layers: no valence-1 edge (its hexes would have a chord in D_v) */
+        int32_t raised = 0;
+        for (int32_t e = 0; e < s->ne; e++) {
+            raised += out->ideal.lo[e] < 2;
+            if (out->ideal.lo[e] < 2) out->ideal.lo[e] = 2;
+            if (out->ideal.hi[e] < 2) out->ideal.hi[e] = 2;
+            if (out->ideal.nstar[e] < 2) out->ideal.nstar[e] = 2;
+        }
+        hbli_info(d, 1, "layers: %d graded layers, n_e >= 2 on every edge (%d edge domain%s "
+                  "raised from 1)", o->layers, raised, raised == 1 ? "" : "s");
+    }
     int32_t features = 0;
     for (int32_t e = 0; e < s->ne; e++) features += out->ideal.nstar[e] != 2;
     hbli_info(d, 1, "ideal valences: %d feature edge%s (n* != 2), %.3f s", features,
@@ -434,6 +636,10 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
             if (st != HBL_OK) return st;
         }
     }
+    if (o->layers > 1) {
+        st = refine_stage(out, o, d);
+        if (st != HBL_OK) return st;
+    }
     /* inverted hexes and overlaps left: hbl_layer_geometry has warned; without the
      * geometry stage the provisional positions are not expected to be good */
     return HBL_OK;
@@ -451,6 +657,39 @@ hbl_status hbl_mesh_soup(const hbl_soup *soup, const char *name, const hbl_mesh_
     memset(&zero, 0, sizeof zero);
     const hbl_mesh_options *o = opts ? opts : &zero;
     hbl_report *r = &out->report;
+    /* graded layers: chord-free disks, and the total thickness from the first height */
+    hbl_mesh_options lo;
+    if (o->layers < 0 || o->layers > HBL_MAX_LAYERS || !(o->growth >= 0) || !isfinite(o->growth) ||
+        !(o->first_height >= 0) || !isfinite(o->first_height))
+        return hbli_fail(d, HBL_ERR_USAGE, "bad-layers", 0, 0,
+                         "hbl_mesh_soup: layers %d (0..%d), growth %g (>= 0), first height %g "
+                         "(>= 0)", o->layers, HBL_MAX_LAYERS, o->growth, o->first_height);
+    if (o->layers > 1) {
+        lo = *o;
+        lo.layer.chord_free = 1;
+        r->layers = o->layers;
+        r->growth = o->growth > 0 ? o->growth : 1.2;
+        lo.growth = r->growth;
+        if (o->first_height > 0) {
+            if (o->geometry.thickness > 0 || o->geometry.thickness_ratio > 0)
+                return hbli_fail(d, HBL_ERR_USAGE, "bad-layers", 0, 0,
+                                 "hbl_mesh_soup: a first height and a total thickness (or "
+                                 "thickness ratio) both given: give one");
+            lo.geometry.thickness = o->first_height / hbl_layer_fraction(o->layers, r->growth, 1);
+            r->first_height_asked = o->first_height;
+        }
+        o = &lo;
+    } else if (o->first_height > 0) {
+        if (o->geometry.thickness > 0 || o->geometry.thickness_ratio > 0)
+            return hbli_fail(d, HBL_ERR_USAGE, "bad-layers", 0, 0,
+                             "hbl_mesh_soup: a first height and a total thickness (or "
+                             "thickness ratio) both given: give one");
+        /* one layer: its first height is its thickness */
+        lo = *o;
+        lo.geometry.thickness = o->first_height;
+        r->first_height_asked = o->first_height;
+        o = &lo;
+    }
     r->extrude = o->extrude != 0;
     int64_t warnings0 = d ? d->n_warnings : 0;
     double t0 = hbli_now(), c0 = cpu_now();
@@ -518,6 +757,7 @@ void hbl_mesh_result_free(hbl_mesh_result *r)
     hbl_ideal_free(&r->ideal);
     hbl_valences_free(&r->valences);
     hbl_layer_free(&r->layer);
+    hbl_layer_free(&r->refined);
     hbl_geometry_result_free(&r->geometry);
     free(r->report.sub);
     free(r->report.stuck);

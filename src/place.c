@@ -108,7 +108,7 @@ static void inward_normal(const hbl_surface *s, int32_t v, double *n)
 }
 
 /* Asked thickness at every vertex: absolute, or ratio x mean Q_s edge length (v, mid e). */
-static void asked_thickness(const hbl_surface *s, double H, double ratio, double *h)
+void hbli_asked_thickness(const hbl_surface *s, double H, double ratio, double *h)
 {
     for (int32_t v = 0; v < s->nv; v++) {
         if (H > 0) {
@@ -198,7 +198,7 @@ static void face_normals(const hbl_surface *s, double *fn);
 static hbl_status base_thickness(const hbl_surface *s, const hbl_geometry_options *o, double H,
                                  double ratio, double *h, hbl_geometry_result *r, hbl_diag *d)
 {
-    asked_thickness(s, H, ratio, h);
+    hbli_asked_thickness(s, H, ratio, h);
     double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
     double *asked = hbli_malloc((size_t)s->nv, sizeof(double));
     if (!fn || !asked) {
@@ -1461,7 +1461,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
     if (st == HBL_OK) st = base_thickness(s, o, H, ratio, base, r, d);
     if (st == HBL_OK) {
-        asked_thickness(s, H, ratio, asked);
+        hbli_asked_thickness(s, H, ratio, asked);
         for (int32_t v = 0; v < s->nv; v++) {
             double f = o && o->thickness_scale ? o->thickness_scale[v] : 1;
             scale[v] = f > 0 && f <= 1 ? f : 1;

@@ -180,6 +180,7 @@ static void json_summary(jw *w, const hbl_report *r)
     jw_int(w, "simplified_vertices", r->simplified_vertices);
     jw_num(w, "degrade_energy", r->degrade_energy);
     jw_int(w, "stuck_vertices", r->n_stuck);
+    jw_int(w, "layers", r->layers);
     jw_close(w, '}');
 }
 
@@ -333,6 +334,39 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
                                   r->extrusion_overlaps);
     else jw_null(&w, "extrusion_quality");
 
+    if (r->layers > 1) {
+        /* N graded layers: the sizes and quality above are the refined layer's */
+        jw_open(&w, "graded_layers", '{');
+        jw_int(&w, "count", r->layers);
+        jw_num(&w, "growth", r->growth);
+        jw_num(&w, "first_height_asked", r->first_height_asked);
+        jw_num(&w, "first_height_asked_min", r->first_height_asked_min);
+        jw_num(&w, "first_height_asked_median", r->first_height_asked_median);
+        jw_num(&w, "first_height_asked_max", r->first_height_asked_max);
+        jw_num(&w, "first_height_min", r->first_height_min);
+        jw_num(&w, "first_height_median", r->first_height_median);
+        jw_num(&w, "first_height_max", r->first_height_max);
+        jw_num(&w, "first_height_within_10pct", r->first_height_within_10pct);
+        jw_num(&w, "thickness_min", r->thickness_min);
+        jw_num(&w, "thickness_median", r->thickness_median);
+        jw_num(&w, "thickness_max", r->thickness_max);
+        jw_num(&w, "coverage", r->coverage);
+        jw_int(&w, "covered_wall_quads", r->covered_wall_quads);
+        jw_bool(&w, "refined_valid", r->refined_valid);
+        jw_int(&w, "refined_overlaps", r->refined_overlaps);
+        jw_num(&w, "time_refine", r->t_refine);
+        jw_num(&w, "time_refine_check", r->t_refine_check);
+        jw_num(&w, "refine_hexes_per_s", r->refine_hexes_per_s);
+        jw_num(&w, "energy_ne_ge_2", r->energy);
+        jw_num(&w, "energy_single_layer", r->energy_single_layer);
+        jw_str(&w, "energy_single_layer_note",
+               "not computed: it needs a second solve without the n_e >= 2 domains");
+        jw_int(&w, "single_layer_hexes", r->single_hexes);
+        jw_int(&w, "single_layer_nodes", r->single_nodes);
+        jw_int(&w, "single_layer_poor_hexes", r->single_poor_hexes);
+        json_quality(&w, "single_layer_quality", &r->single_quality, r->overlaps);
+        jw_close(&w, '}');
+    }
     jw_bool(&w, "validated", r->validated);
     jw_int(&w, "warnings", r->warnings);
     w.depth = 0;
@@ -394,6 +428,18 @@ hbl_status hbl_report_summary(const hbl_report *r, char **text, hbl_diag *d)
                   (long long)r->thinned_vertices, 100 * r->full_thickness_fraction,
                   r->simplified_vertices, r->degrade_energy, (long long)r->n_stuck,
                   r->geometry_budget_hit ? "; geometry budget hit" : "");
+    if (r->layers > 1)
+        sb_printf(&b,
+                  "  layers    %d graded (growth %g) from %lld single-layer hexes (%lld "
+                  "inverted); coverage %.2f%%; first height %.4g / %.4g / %.4g min / median / "
+                  "max (asked %.4g / %.4g / %.4g, %.1f%% of wall vertices within 10%%); "
+                  "thickness %.4g / %.4g / %.4g\n",
+                  r->layers, r->growth, (long long)r->single_hexes,
+                  (long long)r->single_quality.n_inverted, 100 * r->coverage,
+                  r->first_height_min, r->first_height_median, r->first_height_max,
+                  r->first_height_asked_min, r->first_height_asked_median,
+                  r->first_height_asked_max, 100 * r->first_height_within_10pct,
+                  r->thickness_min, r->thickness_median, r->thickness_max);
     sb_printf(&b, "  time     ");
     sb_time(&b, "read", r->t_read);
     sb_time(&b, "solve", r->t_solve);

@@ -715,6 +715,164 @@ TEST(lookup_beyond_tables_m9_m10)
     CHECK(bad == 0);
 }
 
+/* ---- chord-free triangulations (N graded layers, issue 12) --------------------------------- */
+
+/* Independent of disk.c: an edge of a triangle between two boundary vertices that is not
+ * the boundary edge k -> k+1 is a chord. */
+static int test_has_chord(const hbl_disk *t)
+{
+    for (int i = 0; i < t->nt; i++)
+        for (int k = 0; k < 3; k++) {
+            int x = t->tri[3 * i + k], y = t->tri[3 * i + (k + 1) % 3];
+            if (x < t->m && y < t->m && y != (x + 1) % t->m) return 1;
+        }
+    return 0;
+}
+
+static int count_twos_rule(int m, const int *n)
+{
+    int twos = 0;
+    for (int i = 0; i < m; i++) twos += n[i] == 2;
+    return twos != m - 1;
+}
+
+/* The claim of issue 12 / DESIGN.md: every sequence with all n_i >= 2 that is realizable
+ * has a chord-free realization. Checked over the whole table range ([2..4]^m, m = 3..8)
+ * against three independent deciders (tables, Prop. 1, the count rule), and every
+ * chord-free triangulation the lookup returns is validated as a disk. */
+TEST(chord_free_realization_for_every_realizable_sequence_in_tables)
+{
+    int bad = 0;
+    for (int m = 3; m <= 8; m++) {
+        int n[8], total = 0, yes = 0, stored = 0;
+        for (int i = 0; i < m; i++) n[i] = 2;
+        do {
+            int any1 = 0;
+            for (int i = 0; i < m; i++) any1 |= n[i] < 2;
+            if (any1) continue;
+            total++;
+            int e = table_has(key_of(m, n));
+            int p1 = hbl_prop1_realizable(m, n), cr = count_twos_rule(m, n);
+            if ((e >= 0) != p1 || p1 != cr) {
+                if (bad++ < 5) CHECKF(0, "m=%d key %06x: tables %d, Prop. 1 %d, count rule %d", m,
+                                      key_of(m, n), e >= 0, p1, cr);
+                continue;
+            }
+            hbl_disk t;
+            int ok = -1;
+            hbl_diag d = {0};
+            CHECK(hbl_disk_lookup_chord_free(m, n, 0, &t, &ok, &d) == HBL_OK);
+            if (ok != p1 && bad++ < 5) CHECKF(0, "m=%d key %06x: chord-free lookup %d, realizable %d",
+                                              m, key_of(m, n), ok, p1);
+            if (ok == 1) {
+                yes++;
+                const char *why = disk_check(&t, m, n);
+                if (why && bad++ < 5) CHECKF(0, "m=%d key %06x: %s", m, key_of(m, n), why);
+                if (test_has_chord(&t) && bad++ < 5) CHECKF(0, "m=%d key %06x: has a chord", m, key_of(m, n));
+                if (hbl_disk_has_chord(&t) && bad++ < 5) CHECKF(0, "hbl_disk_has_chord disagrees");
+                /* did a stored variant serve (else the strip)? */
+                for (uint32_t v = hbli_disk_var_off[e]; v < hbli_disk_var_off[e + 1]; v++) {
+                    int32_t buf[3 * 64];
+                    hbl_disk tv = variant_as_disk(m, v, buf);
+                    if (!test_has_chord(&tv)) {
+                        stored++;
+                        break;
+                    }
+                }
+            }
+            hbl_disk_free(&t);
+        } while (next_seq(m, n, 4));
+        printf("m=%d: %d sequences in [2..4]^m, %d realizable, each with a chord-free "
+               "realization (a stored chord-free variant for %d of them, the strip for the "
+               "rest)\n", m, total, yes, stored);
+    }
+    CHECK(bad == 0);
+}
+
+/* Sequences with a 1: every stored triangulation has a chord, or is the bare triangle
+ * (1,1,1), which has no interior vertex; the chord-free lookup refuses them. */
+TEST(ears_always_bring_a_chord)
+{
+    int bad = 0, checked = 0;
+    for (int e = 0; e < HBLI_DISK_N_ENTRIES; e++) {
+        int m, n[8], any1 = 0;
+        key_unpack(hbli_disk_keys[e], &m, n);
+        for (int i = 0; i < m; i++) any1 |= n[i] == 1;
+        if (!any1) continue;
+        for (uint32_t v = hbli_disk_var_off[e]; v < hbli_disk_var_off[e + 1]; v++) {
+            int32_t buf[3 * 64];
+            hbl_disk tv = variant_as_disk(m, v, buf);
+            checked++;
+            if (!test_has_chord(&tv) && !(m == 3 && tv.nt == 1) && bad++ < 5)
+                CHECKF(0, "m=%d key %06x variant %u: an ear without a chord", m,
+                       hbli_disk_keys[e], v);
+        }
+        hbl_disk t;
+        int ok = -1;
+        CHECK(hbl_disk_lookup_chord_free(m, n, 0, &t, &ok, NULL) == HBL_OK);
+        CHECK(ok == 0 && t.tri == NULL);
+    }
+    printf("%d stored triangulations with an ear checked\n", checked);
+    CHECK(bad == 0);
+}
+
+/* Beyond the tables (m = 9..11 exhaustively over [2..4]^m rotation classes, then larger
+ * valences and sizes at random): the chord-free lookup answers exactly what Prop. 1 says,
+ * with a valid chord-free disk. */
+TEST(chord_free_beyond_tables_matches_prop1)
+{
+    int bad = 0;
+    for (int m = 9; m <= 11; m++) {
+        int n[11], classes = 0, yes = 0;
+        for (int i = 0; i < m; i++) n[i] = 2;
+        do {
+            int any1 = 0;
+            for (int i = 0; i < m; i++) any1 |= n[i] < 2;
+            if (any1 || !is_canonical(m, n)) continue;
+            classes++;
+            int p1 = hbl_prop1_realizable(m, n);
+            hbl_disk t;
+            int ok = -1;
+            CHECK(hbl_disk_lookup_chord_free(m, n, 0, &t, &ok, NULL) == HBL_OK);
+            if (ok != p1 || ok != count_twos_rule(m, n)) {
+                if (bad++ < 5) CHECKF(0, "m=%d: chord-free %d, Prop. 1 %d", m, ok, p1);
+            } else if (ok) {
+                yes++;
+                const char *why = disk_check(&t, m, n);
+                if ((why || test_has_chord(&t)) && bad++ < 5)
+                    CHECKF(0, "m=%d: %s", m, why ? why : "chord");
+            }
+            hbl_disk_free(&t);
+        } while (next_seq(m, n, 4));
+        printf("m=%d: %d rotation classes in [2..4]^m, %d realizable, all chord-free\n", m,
+               classes, yes);
+    }
+    uint64_t s = 0x51ed270b27a4f1c3u;
+    int built = 0;
+    for (int it = 0; it < 2000; it++) {
+        s ^= s << 13, s ^= s >> 7, s ^= s << 17;
+        int m = 3 + (int)(s % 30), n[40];
+        for (int i = 0; i < m; i++) {
+            s ^= s << 13, s ^= s >> 7, s ^= s << 17;
+            n[i] = 2 + (int)(s % (it % 2 ? 3 : 7)) * (s % 3 == 0);
+        }
+        int p1 = m <= HBLI_P1_MAX_M ? hbl_prop1_realizable(m, n) : count_twos_rule(m, n);
+        hbl_disk t;
+        int ok = -1;
+        CHECK(hbl_disk_lookup_chord_free(m, n, 4.0 * m, &t, &ok, NULL) == HBL_OK);
+        if (ok != p1 && bad++ < 5) CHECKF(0, "random m=%d: chord-free %d, Prop. 1 %d", m, ok, p1);
+        if (ok == 1) {
+            built++;
+            const char *why = disk_check(&t, m, n);
+            if ((why || test_has_chord(&t)) && bad++ < 5) CHECKF(0, "random m=%d: %s", m, why ? why : "chord");
+        }
+        hbl_disk_free(&t);
+    }
+    printf("random: %d of 2000 chord-free triangulations built and validated\n", built);
+    CHECK(built > 500);
+    CHECK(bad == 0);
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
@@ -731,5 +889,8 @@ int main(int argc, char **argv)
     RUN(lookup_every_rotation_and_reflection);
     RUN(lookup_takes_triangle_count_closest_to_w);
     RUN(lookup_beyond_tables_m9_m10);
+    RUN(chord_free_realization_for_every_realizable_sequence_in_tables);
+    RUN(ears_always_bring_a_chord);
+    RUN(chord_free_beyond_tables_matches_prop1);
     TEST_MAIN_END();
 }
