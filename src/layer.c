@@ -890,16 +890,30 @@ hbl_status hbl_layer_to_soup(const hbl_layer *l, hbl_soup *out, hbl_diag *d)
     for (int64_t q = 0; q < nq; q++) out->face_tag[q] = q < l->n_wall ? 1 : 2;
     /* hexes grouped by class (stable), so that each class is one block in the file; with
      * layers by (layer, class), one block per MSH entity */
-    int64_t h = 0;
-    int32_t nl = l->hex_layer ? l->n_layers : 1;
-    for (int32_t lay = 1; lay <= nl; lay++)
+    if (!l->hex_layer) {
+        int64_t h = 0;
         for (int c = HBL_CLASS_EXTRUSION; c <= HBL_CLASS_IRREGULAR; c++)
             for (int64_t i = 0; i < l->n_hexes; i++)
-                if (l->hex_class[i] == c && (!l->hex_layer || l->hex_layer[i] == lay)) {
+                if (l->hex_class[i] == c) {
                     memcpy(out->hex_vtx + 8 * h, l->hex_vtx + 8 * i, 8 * sizeof(int32_t));
-                    if (out->hex_layer) out->hex_layer[h] = lay;
                     out->hex_tag[h++] = c;
                 }
+    } else { /* a stable counting sort by (layer, class) */
+        int64_t *at = hbli_calloc((size_t)4 * 256 + 1, sizeof(int64_t));
+        if (!at) {
+            hbl_soup_free(out);
+            return hbli_nomem(d, "layer soup");
+        }
+        for (int64_t i = 0; i < l->n_hexes; i++) at[1 + 4 * l->hex_layer[i] + (l->hex_class[i] & 3)]++;
+        for (int k = 1; k <= 4 * 256; k++) at[k] += at[k - 1];
+        for (int64_t i = 0; i < l->n_hexes; i++) {
+            int64_t h = at[4 * l->hex_layer[i] + (l->hex_class[i] & 3)]++;
+            memcpy(out->hex_vtx + 8 * h, l->hex_vtx + 8 * i, 8 * sizeof(int32_t));
+            out->hex_layer[h] = l->hex_layer[i];
+            out->hex_tag[h] = l->hex_class[i];
+        }
+        free(at);
+    }
     set_group(&out->groups[0], 2, 1, "wall");
     set_group(&out->groups[1], 2, 2, "bl_top");
     set_group(&out->groups[2], 3, HBL_CLASS_EXTRUSION, "extrusion");

@@ -148,7 +148,9 @@ static hbl_status edge_entry(rstate *r, int64_t h, int32_t lo, int32_t hi, int t
     rtables *t = &r->t;
     int32_t a = lo < hi ? lo : hi, b = lo < hi ? hi : lo;
     uint64_t key = ((uint64_t)(uint32_t)a << 32 | (uint32_t)b) + 1;
-    int64_t i = (int64_t)(mix64(key) & (uint64_t)(t->ecap - 1));
+    /* slots by the smaller node id (spread over 8 by the other): the edges of nearby nodes
+     * (nodes of one hex have nearby ids) sit in nearby slots, which keeps the cache warm */
+    int64_t i = (int64_t)((((uint64_t)(uint32_t)a << 3) + ((uint32_t)b & 7u)) & (uint64_t)(t->ecap - 1));
     while (t->ekey[i] && t->ekey[i] != key) i = (i + 1) & (t->ecap - 1);
     if (!t->ekey[i]) {
         t->ekey[i] = key;
@@ -184,7 +186,7 @@ static int64_t face_entry(rstate *r, int32_t c00, int32_t cx, int32_t cy, int32_
     int32_t a = cx < cy ? cx : cy, b = cx < cy ? cy : cx;
     *swap = cx > cy;
     uint64_t key = ((uint64_t)(uint32_t)c00 << 32 | (uint32_t)c11) + 1;
-    int64_t i = (int64_t)(mix64(key ^ (uint64_t)(uint32_t)a * 0x9e3779b97f4a7c15u) &
+    int64_t i = (int64_t)((((uint64_t)(uint32_t)c00 << 2) + ((uint32_t)a & 3u)) &
                           (uint64_t)(t->fcap - 1));
     while (t->fkey[i] && !(t->fkey[i] == key && t->fa[i] == a && t->fb[i] == b))
         i = (i + 1) & (t->fcap - 1);
@@ -294,6 +296,33 @@ static hbl_status emit_hex(rstate *r, int64_t h, int32_t *grid, int64_t *cell_ne
     for (int a = 0; a < 3; a++) n[a] = m >> a & 1 ? N : 1;
     int32_t s1 = n[0] + 1, s2 = n[1] + 1;
 #define GRID(i, j, k) grid[((int64_t)(k) * s2 + (j)) * s1 + (i)]
+    /* the hex's transverse edges and faces looked up once: ebase[a][corner bits of the
+     * wall end], fbase[c][side] for the face of normal direction c */
+    int32_t ebase[3][8], fbase[3][2], fswap[3][2];
+    for (int a = 0; a < 3; a++) {
+        if (!(m >> a & 1)) continue;
+        for (int b = 0; b < 8; b++) {
+            if (b >> a & 1) continue;
+            hbl_status st = edge_entry(r, h, hx[CB[b]], hx[CB[b | 1 << a]], 1, &ebase[a][b]);
+            if (st != HBL_OK) return st;
+        }
+    }
+    for (int c = 0; c < 3; c++) {
+        int a = c == 0 ? 1 : 0, b = c == 2 ? 1 : 2;
+        if (!(m >> a & 1) || !(m >> b & 1)) continue;
+        for (int side = 0; side < 2; side++) {
+            int32_t q[4];
+            int swap;
+            face_corners(hx, a, b, c, side, q);
+            int64_t e = face_entry(r, q[0], q[1], q[2], q[3], 0, &swap);
+            if (e < 0)
+                return hbli_fail(r->d, HBL_ERR_INTERNAL, "refine-face", 0, h + 1,
+                                 "refine.c: hex %lld: face missing from the table",
+                                 (long long)h + 1);
+            fbase[c][side] = r->t.fbase[e];
+            fswap[c][side] = swap;
+        }
+    }
     int32_t cell0 = -1;
     if (m == 7) {
         cell0 = (int32_t)*cell_next;
@@ -313,21 +342,12 @@ static hbl_status emit_hex(rstate *r, int64_t h, int32_t *grid, int64_t *cell_ne
                     id = hx[CB[bits]];
                 } else if (ni == 1) {
                     int a = inner[0];
-                    int32_t base;
-                    hbl_status st = edge_entry(r, h, hx[CB[bits]], hx[CB[bits | 1 << a]], 1, &base);
-                    if (st != HBL_OK) return st;
-                    id = base + iv[a] - 1;
+                    id = ebase[a][bits] + iv[a] - 1;
                 } else if (ni == 2) {
-                    int a = inner[0], b = inner[1], c = 3 - a - b, swap;
-                    int32_t q[4];
-                    face_corners(hx, a, b, c, bits >> c & 1, q);
-                    int64_t e = face_entry(r, q[0], q[1], q[2], q[3], 0, &swap);
-                    if (e < 0)
-                        return hbli_fail(r->d, HBL_ERR_INTERNAL, "refine-face", 0, h + 1,
-                                         "refine.c: hex %lld: face missing from the table",
-                                         (long long)h + 1);
+                    int a = inner[0], b = inner[1], c = 3 - a - b, side = bits >> c & 1;
+                    int swap = fswap[c][side];
                     int32_t p = swap ? iv[b] : iv[a], qq = swap ? iv[a] : iv[b];
-                    id = r->t.fbase[e] + (p - 1) * (N - 1) + qq - 1;
+                    id = fbase[c][side] + (p - 1) * (N - 1) + qq - 1;
                 } else {
                     id = cell0 + ((iv[2] - 1) * (N - 1) + iv[1] - 1) * (N - 1) + iv[0] - 1;
                     double u[3] = {r->sf[iv[0]], r->sf[iv[1]], r->sf[iv[2]]};
@@ -423,8 +443,13 @@ hbl_status hbl_layer_refine(const hbl_surface *s, const hbl_layer *l,
         goto done;
     }
     /* more slots than the edges (12 per hex) and faces (6) could ever be */
+    int64_t n_multi = 0; /* hexes with two or three transverse directions */
+    for (int64_t h = 0; h < l->n_hexes; h++) n_multi += popcount3(r.mask[h]) >= 2;
     r.t.ecap = pow2_at_least(12 * l->n_hexes + 16);
-    r.t.fcap = pow2_at_least(6 * l->n_hexes + 16);
+    if (r.t.ecap < pow2_at_least(8 * l->n_nodes + 16)) r.t.ecap = pow2_at_least(8 * l->n_nodes + 16);
+    r.t.fcap = pow2_at_least(6 * n_multi + 16);
+    if (r.t.fcap < pow2_at_least(4 * l->n_nodes + 16) && n_multi > 0)
+        r.t.fcap = pow2_at_least(4 * l->n_nodes + 16);
     r.t.ekey = hbli_calloc((size_t)r.t.ecap, sizeof(uint64_t));
     r.t.elo = hbli_malloc((size_t)r.t.ecap, sizeof(int32_t));
     r.t.ehi = hbli_malloc((size_t)r.t.ecap, sizeof(int32_t));
@@ -439,7 +464,9 @@ hbl_status hbl_layer_refine(const hbl_surface *s, const hbl_layer *l,
         goto done;
     }
     r.next = l->n_nodes;
+    double t1 = hbli_now();
     st = pass_tables(&r);
+    double t2 = hbli_now();
     if (st != HBL_OK) goto done;
     /* the nodes inside hexes with three transverse directions come last, in hex order */
     int64_t n_cell_start = r.next;
@@ -475,7 +502,9 @@ hbl_status hbl_layer_refine(const hbl_surface *s, const hbl_layer *l,
     memcpy(out->xyz, l->xyz, (size_t)l->n_nodes * 3 * sizeof(double));
     memcpy(out->wall_vtx, l->wall_vtx, (size_t)l->n_wall * 4 * sizeof(int32_t));
     memcpy(out->v_class, l->v_class, (size_t)l->nv);
+    double t3 = hbli_now();
     pass_positions(&r);
+    double t4 = hbli_now();
     {
         int64_t cell_next = n_cell_start, hout = 0, qout = 0;
         for (int64_t h = 0; h < l->n_hexes && st == HBL_OK; h++)
@@ -488,9 +517,11 @@ hbl_status hbl_layer_refine(const hbl_surface *s, const hbl_layer *l,
     }
     if (st == HBL_OK) {
         for (int64_t h = 0; h < nh; h++) out->n_class[out->hex_class[h]]++;
-        hbli_info(d, 2, "refine: %d layers, growth %g: %lld -> %lld hexes, %lld nodes, %.3f s",
-                  N, g, (long long)l->n_hexes, (long long)nh, (long long)r.next,
-                  hbli_now() - t0);
+        double t5 = hbli_now();
+        hbli_info(d, 2, "refine: %d layers, growth %g: %lld -> %lld hexes, %lld nodes, %.3f s "
+                  "(set-up %.3f, tables %.3f, allocation %.3f, edge and face nodes %.3f, hexes "
+                  "%.3f)", N, g, (long long)l->n_hexes, (long long)nh, (long long)r.next,
+                  t5 - t0, t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4);
     }
 done:
     free(grid);
