@@ -135,8 +135,8 @@ static hbl_status solve_valences(hbl_mesh_result *out, const hbl_mesh_options *o
                 *vop = vo;
                 return hbli_fail(d, HBL_ERR_USAGE, "valence-1-with-layers", 0, e + 1,
                                  "%s: edge %d is fixed to valence %d, but %d graded layers "
-                                 "need n_e >= 2 on every edge (a valence-1 edge makes a "
-                                 "hex with no transverse direction)",
+                                 "need n_e >= 2 on every edge (a valence-1 edge is an ear of "
+                                 "its vertices' disk triangulations, i.e. a chord)",
                                  r->input, e + 1, vo.fixed_value[i], o->layers);
             }
     r->dt = vo.dt > 0 ? vo.dt : 2;

@@ -57,6 +57,9 @@ grep -q '"flipped": 0' "$T_TMP/out" && ok || bad "inner surface not outward: $(h
 # --first-height: the total follows; the report gives what was asked
 expect_rc 0 "first height" -- "$HEXBL" $C -o "$T_TMP/f.vtk" --layers 4 --growth 1.25 --first-height 0.01 --report "$T_TMP/f.json" -q
 grep -q '"first_height_asked": 0.01,' "$T_TMP/f.json" && ok || bad "first height asked: $(grep first_height_asked "$T_TMP/f.json")"
+# a curve fixed to valence 1 cannot be layered (an ear is a chord): usage error, exit 1
+expect_rc 1 "valence 1 with layers" -- "$HEXBL" $D/tagged/pyramid.obj -o "$T_TMP/y.vtk" --layers 3 --fix-curve 1,2=1
+grep -q "valence-1-with-layers" "$T_TMP/err" && ok || bad "no valence-1-with-layers error: $(cat "$T_TMP/err")"
 # with Gmsh installed, Gmsh reads the layered file too
 if command -v gmsh >/dev/null 2>&1; then
   expect_rc 0 "gmsh reads layers" -- gmsh -check "$T_TMP/c3.msh"
