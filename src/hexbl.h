@@ -423,7 +423,7 @@ typedef struct hbl_refine_check {
  * the same nodes at the same positions as in l; Q_I closed and consistently oriented
  * (every edge in two of its quads, once each way); and the coverage walk of every wall
  * quad (c, may be NULL). Fails with HBL_ERR_INTERNAL, kind "refined-<check>", naming the
- * first offending element. Memory: about 8 bytes per hash slot, 6 to 12 slots per hex.
+ * first offending element. Memory: about 12 bytes per hash slot, 6 to 12 slots per hex.
  */
 hbl_status hbl_layer_validate_refined(const hbl_surface *s, const hbl_layer *l,
                                       const hbl_layer *r, hbl_refine_check *c, hbl_diag *d);

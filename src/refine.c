@@ -556,6 +556,7 @@ typedef struct ftable {
     int64_t cap;
     uint32_t *r1, *r2;  /* refs hex * 8 + face + 1 (0: none); r2 = UINT32_MAX once a
                            boundary face is claimed by Q_s or Q_I */
+    uint32_t *fp;       /* fingerprint of the slot's face */
     const int32_t *hex_vtx;
 } ftable;
 
@@ -577,10 +578,15 @@ static int ref_nodes_eq(const ftable *t, uint32_t ref, const int32_t q[4])
 /* Slot of face q (sorted), or of the empty slot where it would go. */
 static int64_t ft_find(const ftable *t, const int32_t q[4])
 {
-    int64_t i = (int64_t)(face_hash(q) & (uint64_t)(t->cap - 1));
-    while (t->r1[i] && !ref_nodes_eq(t, t->r1[i], q)) i = (i + 1) & (t->cap - 1);
+    /* a fingerprint of the face skips most mismatches without reading the hex */
+    uint64_t hh = face_hash(q);
+    uint32_t fp = (uint32_t)(hh >> 32) | 1u;
+    int64_t i = (int64_t)(hh & (uint64_t)(t->cap - 1));
+    while (t->r1[i] && (t->fp[i] != fp || !ref_nodes_eq(t, t->r1[i], q))) i = (i + 1) & (t->cap - 1);
     return i;
 }
+
+static uint32_t ft_print(const int32_t q[4]) { return (uint32_t)(face_hash(q) >> 32) | 1u; }
 
 /* Directed edges of Q_I: each must appear once, and its reverse once. */
 static hbl_status check_inner_closed(const hbl_layer *r, hbl_diag *d)
@@ -655,8 +661,9 @@ hbl_status hbl_layer_validate_refined(const hbl_surface *s, const hbl_layer *l,
     t.cap = pow2_at_least(4 * r->n_hexes + r->n_wall + r->n_inner + 16);
     t.r1 = hbli_calloc((size_t)t.cap, sizeof(uint32_t));
     t.r2 = hbli_calloc((size_t)t.cap, sizeof(uint32_t));
+    t.fp = hbli_malloc((size_t)t.cap, sizeof(uint32_t));
     t.hex_vtx = r->hex_vtx;
-    if (!t.r1 || !t.r2) {
+    if (!t.r1 || !t.r2 || !t.fp) {
         st = hbli_nomem(d, "refined check");
         goto done;
     }
@@ -672,8 +679,10 @@ hbl_status hbl_layer_validate_refined(const hbl_surface *s, const hbl_layer *l,
             }
             int64_t i = ft_find(&t, q);
             uint32_t ref = (uint32_t)(h * 8 + f + 1);
-            if (!t.r1[i]) t.r1[i] = ref;
-            else if (!t.r2[i]) t.r2[i] = ref;
+            if (!t.r1[i]) {
+                t.r1[i] = ref;
+                t.fp[i] = ft_print(q);
+            } else if (!t.r2[i]) t.r2[i] = ref;
             else {
                 st = hbli_fail(d, HBL_ERR_INTERNAL, "refined-face", 0, h + 1,
                                "hex %lld: its face (nodes %d %d %d %d) is in three hexes",
@@ -742,5 +751,6 @@ hbl_status hbl_layer_validate_refined(const hbl_surface *s, const hbl_layer *l,
 done:
     free(t.r1);
     free(t.r2);
+    free(t.fp);
     return st;
 }
