@@ -536,6 +536,10 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
  * (inverted hexes + overlapping quad pairs + outside nodes), then fewest inverted hexes,
  * then the higher min SICN. 1 when a is strictly better than b. */
 int hbli_geometry_better(const hbl_geometry_result *a, const hbl_geometry_result *b);
+/* place.c: the thickness asked at every vertex before any cap: H if H > 0, else ratio x
+ * the mean length of its Q_s edges (v, mid e). h [nv]. */
+void hbli_asked_thickness(const hbl_surface *s, double H, double ratio, double *h);
+
 /* Min SICN of the Q_s quads, each signed against its surface face's normal (1 if none). */
 double hbli_wall_min_sicn(const hbl_surface *s, const hbl_layer *l);
 /* Hexes whose SICN is below threshold (or not a number). */
