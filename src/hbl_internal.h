@@ -72,6 +72,17 @@ static inline double hbli_dot3(const double *a, const double *b)
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
+/* Four node ids in increasing order (insertion sort): the key of a hex face. */
+static inline void hbli_sort4(int32_t *a)
+{
+    for (int i = 1; i < 4; i++)
+        for (int j = i; j > 0 && a[j - 1] > a[j]; j--) {
+            int32_t t = a[j];
+            a[j] = a[j - 1];
+            a[j - 1] = t;
+        }
+}
+
 /* ---- growable arrays ---------------------------------------------------------------- */
 
 /* Grow *p (of element size `size`, current capacity *cap) to hold at least `need`

@@ -542,16 +542,6 @@ static void hex_face(const int32_t *hx, int f, int32_t q[4])
         if ((b >> a & 1) == side) q[k++] = hx[CB[b]];
 }
 
-static void sort4(int32_t *q)
-{
-    for (int i = 1; i < 4; i++)
-        for (int j = i; j > 0 && q[j - 1] > q[j]; j--) {
-            int32_t x = q[j];
-            q[j] = q[j - 1];
-            q[j - 1] = x;
-        }
-}
-
 typedef struct ftable {
     int64_t cap;
     uint32_t *r1, *r2;  /* refs hex * 8 + face + 1 (0: none); r2 = UINT32_MAX once a
@@ -571,7 +561,7 @@ static int ref_nodes_eq(const ftable *t, uint32_t ref, const int32_t q[4])
 {
     int32_t p[4];
     hex_face(t->hex_vtx + 8 * (int64_t)((ref - 1) >> 3), (int)((ref - 1) & 7), p);
-    sort4(p);
+    hbli_sort4(p);
     return p[0] == q[0] && p[1] == q[1] && p[2] == q[2] && p[3] == q[3];
 }
 
@@ -671,7 +661,7 @@ hbl_status hbl_layer_validate_refined(const hbl_surface *s, const hbl_layer *l,
         for (int f = 0; f < 6; f++) {
             int32_t q[4];
             hex_face(r->hex_vtx + 8 * h, f, q);
-            sort4(q);
+            hbli_sort4(q);
             if (q[0] == q[1] || q[1] == q[2] || q[2] == q[3]) {
                 st = hbli_fail(d, HBL_ERR_INTERNAL, "refined-hex", 0, h + 1,
                                "hex %lld has a face with a repeated node", (long long)h + 1);
@@ -703,7 +693,7 @@ hbl_status hbl_layer_validate_refined(const hbl_surface *s, const hbl_layer *l,
         int32_t q[4];
         const int32_t *src = k < r->n_wall ? r->wall_vtx + 4 * k : r->inner_vtx + 4 * (k - r->n_wall);
         memcpy(q, src, sizeof q);
-        sort4(q);
+        hbli_sort4(q);
         int64_t i = ft_find(&t, q);
         if (!t.r1[i] || t.r2[i])
             st = hbli_fail(d, HBL_ERR_INTERNAL, "refined-boundary", 0, k + 1,
@@ -722,7 +712,7 @@ hbl_status hbl_layer_validate_refined(const hbl_surface *s, const hbl_layer *l,
     for (int64_t w = 0; w < r->n_wall; w++) {
         int32_t q[4];
         memcpy(q, r->wall_vtx + 4 * w, sizeof q);
-        sort4(q);
+        hbli_sort4(q);
         uint32_t ref = t.r1[ft_find(&t, q)];
         int32_t count = 0, ok = 1;
         for (;;) {
@@ -734,7 +724,7 @@ hbl_status hbl_layer_validate_refined(const hbl_surface *s, const hbl_layer *l,
                 break;
             }
             hex_face(r->hex_vtx + 8 * h, f ^ 1, q);
-            sort4(q);
+            hbli_sort4(q);
             int64_t i = ft_find(&t, q);
             if (t.r2[i] == UINT32_MAX) break; /* a boundary face: Q_s or Q_I */
             ref = t.r1[i] == (uint32_t)(h * 8 + (f ^ 1) + 1) ? t.r2[i] : t.r1[i];

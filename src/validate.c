@@ -116,16 +116,6 @@ static hbl_status build_incidence(vstate *st)
 
 /* ---- 2. faces ---------------------------------------------------------------------------- */
 
-static void sort4(int32_t *a)
-{
-    for (int i = 1; i < 4; i++)
-        for (int j = i; j > 0 && a[j - 1] > a[j]; j--) {
-            int32_t t = a[j];
-            a[j] = a[j - 1];
-            a[j - 1] = t;
-        }
-}
-
 static void face_nodes(const vstate *st, uint32_t inst, int32_t q[4])
 {
     const int32_t *hv = st->l->hex_vtx + 8 * (int64_t)(inst / 6);
@@ -171,7 +161,7 @@ static int64_t faces_at_min_node(const vstate *st, int32_t x, fcand **buf, int64
             /* only the face's smallest node collects it */
             if (hv[fl[0]] < x || hv[fl[1]] < x || hv[fl[2]] < x || hv[fl[3]] < x) continue;
             int32_t q[4] = {hv[fl[0]], hv[fl[1]], hv[fl[2]], hv[fl[3]]};
-            sort4(q);
+            hbli_sort4(q);
             if (hbli_grow((void **)buf, cap, n + 1, sizeof(fcand))) return -1;
             fcand *f = *buf + n++;
             f->key[0] = q[1];
