@@ -271,6 +271,7 @@ static void stage_log(void *user, int level, const char *line)
  * two by the stage's rule is kept. Costs a second pass on poor layers only. */
 #define LOOSE_PASS_BELOW_SICN 0.1
 #define LOOSE_PASS_FREE_FACTOR 3.0
+#define LOOSE_PASS_MAX_SHARE 0.25 /* of the budget left, for the first pass's time */
 
 static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
                                     hbl_geometry_options *go, double deadline,
@@ -283,7 +284,10 @@ static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
     loose.node_bound_free = LOOSE_PASS_FREE_FACTOR;
     if (deadline > 0) {
         double left = deadline - hbli_now();
-        if (!(left > 1.0)) return HBL_OK;
+        /* only when a pass like the first fits well in what is left: on
+         * big_mambo_M8_200k (10^6 hexes, 45 s a pass on a loaded machine) the second pass
+         * ran into the budget and the run took 166 s instead of 64 */
+        if (!(left > 1.0) || !(g->seconds <= LOOSE_PASS_MAX_SHARE * left)) return HBL_OK;
         loose.time_geometry = left;
     }
     size_t bytes = (size_t)l->n_nodes * 3 * sizeof(double);
@@ -317,7 +321,9 @@ static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
         g->t_untangle += g2.t_untangle;
         g->t_overlap += g2.t_overlap;
         g->seconds += g2.seconds;
-        if (g2.budget_hit) g->budget_hit = 1;
+        /* a pass cut by the budget and not kept leaves the first state, which is whole */
+        if (g2.budget_hit)
+            hbli_info(d, 1, "geometry: the time budget ended the second pass; the first is kept");
         hbl_geometry_result_free(&g2);
         memcpy(l->xyz, first, bytes);
     }
