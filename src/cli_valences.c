@@ -30,12 +30,15 @@ static void valences_usage(FILE *f)
                "Constraints that leave no solution fail with exit code 2, naming the vertex.\n");
 }
 
+/* One line "a b n" per edge, written under a temporary name and renamed when whole, so a
+ * failure leaves no partial file (as every other output). */
 static int write_valences(const char *path, const hbl_surface *s, const hbl_valences *v)
 {
-    FILE *f = fopen(path, "w");
-    if (!f) {
-        fprintf(stderr, "error: open: %s: %s\n", path, strerror(errno));
-        return HBL_EXIT_INPUT;
+    size_t cap = (size_t)s->ne * 28 + 1, len = 0; /* two 10-digit ids, a valence, 3 separators */
+    char *text = malloc(cap);
+    if (!text) {
+        fprintf(stderr, "error: out-of-memory: the valences of %s\n", path);
+        return HBL_EXIT_INTERNAL;
     }
     for (int32_t e = 0; e < s->ne; e++) {
         int32_t a = s->v_input[s->e_vtx[2 * e]] + 1, b = s->v_input[s->e_vtx[2 * e + 1]] + 1;
@@ -44,13 +47,25 @@ static int write_valences(const char *path, const hbl_surface *s, const hbl_vale
             a = b;
             b = t;
         }
-        fprintf(f, "%d %d %d\n", a, b, v->n[e]);
+        int k = snprintf(text + len, cap - len, "%d %d %d\n", a, b, v->n[e]);
+        if (k < 0 || (size_t)k >= cap - len) {
+            free(text);
+            fprintf(stderr, "error: internal: the valences of %s do not fit\n", path);
+            return HBL_EXIT_INTERNAL;
+        }
+        len += (size_t)k;
     }
-    if (fclose(f) != 0) {
-        fprintf(stderr, "error: write: %s\n", path);
-        return HBL_EXIT_INPUT;
-    }
-    return HBL_EXIT_OK;
+    hbl_diag d;
+    memset(&d, 0, sizeof d);
+    hbl_output staged;
+    memset(&staged, 0, sizeof staged);
+    int rc = HBL_EXIT_OK;
+    if (hbl_text_write_staged(path, text, &staged, &d) != HBL_OK ||
+        hbl_output_commit(&staged, &d) != HBL_OK)
+        rc = hbl_cli_report(&d);
+    hbl_output_discard(&staged);
+    free(text);
+    return rc;
 }
 
 /* Read, validate, ideal valences, curve constraints, solve, write. An exit code. */

@@ -160,6 +160,15 @@ expect_rc 0 "254-byte output names" -- "$HEXBL" "$P" -o "$O/$long.msh" --inner "
 [ -z "$(leftovers "$O" "$long.msh" "${long}i.vtk" "$long.jsn")" ] && ok || bad "254-byte names: left $(leftovers "$O" "$long.msh" "${long}i.vtk" "$long.jsn")"
 expect_rc 0 "convert to a 254-byte name" -- "$HEXBL" convert "$P" "$O/${long}c.obj"
 [ -s "$O/${long}c.obj" ] && ok || bad "convert to a 254-byte name: not written"
+# valences are staged too: a 254-byte name, one "a b n" line per edge, nothing else left
+rm -f "$O"/*
+expect_rc 0 "valences to a 254-byte name" -- "$HEXBL" valences "$P" -o "$O/${long}.txt"
+[ -z "$(leftovers "$O" "$long.txt")" ] && ok || bad "valences 254-byte name: left $(leftovers "$O" "$long.txt")"
+ne=$("$HEXBL" info "$P" 2>&1 | awk '$1 == "edges" && NF == 2 {print $2; exit}')
+nl=$(awk 'NF == 3 && $1 < $2 && $3 >= 1 && $3 <= 4' "$O/${long}.txt" | wc -l | tr -d ' ')
+[ -n "$ne" ] && [ "$nl" = "$ne" ] && ok || bad "valences file: $nl well-formed lines for $ne edges"
+expect_rc 2 "valences cannot be written" -- "$HEXBL" valences "$P" -o "$O/no/such/v.txt"
+[ -z "$(leftovers "$O" "$long.txt")" ] && ok || bad "valences cannot be written: left $(leftovers "$O" "$long.txt")"
 rm -f "$O"/*
 
 # ---- 4, 8. every numeric option checked before the mesh is read (the input here does
