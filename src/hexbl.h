@@ -1148,6 +1148,9 @@ typedef struct hbl_report {
     hbl_mesh_quality single_quality;
     int64_t single_poor_hexes;
     int64_t refined_overlaps;    /* hbl_layer_overlaps of the refined layer (-1: not run) */
+    int64_t refined_inverted_split; /* inverted sub-hexes right after the split, before the
+                                   untangler repaired what it could with the single layer's
+                                   nodes fixed (-1: not run) */
     double t_refine, t_refine_check; /* s */
     double refine_hexes_per_s;   /* output hexes / t_refine */
     double energy_single_layer;  /* Eq. 4 of the unconstrained (n_e >= 1) solution: not

@@ -46,6 +46,7 @@ static void report_init(hbl_report *r, const char *name)
         r->single_quality.mean_sj = NAN;
     r->single_poor_hexes = -1;
     r->refined_overlaps = -1;
+    r->refined_inverted_split = -1;
 }
 
 static int cmp_i32(const void *pa, const void *pb)
@@ -551,6 +552,102 @@ static hbl_status report_heights(hbl_mesh_result *out, const hbl_mesh_options *o
     return HBL_OK;
 }
 
+/* Sub-hexes that the refinement leaves inverted where their single hex is not (its 8
+ * corners positive, its trilinear map not: near-degenerate hexes, e.g. over
+ * gmshbench_laufrad's sliver quads, 0 -> 598 inverted with 8 layers) are untangled with
+ * everything of the single layer fixed: only the new sub-nodes of the inverted hexes and
+ * of two rings of hexes around them move, and only the hexes holding such a node are
+ * handed to the untangler (its memory is per hex). Nothing runs, and nothing changes, when
+ * the refinement inverted nothing. Returns the count before (r->refined_inverted_split). */
+static hbl_status repair_refined(hbl_mesh_result *out, hbl_diag *d)
+{
+    hbl_layer *f = &out->refined;
+    int64_t n_single = out->layer.n_nodes, nh = f->n_hexes, nn = f->n_nodes;
+    uint8_t *bad = hbli_calloc((size_t)(nh > 0 ? nh : 1), 1);
+    uint8_t *fixed = hbli_malloc((size_t)(nn > 0 ? nn : 1), 1);
+    int32_t *sub = NULL;
+    hbl_status st = HBL_OK;
+    if (!bad || !fixed) {
+        st = hbli_nomem(d, "refined layer repair");
+        goto out;
+    }
+    int64_t n_bad = 0;
+    for (int64_t h = 0; h < nh; h++) {
+        double p[8][3];
+        for (int c = 0; c < 8; c++) memcpy(p[c], f->xyz + 3 * (int64_t)f->hex_vtx[8 * h + c], sizeof p[c]);
+        double det[8];
+        hbl_hex_corner_dets((const double(*)[3])p, det);
+        for (int c = 0; c < 8; c++)
+            if (!(det[c] > 0)) bad[h] = 1;
+        n_bad += bad[h];
+    }
+    out->report.refined_inverted_split = n_bad;
+    if (n_bad == 0) goto out;
+    /* free: the sub-nodes of the inverted hexes, then of every hex touching one of them */
+    memset(fixed, 1, (size_t)nn);
+    uint8_t *touch = hbli_calloc((size_t)nn, 1);
+    if (!touch) {
+        st = hbli_nomem(d, "refined layer repair");
+        goto out;
+    }
+    for (int64_t h = 0; h < nh; h++)
+        if (bad[h])
+            for (int c = 0; c < 8; c++) touch[f->hex_vtx[8 * h + c]] = 1;
+    /* one more ring of hexes around them (mark 2: reached in this sweep) */
+    for (int64_t h = 0; h < nh; h++) {
+        int near = 0;
+        for (int c = 0; c < 8 && !near; c++) near = touch[f->hex_vtx[8 * h + c]] == 1;
+        if (near)
+            for (int c = 0; c < 8; c++)
+                if (!touch[f->hex_vtx[8 * h + c]]) touch[f->hex_vtx[8 * h + c]] = 2;
+    }
+    for (int64_t h = 0; h < nh; h++) {
+        int near = 0;
+        for (int c = 0; c < 8 && !near; c++) near = touch[f->hex_vtx[8 * h + c]];
+        if (near)
+            for (int c = 0; c < 8; c++) {
+                int32_t v = f->hex_vtx[8 * h + c];
+                if (v >= n_single) fixed[v] = 0;
+            }
+    }
+    free(touch);
+    int64_t ns = 0;
+    for (int64_t h = 0; h < nh; h++) {
+        int moves = 0;
+        for (int c = 0; c < 8 && !moves; c++) moves = !fixed[f->hex_vtx[8 * h + c]];
+        ns += moves;
+    }
+    sub = hbli_malloc((size_t)(ns > 0 ? ns : 1) * 8, sizeof(int32_t));
+    if (!sub) {
+        st = hbli_nomem(d, "refined layer repair");
+        goto out;
+    }
+    int64_t k = 0;
+    for (int64_t h = 0; h < nh; h++) {
+        int moves = 0;
+        for (int c = 0; c < 8 && !moves; c++) moves = !fixed[f->hex_vtx[8 * h + c]];
+        if (moves) memcpy(sub + 8 * k++, f->hex_vtx + 8 * h, 8 * sizeof(int32_t));
+    }
+    hbl_untangle_result ur;
+    hbl_diag ud = {0};
+    hbl_status us = hbl_untangle(nn, f->xyz, fixed, ns, sub, NULL, NULL, &ur, &ud);
+    if (us == HBL_ERR_NOMEM || us == HBL_ERR_USAGE || us == HBL_ERR_INPUT) {
+        hbli_pass_error(d, &ud);
+        st = us;
+        goto out;
+    }
+    hbli_info(d, 1, "layers: %lld sub-hexes inverted by the refinement, %lld after "
+              "untangling %lld hexes around them (%lld locked: an inverted corner of fixed "
+              "nodes only; %lld problems, %.3f s)",
+              (long long)n_bad, (long long)ur.inverted_after, (long long)ns,
+              (long long)ur.inverted_locked, (long long)ur.n_problems, ur.seconds);
+out:
+    free(bad);
+    free(fixed);
+    free(sub);
+    return st;
+}
+
 /* Split the placed single layer into o->layers graded ones (refine.c), check them, and
  * make the report describe them. */
 static hbl_status refine_stage(hbl_mesh_result *out, const hbl_mesh_options *o, hbl_diag *d)
@@ -575,6 +672,10 @@ static hbl_status refine_stage(hbl_mesh_result *out, const hbl_mesh_options *o, 
         r->refined_valid = 1;
         r->coverage = out->refine_check.coverage;
         r->covered_wall_quads = out->refine_check.covered;
+    }
+    if (!o->no_geometry && !o->geometry.no_untangle) {
+        st = repair_refined(out, d);
+        if (st != HBL_OK) return st;
     }
     hbl_mesh_hex_quality(f->xyz, f->n_hexes, f->hex_vtx, &r->quality);
     r->poor_hexes = hbli_count_poor_hexes(f, HBL_POOR_SICN);

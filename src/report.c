@@ -354,6 +354,7 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
         jw_int(&w, "covered_wall_quads", r->covered_wall_quads);
         jw_bool(&w, "refined_valid", r->refined_valid);
         jw_int(&w, "refined_overlaps", r->refined_overlaps);
+        jw_int(&w, "refined_inverted_split", r->refined_inverted_split);
         jw_num(&w, "time_refine", r->t_refine);
         jw_num(&w, "time_refine_check", r->t_refine_check);
         jw_num(&w, "refine_hexes_per_s", r->refine_hexes_per_s);

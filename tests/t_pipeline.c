@@ -745,6 +745,46 @@ TEST(high_valence_vertex)
     hbl_mesh_result_free(&r);
 }
 
+/* Graded layers over near-degenerate hexes: on own_pinched_ridge (single-layer min SICN
+ * 1e-5, no hex inverted) the split into 8 layers inverts sub-hexes whose single hexes are
+ * positive at their 8 corners (53 before the repair). The repair untangles only new
+ * sub-nodes: every node of the single layer keeps its position bit for bit, the refined
+ * layer still passes its validator, and fewer sub-hexes are inverted than the split left. */
+TEST(refined_repair)
+{
+    char path[4096];
+    snprintf(path, sizeof path, "%s/corpus/own_pinched_ridge.msh", test_shared_dir());
+    if (!test_file_exists(path)) SKIP("../shared/corpus/own_pinched_ridge.msh not found");
+    hbl_soup s;
+    CHECK(read_data(path, &s) == 0);
+    if (s.n_faces == 0) return;
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.layers = 8;
+    o.allow_self_intersections = 1;
+    hbl_mesh_result r;
+    hbl_diag d = {0};
+    CHECKF(hbl_mesh_soup(&s, "pinched_ridge x8", &o, &r, &d) == HBL_OK, "%s", d.message);
+    hbl_soup_free(&s);
+    if (d.status != HBL_OK) return;
+    const hbl_layer *l = &r.layer, *f = &r.refined;
+    CHECKF(r.report.refined_inverted_split > 0, "the split inverted nothing (%lld): the repair "
+           "is not exercised", (long long)r.report.refined_inverted_split);
+    int64_t inv = 0;
+    for (int64_t h = 0; h < f->n_hexes; h++) inv += tm_hex_inverted(f->xyz, f->hex_vtx + 8 * h);
+    CHECKF(inv < r.report.refined_inverted_split, "%lld inverted after the repair, %lld before",
+           (long long)inv, (long long)r.report.refined_inverted_split);
+    CHECK(inv == r.report.quality.n_inverted);
+    CHECK(f->n_nodes > l->n_nodes);
+    if (f->n_nodes > l->n_nodes)
+        CHECK(memcmp(f->xyz, l->xyz, (size_t)l->n_nodes * 3 * sizeof(double)) == 0);
+    hbl_refine_check rc;
+    hbl_diag dv = {0};
+    CHECKF(hbl_layer_validate_refined(&r.surface, l, f, &rc, &dv) == HBL_OK, "%s", dv.message);
+    CHECK(rc.coverage == 1);
+    hbl_mesh_result_free(&r);
+}
+
 /* A surface that is already bad: one face of a cube made a dart (a reflex corner, its
  * corner quad in Q_s inverted). No configuration can fix the hex on that quad: it stays,
  * named in the report with its input vertex, its position and the reason "wall-quad". */
@@ -829,6 +869,7 @@ int main(int argc, char **argv)
     RUN(quality_rounds);
     RUN(looser_bound_pass);
     RUN(high_valence_vertex);
+    RUN(refined_repair);
     RUN(wall_quad_blamed);
     RUN(open_surface_refused);
     TEST_MAIN_END();
