@@ -130,11 +130,7 @@ static int64_t inverted_per_vertex(const hbl_layer *l, int64_t *cnt)
     int64_t n = 0;
     for (int32_t v = 0; v < l->nv; v++)
         for (int64_t h = l->disk_off[v]; h < l->disk_off[v + 1]; h++) {
-            double p[8][3], det[8];
-            hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
-            hbl_hex_corner_dets((const double(*)[3])p, det);
-            int bad = 0;
-            for (int c = 0; c < 8; c++) bad |= !(det[c] > 0);
+            int bad = hbli_hex_inverted(l->xyz, l->hex_vtx + 8 * h);
             cnt[v] += bad;
             n += bad;
         }

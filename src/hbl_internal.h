@@ -315,6 +315,14 @@ hbl_status hbli_lns_solve(const hbl_problem *p, const hbl_cp_options *opt,
 extern const int8_t hbli_hex_corner[8][4];
 /* Copy the 8 points of hex v8 (0-based indices into xyz) into p. */
 void hbli_hex_gather(const double *xyz, const int32_t *v8, double p[8][3]);
+/* Corner k of v's star (between star edges k and k + 1): (a - v) x (b - v), a and b the
+ * other ends of the two edges; it points out of the volume (surface.c). */
+void hbli_star_corner_cross(const hbl_surface *s, int32_t v, int64_t k, double *c);
+/* Inward unit normal at v: minus the sum of its corner cross products (each face's normal
+ * weighted by its corner's area); 0 where they cancel. */
+void hbli_vertex_inward_normal(const hbl_surface *s, int32_t v, double *n);
+/* Does the hex v8 (indices into xyz) have a corner determinant <= 0 (quality.c)? */
+int hbli_hex_inverted(const double *xyz, const int32_t *v8);
 
 /* L-BFGS with a More-Thuente line search (lbfgs.c). fg returns f(x) and writes the
  * gradient into g; a non-finite value counts as +inf. */

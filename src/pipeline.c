@@ -471,18 +471,12 @@ static void min_med_max(double *a, int64_t n, double *mn, double *md, double *mx
  * in a concave fan is at its distance from the wall it stands on. */
 static double wall_height(const hbl_surface *s, int32_t v, const double *p)
 {
-    const double *x = s->xyz + 3 * (int64_t)v;
-    int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
+    int64_t m = s->star_off[v + 1] - s->star_off[v];
     double best = -HUGE_VAL, dp[3];
-    hbli_sub3(p, x, dp);
+    hbli_sub3(p, s->xyz + 3 * (int64_t)v, dp);
     for (int64_t k = 0; k < m; k++) {
-        int32_t e1 = s->star_edge[o + k], e2 = s->star_edge[o + (k + 1) % m];
-        int32_t a = s->e_vtx[2 * e1] == v ? s->e_vtx[2 * e1 + 1] : s->e_vtx[2 * e1];
-        int32_t b = s->e_vtx[2 * e2] == v ? s->e_vtx[2 * e2 + 1] : s->e_vtx[2 * e2];
-        double u[3], w[3], c[3];
-        hbli_sub3(s->xyz + 3 * (int64_t)a, x, u);
-        hbli_sub3(s->xyz + 3 * (int64_t)b, x, w);
-        hbli_cross3(u, w, c); /* outward */
+        double c[3];
+        hbli_star_corner_cross(s, v, k, c); /* outward */
         double n = sqrt(hbli_dot3(c, c));
         if (n > 0 && -hbli_dot3(c, dp) / n > best) best = -hbli_dot3(c, dp) / n;
     }
@@ -573,12 +567,7 @@ static hbl_status repair_refined(hbl_mesh_result *out, hbl_diag *d)
     }
     int64_t n_bad = 0;
     for (int64_t h = 0; h < nh; h++) {
-        double p[8][3];
-        for (int c = 0; c < 8; c++) memcpy(p[c], f->xyz + 3 * (int64_t)f->hex_vtx[8 * h + c], sizeof p[c]);
-        double det[8];
-        hbl_hex_corner_dets((const double(*)[3])p, det);
-        for (int c = 0; c < 8; c++)
-            if (!(det[c] > 0)) bad[h] = 1;
+        bad[h] = (uint8_t)hbli_hex_inverted(f->xyz, f->hex_vtx + 8 * h);
         n_bad += bad[h];
     }
     out->report.refined_inverted_split = n_bad;
@@ -611,23 +600,20 @@ static hbl_status repair_refined(hbl_mesh_result *out, hbl_diag *d)
             }
     }
     free(touch);
+    /* the hexes that hold a free node (bad[] now marks them) */
     int64_t ns = 0;
     for (int64_t h = 0; h < nh; h++) {
-        int moves = 0;
-        for (int c = 0; c < 8 && !moves; c++) moves = !fixed[f->hex_vtx[8 * h + c]];
-        ns += moves;
+        bad[h] = 0;
+        for (int c = 0; c < 8 && !bad[h]; c++) bad[h] = !fixed[f->hex_vtx[8 * h + c]];
+        ns += bad[h];
     }
     sub = hbli_malloc((size_t)(ns > 0 ? ns : 1) * 8, sizeof(int32_t));
     if (!sub) {
         st = hbli_nomem(d, "refined layer repair");
         goto out;
     }
-    int64_t k = 0;
-    for (int64_t h = 0; h < nh; h++) {
-        int moves = 0;
-        for (int c = 0; c < 8 && !moves; c++) moves = !fixed[f->hex_vtx[8 * h + c]];
-        if (moves) memcpy(sub + 8 * k++, f->hex_vtx + 8 * h, 8 * sizeof(int32_t));
-    }
+    for (int64_t h = 0, k = 0; h < nh; h++)
+        if (bad[h]) memcpy(sub + 8 * k++, f->hex_vtx + 8 * h, 8 * sizeof(int32_t));
     hbl_untangle_result ur;
     hbl_diag ud = {0};
     hbl_status us = hbl_untangle(nn, f->xyz, fixed, ns, sub, NULL, NULL, &ur, &ud);

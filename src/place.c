@@ -91,21 +91,6 @@ static int32_t other_end(const hbl_surface *s, int32_t e, int32_t v)
     return s->e_vtx[2 * e] == v ? s->e_vtx[2 * e + 1] : s->e_vtx[2 * e];
 }
 
-/* Inward unit normal at v (minus the sum of the corner cross products, area weighted). */
-static void inward_normal(const hbl_surface *s, int32_t v, double *n)
-{
-    const double *x = s->xyz + 3 * (int64_t)v;
-    int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
-    n[0] = n[1] = n[2] = 0;
-    for (int64_t k = 0; k < m; k++) {
-        double a[3], b[3], c[3];
-        hbli_sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + k], v), x, a);
-        hbli_sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + (k + 1) % m], v), x, b);
-        hbli_cross3(a, b, c);
-        for (int i = 0; i < 3; i++) n[i] -= c[i];
-    }
-    normalize3(n);
-}
 
 /* Asked thickness at every vertex: absolute, or ratio x mean Q_s edge length (v, mid e). */
 void hbli_asked_thickness(const hbl_surface *s, double H, double ratio, double *h)
@@ -720,7 +705,7 @@ static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t 
         normalize3(p->dir + 3 * k);
     }
     double n[3];
-    inward_normal(s, v, n);
+    hbli_vertex_inward_normal(s, v, n);
     int fan = nvd == m + 1 && nt == m;
     p->fan = fan;
     {

@@ -175,6 +175,16 @@ void hbli_hex_gather(const double *xyz, const int32_t *v8, double p[8][3])
     }
 }
 
+int hbli_hex_inverted(const double *xyz, const int32_t *v8)
+{
+    double p[8][3], det[8];
+    hbli_hex_gather(xyz, v8, p);
+    hbl_hex_corner_dets((const double(*)[3])p, det);
+    for (int c = 0; c < 8; c++)
+        if (!(det[c] > 0)) return 1;
+    return 0;
+}
+
 void hbl_mesh_hex_quality(const double *xyz, int64_t n_hexes, const int32_t *hex_vtx,
                           hbl_mesh_quality *out)
 {

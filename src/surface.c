@@ -742,6 +742,33 @@ hbl_status hbl_surface_build_take(hbl_soup *soup, const char *name, hbl_surface 
     return st;
 }
 
+
+void hbli_star_corner_cross(const hbl_surface *s, int32_t v, int64_t k, double *c)
+{
+    const double *x = s->xyz + 3 * (int64_t)v;
+    int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
+    int32_t e1 = s->star_edge[o + k], e2 = s->star_edge[o + (k + 1) % m];
+    int32_t a = s->e_vtx[2 * e1] == v ? s->e_vtx[2 * e1 + 1] : s->e_vtx[2 * e1];
+    int32_t b = s->e_vtx[2 * e2] == v ? s->e_vtx[2 * e2 + 1] : s->e_vtx[2 * e2];
+    double u[3], w[3];
+    hbli_sub3(s->xyz + 3 * (int64_t)a, x, u);
+    hbli_sub3(s->xyz + 3 * (int64_t)b, x, w);
+    hbli_cross3(u, w, c);
+}
+
+void hbli_vertex_inward_normal(const hbl_surface *s, int32_t v, double *n)
+{
+    n[0] = n[1] = n[2] = 0;
+    for (int64_t k = 0, m = s->star_off[v + 1] - s->star_off[v]; k < m; k++) {
+        double c[3];
+        hbli_star_corner_cross(s, v, k, c);
+        for (int j = 0; j < 3; j++) n[j] -= c[j];
+    }
+    double len = sqrt(hbli_dot3(n, n));
+    if (len > 0)
+        for (int j = 0; j < 3; j++) n[j] /= len;
+}
+
 /* The const form: copy what the build consumes, borrow the rest. */
 hbl_status hbl_surface_build(const hbl_soup *soup, const char *name, hbl_surface *out,
                              hbl_diag *d)

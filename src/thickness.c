@@ -152,27 +152,6 @@ static double opposite_dist2(void *user, int32_t f, const double p[3])
     return best;
 }
 
-/* Inward unit normal at v: the sum of its corners' cross products (each face's inward
- * normal weighted by its corner's area). */
-static void vertex_normal(const hbl_surface *s, int32_t v, double *n)
-{
-    n[0] = n[1] = n[2] = 0;
-    const double *x = s->xyz + 3 * (int64_t)v;
-    int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
-    for (int64_t k = 0; k < m; k++) {
-        int32_t e0 = s->star_edge[o + k], e1 = s->star_edge[o + (k + 1) % m];
-        int32_t a = s->e_vtx[2 * e0] == v ? s->e_vtx[2 * e0 + 1] : s->e_vtx[2 * e0];
-        int32_t b = s->e_vtx[2 * e1] == v ? s->e_vtx[2 * e1 + 1] : s->e_vtx[2 * e1];
-        double u[3], w[3], c[3];
-        hbli_sub3(s->xyz + 3 * (int64_t)a, x, u);
-        hbli_sub3(s->xyz + 3 * (int64_t)b, x, w);
-        hbli_cross3(u, w, c);
-        for (int j = 0; j < 3; j++) n[j] -= c[j];
-    }
-    double len = sqrt(hbli_dot3(n, n));
-    if (len > 0)
-        for (int j = 0; j < 3; j++) n[j] /= len;
-}
 
 hbl_status hbli_wall_proximity(const hbl_surface *s, const double *fn, const double *radius,
                                double *dist, hbl_diag *d)
@@ -185,7 +164,7 @@ hbl_status hbli_wall_proximity(const hbl_surface *s, const double *fn, const dou
         dist[v] = INFINITY;
         if (!(R > 0)) continue;
         double n[3];
-        vertex_normal(s, v, n);
+        hbli_vertex_inward_normal(s, v, n);
         if (!(hbli_dot3(n, n) > 0)) continue;
         double len = 0;
         for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++) {
