@@ -66,7 +66,16 @@ static void main_usage(FILE *f)
             "                          kept and a warning says so\n"
             "  --no-degrade            keep the solved configuration where hexes stay inverted\n"
             "                          (default: simpler configurations there, down to the\n"
-            "                          extrusion)\n"
+            "                          extrusion)\n");
+    fprintf(f,
+            "  --no-fallback           where valence-1 edges exist and the first placement\n"
+            "                          leaves >= 0.5%% of the hexes inverted, the first\n"
+            "                          geometry pass gets 60%% of the budget; if that ends\n"
+            "                          it with defects left, the valences are solved again\n"
+            "                          with n_e >= 2 everywhere and the better layer is\n"
+            "                          kept (default);\n"
+            "                          this option keeps the solved valences and gives the\n"
+            "                          first pass the whole budget\n"
             "  --quality-rounds N      then up to N rounds that simplify the configuration at\n"
             "                          the worst hexes while the min SICN rises (default 0;\n"
             "                          each round is a geometry pass)\n"
@@ -147,6 +156,7 @@ static int parse_main_args(int argc, char **argv, main_args *a)
         else if (!strcmp(arg, "--no-proximity")) o->geometry.no_proximity = 1;
         else if (!strcmp(arg, "--no-compare")) o->compare_extrusion = 0;
         else if (!strcmp(arg, "--no-degrade")) o->no_degrade = 1;
+        else if (!strcmp(arg, "--no-fallback")) o->no_chord_free_fallback = 1;
         else if (!strcmp(arg, "--no-geometry")) o->no_geometry = 1;
         else if (!strcmp(arg, "--same-valence-per-curve")) o->same_valence_per_curve = 1;
         else if (!strcmp(arg, "--strict")) a->strict = 1;

@@ -940,6 +940,11 @@ typedef struct hbl_geometry_options {
                                thickness: the hexes of the fold's vertices and of their
                                neighbours are left out of untangling (they cannot become
                                positive) and reported as "folded-wall" */
+    /* A shorter budget for a placement that starts badly (0: none, the default): when the
+     * first placement leaves at least short_fraction x n_hexes hexes inverted, the stage
+     * ends after short_budget seconds instead of time_geometry (hbl_mesh's chord-free
+     * fallback keeps the rest for another configuration). */
+    double short_fraction, short_budget;
 } hbl_geometry_options;
 
 typedef struct hbl_geometry_result {
@@ -965,6 +970,7 @@ typedef struct hbl_geometry_result {
                                    inverted hexes + overlaps + outside nodes, then fewest
                                    inverted hexes, then highest min SICN */
     double time_budget;         /* the budget used, s (inf: none) */
+    int shortened;              /* 1: short_budget replaced it (options short_fraction) */
     int best_round;             /* round (1-based) whose positions are returned */
     double *scale;              /* [nv] owned: the factor on H_v of the returned positions
                                    (1 = as asked, halved by each thinning) */
@@ -1117,8 +1123,14 @@ typedef struct hbl_report {
                                    least 0.9 x the thickness asked */
     int32_t simplified_vertices; /* vertices whose star valences are no longer the solver's */
     int32_t degrade_rounds;    /* re-solve, rebuild, place and untangle rounds run */
+    /* The chord-free fallback (hbl_mesh_options.chord_free_fallback): ran, kept, and the
+     * state it reached (before the degradation), with its Eq. 4 energy and time. */
+    int chord_free_ran, chord_free_kept;
+    int64_t chord_free_inverted, chord_free_overlaps;
+    double chord_free_energy, t_chord_free;
     double energy_solved;      /* Eq. 4 of the solver's valences (energy: of those used) */
-    double degrade_energy;     /* energy - energy_solved: what the simplifications cost */
+    double degrade_energy;     /* what the degradation's simplifications cost: energy -
+                                  energy_solved, or - chord_free_energy when kept */
     int64_t n_stuck;           /* vertices where hexes stay inverted, and why */
     hbl_stuck_vertex *stuck;   /* [n_stuck] owned (freed with the result) */
     /* quality figures: Q_s quads (fixed by the surface) and poor hexes */
@@ -1201,6 +1213,21 @@ typedef struct hbl_mesh_options {
     int no_degrade;           /* 1: keep the solver's configuration whatever the geometry
                                  (also with geometry.no_untangle, placement only) */
     int32_t max_degrade_rounds; /* 0: 8 */
+    /* The chord-free fallback (issue 11; 0: on, the default; 1: off;
+     * -1 below). Where the solved
+     * valences have ears (n_e = 1), the geometry budget is finite and the first placement
+     * leaves at least 0.5 % of the hexes inverted, the first geometry pass gets 60 % of
+     * that budget. If that cuts it while hexes are inverted, quads overlap or nodes lie
+     * outside, the valences are solved again with n_e >= 2 on every
+     * edge (the domains of --layers N: convex ridges extruded, concave fans kept, no
+     * chord in any D_v), and that layer is built, validated, placed and untangled with the
+     * time left; the better state by the geometry stage's rule goes on to the
+     * degradation. Why: on gmshbench_laufrad the ears' hexes over strips of sliver quads
+     * along its convex ridges leave the untangler 2355 inverted hexes after placement and
+     * no time for the ladder (112 inverted, 928 overlapping pairs at 120 s), while with
+     * n_e >= 2 the placement thins to 188 and the pass ends in 40 s with 1 inverted. */
+    int no_chord_free_fallback; /* -1: test and diagnosis hook, the fallback runs after
+                                   the first pass whatever that pass's state */
     int32_t quality_rounds;   /* once nothing is inverted and nothing overlaps: up to this
                                  many rounds in which the vertices of the worst hexes (SICN
                                  within 0.1 of the minimum, below 0.5) take one step towards

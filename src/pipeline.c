@@ -332,6 +332,157 @@ static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
     return HBL_OK;
 }
 
+/* ---- the chord-free fallback (hbl_mesh_options.no_chord_free_fallback) --------------- */
+
+#define FALLBACK_FIRST_SHARE 0.6 /* of the geometry budget, for a first pass that... */
+#define FALLBACK_PLACED_INVERTED 0.005 /* ... starts with this fraction of hexes inverted */
+
+static int has_ear(const hbl_surface *s, const int8_t *n)
+{
+    for (int32_t e = 0; e < s->ne; e++)
+        if (n[e] < 2) return 1;
+    return 0;
+}
+
+/* Does the first pass leave its share for a fallback? Only where one can differ (ears),
+ * where the budget is finite and where the degradation may change valences at all. */
+static int fallback_possible(const hbl_mesh_result *out, const hbl_mesh_options *o,
+                             double budget)
+{
+    return o->no_chord_free_fallback <= 0 && isfinite(budget) && !o->extrude && o->layers <= 1 &&
+           !o->no_degrade && !o->geometry.no_untangle && has_ear(&out->surface, out->valences.n);
+}
+
+static int64_t defects(const hbl_geometry_result *g)
+{
+    return g->quality.n_inverted + g->n_overlaps + g->n_outside;
+}
+
+/* The domains of --layers N on the ideal valences (lo, hi, n* at least 2), the old ones
+ * kept in keep[3 ne] to be put back. */
+static void raise_domains(hbl_ideal *id, int32_t ne, int8_t *keep)
+{
+    for (int32_t e = 0; e < ne; e++) {
+        keep[3 * e] = id->lo[e];
+        keep[3 * e + 1] = id->hi[e];
+        keep[3 * e + 2] = id->nstar[e];
+        if (id->lo[e] < 2) id->lo[e] = 2;
+        if (id->hi[e] < 2) id->hi[e] = 2;
+        if (id->nstar[e] < 2) id->nstar[e] = 2;
+    }
+}
+
+static void restore_domains(hbl_ideal *id, int32_t ne, const int8_t *keep)
+{
+    for (int32_t e = 0; e < ne; e++) {
+        id->lo[e] = keep[3 * e];
+        id->hi[e] = keep[3 * e + 1];
+        id->nstar[e] = keep[3 * e + 2];
+    }
+}
+
+/* Valences with n_e >= 2, their layer (built and validated), placed and untangled until
+ * `deadline`. Returns HBL_OK with *ok = 0 when no such configuration honours the user's
+ * constraints (a fixed valence 1) or nothing is left of the budget. */
+static hbl_status chord_free_state(hbl_mesh_result *out, const hbl_mesh_options *o,
+                                   const hbl_valence_options *vo,
+                                   const hbl_geometry_options *go, double deadline,
+                                   hbl_valences *v, hbl_layer *l, hbl_geometry_result *g,
+                                   int *ok, hbl_diag *d)
+{
+    const hbl_surface *s = &out->surface;
+    *ok = 0;
+    hbl_valence_options cv = *vo;
+    /* sub-problems without ears are small and easy (gmshbench_laufrad: 28, all proved in
+     * 0.3 s); their budgets are capped so that the solve never eats the geometry's */
+    double left = deadline - hbli_now();
+    double ti = cv.cp.time_init > 0 ? cv.cp.time_init : 30, tm = cv.cp.time_improve > 0 ? cv.cp.time_improve : 3;
+    cv.cp.time_init = fmin(ti, fmax(0.01, 0.05 * left));
+    cv.cp.time_improve = fmin(tm, fmax(0.01, 0.01 * left));
+    hbl_diag sd = {0};
+    sd.log = d->log;
+    sd.log_user = d->log_user;
+    hbl_status st = hbl_valences_compute(s, &out->ideal, &cv, v, &sd);
+    if (st == HBL_ERR_INFEASIBLE) return HBL_OK;
+    if (st != HBL_OK) {
+        *d = sd;
+        return st;
+    }
+    hbli_info(d, 1, "chord-free fallback: valences with n_e >= 2 solved (%d sub-problems), "
+              "energy %.6g", v->n_sub, v->energy);
+    st = hbl_layer_build(s, v->n, &out->ideal, &o->layer, l, d);
+    if (st == HBL_OK) st = hbl_layer_validate(s, v->n, l, d);
+    if (st != HBL_OK) return st;
+    hbl_geometry_options cg = *go;
+    left = deadline - hbli_now();
+    if (!(left > 0.5)) return HBL_OK;
+    cg.time_geometry = left;
+    st = hbl_layer_geometry(s, l, &cg, g, d);
+    if (st == HBL_OK) *ok = 1;
+    return st;
+}
+
+/* The first pass was cut by its share of the budget with defects left: the chord-free
+ * state is built with the time left and kept if the stage's rule prefers it (the domains
+ * stay raised then, so that the degradation does not bring the ears back). */
+static hbl_status chord_free_fallback(hbl_mesh_result *out, const hbl_mesh_options *o,
+                                      const hbl_valence_options *vo,
+                                      const hbl_geometry_options *go, double deadline,
+                                      hbl_diag *d)
+{
+    hbl_report *r = &out->report;
+    const hbl_surface *s = &out->surface;
+    double t = hbli_now();
+    int8_t *keep = hbli_malloc((size_t)s->ne * 3 + 1, 1);
+    if (!keep) return hbli_nomem(d, "chord-free fallback");
+    raise_domains(&out->ideal, s->ne, keep);
+    hbl_valences v;
+    hbl_layer l;
+    hbl_geometry_result g;
+    memset(&v, 0, sizeof v);
+    memset(&l, 0, sizeof l);
+    memset(&g, 0, sizeof g);
+    int ok = 0;
+    hbl_status st = chord_free_state(out, o, vo, go, deadline, &v, &l, &g, &ok, d);
+    r->chord_free_ran = 1;
+    int kept = 0;
+    if (st == HBL_OK && ok) {
+        r->chord_free_inverted = g.quality.n_inverted;
+        r->chord_free_overlaps = g.n_overlaps;
+        r->chord_free_energy = v.energy;
+        kept = hbli_geometry_better(&g, &out->geometry);
+        hbli_info(d, 1, "chord-free fallback: %lld inverted, %lld overlaps, SICN min %.3f "
+                  "(first pass %lld, %lld, %.3f): %s",
+                  (long long)g.quality.n_inverted, (long long)g.n_overlaps, g.quality.min_sicn,
+                  (long long)out->geometry.quality.n_inverted, (long long)out->geometry.n_overlaps,
+                  out->geometry.quality.min_sicn, kept ? "kept" : "not kept");
+    }
+    if (kept) {
+        g.t_place += out->geometry.t_place;
+        g.t_untangle += out->geometry.t_untangle;
+        g.t_overlap += out->geometry.t_overlap;
+        g.inverted_placed = out->geometry.inverted_placed;
+        hbl_valences_free(&out->valences);
+        hbl_layer_free(&out->layer);
+        hbl_geometry_result_free(&out->geometry);
+        out->valences = v;
+        out->layer = l;
+        out->geometry = g;
+        r->chord_free_kept = 1;
+    } else {
+        out->geometry.t_place += g.t_place;
+        out->geometry.t_untangle += g.t_untangle;
+        out->geometry.t_overlap += g.t_overlap;
+        hbl_valences_free(&v);
+        hbl_layer_free(&l);
+        hbl_geometry_result_free(&g);
+        restore_domains(&out->ideal, s->ne, keep);
+    }
+    free(keep);
+    r->t_chord_free = hbli_now() - t;
+    return st;
+}
+
 /* Placement and untangling within the budget, then the degradation of what stays
  * inverted (degrade.c) with the time left, then the report's geometry figures. */
 static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o,
@@ -349,8 +500,24 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     gd.log_user = d;
     hbl_geometry_options go = o->geometry;
     if (!go.edge_alpha) go.edge_alpha = out->ideal.alpha;
-    hbl_status st = hbl_layer_geometry(s, &out->layer, &go, &out->geometry, &gd);
-    if (st == HBL_OK) st = looser_bound_pass(s, &out->layer, &go, deadline, &out->geometry, &gd);
+    /* with a fallback possible, the first pass (and its looser second pass) get a share */
+    int fallback = fallback_possible(out, o, budget);
+    hbl_geometry_options first = go;
+    if (fallback) {
+        first.short_fraction = FALLBACK_PLACED_INVERTED;
+        first.short_budget = FALLBACK_FIRST_SHARE * budget;
+    }
+    hbl_status st = hbl_layer_geometry(s, &out->layer, &first, &out->geometry, &gd);
+    int shortened = out->geometry.shortened;
+    double first_deadline = shortened ? t + FALLBACK_FIRST_SHARE * budget : deadline;
+    if (st == HBL_OK)
+        st = looser_bound_pass(s, &out->layer, &first, first_deadline, &out->geometry, &gd);
+    if (st == HBL_OK && fallback &&
+        ((shortened && out->geometry.budget_hit && defects(&out->geometry) > 0) ||
+         o->no_chord_free_fallback < 0))
+        st = chord_free_fallback(out, o, vo, &go, deadline, &gd);
+    /* the degradation places with the bound of the state it starts from */
+    if (!out->report.chord_free_kept) go.node_bound_free = first.node_bound_free;
     if (st != HBL_OK) {
         hbli_pass_error(d, &gd);
         return st;
@@ -397,7 +564,8 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     /* the valences used are the degraded ones: energy, classes and sizes follow them */
     out->valences.energy = hbl_valence_energy(s->ne, out->ideal.x, out->valences.n);
     report_energy(r, out);
-    r->degrade_energy = r->energy - r->energy_solved;
+    /* what the ladder cost, from the state it started at (the fallback's, if kept) */
+    r->degrade_energy = r->energy - (r->chord_free_kept ? r->chord_free_energy : r->energy_solved);
     report_layer(r, out);
     r->t_geometry = hbli_now() - t;
     r->cpu_geometry = cpu_now() - c;

@@ -1492,7 +1492,16 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         if (kept) /* the caller's positions of the nodes it keeps */
             for (int64_t i = ns; i < l->n_nodes; i++)
                 if (keep[i]) memcpy(l->xyz + 3 * i, kept + 3 * (i - ns), 3 * sizeof(double));
-        if (round == 0) r->inverted_placed = count_inverted(l);
+        if (round == 0) {
+            r->inverted_placed = count_inverted(l);
+            if (o && o->short_fraction > 0 && o->short_budget > 0 &&
+                (double)r->inverted_placed >= o->short_fraction * (double)l->n_hexes &&
+                (deadline == 0 || t_start + o->short_budget < deadline)) {
+                deadline = t_start + o->short_budget;
+                r->shortened = 1;
+                r->time_budget = o->short_budget;
+            }
+        }
         double t1 = hbli_now();
         r->t_place += t1 - t0;
         r->rounds = round + 1;

@@ -327,6 +327,14 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
     jw_num(&w, "time_degradation", r->t_degrade);
     jw_int(&w, "degrade_rounds", r->degrade_rounds);
     jw_num(&w, "energy_solved", r->energy_solved);
+    jw_open(&w, "chord_free_fallback", '{');
+    jw_bool(&w, "ran", r->chord_free_ran);
+    jw_bool(&w, "kept", r->chord_free_kept);
+    jw_int(&w, "fallback_inverted", r->chord_free_inverted);
+    jw_int(&w, "fallback_overlaps", r->chord_free_overlaps);
+    jw_num(&w, "fallback_energy", r->chord_free_energy);
+    jw_num(&w, "fallback_time", r->t_chord_free);
+    jw_close(&w, '}');
     json_stuck(&w, r);
     jw_close(&w, '}');
     json_quality(&w, "layer_quality", &r->quality, r->overlaps);
@@ -429,6 +437,12 @@ hbl_status hbl_report_summary(const hbl_report *r, char **text, hbl_diag *d)
                   (long long)r->thinned_vertices, 100 * r->full_thickness_fraction,
                   r->simplified_vertices, r->degrade_energy, (long long)r->n_stuck,
                   r->geometry_budget_hit ? "; geometry budget hit" : "");
+    if (r->chord_free_ran)
+        sb_printf(&b,
+                  "  fallback  chord-free valences (n_e >= 2) after a first pass that started "
+                  "badly hit 60%% of the budget: %lld inverted, %lld overlaps, energy %.6g, %.1f s: %s\n",
+                  (long long)r->chord_free_inverted, (long long)r->chord_free_overlaps,
+                  r->chord_free_energy, r->t_chord_free, r->chord_free_kept ? "kept" : "not kept");
     if (r->layers > 1)
         sb_printf(&b,
                   "  layers    %d graded (growth %g) from %lld single-layer hexes (%lld "

@@ -691,6 +691,125 @@ TEST(looser_bound_pass)
     hbl_soup_free(&s);
 }
 
+/* The shorter budget of a bad start (hbl_geometry_options short_fraction, short_budget),
+ * which the chord-free fallback uses: skijump's placement leaves inverted hexes, so a
+ * threshold below their fraction cuts the stage at short_budget (0.01 s, reported as the
+ * budget, within twice that plus the placement and its overlap check), and a threshold of
+ * every hex leaves the default budget, under which the stage ends on its own. */
+TEST(short_budget)
+{
+    hbl_soup s;
+    CHECK(read_data("tests/data/own_skijump.msh", &s) == 0);
+    if (s.n_faces == 0) return;
+    for (int k = 0; k < 2; k++) {
+        hbl_mesh_options o;
+        memset(&o, 0, sizeof o);
+        o.no_chord_free_fallback = 1; /* the user's fields are used as given */
+        o.geometry.short_fraction = k == 0 ? 1e-9 : 1.0;
+        o.geometry.short_budget = 0.01;
+        hbl_mesh_result r;
+        hbl_diag d = {0};
+        CHECKF(hbl_mesh_soup(&s, "skijump", &o, &r, &d) == HBL_OK, "%s", d.message);
+        CHECK(r.geometry.inverted_placed > 0 && r.geometry.inverted_placed < r.layer.n_hexes);
+        CHECK(r.geometry.shortened == (k == 0));
+        CHECK(r.geometry.budget_hit == (k == 0));
+        CHECK(k == 0 ? r.geometry.time_budget == 0.01 : r.geometry.time_budget > 1);
+        if (k == 0) {
+            double fixed = r.geometry.t_place + r.geometry.t_overlap;
+            CHECKF(r.geometry.seconds <= 2 * 0.01 + fixed + 0.25,
+                   "geometry %.3f s with a 0.01 s short budget (placement + overlaps %.3f s)",
+                   r.geometry.seconds, fixed);
+        }
+        CHECK(!r.report.chord_free_ran);
+        hbl_mesh_result_free(&r);
+    }
+    hbl_soup_free(&s);
+}
+
+/* The chord-free fallback, forced by its hook after the first pass: the state kept is the
+ * better one, by the geometry stage's rule, of the first pass (the run with the fallback
+ * off) and the chord-free state built here from library calls (domains raised to n_e >= 2,
+ * solve, build, validate, place and untangle), position for position; a kept state has no
+ * edge below 2, validates, and its report's energy is Eq. 4 of its valences. Both outcomes
+ * are exercised over two models. */
+TEST(chord_free_fallback)
+{
+    const char *files[2] = {"tests/data/own_skijump.msh", "tests/data/structured_cube_864q.msh"};
+    int kept = 0, not_kept = 0;
+    for (int m = 0; m < 2; m++) {
+        hbl_soup s;
+        CHECK(read_data(files[m], &s) == 0);
+        if (s.n_faces == 0) continue;
+        hbl_mesh_options o;
+        memset(&o, 0, sizeof o);
+        hbl_mesh_result off, fb;
+        o.no_chord_free_fallback = 1;
+        CHECK(hbl_mesh_soup(&s, "fallback off", &o, &off, NULL) == HBL_OK);
+        o.no_chord_free_fallback = -1;
+        CHECK(hbl_mesh_soup(&s, "fallback forced", &o, &fb, NULL) == HBL_OK);
+        hbl_soup_free(&s);
+        int ears = 0;
+        for (int32_t e = 0; e < off.surface.ne; e++) ears += off.valences.n[e] < 2;
+        CHECKF(ears > 0, "%s: no valence-1 edge, the fallback cannot run", files[m]);
+        CHECKF(off.report.quality.n_inverted == 0, "%s: %lld inverted: the degradation would "
+               "follow the first pass", files[m], (long long)off.report.quality.n_inverted);
+        CHECK(!off.report.chord_free_ran);
+        CHECK(fb.report.chord_free_ran);
+        /* the chord-free state, independently */
+        const hbl_surface *su = &off.surface;
+        hbl_ideal id;
+        CHECK(hbl_ideal_compute(su, &id, NULL) == HBL_OK);
+        for (int32_t e = 0; e < su->ne; e++) {
+            if (id.lo[e] < 2) id.lo[e] = 2;
+            if (id.hi[e] < 2) id.hi[e] = 2;
+            if (id.nstar[e] < 2) id.nstar[e] = 2;
+        }
+        hbl_valence_options vo;
+        memset(&vo, 0, sizeof vo);
+        hbl_valences v;
+        CHECK(hbl_valences_compute(su, &id, &vo, &v, NULL) == HBL_OK);
+        hbl_layer l;
+        CHECK(hbl_layer_build(su, v.n, &id, NULL, &l, NULL) == HBL_OK);
+        CHECK(hbl_layer_validate(su, v.n, &l, NULL) == HBL_OK);
+        hbl_geometry_options go;
+        memset(&go, 0, sizeof go);
+        go.edge_alpha = id.alpha;
+        hbl_geometry_result g;
+        CHECK(hbl_layer_geometry(su, &l, &go, &g, NULL) == HBL_OK);
+        int better = geometry_better(&g, &off.geometry);
+        CHECKF(fb.report.chord_free_kept == better, "%s: kept %d, but the rule says %d",
+               files[m], fb.report.chord_free_kept, better);
+        kept += better;
+        not_kept += !better;
+        const hbl_layer *want = better ? &l : &off.layer;
+        CHECK(fb.layer.n_nodes == want->n_nodes);
+        if (fb.layer.n_nodes == want->n_nodes)
+            CHECKF(memcmp(fb.layer.xyz, want->xyz, (size_t)want->n_nodes * 3 * sizeof(double)) ==
+                       0, "%s: the positions are not those of the %s state", files[m],
+                   better ? "chord-free" : "first");
+        if (better) {
+            int below = 0;
+            for (int32_t e = 0; e < su->ne; e++) below += fb.valences.n[e] < 2;
+            CHECK(below == 0);
+            CHECK(hbl_layer_validate(&fb.surface, fb.valences.n, &fb.layer, NULL) == HBL_OK);
+            hbl_ideal id0;
+            CHECK(hbl_ideal_compute(su, &id0, NULL) == HBL_OK);
+            double E = energy4(su->ne, id0.x, fb.valences.n, 0);
+            CHECKF(fabs(E - fb.report.energy) <= 1e-9 * (1 + E), "energy %.9g, report %.9g", E,
+                   fb.report.energy);
+            hbl_ideal_free(&id0);
+        }
+        hbl_geometry_result_free(&g);
+        hbl_layer_free(&l);
+        hbl_valences_free(&v);
+        hbl_ideal_free(&id);
+        hbl_mesh_result_free(&fb);
+        hbl_mesh_result_free(&off);
+    }
+    CHECKF(kept >= 1 && not_kept >= 1, "the chord-free state won %d times, lost %d: one "
+           "outcome is not exercised", kept, not_kept);
+}
+
 /* A vertex with more edges than the solver's polygons take (64): a cone whose apex has
  * 100 edges over a base that is one 100-gon. Its rim vertices (two 45-degree edges and one
  * flat one) are seeds, so the apex's star is in a sub-problem; that used to be refused
@@ -869,6 +988,8 @@ int main(int argc, char **argv)
     RUN(quality_rounds);
     RUN(looser_bound_pass);
     RUN(high_valence_vertex);
+    RUN(short_budget);
+    RUN(chord_free_fallback);
     RUN(refined_repair);
     RUN(wall_quad_blamed);
     RUN(open_surface_refused);
