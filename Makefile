@@ -1,4 +1,4 @@
-# hexbl -- all-hexahedral boundary layers.  C11, libc and libm only.
+# hexbl -- all-hexahedral boundary layers.  C11, libc (with its POSIX threads) and libm only.
 #
 # Targets
 #   all       build/libhexbl.a and build/hexbl (default)
@@ -19,6 +19,7 @@
 # Variables
 #   CC=gcc|clang   compiler (both must build with the warnings below as errors)
 #   SANITIZE=1     -fsanitize=address,undefined (objects go to build/sanitize/)
+#   TSAN=1         -fsanitize=thread (build/tsan/): the threads of hbl_parallel
 #   STATIC=1       link build/hexbl fully statically
 #   PREFIX, DESTDIR  for install
 #   FUZZ_SECONDS   seconds per fuzz target (default 60)
@@ -29,12 +30,16 @@ WARN     := -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Werror
 OPT      ?= -O2 -g
 CFLAGS   ?=
 ALLCFLAGS = -std=c11 $(OPT) $(WARN) -ffp-contract=off -Isrc -Itables $(CFLAGS)
-LDLIBS   := -lm
+LDLIBS   := -lm -pthread
 
 ifeq ($(SANITIZE),1)
   B := build/sanitize
   ALLCFLAGS += -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
   LDFLAGS   += -fsanitize=address,undefined
+else ifeq ($(TSAN),1)
+  B := build/tsan
+  ALLCFLAGS += -fsanitize=thread -fno-omit-frame-pointer
+  LDFLAGS   += -fsanitize=thread
 else
   B := build
 endif

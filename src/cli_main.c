@@ -5,12 +5,14 @@
  * progress lines on stderr, the summary block at the end and the JSON report on request.
  * Uses only hexbl.h (and the command's own cli.h).
  */
+#define _POSIX_C_SOURCE 200809L
 #include "cli.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 enum { HBL_EXIT_STRICT = 4, MAX_RULES = 1024 };
 
@@ -68,6 +70,10 @@ static void main_usage(FILE *f)
             "                          (default: simpler configurations there, down to the\n"
             "                          extrusion)\n");
     fprintf(f,
+            "  --threads N             threads for the independent parts of the work (today\n"
+            "                          the untangler's cavities), 1..256 (default: the\n"
+            "                          online processors); the output is the same for any N\n"
+            "                          unless a time budget cuts the work\n"
             "  --no-fallback           where valence-1 edges exist and the first placement\n"
             "                          leaves >= 0.5%% of the hexes inverted, the first\n"
             "                          geometry pass gets 60%% of the budget; if that ends\n"
@@ -131,7 +137,7 @@ static int takes_value(const char *arg)
         "-o", "--inner", "--report", "--dump-subproblems", "--format", "--out-format", "--dt",
         "--time-init", "--time-improve", "--time-geometry", "--thickness", "--thickness-ratio",
         "--proximity-fraction", "--thickness-gradation", "--node-bound", "--quality-rounds",
-        "--fix-curve", "--layers", "--growth", "--first-height"};
+        "--fix-curve", "--layers", "--growth", "--first-height", "--threads"};
     for (size_t k = 0; k < sizeof names / sizeof names[0]; k++)
         if (!strcmp(arg, names[k])) return 1;
     return 0;
@@ -143,6 +149,9 @@ static int parse_main_args(int argc, char **argv, main_args *a)
 {
     hbl_mesh_options *o = &a->opt;
     o->compare_extrusion = 1;
+    /* every online processor by default: the output does not depend on it */
+    long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+    o->parallel.threads = cpus > 1 ? (int)(cpus < 256 ? cpus : 256) : 1;
     a->verbosity = 1;
     a->in = argv[0];
     for (int i = 1; i < argc; i++) {
@@ -211,6 +220,10 @@ static int parse_main_args(int argc, char **argv, main_args *a)
             if (hbl_cli_num(arg, val, "a number (<= 0: no bound)", -HUGE_VAL, 1, 100, 0, &f))
                 return 1;
             o->geometry.node_bound = f > 0 ? f : -1;
+        } else if (!strcmp(arg, "--threads")) {
+            long n;
+            if (hbl_cli_int(arg, val, 1, 256, &n)) return 1;
+            o->parallel.threads = (int)n;
         } else if (!strcmp(arg, "--layers")) {
             long n;
             if (hbl_cli_int(arg, val, 1, HBL_MAX_LAYERS, &n)) return 1;

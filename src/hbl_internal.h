@@ -35,6 +35,16 @@ void hbli_info(hbl_diag *d, int level, const char *fmt, ...) HBLI_PRINTF(3, 4);
 
 /* Shorthand for allocation failures. */
 hbl_status hbli_nomem(hbl_diag *d, const char *what);
+
+/* parallel.c: fn(user, i) for i in [0, n) through p's runner (NULL or 1 thread: in order,
+ * on the caller's thread). hbli_diag_share: a diag for tasks that forwards their log lines
+ * to parent's log one at a time (a lock), or NULL when out of memory; freed by
+ * hbli_diag_share_free. */
+void hbli_parallel_for(const hbl_parallel *p, int64_t n, hbl_task_fn fn, void *user);
+typedef struct hbli_diag_share hbli_diag_share;
+hbli_diag_share *hbli_diag_share_new(hbl_diag *parent);
+void hbli_diag_share_child(hbli_diag_share *sh, hbl_diag *child);
+void hbli_diag_share_free(hbli_diag_share *sh);
 /* io.c: a new temporary file "<folder of path>/.hbl<pid>_<n>.tmp" open for writing in *f
  * (its name in *tmp, to free). */
 hbl_status hbli_tmp_create(const char *path, FILE **f, char **tmp, hbl_diag *d);

@@ -69,6 +69,24 @@ typedef struct hbl_diag {
 
 const char *hbl_version(void);
 
+/* ---- parallelism (parallel.c, issue 13) ------------------------------------------------
+ * Where hexbl has independent work (today: the cavities of one untangling round, which
+ * share no vertex), it runs the pieces through a parallel-for: a host's own runner (an
+ * OpenMP or TBB code keeps one thread pool), or hexbl's POSIX threads, or the caller's
+ * thread alone. Each piece writes only its own data, so the result does not depend on the
+ * runner, the thread count or the order, bit for bit (unless a time budget cuts the work,
+ * which the report says). */
+typedef void (*hbl_task_fn)(void *task_user, int64_t i);
+/* Must call task(task_user, i) once for every i in [0, n), on any threads, in any order,
+ * and return when all calls have returned. */
+typedef void (*hbl_parallel_for_fn)(void *host, int64_t n, hbl_task_fn task, void *task_user);
+typedef struct hbl_parallel {
+    int threads;             /* hexbl's own threads when run is NULL: 0 or 1 = the caller's
+                                thread only (the default: the host decides), at most 256 */
+    hbl_parallel_for_fn run; /* the host's runner, or NULL */
+    void *host;              /* its first argument */
+} hbl_parallel;
+
 /* ------------------------------------------------------------------------------------ */
 /* Polygon soup: what readers produce and writers consume                               */
 /* ------------------------------------------------------------------------------------ */
@@ -797,6 +815,7 @@ typedef struct hbl_untangle_options {
     const double *radius;
     double polish_ftol;  /* inner_ftol once the mesh is valid (eps at its floor: polishing,
                             not untangling), if larger (1e-6) */
+    hbl_parallel parallel; /* the cavities of a round in parallel (default: none) */
 } hbl_untangle_options;
 
 void hbl_untangle_default_options(hbl_untangle_options *o);
@@ -945,6 +964,7 @@ typedef struct hbl_geometry_options {
      * ends after short_budget seconds instead of time_geometry (hbl_mesh's chord-free
      * fallback keeps the rest for another configuration). */
     double short_fraction, short_budget;
+    hbl_parallel parallel; /* for the untangler (its options' own, when it has some) */
 } hbl_geometry_options;
 
 typedef struct hbl_geometry_result {
@@ -1226,6 +1246,9 @@ typedef struct hbl_mesh_options {
      * along its convex ridges leave the untangler 2355 inverted hexes after placement and
      * no time for the ladder (112 inverted, 928 overlapping pairs at 120 s), while with
      * n_e >= 2 the placement thins to 188 and the pass ends in 40 s with 1 inverted. */
+    hbl_parallel parallel;    /* threads or the host's runner for every stage that has
+                                 independent work (today the untangler's cavities; see
+                                 hbl_parallel); geometry.parallel, when set, wins there */
     int no_chord_free_fallback; /* -1: test and diagnosis hook, the fallback runs after
                                    the first pass whatever that pass's state */
     int32_t quality_rounds;   /* once nothing is inverted and nothing overlaps: up to this

@@ -177,6 +177,12 @@ static void log_quality(hbl_diag *d, const char *what, const hbl_geometry_result
 /* Place and untangle the all-2 layer too: the baseline the solver's choices are judged
  * against (paper 5.1 compares with the extrusion). Its own diag: its troubles are not
  * the run's. */
+/* The run's parallel-for for the geometry, unless its options name their own. */
+static void geometry_parallel(hbl_geometry_options *go, const hbl_mesh_options *o)
+{
+    if (!go->parallel.run && go->parallel.threads <= 1) go->parallel = o->parallel;
+}
+
 static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options *o,
                                     hbl_diag *d)
 {
@@ -194,6 +200,7 @@ static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options
     /* a reference figure, not the product: half the geometry budget, so that a default
      * run of the largest corpus models stays within 300 s */
     hbl_geometry_options go = o->geometry;
+    geometry_parallel(&go, o);
     double tg = go.time_geometry;
     go.time_geometry = tg == 0 ? 0.5 * HBL_GEOMETRY_DEFAULT_BUDGET : tg > 0 ? 0.5 * tg : tg;
     if (!go.edge_alpha) go.edge_alpha = out->ideal.alpha;
@@ -500,6 +507,7 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     gd.log_user = d;
     hbl_geometry_options go = o->geometry;
     if (!go.edge_alpha) go.edge_alpha = out->ideal.alpha;
+    geometry_parallel(&go, o);
     /* with a fallback possible, the first pass (and its looser second pass) get a share */
     int fallback = fallback_possible(out, o, budget);
     hbl_geometry_options first = go;

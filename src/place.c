@@ -1421,6 +1421,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     hbl_untangle_options uo;
     if (o && o->untangle) uo = *o->untangle;
     else hbl_untangle_default_options(&uo);
+    if (o && !uo.parallel.run && uo.parallel.threads <= 1) uo.parallel = o->parallel;
     int two_phase = !(o && o->untangle);
 
     int64_t ns = (int64_t)s->nv + s->ne + s->nf;

@@ -58,6 +58,7 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     o->no_grow_unsolved = 0;
     o->anchor = NULL;
     o->radius = NULL;
+    memset(&o->parallel, 0, sizeof o->parallel);
     /* 1e-6: ten times finer than the outer test (outer_ftol); at inner_ftol's 1e-7 the
      * last 11 of 27 L-BFGS iterations on the 262k-hex twisted grid (valid from the
      * harmonic start) gained 5e-6 of E and no min SJ */
@@ -1531,50 +1532,159 @@ static void grow(const mesh *M, scratch *W, int k)
     }
 }
 
-/* Solve every connected component (hexes sharing a vertex) of the marked set. */
-static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_options *o,
-                                   int last_resort, double deadline, hbl_untangle_result *r,
-                                   hbl_diag *d)
+/* One untangling problem per connected component (hexes sharing a vertex) of the marked
+ * set. Components share no vertex: each problem reads and writes only the positions of
+ * its own hexes' vertices (and its own entries of W->local), so they run through the
+ * parallel-for in any order with the same result as one after the other. */
+typedef struct comp_job {
+    mesh *M;
+    scratch *W;
+    const hbl_untangle_options *o;
+    int last_resort;
+    double deadline;
+    const int64_t *off; /* [nc + 1]: component c is W->list[off[c] .. off[c + 1]) */
+    solve_stats *ss;    /* [nc] */
+    hbl_status *st;     /* [nc] */
+    int64_t *nf;        /* [nc] free vertices of each problem */
+    uint8_t *ran;       /* [nc] 0: skipped, the deadline had passed */
+    hbl_diag *d;        /* [nc] one per problem, or NULL: the caller's (one at a time) */
+    hbl_diag *parent;
+} comp_job;
+
+static void solve_one(void *user, int64_t c)
+{
+    comp_job *J = user;
+    mesh *M = J->M;
+    /* the first always runs, as the rounds did one after the other */
+    if (c > 0 && J->deadline > 0 && hbli_now() > J->deadline) return;
+    J->ran[c] = 1;
+    hbl_diag *d = J->d ? J->d + c : J->parent;
+    int64_t a = J->off[c], n = J->off[c + 1] - a;
+    problem P;
+    hbl_status st = problem_build(M, J->W, J->W->list + a, n, (int32_t)c, &P, d);
+    if (st == HBL_OK) st = problem_targets(M, &P, d);
+    if (st == HBL_OK) st = problem_bounds(M, &P, d);
+    if (st == HBL_OK)
+        st = problem_solve(M, &P, J->o, J->last_resort || n == M->nh, J->deadline, J->ss + c, d);
+    J->nf[c] = P.nf;
+    J->st[c] = st;
+    problem_free(&P);
+}
+
+/* The marked hexes' components into W->list (in order of their first hex, each in BFS
+ * order) and W->comp; their offsets into *off ([nc + 1], owned). Returns nc, -1 if out of
+ * memory. */
+static int64_t find_components(const mesh *M, scratch *W, int64_t **off)
 {
     for (int64_t h = 0; h < M->nh; h++) W->comp[h] = -1;
-    int32_t nc = 0;
+    int64_t cap = 64, nc = 0, n = 0;
+    int64_t *o = hbli_malloc((size_t)cap + 1, sizeof(int64_t));
+    if (!o) return -1;
+    o[0] = 0;
     for (int64_t s = 0; s < M->nh; s++) {
         if (!W->mark[s] || W->comp[s] != -1) continue;
-        int64_t n = 0;
-        W->comp[s] = nc;
+        if (nc == cap) {
+            int64_t *g = realloc(o, sizeof(int64_t) * (size_t)(2 * cap + 1));
+            if (!g) {
+                free(o);
+                return -1;
+            }
+            o = g;
+            cap *= 2;
+        }
+        W->comp[s] = (int32_t)nc;
+        int64_t b = n;
         W->list[n++] = (int32_t)s;
-        for (int64_t q = 0; q < n; q++) {
+        for (int64_t q = b; q < n; q++) {
             const int32_t *v = M->hv + 8 * (int64_t)W->list[q];
             for (int i = 0; i < 8; i++)
                 for (int64_t a = M->vh_off[v[i]]; a < M->vh_off[v[i] + 1]; a++) {
                     int32_t u = M->vh[a];
                     if (W->mark[u] && W->comp[u] == -1) {
-                        W->comp[u] = nc;
+                        W->comp[u] = (int32_t)nc;
                         W->list[n++] = u;
                     }
                 }
         }
-        problem P;
-        hbl_status st = problem_build(M, W, W->list, n, nc, &P, d);
-        if (st == HBL_OK) st = problem_targets(M, &P, d);
-        if (st == HBL_OK) st = problem_bounds(M, &P, d);
-        if (st == HBL_OK) {
-            solve_stats ss = {0, 0, 0, 0, 0, 0};
-            st = problem_solve(M, &P, o, last_resort || n == M->nh, deadline, &ss, d);
-            r->n_problems += !ss.too_small;
-            if (!ss.too_small && P.nf > r->max_free) r->max_free = P.nf;
-            r->outer_iterations += ss.outer;
-            r->inner_iterations += ss.inner;
-            r->evaluations += ss.evals;
-            r->budget_hit |= ss.budget_hit;
-            r->cavities_grown += ss.too_small;
-        }
-        problem_free(&P);
-        if (st != HBL_OK) return st;
-        nc++;
-        if (deadline > 0 && hbli_now() > deadline) break;
+        o[++nc] = n;
     }
-    return HBL_OK;
+    *off = o;
+    return nc;
+}
+
+static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_options *o,
+                                   int last_resort, double deadline, hbl_untangle_result *r,
+                                   hbl_diag *d)
+{
+    int64_t *off = NULL;
+    int64_t nc = find_components(M, W, &off);
+    if (nc < 0) return hbli_nomem(d, "untangling components");
+    if (nc == 0) {
+        free(off);
+        return HBL_OK;
+    }
+    int par = nc > 1 && (o->parallel.run || o->parallel.threads > 1);
+    comp_job J;
+    memset(&J, 0, sizeof J);
+    J.M = M;
+    J.W = W;
+    J.o = o;
+    J.last_resort = last_resort;
+    J.deadline = deadline;
+    J.off = off;
+    J.parent = d;
+    J.ss = hbli_calloc((size_t)nc, sizeof *J.ss);
+    J.st = hbli_calloc((size_t)nc, sizeof *J.st);
+    J.nf = hbli_calloc((size_t)nc, sizeof *J.nf);
+    J.ran = hbli_calloc((size_t)nc, 1);
+    hbli_diag_share *sh = par ? hbli_diag_share_new(d) : NULL;
+    if (par) J.d = hbli_calloc((size_t)nc, sizeof *J.d);
+    hbl_status st = HBL_OK;
+    if (!J.ss || !J.st || !J.nf || !J.ran || (par && (!sh || !J.d))) {
+        st = hbli_nomem(d, "untangling components");
+    } else {
+        for (int64_t c = 0; par && c < nc; c++) hbli_diag_share_child(sh, J.d + c);
+        hbli_parallel_for(par ? &o->parallel : NULL, nc, solve_one, &J);
+        /* in component order: the first error, and the figures of the problems that ran */
+        for (int64_t c = 0; c < nc; c++) {
+            if (!J.ran[c]) {
+                r->budget_hit = 1;
+                continue;
+            }
+            if (J.d && d) d->n_warnings += J.d[c].n_warnings;
+            if (J.st[c] != HBL_OK) {
+                if (st == HBL_OK) {
+                    st = J.st[c];
+                    if (J.d && d && d->status == HBL_OK) {
+                        hbl_log_fn lf = d->log;
+                        void *lu = d->log_user;
+                        int64_t nw = d->n_warnings;
+                        *d = J.d[c];
+                        d->log = lf;
+                        d->log_user = lu;
+                        d->n_warnings = nw;
+                    }
+                }
+                continue;
+            }
+            const solve_stats *ss = J.ss + c;
+            r->n_problems += !ss->too_small;
+            if (!ss->too_small && J.nf[c] > r->max_free) r->max_free = J.nf[c];
+            r->outer_iterations += ss->outer;
+            r->inner_iterations += ss->inner;
+            r->evaluations += ss->evals;
+            r->budget_hit |= ss->budget_hit;
+            r->cavities_grown += ss->too_small;
+        }
+    }
+    hbli_diag_share_free(sh);
+    free(J.d);
+    free(J.ss);
+    free(J.st);
+    free(J.nf);
+    free(J.ran);
+    free(off);
+    return st;
 }
 
 static void measure(const mesh *M, int64_t *inverted, int64_t *locked, double *min_sj)

@@ -1005,6 +1005,64 @@ TEST(shared_n22_twist120)
     shared_case("hex_n22_twist120_init.mesh", 0.560);
 }
 
+/* ---- threads (hbl_parallel) ------------------------------------------------------------- */
+
+/* A host runner that runs the tasks backwards, on its one thread: the order must not
+ * matter. */
+static void backwards_runner(void *host, int64_t n, hbl_task_fn task, void *user)
+{
+    int *calls = host;
+    (*calls)++;
+    for (int64_t i = n - 1; i >= 0; i--) task(user, i);
+}
+
+/* A 16^3 grid with eight interior vertices, far apart, each pushed two cells across its
+ * neighbours: eight separate tangles, so the first round has several cavities. Untangled
+ * with 1, 2 and 3 of hexbl's threads and with the host runner above: every result has
+ * nothing inverted, every position is the same bit for bit, and the runner was called. */
+TEST(threads_same_result)
+{
+    double *ref = NULL;
+    int calls = 0;
+    for (int run = 0; run < 4; run++) {
+        grid g;
+        grid_make(&g, 16);
+        for (int a = 0; a < 8; a++) {
+            int i = 4 + 8 * (a & 1), j = 4 + 8 * (a >> 1 & 1), k = 4 + 8 * (a >> 2 & 1);
+            double *p = g.xyz + 3 * gid(16, i, j, k);
+            p[0] += 2.0 / 16;
+            p[1] -= 1.5 / 16;
+            p[2] += 1.0 / 16;
+        }
+        CHECK(count_inverted(&g) > 0);
+        hbl_untangle_options o;
+        hbl_untangle_default_options(&o);
+        if (run < 3) o.parallel.threads = run + 1;
+        else {
+            o.parallel.run = backwards_runner;
+            o.parallel.host = &calls;
+        }
+        hbl_untangle_result r;
+        hbl_diag d = {0};
+        CHECKF(hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, &o, &r, &d) == HBL_OK, "%s",
+               d.message);
+        CHECK(count_inverted(&g) == 0);
+        CHECKF(r.n_problems >= 8, "%lld problems: the cavities are not separate",
+               (long long)r.n_problems);
+        if (!ref) {
+            ref = malloc(sizeof(double) * 3 * (size_t)g.np);
+            memcpy(ref, g.xyz, sizeof(double) * 3 * (size_t)g.np);
+        } else {
+            CHECKF(memcmp(ref, g.xyz, sizeof(double) * 3 * (size_t)g.np) == 0,
+                   "run %d (%s) moved the vertices differently", run,
+                   run < 3 ? "threads" : "host runner");
+        }
+        grid_free(&g);
+    }
+    CHECK(calls >= 1);
+    free(ref);
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
@@ -1036,5 +1094,6 @@ int main(int argc, char **argv)
     RUN(shared_n22_perturb);
     RUN(shared_n22_collapse);
     RUN(shared_n22_twist120);
+    RUN(threads_same_result);
     TEST_MAIN_END();
 }
