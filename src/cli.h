@@ -51,6 +51,8 @@ int hbl_cli_missing(const char *opt);
 
 /* Strict number parsing for options: 0 ok, -1 bad. */
 int hbl_cli_parse_double(const char *s, double *out);
+/* Online processors (sysconf), 1 if unknown, at most 256. */
+int hbl_cli_online_cpus(void);
 int hbl_cli_parse_long(const char *s, long *out);
 
 /* --dump-subproblems: an hbl_subproblem_fn writing DIR/sub_<index>_a<attempt>.hblp; user

@@ -5,14 +5,12 @@
  * progress lines on stderr, the summary block at the end and the JSON report on request.
  * Uses only hexbl.h (and the command's own cli.h).
  */
-#define _POSIX_C_SOURCE 200809L
 #include "cli.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
-#include <unistd.h>
 
 enum { HBL_EXIT_STRICT = 4, MAX_RULES = 1024 };
 
@@ -150,8 +148,7 @@ static int parse_main_args(int argc, char **argv, main_args *a)
     hbl_mesh_options *o = &a->opt;
     o->compare_extrusion = 1;
     /* every online processor by default: the output does not depend on it */
-    long cpus = sysconf(_SC_NPROCESSORS_ONLN);
-    o->parallel.threads = cpus > 1 ? (int)(cpus < 256 ? cpus : 256) : 1;
+    o->parallel.threads = hbl_cli_online_cpus();
     a->verbosity = 1;
     a->in = argv[0];
     for (int i = 1; i < argc; i++) {

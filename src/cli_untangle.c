@@ -28,6 +28,8 @@ static void usage(FILE *f)
             "  --layers K        cavity growth (default 2); 0: the whole mesh at once\n"
             "  --sj S            hexes with scaled Jacobian below S are improved too (0.5)\n"
             "  --time-limit S    stop after S seconds (reports what it reached)\n"
+            "  --threads N       threads for separate cavities, 1..256 (default: the online\n"
+            "                    processors; the result is the same for any N)\n"
             "  --format FMT      input format (default: from the extension)\n"
             "  --out-format FMT  output format (default: from the extension)\n");
 }
@@ -83,6 +85,7 @@ int hbl_cli_untangle(int argc, char **argv)
     const char *val = NULL;
     hbl_untangle_options o;
     hbl_untangle_default_options(&o);
+    o.parallel.threads = hbl_cli_online_cpus();
     for (int i = 1; i < argc; i++) {
         int r;
         double dv;
@@ -113,6 +116,10 @@ int hbl_cli_untangle(int argc, char **argv)
             if (hbl_cli_num("--time-limit", val, "seconds", 0, 0, 1e9, 0, &dv))
                 return HBL_EXIT_USAGE;
             o.time_limit = dv;
+        } else if ((r = hbl_cli_opt(argc, argv, &i, "--threads", &val)) != 0) {
+            if (r < 0) goto missing;
+            if (hbl_cli_int("--threads", val, 1, 256, &lv)) return HBL_EXIT_USAGE;
+            o.parallel.threads = (int)lv;
         } else if ((r = hbl_cli_opt(argc, argv, &i, "--layers", &val)) != 0) {
             if (r < 0) goto missing;
             if (hbl_cli_int("--layers", val, 0, 1000, &lv)) return HBL_EXIT_USAGE;

@@ -9,6 +9,7 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 #include <sys/stat.h>
 
 void hbl_cli_log_stderr(void *user, int level, const char *line)
@@ -284,4 +285,10 @@ int hbl_cli_curve_option(const char *val, hbl_curve_rule *r)
     }
     *r = x;
     return 0;
+}
+
+int hbl_cli_online_cpus(void)
+{
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    return n > 1 ? (int)(n < 256 ? n : 256) : 1;
 }
