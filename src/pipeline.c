@@ -279,7 +279,7 @@ static void stage_log(void *user, int level, const char *line)
  * two by the stage's rule is kept. Costs a second pass on poor layers only. */
 #define LOOSE_PASS_BELOW_SICN 0.1
 #define LOOSE_PASS_FREE_FACTOR 3.0
-#define LOOSE_PASS_MAX_SHARE 0.25 /* of the budget left, for the first pass's time */
+#define LOOSE_PASS_MAX_HEXES 500000 /* larger layers keep the first pass */
 
 static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
                                     hbl_geometry_options *go, double deadline,
@@ -292,10 +292,13 @@ static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
     loose.node_bound_free = LOOSE_PASS_FREE_FACTOR;
     if (deadline > 0) {
         double left = deadline - hbli_now();
-        /* only when a pass like the first fits well in what is left: on
-         * big_mambo_M8_200k (10^6 hexes, 45 s a pass on a loaded machine) the second pass
-         * ran into the budget and the run took 166 s instead of 64 */
-        if (!(left > 1.0) || !(g->seconds <= LOOSE_PASS_MAX_SHARE * left)) return HBL_OK;
+        /* not on the largest layers: on big_mambo_M8_200k (10^6 hexes, 45 s a pass on a
+         * loaded machine) the second pass ran into the budget and the run took 166 s
+         * instead of 64. By size, not by the first pass's time (the rule of 1942ccc: a
+         * quarter of the time left), so that the layer does not depend on the machine's
+         * load: under load mambo_M9 lost its second pass that way (min SICN 0.080 ->
+         * 0.016, session 6 corpus run) */
+        if (!(left > 1.0) || l->n_hexes > LOOSE_PASS_MAX_HEXES) return HBL_OK;
         loose.time_geometry = left;
     }
     size_t bytes = (size_t)l->n_nodes * 3 * sizeof(double);
@@ -343,6 +346,7 @@ static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
 
 #define FALLBACK_FIRST_SHARE 0.6 /* of the geometry budget, for a first pass that... */
 #define FALLBACK_PLACED_INVERTED 0.005 /* ... starts with this fraction of hexes inverted */
+#define FALLBACK_MIN_LEFT 0.2 /* of the budget, left for the fallback or it is skipped */
 
 static int has_ear(const hbl_surface *s, const int8_t *n)
 {
@@ -440,6 +444,13 @@ static hbl_status chord_free_fallback(hbl_mesh_result *out, const hbl_mesh_optio
     hbl_report *r = &out->report;
     const hbl_surface *s = &out->surface;
     double t = hbli_now();
+    /* a fallback needs a real pass: with less than a fifth of the budget left (the first
+     * pass overran its share) it would only add its solve to the stage's time */
+    if (!(deadline - t >= FALLBACK_MIN_LEFT * out->report.time_geometry_budget)) {
+        hbli_info(d, 1, "chord-free fallback: skipped, %.3g s left of the geometry budget",
+                  deadline - t);
+        return HBL_OK;
+    }
     int8_t *keep = hbli_malloc((size_t)s->ne * 3 + 1, 1);
     if (!keep) return hbli_nomem(d, "chord-free fallback");
     raise_domains(&out->ideal, s->ne, keep);

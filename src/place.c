@@ -1220,6 +1220,9 @@ static int budget_limit(hbl_untangle_options *u, double deadline)
     return 1;
 }
 
+#define EXTRA_ROUNDS_MAX 8    /* thinning rounds beyond the default retries ... */
+#define EXTRA_ROUND_GAIN 0.25 /* ... while each cuts the defects by this fraction */
+
 /* Untangle with the wall fixed. Two phases by default: the inverted hexes alone (cavities
  * grown up to the whole layer if need be), then one bounded pass over the poor ones (two
  * cavity rounds, never the whole layer: a poor hex at a corner that cannot be better
@@ -1479,7 +1482,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         for (int64_t i = 0; i < l->n_nodes; i++) fixed[i] = i < ns;
     }
     int pre_thinning = 1;
-    int64_t last_placed_bad = INT64_MAX;
+    int64_t last_placed_bad = INT64_MAX, prev_defects = -1;
+    int extra_rounds = 0;
     for (int round = 0; st == HBL_OK && round <= retries; round++) {
         if (round > 0 && deadline > 0 && hbli_now() >= deadline) {
             r->budget_hit = 1;
@@ -1531,6 +1535,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                 continue;
             }
             last_placed_bad = bad;
+            prev_defects = bad;
             if (bad) {
                 memcpy(prev_scale, scale, (size_t)s->nv * sizeof(double));
                 int64_t thinned = thin_around(s, l, inner_hex, thin_overlaps ? r->n_overlaps : 0,
@@ -1591,6 +1596,18 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             r->budget_hit = 1;
             break;
         }
+        /* rounds beyond the default retries while each still cuts the defects by a
+         * quarter: a layer that was thinning its way out of them is not left halfway
+         * (gmshbench_laufrad's chord-free pass: 3529 overlapping pairs after placement, 31
+         * left when the 5 rounds ended, each round still removing about half) */
+        int64_t defects = (thin_overlaps ? r->n_overlaps + r->n_outside : 0) + inverted;
+        if (round == retries && extra_rounds < EXTRA_ROUNDS_MAX && (!o || o->max_retries == 0) &&
+            defects > 0 && prev_defects > 0 &&
+            (double)defects <= (1 - EXTRA_ROUND_GAIN) * (double)prev_defects) {
+            retries++;
+            extra_rounds++;
+        }
+        prev_defects = defects;
         if (((r->n_overlaps + r->n_outside == 0 || !thin_overlaps) && inverted == 0) ||
             round == retries || !do_untangle)
             break;
