@@ -691,6 +691,59 @@ TEST(looser_bound_pass)
     hbl_soup_free(&s);
 }
 
+/* A host runner that runs the tasks backwards on the caller's thread. */
+static void backwards(void *host, int64_t n, hbl_task_fn task, void *user)
+{
+    int *calls = host;
+    (*calls)++;
+    for (int64_t i = n - 1; i >= 0; i--) task(user, i);
+}
+
+/* The whole job with 1 and 3 of hexbl's threads and with a host runner (hbl_parallel): the
+ * same valences, the same node positions bit for bit and the same quality figures; the
+ * untangler had more than one cavity at a time, so the runner was used. */
+TEST(threads_same_layer)
+{
+    hbl_soup s;
+    CHECK(read_data("tests/data/own_skijump.msh", &s) == 0);
+    if (s.n_faces == 0) return;
+    hbl_mesh_result ref;
+    int calls = 0, have_ref = 0;
+    for (int run = 0; run < 3; run++) {
+        hbl_mesh_options o;
+        memset(&o, 0, sizeof o);
+        if (run < 2) o.parallel.threads = run == 0 ? 1 : 3;
+        else {
+            o.parallel.run = backwards;
+            o.parallel.host = &calls;
+        }
+        hbl_mesh_result r;
+        hbl_diag d = {0};
+        CHECKF(hbl_mesh_soup(&s, "skijump", &o, &r, &d) == HBL_OK, "%s", d.message);
+        CHECK(!r.geometry.budget_hit);
+        if (!have_ref) {
+            ref = r;
+            have_ref = 1;
+            continue;
+        }
+        CHECK(r.layer.n_nodes == ref.layer.n_nodes && r.surface.ne == ref.surface.ne);
+        if (r.layer.n_nodes == ref.layer.n_nodes && r.surface.ne == ref.surface.ne) {
+            CHECK(memcmp(r.valences.n, ref.valences.n, (size_t)r.surface.ne) == 0);
+            CHECKF(memcmp(r.layer.xyz, ref.layer.xyz,
+                          (size_t)r.layer.n_nodes * 3 * sizeof(double)) == 0,
+                   "run %d: positions differ from the single thread's", run);
+        }
+        CHECK(r.report.quality.min_sicn == ref.report.quality.min_sicn);
+        CHECK(r.report.quality.n_inverted == ref.report.quality.n_inverted);
+        CHECK(r.report.overlaps == ref.report.overlaps);
+        CHECK(r.report.energy == ref.report.energy);
+        hbl_mesh_result_free(&r);
+    }
+    CHECKF(calls >= 1, "the host runner was never called: no round had two cavities");
+    if (have_ref) hbl_mesh_result_free(&ref);
+    hbl_soup_free(&s);
+}
+
 /* The shorter budget of a bad start (hbl_geometry_options short_fraction, short_budget),
  * which the chord-free fallback uses: skijump's placement leaves inverted hexes, so a
  * threshold below their fraction cuts the stage at short_budget (0.01 s, reported as the
@@ -988,6 +1041,7 @@ int main(int argc, char **argv)
     RUN(quality_rounds);
     RUN(looser_bound_pass);
     RUN(high_valence_vertex);
+    RUN(threads_same_layer);
     RUN(short_budget);
     RUN(chord_free_fallback);
     RUN(refined_repair);
