@@ -1172,6 +1172,9 @@ typedef struct hbl_report {
                                  /* per wall vertex: s_1 x its asked thickness */
     double first_height_min, first_height_median, first_height_max; /* achieved */
     double first_height_within_10pct; /* fraction of wall vertices within 10 % of asked */
+    double full_stack_fraction;       /* of the wall vertices, those whose total thickness
+                                         is within 10 % of asked (nothing capped it) */
+    double first_height_within_10pct_full; /* the first fraction among those alone */
     double thickness_min, thickness_median, thickness_max; /* total achieved */
     double coverage;             /* hbl_refine_check.coverage (NAN: not checked) */
     int64_t covered_wall_quads;

@@ -717,13 +717,22 @@ static hbl_status report_heights(hbl_mesh_result *out, const hbl_mesh_options *o
     for (int32_t v = 0; v < nv; v++) asked[v] *= s1;
     wall_edge_heights(s, &out->refined, h1, cnt);
     wall_edge_heights(s, &out->layer, H, cnt);
-    int64_t within = 0, n = 0;
+    int64_t within = 0, n = 0, within_full = 0, n_full = 0;
     for (int32_t v = 0; v < nv; v++) {
         if (!isfinite(h1[v])) continue;
         n++;
-        within += fabs(h1[v] - asked[v]) <= 0.1 * asked[v];
+        int ok = fabs(h1[v] - asked[v]) <= 0.1 * asked[v];
+        within += ok;
+        /* where the stack has its whole thickness (total within 10 % of asked): there a
+         * first height off the mark is the grading's fault, not a cap's */
+        if (isfinite(H[v]) && fabs(H[v] - asked[v] / s1) <= 0.1 * asked[v] / s1) {
+            n_full++;
+            within_full += ok;
+        }
     }
     r->first_height_within_10pct = n ? (double)within / (double)n : NAN;
+    r->full_stack_fraction = n ? (double)n_full / (double)n : NAN;
+    r->first_height_within_10pct_full = n_full ? (double)within_full / (double)n_full : NAN;
     memcpy(tmp, asked, (size_t)nv * sizeof(double));
     min_med_max(tmp, nv, &r->first_height_asked_min, &r->first_height_asked_median,
                 &r->first_height_asked_max);

@@ -355,6 +355,8 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
         jw_num(&w, "first_height_median", r->first_height_median);
         jw_num(&w, "first_height_max", r->first_height_max);
         jw_num(&w, "first_height_within_10pct", r->first_height_within_10pct);
+        jw_num(&w, "full_stack_fraction", r->full_stack_fraction);
+        jw_num(&w, "first_height_within_10pct_full_stack", r->first_height_within_10pct_full);
         jw_num(&w, "thickness_min", r->thickness_min);
         jw_num(&w, "thickness_median", r->thickness_median);
         jw_num(&w, "thickness_max", r->thickness_max);
@@ -447,13 +449,15 @@ hbl_status hbl_report_summary(const hbl_report *r, char **text, hbl_diag *d)
         sb_printf(&b,
                   "  layers    %d graded (growth %g) from %lld single-layer hexes (%lld "
                   "inverted); coverage %.2f%%; first height %.4g / %.4g / %.4g min / median / "
-                  "max (asked %.4g / %.4g / %.4g, %.1f%% of wall vertices within 10%%); "
+                  "max (asked %.4g / %.4g / %.4g, %.1f%% of wall vertices within 10%%, "
+                  "%.1f%% of the %.1f%% with the whole thickness); "
                   "thickness %.4g / %.4g / %.4g\n",
                   r->layers, r->growth, (long long)r->single_hexes,
                   (long long)r->single_quality.n_inverted, 100 * r->coverage,
                   r->first_height_min, r->first_height_median, r->first_height_max,
                   r->first_height_asked_min, r->first_height_asked_median,
                   r->first_height_asked_max, 100 * r->first_height_within_10pct,
+                  100 * r->first_height_within_10pct_full, 100 * r->full_stack_fraction,
                   r->thickness_min, r->thickness_median, r->thickness_max);
     sb_printf(&b, "  time     ");
     sb_time(&b, "read", r->t_read);

@@ -307,6 +307,10 @@ TEST(grading_on_flat_wall)
     }
     CHECK(fabs(r.report.first_height_asked - h1) == 0);
     CHECK(r.report.first_height_within_10pct > 0.5);
+    /* where nothing capped the stack, the grading alone sets the first height */
+    CHECK(r.report.full_stack_fraction > 0 && r.report.full_stack_fraction <= 1);
+    CHECKF(r.report.first_height_within_10pct_full >= 0.9, "%.3f of the full stacks within 10 %%",
+           r.report.first_height_within_10pct_full);
 out:
     hbl_mesh_result_free(&r);
     hbl_soup_free(&s);
