@@ -13,10 +13,18 @@ static void solve_usage(FILE *f)
 {
     fprintf(f, "usage: hexbl solve FILE.hblp [--time-init S] [--time-improve S] [--nodes N]\n"
                "                  [--fails N] [--propagation prop1|table] [--bound poly|var]\n"
-               "                  [--all-solutions] [--values]\n"
-               "Solves one .hblp sub-problem by branch and bound and prints\n"
-               "  found= stopped= proved= t_first_ms= t_last_ms= t_total_ms= nodes= fails= cost= n=...\n"
+               "                  [--all-solutions] [--values] [--method auto|exact|bb]\n"
+               "Solves one .hblp sub-problem and prints\n"
+               "  found= stopped= proved= t_first_ms= t_last_ms= t_total_ms= nodes= fails=\n"
+               "  method= bound= cost= n=...\n"
                "(n= the values in variable order; --values puts them one per line instead).\n"
+               "--method exact: variable elimination, exact (proved=1) unless the problem is\n"
+               "too wide for its 64 MB cap (stopped=width, nothing found); bb: branch and\n"
+               "bound under the budgets below; auto (default, as the pipeline): exact, and\n"
+               "branch and bound if too wide. method= says which one gave the result.\n"
+               "proved=1 only with a proof of optimality (or of infeasibility, found=0);\n"
+               "bound= is a lower bound of the optimum (= cost when proved, inf when proved\n"
+               "infeasible), so cost - bound is the gap of an unproved result.\n"
                "Defaults: --time-init 30 --time-improve 3, no node limit, table propagation.\n"
                "A negative time means no limit.\n");
 }
@@ -27,6 +35,7 @@ int hbl_cli_solve(int argc, char **argv)
     hbl_cp_options o;
     memset(&o, 0, sizeof o);
     int values_lines = 0;
+    int method = 0; /* 0 auto, 1 exact, 2 bb */
     for (int i = 1; i < argc; i++) {
         int rc;
         if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
@@ -72,6 +81,14 @@ int hbl_cli_solve(int argc, char **argv)
             else goto bad;
             continue;
         }
+        if ((rc = hbl_cli_opt(argc, argv, &i, "--method", &val)) != 0) {
+            if (rc < 0) goto bad;
+            if (!strcmp(val, "auto")) method = 0;
+            else if (!strcmp(val, "exact")) method = 1;
+            else if (!strcmp(val, "bb")) method = 2;
+            else goto bad;
+            continue;
+        }
         if (argv[i][0] == '-' || path) goto bad;
         path = argv[i];
     }
@@ -83,14 +100,27 @@ int hbl_cli_solve(int argc, char **argv)
     hbl_problem p;
     if (hbl_problem_read(path, &p, &d) != HBL_OK) return hbl_cli_report(&d);
     hbl_cp_result r;
-    if (hbl_problem_solve(&p, &o, &r, &d) != HBL_OK) {
+    const char *used = "bb";
+    hbl_status st = HBL_OK;
+    /* counting solutions is the branch and bound's alone */
+    if (method != 2 && !o.all_solutions) {
+        used = "exact";
+        st = hbl_problem_solve_exact(&p, NULL, &r, NULL, &d);
+        if (st == HBL_OK && method == 0 && r.stopped == HBL_STOP_WIDTH) {
+            hbl_cp_result_free(&r);
+            used = "bb";
+        }
+    }
+    if (st == HBL_OK && !strcmp(used, "bb")) st = hbl_problem_solve(&p, &o, &r, &d);
+    if (st != HBL_OK) {
         hbl_problem_free(&p);
         return hbl_cli_report(&d);
     }
     printf("found=%d stopped=%s proved=%d t_first_ms=%.3f t_last_ms=%.3f t_total_ms=%.3f "
-           "nodes=%lld fails=%lld cost=%.6f",
+           "nodes=%lld fails=%lld method=%s bound=%.6f cost=%.6f",
            r.found, hbl_stop_string(r.stopped), r.proved, r.t_first * 1e3, r.t_last * 1e3,
-           r.t_total * 1e3, (long long)r.nodes, (long long)r.fails, r.found ? r.cost : -1.0);
+           r.t_total * 1e3, (long long)r.nodes, (long long)r.fails, used, r.bound,
+           r.found ? r.cost : -1.0);
     if (o.all_solutions) printf(" solutions=%lld", (long long)r.n_solutions);
     if (!values_lines) {
         printf(" n=");

@@ -58,6 +58,7 @@ const char *hbl_stop_string(hbl_stop s)
     case HBL_STOP_TIME_IMPROVE: return "time-improve";
     case HBL_STOP_NODES: return "nodes";
     case HBL_STOP_FAILS: return "fails";
+    case HBL_STOP_WIDTH: return "width";
     }
     return "unknown";
 }
@@ -165,6 +166,7 @@ typedef struct solver {
 
     int have_best;
     double best_cost;
+    double root_lb;    /* the bound at the root, after its reparametrisation if any */
     int8_t *best;
 
     double t0, deadline_init, deadline_improve;
@@ -987,6 +989,7 @@ static void run_search(solver *s)
         s->r->fails++;
         return;
     }
+    if (optimise && lower_bound(s) > s->root_lb) s->root_lb = lower_bound(s);
     if (!optimise || !s->have_best) {
         search(s, root);
         return;
@@ -1180,7 +1183,7 @@ static void solver_free(solver *s)
     comp_free(&s->rootc);
 }
 
-static hbl_status check_problem(const hbl_problem *P, hbl_diag *d)
+hbl_status hbli_problem_check(const hbl_problem *P, hbl_diag *d)
 {
     if (!P || P->n_vars < 0 || P->n_polys < 0 || (P->n_vars && (!P->lo || !P->hi || !P->ideal || !P->priority)) ||
         !P->poly_off)
@@ -1386,7 +1389,7 @@ hbl_status hbl_problem_solve(const hbl_problem *P, const hbl_cp_options *opt,
 {
     if (!res) return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0, "hbl_problem_solve: no result");
     memset(res, 0, sizeof *res);
-    hbl_status st = check_problem(P, d);
+    hbl_status st = hbli_problem_check(P, d);
     if (st != HBL_OK) return st;
     solver s;
     memset(&s, 0, sizeof s);
@@ -1418,6 +1421,7 @@ hbl_status hbl_problem_solve(const hbl_problem *P, const hbl_cp_options *opt,
     }
     for (int32_t p = 0; p < s.np; p++) enqueue(&s, p);
     int root = fixpoint(&s);
+    s.root_lb = root == 0 && !s.o.all_solutions ? lower_bound(&s) : 0;
     res->t_setup = hbli_now() - start;
     s.t0 = hbli_now();
     if (root == 0) run_search(&s);
@@ -1430,6 +1434,10 @@ hbl_status hbl_problem_solve(const hbl_problem *P, const hbl_cp_options *opt,
     }
     res->stopped = (hbl_stop)s.stop;
     res->proved = s.stop == HBL_STOP_NONE;
+    /* a root bound taken with an incumbent bounds only the strictly better solutions */
+    res->bound = res->proved ? (res->found ? res->cost : HUGE_VAL)
+                 : res->found && s.root_lb > res->cost ? res->cost
+                 : s.root_lb > 0 ? s.root_lb : 0;
     s.bytes += s.dtcap * (int64_t)sizeof *s.dtr + s.ptcap * (int64_t)sizeof *s.ptr + s.pbcap;
     res->peak_bytes = s.bytes;
     if (res->found && !s.o.all_solutions) {
@@ -1447,7 +1455,7 @@ hbl_status hbl_problem_solve(const hbl_problem *P, const hbl_cp_options *opt,
  */
 int hbli_problem_root_conflict(const hbl_problem *P, int32_t *poly)
 {
-    if (check_problem(P, NULL) != HBL_OK) return 0;
+    if (hbli_problem_check(P, NULL) != HBL_OK) return 0;
     solver s;
     memset(&s, 0, sizeof s);
     hbl_cp_result r;

@@ -279,6 +279,8 @@ void hbli_subproblem_free(hbli_subproblem *sp);
  * polygon whose propagation did it); 0 if propagation alone finds no conflict (or P is
  * malformed); -1 on allocation failure. */
 int hbli_problem_root_conflict(const hbl_problem *P, int32_t *poly);
+/* cp.c: HBL_OK if P is well formed (ranges, polygon sizes 2..HBLI_P1_MAX_M, indices). */
+hbl_status hbli_problem_check(const hbl_problem *P, hbl_diag *d);
 /* lns.c: large neighbourhood search after the branch and bound of one sub-problem. The
  * branch and bound gets a third of the improvement budget (time_improve, and max_nodes if
  * set), then neighbourhoods of the incumbent (K free variables, the rest fixed) are

@@ -530,10 +530,12 @@ typedef enum hbl_stop {
     HBL_STOP_TIME_INIT,    /* no solution within time_init */
     HBL_STOP_TIME_IMPROVE, /* time_improve ran out after the first solution */
     HBL_STOP_NODES,
-    HBL_STOP_FAILS
+    HBL_STOP_FAILS,
+    HBL_STOP_WIDTH         /* exact method: the problem is too wide for its memory / work
+                              caps; nothing was searched (see hbl_problem_solve_exact) */
 } hbl_stop;
 
-/* "none", "time-init", "time-improve", "nodes", "fails". */
+/* "none", "time-init", "time-improve", "nodes", "fails", "width". */
 const char *hbl_stop_string(hbl_stop s);
 
 typedef enum hbl_cp_bound {
@@ -566,6 +568,10 @@ typedef struct hbl_cp_result {
     int8_t *values;      /* [n_vars] owned, NULL if !found */
     int64_t n_constraints; /* table constraints + Prop. 1 guarded constraints built */
     int64_t peak_bytes;  /* memory the solver allocated for this problem */
+    double bound;        /* lower bound of the optimal cost: = cost when proved and found,
+                            +inf when proved infeasible; otherwise what the solver could
+                            show (the root bound; 0 when it has none), so that cost - bound
+                            is the gap of an unproved result */
 } hbl_cp_result;
 
 /* Solve by depth-first branch and bound (4.3). HBL_OK whenever the search ran, even if
@@ -574,6 +580,29 @@ typedef struct hbl_cp_result {
 hbl_status hbl_problem_solve(const hbl_problem *p, const hbl_cp_options *opt,
                              hbl_cp_result *res, hbl_diag *d);
 void hbl_cp_result_free(hbl_cp_result *r);
+
+/* The exact method (exact.c): variable elimination (dynamic programming over the tree
+ * decomposition of an elimination order) on the interaction graph of the polygons, exact
+ * in time and memory exponential in the width only. Zero-initialise for the defaults. */
+typedef struct hbl_exact_options {
+    int64_t max_bytes;   /* tables alive at once plus the argmin tables; 0: 64 MB */
+    int64_t max_work;    /* table entries times bucket factors, summed; 0: 2^29 */
+} hbl_exact_options;
+
+typedef struct hbl_exact_stats {
+    double log2_width;   /* largest log2(table entries) of an elimination step planned */
+    int64_t work;        /* planned work (entries times factors) */
+    int64_t plan_bytes;  /* planned peak memory */
+    int64_t peak_bytes;  /* memory actually allocated at the peak */
+} hbl_exact_stats;
+
+/* Solve P exactly if its elimination fits the caps: found/proved/cost/values as
+ * hbl_problem_solve (proved = 1 always then: the values are optimal, or found = 0 and
+ * bound = +inf: infeasible). Too wide: found = proved = 0, stopped = HBL_STOP_WIDTH,
+ * decided before any table is filled, from the problem alone (never from the clock).
+ * Deterministic: same problem, same values. stats may be NULL. */
+hbl_status hbl_problem_solve_exact(const hbl_problem *p, const hbl_exact_options *opt,
+                                   hbl_cp_result *res, hbl_exact_stats *stats, hbl_diag *d);
 
 /* ---- the global problem: decomposition into sub-problems (decompose.c, solve.c, 4.4) */
 
@@ -599,6 +628,9 @@ typedef struct hbl_valence_options {
     int no_lns;          /* 1: branch and bound alone on each sub-problem; default 0: it
                             gets a third of the improvement budget, and a large
                             neighbourhood search (lns.c) the rest */
+    int no_exact;        /* 1: never the exact method; default 0: each sub-problem is
+                            first given to hbl_problem_solve_exact, and to the search above
+                            only if it is too wide for it */
 } hbl_valence_options;
 
 typedef struct hbl_subproblem_stats {

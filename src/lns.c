@@ -455,6 +455,8 @@ hbl_status hbli_lns_solve(const hbl_problem *P, const hbl_cp_options *opt,
     memcpy(res->values, L.x, (size_t)P->n_vars);
     res->cost = L.cost;
     res->proved = proved;
+    /* the first search's root bound stays valid; a completed search closes the gap */
+    if (proved || res->bound > res->cost) res->bound = res->cost;
     res->stopped = proved ? HBL_STOP_NONE
                    : b.nodes_left == 0 ? HBL_STOP_NODES
                                        : HBL_STOP_TIME_IMPROVE;

@@ -27,7 +27,7 @@ done
 expect_rc 0 "all solutions" -- "$HEXBL" solve "$P" --all-solutions
 # realizable in {1,2}^4: (1,2,1,2), (2,1,2,1), (2,2,2,2)
 grep -q "solutions=3 " "$T_TMP/out" && ok || bad "all solutions: $(cat "$T_TMP/out")"
-expect_rc 0 "node budget" -- "$HEXBL" solve "$P" --nodes 1
+expect_rc 0 "node budget" -- "$HEXBL" solve "$P" --nodes 1 --method bb
 grep -q "stopped=nodes proved=0" "$T_TMP/out" && ok || bad "node budget: $(cat "$T_TMP/out")"
 sed 's/^v 2 1 2/v 2 2 1/' "$P" >"$T_TMP/bad.hblp"
 expect_rc 2 "lo > hi refused" -- "$HEXBL" solve "$T_TMP/bad.hblp"
