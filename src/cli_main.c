@@ -20,8 +20,8 @@ static void main_usage(FILE *f)
             "usage: hexbl IN -o OUT [options]\n"
             "Builds the all-hexahedral boundary layer of the watertight surface mesh IN and\n"
             "writes it to OUT (format from the extension: .msh .mesh .vtk): ideal valences,\n"
-            "decomposition into sub-problems and branch and bound, layer topology,\n"
-            "placement and untangling, validation and quality.\n"
+            "decomposition into sub-problems solved exactly (by branch and bound when too\n"
+            "wide), layer topology, placement and untangling, validation and quality.\n"
             "options:\n"
             "  -o OUT                  the layer: hexes by class, wall quads Q_s, inner quads Q_I\n"
             "  --inner FILE            also write Q_I alone, oriented outward from the volume\n"
@@ -31,6 +31,8 @@ static void main_usage(FILE *f)
             "  --dt N                  distance threshold of the decomposition (default 2)\n"
             "  --time-init S           seconds to a first solution per sub-problem (default 30)\n"
             "  --time-improve S        seconds of improvement per sub-problem (default 3)\n"
+            "  --no-exact              the search alone, no exact method first\n");
+    fprintf(f,
             "  --fix-curve A,B=N       valence N (1..4, or same: one along each chain) on every\n"
             "                          edge between the faces of entity tags A and B\n"
             "                          (repeatable)\n"
@@ -147,6 +149,7 @@ static int parse_main_args(int argc, char **argv, main_args *a)
         else if (!strcmp(arg, "--no-proximity")) o->geometry.no_proximity = 1;
         else if (!strcmp(arg, "--no-compare")) o->compare_extrusion = 0;
         else if (!strcmp(arg, "--no-degrade")) o->no_degrade = 1;
+        else if (!strcmp(arg, "--no-exact")) o->valences.no_exact = 1;
         else if (!strcmp(arg, "--no-geometry")) o->no_geometry = 1;
         else if (!strcmp(arg, "--same-valence-per-curve")) o->same_valence_per_curve = 1;
         else if (!strcmp(arg, "--strict")) a->strict = 1;

@@ -15,12 +15,15 @@ static void valences_usage(FILE *f)
 {
     fprintf(f, "usage: hexbl valences IN -o VALENCES.txt [--dump-subproblems DIR] [--dt N]\n"
                "                     [--time-init S] [--time-improve S] [--nodes N]\n"
-               "                     [--propagation prop1|table] [--no-lns] [--format FMT]\n"
+               "                     [--propagation prop1|table] [--no-lns] [--no-exact]\n"
+               "                     [--format FMT]\n"
                "                     [--fix-curve TAG1,TAG2=N|same]... [--same-valence-per-curve]\n"
                "                     [--allow-self-intersections]\n"
                "Ideal valences, decomposition into sub-problems (distance d_t, default 2) and\n"
                "branch and bound on each, then a large neighbourhood search on the incumbent\n"
-               "(--no-lns: branch and bound alone, the whole --time-improve). Writes one line\n"
+               "(--no-lns: branch and bound alone, the whole --time-improve); a sub-problem\n"
+               "narrow enough is solved by the exact method instead (variable elimination,\n"
+               "proved optimal; --no-exact: never). Writes one line\n"
                "per edge \"a b n\" (1-based input\n"
                "vertex ids, a < b) and prints a summary.\n"
                "A CAD feature curve is where faces of entity tags TAG1 and TAG2 meet.\n"
@@ -141,11 +144,12 @@ static int run_valences(const char *in, const char *out, const char *fmt, const 
         const hbl_subproblem_stats *t = &v.sub[i];
         printf("sub %d: unknowns=%d vars=%d polys=%d radius=%d attempts=%d found=%d proved=%d "
                "stopped=%s t_first_ms=%.3f t_last_ms=%.3f t_total_ms=%.3f nodes=%lld cost=%.6f "
-               "cost_bb=%.6f lns_neighbourhoods=%lld lns_improvements=%lld\n",
+               "cost_bb=%.6f lns_neighbourhoods=%lld lns_improvements=%lld method=%s "
+               "bound=%.6f\n",
                i, t->n_unknowns, t->n_vars, t->n_polys, t->radius, t->attempts, t->found, t->proved,
                hbl_stop_string(t->stopped), t->t_first * 1e3, t->t_last * 1e3, t->t_total * 1e3,
                (long long)t->nodes, t->cost, t->cost_bb, (long long)t->lns_neighbourhoods,
-               (long long)t->lns_improvements);
+               (long long)t->lns_improvements, t->exact ? "exact" : "bb", t->bound);
     }
     if (n_rules > 0 || same_per_curve)
         printf("constraints: rules=%d fixed_edges=%lld groups=%d\n", n_rules,
@@ -178,6 +182,8 @@ int hbl_cli_valences(int argc, char **argv)
             out = val;
         } else if (!strcmp(argv[i], "--no-lns")) {
             o.no_lns = 1;
+        } else if (!strcmp(argv[i], "--no-exact")) {
+            o.no_exact = 1;
         } else if ((rc = hbl_cli_opt(argc, argv, &i, "--dump-subproblems", &val)) != 0) {
             if (rc < 0 && hbl_cli_missing(argv[i])) goto bad;
             dump = val;

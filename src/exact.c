@@ -259,39 +259,41 @@ static factor *new_factor(ex *E, const int32_t *scope, int32_t k)
     return f;
 }
 
-/* The factor of polygon p: over its variables with more than one value, in index order.
- * Returns 0, -1 on allocation failure, 1 if p has no tuple (the problem is infeasible). */
+/* The factor of polygon p: over its variables with more than one value, each once (a
+ * group of edges sharing one valence can put one variable twice in a polygon), in index
+ * order. Returns 0, -1 on allocation failure, 1 if p has no tuple (infeasible). */
 static int polygon_factor(ex *E, int32_t p)
 {
     const hbl_problem *P = E->P;
     const int32_t *pv = P->poly_var + P->poly_off[p];
     int64_t m = P->poly_off[p + 1] - P->poly_off[p];
-    int32_t scope[HBLI_P1_MAX_M], order[HBLI_P1_MAX_M];
+    int32_t scope[HBLI_P1_MAX_M], at[HBLI_P1_MAX_M];
     int32_t k = 0;
     for (int64_t i = 0; i < m; i++)
         if (E->nd[pv[i]] > 1) scope[k++] = pv[i];
-    qsort(scope, (size_t)k, sizeof *scope, cmp_i32);
-    /* order[]: the polygon's positions with the scope's (fastest first) before the rest */
-    int32_t j = 0;
-    for (int32_t s = 0; s < k; s++)
-        for (int64_t i = 0; i < m; i++)
-            if (pv[i] == scope[s]) order[j++] = (int32_t)i;
-    for (int64_t i = 0; i < m; i++)
-        if (E->nd[pv[i]] == 1) order[j++] = (int32_t)i;
+    if (k > 1) qsort(scope, (size_t)k, sizeof *scope, cmp_i32);
+    int32_t u = 0;
+    for (int32_t i = 0; i < k; i++)
+        if (!u || scope[i] != scope[u - 1]) scope[u++] = scope[i];
+    k = u;
+    /* at[i]: the scope digit of position i, -1 for a fixed variable */
+    for (int64_t i = 0; i < m; i++) {
+        at[i] = -1;
+        for (int32_t j = 0; j < k; j++)
+            if (scope[j] == pv[i]) at[i] = j;
+    }
     factor *f = new_factor(E, scope, k);
     if (!f) return -1;
-    int32_t ov[HBLI_P1_MAX_M];
     int d[HBLI_P1_MAX_M], t[HBLI_P1_MAX_M], n[HBLI_P1_MAX_M];
-    for (int64_t i = 0; i < m; i++) ov[i] = pv[order[i]];
-    first_tuple(E, ov, m, d, t);
+    first_tuple(E, scope, k, d, t);
     int any = 0;
     int64_t idx = 0;
     do {
-        for (int64_t i = 0; i < m; i++) n[order[i]] = t[i];
+        for (int64_t i = 0; i < m; i++) n[i] = at[i] >= 0 ? t[at[i]] : E->dval[pv[i] * NVAL];
         int ok = hbli_realizable((int)m, n);
         f->val[idx++] = ok ? 0.0 : HUGE_VAL;
         any |= ok;
-    } while (next_tuple(E, ov, m, d, t));
+    } while (next_tuple(E, scope, k, d, t));
     return any ? 0 : 1;
 }
 
@@ -334,11 +336,11 @@ static int build_graph(const ex *E, ilist *adj)
             if (E->nd[P->poly_var[j]] > 1) buf[k++] = P->poly_var[j];
         for (int32_t a = 0; a < k; a++)
             for (int32_t b = 0; b < k; b++)
-                if (a != b && ilist_push(&adj[buf[a]], buf[b])) return -1;
+                if (buf[a] != buf[b] && ilist_push(&adj[buf[a]], buf[b])) return -1;
     }
     for (int32_t v = 0; v < E->nv; v++) {
         ilist *l = &adj[v];
-        qsort(l->a, (size_t)l->n, sizeof *l->a, cmp_i32);
+        if (l->n > 1) qsort(l->a, (size_t)l->n, sizeof *l->a, cmp_i32);
         int64_t k = 0;
         for (int64_t i = 0; i < l->n; i++)
             if (!k || l->a[i] != l->a[k - 1]) l->a[k++] = l->a[i];

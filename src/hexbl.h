@@ -645,6 +645,8 @@ typedef struct hbl_subproblem_stats {
     int64_t nodes, fails;
     double cost_bb;      /* cost after the branch and bound alone (= cost with no_lns) */
     int64_t lns_neighbourhoods, lns_improvements; /* small problems solved / improving */
+    int exact;           /* solved by the exact method (hbl_problem_solve_exact) */
+    double bound;        /* lower bound of the sub-problem's optimum (= cost when proved) */
 } hbl_subproblem_stats;
 
 typedef struct hbl_valences {

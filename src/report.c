@@ -246,7 +246,9 @@ static void json_subproblems(jw *w, const hbl_report *r)
         jw_bool(w, "found", t->found);
         jw_bool(w, "proved", t->proved);
         jw_str(w, "stopped", hbl_stop_string(t->stopped));
+        jw_str(w, "method", t->exact ? "exact" : "bb");
         jw_num(w, "cost", t->cost);
+        jw_num(w, "bound", t->bound);
         jw_num(w, "time_first", t->t_first);
         jw_num(w, "time_best", t->t_last);
         jw_num(w, "time_all", t->t_total);

@@ -288,8 +288,18 @@ static int solve_domain(gctx *g, int32_t comp, const int32_t *edges, int32_t ne_
     hbl_cp_result r;
     hbl_diag d2 = {0};
     hbli_lns_stats ls = {0};
-    hbl_status stt = g->o.no_lns ? hbl_problem_solve(&sp.p, &co, &r, &d2)
-                                 : hbli_lns_solve(&sp.p, &co, NULL, &r, &ls, &d2);
+    int exact = 0;
+    hbl_status stt = HBL_OK;
+    if (!g->o.no_exact) {
+        /* exact whenever the problem is narrow enough: a proof, and no clock in the
+         * result; the search below only for the wide ones */
+        stt = hbl_problem_solve_exact(&sp.p, NULL, &r, NULL, &d2);
+        if (stt == HBL_OK && r.stopped == HBL_STOP_WIDTH) hbl_cp_result_free(&r);
+        else exact = 1;
+    }
+    if (stt == HBL_OK && !exact)
+        stt = g->o.no_lns ? hbl_problem_solve(&sp.p, &co, &r, &d2)
+                          : hbli_lns_solve(&sp.p, &co, NULL, &r, &ls, &d2);
     free(two);
     g->n_solved++;
     if (stt != HBL_OK) {
@@ -313,13 +323,15 @@ static int solve_domain(gctx *g, int32_t comp, const int32_t *edges, int32_t ne_
     st->t_total = r.t_total;
     st->nodes = r.nodes;
     st->fails = r.fails;
-    st->cost_bb = g->o.no_lns ? r.cost : ls.cost_bb;
+    st->cost_bb = g->o.no_lns || exact ? r.cost : ls.cost_bb;
+    st->exact = exact;
+    st->bound = r.bound;
     st->lns_neighbourhoods = ls.neighbourhoods;
     st->lns_improvements = ls.improvements;
-    hbli_info(g->d, 2, "sub-problem %d: %d unknowns, %d polygons, radius %d%s: %s%s, %.1f ms, %lld nodes",
+    hbli_info(g->d, 2, "sub-problem %d: %d unknowns, %d polygons, radius %d%s: %s%s%s, %.1f ms, %lld nodes",
               comp, sp.n_unknowns, sp.p.n_polys, radius, whole ? " (whole component)" : "",
-              r.found ? "found" : "not found", r.proved ? " proved" : "", r.t_total * 1e3,
-              (long long)r.nodes);
+              r.found ? "found" : "not found", r.proved ? " proved" : "",
+              exact ? " (exact)" : "", r.t_total * 1e3, (long long)r.nodes);
     if (r.found) {
         /* every edge of the sub-domain is a variable or in a group that has one */
         for (int32_t v = 0; v < sp.p.n_vars; v++) {

@@ -658,13 +658,23 @@ TEST(budget_is_not_infeasible)
         CHECK(tm_all_vertices_realizable(&s, v.n));
         hbl_valences_free(&v);
     }
-    /* a one-node budget cannot reach a solution that needs a search */
+    /* the exact method needs no search: a one-node budget does not stop it */
     o.cp.max_nodes = 1;
+    st = hbl_valences_compute(&s, &id, &o, &v, &d);
+    CHECKF(st == HBL_OK, "%s", d.message);
+    if (st == HBL_OK) {
+        for (int64_t i = 0; i < c.n_fixed; i++) CHECK(v.n[c.fixed_edge[i]] == 1);
+        CHECK(v.n_sub > 0 && v.sub[0].exact && v.sub[0].proved);
+        hbl_valences_free(&v);
+    }
+    /* the search alone (as on a problem too wide for the exact method): a one-node
+     * budget cannot reach a solution that needs a search */
+    o.no_exact = 1;
     hbl_diag d2 = {0};
     st = hbl_valences_compute(&s, &id, &o, &v, &d2);
     CHECKF(st == HBL_ERR_BUDGET, "status %d: %s", st, d2.message);
     if (st == HBL_OK) hbl_valences_free(&v);
-    CHECKF(!strcmp(d2.kind, "solver-budget"), "%s", d2.kind);
+    CHECKF(!strcmp(d2.kind, "solver-budget"), "%s: %s", d2.kind, d2.message);
     CHECKF(strstr(d2.message, "budget") != NULL && strstr(d2.message, "leave no solution") == NULL,
            "%s", d2.message);
     hbl_constraints_free(&c);

@@ -365,6 +365,7 @@ static int corpus_energies(const char *path, double *with, double *without, int 
         o.cp.time_improve = -1;
         o.cp.max_nodes = 6000;
         o.no_lns = no;
+        o.no_exact = 1; /* LNS against the branch and bound alone, not the exact method */
         hbl_valences v;
         if (hbl_valences_compute(&s, &id, &o, &v, &d) != HBL_OK) {
             rc = -1;
