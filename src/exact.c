@@ -41,7 +41,7 @@
 _Static_assert(NVAL <= 4, "argmin digits are packed in 2 bits");
 /* Defaults of hbl_exact_options. */
 #define EX_MAX_BYTES ((int64_t)64 << 20)
-#define EX_MAX_WORK ((int64_t)1 << 29)
+#define EX_MAX_WORK ((int64_t)1 << 31)
 /* A polygon whose live tuples exceed this is too wide for a dense table. */
 #define EX_POLY_MAX_TUPLES ((int64_t)1 << 18)
 

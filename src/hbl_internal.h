@@ -303,6 +303,8 @@ typedef struct hbli_lns_params {
     int32_t k0;        /* first neighbourhood size in free variables (24) */
     int64_t nodes;     /* node budget of one neighbourhood's search (2000) */
     int32_t min_free;  /* problems with at most this many free variables: B&B alone (24) */
+    int exact;         /* 1: each neighbourhood goes to the exact method first (exact.c),
+                          to the branch and bound only if too wide for it (0) */
 } hbli_lns_params;
 void hbli_lns_defaults(hbli_lns_params *prm);
 hbl_status hbli_lns_solve(const hbl_problem *p, const hbl_cp_options *opt,

@@ -586,7 +586,7 @@ void hbl_cp_result_free(hbl_cp_result *r);
  * in time and memory exponential in the width only. Zero-initialise for the defaults. */
 typedef struct hbl_exact_options {
     int64_t max_bytes;   /* tables alive at once plus the argmin tables; 0: 64 MB */
-    int64_t max_work;    /* table entries times bucket factors, summed; 0: 2^29 */
+    int64_t max_work;    /* table entries times bucket factors, summed; 0: 2^31 */
 } hbl_exact_options;
 
 typedef struct hbl_exact_stats {

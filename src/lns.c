@@ -42,6 +42,9 @@
  * the whole problem. */
 #define LNS_MIN_FREE LNS_K0
 #define LNS_NODES 2000
+/* Work cap of the exact method on one neighbourhood (some tens of ms): it reads no clock,
+ * so this bounds how far a neighbourhood can overrun the budget. */
+#define LNS_EXACT_WORK ((int64_t)1 << 27)
 typedef struct lns {
     const hbl_problem *P;
     hbli_lns_params prm;
@@ -316,7 +319,29 @@ static int solve_neighbourhood(lns *L, lns_budget *b, int64_t nodes, hbl_cp_resu
         co.time_init = co.time_improve = -1;
     }
     hbl_cp_result r;
-    hbl_status s = hbl_problem_solve(&L->sub, &co, &r, d);
+    hbl_status s = HBL_OK;
+    if (L->prm.exact) {
+        /* exact when narrow enough: the neighbourhood's optimum for no nodes; kept only
+         * if clearly below the incumbent (equal optima differ in the last bits) */
+        hbl_exact_options eo;
+        memset(&eo, 0, sizeof eo);
+        eo.max_work = LNS_EXACT_WORK;
+        s = hbl_problem_solve_exact(&L->sub, &eo, &r, NULL, d);
+        if (s != HBL_OK) return -1;
+        if (r.stopped != HBL_STOP_WIDTH) {
+            st->neighbourhoods++;
+            if (b->nodes_left > 0)
+                b->nodes_left = L->sub.n_vars >= b->nodes_left ? 0 : b->nodes_left - L->sub.n_vars;
+            *proved = 1;
+            int better = r.found && r.cost < full_cost(&L->sub, L->sub_inc) - 1e-9 &&
+                         accept(L, r.values);
+            hbl_cp_result_free(&r);
+            if (better) st->improvements++;
+            return better;
+        }
+        hbl_cp_result_free(&r);
+    }
+    s = hbl_problem_solve(&L->sub, &co, &r, d);
     if (s != HBL_OK) return -1;
     st->neighbourhoods++;
     tot->nodes += r.nodes;
@@ -389,6 +414,7 @@ void hbli_lns_defaults(hbli_lns_params *prm)
     prm->k0 = LNS_K0;
     prm->nodes = LNS_NODES;
     prm->min_free = LNS_MIN_FREE;
+    prm->exact = 0;
 }
 
 hbl_status hbli_lns_solve(const hbl_problem *P, const hbl_cp_options *opt,

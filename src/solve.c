@@ -297,9 +297,12 @@ static int solve_domain(gctx *g, int32_t comp, const int32_t *edges, int32_t ne_
         if (stt == HBL_OK && r.stopped == HBL_STOP_WIDTH) hbl_cp_result_free(&r);
         else exact = 1;
     }
+    hbli_lns_params lp;
+    hbli_lns_defaults(&lp);
+    lp.exact = !g->o.no_exact;
     if (stt == HBL_OK && !exact)
         stt = g->o.no_lns ? hbl_problem_solve(&sp.p, &co, &r, &d2)
-                          : hbli_lns_solve(&sp.p, &co, NULL, &r, &ls, &d2);
+                          : hbli_lns_solve(&sp.p, &co, &lp, &r, &ls, &d2);
     free(two);
     g->n_solved++;
     if (stt != HBL_OK) {
