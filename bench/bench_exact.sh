@@ -64,3 +64,18 @@ for m in $models; do
     "$(field subproblems "$n")" "$(field proved "$n")" "$(field energy "$n")" "$(field t_ms "$n")" \
     "$pb" "$pe" "$nd"
 done
+
+# 3. EXACT_ALL=1: every mesh of ../shared/corpus (files of index.tsv below 60k vertices),
+#    the default pipeline's valences only: sub-problems proved, how many by the exact
+#    method, energy, time.
+[ "${EXACT_ALL:-0}" = 1 ] || exit 0
+echo "every corpus model, default valences: sub-problems proved (exact method) energy t_ms"
+awk -F'\t' 'NR > 1 && $4 + 0 < 60000 { print $1 }' "$S/corpus/index.tsv" | sort -u | while read -r m; do
+  f="$S/corpus/$m"; [ -f "$f" ] || continue
+  out=$("$H" valences "$f" -o "$tmp/v.txt" 2>/dev/null) || { echo "$m: valences failed"; continue; }
+  l=$(echo "$out" | head -n 1)
+  ne=$(echo "$out" | grep -c '^sub .*method=exact')
+  printf "%-40s %4s %4s (%s) %12s %9s\n" "$m" "$(field subproblems "$l")" "$(field proved "$l")" \
+    "$ne" "$(field energy "$l")" "$(field t_ms "$l")"
+done | tee "$tmp/all"
+awk '{ s += $2; p += $3 } $2 != $3 { u++ } END { printf "summary: %d models, %d sub-problems, %d proved; %d models with one unproved\n", NR, s, p, u + 0 }' "$tmp/all"

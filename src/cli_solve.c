@@ -20,8 +20,9 @@ static void solve_usage(FILE *f)
                "(n= the values in variable order; --values puts them one per line instead).\n"
                "--method exact: variable elimination, exact (proved=1) unless the problem is\n"
                "too wide for its 64 MB cap (stopped=width, nothing found); bb: branch and\n"
-               "bound under the budgets below; auto (default, as the pipeline): exact, and\n"
-               "branch and bound if too wide. method= says which one gave the result.\n"
+               "bound under the budgets below; auto (default, as the pipeline): branch and\n"
+               "bound for 1000 nodes, then exact if that did not prove it, then branch and\n"
+               "bound again if too wide. method= says which one gave the result.\n"
                "proved=1 only with a proof of optimality (or of infeasibility, found=0);\n"
                "bound= is a lower bound of the optimum (= cost when proved, inf when proved\n"
                "infeasible), so cost - bound is the gap of an unproved result.\n"
@@ -102,16 +103,27 @@ int hbl_cli_solve(int argc, char **argv)
     hbl_cp_result r;
     const char *used = "bb";
     hbl_status st = HBL_OK;
+    int done = 0;
+    if (method == 0 && !o.all_solutions) {
+        /* as the pipeline (solve.c): a short branch and bound proves the easy ones */
+        hbl_cp_options quick = o;
+        if (quick.max_nodes <= 0 || quick.max_nodes > 1000) quick.max_nodes = 1000;
+        st = hbl_problem_solve(&p, &quick, &r, &d);
+        if (st == HBL_OK && !r.proved) hbl_cp_result_free(&r);
+        else done = 1;
+    }
     /* counting solutions is the branch and bound's alone */
-    if (method != 2 && !o.all_solutions) {
+    if (!done && method != 2 && !o.all_solutions) {
         used = "exact";
         st = hbl_problem_solve_exact(&p, NULL, &r, NULL, &d);
         if (st == HBL_OK && method == 0 && r.stopped == HBL_STOP_WIDTH) {
             hbl_cp_result_free(&r);
             used = "bb";
+        } else {
+            done = 1;
         }
     }
-    if (st == HBL_OK && !strcmp(used, "bb")) st = hbl_problem_solve(&p, &o, &r, &d);
+    if (st == HBL_OK && !done) st = hbl_problem_solve(&p, &o, &r, &d);
     if (st != HBL_OK) {
         hbl_problem_free(&p);
         return hbl_cli_report(&d);

@@ -262,6 +262,41 @@ static int grow_done(gctx *g)
     return hbli_grow((void **)&g->done, &g->cap_done, g->n_done + 1, sizeof *g->done);
 }
 
+/* Node budget of the first, short branch and bound (below). */
+#define QUICK_BB_NODES 1000
+
+/*
+ * One sub-problem: a short branch and bound first (QUICK_BB_NODES nodes: a node budget,
+ * not a clock, so the outcome is reproducible), which proves the easy ones in a
+ * millisecond with the values the branch and bound always gave them; then the exact
+ * method (exact.c), a proof whenever the problem is narrow enough; the full search
+ * (branch and bound and LNS, under the time budgets) only for the wide ones. *exact: the
+ * exact method gave the result.
+ */
+static hbl_status solve_problem(gctx *g, const hbl_problem *P, const hbl_cp_options *co,
+                                hbl_cp_result *r, hbli_lns_stats *ls, int *exact, hbl_diag *d)
+{
+    *exact = 0;
+    if (!g->o.no_exact) {
+        hbl_cp_options quick = *co;
+        if (quick.max_nodes <= 0 || quick.max_nodes > QUICK_BB_NODES) quick.max_nodes = QUICK_BB_NODES;
+        hbl_status st = hbl_problem_solve(P, &quick, r, d);
+        if (st != HBL_OK || r->proved) return st;
+        hbl_cp_result_free(r);
+        st = hbl_problem_solve_exact(P, NULL, r, NULL, d);
+        if (st != HBL_OK) return st;
+        if (r->stopped != HBL_STOP_WIDTH) {
+            *exact = 1;
+            return HBL_OK;
+        }
+        hbl_cp_result_free(r);
+    }
+    hbli_lns_params lp;
+    hbli_lns_defaults(&lp);
+    lp.exact = !g->o.no_exact;
+    return g->o.no_lns ? hbl_problem_solve(P, co, r, d) : hbli_lns_solve(P, co, &lp, r, ls, d);
+}
+
 /* Solve one sub-domain; 1 solved (values written to g->n), 0 not solved, <0 error. */
 static int solve_domain(gctx *g, int32_t comp, const int32_t *edges, int32_t ne_dom,
                         int32_t radius, int32_t attempt, int whole, hbl_subproblem_stats *st)
@@ -289,20 +324,7 @@ static int solve_domain(gctx *g, int32_t comp, const int32_t *edges, int32_t ne_
     hbl_diag d2 = {0};
     hbli_lns_stats ls = {0};
     int exact = 0;
-    hbl_status stt = HBL_OK;
-    if (!g->o.no_exact) {
-        /* exact whenever the problem is narrow enough: a proof, and no clock in the
-         * result; the search below only for the wide ones */
-        stt = hbl_problem_solve_exact(&sp.p, NULL, &r, NULL, &d2);
-        if (stt == HBL_OK && r.stopped == HBL_STOP_WIDTH) hbl_cp_result_free(&r);
-        else exact = 1;
-    }
-    hbli_lns_params lp;
-    hbli_lns_defaults(&lp);
-    lp.exact = !g->o.no_exact;
-    if (stt == HBL_OK && !exact)
-        stt = g->o.no_lns ? hbl_problem_solve(&sp.p, &co, &r, &d2)
-                          : hbli_lns_solve(&sp.p, &co, &lp, &r, &ls, &d2);
+    hbl_status stt = solve_problem(g, &sp.p, &co, &r, &ls, &exact, &d2);
     free(two);
     g->n_solved++;
     if (stt != HBL_OK) {

@@ -24,6 +24,35 @@ for prop in table prop1; do
   # the optimum alternates 1 and 2 around the apex (cost 2 = two edges off by one)
   case "$line" in *"n=1,2,1,2"|*"n=2,1,2,1") ok ;; *) bad "solve $prop values: $line" ;; esac
 done
+# the exact method proves the same optimum; bound= is the cost once proved
+for m in exact bb auto; do
+  expect_rc 0 "solve --method $m" -- "$HEXBL" solve "$P" --method $m
+  case "$(cat "$T_TMP/out")" in
+    "found=1 stopped=none proved=1 "*" method="*" bound=2.000000 cost=2.000000 n="*) ok ;;
+    *) bad "solve --method $m: $(cat "$T_TMP/out")" ;;
+  esac
+done
+"$HEXBL" solve "$P" --method exact | grep -q " method=exact " && ok || bad "method=exact not reported"
+"$HEXBL" solve "$P" --method bb | grep -q " method=bb " && ok || bad "method=bb not reported"
+expect_rc 1 "bad method" -- "$HEXBL" solve "$P" --method gecode
+# (1,1,1,1) fixed has no disk triangulation: proved infeasible, bound inf
+cat >"$T_TMP/inf.hblp" <<'X'
+hblp 1
+vars 5
+v 0 1 1 1.0 0
+v 1 1 1 1.0 0
+v 2 1 1 1.0 0
+v 3 1 1 1.0 0
+v 4 1 2 1.0 0
+polys 2
+p 4 0 1 2 3
+p 3 2 3 4
+end
+X
+for m in exact bb; do
+  expect_rc 0 "infeasible --method $m" -- "$HEXBL" solve "$T_TMP/inf.hblp" --method $m
+  grep -q "^found=0 stopped=none proved=1 .* bound=inf " "$T_TMP/out" && ok || bad "infeasible $m: $(cat "$T_TMP/out")"
+done
 expect_rc 0 "all solutions" -- "$HEXBL" solve "$P" --all-solutions
 # realizable in {1,2}^4: (1,2,1,2), (2,1,2,1), (2,2,2,2)
 grep -q "solutions=3 " "$T_TMP/out" && ok || bad "all solutions: $(cat "$T_TMP/out")"
