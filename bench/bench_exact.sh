@@ -24,6 +24,14 @@ run() {
   c=$(field cost "$line"); [ "$(field found "$line")" = 1 ] || c=none
   echo "$(field proved "$line") $(field t_total_ms "$line") $c $(field bound "$line") $rss $(field stopped "$line")"
 }
+# a mesh as the readers take it: x.msh.gz unpacked into $tmp as x.msh
+unpacked() {
+  [ -f "$1" ] || return 1
+  case "$1" in
+    *.gz) b=$(basename "$1" .gz); gzip -dc "$1" >"$tmp/$b" || return 1; echo "$tmp/$b" ;;
+    *) echo "$1" ;;
+  esac
+}
 files=""
 [ -d "$S/problems" ] && files="$S/problems/*.hblp"
 [ -d "$D/bench/problems" ] && files="$files $D/bench/problems/*.hblp"
@@ -47,7 +55,7 @@ echo "pipeline valences per model (old: --no-exact, new: default)"
 printf "%-28s | %4s %6s %12s %9s | %4s %6s %12s %9s | %5s %5s %s\n" model subs proved energy t_ms \
   subs proved energy t_ms d_bb d_ex "(dumped sub-problems proved by bb / exact)"
 for m in $models; do
-  f="$S/corpus/$m"; [ -f "$f" ] || { echo "$m: not found"; continue; }
+  f=$(unpacked "$S/corpus/$m") || { echo "$m: not found"; continue; }
   o=$("$H" valences "$f" -o "$tmp/v_old.txt" --no-exact 2>/dev/null | head -n 1)
   rm -rf "$tmp/dump"; mkdir -p "$tmp/dump"
   n=$("$H" valences "$f" -o "$tmp/v_new.txt" --dump-subproblems "$tmp/dump" 2>/dev/null | head -n 1)
@@ -71,11 +79,12 @@ done
 [ "${EXACT_ALL:-0}" = 1 ] || exit 0
 echo "every corpus model, default valences: sub-problems proved (exact method) energy t_ms"
 awk -F'\t' 'NR > 1 && $4 + 0 < 60000 { print $1 }' "$S/corpus/index.tsv" | sort -u | while read -r m; do
-  f="$S/corpus/$m"; [ -f "$f" ] || continue
+  f=$(unpacked "$S/corpus/$m") || continue
   out=$("$H" valences "$f" -o "$tmp/v.txt" 2>/dev/null) || { echo "$m: valences failed"; continue; }
   l=$(echo "$out" | head -n 1)
   ne=$(echo "$out" | grep -c '^sub .*method=exact')
   printf "%-40s %4s %4s (%s) %12s %9s\n" "$m" "$(field subproblems "$l")" "$(field proved "$l")" \
     "$ne" "$(field energy "$l")" "$(field t_ms "$l")"
 done | tee "$tmp/all"
-awk '{ s += $2; p += $3 } $2 != $3 { u++ } END { printf "summary: %d models, %d sub-problems, %d proved; %d models with one unproved\n", NR, s, p, u + 0 }' "$tmp/all"
+awk '$2 ~ /^[0-9]+$/ { n++; s += $2; p += $3; if ($2 != $3) u++ } !($2 ~ /^[0-9]+$/) { f++ }
+  END { printf "summary: %d models, %d sub-problems, %d proved; %d models with an unproved one; %d failed\n", n, s, p, u + 0, f + 0 }' "$tmp/all"

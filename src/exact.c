@@ -379,17 +379,23 @@ static void sim_step(sim *S, int32_t v, int64_t size)
     }
 }
 
-/* Order key of a variable: the fill edges its elimination would add (min-fill), then
- * log2 of its table, then its index. Min-fill rather than min-degree: on these bands it
- * gives widths some 2 to 9 bits smaller (s384: 28.5 against 37.5 bits, before the
- * domains are reduced). */
+/* Order key of a variable: the fill edges its elimination would add and log2 of its
+ * table, compared in one of three ways (EX_ORDERS): min-fill (fill, then size),
+ * min-size (size, then fill), and fill + 4 size. No one of them is best on every band:
+ * on the sub-problems the first misses, one of the others often fits the caps (s384:
+ * 25.8, 25.8 and 22.8 bits; a 401-unknown sub-problem of gmshbench_io1_pe_203: 24, 23 and
+ * 24), so each is planned and the cheapest that fits is run. */
 typedef struct okey {
     int64_t fill;
     double lsz;
 } okey;
 
-static int key_less(const okey *a, const okey *b)
+#define EX_ORDERS 3
+
+static int key_less(int mode, const okey *a, const okey *b)
 {
+    if (mode == 1) return a->lsz < b->lsz || (a->lsz == b->lsz && a->fill < b->fill);
+    if (mode == 2) return (double)a->fill + 4 * a->lsz < (double)b->fill + 4 * b->lsz;
     return a->fill < b->fill || (a->fill == b->fill && a->lsz < b->lsz);
 }
 
@@ -436,7 +442,7 @@ static int rescore(const ex *E, const ilist *adj, const uint8_t *done, int32_t v
 }
 
 /* The greedy order and its cost; 0, -1 on allocation failure, 1 if above the caps. */
-static int make_plan(ex *E, plan *pl, int64_t base_bytes)
+static int make_plan(ex *E, int mode, plan *pl, int64_t base_bytes)
 {
     int32_t nv = E->nv;
     memset(pl, 0, sizeof *pl);
@@ -466,7 +472,7 @@ static int make_plan(ex *E, plan *pl, int64_t base_bytes)
     for (int32_t t = 0; t < nfree; t++) {
         int32_t best = -1;
         for (int32_t v = 0; v < nv; v++)
-            if (!done[v] && E->nd[v] > 1 && (best < 0 || key_less(&key[v], &key[best]))) best = v;
+            if (!done[v] && E->nd[v] > 1 && (best < 0 || key_less(mode, &key[v], &key[best]))) best = v;
         double bs = key[best].lsz;
         int32_t v = best;
         ilist *nb = &adj[v];
@@ -723,8 +729,27 @@ static int ex_run(ex *E, hbl_exact_stats *es, int8_t *values)
         const int32_t *pv = E->P->poly_var + E->P->poly_off[p];
         base += live_tuples(E, pv, E->P->poly_off[p + 1] - E->P->poly_off[p]) * (int64_t)sizeof(double);
     }
+    /* every order is planned (ties: the first); a plan above the caps stops early */
     plan pl;
-    int rc = make_plan(E, &pl, base);
+    memset(&pl, 0, sizeof pl);
+    int rc = 1;
+    for (int mode = 0; mode < EX_ORDERS; mode++) {
+        plan q;
+        int r = make_plan(E, mode, &q, base);
+        if (r < 0) {
+            free(q.order);
+            free(pl.order);
+            return -1;
+        }
+        if (r == 0 && (rc != 0 || q.work < pl.work)) {
+            free(pl.order);
+            pl = q;
+            rc = 0;
+        } else {
+            if (rc != 0 && q.log2_width > pl.log2_width) pl.log2_width = q.log2_width;
+            free(q.order);
+        }
+    }
     es->log2_width = pl.log2_width;
     es->work = pl.work;
     es->plan_bytes = pl.bytes;

@@ -375,7 +375,7 @@ TEST(shared_problems_match_bb)
     int n_exact = 0;
     int n = compare_dir(dir, files, sizeof files / sizeof files[0], 2000000, &n_exact);
     CHECK(n == 14);
-    CHECKF(n_exact >= 13, "exact on %d of 14", n_exact); /* s384 may be too wide */
+    CHECKF(n_exact == 14, "exact on %d of 14", n_exact); /* s384 too: 22.8 bits, 33 MB planned */
 }
 
 /* The dumped corpus sub-problems committed in bench/problems (no ../shared needed). */
