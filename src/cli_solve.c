@@ -108,6 +108,7 @@ int hbl_cli_solve(int argc, char **argv)
         /* as the pipeline (solve.c): a short branch and bound proves the easy ones */
         hbl_cp_options quick = o;
         if (quick.max_nodes <= 0 || quick.max_nodes > 1000) quick.max_nodes = 1000;
+        quick.time_init = quick.time_improve = -1; /* nodes only: reproducible */
         st = hbl_problem_solve(&p, &quick, &r, &d);
         if (st == HBL_OK && !r.proved) hbl_cp_result_free(&r);
         else done = 1;

@@ -266,8 +266,8 @@ static int grow_done(gctx *g)
 #define QUICK_BB_NODES 1000
 
 /*
- * One sub-problem: a short branch and bound first (QUICK_BB_NODES nodes: a node budget,
- * not a clock, so the outcome is reproducible), which proves the easy ones in a
+ * One sub-problem: a short branch and bound first (QUICK_BB_NODES nodes and no time
+ * limit: a node budget, not a clock, so the outcome is reproducible), which proves the easy ones in a
  * millisecond with the values the branch and bound always gave them; then the exact
  * method (exact.c), a proof whenever the problem is narrow enough; the full search
  * (branch and bound and LNS, under the time budgets) only for the wide ones. *exact: the
@@ -280,6 +280,9 @@ static hbl_status solve_problem(gctx *g, const hbl_problem *P, const hbl_cp_opti
     if (!g->o.no_exact) {
         hbl_cp_options quick = *co;
         if (quick.max_nodes <= 0 || quick.max_nodes > QUICK_BB_NODES) quick.max_nodes = QUICK_BB_NODES;
+        /* nodes only: a clock here would make the outcome (and the layer) depend on the
+         * machine's load */
+        quick.time_init = quick.time_improve = -1;
         hbl_status st = hbl_problem_solve(P, &quick, r, d);
         if (st != HBL_OK || r->proved) return st;
         hbl_cp_result_free(r);
