@@ -289,6 +289,8 @@ void hbli_subproblem_free(hbli_subproblem *sp);
  * polygon whose propagation did it); 0 if propagation alone finds no conflict (or P is
  * malformed); -1 on allocation failure. */
 int hbli_problem_root_conflict(const hbl_problem *P, int32_t *poly);
+/* cp.c: HBL_OK if P is well formed (ranges, polygon sizes 2..HBLI_P1_MAX_M, indices). */
+hbl_status hbli_problem_check(const hbl_problem *P, hbl_diag *d);
 /* lns.c: large neighbourhood search after the branch and bound of one sub-problem. The
  * branch and bound gets a third of the improvement budget (time_improve, and max_nodes if
  * set), then neighbourhoods of the incumbent (K free variables, the rest fixed) are
@@ -311,6 +313,8 @@ typedef struct hbli_lns_params {
     int32_t k0;        /* first neighbourhood size in free variables (24) */
     int64_t nodes;     /* node budget of one neighbourhood's search (2000) */
     int32_t min_free;  /* problems with at most this many free variables: B&B alone (24) */
+    int exact;         /* 1: each neighbourhood goes to the exact method first (exact.c),
+                          to the branch and bound only if too wide for it (0) */
 } hbli_lns_params;
 void hbli_lns_defaults(hbli_lns_params *prm);
 hbl_status hbli_lns_solve(const hbl_problem *p, const hbl_cp_options *opt,

@@ -262,6 +262,44 @@ static int grow_done(gctx *g)
     return hbli_grow((void **)&g->done, &g->cap_done, g->n_done + 1, sizeof *g->done);
 }
 
+/* Node budget of the first, short branch and bound (below). */
+#define QUICK_BB_NODES 1000
+
+/*
+ * One sub-problem: a short branch and bound first (QUICK_BB_NODES nodes and no time
+ * limit: a node budget, not a clock, so the outcome is reproducible), which proves the easy ones in a
+ * millisecond with the values the branch and bound always gave them; then the exact
+ * method (exact.c), a proof whenever the problem is narrow enough; the full search
+ * (branch and bound and LNS, under the time budgets) only for the wide ones. *exact: the
+ * exact method gave the result.
+ */
+static hbl_status solve_problem(gctx *g, const hbl_problem *P, const hbl_cp_options *co,
+                                hbl_cp_result *r, hbli_lns_stats *ls, int *exact, hbl_diag *d)
+{
+    *exact = 0;
+    if (!g->o.no_exact) {
+        hbl_cp_options quick = *co;
+        if (quick.max_nodes <= 0 || quick.max_nodes > QUICK_BB_NODES) quick.max_nodes = QUICK_BB_NODES;
+        /* nodes only: a clock here would make the outcome (and the layer) depend on the
+         * machine's load */
+        quick.time_init = quick.time_improve = -1;
+        hbl_status st = hbl_problem_solve(P, &quick, r, d);
+        if (st != HBL_OK || r->proved) return st;
+        hbl_cp_result_free(r);
+        st = hbl_problem_solve_exact(P, NULL, r, NULL, d);
+        if (st != HBL_OK) return st;
+        if (r->stopped != HBL_STOP_WIDTH) {
+            *exact = 1;
+            return HBL_OK;
+        }
+        hbl_cp_result_free(r);
+    }
+    hbli_lns_params lp;
+    hbli_lns_defaults(&lp);
+    lp.exact = !g->o.no_exact;
+    return g->o.no_lns ? hbl_problem_solve(P, co, r, d) : hbli_lns_solve(P, co, &lp, r, ls, d);
+}
+
 /* Solve one sub-domain; 1 solved (values written to g->n), 0 not solved, <0 error. */
 static int solve_domain(gctx *g, int32_t comp, const int32_t *edges, int32_t ne_dom,
                         int32_t radius, int32_t attempt, int whole, hbl_subproblem_stats *st)
@@ -288,8 +326,8 @@ static int solve_domain(gctx *g, int32_t comp, const int32_t *edges, int32_t ne_
     hbl_cp_result r;
     hbl_diag d2 = {0};
     hbli_lns_stats ls = {0};
-    hbl_status stt = g->o.no_lns ? hbl_problem_solve(&sp.p, &co, &r, &d2)
-                                 : hbli_lns_solve(&sp.p, &co, NULL, &r, &ls, &d2);
+    int exact = 0;
+    hbl_status stt = solve_problem(g, &sp.p, &co, &r, &ls, &exact, &d2);
     free(two);
     g->n_solved++;
     if (stt != HBL_OK) {
@@ -313,13 +351,15 @@ static int solve_domain(gctx *g, int32_t comp, const int32_t *edges, int32_t ne_
     st->t_total = r.t_total;
     st->nodes = r.nodes;
     st->fails = r.fails;
-    st->cost_bb = g->o.no_lns ? r.cost : ls.cost_bb;
+    st->cost_bb = g->o.no_lns || exact ? r.cost : ls.cost_bb;
+    st->exact = exact;
+    st->bound = r.bound;
     st->lns_neighbourhoods = ls.neighbourhoods;
     st->lns_improvements = ls.improvements;
-    hbli_info(g->d, 2, "sub-problem %d: %d unknowns, %d polygons, radius %d%s: %s%s, %.1f ms, %lld nodes",
+    hbli_info(g->d, 2, "sub-problem %d: %d unknowns, %d polygons, radius %d%s: %s%s%s, %.1f ms, %lld nodes",
               comp, sp.n_unknowns, sp.p.n_polys, radius, whole ? " (whole component)" : "",
-              r.found ? "found" : "not found", r.proved ? " proved" : "", r.t_total * 1e3,
-              (long long)r.nodes);
+              r.found ? "found" : "not found", r.proved ? " proved" : "",
+              exact ? " (exact)" : "", r.t_total * 1e3, (long long)r.nodes);
     if (r.found) {
         /* every edge of the sub-domain is a variable or in a group that has one */
         for (int32_t v = 0; v < sp.p.n_vars; v++) {
