@@ -797,6 +797,11 @@ typedef struct hbl_untangle_options {
     const double *radius;
     double polish_ftol;  /* inner_ftol once the mesh is valid (eps at its floor: polishing,
                             not untangling), if larger (1e-6) */
+    const uint8_t *fan_hexes; /* [n_hexes] or NULL: a marked hex (hbl_layer_geometry marks
+                            those of faces with more than 64 sides or a corner of more
+                            than 64 edges) below sj_threshold is no cavity seed when a
+                            corner between two fixed edges bounds its scaled Jacobian
+                            below 0.01: no motion makes it usable */
 } hbl_untangle_options;
 
 void hbl_untangle_default_options(hbl_untangle_options *o);

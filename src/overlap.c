@@ -60,6 +60,11 @@
  * quad boxes: Q_I pairs from the self pairs of the Q_I tree, Q_I-Q_s pairs and the ray's
  * candidates from box queries in the wall tree. Memory is linear in the number of quads
  * plus the pairs found; time is output sensitive, whatever the spread of quad sizes.
+ * Where nodes of many quads (fans) make long slivers, whose boxes overlap a fixed
+ * fraction of each other, the candidates come from the star rules and angular frames
+ * around the fan centres, and the rays from a tree of wall pieces, each ray going to the
+ * nearest face of the wall's box (below): the same pairs and the same nodes, without the
+ * m^2 of a fan of valence m.
  */
 #include "hbl_internal.h"
 
@@ -510,13 +515,13 @@ static double near_tri(void *user, int32_t t, const double p[3])
     return hbli_point_triangle_d2(p, x + 3 * (int64_t)v[0], x + 3 * (int64_t)v[1], x + 3 * (int64_t)v[2]);
 }
 
-/* Box of triangle v minus the balls of radius r[node] (> 0 for centres) around its
- * corners: the box of the cut points (the part outside the corner triangles, each inside
- * its ball), grown a little for the rounding of the cut points. */
-void hbli_clipped_triangle_box(const double *xyz, const int32_t v[3], const double *r,
-                               double *lo, double *hi)
+/* The part of triangle v outside the balls of radius r[node] (> 0 for centres) around its
+ * corners lies in the convex hull of these points (up to 6): an unclipped corner, or the
+ * two points at distance <= r along the edges from a clipped one (the corner triangle they
+ * cut off lies in the ball). Returns their count. */
+static int clipped_points(const double *xyz, const int32_t v[3], const double *r,
+                          double pts[6][3])
 {
-    double pts[6][3];
     int np = 0;
     for (int k = 0; k < 3; k++) {
         const double *x = xyz + 3 * (int64_t)v[k];
@@ -540,6 +545,17 @@ void hbli_clipped_triangle_box(const double *xyz, const int32_t v[3], const doub
         }
         np += 2;
     }
+    return np;
+}
+
+/* Box of triangle v minus the balls of radius r[node] (> 0 for centres) around its
+ * corners: the box of the cut points (clipped_points), grown a little for the rounding of
+ * the cut points. */
+void hbli_clipped_triangle_box(const double *xyz, const int32_t v[3], const double *r,
+                               double *lo, double *hi)
+{
+    double pts[6][3];
+    int np = clipped_points(xyz, v, r, pts);
     for (int c = 0; c < 3; c++) {
         lo[c] = INFINITY;
         hi[c] = -INFINITY;
@@ -595,20 +611,68 @@ static void arc_box(const double *c, const double *a, const double *b, double *l
     }
 }
 
+/* ---- frames: angular boxes around the star centres -----------------------------------
+ *
+ * Around a centre c the long slivers of its fan, and the slivers beyond them that point
+ * at c (the rest of a split fan face, the other fan of a cone), have axis-aligned boxes
+ * that each overlap a fixed fraction of the others: m radial slivers give m^2 / const
+ * candidate pairs, however the slivers are cut into pieces. Seen from an axis through c
+ * they are thin: each spans a tiny angle about it. So every centre has a frame, the
+ * linear map p -> (u, w, z) = ((p - c).e1, (p - c).e2, (p - c).a) with a the mean normal
+ * of its fan, and a triangle's box in that frame is the box of the arc of directions
+ * (cos, sin of atan2(w, u)) over the hull of its clipped points, times the range of z. A
+ * linear map sends the hull to the hull of the images, so the box holds the image of every
+ * point of the (clipped) triangle: two triangles that meet have overlapping boxes in every
+ * frame, whatever a, e1, e2 are (rounding is covered by slack). The angles are those of
+ * the vertices when they lie within an angle < pi (the hull then misses the axis); the
+ * whole circle otherwise, or when a point is too near the axis for its angle to be
+ * accurate.
+ *
+ * Groups. Every triangle belongs to one group: a triangle with a centre corner to the
+ * frame of its first one (its star), another to the frame of the nearest centre within
+ * FRAME_REACH times its fan's extent, else to the main group (Cartesian clipped boxes).
+ * Every pair of triangles to test (Q_I-Q_I, Q_I-Q_s) is enumerated once, in the frame
+ * of the later of their two groups (the main group first): within a group by the trees
+ * of its members, across groups by the members of earlier groups that come near the
+ * group (their Cartesian boxes meet its bounding box) queried in its frame. Pairs of two
+ * triangles at one Q_I centre are left to the wedges (above), as before. */
+
+#define FRAME_REACH 3.0 /* a triangle joins a centre's group within this many times the
+                           centre's fan extent (farther, its angle about the axis is
+                           small anyway and the main group serves) */
+
+typedef struct frame {
+    double c[3], a[3], e1[3], e2[3]; /* origin and map (see above) */
+    double reach2;                   /* squared radius of the group's catchment */
+    double blo[3], bhi[3];           /* Cartesian box of the group's triangles */
+    int32_t node;
+} frame;
+
 typedef struct cand_ctx {
     cand_set *cs;
-    const tri_side *A, *B; /* items of the query / of the tree */
-    const int32_t *amap, *bmap; /* tree item -> triangle id (NULL: identity) */
-    int64_t t;             /* the query triangle (box queries) */
-    int self;              /* self pairs within one side */
+    const tri_side *I, *W;
+    int64_t ni;            /* unified triangle ids: inner t, wall ni + t */
+    const int32_t *map;    /* tree item -> unified id */
+    int64_t u;             /* the query triangle */
 } cand_ctx;
 
-/* Triangle ta of side A and triangle tb of side B overlap (the exact predicate): then
- * their quads are a pair. Deciding here keeps the pair list short; a quad pair is
- * listed once per overlapping triangle pair, made unique at the end. */
-static void cand_test(cand_ctx *c, const tri_side *A, int64_t ta, const tri_side *B,
-                      int64_t tb)
+static const tri_side *tri_side_of(const cand_ctx *c, int64_t u, int64_t *t)
 {
+    if (u < c->ni) {
+        *t = u;
+        return c->I;
+    }
+    *t = u - c->ni;
+    return c->W;
+}
+
+/* Triangles u1, u2 (unified ids) overlap (the exact predicate): then their quads are a
+ * pair. Deciding here keeps the pair list short; a quad pair is listed once per
+ * overlapping triangle pair, made unique at the end. */
+static void cand_test(cand_ctx *c, int64_t u1, int64_t u2)
+{
+    int64_t ta, tb;
+    const tri_side *A = tri_side_of(c, u1, &ta), *B = tri_side_of(c, u2, &tb);
     if (A->base + ta / 2 == B->base + tb / 2) return; /* the two triangles of one quad */
     int32_t t[3], u[3];
     tri_corners(A, ta, t);
@@ -624,37 +688,165 @@ static void cand_test(cand_ctx *c, const tri_side *A, int64_t ta, const tri_side
 static int cand_self(void *user, int32_t i, int32_t j)
 {
     cand_ctx *c = user;
-    int64_t ti = c->bmap ? c->bmap[i] : i, tj = c->bmap ? c->bmap[j] : j;
-    cand_test(c, c->B, ti, c->B, tj);
+    cand_test(c, c->map[i], c->map[j]);
     return c->cs->failed;
 }
 
 static int cand_query(void *user, int32_t j)
 {
     cand_ctx *c = user;
-    int64_t tj = c->bmap ? c->bmap[j] : j;
-    cand_test(c, c->A, c->t, c->B, tj);
+    cand_test(c, c->u, c->map[j]);
     return c->cs->failed;
 }
 
-/* Tree over the clipped boxes of the triangles ids[0..n). */
-static hbl_status clipped_tree(const tri_side *S, const int32_t *ids, int64_t n,
-                               const double *r, hbli_bvh *t, hbl_diag *d)
+static void unified_corners(const tri_side *I, const tri_side *W, int64_t ni, int64_t u,
+                            int32_t v[3])
 {
-    memset(t, 0, sizeof *t);
-    double *lo = hbli_malloc((size_t)n * 3, sizeof(double));
-    double *hi = hbli_malloc((size_t)n * 3, sizeof(double));
-    hbl_status st = HBL_OK;
-    if (n > 0 && (!lo || !hi)) st = hbli_nomem(d, "overlap boxes");
-    for (int64_t i = 0; st == HBL_OK && i < n; i++) {
-        int32_t v[3];
-        tri_corners(S, ids[i], v);
-        hbli_clipped_triangle_box(S->xyz, v, r, lo + 3 * i, hi + 3 * i);
+    if (u < ni) tri_corners(I, u, v);
+    else tri_corners(W, u - ni, v);
+}
+
+/* Extend the box [lo, hi] (2D) by the points of the unit circle at angles t in [a, b]
+ * (b - a < 2 pi): the ends and every quarter point (axis extreme) in between. */
+static void arc_range_box(double a, double b, double lo[2], double hi[2])
+{
+    double e[2][2] = {{cos(a), sin(a)}, {cos(b), sin(b)}};
+    for (int i = 0; i < 2; i++)
+        for (int k = 0; k < 2; k++) {
+            lo[k] = e[i][k] < lo[k] ? e[i][k] : lo[k];
+            hi[k] = e[i][k] > hi[k] ? e[i][k] : hi[k];
+        }
+    for (int q = 0; q < 4; q++) { /* angle q pi / 2: (1, 0), (0, 1), (-1, 0), (0, -1) */
+        double t = q * HBL_PI / 2, n = ceil((a - t) / (2 * HBL_PI));
+        if (t + 2 * HBL_PI * n > b) continue;
+        int k = q % 2;
+        double x = q < 2 ? 1 : -1;
+        lo[k] = x < lo[k] ? x : lo[k];
+        hi[k] = x > hi[k] ? x : hi[k];
     }
-    if (st == HBL_OK && n > 0) st = hbli_bvh_build(t, (int32_t)n, lo, hi, d);
-    free(lo);
-    free(hi);
-    return st;
+}
+
+/* Box in frame F of the hull of the points pts[0..np) (see above): the box of the arc of
+ * directions about the axis (cos, sin of the angle) and the range of z. */
+static int frame_box(const frame *F, double pts[6][3], int np, double lo[3], double hi[3])
+{
+    double th[6] = {0}, m = 0, rmin = INFINITY;
+    lo[2] = INFINITY;
+    hi[2] = -INFINITY;
+    for (int c = 0; c < 3; c++) m = fabs(F->c[c]) > m ? fabs(F->c[c]) : m;
+    for (int i = 0; i < np; i++) {
+        double d[3], z = 0, u = 0, w = 0;
+        for (int c = 0; c < 3; c++) {
+            m = fabs(pts[i][c]) > m ? fabs(pts[i][c]) : m;
+            d[c] = pts[i][c] - F->c[c];
+            z += d[c] * F->a[c];
+            u += d[c] * F->e1[c];
+            w += d[c] * F->e2[c];
+        }
+        th[i] = atan2(w, u);
+        double rho = sqrt(u * u + w * w);
+        rmin = rho < rmin ? rho : rmin;
+        lo[2] = z < lo[2] ? z : lo[2];
+        hi[2] = z > hi[2] ? z : hi[2];
+    }
+    /* delta: a bound far above the rounding of the cut points and of the map, relative to
+     * the largest coordinate m (the map's rows have length ~1) */
+    double delta = 1e-13 * (m > 0 ? m : 1);
+    lo[2] -= delta;
+    hi[2] += delta;
+    lo[0] = lo[1] = -1.5;
+    hi[0] = hi[1] = 1.5;
+    if (!(rmin >= 1e4 * delta)) return 1; /* too near the axis: every angle */
+    double dmin = 0, dmax = 0;
+    for (int i = 1; i < np; i++) {
+        double dt = th[i] - th[0];
+        if (dt > HBL_PI) dt -= 2 * HBL_PI;
+        if (dt < -HBL_PI) dt += 2 * HBL_PI;
+        dmin = dt < dmin ? dt : dmin;
+        dmax = dt > dmax ? dt : dmax;
+    }
+    /* an angle of at least pi (less a margin) may wrap around the axis: every angle */
+    if (dmax - dmin >= 3.0) return 1;
+    double slack = 2 * delta / rmin + 1e-12;
+    lo[0] = lo[1] = INFINITY;
+    hi[0] = hi[1] = -INFINITY;
+    arc_range_box(th[0] + dmin - slack, th[0] + dmax + slack, lo, hi);
+    for (int k = 0; k < 2; k++) {
+        lo[k] -= 1e-12;
+        hi[k] += 1e-12;
+    }
+    return 0;
+}
+
+/* Box of unified triangle u in frame k (-1: the Cartesian clipped box). Returns 1 when
+ * the box has every angle (then the Cartesian box serves better). */
+static int tri_frame_box(const frame *fr, int32_t k, const tri_side *I, const tri_side *W,
+                         int64_t ni, int64_t u, const double *r, double lo[3], double hi[3])
+{
+    int32_t v[3];
+    unified_corners(I, W, ni, u, v);
+    if (k < 0) {
+        hbli_clipped_triangle_box(I->xyz, v, r, lo, hi);
+        return 0;
+    }
+    double pts[6][3];
+    int np = clipped_points(I->xyz, v, r, pts);
+    return frame_box(&fr[k], pts, np, lo, hi);
+}
+
+/* Frame of centre node cv from the triangles around it (unified ids at[0..n)). */
+static void frame_init(frame *F, const double *xyz, int32_t cv, const tri_side *I,
+                       const tri_side *W, int64_t ni, const int32_t *at, int64_t n)
+{
+    memset(F, 0, sizeof *F);
+    F->node = cv;
+    const double *c = xyz + 3 * (int64_t)cv;
+    for (int k = 0; k < 3; k++) F->c[k] = c[k];
+    double ext2 = 0;
+    for (int64_t i = 0; i < n; i++) {
+        int32_t v[3];
+        unified_corners(I, W, ni, at[i], v);
+        const double *p0 = xyz + 3 * (int64_t)v[0], *p1 = xyz + 3 * (int64_t)v[1],
+                     *p2 = xyz + 3 * (int64_t)v[2];
+        double e[3], f[3];
+        for (int k = 0; k < 3; k++) {
+            e[k] = p1[k] - p0[k];
+            f[k] = p2[k] - p0[k];
+        }
+        F->a[0] += e[1] * f[2] - e[2] * f[1];
+        F->a[1] += e[2] * f[0] - e[0] * f[2];
+        F->a[2] += e[0] * f[1] - e[1] * f[0];
+        for (int j = 0; j < 3; j++) {
+            const double *p = xyz + 3 * (int64_t)v[j];
+            double d2 = 0;
+            for (int k = 0; k < 3; k++) d2 += (p[k] - c[k]) * (p[k] - c[k]);
+            ext2 = d2 > ext2 ? d2 : ext2;
+        }
+    }
+    double na = sqrt(F->a[0] * F->a[0] + F->a[1] * F->a[1] + F->a[2] * F->a[2]);
+    if (!(na > 0) || !isfinite(na)) { /* any axis is correct, this one maybe slower */
+        F->a[0] = F->a[1] = 0;
+        F->a[2] = na = 1;
+    }
+    for (int k = 0; k < 3; k++) F->a[k] /= na;
+    /* e1: a x (the coordinate axis least along a), normalised; e2 = a x e1 */
+    int m = 0;
+    for (int k = 1; k < 3; k++) m = fabs(F->a[k]) < fabs(F->a[m]) ? k : m;
+    double x[3] = {0, 0, 0};
+    x[m] = 1;
+    F->e1[0] = F->a[1] * x[2] - F->a[2] * x[1];
+    F->e1[1] = F->a[2] * x[0] - F->a[0] * x[2];
+    F->e1[2] = F->a[0] * x[1] - F->a[1] * x[0];
+    double n1 = sqrt(F->e1[0] * F->e1[0] + F->e1[1] * F->e1[1] + F->e1[2] * F->e1[2]);
+    for (int k = 0; k < 3; k++) F->e1[k] /= n1;
+    F->e2[0] = F->a[1] * F->e1[2] - F->a[2] * F->e1[1];
+    F->e2[1] = F->a[2] * F->e1[0] - F->a[0] * F->e1[2];
+    F->e2[2] = F->a[0] * F->e1[1] - F->a[1] * F->e1[0];
+    F->reach2 = FRAME_REACH * FRAME_REACH * ext2;
+    for (int k = 0; k < 3; k++) {
+        F->blo[k] = INFINITY;
+        F->bhi[k] = -INFINITY;
+    }
 }
 
 /* Some node is a star centre (the count of overlap_candidates). */
@@ -669,191 +861,455 @@ static int has_star(const hbl_layer *l)
     return any;
 }
 
-/* Candidate quad pairs of the overlap test (see above). */
+/* Clip radius r[v] of every centre (0 elsewhere): half its distance to the nearest
+ * triangle it is not a corner of (Q_I and Q_s for a Q_I centre, Q_I for a wall one,
+ * whose wall triangles are tested against inner ones only). */
+static hbl_status clip_radii(const hbl_layer *l, const tri_side *I, const tri_side *W,
+                             const int32_t *cnt, double *r, hbl_diag *d)
+{
+    int64_t ni = 2 * l->n_inner, nw = 2 * l->n_wall, nn = l->n_nodes;
+    hbli_bvh ti_full, tw_full;
+    memset(&ti_full, 0, sizeof ti_full);
+    memset(&tw_full, 0, sizeof tw_full);
+    double *lo = hbli_malloc((size_t)(ni > nw ? ni : nw) * 3 + 3, sizeof(double));
+    double *hi = hbli_malloc((size_t)(ni > nw ? ni : nw) * 3 + 3, sizeof(double));
+    hbl_status st = HBL_OK;
+    if (!lo || !hi) st = hbli_nomem(d, "overlap boxes");
+    for (int side = 0; st == HBL_OK && side < 2; side++) {
+        const tri_side *S = side ? W : I;
+        int64_t n = side ? nw : ni;
+        for (int64_t t = 0; t < n; t++) {
+            int32_t v[3];
+            tri_corners(S, t, v);
+            corners_box(S->xyz, v, 3, lo + 3 * t, hi + 3 * t);
+        }
+        if (n > 0) st = hbli_bvh_build(side ? &tw_full : &ti_full, (int32_t)n, lo, hi, d);
+    }
+    free(lo);
+    free(hi);
+    for (int64_t v = 0; st == HBL_OK && v < nn; v++) {
+        if (2 * cnt[v] < STAR_MIN) continue;
+        int inner = v >= l->nv + l->ne + l->nf; /* Q_I nodes are never wall nodes */
+        const double *p = l->xyz + 3 * v;
+        double best = INFINITY;
+        int32_t hit;
+        near_ctx nc = {I, (int32_t)v};
+        if (ni > 0) best = hbli_bvh_nearest(&ti_full, p, best, near_tri, &nc, &hit);
+        if (inner && nw > 0) {
+            near_ctx nw_c = {W, -1};
+            double b2 = hbli_bvh_nearest(&tw_full, p, best, near_tri, &nw_c, &hit);
+            best = b2 < best ? b2 : best;
+        }
+        if (isfinite(best) && best > 0) r[v] = 0.5 * sqrt(best) * (1 - 1e-9);
+    }
+    hbli_bvh_free(&ti_full);
+    hbli_bvh_free(&tw_full);
+    return st;
+}
+
+/* Wedge pairs of the triangles at the Q_I centre cv (see the star rules). */
+static hbl_status star_wedges(cand_ctx *c, int32_t cv, int32_t *buf, hbl_diag *d)
+{
+    const tri_side *I = c->I;
+    const double *pc = I->xyz + 3 * (int64_t)cv;
+    int64_t m = 0;
+    for (int64_t t = 0; t < 2 * I->nq; t++) {
+        int32_t v[3];
+        tri_corners(I, t, v);
+        if (v[0] == cv || v[1] == cv || v[2] == cv) buf[m++] = (int32_t)t;
+    }
+    double *lo = hbli_malloc((size_t)(m > 0 ? m : 1) * 3, sizeof(double));
+    double *hi = hbli_malloc((size_t)(m > 0 ? m : 1) * 3, sizeof(double));
+    if (!lo || !hi) {
+        free(lo);
+        free(hi);
+        return hbli_nomem(d, "overlap arcs");
+    }
+    for (int64_t i = 0; i < m; i++) {
+        int32_t v[3];
+        tri_corners(I, buf[i], v);
+        int j = v[0] == cv ? 0 : v[1] == cv ? 1 : 2;
+        arc_box(pc, I->xyz + 3 * (int64_t)v[(j + 1) % 3], I->xyz + 3 * (int64_t)v[(j + 2) % 3],
+                lo + 3 * i, hi + 3 * i);
+    }
+    hbli_bvh ta;
+    hbl_status st = m > 0 ? hbli_bvh_build(&ta, (int32_t)m, lo, hi, d) : HBL_OK;
+    free(lo);
+    free(hi);
+    if (st == HBL_OK && m > 0) {
+        c->map = buf; /* inner triangle ids are their unified ids */
+        hbli_bvh_self_pairs(&ta, cand_self, c);
+        hbli_bvh_free(&ta);
+    }
+    return st;
+}
+
+/* The members of one list of a group in its frame k: the angular tree over those whose
+ * box there is not the whole circle (ids a[]), the Cartesian trees over the others (ids
+ * f[]) and over all (ids all[]). A triangle with every angle about the axis (it passes
+ * near it) is paired by Cartesian boxes instead, with every member: both are necessary
+ * conditions, each pair is still enumerated. */
+typedef struct mset {
+    const int32_t *all;
+    int32_t *a, *f;
+    int64_t n, na, nf;
+    hbli_bvh ta, tf, tall;
+} mset;
+
+static void mset_free(mset *M)
+{
+    free(M->a);
+    free(M->f);
+    hbli_bvh_free(&M->ta);
+    hbli_bvh_free(&M->tf);
+    hbli_bvh_free(&M->tall);
+    memset(M, 0, sizeof *M);
+}
+
+static hbl_status mset_build(const cand_ctx *c, const frame *fr, int32_t k, const double *r,
+                             const int32_t *ids, int64_t n, mset *M, hbl_diag *d)
+{
+    memset(M, 0, sizeof *M);
+    M->all = ids;
+    M->n = n;
+    if (n == 0) return HBL_OK;
+    size_t nz = (size_t)n;
+    double *alo = hbli_malloc(nz * 3, sizeof(double)), *ahi = hbli_malloc(nz * 3, sizeof(double));
+    double *clo = hbli_malloc(nz * 3, sizeof(double)), *chi = hbli_malloc(nz * 3, sizeof(double));
+    double *flo = hbli_malloc(nz * 3, sizeof(double)), *fhi = hbli_malloc(nz * 3, sizeof(double));
+    M->a = hbli_malloc(nz, sizeof(int32_t));
+    M->f = hbli_malloc(nz, sizeof(int32_t));
+    hbl_status st = HBL_OK;
+    if (!alo || !ahi || !clo || !chi || !flo || !fhi || !M->a || !M->f)
+        st = hbli_nomem(d, "overlap boxes");
+    for (int64_t i = 0; st == HBL_OK && i < n; i++) {
+        double lo[3], hi[3];
+        tri_frame_box(fr, -1, c->I, c->W, c->ni, ids[i], r, clo + 3 * i, chi + 3 * i);
+        if (tri_frame_box(fr, k, c->I, c->W, c->ni, ids[i], r, lo, hi)) {
+            memcpy(flo + 3 * M->nf, clo + 3 * i, 3 * sizeof(double));
+            memcpy(fhi + 3 * M->nf, chi + 3 * i, 3 * sizeof(double));
+            M->f[M->nf++] = ids[i];
+        } else {
+            memcpy(alo + 3 * M->na, lo, 3 * sizeof(double));
+            memcpy(ahi + 3 * M->na, hi, 3 * sizeof(double));
+            M->a[M->na++] = ids[i];
+        }
+    }
+    if (st == HBL_OK && M->na) st = hbli_bvh_build(&M->ta, (int32_t)M->na, alo, ahi, d);
+    if (st == HBL_OK && M->nf) st = hbli_bvh_build(&M->tf, (int32_t)M->nf, flo, fhi, d);
+    /* (any query may have every angle and need the Cartesian boxes of all) */
+    if (st == HBL_OK && k >= 0) st = hbli_bvh_build(&M->tall, (int32_t)n, clo, chi, d);
+    free(alo);
+    free(ahi);
+    free(clo);
+    free(chi);
+    free(flo);
+    free(fhi);
+    return st;
+}
+
+static void tree_query(cand_ctx *c, const hbli_bvh *t, const int32_t *map, int64_t u,
+                       const double *lo, const double *hi)
+{
+    if (t->n_items == 0 || c->cs->failed) return;
+    c->map = map;
+    c->u = u;
+    hbli_bvh_query_box(t, lo, hi, cand_query, c);
+}
+
+/* Every member of M that may meet unified triangle u, tested. */
+static void mset_query(cand_ctx *c, const frame *fr, int32_t k, const double *r,
+                       const mset *M, int64_t u)
+{
+    if (M->n == 0) return;
+    double lo[3], hi[3], clo[3], chi[3];
+    int full = tri_frame_box(fr, k, c->I, c->W, c->ni, u, r, lo, hi);
+    if (full || M->nf) tri_frame_box(fr, -1, c->I, c->W, c->ni, u, r, clo, chi);
+    if (full) { /* (k >= 0: the main frame's boxes are Cartesian, never full) */
+        tree_query(c, &M->tall, M->all, u, clo, chi);
+        return;
+    }
+    tree_query(c, &M->ta, M->a, u, lo, hi);
+    if (M->nf) tree_query(c, &M->tf, M->f, u, clo, chi);
+}
+
+/* Every pair within M, tested. */
+static void mset_self(cand_ctx *c, const double *r, const mset *M)
+{
+    if (M->na) {
+        c->map = M->a;
+        hbli_bvh_self_pairs(&M->ta, cand_self, c);
+    }
+    for (int64_t i = 0; i < M->nf && !c->cs->failed; i++) {
+        double lo[3], hi[3];
+        tri_frame_box(NULL, -1, c->I, c->W, c->ni, M->f[i], r, lo, hi);
+        tree_query(c, &M->tall, M->all, M->f[i], lo, hi);
+    }
+}
+
+/* Every pair enumerated in frame k (-1: main): members of group k in three lists (gi
+ * inner off the centre, gs inner at it, gw wall), and the members of earlier groups near
+ * it, near[0..n_near). */
+static hbl_status frame_pairs(cand_ctx *c, const frame *fr, int32_t k, const double *r,
+                              const int32_t *gi, int64_t n_gi, const int32_t *gs, int64_t n_gs,
+                              const int32_t *gw, int64_t n_gw, const int32_t *near,
+                              int64_t n_near, hbl_diag *d)
+{
+    mset mi, ms, mw;
+    memset(&ms, 0, sizeof ms);
+    memset(&mw, 0, sizeof mw);
+    hbl_status st = mset_build(c, fr, k, r, gi, n_gi, &mi, d);
+    if (st == HBL_OK) st = mset_build(c, fr, k, r, gs, n_gs, &ms, d);
+    if (st == HBL_OK) st = mset_build(c, fr, k, r, gw, n_gw, &mw, d);
+    if (st == HBL_OK) {
+        mset_self(c, r, &mi);
+        for (int64_t i = 0; i < n_gs; i++) mset_query(c, fr, k, r, &mi, gs[i]);
+        for (int64_t i = 0; i < n_gi; i++) mset_query(c, fr, k, r, &mw, gi[i]);
+        for (int64_t i = 0; i < n_gs; i++) mset_query(c, fr, k, r, &mw, gs[i]);
+        for (int64_t i = 0; i < n_near; i++) {
+            int64_t u = near[i];
+            mset_query(c, fr, k, r, &mi, u);
+            mset_query(c, fr, k, r, &ms, u);
+            if (u < c->ni) mset_query(c, fr, k, r, &mw, u);
+        }
+    }
+    mset_free(&mi);
+    mset_free(&ms);
+    mset_free(&mw);
+    return st;
+}
+
+typedef struct near_list {
+    const frame *fr;
+    const int32_t *group;
+    int64_t u;
+    int32_t **v;     /* per frame: earlier-group triangles near it */
+    int64_t *n, *cap;
+    int failed;
+} near_list;
+
+static int near_visit(void *user, int32_t k)
+{
+    near_list *L = user;
+    if (k <= L->group[L->u]) return 0; /* enumerated in its own group's frame or later */
+    if (hbli_grow((void **)&L->v[k], &L->cap[k], L->n[k] + 1, sizeof(int32_t))) {
+        L->failed = 1;
+        return 1;
+    }
+    L->v[k][L->n[k]++] = (int32_t)L->u;
+    return 0;
+}
+
+typedef struct catch_ctx {
+    const frame *fr;
+    double p[3];
+    int32_t best;
+    double best_d2;
+} catch_ctx;
+
+static int catch_visit(void *user, int32_t k)
+{
+    catch_ctx *c = user;
+    double d2 = 0;
+    for (int j = 0; j < 3; j++) d2 += (c->p[j] - c->fr[k].c[j]) * (c->p[j] - c->fr[k].c[j]);
+    if (d2 < c->fr[k].reach2 && (c->best < 0 || d2 < c->best_d2 || (d2 == c->best_d2 && k < c->best))) {
+        c->best = k;
+        c->best_d2 = d2;
+    }
+    return 0;
+}
+
+/* Groups of the triangles that have no centre corner: the nearest catchment (see the
+ * frames), by their centroid; the Cartesian box of every group's members. */
+static hbl_status assign_groups(frame *fr, int32_t nf, const tri_side *I, const tri_side *W,
+                                int64_t ni, int64_t nt, int32_t *group, hbl_diag *d)
+{
+    hbl_status st = HBL_OK;
+    hbli_bvh ct;
+    memset(&ct, 0, sizeof ct);
+    if (nf > 0) {
+        double *lo = hbli_malloc((size_t)nf * 3, sizeof(double));
+        double *hi = hbli_malloc((size_t)nf * 3, sizeof(double));
+        if (!lo || !hi) st = hbli_nomem(d, "overlap frames");
+        for (int32_t k = 0; st == HBL_OK && k < nf; k++)
+            for (int j = 0; j < 3; j++) {
+                double e = sqrt(fr[k].reach2);
+                lo[3 * k + j] = fr[k].c[j] - e;
+                hi[3 * k + j] = fr[k].c[j] + e;
+            }
+        if (st == HBL_OK) st = hbli_bvh_build(&ct, nf, lo, hi, d);
+        free(lo);
+        free(hi);
+    }
+    for (int64_t u = 0; st == HBL_OK && u < nt; u++) {
+        int32_t v[3];
+        unified_corners(I, W, ni, u, v);
+        double lo[3], hi[3];
+        corners_box(I->xyz, v, 3, lo, hi);
+        if (group[u] < 0 && nf > 0) {
+            catch_ctx c = {fr, {0, 0, 0}, -1, 0};
+            for (int j = 0; j < 3; j++)
+                for (int k = 0; k < 3; k++) c.p[j] += I->xyz[3 * (int64_t)v[k] + j] / 3;
+            hbli_bvh_query_box(&ct, c.p, c.p, catch_visit, &c);
+            group[u] = c.best;
+        }
+        if (group[u] >= 0)
+            for (int j = 0; j < 3; j++) {
+                frame *F = &fr[group[u]];
+                F->blo[j] = lo[j] < F->blo[j] ? lo[j] : F->blo[j];
+                F->bhi[j] = hi[j] > F->bhi[j] ? hi[j] : F->bhi[j];
+            }
+    }
+    hbli_bvh_free(&ct);
+    return st;
+}
+
+/* Per frame, the triangles of earlier groups whose box meets the group's box. */
+static hbl_status near_lists(const frame *fr, int32_t nf, const tri_side *I, const tri_side *W,
+                             int64_t ni, int64_t nt, const int32_t *group, int32_t **v,
+                             int64_t *n, int64_t *cap, hbl_diag *d)
+{
+    if (nf == 0) return HBL_OK;
+    double *lo = hbli_malloc((size_t)nf * 3, sizeof(double));
+    double *hi = hbli_malloc((size_t)nf * 3, sizeof(double));
+    hbl_status st = HBL_OK;
+    if (!lo || !hi) st = hbli_nomem(d, "overlap frames");
+    for (int32_t k = 0; st == HBL_OK && k < nf; k++)
+        for (int j = 0; j < 3; j++) {
+            /* an empty group: a box that meets nothing */
+            int empty = !(fr[k].blo[j] <= fr[k].bhi[j]);
+            lo[3 * k + j] = empty ? 1 : fr[k].blo[j];
+            hi[3 * k + j] = empty ? 0 : fr[k].bhi[j];
+        }
+    hbli_bvh bt;
+    memset(&bt, 0, sizeof bt);
+    if (st == HBL_OK) st = hbli_bvh_build(&bt, nf, lo, hi, d);
+    free(lo);
+    free(hi);
+    near_list L = {fr, group, 0, v, n, cap, 0};
+    for (int64_t u = 0; st == HBL_OK && u < nt && !L.failed; u++) {
+        int32_t c[3];
+        double a[3], b[3];
+        unified_corners(I, W, ni, u, c);
+        corners_box(I->xyz, c, 3, a, b);
+        L.u = u;
+        hbli_bvh_query_box(&bt, a, b, near_visit, &L);
+    }
+    if (st == HBL_OK && L.failed) st = hbli_nomem(d, "overlap frames");
+    hbli_bvh_free(&bt);
+    return st;
+}
+
+/* Stable counting sort of 0..n-1 by key[] in [0, nk): ord[], group j at off[j]..off[j+1]. */
+static void key_sort(int64_t n, const int32_t *key, int64_t nk, int32_t *ord, int64_t *off)
+{
+    for (int64_t j = 0; j <= nk; j++) off[j] = 0;
+    for (int64_t u = 0; u < n; u++) off[key[u] + 1]++;
+    for (int64_t j = 0; j < nk; j++) off[j + 1] += off[j];
+    for (int64_t u = 0; u < n; u++) ord[off[key[u]]++] = (int32_t)u;
+    for (int64_t j = nk; j > 0; j--) off[j] = off[j - 1];
+    off[0] = 0;
+}
+
+/* Candidate quad pairs of the overlap test (see the star rules and the frames). */
 static hbl_status overlap_candidates(const hbl_layer *l, cand_set *cs, hbl_diag *d)
 {
     tri_side I = {l->xyz, l->inner_vtx, l->n_inner, l->n_wall};
     tri_side W = {l->xyz, l->wall_vtx, l->n_wall, 0};
-    int64_t ni = 2 * l->n_inner, nw = 2 * l->n_wall, nn = l->n_nodes;
+    int64_t ni = 2 * l->n_inner, nw = 2 * l->n_wall, nt = ni + nw, nn = l->n_nodes;
+    size_t ntz = (size_t)(nt > 0 ? nt : 1);
     hbl_status st = HBL_OK;
     int32_t *cnt = hbli_malloc((size_t)nn, sizeof(int32_t));
     double *r = hbli_malloc((size_t)nn, sizeof(double)); /* clip radius, 0: not a centre */
-    int32_t *star = hbli_malloc((size_t)nn, sizeof(int32_t)); /* node -> star index */
-    int32_t *tstar = hbli_malloc((size_t)(ni > 0 ? ni : 1), sizeof(int32_t));
-    int32_t *order = hbli_malloc((size_t)(ni > 0 ? ni : 1), sizeof(int32_t));
-    int32_t *wall_ids = hbli_malloc((size_t)(nw > 0 ? nw : 1), sizeof(int32_t));
-    int64_t *star_off = NULL;
-    int32_t *centre = NULL, n_star = 0;
-    hbli_bvh tw, ti_full, tw_full, *ts = NULL;
-    memset(&tw, 0, sizeof tw);
-    memset(&ti_full, 0, sizeof ti_full);
-    memset(&tw_full, 0, sizeof tw_full);
-    if (!cnt || !r || !star || !tstar || !order || !wall_ids) {
+    int32_t *fidx = hbli_malloc((size_t)nn, sizeof(int32_t)); /* node -> frame */
+    int32_t *group = hbli_malloc(ntz, sizeof(int32_t));
+    int32_t *ord = hbli_malloc(ntz, sizeof(int32_t));
+    int32_t *key = hbli_malloc(ntz, sizeof(int32_t));
+    frame *fr = NULL;
+    int64_t *off = NULL, *nnear = NULL, *cap = NULL;
+    int32_t **near = NULL, nf = 0;
+    if (!cnt || !r || !fidx || !group || !ord || !key) {
         st = hbli_nomem(d, "overlap candidates");
         goto done;
     }
-    /* star centres: nodes of at least STAR_MIN inner triangles, or of wall triangles */
     for (int64_t v = 0; v < nn; v++) {
         cnt[v] = 0;
         r[v] = 0;
-        star[v] = -1;
+        fidx[v] = -1;
     }
+    /* (a node is in up to 2 triangles per incident quad: count quads, compare with half) */
     for (int64_t k = 0; k < 4 * l->n_inner; k++) cnt[l->inner_vtx[k]]++;
     for (int64_t k = 0; k < 4 * l->n_wall; k++) cnt[l->wall_vtx[k]]++;
-    /* (a node is in up to 2 triangles per incident quad: count quads, compare with half) */
-    int any = 0;
-    for (int64_t v = 0; v < nn; v++)
-        if (2 * cnt[v] >= STAR_MIN) any = 1;
-    if (any) {
-        /* the distance of every centre to the triangles not containing it: trees over the
-         * full triangle boxes */
-        double *lo = hbli_malloc((size_t)(ni > nw ? ni : nw) * 3 + 3, sizeof(double));
-        double *hi = hbli_malloc((size_t)(ni > nw ? ni : nw) * 3 + 3, sizeof(double));
-        if (!lo || !hi) st = hbli_nomem(d, "overlap boxes");
-        for (int side = 0; st == HBL_OK && side < 2; side++) {
-            const tri_side *S = side ? &W : &I;
-            int64_t n = side ? nw : ni;
-            for (int64_t t = 0; t < n; t++) {
-                int32_t v[3];
-                tri_corners(S, t, v);
-                corners_box(S->xyz, v, 3, lo + 3 * t, hi + 3 * t);
-            }
-            if (n > 0) st = hbli_bvh_build(side ? &tw_full : &ti_full, (int32_t)n, lo, hi, d);
-        }
-        free(lo);
-        free(hi);
-        for (int64_t v = 0; st == HBL_OK && v < nn; v++) {
-            if (2 * cnt[v] < STAR_MIN) continue;
-            int inner = v >= l->nv + l->ne + l->nf; /* Q_I nodes are never wall nodes */
-            const double *p = l->xyz + 3 * v;
-            double best = INFINITY;
-            int32_t hit;
-            near_ctx nc = {&I, (int32_t)v};
-            if (ni > 0) best = hbli_bvh_nearest(&ti_full, p, best, near_tri, &nc, &hit);
-            if (inner && nw > 0) {
-                near_ctx nw_c = {&W, -1};
-                double b2 = hbli_bvh_nearest(&tw_full, p, best, near_tri, &nw_c, &hit);
-                best = b2 < best ? b2 : best;
-            }
-            /* (a wall centre: its wall triangles are tested against inner ones only) */
-            if (isfinite(best) && best > 0) r[v] = 0.5 * sqrt(best) * (1 - 1e-9);
-            if (r[v] > 0 && inner) n_star++;
-        }
-    }
+    st = clip_radii(l, &I, &W, cnt, r, d);
     if (st != HBL_OK) goto done;
-    /* inner triangles: each in the star of one of its centre corners (the first), or in
-     * the main group (-1); order[] lists the main group then each star's */
-    centre = hbli_malloc((size_t)(n_star > 0 ? n_star : 1), sizeof(int32_t));
-    star_off = hbli_malloc((size_t)n_star + 2, sizeof(int64_t));
-    ts = hbli_malloc((size_t)(n_star > 0 ? n_star : 1), sizeof(hbli_bvh));
-    if (!centre || !star_off || !ts) {
+    for (int64_t v = 0; v < nn; v++)
+        if (r[v] > 0) fidx[v] = nf++;
+    size_t nfz = (size_t)(nf > 0 ? nf : 1);
+    fr = hbli_malloc(nfz, sizeof(frame));
+    off = hbli_malloc(3 * ((size_t)nf + 1) + 1, sizeof(int64_t));
+    nnear = hbli_calloc(nfz, sizeof(int64_t));
+    cap = hbli_calloc(nfz, sizeof(int64_t));
+    near = hbli_calloc(nfz, sizeof(int32_t *));
+    if (!fr || !off || !nnear || !cap || !near) {
         st = hbli_nomem(d, "overlap candidates");
         goto done;
     }
-    for (int32_t k = 0; k < n_star; k++) memset(&ts[k], 0, sizeof ts[k]);
-    {
-        int32_t k = 0;
-        for (int64_t v = l->nv + l->ne + l->nf; v < nn; v++)
-            if (r[v] > 0) {
-                centre[k] = (int32_t)v;
-                star[v] = k++;
-            }
-    }
-    for (int64_t k = 0; k < n_star + 2; k++) star_off[k] = 0;
-    for (int64_t t = 0; t < ni; t++) {
+    /* a triangle at a centre joins the group of its first one; each frame is set from
+     * those triangles */
+    for (int64_t u = 0; u < nt; u++) {
         int32_t v[3];
-        tri_corners(&I, t, v);
-        tstar[t] = -1;
-        for (int k = 0; k < 3 && tstar[t] < 0; k++) tstar[t] = star[v[k]];
-        star_off[tstar[t] + 2]++;
+        unified_corners(&I, &W, ni, u, v);
+        group[u] = -1;
+        for (int k = 0; k < 3 && group[u] < 0; k++) group[u] = fidx[v[k]];
+        key[u] = group[u] + 1;
     }
-    for (int64_t k = 0; k < n_star + 1; k++) star_off[k + 1] += star_off[k];
-    for (int64_t t = 0; t < ni; t++) order[star_off[tstar[t] + 1]++] = (int32_t)t;
-    /* star_off[g] .. star_off[g + 1]: group g - 1 (g = 0: main) */
-    for (int64_t k = n_star; k >= 0; k--) star_off[k + 1] = star_off[k];
-    star_off[0] = 0;
-    for (int64_t t = 0; t < nw; t++) wall_ids[t] = (int32_t)t;
-    /* trees over the clipped boxes: the wall, the main inner group, each star */
-    st = clipped_tree(&W, wall_ids, nw, r, &tw, d);
-    hbli_bvh tmain;
-    memset(&tmain, 0, sizeof tmain);
-    if (st == HBL_OK) st = clipped_tree(&I, order, star_off[1], r, &tmain, d);
-    for (int32_t k = 0; st == HBL_OK && k < n_star; k++)
-        st = clipped_tree(&I, order + star_off[k + 1], star_off[k + 2] - star_off[k + 1], r,
-                          &ts[k], d);
-    if (st == HBL_OK) {
-        /* inner pairs: within the main group; a star with the main group and with the
-         * later stars; Q_I with Q_s */
-        cand_ctx c = {cs, &I, &I, NULL, order, 0, 1};
-        if (star_off[1] > 0) hbli_bvh_self_pairs(&tmain, cand_self, &c);
-        for (int64_t t = 0; t < ni && !cs->failed; t++) {
-            int32_t v[3];
-            double lo[3], hi[3];
-            tri_corners(&I, t, v);
-            hbli_clipped_triangle_box(l->xyz, v, r, lo, hi);
-            c.t = t;
-            int g = tstar[t];
-            if (g >= 0) {
-                c.bmap = order;
-                if (star_off[1] > 0) hbli_bvh_query_box(&tmain, lo, hi, cand_query, &c);
-                for (int32_t k = g + 1; k < n_star && !cs->failed; k++) {
-                    c.bmap = order + star_off[k + 1];
-                    hbli_bvh_query_box(&ts[k], lo, hi, cand_query, &c);
-                }
-            }
-            cand_ctx cw = {cs, &I, &W, NULL, NULL, t, 0};
-            if (nw > 0) hbli_bvh_query_box(&tw, lo, hi, cand_query, &cw);
+    key_sort(nt, key, (int64_t)nf + 1, ord, off);
+    for (int64_t v = 0; v < nn; v++)
+        if (fidx[v] >= 0) {
+            int32_t k = fidx[v];
+            frame_init(&fr[k], l->xyz, (int32_t)v, &I, &W, ni, ord + off[k + 1],
+                       off[k + 2] - off[k + 1]);
         }
+    st = assign_groups(fr, nf, &I, &W, ni, nt, group, d);
+    if (st != HBL_OK) goto done;
+    /* members by group and kind: key 3 (g + 1) + 0 inner off the group's centre, 1
+     * inner at it, 2 wall */
+    for (int64_t u = 0; u < nt; u++) {
+        int kind = 2;
+        if (u < ni) {
+            int32_t v[3];
+            unified_corners(&I, &W, ni, u, v);
+            int32_t cv = group[u] >= 0 ? fr[group[u]].node : -1;
+            kind = v[0] == cv || v[1] == cv || v[2] == cv;
+        }
+        key[u] = 3 * (group[u] + 1) + kind;
     }
-    hbli_bvh_free(&tmain);
-    /* pairs inside each star, through the wedges at its centre */
-    for (int32_t k = 0; st == HBL_OK && k < n_star && !cs->failed; k++) {
-        int32_t cv = centre[k];
-        const double *pc = l->xyz + 3 * (int64_t)cv;
-        int64_t m = 0;
-        for (int64_t t = 0; t < ni; t++) {
-            int32_t v[3];
-            tri_corners(&I, t, v);
-            if (v[0] == cv || v[1] == cv || v[2] == cv) order[m++] = (int32_t)t;
-        }
-        double *lo = hbli_malloc((size_t)m * 3, sizeof(double));
-        double *hi = hbli_malloc((size_t)m * 3, sizeof(double));
-        if (!lo || !hi) {
-            free(lo);
-            free(hi);
-            st = hbli_nomem(d, "overlap arcs");
-            break;
-        }
-        for (int64_t i = 0; i < m; i++) {
-            int32_t v[3];
-            tri_corners(&I, order[i], v);
-            int j = v[0] == cv ? 0 : v[1] == cv ? 1 : 2;
-            arc_box(pc, l->xyz + 3 * (int64_t)v[(j + 1) % 3], l->xyz + 3 * (int64_t)v[(j + 2) % 3],
-                    lo + 3 * i, hi + 3 * i);
-        }
-        hbli_bvh ta;
-        st = hbli_bvh_build(&ta, (int32_t)m, lo, hi, d);
-        free(lo);
-        free(hi);
-        cand_ctx c = {cs, &I, &I, NULL, order, 0, 1};
-        if (st == HBL_OK) hbli_bvh_self_pairs(&ta, cand_self, &c);
-        hbli_bvh_free(&ta);
+    key_sort(nt, key, 3 * ((int64_t)nf + 1), ord, off);
+    st = near_lists(fr, nf, &I, &W, ni, nt, group, near, nnear, cap, d);
+    cand_ctx c = {cs, &I, &W, ni, NULL, 0};
+    for (int32_t g = -1; st == HBL_OK && g < nf && !cs->failed; g++) {
+        const int64_t *o = off + 3 * (g + 1);
+        st = frame_pairs(&c, fr, g, r, ord + o[0], o[1] - o[0], ord + o[1], o[2] - o[1],
+                         ord + o[2], o[3] - o[2], g >= 0 ? near[g] : NULL,
+                         g >= 0 ? nnear[g] : 0, d);
     }
+    /* pairs of two triangles at one Q_I centre: through the wedges */
+    for (int32_t k = 0; st == HBL_OK && k < nf && !cs->failed; k++)
+        if (fr[k].node >= l->nv + l->ne + l->nf) st = star_wedges(&c, fr[k].node, key, d);
     if (st == HBL_OK && cs->failed) st = hbli_nomem(d, "overlap pairs");
 done:
-    for (int32_t k = 0; ts && k < n_star; k++) hbli_bvh_free(&ts[k]);
-    free(ts);
-    hbli_bvh_free(&tw);
-    hbli_bvh_free(&ti_full);
-    hbli_bvh_free(&tw_full);
     free(cnt);
     free(r);
-    free(star);
-    free(tstar);
-    free(order);
-    free(wall_ids);
-    free(star_off);
-    free(centre);
+    free(fidx);
+    free(group);
+    free(ord);
+    free(key);
+    free(fr);
+    free(off);
+    for (int32_t k = 0; near && k < nf; k++) free(near[k]);
+    free(near);
+    free(nnear);
+    free(cap);
     return st;
 }
 
@@ -903,13 +1359,6 @@ static int ray_side(const double *p, const double *a, const double *b)
     return 0;
 }
 
-typedef struct ray_ctx {
-    const hbl_layer *l;
-    const double *p;
-    int crossings;
-    int on_wall;
-} ray_ctx;
-
 void hbli_ray_triangle(const double *p, const double *a, const double *b, const double *c3,
                        int *crossings, int *on_wall)
 {
@@ -931,15 +1380,135 @@ void hbli_ray_triangle(const double *p, const double *a, const double *b, const 
     if (s1 == s2 && s2 == s3) (*crossings)++;
 }
 
-static int ray_quad(void *user, int32_t w)
+/* ---- wall pieces for the rays -----------------------------------------------------------
+ *
+ * A ray along +x meets the boxes of every long wall sliver whose y and z ranges hold its
+ * start, so through a fan of m slivers each ray tests O(m) of them and the nodes O(m^2).
+ * The ray tree is therefore over pieces: a wall triangle much longer than wide is cut
+ * into up to PIECES_MAX strips across its longest extent (from the corner opposite its
+ * shortest edge, at equal fractions along the two edges from it), whose union is the
+ * triangle, each with the box of its four corners grown for their rounding. A ray that
+ * meets the closed triangle meets a piece, so testing the triangles of the pieces whose
+ * boxes it meets (each once per ray) counts the same crossings. */
+
+#define PIECES_MAX 16
+
+typedef struct piece_set {
+    int32_t *tri;     /* [n] wall triangle (2 q + i) of each piece */
+    int64_t n;
+    hbli_bvh tree;
+} piece_set;
+
+/* Strips of wall triangle t: their boxes into lo, hi (room for PIECES_MAX; NULL: only
+ * counted); their count. */
+static int tri_pieces(const hbl_layer *l, int64_t t, double *lo, double *hi)
+{
+    const int32_t *q = l->wall_vtx + 4 * (t / 2);
+    const double *x[3];
+    for (int k = 0; k < 3; k++) x[k] = l->xyz + 3 * (int64_t)q[quad_split[t % 2][k]];
+    double len[3]; /* len[k]: the edge opposite corner k */
+    for (int k = 0; k < 3; k++) {
+        double d2 = 0;
+        for (int c = 0; c < 3; c++) {
+            double e = x[(k + 1) % 3][c] - x[(k + 2) % 3][c];
+            d2 += e * e;
+        }
+        len[k] = sqrt(d2);
+    }
+    int a = 0;
+    for (int k = 1; k < 3; k++) a = len[k] < len[a] ? k : a;
+    double lmax = len[0] > len[1] ? len[0] : len[1];
+    lmax = len[2] > lmax ? len[2] : lmax;
+    double ratio = len[a] > 0 ? lmax / len[a] : PIECES_MAX * 4.0;
+    int n = ratio > 4.0 * PIECES_MAX ? PIECES_MAX : (int)ceil(ratio / 4);
+    n = n < 1 ? 1 : n;
+    if (!lo) return n;
+    const double *A = x[a], *B = x[(a + 1) % 3], *C = x[(a + 2) % 3];
+    double m = 0;
+    for (int k = 0; k < 3; k++)
+        for (int c = 0; c < 3; c++) m = fabs(x[k][c]) > m ? fabs(x[k][c]) : m;
+    m *= 1e-12;
+    for (int i = 0; i < n; i++) {
+        double t0 = (double)i / n, t1 = (double)(i + 1) / n;
+        if (i == n - 1) t1 = 1;
+        for (int c = 0; c < 3; c++) {
+            double p[4] = {A[c] + t0 * (B[c] - A[c]), A[c] + t0 * (C[c] - A[c]),
+                           i == n - 1 ? B[c] : A[c] + t1 * (B[c] - A[c]),
+                           i == n - 1 ? C[c] : A[c] + t1 * (C[c] - A[c])};
+            double lo_c = p[0], hi_c = p[0];
+            for (int k = 1; k < 4; k++) {
+                lo_c = p[k] < lo_c ? p[k] : lo_c;
+                hi_c = p[k] > hi_c ? p[k] : hi_c;
+            }
+            lo[3 * i + c] = lo_c - m;
+            hi[3 * i + c] = hi_c + m;
+        }
+    }
+    return n;
+}
+
+static void piece_set_free(piece_set *P)
+{
+    free(P->tri);
+    hbli_bvh_free(&P->tree);
+    memset(P, 0, sizeof *P);
+}
+
+static hbl_status piece_set_build(const hbl_layer *l, piece_set *P, hbl_diag *d)
+{
+    memset(P, 0, sizeof *P);
+    int64_t nt = 2 * l->n_wall, np = 0;
+    for (int64_t t = 0; t < nt; t++) np += tri_pieces(l, t, NULL, NULL);
+    if (np > INT32_MAX) return hbli_nomem(d, "wall pieces");
+    size_t nz = (size_t)(np > 0 ? np : 1);
+    double *lo = hbli_malloc(nz * 3, sizeof(double)), *hi = hbli_malloc(nz * 3, sizeof(double));
+    P->tri = hbli_malloc(nz, sizeof(int32_t));
+    hbl_status st = HBL_OK;
+    if (!lo || !hi || !P->tri) st = hbli_nomem(d, "wall pieces");
+    for (int64_t t = 0; st == HBL_OK && t < nt; t++) {
+        int k = tri_pieces(l, t, lo + 3 * P->n, hi + 3 * P->n);
+        for (int i = 0; i < k; i++) P->tri[P->n + i] = (int32_t)t;
+        P->n += k;
+    }
+    if (st == HBL_OK && P->n > 0) st = hbli_bvh_build_morton(&P->tree, (int32_t)P->n, lo, hi, d);
+    free(lo);
+    free(hi);
+    return st;
+}
+
+typedef struct ray_ctx {
+    const hbl_layer *l;
+    const piece_set *P;
+    int32_t *stamp;  /* [2 n_wall] the last ray that tested each triangle (+1) */
+    int32_t ray;
+    int axis, sign;  /* the ray goes along sign e_axis */
+    double p[3];     /* its start, in the ray's frame (ray_frame) */
+    int crossings;
+    int on_wall;
+} ray_ctx;
+
+/* x in the frame where the ray's direction sign e_axis is +x: (sign x_axis, x_axis+1,
+ * x_axis+2), a signed permutation, exact. The parity of the crossings, and being on the
+ * wall, do not depend on the frame; the ray, tilted symbolically in it, still passes
+ * through no edge or vertex. */
+static void ray_frame(int axis, int sign, const double *x, double *y)
+{
+    y[0] = sign * x[axis];
+    y[1] = x[(axis + 1) % 3];
+    y[2] = x[(axis + 2) % 3];
+}
+
+static int ray_piece(void *user, int32_t i)
 {
     ray_ctx *c = user;
-    const int32_t *q = c->l->wall_vtx + 4 * (int64_t)w;
-    for (int i = 0; i < 2; i++) {
-        const double *x[3];
-        for (int k = 0; k < 3; k++) x[k] = c->l->xyz + 3 * (int64_t)q[quad_split[i][k]];
-        hbli_ray_triangle(c->p, x[0], x[1], x[2], &c->crossings, &c->on_wall);
-    }
+    int32_t t = c->P->tri[i];
+    if (c->stamp[t] == c->ray) return 0; /* its triangle is tested already */
+    c->stamp[t] = c->ray;
+    const int32_t *q = c->l->wall_vtx + 4 * (int64_t)(t / 2);
+    double x[3][3];
+    for (int k = 0; k < 3; k++)
+        ray_frame(c->axis, c->sign, c->l->xyz + 3 * (int64_t)q[quad_split[t % 2][k]], x[k]);
+    hbli_ray_triangle(c->p, x[0], x[1], x[2], &c->crossings, &c->on_wall);
     return c->on_wall; /* on the wall: no need to look further */
 }
 
@@ -955,33 +1524,66 @@ hbl_status hbl_layer_outside_nodes(const hbl_layer *l, int64_t *n, int32_t **nod
         return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0,
                          "hbl_layer_outside_nodes: %lld surface nodes in a layer of %lld",
                          (long long)first, (long long)l->n_nodes);
-    hbli_bvh tw;
-    st = quad_tree(l->xyz, l->n_wall, l->wall_vtx, &tw, d);
-    if (st != HBL_OK) return st;
-    double xmax = -INFINITY;
-    for (int64_t i = 0; i < 4 * l->n_wall; i++) {
-        double x = l->xyz[3 * (int64_t)l->wall_vtx[i]];
-        xmax = x > xmax ? x : xmax;
+    piece_set P;
+    st = piece_set_build(l, &P, d);
+    int32_t *stamp = hbli_calloc((size_t)(2 * l->n_wall > 0 ? 2 * l->n_wall : 1), sizeof(int32_t));
+    if (st == HBL_OK && !stamp) st = hbli_nomem(d, "outside nodes");
+    if (st != HBL_OK) {
+        piece_set_free(&P);
+        free(stamp);
+        return st;
     }
+    /* the wall's box: each ray goes to its nearest face (short rays meet few pieces) */
+    double blo[3] = {INFINITY, INFINITY, INFINITY}, bhi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (int64_t i = 0; i < 4 * l->n_wall; i++)
+        for (int k = 0; k < 3; k++) {
+            double x = l->xyz[3 * (int64_t)l->wall_vtx[i] + k];
+            blo[k] = x < blo[k] ? x : blo[k];
+            bhi[k] = x > bhi[k] ? x : bhi[k];
+        }
     int32_t *out = NULL;
     int64_t cnt = 0, cap = 0;
     for (int64_t v = first; v < l->n_nodes; v++) {
         const double *p = l->xyz + 3 * v;
-        ray_ctx c = {l, p, 0, 0};
-        if (l->n_wall && p[0] <= xmax) {
-            double hi[3] = {xmax, p[1], p[2]};
-            hbli_bvh_query_box(&tw, p, hi, ray_quad, &c);
+        /* (stamps: ray ids 1, 2, ...; wrapped back to 1 after INT32_MAX with a reset) */
+        int32_t ray = (int32_t)((v - first) % INT32_MAX) + 1;
+        if (ray == 1 && v > first) memset(stamp, 0, (size_t)(2 * l->n_wall) * sizeof(int32_t));
+        ray_ctx c = {l, &P, stamp, ray, 0, 1, {0, 0, 0}, 0, 0};
+        int inbox = P.n > 0;
+        double best = INFINITY;
+        for (int k = 0; k < 3; k++) {
+            if (!(p[k] >= blo[k] && p[k] <= bhi[k])) inbox = 0; /* outside the box */
+            if (bhi[k] - p[k] < best) {
+                best = bhi[k] - p[k];
+                c.axis = k;
+                c.sign = 1;
+            }
+            if (p[k] - blo[k] < best) {
+                best = p[k] - blo[k];
+                c.axis = k;
+                c.sign = -1;
+            }
+        }
+        if (inbox) {
+            double lo[3], hi[3];
+            for (int k = 0; k < 3; k++) lo[k] = hi[k] = p[k];
+            if (c.sign > 0) hi[c.axis] = bhi[c.axis];
+            else lo[c.axis] = blo[c.axis];
+            ray_frame(c.axis, c.sign, p, c.p);
+            hbli_bvh_query_box(&P.tree, lo, hi, ray_piece, &c);
         }
         if (c.on_wall || c.crossings % 2 == 0) {
             if (hbli_grow((void **)&out, &cap, cnt + 1, sizeof(int32_t))) {
                 free(out);
-                hbli_bvh_free(&tw);
+                piece_set_free(&P);
+                free(stamp);
                 return hbli_nomem(d, "outside nodes");
             }
             out[cnt++] = (int32_t)v;
         }
     }
-    hbli_bvh_free(&tw);
+    piece_set_free(&P);
+    free(stamp);
     *n = cnt;
     *nodes = out;
     return HBL_OK;

@@ -404,7 +404,11 @@ static int corner_normals(const hbl_surface *s, int32_t v, double (*cn)[3], int 
     const double *x = s->xyz + 3 * (int64_t)v;
     int64_t o = s->star_off[v], m = s->star_off[v + 1] - o;
     int cnt = 0;
-    for (int64_t k = 0; k < m && cnt < cap; k++) {
+    /* (beyond cap corners, cap of them spread evenly around the star, not the first cap
+     * of a long fan, which lean to one side of it) */
+    int64_t ns = m <= cap ? m : cap;
+    for (int64_t j = 0; j < ns; j++) {
+        int64_t k = m <= cap ? j : j * m / cap;
         double a[3], b[3], c[3];
         hbli_sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + k], v), x, a);
         hbli_sub3(s->xyz + 3 * (int64_t)other_end(s, s->star_edge[o + (k + 1) % m], v), x, b);
@@ -714,7 +718,13 @@ static void vertex_directions(const hbl_surface *s, const hbl_layer *l, int32_t 
          * 18 -> 20, mambo_S9 27 -> 33, own_pinched_ridge 5 -> 6 inverted hexes) */
         const double *fnv[64];
         int cnt = 0;
-        for (int32_t k = 0; k < m && cnt < 64; k++) fnv[cnt++] = p->fn + 3 * (int64_t)p->star_face[k];
+        /* (beyond 64 faces, 64 spread evenly around the star: the first 64 of a fan of
+         * 2000 slivers span 12 degrees of it and tilted the cone apex's layer edge by 45
+         * degrees, inverting most of its hexes) */
+        for (int32_t j = 0; j < m && j < 64; j++) {
+            int32_t k = m <= 64 ? j : (int32_t)((int64_t)j * m / 64);
+            fnv[cnt++] = p->fn + 3 * (int64_t)p->star_face[k];
+        }
         offset_vector(fnv, cnt, p->vdir);
         if (!(hbli_dot3(p->vdir, n) > 0.2)) memcpy(p->vdir, n, sizeof n);
     }
@@ -1249,24 +1259,29 @@ uint8_t *hbli_flat_fold_vertices(const hbl_surface *s, const double *alpha, int 
 }
 
 /* The layer without the hexes of the vertices in skip (their corner 0), for the untangler:
- * hex corners and targets copied into *hv and *rf (owned); 0 when none is skipped (the
- * layer's own arrays are used), -1 when out of memory. */
+ * hex corners, targets and fan marks (fan: NULL or [n_hexes]) copied into *hv, *rf and
+ * *fm (owned); 0 when none is skipped (the layer's own arrays are used), -1 when out of
+ * memory. */
 static int64_t hexes_without(const hbl_layer *l, const double *ref, const uint8_t *skip,
-                             int32_t **hv, double **rf)
+                             const uint8_t *fan, int32_t **hv, double **rf, uint8_t **fm)
 {
     *hv = NULL;
     *rf = NULL;
+    *fm = NULL;
     if (!skip) return 0;
     int64_t n = 0;
     for (int64_t h = 0; h < l->n_hexes; h++) n += !skip[l->hex_vtx[8 * h]];
     if (n == l->n_hexes) return 0;
     *hv = hbli_malloc((size_t)(n > 0 ? n : 1) * 8, sizeof(int32_t));
     *rf = hbli_malloc((size_t)(n > 0 ? n : 1) * 72, sizeof(double));
-    if (!*hv || !*rf) {
+    *fm = fan ? hbli_malloc((size_t)(n > 0 ? n : 1), 1) : NULL;
+    if (!*hv || !*rf || (fan && !*fm)) {
         free(*hv);
         free(*rf);
+        free(*fm);
         *hv = NULL;
         *rf = NULL;
+        *fm = NULL;
         return -1;
     }
     int64_t k = 0;
@@ -1274,9 +1289,48 @@ static int64_t hexes_without(const hbl_layer *l, const double *ref, const uint8_
         if (skip[l->hex_vtx[8 * h]]) continue;
         memcpy(*hv + 8 * k, l->hex_vtx + 8 * h, 8 * sizeof(int32_t));
         memcpy(*rf + 72 * k, ref + 72 * h, 72 * sizeof(double));
+        if (fan) (*fm)[k] = fan[h];
         k++;
     }
     return n;
+}
+
+/* Hexes of fans (NULL when there are none; *oom on failure): those whose wall quad is a
+ * corner of a face with more than HBLI_P1_MAX_M sides or with a corner of more than
+ * HBLI_P1_MAX_M edges (the vertices that keep the extrusion, decompose.c), marked for
+ * the untangler's fan_hexes. */
+static uint8_t *fan_hexes(const hbl_surface *s, const hbl_layer *l, int *oom)
+{
+    *oom = 0;
+    uint8_t *ff = NULL;
+    for (int32_t f = 0; f < s->nf; f++) {
+        int fan = s->f_off[f + 1] - s->f_off[f] > HBLI_P1_MAX_M;
+        for (int64_t k = s->f_off[f]; k < s->f_off[f + 1] && !fan; k++) {
+            int32_t v = s->f_vtx[k];
+            fan = s->star_off[v + 1] - s->star_off[v] > HBLI_P1_MAX_M;
+        }
+        if (!fan) continue;
+        if (!ff && !(ff = hbli_calloc((size_t)s->nf, 1))) {
+            *oom = 1;
+            return NULL;
+        }
+        ff[f] = 1;
+    }
+    if (!ff) return NULL;
+    uint8_t *m = hbli_calloc((size_t)(l->n_hexes > 0 ? l->n_hexes : 1), 1);
+    if (!m) {
+        free(ff);
+        *oom = 1;
+        return NULL;
+    }
+    int64_t f0 = (int64_t)s->nv + s->ne, f1 = f0 + s->nf;
+    for (int64_t h = 0; h < l->n_hexes; h++)
+        for (int c = 0; c < 8; c++) {
+            int64_t v = l->hex_vtx[8 * h + c];
+            if (v >= f0 && v < f1 && ff[v - f0]) m[h] = 1;
+        }
+    free(ff);
+    return m;
 }
 
 static hbl_status untangle_hexes(hbl_layer *l, const uint8_t *fixed, int64_t nh,
@@ -1292,14 +1346,18 @@ static hbl_status untangle_layer(hbl_layer *l, const uint8_t *fixed, const doubl
 {
     int32_t *hv;
     double *rf;
-    int64_t n = hexes_without(l, ref, skip, &hv, &rf);
+    uint8_t *fm;
+    int64_t n = hexes_without(l, ref, skip, uo->fan_hexes, &hv, &rf, &fm);
     if (n < 0) return hbli_nomem(d, "layer geometry");
-    hbl_status st = n == 0 && !hv ? untangle_hexes(l, fixed, l->n_hexes, l->hex_vtx, ref, uo,
+    hbl_untangle_options o = *uo;
+    if (fm) o.fan_hexes = fm;
+    hbl_status st = n == 0 && !hv ? untangle_hexes(l, fixed, l->n_hexes, l->hex_vtx, ref, &o,
                                                    two_phase, deadline, r, d)
-                                  : untangle_hexes(l, fixed, n, hv, rf, uo, two_phase,
+                                  : untangle_hexes(l, fixed, n, hv, rf, &o, two_phase,
                                                    deadline, r, d);
     free(hv);
     free(rf);
+    free(fm);
     return st;
 }
 
@@ -1358,12 +1416,15 @@ typedef struct best_state {
     double *xyz;          /* inner nodes only */
     double *scale;
     int32_t *overlap;
+    int32_t *outside;     /* the nodes outside the volume at these positions */
+    int outside_known;    /* 0: not listed (a caller without the checks) */
     hbl_untangle_result untangle;
 } best_state;
 
 static int best_consider(best_state *b, const hbl_layer *l, int64_t ns, const double *scale,
                          int32_t nv, int64_t n_overlaps, const int32_t *overlap,
-                         int64_t n_outside, const hbl_untangle_result *ur, int round)
+                         int64_t n_outside, const int32_t *outside,
+                         const hbl_untangle_result *ur, int round)
 {
     hbl_mesh_quality q;
     hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &q);
@@ -1385,8 +1446,20 @@ static int best_consider(best_state *b, const hbl_layer *l, int64_t ns, const do
         if (!ov) return -1;
         memcpy(ov, overlap, (size_t)n_overlaps * 2 * sizeof(int32_t));
     }
+    int32_t *out = NULL;
+    if (outside && n_outside > 0) {
+        out = hbli_malloc((size_t)n_outside, sizeof(int32_t));
+        if (!out) {
+            free(ov);
+            return -1;
+        }
+        memcpy(out, outside, (size_t)n_outside * sizeof(int32_t));
+    }
     free(b->overlap);
     b->overlap = ov;
+    free(b->outside);
+    b->outside = out;
+    b->outside_known = outside != NULL || n_outside == 0;
     b->round = round;
     b->inverted = q.n_inverted;
     b->n_overlaps = n_overlaps;
@@ -1465,6 +1538,10 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     uint8_t *folded = st == HBL_OK ? hbli_flat_fold_vertices(s, edge_alpha, &oom) : NULL;
     hbl_ideal_free(&own_angles);
     if (oom && st == HBL_OK) st = hbli_nomem(d, "layer geometry");
+    /* the caller's own untangle options keep their fan marks (or none) */
+    uint8_t *fans = st == HBL_OK && !(o && o->untangle) ? fan_hexes(s, l, &oom) : NULL;
+    if (oom && st == HBL_OK) st = hbli_nomem(d, "layer geometry");
+    if (fans) uo.fan_hexes = fans;
     if (st == HBL_OK && kept)
         memcpy(kept, l->xyz + 3 * ns, (size_t)(l->n_nodes - ns) * 3 * sizeof(double));
     if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
@@ -1508,7 +1585,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             if (st != HBL_OK) break;
             int64_t bad = (thin_overlaps ? r->n_overlaps + r->n_outside : 0) + count_inverted(l);
             if (best_consider(&best, l, ns, scale, s->nv, r->n_overlaps, r->overlap,
-                              r->n_outside, NULL, round + 1) < 0) {
+                              r->n_outside, do_overlaps ? r->outside : NULL, NULL,
+                              round + 1) < 0) {
                 st = hbli_nomem(d, "layer geometry");
                 break;
             }
@@ -1573,7 +1651,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             if (st != HBL_OK) break;
         }
         if (best_consider(&best, l, ns, scale, s->nv, r->n_overlaps, r->overlap, r->n_outside,
-                          do_untangle ? &r->untangle : NULL, round + 1) < 0) {
+                          do_overlaps ? r->outside : NULL, do_untangle ? &r->untangle : NULL,
+                          round + 1) < 0) {
             st = hbli_nomem(d, "layer geometry");
             break;
         }
@@ -1599,10 +1678,16 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         r->overlap = best.overlap;
         best.overlap = NULL;
         r->n_overlaps = best.n_overlaps;
-        free(r->outside); /* not kept with the state: listed again for its positions */
+        free(r->outside); /* the list kept with the state (the same positions) */
         r->outside = NULL;
         r->n_outside = 0;
-        if (do_overlaps) st = hbl_layer_outside_nodes(l, &r->n_outside, &r->outside, d);
+        if (do_overlaps && best.outside_known) {
+            r->outside = best.outside;
+            r->n_outside = best.outside ? best.n_outside : 0;
+            best.outside = NULL;
+        } else if (do_overlaps) {
+            st = hbl_layer_outside_nodes(l, &r->n_outside, &r->outside, d);
+        }
         if (best.untangle.seconds > 0 || best.untangle.n_problems > 0) r->untangle = best.untangle;
         r->best_round = best.round;
         r->scale = best.scale;
@@ -1643,9 +1728,11 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     free(bound_anchor);
     free(bound_radius);
     free(folded);
+    free(fans);
     free(best.xyz);
     free(best.scale);
     free(best.overlap);
+    free(best.outside);
     free(kept);
     return st;
 }

@@ -58,6 +58,7 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     o->no_grow_unsolved = 0;
     o->anchor = NULL;
     o->radius = NULL;
+    o->fan_hexes = NULL;
     /* 1e-6: ten times finer than the outer test (outer_ftol); at inner_ftol's 1e-7 the
      * last 11 of 27 L-BFGS iterations on the 262k-hex twisted grid (valid from the
      * harmonic start) gained 5e-6 of E and no min SJ */
@@ -391,6 +392,7 @@ typedef struct mesh {
     int64_t *vh_off; /* [np+1] */
     int32_t *vh;     /* [8 nh] hexes around each vertex */
     const double *anchor, *radius; /* the bound of hbl_untangle_options, or NULL */
+    const uint8_t *fan;            /* hbl_untangle_options.fan_hexes, or NULL */
 } mesh;
 
 static int is_fixed(const mesh *M, int32_t v) { return M->fixed && M->fixed[v]; }
@@ -459,6 +461,38 @@ static double hex_sj(const mesh *M, int64_t h)
     return hbl_hex_scaled_jacobian((const double(*)[3])p);
 }
 
+/* Below this bound on its scaled Jacobian a poor hex of a fan (fan_hexes) is not worth
+ * smoothing: a sliver of a fan of 2000 faces (wall corners of 0.2 degrees) stays below it
+ * whatever the free nodes do, and smoothing 8000 of them took the whole geometry budget
+ * (no progress). Elsewhere such hexes still seed cavities: on mambo_S9 their smoothing
+ * helps the hexes around them. */
+#define FIXED_SJ_HOPELESS 0.01
+
+/* The least sine of the angle between two edges from a fixed corner to fixed nodes: the
+ * scaled Jacobian of that corner (det / product of the edge lengths) is at most it, so the
+ * hex's is too, wherever its free nodes go. 1 when no corner has two fixed edges. */
+static double fixed_angle_bound(const mesh *M, int64_t h, const double p[8][3])
+{
+    const int32_t *v = M->hv + 8 * h;
+    double bound = 1;
+    for (int c = 0; c < 8; c++) {
+        if (!is_fixed(M, v[c])) continue;
+        const int8_t *cn = hbli_hex_corner[c];
+        for (int i = 1; i < 4; i++)
+            for (int j = i + 1; j < 4; j++) {
+                if (!is_fixed(M, v[cn[i]]) || !is_fixed(M, v[cn[j]])) continue;
+                double a[3], b[3], x[3];
+                hbli_sub3(p[cn[i]], p[c], a);
+                hbli_sub3(p[cn[j]], p[c], b);
+                hbli_cross3(a, b, x);
+                double la = sqrt(hbli_dot3(a, a)), lb = sqrt(hbli_dot3(b, b));
+                double sn = la > 0 && lb > 0 ? sqrt(hbli_dot3(x, x)) / (la * lb) : 0;
+                bound = sn < bound ? sn : bound;
+            }
+    }
+    return bound;
+}
+
 /* A hex worth a cavity: inverted with a repairable corner, or below the quality
  * threshold with a free vertex at its worst corner (else no motion can improve it). */
 static int needs_work(const mesh *M, int64_t h, double sj_threshold)
@@ -486,6 +520,8 @@ static int needs_work(const mesh *M, int64_t h, double sj_threshold)
         }
     }
     const int32_t *v = M->hv + 8 * h;
+    if (M->fan && M->fan[h] && fixed_angle_bound(M, h, (const double(*)[3])p) < FIXED_SJ_HOPELESS)
+        return 0;
     const int8_t *cn = hbli_hex_corner[worst];
     for (int k = 0; k < 4; k++)
         if (!is_fixed(M, v[cn[k]])) return 1;
@@ -1639,7 +1675,8 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
     hbl_status st = check_input(n_points, xyz, n_hexes, hex_vtx, &o, d);
     if (st != HBL_OK) return st;
 
-    mesh M = {n_points, n_hexes, xyz, fixed, hex_vtx, ref, NULL, NULL, o.anchor, o.radius};
+    mesh M = {n_points, n_hexes, xyz, fixed, hex_vtx, ref, NULL, NULL, o.anchor, o.radius,
+              o.fan_hexes};
     scratch W = {0};
     st = build_adjacency(&M, d);
     if (st != HBL_OK) goto done;
@@ -1730,7 +1767,7 @@ double hbli_untangle_energy(int64_t n_points, const double *xyz, const uint8_t *
                             double eps, double theta, double *grad)
 {
     mesh M = {n_points, n_hexes, (double *)(uintptr_t)xyz, fixed, hex_vtx, ref, NULL, NULL,
-              NULL, NULL};
+              NULL, NULL, NULL};
     scratch W = {0};
     problem P;
     double E = NAN;

@@ -965,6 +965,139 @@ TEST(stars_same_pairs_as_boxes)
     hbl_mesh_result_free(&res);
 }
 
+/* A cone over an m-gon: an apex fan of m sliver triangles and one m-gon base (split
+ * into m quads around its face node), the two centres of a fan of valence m. */
+static void cone_soup(hbl_soup *s, int m)
+{
+    memset(s, 0, sizeof *s);
+    s->n_points = m + 1;
+    s->xyz = malloc((size_t)s->n_points * 3 * sizeof(double));
+    s->n_faces = m + 1;
+    s->face_off = malloc(((size_t)s->n_faces + 1) * sizeof(int64_t));
+    s->face_vtx = malloc((size_t)m * 4 * sizeof(int32_t));
+    s->xyz[0] = s->xyz[1] = 0;
+    s->xyz[2] = 1;
+    for (int k = 0; k < m; k++) {
+        double a = 2 * 3.14159265358979323846 * k / m;
+        s->xyz[3 * (k + 1)] = cos(a);
+        s->xyz[3 * (k + 1) + 1] = sin(a);
+        s->xyz[3 * (k + 1) + 2] = 0;
+    }
+    int64_t o = 0;
+    for (int k = 0; k < m; k++) {
+        s->face_off[k] = o;
+        s->face_vtx[o++] = 0;
+        s->face_vtx[o++] = 1 + k;
+        s->face_vtx[o++] = 1 + (k + 1) % m;
+    }
+    s->face_off[m] = o;
+    for (int k = m - 1; k >= 0; k--) s->face_vtx[o++] = 1 + k;
+    s->face_off[m + 1] = o;
+}
+
+/* Nodes outside by the +x ray against every wall triangle (no tree, no pieces). */
+static int64_t brute_outside(const hbl_layer *l, uint8_t *out)
+{
+    int64_t ns = (int64_t)l->nv + l->ne + l->nf, n = 0;
+    static const int split[2][3] = {{0, 1, 2}, {0, 2, 3}};
+    for (int64_t v = ns; v < l->n_nodes; v++) {
+        int crossings = 0, on_wall = 0;
+        for (int64_t q = 0; q < l->n_wall && !on_wall; q++)
+            for (int i = 0; i < 2; i++) {
+                const int32_t *w = l->wall_vtx + 4 * q;
+                hbli_ray_triangle(l->xyz + 3 * v, l->xyz + 3 * (int64_t)w[split[i][0]],
+                                  l->xyz + 3 * (int64_t)w[split[i][1]],
+                                  l->xyz + 3 * (int64_t)w[split[i][2]], &crossings, &on_wall);
+            }
+        out[v - ns] = (uint8_t)(on_wall || crossings % 2 == 0);
+        n += out[v - ns];
+    }
+    return n;
+}
+
+/* Fans of valence 300 (issue 15 item 6): the frames of the overlap candidates and the
+ * wall pieces of the rays give what the plain box test and the brute-force rays give,
+ * on the layer as built and jittered into folds, crossings of the wall and nodes outside;
+ * and a real overlap is found: one inner node of the apex fan pushed through the base. */
+TEST(fan_cone_same_as_brute_force)
+{
+    hbl_soup soup;
+    cone_soup(&soup, 300);
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.no_geometry = 1;
+    o.extrude = 1;
+    hbl_mesh_result res;
+    hbl_diag d = {0};
+    CHECK(hbl_mesh_soup(&soup, "cone", &o, &res, &d) == HBL_OK);
+    hbl_soup_free(&soup);
+    hbl_layer *l = &res.layer;
+    double *orig = malloc((size_t)l->n_nodes * 3 * sizeof(double));
+    memcpy(orig, l->xyz, (size_t)l->n_nodes * 3 * sizeof(double));
+    int64_t ns = (int64_t)l->nv + l->ne + l->nf;
+    uint8_t *ref = malloc((size_t)(l->n_nodes - ns + 1));
+    uint64_t seed = 777;
+    int64_t total = 0, total_out = 0;
+    for (int trial = 0; trial < 6; trial++) {
+        double amp = trial == 0 ? 0 : 0.01 * (double)(1 << trial);
+        for (int64_t v = ns; v < l->n_nodes; v++)
+            for (int c = 0; c < 3; c++) {
+                double x = orig[3 * v + c] + amp * (double)rnd_range(&seed, -1000, 1000) / 1000;
+                if (trial % 2) x = round(x * 32) / 32;
+                l->xyz[3 * v + c] = x;
+            }
+        int64_t n1, n2, no;
+        int32_t *p1, *p2, *out;
+        CHECK(hbl_layer_overlaps(l, &n1, &p1, &d) == HBL_OK);
+        CHECK(hbli_layer_overlaps_reference(l, &n2, &p2, &d) == HBL_OK);
+        CHECKF(n1 == n2, "trial %d: %lld pairs, the box test %lld", trial, (long long)n1,
+               (long long)n2);
+        if (n1 == n2 && n1 > 0) CHECK(!memcmp(p1, p2, (size_t)n1 * 2 * sizeof(int32_t)));
+        CHECK(hbl_layer_outside_nodes(l, &no, &out, &d) == HBL_OK);
+        int64_t nr = brute_outside(l, ref), j = 0, bad = 0;
+        for (int64_t v = ns; v < l->n_nodes; v++) {
+            int listed = j < no && out[j] == v;
+            j += listed;
+            bad += listed != ref[v - ns];
+        }
+        CHECKF(bad == 0 && no == nr, "trial %d: %lld nodes disagree (%lld listed, %lld)", trial,
+               (long long)bad, (long long)no, (long long)nr);
+        total += n2;
+        total_out += nr;
+        free(p1);
+        free(p2);
+        free(out);
+    }
+    CHECK(total > 0 && total_out > 0); /* the jitter made overlaps and outside nodes */
+    /* the layer as built, then the inner node above the base's face node pushed 2 below it:
+     * its quads cross the base (Q_s) and the nodes is outside */
+    memcpy(l->xyz, orig, (size_t)l->n_nodes * 3 * sizeof(double));
+    int64_t c = -1;
+    for (int64_t v = ns; v < l->n_nodes; v++)
+        if (fabs(l->xyz[3 * v]) < 1e-9 && fabs(l->xyz[3 * v + 1]) < 1e-9 && l->xyz[3 * v + 2] < 0.5)
+            c = v;
+    CHECK(c >= 0);
+    if (c >= 0) {
+        l->xyz[3 * c + 2] = -2;
+        int64_t n1, no;
+        int32_t *p1, *out;
+        CHECK(hbl_layer_overlaps(l, &n1, &p1, &d) == HBL_OK);
+        int wall_pair = 0;
+        for (int64_t k = 0; k < n1; k++) wall_pair |= p1[2 * k] < l->n_wall;
+        CHECKF(n1 > 0 && wall_pair, "%lld pairs, none with the wall", (long long)n1);
+        CHECK(hbl_layer_outside_nodes(l, &no, &out, &d) == HBL_OK);
+        int found = 0;
+        for (int64_t k = 0; k < no; k++) found |= out[k] == c;
+        CHECK(found);
+        free(p1);
+        free(out);
+    }
+    memcpy(l->xyz, orig, (size_t)l->n_nodes * 3 * sizeof(double));
+    free(orig);
+    free(ref);
+    hbl_mesh_result_free(&res);
+}
+
 int main(int argc, char **argv)
 {
     (void)tm_flip; /* testmesh.h helpers this file does not need */
@@ -980,5 +1113,6 @@ int main(int argc, char **argv)
     RUN(zero_determinant_is_inverted);
     RUN(slab_beside_fine_far_component);
     RUN(stars_same_pairs_as_boxes);
+    RUN(fan_cone_same_as_brute_force);
     TEST_MAIN_END();
 }
