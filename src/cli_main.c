@@ -320,6 +320,7 @@ static int run_main(main_args *a)
     int rc = hbl_cli_read(a->in, a->fmt, &soup, &d);
     if (rc) return rc;
     double t_read = wall_now() - t0;
+    int64_t rss_read = hbl_peak_rss_bytes();
     if (a->verbosity >= 1)
         fprintf(stderr, "Info    : read %s: %lld points, %lld faces, %.3f s\n", a->in,
                 (long long)soup.n_points, (long long)soup.n_faces, t_read);
@@ -340,7 +341,10 @@ static int run_main(main_args *a)
     rc = stage_outputs(a, out_fmt, &res, staged, &d);
     hbl_report *r = &res.report;
     r->t_read = t_read;
+    r->rss_read = rss_read;
     r->t_write = wall_now() - t1;
+    r->rss_write = hbl_peak_rss_bytes();
+    if (r->rss_write >= 0) r->peak_rss = r->rss_write;
     r->t_total += t_read + r->t_write;
     if (!rc && a->report) rc = stage_report(a->report, r, &staged[2], &json, &d);
     for (int k = 0; k < 3 && !rc; k++)

@@ -10,6 +10,9 @@
 #include <float.h>
 #include <math.h>
 #include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 #include <time.h>
 
 const char *hbl_version(void) { return HBL_VERSION_STRING; }
@@ -121,6 +124,27 @@ int hbli_grow(void **p, int64_t *cap, int64_t need, size_t size)
     *p = q;
     *cap = nc;
     return 0;
+}
+
+int64_t hbl_peak_rss_bytes(void)
+{
+#if defined(__linux__)
+    FILE *f = fopen("/proc/self/status", "r");
+    if (!f) return -1;
+    char line[256];
+    long long kb = -1;
+    while (fgets(line, sizeof line, f))
+        if (!strncmp(line, "VmHWM:", 6)) {
+            char *end;
+            kb = strtoll(line + 6, &end, 10);
+            if (end == line + 6) kb = -1;
+            break;
+        }
+    fclose(f);
+    return kb >= 0 ? (int64_t)kb * 1024 : -1;
+#else
+    return -1;
+#endif
 }
 
 double hbli_now(void)

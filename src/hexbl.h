@@ -797,6 +797,9 @@ typedef struct hbl_untangle_options {
     const double *radius;
     double polish_ftol;  /* inner_ftol once the mesh is valid (eps at its floor: polishing,
                             not untangling), if larger (1e-6) */
+    int ref_diagonal;    /* 1: the targets ref hold only the diagonal of each corner's
+                            matrix, [24 n_hexes] (3 per corner, the rest 0): a third of the
+                            memory (hbl_layer_geometry's targets are diagonal); 0: [72] */
     const uint8_t *fan_hexes; /* [n_hexes] or NULL: a marked hex (hbl_layer_geometry marks
                             those of faces with more than 64 sides or a corner of more
                             than 64 edges) below sj_threshold is no cavity seed when a
@@ -1073,6 +1076,10 @@ typedef struct hbl_stuck_vertex {
  * a stage that did not run has time NAN (null in the JSON). t_read and t_write are the
  * caller's (NAN unless it sets them); t_total is the pipeline's own wall time, a caller
  * that reads and writes adds its times to it before printing. */
+/* Peak resident set size of the calling process so far, in bytes (VmHWM of
+ * /proc/self/status); -1 where the system does not tell (not Linux). */
+int64_t hbl_peak_rss_bytes(void);
+
 typedef struct hbl_report {
     char input[256];          /* name given to the pipeline */
     int extrude;              /* 1: all-2 valences (no solver) */
@@ -1083,6 +1090,11 @@ typedef struct hbl_report {
     /* per-stage times */
     double t_read, t_surface, t_ideal, t_constraints, t_solve, t_layer, t_validate,
         t_geometry, t_extrusion, t_write, t_total;
+    /* peak resident set size of the process in bytes (VmHWM, hbl_peak_rss_bytes) when each
+     * stage ended: it only grows, so the stage where it jumps made the peak; -1 where not
+     * measured (not Linux, or the stage did not run). peak_rss: the last measured. */
+    int64_t rss_read, rss_surface, rss_ideal, rss_solve, rss_layer, rss_validate,
+        rss_geometry, rss_extrusion, rss_write, peak_rss;
     /* processor seconds of the process (clock()) for the long stages and the whole call */
     double cpu_solve, cpu_geometry, cpu_extrusion, cpu_total;
     /* sizes */

@@ -28,6 +28,8 @@ static void report_init(hbl_report *r, const char *name)
     r->t_read = r->t_surface = r->t_ideal = r->t_constraints = r->t_solve = r->t_layer =
         r->t_validate = r->t_geometry = r->t_extrusion = r->t_write = r->t_total = NAN;
     r->cpu_solve = r->cpu_geometry = r->cpu_extrusion = r->cpu_total = NAN;
+    r->rss_read = r->rss_surface = r->rss_ideal = r->rss_solve = r->rss_layer = r->rss_validate =
+        r->rss_geometry = r->rss_extrusion = r->rss_write = r->peak_rss = -1;
     r->energy = r->energy_extrusion = r->energy_reduction_pct = r->energy_before_choice = NAN;
     r->time_init = r->time_improve = NAN;
     r->quality.min_sicn = r->quality.mean_sicn = r->quality.min_sj = r->quality.mean_sj = NAN;
@@ -147,6 +149,7 @@ static hbl_status solve_valences(hbl_mesh_result *out, const hbl_mesh_options *o
     double t = hbli_now(), cpu = cpu_now();
     hbl_status st = hbl_valences_compute(&out->surface, &out->ideal, &vo, &out->valences, d);
     r->t_solve = hbli_now() - t;
+    r->rss_solve = r->peak_rss = hbl_peak_rss_bytes();
     r->cpu_solve = cpu_now() - cpu;
     /* the constraints stay the caller's: the degradation keeps them */
     *cp = c;
@@ -200,6 +203,7 @@ static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options
     hbl_status st = hbl_layer_build(&out->surface, two, &out->ideal, &o->layer, &l, &dd);
     if (st == HBL_OK) st = hbl_layer_geometry(&out->surface, &l, &go, &g, &dd);
     r->t_extrusion = hbli_now() - t;
+    r->rss_extrusion = r->peak_rss = hbl_peak_rss_bytes();
     r->cpu_extrusion = cpu_now() - c;
     if (st == HBL_OK) {
         r->compared = 1;
@@ -400,6 +404,7 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     r->degrade_energy = r->energy - r->energy_solved;
     report_layer(r, out);
     r->t_geometry = hbli_now() - t;
+    r->rss_geometry = r->peak_rss = hbl_peak_rss_bytes();
     r->cpu_geometry = cpu_now() - c;
     r->geometry = 1;
     r->quality = out->geometry.quality;
@@ -706,6 +711,7 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
     hbl_status st = hbl_ideal_compute(s, &out->ideal, d);
     if (st != HBL_OK) return st;
     r->t_ideal = hbli_now() - t;
+    r->rss_ideal = r->peak_rss = hbl_peak_rss_bytes();
     if (o->layers > 1) {
         /* graded layers: no valence-1 edge (its hexes would have a chord in D_v) */
         int32_t raised = 0;
@@ -732,6 +738,7 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
         t = hbli_now();
         st = extrusion_valences(s, &out->ideal, &out->valences, d);
         r->t_solve = hbli_now() - t;
+        r->rss_solve = r->peak_rss = hbl_peak_rss_bytes();
         hbli_info(d, 1, "valences: extrusion, n_e = 2 on all %d edges", s->ne);
     } else {
         st = solve_valences(out, o, vo, uc, d);
@@ -747,6 +754,7 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
     st = hbl_layer_build(s, out->valences.n, &out->ideal, &o->layer, &out->layer, d);
     if (st != HBL_OK) return st;
     r->t_layer = hbli_now() - t;
+    r->rss_layer = r->peak_rss = hbl_peak_rss_bytes();
     report_layer(r, out);
     hbli_info(d, 1,
               "layer: %lld hexes (extrusion %lld, ideal feature %lld, irregular %lld), %lld nodes, "
@@ -760,6 +768,7 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
         t = hbli_now();
         st = hbl_layer_validate(s, out->valences.n, &out->layer, d);
         r->t_validate = hbli_now() - t;
+        r->rss_validate = r->peak_rss = hbl_peak_rss_bytes();
         r->validated = 1;
         if (st != HBL_OK) return st;
         r->valid = 1;
@@ -855,6 +864,7 @@ hbl_status hbl_mesh_soup(const hbl_soup *soup, const char *name, const hbl_mesh_
                  : hbli_nomem(d, "self-intersection test");
     }
     r->t_surface = hbli_now() - t0;
+    r->rss_surface = r->peak_rss = hbl_peak_rss_bytes();
     if (st == HBL_OK) {
         const hbl_surface *s = &out->surface;
         r->surface_vertices = s->nv;

@@ -1070,8 +1070,7 @@ static void hex_targets(const hbl_layer *l, const double *h_v, double *ref)
                 if (len[k] > mx) mx = len[k];
             }
             if (!(mx > 0) || !isfinite(mx)) mx = hmx;
-            double *r = ref + 72 * h + 9 * c;
-            memset(r, 0, 9 * sizeof(double));
+            double *r = ref + 24 * h + 3 * c; /* the diagonal (ref_diagonal) */
             for (int k = 0; k < 3; k++) {
                 double floor = 0.1 * mx;
                 if (h_v && edge_across(c, hbli_hex_corner[c][k + 1])) {
@@ -1079,7 +1078,7 @@ static void hex_targets(const hbl_layer *l, const double *h_v, double *ref)
                     double thin = fmax(0.1 * across, 0.5 * h_v[l->hex_vtx[8 * h]]);
                     if (thin > 0 && thin < floor) floor = thin;
                 }
-                r[3 * k + k] = len[k] > floor ? len[k] : floor;
+                r[k] = len[k] > floor ? len[k] : floor;
             }
         }
     }
@@ -1273,7 +1272,7 @@ static int64_t hexes_without(const hbl_layer *l, const double *ref, const uint8_
     for (int64_t h = 0; h < l->n_hexes; h++) n += !skip[l->hex_vtx[8 * h]];
     if (n == l->n_hexes) return 0;
     *hv = hbli_malloc((size_t)(n > 0 ? n : 1) * 8, sizeof(int32_t));
-    *rf = hbli_malloc((size_t)(n > 0 ? n : 1) * 72, sizeof(double));
+    *rf = hbli_malloc((size_t)(n > 0 ? n : 1) * 24, sizeof(double));
     *fm = fan ? hbli_malloc((size_t)(n > 0 ? n : 1), 1) : NULL;
     if (!*hv || !*rf || (fan && !*fm)) {
         free(*hv);
@@ -1288,7 +1287,7 @@ static int64_t hexes_without(const hbl_layer *l, const double *ref, const uint8_
     for (int64_t h = 0; h < l->n_hexes; h++) {
         if (skip[l->hex_vtx[8 * h]]) continue;
         memcpy(*hv + 8 * k, l->hex_vtx + 8 * h, 8 * sizeof(int32_t));
-        memcpy(*rf + 72 * k, ref + 72 * h, 72 * sizeof(double));
+        memcpy(*rf + 24 * k, ref + 24 * h, 24 * sizeof(double));
         if (fan) (*fm)[k] = fan[h];
         k++;
     }
@@ -1507,7 +1506,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     uint8_t *node_mark = hbli_malloc((size_t)l->n_nodes, 1);
     uint8_t *ruled = hbli_malloc(nvs, 1);
     uint8_t *fixed = hbli_malloc((size_t)l->n_nodes, 1);
-    double *ref = hbli_malloc((size_t)l->n_hexes * 72, sizeof(double));
+    /* the untangler's targets: diagonal per corner (hex_targets), 3 doubles, not 9 */
+    double *ref = hbli_malloc((size_t)l->n_hexes * 24, sizeof(double));
     int64_t *inner_hex = hbli_malloc((size_t)l->n_inner, sizeof(int64_t));
     best_state best;
     memset(&best, 0, sizeof best);
@@ -1542,6 +1542,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     uint8_t *fans = st == HBL_OK && !(o && o->untangle) ? fan_hexes(s, l, &oom) : NULL;
     if (oom && st == HBL_OK) st = hbli_nomem(d, "layer geometry");
     if (fans) uo.fan_hexes = fans;
+    uo.ref_diagonal = 1;
     if (st == HBL_OK && kept)
         memcpy(kept, l->xyz + 3 * ns, (size_t)(l->n_nodes - ns) * 3 * sizeof(double));
     if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);

@@ -181,6 +181,24 @@ static void json_summary(jw *w, const hbl_report *r)
     jw_num(w, "degrade_energy", r->degrade_energy);
     jw_int(w, "stuck_vertices", r->n_stuck);
     jw_int(w, "layers", r->layers);
+    /* (omitted where the system does not tell; like the times, it varies between runs) */
+    if (r->peak_rss >= 0) jw_int(w, "peak_rss_bytes", r->peak_rss);
+    if (r->peak_rss >= 0 && r->hexes > 0)
+        jw_num(w, "peak_rss_bytes_per_hex", (double)r->peak_rss / (double)r->hexes);
+    jw_close(w, '}');
+}
+
+/* Peak RSS when each stage ended (bytes; stages not measured are left out). */
+static void json_memory(jw *w, const hbl_report *r)
+{
+    const char *name[] = {"read", "surface", "ideal", "solve", "layer", "validate",
+                          "geometry", "extrusion_comparison", "write"};
+    const int64_t v[] = {r->rss_read, r->rss_surface, r->rss_ideal, r->rss_solve,
+                         r->rss_layer, r->rss_validate, r->rss_geometry, r->rss_extrusion,
+                         r->rss_write};
+    jw_open(w, "peak_rss_after", '{');
+    for (int k = 0; k < 9; k++)
+        if (v[k] >= 0) jw_int(w, name[k], v[k]);
     jw_close(w, '}');
 }
 
@@ -285,6 +303,7 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
     jw_num(&w, "cpu_extrusion_comparison", r->cpu_extrusion);
     jw_num(&w, "cpu_total", r->cpu_total);
     jw_close(&w, '}');
+    if (r->peak_rss >= 0) json_memory(&w, r);
 
     jw_open(&w, "sizes", '{');
     jw_int(&w, "vertices", r->surface_vertices);

@@ -59,6 +59,7 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     o->anchor = NULL;
     o->radius = NULL;
     o->fan_hexes = NULL;
+    o->ref_diagonal = 0;
     /* 1e-6: ten times finer than the outer test (outer_ftol); at inner_ftol's 1e-7 the
      * last 11 of 27 L-BFGS iterations on the 262k-hex twisted grid (valid from the
      * harmonic start) gained 5e-6 of E and no min SJ */
@@ -393,6 +394,7 @@ typedef struct mesh {
     int32_t *vh;     /* [8 nh] hexes around each vertex */
     const double *anchor, *radius; /* the bound of hbl_untangle_options, or NULL */
     const uint8_t *fan;            /* hbl_untangle_options.fan_hexes, or NULL */
+    int ref_diag;                  /* hbl_untangle_options.ref_diagonal */
 } mesh;
 
 static int is_fixed(const mesh *M, int32_t v) { return M->fixed && M->fixed[v]; }
@@ -640,8 +642,15 @@ static hbl_status problem_targets(const mesh *M, problem *P, hbl_diag *d)
     int64_t na = 0;
     for (int64_t t = 0; t < P->nh; t++)
         for (int c = 0; c < 8; c++) {
-            double det;
-            const double *rt = M->ref + 72 * (int64_t)P->hex[t] + 9 * c;
+            double det, full[9];
+            const double *rt = full;
+            if (M->ref_diag) { /* the same matrix, zeros off the diagonal */
+                const double *dg = M->ref + 24 * (int64_t)P->hex[t] + 3 * c;
+                memset(full, 0, sizeof full);
+                for (int k = 0; k < 3; k++) full[4 * k] = dg[k];
+            } else {
+                rt = M->ref + 72 * (int64_t)P->hex[t] + 9 * c;
+            }
             if (target_inverse(rt, P->sinv + 72 * t + 9 * c, &det) != 0)
                 return hbli_fail(d, HBL_ERR_USAGE, "bad-target", 0, P->hex[t] + 1,
                                  "target of hex %d corner %d is not positively oriented",
@@ -1676,7 +1685,7 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
     if (st != HBL_OK) return st;
 
     mesh M = {n_points, n_hexes, xyz, fixed, hex_vtx, ref, NULL, NULL, o.anchor, o.radius,
-              o.fan_hexes};
+              o.fan_hexes, o.ref_diagonal};
     scratch W = {0};
     st = build_adjacency(&M, d);
     if (st != HBL_OK) goto done;
@@ -1767,7 +1776,7 @@ double hbli_untangle_energy(int64_t n_points, const double *xyz, const uint8_t *
                             double eps, double theta, double *grad)
 {
     mesh M = {n_points, n_hexes, (double *)(uintptr_t)xyz, fixed, hex_vtx, ref, NULL, NULL,
-              NULL, NULL, NULL};
+              NULL, NULL, NULL, 0};
     scratch W = {0};
     problem P;
     double E = NAN;
