@@ -369,12 +369,15 @@ hbl_status hbli_layer_overlaps_reference(const hbl_layer *l, int64_t *n, int32_t
     *pairs = NULL;
     hbl_status st = check_layer(l, "hbl_layer_overlaps", d);
     if (st != HBL_OK) return st;
+    /* one tree at a time (the Q_I tree is done once its self pairs are): half the peak
+     * memory of the check on big layers */
     hbli_bvh ti, tw;
+    memset(&tw, 0, sizeof tw);
     st = quad_tree(l->xyz, l->n_inner, l->inner_vtx, &ti, d);
-    if (st == HBL_OK) st = quad_tree(l->xyz, l->n_wall, l->wall_vtx, &tw, d);
-    else memset(&tw, 0, sizeof tw);
     pair_ctx c = {l, 0, NULL, 0, 0};
     if (st == HBL_OK && hbli_bvh_self_pairs(&ti, inner_pair, &c)) st = hbli_nomem(d, "overlap pairs");
+    hbli_bvh_free(&ti);
+    if (st == HBL_OK) st = quad_tree(l->xyz, l->n_wall, l->wall_vtx, &tw, d);
     for (int64_t q = 0; st == HBL_OK && q < l->n_inner; q++) {
         double lo[3], hi[3];
         corners_box(l->xyz, l->inner_vtx + 4 * q, 4, lo, hi);
@@ -1394,7 +1397,7 @@ void hbli_ray_triangle(const double *p, const double *a, const double *b, const 
 #define PIECES_MAX 16
 
 typedef struct piece_set {
-    int32_t *tri;     /* [n] wall triangle (2 q + i) of each piece */
+    int32_t *tri;     /* [n] wall triangle (2 q + i) of each piece, or -1 - q: quad q */
     int64_t n;
     hbli_bvh tree;
 } piece_set;
@@ -1454,21 +1457,50 @@ static void piece_set_free(piece_set *P)
     memset(P, 0, sizeof *P);
 }
 
+/* Box of wall quad q (both its triangles), grown like the pieces'. */
+static void quad_piece(const hbl_layer *l, int64_t q, double *lo, double *hi)
+{
+    corners_box(l->xyz, l->wall_vtx + 4 * q, 4, lo, hi);
+    double m = 0;
+    for (int c = 0; c < 3; c++) {
+        m = fabs(lo[c]) > m ? fabs(lo[c]) : m;
+        m = fabs(hi[c]) > m ? fabs(hi[c]) : m;
+    }
+    for (int c = 0; c < 3; c++) {
+        lo[c] -= 1e-12 * m;
+        hi[c] += 1e-12 * m;
+    }
+}
+
+/* Pieces of every wall quad: the quad's box when neither triangle is cut (item -1 - q:
+ * both triangles; half the items of a tree of triangles), else the strips of each
+ * triangle (item 2 q + i). */
 static hbl_status piece_set_build(const hbl_layer *l, piece_set *P, hbl_diag *d)
 {
     memset(P, 0, sizeof *P);
-    int64_t nt = 2 * l->n_wall, np = 0;
-    for (int64_t t = 0; t < nt; t++) np += tri_pieces(l, t, NULL, NULL);
+    int64_t np = 0;
+    for (int64_t q = 0; q < l->n_wall; q++) {
+        int a = tri_pieces(l, 2 * q, NULL, NULL), b = tri_pieces(l, 2 * q + 1, NULL, NULL);
+        np += a == 1 && b == 1 ? 1 : a + b;
+    }
     if (np > INT32_MAX) return hbli_nomem(d, "wall pieces");
     size_t nz = (size_t)(np > 0 ? np : 1);
     double *lo = hbli_malloc(nz * 3, sizeof(double)), *hi = hbli_malloc(nz * 3, sizeof(double));
     P->tri = hbli_malloc(nz, sizeof(int32_t));
     hbl_status st = HBL_OK;
     if (!lo || !hi || !P->tri) st = hbli_nomem(d, "wall pieces");
-    for (int64_t t = 0; st == HBL_OK && t < nt; t++) {
-        int k = tri_pieces(l, t, lo + 3 * P->n, hi + 3 * P->n);
-        for (int i = 0; i < k; i++) P->tri[P->n + i] = (int32_t)t;
-        P->n += k;
+    for (int64_t q = 0; st == HBL_OK && q < l->n_wall; q++) {
+        int a = tri_pieces(l, 2 * q, NULL, NULL), b = tri_pieces(l, 2 * q + 1, NULL, NULL);
+        if (a == 1 && b == 1) {
+            quad_piece(l, q, lo + 3 * P->n, hi + 3 * P->n);
+            P->tri[P->n++] = (int32_t)(-1 - q);
+            continue;
+        }
+        for (int i = 0; i < 2; i++) {
+            int k = tri_pieces(l, 2 * q + i, lo + 3 * P->n, hi + 3 * P->n);
+            for (int j = 0; j < k; j++) P->tri[P->n + j] = (int32_t)(2 * q + i);
+            P->n += k;
+        }
     }
     if (st == HBL_OK && P->n > 0) st = hbli_bvh_build_morton(&P->tree, (int32_t)P->n, lo, hi, d);
     free(lo);
@@ -1498,17 +1530,28 @@ static void ray_frame(int axis, int sign, const double *x, double *y)
     y[2] = x[(axis + 2) % 3];
 }
 
-static int ray_piece(void *user, int32_t i)
+/* Wall triangle t against the ray, once per ray. */
+static void ray_tri(ray_ctx *c, int64_t t)
 {
-    ray_ctx *c = user;
-    int32_t t = c->P->tri[i];
-    if (c->stamp[t] == c->ray) return 0; /* its triangle is tested already */
+    if (c->stamp[t] == c->ray) return; /* tested already */
     c->stamp[t] = c->ray;
-    const int32_t *q = c->l->wall_vtx + 4 * (int64_t)(t / 2);
+    const int32_t *q = c->l->wall_vtx + 4 * (t / 2);
     double x[3][3];
     for (int k = 0; k < 3; k++)
         ray_frame(c->axis, c->sign, c->l->xyz + 3 * (int64_t)q[quad_split[t % 2][k]], x[k]);
     hbli_ray_triangle(c->p, x[0], x[1], x[2], &c->crossings, &c->on_wall);
+}
+
+static int ray_piece(void *user, int32_t i)
+{
+    ray_ctx *c = user;
+    int32_t t = c->P->tri[i];
+    if (t < 0) { /* a whole quad */
+        ray_tri(c, 2 * (int64_t)(-1 - t));
+        if (!c->on_wall) ray_tri(c, 2 * (int64_t)(-1 - t) + 1);
+    } else {
+        ray_tri(c, t);
+    }
     return c->on_wall; /* on the wall: no need to look further */
 }
 

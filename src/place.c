@@ -1272,9 +1272,9 @@ static int64_t hexes_without(const hbl_layer *l, const double *ref, const uint8_
     for (int64_t h = 0; h < l->n_hexes; h++) n += !skip[l->hex_vtx[8 * h]];
     if (n == l->n_hexes) return 0;
     *hv = hbli_malloc((size_t)(n > 0 ? n : 1) * 8, sizeof(int32_t));
-    *rf = hbli_malloc((size_t)(n > 0 ? n : 1) * 24, sizeof(double));
+    *rf = ref ? hbli_malloc((size_t)(n > 0 ? n : 1) * 24, sizeof(double)) : NULL;
     *fm = fan ? hbli_malloc((size_t)(n > 0 ? n : 1), 1) : NULL;
-    if (!*hv || !*rf || (fan && !*fm)) {
+    if (!*hv || (ref && !*rf) || (fan && !*fm)) {
         free(*hv);
         free(*rf);
         free(*fm);
@@ -1287,7 +1287,7 @@ static int64_t hexes_without(const hbl_layer *l, const double *ref, const uint8_
     for (int64_t h = 0; h < l->n_hexes; h++) {
         if (skip[l->hex_vtx[8 * h]]) continue;
         memcpy(*hv + 8 * k, l->hex_vtx + 8 * h, 8 * sizeof(int32_t));
-        memcpy(*rf + 24 * k, ref + 24 * h, 24 * sizeof(double));
+        if (ref) memcpy(*rf + 24 * k, ref + 24 * h, 24 * sizeof(double));
         if (fan) (*fm)[k] = fan[h];
         k++;
     }
@@ -1401,6 +1401,27 @@ static hbl_status untangle_hexes(hbl_layer *l, const uint8_t *fixed, int64_t nh,
     return st;
 }
 
+/* Some hex the untangler would work on (1), none (0), -1 out of memory: the seeds of
+ * both phases (the second's threshold is the larger; without two phases it is the one
+ * threshold) over the hexes untangle_layer passes (those of folded vertices left out). */
+static int untangle_work(const hbl_layer *l, const uint8_t *fixed, const uint8_t *skip,
+                         const hbl_untangle_options *uo)
+{
+    int32_t *hv;
+    double *rf;
+    uint8_t *fm;
+    int64_t n = hexes_without(l, NULL, skip, uo->fan_hexes, &hv, &rf, &fm);
+    if (n < 0) return -1;
+    /* (phase one's threshold is 0: its seeds are among those of the threshold) */
+    double thr = uo->sj_threshold;
+    int w = n == 0 && !hv ? hbli_untangle_has_work(l->n_nodes, l->xyz, fixed, l->n_hexes,
+                                                    l->hex_vtx, uo->fan_hexes, thr)
+                          : hbli_untangle_has_work(l->n_nodes, l->xyz, fixed, n, hv, fm, thr);
+    free(hv);
+    free(fm);
+    return w;
+}
+
 /* The best positions seen over the rounds, by a fixed rule: fewest defects (inverted
  * hexes + overlapping quad pairs + nodes outside the volume: each makes the layer
  * unusable), then fewest inverted hexes, then the highest minimum SICN (the first state
@@ -1506,8 +1527,6 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     uint8_t *node_mark = hbli_malloc((size_t)l->n_nodes, 1);
     uint8_t *ruled = hbli_malloc(nvs, 1);
     uint8_t *fixed = hbli_malloc((size_t)l->n_nodes, 1);
-    /* the untangler's targets: diagonal per corner (hex_targets), 3 doubles, not 9 */
-    double *ref = hbli_malloc((size_t)l->n_hexes * 24, sizeof(double));
     int64_t *inner_hex = hbli_malloc((size_t)l->n_inner, sizeof(int64_t));
     best_state best;
     memset(&best, 0, sizeof best);
@@ -1517,14 +1536,10 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     double *kept = keep ? hbli_malloc(nin * 3, sizeof(double)) : NULL;
     hbl_status st = HBL_OK;
     if (!base || !asked || !scale || !prev_scale || !h || !mark || !node_mark || !ruled ||
-        !fixed || !ref ||
+        !fixed ||
         !inner_hex || !best.xyz || !best.scale || (keep && !kept))
         st = hbli_nomem(d, "layer geometry");
     double bound_f = !o || o->node_bound == 0 ? 1.0 : o->node_bound;
-    double *bound_anchor = bound_f > 0 ? hbli_malloc((size_t)l->n_nodes * 3, sizeof(double)) : NULL;
-    double *bound_radius = bound_f > 0 ? hbli_malloc((size_t)l->n_nodes, sizeof(double)) : NULL;
-    if (bound_f > 0 && (!bound_anchor || !bound_radius) && st == HBL_OK)
-        st = hbli_nomem(d, "layer geometry");
     /* Without the caller's angles, compute them: a direct caller (a bench, a host code
      * that placed its own valences) must not spend the whole budget untangling flat folds. */
     hbl_ideal own_angles;
@@ -1617,8 +1632,29 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         int64_t inverted = 0;
         int cut = 0;
         if (do_untangle) {
-            hex_targets(l, h, ref);
-            if (bound_f > 0) {
+            /* targets and bounds live only while the untangler runs: the contact checks
+             * after it need the memory more (the peak of the stage on big layers) */
+            /* (none at all when no hex needs work: the untangler then reads neither) */
+            int work = untangle_work(l, fixed, folded, &uo);
+            if (work < 0) {
+                st = hbli_nomem(d, "layer geometry");
+                break;
+            }
+            double *ref = work ? hbli_malloc((size_t)l->n_hexes * 24, sizeof(double)) : NULL;
+            double *bound_anchor = work && bound_f > 0
+                                       ? hbli_malloc((size_t)l->n_nodes * 3, sizeof(double))
+                                       : NULL;
+            double *bound_radius =
+                work && bound_f > 0 ? hbli_malloc((size_t)l->n_nodes, sizeof(double)) : NULL;
+            if (work && (!ref || (bound_f > 0 && (!bound_anchor || !bound_radius)))) {
+                free(ref);
+                free(bound_anchor);
+                free(bound_radius);
+                st = hbli_nomem(d, "layer geometry");
+                break;
+            }
+            if (work) hex_targets(l, h, ref);
+            if (work && bound_f > 0) {
                 node_bounds(s, l, h, asked, bound_f,
                             o && o->node_bound_free > 0 ? o->node_bound_free : 1,
                             bound_anchor, bound_radius);
@@ -1630,6 +1666,10 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             ud.log_user = d ? d->log_user : NULL;
             hbl_status us = untangle_layer(l, fixed, ref, folded, &uo, two_phase, deadline,
                                            &r->untangle, &ud);
+            free(ref);
+            free(bound_anchor);
+            free(bound_radius);
+            if (bound_f > 0) uo.anchor = uo.radius = NULL; /* (freed) */
             if (us == HBL_ERR_NOMEM || us == HBL_ERR_USAGE || us == HBL_ERR_INPUT) {
                 if (d && d->status == HBL_OK) *d = ud;
                 st = us;
@@ -1724,10 +1764,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     free(node_mark);
     free(ruled);
     free(fixed);
-    free(ref);
     free(inner_hex);
-    free(bound_anchor);
-    free(bound_radius);
     free(folded);
     free(fans);
     free(best.xyz);

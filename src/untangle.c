@@ -530,6 +530,19 @@ static int needs_work(const mesh *M, int64_t h, double sj_threshold)
     return 0;
 }
 
+/* Some hex of hv[8 nh] needs work (the seeds of hbl_untangle with these options, at the
+ * given positions): without any, hbl_untangle moves nothing and never reads its targets. */
+int hbli_untangle_has_work(int64_t n_points, const double *xyz, const uint8_t *fixed,
+                           int64_t n_hexes, const int32_t *hex_vtx, const uint8_t *fan,
+                           double sj_threshold)
+{
+    mesh M = {n_points, n_hexes, (double *)(uintptr_t)xyz, fixed, hex_vtx, NULL, NULL, NULL,
+              NULL, NULL, fan, 0};
+    for (int64_t h = 0; h < n_hexes; h++)
+        if (needs_work(&M, h, sj_threshold)) return 1;
+    return 0;
+}
+
 /* Mark the hexes that need work; returns how many. */
 static int64_t mark_seeds(const mesh *M, uint8_t *mark, double sj_threshold)
 {
@@ -1687,22 +1700,29 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
     mesh M = {n_points, n_hexes, xyz, fixed, hex_vtx, ref, NULL, NULL, o.anchor, o.radius,
               o.fan_hexes, o.ref_diagonal};
     scratch W = {0};
-    st = build_adjacency(&M, d);
-    if (st != HBL_OK) goto done;
-    W.local = hbli_malloc((size_t)n_points, sizeof(int32_t));
-    W.comp = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
-    W.queue = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
-    W.list = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
+    double deadline = o.time_limit > 0 ? t0 + o.time_limit : 0;
     W.mark = hbli_calloc((size_t)n_hexes, 1);
-    if (!W.local || !W.comp || !W.queue || !W.list || !W.mark) {
+    if (!W.mark) {
         st = hbli_nomem(d, "untangling scratch");
         goto done;
     }
-    for (int64_t v = 0; v < n_points; v++) W.local[v] = -1;
-    double deadline = o.time_limit > 0 ? t0 + o.time_limit : 0;
-
     measure(&M, &r->inverted_before, &r->inverted_after, &r->min_sj_before);
     int64_t n_seed = mark_seeds(&M, W.mark, o.sj_threshold);
+    /* the adjacency and the cavity scratch only when there is work (a layer with none
+     * keeps the memory for the checks after) */
+    if (n_seed > 0) {
+        st = build_adjacency(&M, d);
+        if (st != HBL_OK) goto done;
+        W.local = hbli_malloc((size_t)n_points, sizeof(int32_t));
+        W.comp = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
+        W.queue = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
+        W.list = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
+        if (!W.local || !W.comp || !W.queue || !W.list) {
+            st = hbli_nomem(d, "untangling scratch");
+            goto done;
+        }
+        for (int64_t v = 0; v < n_points; v++) W.local[v] = -1;
+    }
     int k = o.cavity_layers, no_gain = 0;
     int64_t inv_prev = r->inverted_before;
     if (k == 0 && n_seed > 0) memset(W.mark, 1, (size_t)n_hexes);

@@ -151,4 +151,20 @@ head -n 1 "$T/help" | grep -q 'hexbl IN -o OUT' && ok || bad "--help: main job n
 expect_rc 0 "main --help" -- "$HEXBL" "$P" --help
 grep -q -- '--strict' "$T/out" && ok || bad "main --help does not document --strict"
 
+# peak memory (issue 15 item 5): where /proc/self/status tells VmHWM, the summary has
+# peak_rss_bytes (positive) and its bytes per hex, and peak_rss_after one value per stage
+# that never decreases; elsewhere none of them
+if grep -q '^VmHWM:' /proc/self/status 2>/dev/null; then
+  p=$(printf '%s\n' "$summary" | sed -n 's/^    "peak_rss_bytes": \([0-9]*\),$/\1/p')
+  [ "${p:-0}" -gt 0 ] && ok || bad "peak_rss_bytes missing or not positive"
+  printf '%s\n' "$summary" | grep -q '^    "peak_rss_bytes_per_hex": ' && ok || bad "peak_rss_bytes_per_hex missing"
+  vals=$(sed -n '/^  "peak_rss_after": {$/,/^  }/s/^    "[a-z_]*": \([0-9]*\),\{0,1\}$/\1/p' "$T/r.json")
+  [ "$(printf '%s\n' "$vals" | wc -l)" -ge 7 ] && ok || bad "peak_rss_after: $(printf '%s' "$vals" | tr '\n' ' ')"
+  printf '%s\n' "$vals" | awk 'NR > 1 && $1 < prev { bad = 1 } { prev = $1 } END { exit bad }' && ok ||
+    bad "peak_rss_after decreases: $(printf '%s' "$vals" | tr '\n' ' ')"
+  [ "$(printf '%s\n' "$vals" | tail -n 1)" = "$p" ] && ok || bad "peak_rss_bytes is not the last stage's"
+else
+  grep -q 'peak_rss' "$T/r.json" && bad "peak_rss without VmHWM" || ok
+fi
+
 done_tests
