@@ -180,11 +180,12 @@ static void json_summary(jw *w, const hbl_report *r)
     jw_int(w, "simplified_vertices", r->simplified_vertices);
     jw_num(w, "degrade_energy", r->degrade_energy);
     jw_int(w, "stuck_vertices", r->n_stuck);
-    jw_int(w, "layers", r->layers);
-    /* (omitted where the system does not tell; like the times, it varies between runs) */
+    /* (omitted where the system does not tell; like the times, it varies between runs;
+     * before "layers", which scripts expect last) */
     if (r->peak_rss >= 0) jw_int(w, "peak_rss_bytes", r->peak_rss);
     if (r->peak_rss >= 0 && r->hexes > 0)
         jw_num(w, "peak_rss_bytes_per_hex", (double)r->peak_rss / (double)r->hexes);
+    jw_int(w, "layers", r->layers);
     jw_close(w, '}');
 }
 
