@@ -59,6 +59,8 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     o->anchor = NULL;
     o->radius = NULL;
     memset(&o->parallel, 0, sizeof o->parallel);
+    o->fan_hexes = NULL;
+    o->ref_diagonal = 0;
     /* 1e-6: ten times finer than the outer test (outer_ftol); at inner_ftol's 1e-7 the
      * last 11 of 27 L-BFGS iterations on the 262k-hex twisted grid (valid from the
      * harmonic start) gained 5e-6 of E and no min SJ */
@@ -392,6 +394,8 @@ typedef struct mesh {
     int64_t *vh_off; /* [np+1] */
     int32_t *vh;     /* [8 nh] hexes around each vertex */
     const double *anchor, *radius; /* the bound of hbl_untangle_options, or NULL */
+    const uint8_t *fan;            /* hbl_untangle_options.fan_hexes, or NULL */
+    int ref_diag;                  /* hbl_untangle_options.ref_diagonal */
 } mesh;
 
 static int is_fixed(const mesh *M, int32_t v) { return M->fixed && M->fixed[v]; }
@@ -460,6 +464,38 @@ static double hex_sj(const mesh *M, int64_t h)
     return hbl_hex_scaled_jacobian((const double(*)[3])p);
 }
 
+/* Below this bound on its scaled Jacobian a poor hex of a fan (fan_hexes) is not worth
+ * smoothing: a sliver of a fan of 2000 faces (wall corners of 0.2 degrees) stays below it
+ * whatever the free nodes do, and smoothing 8000 of them took the whole geometry budget
+ * (no progress). Elsewhere such hexes still seed cavities: on mambo_S9 their smoothing
+ * helps the hexes around them. */
+#define FIXED_SJ_HOPELESS 0.01
+
+/* The least sine of the angle between two edges from a fixed corner to fixed nodes: the
+ * scaled Jacobian of that corner (det / product of the edge lengths) is at most it, so the
+ * hex's is too, wherever its free nodes go. 1 when no corner has two fixed edges. */
+static double fixed_angle_bound(const mesh *M, int64_t h, const double p[8][3])
+{
+    const int32_t *v = M->hv + 8 * h;
+    double bound = 1;
+    for (int c = 0; c < 8; c++) {
+        if (!is_fixed(M, v[c])) continue;
+        const int8_t *cn = hbli_hex_corner[c];
+        for (int i = 1; i < 4; i++)
+            for (int j = i + 1; j < 4; j++) {
+                if (!is_fixed(M, v[cn[i]]) || !is_fixed(M, v[cn[j]])) continue;
+                double a[3], b[3], x[3];
+                hbli_sub3(p[cn[i]], p[c], a);
+                hbli_sub3(p[cn[j]], p[c], b);
+                hbli_cross3(a, b, x);
+                double la = sqrt(hbli_dot3(a, a)), lb = sqrt(hbli_dot3(b, b));
+                double sn = la > 0 && lb > 0 ? sqrt(hbli_dot3(x, x)) / (la * lb) : 0;
+                bound = sn < bound ? sn : bound;
+            }
+    }
+    return bound;
+}
+
 /* A hex worth a cavity: inverted with a repairable corner, or below the quality
  * threshold with a free vertex at its worst corner (else no motion can improve it). */
 static int needs_work(const mesh *M, int64_t h, double sj_threshold)
@@ -487,9 +523,24 @@ static int needs_work(const mesh *M, int64_t h, double sj_threshold)
         }
     }
     const int32_t *v = M->hv + 8 * h;
+    if (M->fan && M->fan[h] && fixed_angle_bound(M, h, (const double(*)[3])p) < FIXED_SJ_HOPELESS)
+        return 0;
     const int8_t *cn = hbli_hex_corner[worst];
     for (int k = 0; k < 4; k++)
         if (!is_fixed(M, v[cn[k]])) return 1;
+    return 0;
+}
+
+/* Some hex of hv[8 nh] needs work (the seeds of hbl_untangle with these options, at the
+ * given positions): without any, hbl_untangle moves nothing and never reads its targets. */
+int hbli_untangle_has_work(int64_t n_points, const double *xyz, const uint8_t *fixed,
+                           int64_t n_hexes, const int32_t *hex_vtx, const uint8_t *fan,
+                           double sj_threshold)
+{
+    mesh M = {n_points, n_hexes, (double *)(uintptr_t)xyz, fixed, hex_vtx, NULL, NULL, NULL,
+              NULL, NULL, fan, 0};
+    for (int64_t h = 0; h < n_hexes; h++)
+        if (needs_work(&M, h, sj_threshold)) return 1;
     return 0;
 }
 
@@ -605,8 +656,15 @@ static hbl_status problem_targets(const mesh *M, problem *P, hbl_diag *d)
     int64_t na = 0;
     for (int64_t t = 0; t < P->nh; t++)
         for (int c = 0; c < 8; c++) {
-            double det;
-            const double *rt = M->ref + 72 * (int64_t)P->hex[t] + 9 * c;
+            double det, full[9];
+            const double *rt = full;
+            if (M->ref_diag) { /* the same matrix, zeros off the diagonal */
+                const double *dg = M->ref + 24 * (int64_t)P->hex[t] + 3 * c;
+                memset(full, 0, sizeof full);
+                for (int k = 0; k < 3; k++) full[4 * k] = dg[k];
+            } else {
+                rt = M->ref + 72 * (int64_t)P->hex[t] + 9 * c;
+            }
             if (target_inverse(rt, P->sinv + 72 * t + 9 * c, &det) != 0)
                 return hbli_fail(d, HBL_ERR_USAGE, "bad-target", 0, P->hex[t] + 1,
                                  "target of hex %d corner %d is not positively oriented",
@@ -1749,24 +1807,32 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
     hbl_status st = check_input(n_points, xyz, n_hexes, hex_vtx, &o, d);
     if (st != HBL_OK) return st;
 
-    mesh M = {n_points, n_hexes, xyz, fixed, hex_vtx, ref, NULL, NULL, o.anchor, o.radius};
+    mesh M = {n_points, n_hexes, xyz, fixed, hex_vtx, ref, NULL, NULL, o.anchor, o.radius,
+              o.fan_hexes, o.ref_diagonal};
     scratch W = {0};
-    st = build_adjacency(&M, d);
-    if (st != HBL_OK) goto done;
-    W.local = hbli_malloc((size_t)n_points, sizeof(int32_t));
-    W.comp = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
-    W.queue = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
-    W.list = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
+    double deadline = o.time_limit > 0 ? t0 + o.time_limit : 0;
     W.mark = hbli_calloc((size_t)n_hexes, 1);
-    if (!W.local || !W.comp || !W.queue || !W.list || !W.mark) {
+    if (!W.mark) {
         st = hbli_nomem(d, "untangling scratch");
         goto done;
     }
-    for (int64_t v = 0; v < n_points; v++) W.local[v] = -1;
-    double deadline = o.time_limit > 0 ? t0 + o.time_limit : 0;
-
     measure(&M, &r->inverted_before, &r->inverted_after, &r->min_sj_before);
     int64_t n_seed = mark_seeds(&M, W.mark, o.sj_threshold);
+    /* the adjacency and the cavity scratch only when there is work (a layer with none
+     * keeps the memory for the checks after) */
+    if (n_seed > 0) {
+        st = build_adjacency(&M, d);
+        if (st != HBL_OK) goto done;
+        W.local = hbli_malloc((size_t)n_points, sizeof(int32_t));
+        W.comp = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
+        W.queue = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
+        W.list = hbli_malloc((size_t)n_hexes, sizeof(int32_t));
+        if (!W.local || !W.comp || !W.queue || !W.list) {
+            st = hbli_nomem(d, "untangling scratch");
+            goto done;
+        }
+        for (int64_t v = 0; v < n_points; v++) W.local[v] = -1;
+    }
     int k = o.cavity_layers, no_gain = 0;
     int64_t inv_prev = r->inverted_before;
     if (k == 0 && n_seed > 0) memset(W.mark, 1, (size_t)n_hexes);
@@ -1840,7 +1906,7 @@ double hbli_untangle_energy(int64_t n_points, const double *xyz, const uint8_t *
                             double eps, double theta, double *grad)
 {
     mesh M = {n_points, n_hexes, (double *)(uintptr_t)xyz, fixed, hex_vtx, ref, NULL, NULL,
-              NULL, NULL};
+              NULL, NULL, NULL, 0};
     scratch W = {0};
     problem P;
     double E = NAN;
