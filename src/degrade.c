@@ -95,10 +95,14 @@ static void dstate_free(dstate *x)
 }
 
 /* Better by the geometry stage's rule? */
+int64_t hbli_geometry_defects(const hbl_geometry_result *g)
+{
+    return g->quality.n_inverted + g->n_overlaps + g->n_outside;
+}
+
 int hbli_geometry_better(const hbl_geometry_result *a, const hbl_geometry_result *b)
 {
-    int64_t da = a->quality.n_inverted + a->n_overlaps + a->n_outside;
-    int64_t db = b->quality.n_inverted + b->n_overlaps + b->n_outside;
+    int64_t da = hbli_geometry_defects(a), db = hbli_geometry_defects(b);
     if (da != db) return da < db;
     if (a->quality.n_inverted != b->quality.n_inverted)
         return a->quality.n_inverted < b->quality.n_inverted;

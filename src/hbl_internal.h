@@ -573,6 +573,8 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
 /* The geometry stage's rule between two states of one layer (degrade.c): fewest defects
  * (inverted hexes + overlapping quad pairs + outside nodes), then fewest inverted hexes,
  * then the higher min SICN. 1 when a is strictly better than b. */
+/* Defects of a state: inverted hexes + overlapping quad pairs + nodes outside. */
+int64_t hbli_geometry_defects(const hbl_geometry_result *g);
 int hbli_geometry_better(const hbl_geometry_result *a, const hbl_geometry_result *b);
 /* place.c: the thickness asked at every vertex before any cap: H if H > 0, else ratio x
  * the mean length of its Q_s edges (v, mid e). h [nv]. */

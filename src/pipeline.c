@@ -368,23 +368,23 @@ static int fallback_possible(const hbl_mesh_result *out, const hbl_mesh_options 
            !o->no_degrade && !o->geometry.no_untangle && has_ear(&out->surface, out->valences.n);
 }
 
-static int64_t defects(const hbl_geometry_result *g)
+/* The domains of --layers N on the ideal valences (lo, hi, n* at least 2); the old ones
+ * kept in keep[3 ne] (or NULL) to be put back. Returns how many lower bounds were raised. */
+static int32_t raise_domains(hbl_ideal *id, int32_t ne, int8_t *keep)
 {
-    return g->quality.n_inverted + g->n_overlaps + g->n_outside;
-}
-
-/* The domains of --layers N on the ideal valences (lo, hi, n* at least 2), the old ones
- * kept in keep[3 ne] to be put back. */
-static void raise_domains(hbl_ideal *id, int32_t ne, int8_t *keep)
-{
+    int32_t raised = 0;
     for (int32_t e = 0; e < ne; e++) {
-        keep[3 * e] = id->lo[e];
-        keep[3 * e + 1] = id->hi[e];
-        keep[3 * e + 2] = id->nstar[e];
+        if (keep) {
+            keep[3 * e] = id->lo[e];
+            keep[3 * e + 1] = id->hi[e];
+            keep[3 * e + 2] = id->nstar[e];
+        }
+        raised += id->lo[e] < 2;
         if (id->lo[e] < 2) id->lo[e] = 2;
         if (id->hi[e] < 2) id->hi[e] = 2;
         if (id->nstar[e] < 2) id->nstar[e] = 2;
     }
+    return raised;
 }
 
 static void restore_domains(hbl_ideal *id, int32_t ne, const int8_t *keep)
@@ -536,7 +536,7 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     if (st == HBL_OK)
         st = looser_bound_pass(s, &out->layer, &first, first_deadline, &out->geometry, &gd);
     if (st == HBL_OK && fallback &&
-        ((shortened && out->geometry.budget_hit && defects(&out->geometry) > 0) ||
+        ((shortened && out->geometry.budget_hit && hbli_geometry_defects(&out->geometry) > 0) ||
          o->no_chord_free_fallback < 0))
         st = chord_free_fallback(out, o, vo, &go, deadline, &gd);
     /* the degradation places with the bound of the state it starts from */
@@ -910,13 +910,7 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
     r->rss_ideal = r->peak_rss = hbl_peak_rss_bytes();
     if (o->layers > 1) {
         /* graded layers: no valence-1 edge (its hexes would have a chord in D_v) */
-        int32_t raised = 0;
-        for (int32_t e = 0; e < s->ne; e++) {
-            raised += out->ideal.lo[e] < 2;
-            if (out->ideal.lo[e] < 2) out->ideal.lo[e] = 2;
-            if (out->ideal.hi[e] < 2) out->ideal.hi[e] = 2;
-            if (out->ideal.nstar[e] < 2) out->ideal.nstar[e] = 2;
-        }
+        int32_t raised = raise_domains(&out->ideal, s->ne, NULL);
         hbli_info(d, 1, "layers: %d graded layers, n_e >= 2 on every edge (%d edge domain%s "
                   "raised from 1)", o->layers, raised, raised == 1 ? "" : "s");
     }
