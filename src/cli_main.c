@@ -29,8 +29,14 @@ static void main_usage(FILE *f)
             "  --report FILE.json      write the JSON report ('-': to stdout)\n"
             "  --extrude               n_e = 2 everywhere (the plain inward extrusion), no solver\n"
             "  --dt N                  distance threshold of the decomposition (default 2)\n"
-            "  --time-init S           seconds to a first solution per sub-problem (default 30)\n"
-            "  --time-improve S        seconds of improvement per sub-problem (default 3)\n"
+            "  --nodes N               search nodes per sub-problem (default 100000): the\n"
+            "                          budget of the search, the same on any machine, load and\n"
+            "                          thread count (wall-clock safety caps: 60 s to a first\n"
+            "                          solution, 15 s after it, a warning if one fires)\n"
+            "  --time-init S           wall seconds to a first solution per sub-problem, and\n"
+            "  --time-improve S        seconds of improvement after it, instead of the node\n"
+            "                          budget (with neither: nodes; with one, the other is 30\n"
+            "                          or 3 s): the valences may then differ between runs\n"
             "  --no-exact              the search alone, no exact method first\n");
     fprintf(f,
             "  --fix-curve A,B=N       valence N (1..4, or same: one along each chain) on every\n"
@@ -63,9 +69,14 @@ static void main_usage(FILE *f)
             "  --node-bound F          untangling keeps each inner node within F x its\n"
             "                          thickness of its placed position where the thickness\n"
             "                          was capped, 3 F elsewhere (default 1; <= 0: none)\n"
-            "  --time-geometry S       seconds for placement, untangling and degradation\n"
-            "                          (default 120); when they end, the best state reached is\n"
-            "                          kept and a warning says so\n"
+            "  --work-geometry N       work units for placement, untangling and degradation\n"
+            "                          (default 2e8, about 120 s on one core of a 2026 x86\n"
+            "                          machine): when they end, the best state reached is kept\n"
+            "                          and a warning says so; the same layer on any machine,\n"
+            "                          load and thread count (a wall-clock safety cap of 160 s\n"
+            "                          stays, a warning if it fires)\n"
+            "  --time-geometry S       wall seconds for them instead (the layer then depends\n"
+            "                          on the machine's speed and load)\n"
             "  --no-degrade            keep the solved configuration where hexes stay inverted\n"
             "                          (default: simpler configurations there, down to the\n"
             "                          extrusion)\n");
@@ -98,7 +109,8 @@ static void main_usage(FILE *f)
             "  --out-format FMT        format of OUT and of --inner\n"
             "  -v                      more detail on stderr;  -q  errors only\n"
             "Every value is checked before IN is read: finite numbers, --dt in [1, 1000000],\n"
-            "seconds in [0, 1e9] (--time-geometry > 0), --thickness in (0, 1e15],\n"
+            "seconds in [0, 1e9] (--time-geometry > 0), --nodes in [1, 1e12],\n"
+            "--work-geometry in [1, 1e15], --thickness in (0, 1e15],\n"
             "--thickness-ratio in (0, 100], --proximity-fraction in (0, 1],\n"
             "--thickness-gradation and --node-bound <= 100, --quality-rounds in [0, 1000],\n"
             "--layers in [1, 200], --growth in (0, 100], --first-height in (0, 1e15];\n"
@@ -137,7 +149,8 @@ static int takes_value(const char *arg)
         "-o", "--inner", "--report", "--dump-subproblems", "--format", "--out-format", "--dt",
         "--time-init", "--time-improve", "--time-geometry", "--thickness", "--thickness-ratio",
         "--proximity-fraction", "--thickness-gradation", "--node-bound", "--quality-rounds",
-        "--fix-curve", "--layers", "--growth", "--first-height", "--threads"};
+        "--fix-curve", "--layers", "--growth", "--first-height", "--threads", "--nodes",
+        "--work-geometry"};
     for (size_t k = 0; k < sizeof names / sizeof names[0]; k++)
         if (!strcmp(arg, names[k])) return 1;
     return 0;
@@ -193,6 +206,14 @@ static int parse_main_args(int argc, char **argv, main_args *a)
             if (parse_time(arg, val, &o->valences.cp.time_init)) return 1;
         } else if (!strcmp(arg, "--time-improve")) {
             if (parse_time(arg, val, &o->valences.cp.time_improve)) return 1;
+        } else if (!strcmp(arg, "--nodes")) {
+            double n; /* 4e4 as well as 40000 */
+            if (hbl_cli_num(arg, val, "a count", 1, 0, 1e12, 0, &n)) return 1;
+            o->valences.cp.max_nodes = (int64_t)n;
+        } else if (!strcmp(arg, "--work-geometry")) {
+            double n;
+            if (hbl_cli_num(arg, val, "work units", 1, 0, 1e15, 0, &n)) return 1;
+            o->geometry.max_work = (int64_t)n;
         } else if (!strcmp(arg, "--time-geometry")) {
             if (hbl_cli_num(arg, val, "seconds, a finite number > 0", 0, 1, MAX_SECONDS, 0,
                             &o->geometry.time_geometry))

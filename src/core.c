@@ -154,6 +154,28 @@ double hbli_now(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+int hbli_budget_over(hbli_budget *b)
+{
+    if (!b) return 0;
+    if (b->work_end > 0 && b->work >= b->work_end) return 1;
+    if (b->deadline > 0 && hbli_now() >= b->deadline) {
+        if (b->work_end > 0) b->wall_hit = 1;
+        return 1;
+    }
+    return 0;
+}
+
+int64_t hbli_budget_work_left(const hbli_budget *b)
+{
+    if (!b || b->work_end <= 0) return -1;
+    return b->work < b->work_end ? b->work_end - b->work : 0;
+}
+
+double hbli_budget_time_left(const hbli_budget *b)
+{
+    return b && b->deadline > 0 ? b->deadline - hbli_now() : HUGE_VAL;
+}
+
 /*
  * Locale-independent strtod with a fast path.
  *

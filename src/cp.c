@@ -1384,6 +1384,29 @@ static int incumbent_ok(const solver *s, const int8_t *x)
     return 1;
 }
 
+int hbli_cp_budgets(hbl_cp_options *o)
+{
+    if (o->time_init == 0 && o->time_improve == 0) {
+        /* the defaults: nodes, the clock only as a safety cap */
+        if (o->max_nodes == 0) o->max_nodes = HBL_CP_DEFAULT_NODES;
+        else if (o->max_nodes < 0) o->max_nodes = 0;
+        o->time_init = HBL_CP_CAP_INIT;
+        o->time_improve = HBL_CP_CAP_IMPROVE;
+        return 1;
+    }
+    if (o->time_init == 0) o->time_init = 30.0;
+    if (o->time_improve == 0) o->time_improve = 3.0;
+    if (o->max_nodes < 0) o->max_nodes = 0;
+    return 0;
+}
+
+void hbli_cp_work_budgets(hbl_cp_options *o, double share)
+{
+    if (o->time_init != 0 || o->time_improve != 0) return;
+    int64_t n = o->max_nodes > 0 ? o->max_nodes : o->max_nodes < 0 ? 0 : HBL_CP_DEFAULT_NODES;
+    if (n > 0) o->max_nodes = (int64_t)(share * (double)n) + 1;
+}
+
 hbl_status hbl_problem_solve(const hbl_problem *P, const hbl_cp_options *opt,
                              hbl_cp_result *res, hbl_diag *d)
 {
@@ -1395,8 +1418,7 @@ hbl_status hbl_problem_solve(const hbl_problem *P, const hbl_cp_options *opt,
     memset(&s, 0, sizeof s);
     s.P = P;
     if (opt) s.o = *opt;
-    if (s.o.time_init == 0) s.o.time_init = 30.0;
-    if (s.o.time_improve == 0) s.o.time_improve = 3.0;
+    hbli_cp_budgets(&s.o);
     s.r = res;
     double start = hbli_now();
     if (setup(&s) != 0) {

@@ -234,12 +234,16 @@ static void apply_level(dctx *c, const int8_t *n, int32_t t)
     if (!ok) c->blocked[t] = 1;
 }
 
+/* Work units (hbl_geometry_options.max_work) a search node of a re-solve is charged: its
+ * measured time over the untangler's time per hex evaluation (docs/SCALING.md). */
+#define RESOLVE_WORK_PER_NODE 50
+
 /* Re-solve the edges around the targets (queue[0..nt)) with the domains dlo/dhi:
  * the star edges of the vertices within `radius` (whole: every edge of their surface
  * components, all-2 as incumbent). n is updated on success. Returns 1 solved, 0 no
  * solution within the budget, -1 out of memory. */
 static int resolve(dctx *c, int8_t *n, const int32_t *targets, int32_t nt, int32_t radius,
-                   int whole, double deadline, int32_t *n_vars_out, int32_t *n_unknowns_out)
+                   int whole, hbli_budget *b, int32_t *n_vars_out, int32_t *n_unknowns_out)
 {
     const hbl_surface *s = c->s;
     int32_t nq = 0;
@@ -310,16 +314,24 @@ static int resolve(dctx *c, int8_t *n, const int32_t *targets, int32_t nt, int32
     *n_unknowns_out = nfree;
     hbl_cp_options co;
     memset(&co, 0, sizeof co);
-    double left = deadline > 0 ? deadline - hbli_now() : 30;
-    if (!(left > 0.05)) left = 0.05;
-    co.time_init = left < 10 ? left : 10;
-    co.time_improve = left < 2 ? left : 2;
+    /* nodes are the budget; the time caps are the stage's (a wall budget's 10 s / 2 s
+     * shares, or a work budget's safety cap, which then only guards the run) */
+    double left = hbli_budget_time_left(b);
+    if (b && b->work_end > 0) {
+        co.time_init = co.time_improve = left == HUGE_VAL ? -1 : left > 0.05 ? left : 0.05;
+    } else {
+        if (left == HUGE_VAL) left = 30;
+        if (!(left > 0.05)) left = 0.05;
+        co.time_init = left < 10 ? left : 10;
+        co.time_improve = left < 2 ? left : 2;
+    }
     co.max_nodes = whole ? 2000000 : 200000;
     co.incumbent = whole ? inc : NULL;
     hbl_cp_result res;
     memset(&res, 0, sizeof res);
     hbl_diag sd = {0};
     hbl_status st = hbl_problem_solve(p, &co, &res, &sd);
+    if (b) b->work += RESOLVE_WORK_PER_NODE * (res.nodes + p->n_vars);
     int out = 0;
     if (st == HBL_ERR_NOMEM) out = -1;
     else if (st == HBL_OK && res.found) {
@@ -549,7 +561,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
             quality = 1;
             qdone++;
         }
-        if (in->deadline > 0 && hbli_now() >= in->deadline) {
+        if (hbli_budget_over(in->budget)) {
             out->budget_hit = 1;
             break;
         }
@@ -578,7 +590,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         int32_t nvars = 0, nunk = 0;
         int rc = 0;
         for (int attempt = 0; attempt < 4 && rc == 0; attempt++) {
-            rc = resolve(&c, nn, targets, nt, radius << attempt, attempt == 3, in->deadline,
+            rc = resolve(&c, nn, targets, nt, radius << attempt, attempt == 3, in->budget,
                          &nvars, &nunk);
             if (rc == 0)
                 hbli_info(d, 2, "degrade round %d: no solution of the sub-problem of %d edges "
@@ -641,11 +653,17 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         go.keep_nodes = keep;
         go.thickness_scale = curp->g.scale;
         go.no_overlap_thinning = 1; /* the first run thinned for them already */
-        if (in->deadline > 0) {
-            double left = in->deadline - hbli_now();
-            go.time_geometry = left > 1e-6 ? left : 1e-6;
+        if (in->budget) {
+            double left = hbli_budget_time_left(in->budget);
+            int64_t w = hbli_budget_work_left(in->budget);
+            go.time_geometry = left == HUGE_VAL ? -1 : left > 1e-6 ? left : 1e-6;
+            go.max_work = w < 0 ? -1 : w > 0 ? w : 1;
         }
         st = hbl_layer_geometry(s, &nx.l, &go, &nx.g, &qd);
+        if (in->budget) {
+            in->budget->work += nx.g.work;
+            in->budget->wall_hit |= nx.g.wall_cap_hit;
+        }
         free(keep);
         if (st != HBL_OK) {
             hbli_pass_error(d, &qd);

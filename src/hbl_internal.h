@@ -61,6 +61,23 @@ void *hbli_realloc(void *p, size_t n, size_t size);
 /* Monotonic wall clock in seconds. */
 double hbli_now(void);
 
+/* A stage's budget (issue 13): a count of work units and / or a wall-clock deadline. A
+ * work budget ends at the same point of the work on any machine, load and thread count;
+ * a wall deadline beside it is only its safety cap (when that fires the outcome depends
+ * on the machine: wall_hit says so). */
+typedef struct hbli_budget {
+    int64_t work;      /* units counted so far */
+    int64_t work_end;  /* the budget ends when work reaches it; 0: no work limit */
+    double deadline;   /* hbli_now() time it ends at; 0: none */
+    int wall_hit;      /* the deadline ended it while a work limit was set */
+} hbli_budget;
+/* 1 when the budget has ended (and wall_hit set if the deadline ended a work budget). */
+int hbli_budget_over(hbli_budget *b);
+/* Work left: -1 with no work limit, else >= 0. */
+int64_t hbli_budget_work_left(const hbli_budget *b);
+/* Seconds left before the deadline: HUGE_VAL with none (may be <= 0). */
+double hbli_budget_time_left(const hbli_budget *b);
+
 /* ---- small vector algebra on double[3] (inline: used in every geometric loop) ---------- */
 
 static inline void hbli_sub3(const double *a, const double *b, double *r)
@@ -305,6 +322,14 @@ typedef struct hbli_lns_stats {
     int64_t improvements;    /* of them, those that lowered the cost */
     int32_t k_final;         /* neighbourhood size at the end */
 } hbli_lns_stats;
+/* The budgets hbl_cp_options's zeros stand for (cp.c), made explicit in *o: with neither
+ * time_init nor time_improve set, max_nodes (0: HBL_CP_DEFAULT_NODES, < 0: none) under the
+ * safety caps HBL_CP_CAP_INIT / HBL_CP_CAP_IMPROVE, and 1 is returned; otherwise the wall
+ * budgets (0: 30 s, 3 s), max_nodes < 0 as 0 (none), and 0. */
+int hbli_cp_budgets(hbl_cp_options *o);
+/* Options in the default (node) mode get share x their node budget; others unchanged. */
+void hbli_cp_work_budgets(hbl_cp_options *o, double share);
+
 /* Tuning of the search; params NULL in hbli_lns_solve: these defaults. */
 typedef struct hbli_lns_params {
     double bb_share;   /* share of the budget for the first branch and bound (1/3); 0
@@ -349,6 +374,9 @@ typedef struct hbli_lbfgs_params {
     double c1, c2;   /* Wolfe constants (1e-4, 0.9) */
     int max_ls;      /* evaluations per line search (20) */
     double deadline; /* hbli_now() time to stop at, 0 = none */
+    int64_t max_evals; /* evaluations to stop at (checked before each line search, so a
+                          run may pass it by one line search), 0 = none: a budget in work,
+                          unlike the deadline the same on any machine */
     /* Optional initial inverse Hessian H0 = gamma M^-1 for an SPD model M of the Hessian:
      * apply writes r ~ M^-1 q (x: the current point, for a model refreshed along the
      * way; r != q), metric returns s' M s for the scaling gamma = s'Ms / s'y. NULL:
@@ -554,7 +582,7 @@ typedef struct hbli_degrade_in {
     const uint8_t *crossing_face; /* [nf] or NULL: hbl_mesh_result.crossing_face */
     const int32_t *force;    /* vertices simplified in the first round whatever happens */
     int32_t n_force;
-    double deadline;         /* hbli_now() time the stage ends, 0: none */
+    hbli_budget *budget;     /* the stage's (its work is charged there); NULL: none */
 } hbli_degrade_in;
 
 typedef struct hbli_degrade_out {

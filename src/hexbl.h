@@ -562,11 +562,26 @@ typedef enum hbl_cp_bound {
     HBL_BOUND_VAR = 1   /* sum of per-variable minima only */
 } hbl_cp_bound;
 
+/* The default budget of a search (issue 13: the same result on any machine, load and
+ * thread count): HBL_CP_DEFAULT_NODES search nodes (a neighbourhood search charges each
+ * small problem its nodes and one per variable), about what the paper's 30 s / 3 s bought
+ * on the reference machine on the corpus sub-problems that use their whole budget
+ * (docs/SCALING.md has the calibration), under wall-clock safety caps of HBL_CP_CAP_INIT
+ * s to the first solution and HBL_CP_CAP_IMPROVE s after it. A search that a cap stopped
+ * says so (stopped "time-init" / "time-improve" with max_nodes set by default). */
+#define HBL_CP_DEFAULT_NODES 100000LL
+#define HBL_CP_CAP_INIT 60.0
+#define HBL_CP_CAP_IMPROVE 15.0
+
 /* Zero-initialise, then set what differs from the defaults. */
 typedef struct hbl_cp_options {
-    double time_init;    /* s to the first solution; 0: 30 s; < 0: no limit */
-    double time_improve; /* s for improvements after the first solution; 0: 3 s; < 0: none */
-    int64_t max_nodes;   /* 0: no limit (reproducible runs use this, not time) */
+    double time_init;    /* s to the first solution; 0: 30 s, or with time_improve 0 too
+                            (the defaults) a node budget with HBL_CP_CAP_INIT s as a safety
+                            cap; < 0: no limit */
+    double time_improve; /* s for improvements after the first solution; 0: 3 s (or the
+                            cap HBL_CP_CAP_IMPROVE, as above); < 0: none */
+    int64_t max_nodes;   /* search nodes; 0: HBL_CP_DEFAULT_NODES when neither time is set,
+                            no limit otherwise; < 0: no limit */
     int64_t max_fails;   /* 0: no limit */
     hbl_propagation propagation;
     hbl_cp_bound bound;
@@ -677,6 +692,9 @@ typedef struct hbl_valences {
     int32_t n_sub;
     hbl_subproblem_stats *sub; /* the sub-problems of the final decomposition */
     int32_t n_solved;    /* sub-problem solves, retries included */
+    int32_t n_time_stops; /* of those, stopped by a wall clock (a time budget, or the safety
+                            cap of the default node budget): where the valences may differ
+                            on another machine or under another load */
     double energy;       /* Eq. 4 of the final valences */
     double energy_all2;  /* Eq. 4 of the pure extrusion (all 2) */
     double t_total;
@@ -824,6 +842,12 @@ typedef struct hbl_untangle_options {
     double inner_ftol;   /* or when an iteration lowers E by <= inner_ftol |E| (1e-7) */
     double outer_ftol;   /* outer loop stops once valid and |dE|/E < outer_ftol (1e-5) */
     double time_limit;   /* seconds for the whole call, 0 = none */
+    int64_t max_work;    /* work units for the whole call, 0 = none: an energy evaluation
+                            costs the hexes of its problem (its setup 8 evaluations), a
+                            conjugate-gradient iteration an eighth of its free vertices. Unlike time_limit, the same on any
+                            machine, load and thread count (each cavity of a round may
+                            spend what was left when the round began, so a call can pass
+                            it by a round's cavities) */
     int precondition;    /* 1: L-BFGS with a weighted-Laplacian model of the Hessian as its
                             initial inverse Hessian (default); 0: the scaled identity */
     /* Optional bound (both NULL by default: none): a non-fixed vertex v with radius[v] > 0
@@ -873,6 +897,7 @@ typedef struct hbl_untangle_result {
     int whole_mesh;           /* 1 if a round covered every hex */
     int budget_hit;           /* 1 if a time / iteration budget stopped a problem */
     int64_t outer_iterations, inner_iterations, evaluations; /* summed over problems */
+    int64_t work;             /* work units spent (see max_work) */
     double seconds;
     int64_t cavities_grown;   /* cavities given up unsolved because the harmonic positions
                                  of their free vertices (the locked rim interpolated) left
@@ -901,7 +926,8 @@ typedef struct hbl_untangle_result {
  * is all fixed can never be repaired), HBL_ERR_INPUT (vertex index out of range,
  * non-finite coordinate), HBL_ERR_USAGE, HBL_ERR_NOMEM. In every case xyz holds the
  * positions reached (a cavity's result is kept only if it inverts no more hexes than it
- * started with); fixed vertices are never written. Deterministic unless time_limit cuts.
+ * started with); fixed vertices are never written. Deterministic unless time_limit cuts
+ * (max_work, a budget in work, keeps it so).
  */
 hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int64_t n_hexes,
                         const int32_t *hex_vtx, const double *ref,
@@ -911,11 +937,21 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
 /* Layer geometry (place.c, overlap.c; paper 4.5, 5.1, 5.4)                             */
 /* ------------------------------------------------------------------------------------ */
 
-/* Default time_geometry, s: the corpus's largest layers (~10^6 hexes) place and untangle
- * in under 30 s on one core; gmshbench_laufrad (185k hexes, thousands of inverted hexes
- * after the placement) used to untangle for many minutes. 120 s leaves the solver
- * (~60 s on laufrad) and I/O inside a 300 s run. */
+/* The geometry stage's default budget is counted in work, not seconds (issue 13: the same
+ * layer on any machine, load and thread count). Work units: an untangler energy
+ * evaluation costs the hexes of its problem (hbl_untangle_options.max_work); a placement
+ * round and a contact check cost a fixed number of units per hex of the layer, set so
+ * that a unit takes about as long as one hex evaluation. HBL_GEOMETRY_DEFAULT_WORK is
+ * about what HBL_GEOMETRY_DEFAULT_BUDGET seconds bought on the reference machine (2
+ * cores, one used; the calibration is in docs/SCALING.md): the corpus's largest layers
+ * (~10^6 hexes) need a small part of it, gmshbench_laufrad (185k hexes, thousands of
+ * inverted after the placement) all of it. HBL_GEOMETRY_WALL_CAP s of wall time is the
+ * safety cap beside it: when that fires first the result depends on the machine and the
+ * run says so (a warning, geometry_wall_cap_hit in the report). The cap and half of it
+ * for the extrusion comparison keep a default run inside 300 s with the solver. */
 #define HBL_GEOMETRY_DEFAULT_BUDGET 120.0
+#define HBL_GEOMETRY_DEFAULT_WORK 200000000LL
+#define HBL_GEOMETRY_WALL_CAP 160.0
 
 /* Zero-initialise, then set what differs from the defaults. */
 typedef struct hbl_geometry_options {
@@ -982,9 +1018,15 @@ typedef struct hbl_geometry_options {
                                the better of the two */
     double time_geometry;   /* wall seconds for the whole call (placement rounds, untangling,
                                overlap checks); when it ends the best state reached is kept
-                               (budget_hit). 0: 120 s; < 0: no limit. The first placement and
-                               its overlap check always run; each hbl_untangle call gets the
-                               time that is left (at most its own time_limit) */
+                               (budget_hit). 0: the default, a work budget (max_work) with
+                               HBL_GEOMETRY_WALL_CAP s as its safety cap; > 0: a wall budget
+                               (the layer then depends on the machine's speed and load);
+                               < 0: no limit. The first placement and its overlap check
+                               always run; each hbl_untangle call gets the time and work
+                               that are left (at most its own time_limit, max_work) */
+    int64_t max_work;       /* work units for the whole call (see HBL_GEOMETRY_DEFAULT_WORK);
+                               0: HBL_GEOMETRY_DEFAULT_WORK when time_geometry is 0, none
+                               when it is set; < 0: none */
     const double *thickness_scale; /* [nv] or NULL (all 1): factor on each vertex's
                                thickness H_v to start from, e.g. the scale of an earlier run
                                (hbl_geometry_result.scale) on the same surface */
@@ -1003,9 +1045,10 @@ typedef struct hbl_geometry_options {
                                positive) and reported as "folded-wall" */
     /* A shorter budget for a placement that starts badly (0: none, the default): when the
      * first placement leaves at least short_fraction x n_hexes hexes inverted, the stage
-     * ends after short_budget seconds instead of time_geometry (hbl_mesh's chord-free
-     * fallback keeps the rest for another configuration). */
-    double short_fraction, short_budget;
+     * ends after short_share (0..1) of its work budget (of time_geometry when it has no
+     * work budget; a safety cap stays whole): hbl_mesh's chord-free fallback keeps the
+     * rest for another configuration. */
+    double short_fraction, short_share;
     hbl_parallel parallel; /* for the untangler (its options' own, when it has some) */
 } hbl_geometry_options;
 
@@ -1027,12 +1070,16 @@ typedef struct hbl_geometry_result {
                                    least 0.9 x the thickness asked (H or ratio x edge) */
     double t_thickness;        /* seconds of the thickness field (proximity, gradation) */
     int32_t n_proximity;       /* wall vertices thinned by the proximity cap */
-    int budget_hit;             /* 1: time_geometry ended the rounds (or cut an untangling);
-                                   the positions are the best state seen: fewest
-                                   inverted hexes + overlaps + outside nodes, then fewest
-                                   inverted hexes, then highest min SICN */
-    double time_budget;         /* the budget used, s (inf: none) */
-    int shortened;              /* 1: short_budget replaced it (options short_fraction) */
+    int budget_hit;             /* 1: the budget (work or time) ended the rounds (or cut an
+                                   untangling); the positions are the best state seen:
+                                   fewest inverted hexes + overlaps + outside nodes, then
+                                   fewest inverted hexes, then highest min SICN */
+    double time_budget;         /* the wall budget or safety cap used, s (inf: none) */
+    int64_t work_budget;        /* the work budget used, units (0: none) */
+    int64_t work;               /* work units spent */
+    int wall_cap_hit;           /* 1: the wall clock ended a work budget (the result then
+                                   depends on the machine) */
+    int shortened;              /* 1: short_share cut the budget (options short_fraction) */
     int best_round;             /* round (1-based) whose positions are returned */
     double *scale;              /* [nv] owned: the factor on H_v of the returned positions
                                    (1 = as asked, halved by each thinning) */
@@ -1188,8 +1235,14 @@ typedef struct hbl_report {
     int64_t extrusion_hexes;
     int64_t warnings;          /* warnings the diag counted during the run */
     /* geometry budget and degradation (hbl_mesh_options.no_degrade) */
-    int geometry_budget_hit;   /* time_geometry ended the stage: best state kept */
-    double time_geometry_budget; /* s (inf: none) */
+    int geometry_budget_hit;   /* the budget (work or time) ended the stage: best state kept */
+    double time_geometry_budget; /* wall budget or safety cap, s (inf: none) */
+    int64_t geometry_work, geometry_work_budget; /* work units spent, budget (0: none) */
+    int geometry_wall_cap_hit; /* the safety cap ended the work budget */
+    int64_t solver_max_nodes;  /* node budget per sub-problem (0: none) */
+    int32_t solver_time_stops; /* hbl_valences.n_time_stops */
+    int reproducible;          /* no wall clock decided anything: the same output on any
+                                  machine, load and thread count */
     double full_thickness_fraction; /* of the surface vertices, those whose final H_v is at
                                    least 0.9 x the thickness asked */
     int32_t simplified_vertices; /* vertices whose star valences are no longer the solver's */

@@ -23,6 +23,7 @@ void hbli_lbfgs_defaults(hbli_lbfgs_params *p)
     p->c2 = 0.9;
     p->max_ls = 20;
     p->deadline = 0;
+    p->max_evals = 0;
     p->precond_apply = NULL;
     p->precond_metric = NULL;
     p->precond_user = NULL;
@@ -329,7 +330,8 @@ int hbli_lbfgs_minimize(int64_t n, double *x, double *f, double *work, double *h
     double stp = start_step(n, P, g);
 
     for (int it = 0; it < P->max_iter; it++) {
-        if (P->deadline > 0 && hbli_now() > P->deadline) {
+        if ((P->deadline > 0 && hbli_now() > P->deadline) ||
+            (P->max_evals > 0 && st->evaluations >= P->max_evals)) {
             reason = HBLI_LBFGS_DEADLINE;
             break;
         }

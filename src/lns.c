@@ -434,8 +434,7 @@ hbl_status hbli_lns_solve(const hbl_problem *P, const hbl_cp_options *opt,
     hbl_cp_options o;
     memset(&o, 0, sizeof o);
     if (opt) o = *opt;
-    if (o.time_init == 0) o.time_init = 30.0;
-    if (o.time_improve == 0) o.time_improve = 3.0;
+    hbli_cp_budgets(&o);
     int32_t nfree = 0;
     if (P && P->lo && P->hi)
         for (int32_t v = 0; v < P->n_vars; v++) nfree += P->lo[v] < P->hi[v];

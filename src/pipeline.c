@@ -38,6 +38,7 @@ static void report_init(hbl_report *r, const char *name)
     r->t_geometry_place = r->t_geometry_untangle = r->t_geometry_overlaps = r->t_degrade = NAN;
     r->full_thickness_fraction = r->wall_min_sicn = NAN;
     r->extrusion_poor_hexes = -1;
+    r->reproducible = 1; /* until a wall clock decides something */
     r->layers = 1;
     r->growth = r->first_height_asked = r->first_height_asked_min = r->first_height_asked_median =
         r->first_height_asked_max = r->first_height_min = r->first_height_median =
@@ -143,9 +144,11 @@ static hbl_status solve_valences(hbl_mesh_result *out, const hbl_mesh_options *o
                                  r->input, e + 1, vo.fixed_value[i], o->layers);
             }
     r->dt = vo.dt > 0 ? vo.dt : 2;
-    r->time_init = vo.cp.time_init > 0 ? vo.cp.time_init : vo.cp.time_init < 0 ? INFINITY : 30;
-    r->time_improve =
-        vo.cp.time_improve > 0 ? vo.cp.time_improve : vo.cp.time_improve < 0 ? INFINITY : 3;
+    hbl_cp_options eff = vo.cp;
+    hbli_cp_budgets(&eff);
+    r->time_init = eff.time_init > 0 ? eff.time_init : INFINITY;
+    r->time_improve = eff.time_improve > 0 ? eff.time_improve : INFINITY;
+    r->solver_max_nodes = eff.max_nodes;
     double t = hbli_now(), cpu = cpu_now();
     hbl_status st = hbl_valences_compute(&out->surface, &out->ideal, &vo, &out->valences, d);
     r->t_solve = hbli_now() - t;
@@ -157,6 +160,14 @@ static hbl_status solve_valences(hbl_mesh_result *out, const hbl_mesh_options *o
     if (st != HBL_OK) return st;
     st = report_subproblems(r, &out->valences, d);
     if (st != HBL_OK) return st;
+    r->solver_time_stops = out->valences.n_time_stops;
+    if (r->solver_time_stops > 0) r->reproducible = 0;
+    if (r->solver_time_stops > 0 && r->solver_max_nodes > 0)
+        hbli_warn(d, "valences: the wall-clock safety cap (%.3g s to a first solution, %.3g s "
+                  "after it) stopped %d sub-problem solve%s before %lld nodes: these valences "
+                  "depend on the machine's speed and load",
+                  r->time_init, r->time_improve, r->solver_time_stops,
+                  r->solver_time_stops == 1 ? "" : "s", (long long)r->solver_max_nodes);
     hbli_info(d, 1,
               "solving %d sub-problem%s (%d..%d unknowns, %d seed%s, d_t %d, largest radius %d): "
               "%d proved optimal, %.3f s",
@@ -205,7 +216,14 @@ static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options
     hbl_geometry_options go = o->geometry;
     geometry_parallel(&go, o);
     double tg = go.time_geometry;
-    go.time_geometry = tg == 0 ? 0.5 * HBL_GEOMETRY_DEFAULT_BUDGET : tg > 0 ? 0.5 * tg : tg;
+    int64_t mw = go.max_work;
+    if (tg == 0 && mw == 0) {
+        go.time_geometry = 0.5 * HBL_GEOMETRY_WALL_CAP;
+        go.max_work = HBL_GEOMETRY_DEFAULT_WORK / 2;
+    } else {
+        if (tg > 0) go.time_geometry = 0.5 * tg;
+        if (mw > 0) go.max_work = mw / 2 + 1;
+    }
     if (!go.edge_alpha) go.edge_alpha = out->ideal.alpha;
     hbl_status st = hbl_layer_build(&out->surface, two, &out->ideal, &o->layer, &l, &dd);
     if (st == HBL_OK) st = hbl_layer_geometry(&out->surface, &l, &go, &g, &dd);
@@ -220,8 +238,10 @@ static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options
         r->extrusion_poor_hexes = hbli_count_poor_hexes(&l, HBL_POOR_SICN);
         log_quality(d, "extrusion comparison", &g, r->t_extrusion);
         if (g.budget_hit)
-            hbli_info(d, 1, "extrusion comparison: its time budget (%.3g s) ended its geometry",
-                      g.time_budget);
+            hbli_info(d, 1, "extrusion comparison: its %s ended its geometry",
+                      g.wall_cap_hit ? "wall-clock safety cap"
+                      : g.work_budget > 0 ? "work budget" : "time budget");
+        if (g.budget_hit && (g.wall_cap_hit || g.work_budget == 0)) r->reproducible = 0;
     } else {
         hbli_warn(d, "extrusion comparison failed: %s", dd.message);
     }
@@ -285,8 +305,20 @@ static void stage_log(void *user, int level, const char *line)
 #define LOOSE_PASS_FREE_FACTOR 3.0
 #define LOOSE_PASS_MAX_HEXES 500000 /* larger layers keep the first pass */
 
+/* The options of a geometry call that may spend what is left of b: its time (a wall
+ * budget, or the safety cap of a work budget) and its work. Returns 0 when nothing is. */
+static int call_budget(hbl_geometry_options *go, hbli_budget *b)
+{
+    if (hbli_budget_over(b)) return 0;
+    double left = hbli_budget_time_left(b);
+    int64_t w = hbli_budget_work_left(b);
+    go->time_geometry = left == HUGE_VAL ? -1 : left > 1e-6 ? left : 1e-6;
+    go->max_work = w < 0 ? -1 : w > 0 ? w : 1;
+    return 1;
+}
+
 static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
-                                    hbl_geometry_options *go, double deadline,
+                                    hbl_geometry_options *go, hbli_budget *b,
                                     hbl_geometry_result *g, hbl_diag *d)
 {
     if (g->budget_hit || go->no_untangle || go->node_bound < 0 || go->node_bound_free > 0 ||
@@ -294,17 +326,15 @@ static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
         return HBL_OK;
     hbl_geometry_options loose = *go;
     loose.node_bound_free = LOOSE_PASS_FREE_FACTOR;
-    if (deadline > 0) {
-        double left = deadline - hbli_now();
-        /* not on the largest layers: on big_mambo_M8_200k (10^6 hexes, 45 s a pass on a
-         * loaded machine) the second pass ran into the budget and the run took 166 s
-         * instead of 64. By size, not by the first pass's time (the rule of 1942ccc: a
-         * quarter of the time left), so that the layer does not depend on the machine's
-         * load: under load mambo_M9 lost its second pass that way (min SICN 0.080 ->
-         * 0.016, session 6 corpus run) */
-        if (!(left > 1.0) || l->n_hexes > LOOSE_PASS_MAX_HEXES) return HBL_OK;
-        loose.time_geometry = left;
-    }
+    /* not on the largest layers: on big_mambo_M8_200k (10^6 hexes, 45 s a pass on a
+     * loaded machine) the second pass ran into the budget and the run took 166 s instead
+     * of 64. By size, not by the first pass's time (the rule of 1942ccc: a quarter of the
+     * time left), so that the layer does not depend on the machine's load: under load
+     * mambo_M9 lost its second pass that way (min SICN 0.080 -> 0.016, session 6 corpus
+     * run) */
+    if (l->n_hexes > LOOSE_PASS_MAX_HEXES) return HBL_OK;
+    if (b->work_end <= 0 && !(hbli_budget_time_left(b) > 1.0)) return HBL_OK;
+    if (!call_budget(&loose, b)) return HBL_OK;
     size_t bytes = (size_t)l->n_nodes * 3 * sizeof(double);
     double *first = hbli_malloc(bytes, 1);
     if (!first) return hbli_nomem(d, "layer geometry");
@@ -315,6 +345,8 @@ static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
         free(first);
         return st;
     }
+    b->work += g2.work;
+    b->wall_hit |= g2.wall_cap_hit;
     int better = hbli_geometry_better(&g2, g);
     hbli_info(d, 1, "geometry: second pass with looser node bounds: %lld inverted, %lld "
               "overlaps, SICN min %.3f (first pass %lld, %lld, %.3f): %s",
@@ -327,6 +359,7 @@ static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
         g2.t_untangle += g->t_untangle;
         g2.t_overlap += g->t_overlap;
         g2.seconds += g->seconds;
+        g2.work += g->work;
         g2.inverted_placed = g->inverted_placed;
         hbl_geometry_result_free(g);
         *g = g2;
@@ -336,9 +369,10 @@ static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
         g->t_untangle += g2.t_untangle;
         g->t_overlap += g2.t_overlap;
         g->seconds += g2.seconds;
+        g->work += g2.work;
         /* a pass cut by the budget and not kept leaves the first state, which is whole */
         if (g2.budget_hit)
-            hbli_info(d, 1, "geometry: the time budget ended the second pass; the first is kept");
+            hbli_info(d, 1, "geometry: the budget ended the second pass; the first is kept");
         hbl_geometry_result_free(&g2);
         memcpy(l->xyz, first, bytes);
     }
@@ -362,9 +396,10 @@ static int has_ear(const hbl_surface *s, const int8_t *n)
 /* Does the first pass leave its share for a fallback? Only where one can differ (ears),
  * where the budget is finite and where the degradation may change valences at all. */
 static int fallback_possible(const hbl_mesh_result *out, const hbl_mesh_options *o,
-                             double budget)
+                             const hbli_budget *b)
 {
-    return o->no_chord_free_fallback <= 0 && isfinite(budget) && !o->extrude && o->layers <= 1 &&
+    return o->no_chord_free_fallback <= 0 && (b->work_end > 0 || b->deadline > 0) &&
+           !o->extrude && o->layers <= 1 &&
            !o->no_degrade && !o->geometry.no_untangle && has_ear(&out->surface, out->valences.n);
 }
 
@@ -397,11 +432,11 @@ static void restore_domains(hbl_ideal *id, int32_t ne, const int8_t *keep)
 }
 
 /* Valences with n_e >= 2, their layer (built and validated), placed and untangled until
- * `deadline`. Returns HBL_OK with *ok = 0 when no such configuration honours the user's
+ * the budget b ends (its work charged there). Returns HBL_OK with *ok = 0 when no such configuration honours the user's
  * constraints (a fixed valence 1) or nothing is left of the budget. */
 static hbl_status chord_free_state(hbl_mesh_result *out, const hbl_mesh_options *o,
                                    const hbl_valence_options *vo,
-                                   const hbl_geometry_options *go, double deadline,
+                                   const hbl_geometry_options *go, hbli_budget *b,
                                    hbl_valences *v, hbl_layer *l, hbl_geometry_result *g,
                                    int *ok, hbl_diag *d)
 {
@@ -409,11 +444,16 @@ static hbl_status chord_free_state(hbl_mesh_result *out, const hbl_mesh_options 
     *ok = 0;
     hbl_valence_options cv = *vo;
     /* sub-problems without ears are small and easy (gmshbench_laufrad: 28, all proved in
-     * 0.3 s); their budgets are capped so that the solve never eats the geometry's */
-    double left = deadline - hbli_now();
-    double ti = cv.cp.time_init > 0 ? cv.cp.time_init : 30, tm = cv.cp.time_improve > 0 ? cv.cp.time_improve : 3;
-    cv.cp.time_init = fmin(ti, fmax(0.01, 0.05 * left));
-    cv.cp.time_improve = fmin(tm, fmax(0.01, 0.01 * left));
+     * 0.3 s); their budgets are capped so that the solve never eats the geometry's: in
+     * nodes (a tenth of the defaults) under a work budget, in time under a wall budget */
+    double left = hbli_budget_time_left(b);
+    if (b->work_end > 0) {
+        hbli_cp_work_budgets(&cv.cp, 0.1);
+    } else if (left != HUGE_VAL) {
+        double ti = cv.cp.time_init > 0 ? cv.cp.time_init : 30, tm = cv.cp.time_improve > 0 ? cv.cp.time_improve : 3;
+        cv.cp.time_init = fmin(ti, fmax(0.01, 0.05 * left));
+        cv.cp.time_improve = fmin(tm, fmax(0.01, 0.01 * left));
+    }
     hbl_diag sd = {0};
     sd.log = d->log;
     sd.log_user = d->log_user;
@@ -425,15 +465,19 @@ static hbl_status chord_free_state(hbl_mesh_result *out, const hbl_mesh_options 
     }
     hbli_info(d, 1, "chord-free fallback: valences with n_e >= 2 solved (%d sub-problems), "
               "energy %.6g", v->n_sub, v->energy);
+    if (v->n_time_stops > 0) out->report.reproducible = 0;
     st = hbl_layer_build(s, v->n, &out->ideal, &o->layer, l, d);
     if (st == HBL_OK) st = hbl_layer_validate(s, v->n, l, d);
     if (st != HBL_OK) return st;
     hbl_geometry_options cg = *go;
-    left = deadline - hbli_now();
-    if (!(left > 0.5)) return HBL_OK;
-    cg.time_geometry = left;
+    if (b->work_end <= 0 && !(hbli_budget_time_left(b) > 0.5)) return HBL_OK;
+    if (!call_budget(&cg, b)) return HBL_OK;
     st = hbl_layer_geometry(s, l, &cg, g, d);
-    if (st == HBL_OK) *ok = 1;
+    if (st == HBL_OK) {
+        b->work += g->work;
+        b->wall_hit |= g->wall_cap_hit;
+        *ok = 1;
+    }
     return st;
 }
 
@@ -442,7 +486,7 @@ static hbl_status chord_free_state(hbl_mesh_result *out, const hbl_mesh_options 
  * stay raised then, so that the degradation does not bring the ears back). */
 static hbl_status chord_free_fallback(hbl_mesh_result *out, const hbl_mesh_options *o,
                                       const hbl_valence_options *vo,
-                                      const hbl_geometry_options *go, double deadline,
+                                      const hbl_geometry_options *go, hbli_budget *b,
                                       hbl_diag *d)
 {
     hbl_report *r = &out->report;
@@ -450,9 +494,11 @@ static hbl_status chord_free_fallback(hbl_mesh_result *out, const hbl_mesh_optio
     double t = hbli_now();
     /* a fallback needs a real pass: with less than a fifth of the budget left (the first
      * pass overran its share) it would only add its solve to the stage's time */
-    if (!(deadline - t >= FALLBACK_MIN_LEFT * out->report.time_geometry_budget)) {
-        hbli_info(d, 1, "chord-free fallback: skipped, %.3g s left of the geometry budget",
-                  deadline - t);
+    if (b->work_end > 0 ? (double)hbli_budget_work_left(b) < FALLBACK_MIN_LEFT * (double)b->work_end
+                        : !(hbli_budget_time_left(b) >= FALLBACK_MIN_LEFT * r->time_geometry_budget)) {
+        hbli_info(d, 1, "chord-free fallback: skipped, %.3g %% of the geometry budget left",
+                  b->work_end > 0 ? 100.0 * (double)hbli_budget_work_left(b) / (double)b->work_end
+                                  : 100.0 * hbli_budget_time_left(b) / r->time_geometry_budget);
         return HBL_OK;
     }
     int8_t *keep = hbli_malloc((size_t)s->ne * 3 + 1, 1);
@@ -465,7 +511,7 @@ static hbl_status chord_free_fallback(hbl_mesh_result *out, const hbl_mesh_optio
     memset(&l, 0, sizeof l);
     memset(&g, 0, sizeof g);
     int ok = 0;
-    hbl_status st = chord_free_state(out, o, vo, go, deadline, &v, &l, &g, &ok, d);
+    hbl_status st = chord_free_state(out, o, vo, go, b, &v, &l, &g, &ok, d);
     r->chord_free_ran = 1;
     int kept = 0;
     if (st == HBL_OK && ok) {
@@ -483,6 +529,7 @@ static hbl_status chord_free_fallback(hbl_mesh_result *out, const hbl_mesh_optio
         g.t_place += out->geometry.t_place;
         g.t_untangle += out->geometry.t_untangle;
         g.t_overlap += out->geometry.t_overlap;
+        g.work += out->geometry.work;
         g.inverted_placed = out->geometry.inverted_placed;
         hbl_valences_free(&out->valences);
         hbl_layer_free(&out->layer);
@@ -495,6 +542,7 @@ static hbl_status chord_free_fallback(hbl_mesh_result *out, const hbl_mesh_optio
         out->geometry.t_place += g.t_place;
         out->geometry.t_untangle += g.t_untangle;
         out->geometry.t_overlap += g.t_overlap;
+        out->geometry.work += g.work;
         hbl_valences_free(&v);
         hbl_layer_free(&l);
         hbl_geometry_result_free(&g);
@@ -513,10 +561,17 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     hbl_report *r = &out->report;
     const hbl_surface *s = &out->surface;
     double t = hbli_now(), c = cpu_now();
+    /* the stage's budget (hbl_layer_geometry's rule): in work by default, a wall-clock
+     * safety cap beside it; every pass below spends from it */
     double tg = o->geometry.time_geometry;
-    double budget = tg == 0 ? HBL_GEOMETRY_DEFAULT_BUDGET : tg < 0 || !isfinite(tg) ? INFINITY : tg;
-    double deadline = isfinite(budget) ? t + budget : 0;
+    int64_t mw = o->geometry.max_work;
+    double budget = tg == 0 ? HBL_GEOMETRY_WALL_CAP : tg < 0 || !isfinite(tg) ? INFINITY : tg;
+    hbli_budget B;
+    memset(&B, 0, sizeof B);
+    B.deadline = isfinite(budget) ? t + budget : 0;
+    B.work_end = mw > 0 ? mw : mw < 0 || tg != 0 ? 0 : HBL_GEOMETRY_DEFAULT_WORK;
     r->time_geometry_budget = budget;
+    r->geometry_work_budget = B.work_end;
     hbl_diag gd = {0};
     gd.log = stage_log;
     gd.log_user = d;
@@ -524,21 +579,31 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     if (!go.edge_alpha) go.edge_alpha = out->ideal.alpha;
     geometry_parallel(&go, o);
     /* with a fallback possible, the first pass (and its looser second pass) get a share */
-    int fallback = fallback_possible(out, o, budget);
+    int fallback = fallback_possible(out, o, &B);
     hbl_geometry_options first = go;
     if (fallback) {
         first.short_fraction = FALLBACK_PLACED_INVERTED;
-        first.short_budget = FALLBACK_FIRST_SHARE * budget;
+        first.short_share = FALLBACK_FIRST_SHARE;
     }
     hbl_status st = hbl_layer_geometry(s, &out->layer, &first, &out->geometry, &gd);
+    if (st == HBL_OK) {
+        B.work += out->geometry.work;
+        B.wall_hit |= out->geometry.wall_cap_hit;
+    }
     int shortened = out->geometry.shortened;
-    double first_deadline = shortened ? t + FALLBACK_FIRST_SHARE * budget : deadline;
-    if (st == HBL_OK)
-        st = looser_bound_pass(s, &out->layer, &first, first_deadline, &out->geometry, &gd);
+    /* the looser pass shares the first pass's part of the budget */
+    hbli_budget B1 = B;
+    if (shortened && B.work_end > 0) B1.work_end = (int64_t)(FALLBACK_FIRST_SHARE * (double)B.work_end) + 1;
+    else if (shortened) B1.deadline = t + FALLBACK_FIRST_SHARE * budget;
+    if (st == HBL_OK) {
+        st = looser_bound_pass(s, &out->layer, &first, &B1, &out->geometry, &gd);
+        B.work = B1.work;
+        B.wall_hit |= B1.wall_hit && B1.deadline == B.deadline;
+    }
     if (st == HBL_OK && fallback &&
         ((shortened && out->geometry.budget_hit && hbli_geometry_defects(&out->geometry) > 0) ||
          o->no_chord_free_fallback < 0))
-        st = chord_free_fallback(out, o, vo, &go, deadline, &gd);
+        st = chord_free_fallback(out, o, vo, &go, &B, &gd);
     /* the degradation places with the bound of the state it starts from */
     if (!out->report.chord_free_kept) go.node_bound_free = first.node_bound_free;
     if (st != HBL_OK) {
@@ -571,7 +636,7 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     din.crossing_face = out->crossing_face;
     din.force = o->force_simplify;
     din.n_force = o->force_simplify ? o->n_force_simplify : 0;
-    din.deadline = deadline;
+    din.budget = &B;
     hbli_degrade_out dout;
     st = hbli_degrade(&din, out->valences.n, &out->layer, &out->geometry, &dout, d);
     if (st != HBL_OK) {
@@ -584,6 +649,9 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     r->simplified_vertices = dout.simplified;
     r->degrade_rounds = dout.rounds;
     r->geometry_budget_hit = out->geometry.budget_hit || dout.budget_hit;
+    r->geometry_work = B.work;
+    r->geometry_wall_cap_hit = B.wall_hit;
+    if (B.wall_hit || (r->geometry_budget_hit && B.work_end == 0)) r->reproducible = 0;
     /* the valences used are the degraded ones: energy, classes and sizes follow them */
     out->valences.energy = hbl_valence_energy(s->ne, out->ideal.x, out->valences.n);
     report_energy(r, out);
@@ -608,7 +676,16 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
                   (long long)r->quality.n_inverted, r->simplified_vertices, r->degrade_energy,
                   (long long)r->thinned_vertices);
     log_quality(d, "geometry", &out->geometry, r->t_geometry);
-    if (r->geometry_budget_hit)
+    if (r->geometry_budget_hit && B.wall_hit)
+        hbli_warn(d, "layer geometry: the wall-clock safety cap (%.3g s) ended the stage before "
+                  "its work budget: this layer depends on the machine's speed and load; the "
+                  "best state seen is kept (%lld inverted hexes, %lld overlapping quad pairs)",
+                  budget, (long long)r->quality.n_inverted, (long long)r->overlaps);
+    else if (r->geometry_budget_hit && B.work_end > 0)
+        hbli_warn(d, "layer geometry: the work budget (%lld units) ended the stage; the best "
+                  "state seen is kept (%lld inverted hexes, %lld overlapping quad pairs)",
+                  (long long)B.work_end, (long long)r->quality.n_inverted, (long long)r->overlaps);
+    else if (r->geometry_budget_hit)
         hbli_warn(d, "layer geometry: the time budget (%.3g s) ended the stage; the best state "
                   "seen is kept (%lld inverted hexes, %lld overlapping quad pairs)",
                   budget, (long long)r->quality.n_inverted, (long long)r->overlaps);

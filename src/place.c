@@ -1199,8 +1199,16 @@ void hbl_geometry_result_free(hbl_geometry_result *r)
 }
 
 /* Overlapping quad pairs and inner nodes outside the volume, into r (both exact, overlap.c). */
-static hbl_status layer_contacts(const hbl_layer *l, hbl_geometry_result *r, hbl_diag *d)
+/* Work units (hbl_geometry_options.max_work) of a placement round and of a contact check
+ * (overlaps and outside nodes) per hex of the layer: their measured time per hex over the
+ * untangler's time per hex evaluation (docs/SCALING.md, calibration). */
+#define PLACE_WORK_PER_HEX 1
+#define CONTACT_WORK_PER_HEX 5
+
+static hbl_status layer_contacts(const hbl_layer *l, hbl_geometry_result *r, hbli_budget *b,
+                                 hbl_diag *d)
 {
+    b->work += CONTACT_WORK_PER_HEX * l->n_hexes;
     free(r->overlap);
     free(r->outside);
     r->overlap = NULL;
@@ -1218,14 +1226,16 @@ static int64_t count_inverted(const hbl_layer *l)
     return q.n_inverted;
 }
 
-/* The untangler's own time limit capped by what is left of the stage's budget (deadline 0:
- * none). Returns 0 when nothing is left. */
-static int budget_limit(hbl_untangle_options *u, double deadline)
+/* The untangler's own limits capped by what is left of the stage's budget (NULL: none):
+ * its time and its work. Returns 0 when nothing is left. */
+static int budget_limit(hbl_untangle_options *u, hbli_budget *b)
 {
-    if (deadline <= 0) return 1;
-    double left = deadline - hbli_now();
-    if (!(left > 0)) return 0;
-    if (!(u->time_limit > 0) || u->time_limit > left) u->time_limit = left;
+    if (!b) return 1;
+    if (hbli_budget_over(b)) return 0;
+    double left = hbli_budget_time_left(b);
+    if (left != HUGE_VAL && (!(u->time_limit > 0) || u->time_limit > left)) u->time_limit = left;
+    int64_t w = hbli_budget_work_left(b);
+    if (w > 0 && (u->max_work <= 0 || u->max_work > w)) u->max_work = w;
     return 1;
 }
 
@@ -1235,8 +1245,9 @@ static int budget_limit(hbl_untangle_options *u, double deadline)
 /* Untangle with the wall fixed. Two phases by default: the inverted hexes alone (cavities
  * grown up to the whole layer if need be), then one bounded pass over the poor ones (two
  * cavity rounds, never the whole layer: a poor hex at a corner that cannot be better
- * would otherwise grow its cavity to everything). Each call gets the time left before
- * `deadline` (0: none); the second phase is skipped when none is left. */
+ * would otherwise grow its cavity to everything). Each call gets what is left of the
+ * budget b (NULL: none; each call's work is charged to it); the second phase is skipped
+ * when nothing is left. */
 uint8_t *hbli_flat_fold_vertices(const hbl_surface *s, const double *alpha, int *oom)
 {
     *oom = 0;
@@ -1337,13 +1348,13 @@ static uint8_t *fan_hexes(const hbl_surface *s, const hbl_layer *l, int *oom)
 
 static hbl_status untangle_hexes(hbl_layer *l, const uint8_t *fixed, int64_t nh,
                                  const int32_t *hv, const double *ref,
-                                 const hbl_untangle_options *uo, int two_phase, double deadline,
+                                 const hbl_untangle_options *uo, int two_phase, hbli_budget *b,
                                  hbl_untangle_result *r, hbl_diag *d);
 
 /* The untangler on the layer, without the hexes of the vertices in skip (NULL: all). */
 static hbl_status untangle_layer(hbl_layer *l, const uint8_t *fixed, const double *ref,
                                  const uint8_t *skip, const hbl_untangle_options *uo,
-                                 int two_phase, double deadline, hbl_untangle_result *r,
+                                 int two_phase, hbli_budget *b, hbl_untangle_result *r,
                                  hbl_diag *d)
 {
     int32_t *hv;
@@ -1354,9 +1365,9 @@ static hbl_status untangle_layer(hbl_layer *l, const uint8_t *fixed, const doubl
     hbl_untangle_options o = *uo;
     if (fm) o.fan_hexes = fm;
     hbl_status st = n == 0 && !hv ? untangle_hexes(l, fixed, l->n_hexes, l->hex_vtx, ref, &o,
-                                                   two_phase, deadline, r, d)
-                                  : untangle_hexes(l, fixed, n, hv, rf, &o, two_phase,
-                                                   deadline, r, d);
+                                                   two_phase, b, r, d)
+                                  : untangle_hexes(l, fixed, n, hv, rf, &o, two_phase, b, r,
+                                                   d);
     free(hv);
     free(rf);
     free(fm);
@@ -1365,30 +1376,36 @@ static hbl_status untangle_layer(hbl_layer *l, const uint8_t *fixed, const doubl
 
 static hbl_status untangle_hexes(hbl_layer *l, const uint8_t *fixed, int64_t nh,
                                  const int32_t *hv, const double *ref,
-                                 const hbl_untangle_options *uo, int two_phase, double deadline,
+                                 const hbl_untangle_options *uo, int two_phase, hbli_budget *bg,
                                  hbl_untangle_result *r, hbl_diag *d)
 {
     memset(r, 0, sizeof *r);
     hbl_untangle_options a = *uo, b = *uo;
     a.no_grow_unsolved = b.no_grow_unsolved = 1; /* see hbl_untangle_options */
-    if (!budget_limit(&a, deadline)) {
+    if (!budget_limit(&a, bg)) {
         r->budget_hit = 1;
         r->inverted_before = r->inverted_after = count_inverted(l);
         return HBL_ERR_BUDGET;
     }
-    if (!two_phase)
-        return hbl_untangle(l->n_nodes, l->xyz, fixed, nh, hv, ref, &a, r, d);
+    if (!two_phase) {
+        hbl_status s1 = hbl_untangle(l->n_nodes, l->xyz, fixed, nh, hv, ref, &a, r, d);
+        if (bg) bg->work += r->work;
+        return s1;
+    }
     a.sj_threshold = 0;
     b.max_rounds = 2;
     b.whole_fraction = 1;
     hbl_status st = hbl_untangle(l->n_nodes, l->xyz, fixed, nh, hv, ref, &a, r, d);
+    if (bg) bg->work += r->work;
     if (st != HBL_OK) return st;
-    if (!budget_limit(&b, deadline)) {
+    if (!budget_limit(&b, bg)) {
         r->budget_hit = 1;
         return HBL_OK; /* nothing inverted is left: only the smoothing pass is skipped */
     }
     hbl_untangle_result rb;
     st = hbl_untangle(l->n_nodes, l->xyz, fixed, nh, hv, ref, &b, &rb, d);
+    if (bg) bg->work += rb.work;
+    r->work += rb.work;
     r->inverted_after = rb.inverted_after;
     r->inverted_locked = rb.inverted_locked;
     r->min_sj_after = rb.min_sj_after;
@@ -1509,11 +1526,18 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     int retries = !o || o->max_retries == 0 ? 4 : o->max_retries < 0 ? 0 : o->max_retries;
     int do_untangle = !o || !o->no_untangle, do_overlaps = !o || !o->no_overlaps;
     int thin_overlaps = !o || !o->no_overlap_thinning;
-    double budget = !o || o->time_geometry == 0 ? HBL_GEOMETRY_DEFAULT_BUDGET
-                    : o->time_geometry < 0 || !isfinite(o->time_geometry) ? HUGE_VAL
-                                                                           : o->time_geometry;
-    double deadline = isfinite(budget) ? t_start + budget : 0;
+    /* by default a budget in work (the same layer on any machine, load and thread count)
+     * under a wall-clock safety cap; a time_geometry of the caller's is a wall budget */
+    double tg = o ? o->time_geometry : 0;
+    int64_t mw = o ? o->max_work : 0;
+    double budget = tg == 0 ? HBL_GEOMETRY_WALL_CAP : tg < 0 || !isfinite(tg) ? HUGE_VAL : tg;
+    int64_t work_budget = mw > 0 ? mw : mw < 0 || tg != 0 ? 0 : HBL_GEOMETRY_DEFAULT_WORK;
+    hbli_budget bud;
+    memset(&bud, 0, sizeof bud);
+    bud.deadline = isfinite(budget) ? t_start + budget : 0;
+    bud.work_end = work_budget;
     r->time_budget = budget;
+    r->work_budget = work_budget;
     hbl_untangle_options uo;
     if (o && o->untangle) uo = *o->untangle;
     else hbl_untangle_default_options(&uo);
@@ -1575,16 +1599,18 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         for (int64_t i = 0; i < l->n_nodes; i++) fixed[i] = i < ns;
     }
     int pre_thinning = 1;
+    int64_t w_untangle = 0; /* of bud.work (for the log) */
     int64_t last_placed_bad = INT64_MAX, prev_defects = -1;
     int extra_rounds = 0;
     for (int round = 0; st == HBL_OK && round <= retries; round++) {
-        if (round > 0 && deadline > 0 && hbli_now() >= deadline) {
+        if (round > 0 && hbli_budget_over(&bud)) {
             r->budget_hit = 1;
             break;
         }
         double t0 = hbli_now();
         for (int32_t v = 0; v < s->nv; v++) h[v] = base[v] * scale[v];
         st = place_nodes(s, l, h, o && o->sphere_layout, ruled, d);
+        bud.work += PLACE_WORK_PER_HEX * l->n_hexes;
         if (st == HBL_OK && o && o->laplace_irregular) st = smooth_irregular(s, l, ruled, d);
         if (st != HBL_OK) break;
         if (kept) /* the caller's positions of the nodes it keeps */
@@ -1592,12 +1618,18 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                 if (keep[i]) memcpy(l->xyz + 3 * i, kept + 3 * (i - ns), 3 * sizeof(double));
         if (round == 0) {
             r->inverted_placed = count_inverted(l);
-            if (o && o->short_fraction > 0 && o->short_budget > 0 &&
+            if (o && o->short_fraction > 0 && o->short_share > 0 && o->short_share < 1 &&
                 (double)r->inverted_placed >= o->short_fraction * (double)l->n_hexes &&
-                (deadline == 0 || t_start + o->short_budget < deadline)) {
-                deadline = t_start + o->short_budget;
+                (bud.deadline > 0 || bud.work_end > 0)) {
+                /* the share of a work budget, or of a wall budget; a safety cap stays */
+                if (bud.work_end > 0) {
+                    bud.work_end = (int64_t)(o->short_share * (double)bud.work_end) + 1;
+                    r->work_budget = bud.work_end;
+                } else {
+                    bud.deadline = t_start + o->short_share * budget;
+                    r->time_budget = o->short_share * budget;
+                }
                 r->shortened = 1;
-                r->time_budget = o->short_budget;
             }
         }
         double t1 = hbli_now();
@@ -1610,7 +1642,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             /* overlaps and inverted hexes of the placement are thinned before any
              * untangling: an untangler asked to fit a layer that is too thick works hard
              * and may fail (inverted hexes are counted as pairs, so they weigh like them) */
-            if (do_overlaps) st = layer_contacts(l, r, d);
+            if (do_overlaps) st = layer_contacts(l, r, &bud, d);
             r->t_overlap += hbli_now() - t1;
             if (st != HBL_OK) break;
             int64_t bad = (thin_overlaps ? r->n_overlaps + r->n_outside : 0) + count_inverted(l);
@@ -1679,8 +1711,10 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             hbl_diag ud = {0};
             ud.log = d ? d->log : NULL;
             ud.log_user = d ? d->log_user : NULL;
-            hbl_status us = untangle_layer(l, fixed, ref, folded, &uo, two_phase, deadline,
+            int64_t w0 = bud.work;
+            hbl_status us = untangle_layer(l, fixed, ref, folded, &uo, two_phase, &bud,
                                            &r->untangle, &ud);
+            w_untangle += bud.work - w0;
             free(ref);
             free(bound_anchor);
             free(bound_radius);
@@ -1692,7 +1726,8 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             }
             inverted = r->untangle.inverted_after;
             /* the untangler's own time_limit is not the stage's budget */
-            cut = r->untangle.budget_hit && deadline > 0 && hbli_now() >= deadline - 1e-3;
+            cut = r->untangle.budget_hit &&
+                  (hbli_budget_over(&bud) || (bud.deadline > 0 && hbli_now() >= bud.deadline - 1e-3));
             if (us != HBL_OK)
                 hbli_info(d, 1, "geometry round %d: %lld hexes left inverted (%s)", round + 1,
                           (long long)inverted, ud.message);
@@ -1702,7 +1737,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         double t3 = hbli_now();
         r->t_untangle += t3 - t2;
         if (do_overlaps) {
-            st = layer_contacts(l, r, d);
+            st = layer_contacts(l, r, &bud, d);
             r->t_overlap += hbli_now() - t3;
             if (st != HBL_OK) break;
         }
@@ -1768,7 +1803,20 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         for (int32_t v = 0; v < s->nv; v++) r->n_thinned += r->scale[v] < 1;
         r->frac_full_thickness = full_fraction(s->nv, asked, base, r->scale);
         hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &r->quality);
-        if (r->budget_hit)
+        if (r->budget_hit && bud.wall_hit)
+            hbli_warn(d, "layer geometry: the wall-clock safety cap of %.3g s ended the stage "
+                      "after %d round%s, before its work budget: this layer depends on the "
+                      "machine's speed and load; the best state seen is kept (round %d: %lld "
+                      "inverted hexes, %lld overlapping quad pairs)",
+                      budget, r->rounds, r->rounds == 1 ? "" : "s", r->best_round,
+                      (long long)r->quality.n_inverted, (long long)r->n_overlaps);
+        else if (r->budget_hit && bud.work_end > 0)
+            hbli_warn(d, "layer geometry: the work budget of %lld units ended the stage after "
+                      "%d round%s; the best state seen is kept (round %d: %lld inverted hexes, "
+                      "%lld overlapping quad pairs)",
+                      (long long)bud.work_end, r->rounds, r->rounds == 1 ? "" : "s",
+                      r->best_round, (long long)r->quality.n_inverted, (long long)r->n_overlaps);
+        else if (r->budget_hit)
             hbli_warn(d, "layer geometry: the time budget of %.3g s ended the stage after %d "
                       "round%s; the best state seen is kept (round %d: %lld inverted hexes, "
                       "%lld overlapping quad pairs)",
@@ -1781,6 +1829,14 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             hbli_warn(d, "layer geometry: %lld hexes remain inverted",
                       (long long)r->quality.n_inverted);
     }
+    r->work = bud.work;
+    r->wall_cap_hit = bud.wall_hit;
+    hbli_info(d, 2, "layer geometry: %lld work units (of %lld; 0: no work budget) in %.3f s, "
+              "%lld of them untangling (%.3f s); placement %.3f s, contact checks %.3f s, %d "
+              "rounds, %lld hexes",
+              (long long)bud.work, (long long)bud.work_end, hbli_now() - t_start,
+              (long long)w_untangle, r->t_untangle, r->t_place, r->t_overlap, r->rounds,
+              (long long)l->n_hexes);
     r->seconds = hbli_now() - t_start;
     free(base);
     free(asked);

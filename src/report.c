@@ -175,6 +175,7 @@ static void json_summary(jw *w, const hbl_report *r)
     if (r->compared) jw_int(w, "extrusion_poor_hexes", r->extrusion_poor_hexes);
     else jw_null(w, "extrusion_poor_hexes");
     jw_bool(w, "geometry_budget_hit", r->geometry_budget_hit);
+    jw_bool(w, "reproducible", r->reproducible);
     jw_int(w, "thinned_vertices", r->thinned_vertices);
     jw_num(w, "full_thickness_fraction", r->full_thickness_fraction);
     jw_int(w, "simplified_vertices", r->simplified_vertices);
@@ -241,6 +242,8 @@ static void json_subproblems(jw *w, const hbl_report *r)
     jw_int(w, "dt", r->dt);
     jw_num(w, "time_init", r->time_init);
     jw_num(w, "time_improve", r->time_improve);
+    jw_int(w, "max_nodes", r->solver_max_nodes);
+    jw_int(w, "time_stops", r->solver_time_stops);
     jw_int(w, "seeds", r->seeds);
     jw_int(w, "count", r->n_sub);
     jw_int(w, "solves", r->n_solved);
@@ -343,6 +346,9 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
     jw_int(&w, "rounds", r->geometry_rounds);
     jw_int(&w, "inverted_after_placement", r->inverted_placed);
     jw_num(&w, "time_budget", r->time_geometry_budget);
+    jw_int(&w, "work_budget", r->geometry_work_budget);
+    jw_int(&w, "work", r->geometry_work);
+    jw_bool(&w, "wall_cap_hit", r->geometry_wall_cap_hit);
     jw_num(&w, "time_placement", r->t_geometry_place);
     jw_num(&w, "time_untangling", r->t_geometry_untangle);
     jw_num(&w, "time_overlap_checks", r->t_geometry_overlaps);

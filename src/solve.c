@@ -65,6 +65,7 @@ typedef struct gctx {
     solved_dom *done;
     int64_t n_done, cap_done;
     int32_t n_solved;
+    int32_t n_time_stops; /* solves a wall clock stopped (a time budget or a safety cap) */
     int user_constraints;
 } gctx;
 
@@ -345,6 +346,7 @@ static int solve_domain(gctx *g, int32_t comp, const int32_t *edges, int32_t ne_
     st->found = r.found;
     st->proved = r.proved;
     st->stopped = r.stopped;
+    g->n_time_stops += r.stopped == HBL_STOP_TIME_INIT || r.stopped == HBL_STOP_TIME_IMPROVE;
     st->cost = r.cost;
     st->t_first = r.t_first;
     st->t_last = r.t_last;
@@ -674,6 +676,7 @@ hbl_status hbl_valences_compute(const hbl_surface *s, const hbl_ideal *id,
     out->seeds = g.seeds;
     g.seeds = NULL;
     out->n_solved = g.n_solved;
+    out->n_time_stops = g.n_time_stops;
     out->energy = hbl_valence_energy(s->ne, id->x, out->n);
     {
         int8_t *two = hbli_malloc(ne, 1);

@@ -54,6 +54,7 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     o->inner_ftol = 1e-7;
     o->outer_ftol = 1e-5;
     o->time_limit = 0;
+    o->max_work = 0;
     o->precondition = 1;
     o->no_grow_unsolved = 0;
     o->anchor = NULL;
@@ -770,6 +771,8 @@ static void project_into_balls(mesh *M, const problem *P)
 
 typedef struct solve_stats {
     int64_t outer, inner, evals, cg;
+    int64_t cg_harmonic; /* iterations of the harmonic start */
+    int64_t work;        /* hbl_untangle_options.max_work's units */
     int budget_hit;
     int too_small; /* the cavity was given up unsolved: its rim is in the way */
 } solve_stats;
@@ -935,7 +938,7 @@ static void laplacian_apply(int64_t nf, const int64_t *off, const int32_t *nb,
  * that a first-order optimiser of the Winslow energy needs hundreds of steps for; the
  * caller keeps it only if its energy is lower. Returns 0 if it converged. */
 static int harmonic_start(const mesh *M, const problem *P, double *x, double *work,
-                          double deadline)
+                          double deadline, int64_t max_it, int64_t *iterations)
 {
     int64_t nf = P->nf, n = 3 * nf;
     int64_t *off = hbli_malloc((size_t)nf + 1, sizeof *off);
@@ -964,11 +967,14 @@ static int harmonic_start(const mesh *M, const problem *P, double *x, double *wo
         bb += b[i] * b[i];
     }
     double tol = 1e-20 * (bb > 0 ? bb : 1); /* relative residual 1e-10 */
-    for (int it = 0; it < 10 * (int)(nf < 100 ? 100 : (nf < 100000 ? nf : 100000)); it++) {
+    int64_t its = 10 * (nf < 100 ? 100 : (nf < 100000 ? nf : 100000));
+    if (max_it >= 0 && max_it < its) its = max_it;
+    for (int64_t it = 0; it < its; it++) {
         if (rr <= tol) {
             rc = 0;
             break;
         }
+        ++*iterations;
         /* past the deadline: not converged, so unused (the caller's L-BFGS then stops at
          * once); checked every 16 iterations, a clock read costing about one */
         if (deadline > 0 && (it & 15) == 15 && hbli_now() > deadline) break;
@@ -1395,11 +1401,25 @@ static int valid_and_slow(void *user, double f_prev, double f)
 
 /* Rule A of UNTANGLE.md 3 around L-BFGS. Keeps the result only if it has no more
  * inverted hexes than the start (the mesh never gets worse by our hand). */
+/* A problem's setup (targets, bounds, preconditioner) in evaluations of its hexes. */
+#define SETUP_EVALUATIONS 8
+
+/* What a problem's evaluations and CG iterations cost in max_work's units. */
+static int64_t problem_work(const problem *P, const solve_stats *st)
+{
+    return (st->evals + SETUP_EVALUATIONS) * (P->nh > 0 ? P->nh : 1) +
+           (st->cg_harmonic + st->cg) * (P->nf / 8 + 1);
+}
+
 static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options *o,
-                                int last_resort, double deadline, solve_stats *st,
-                                hbl_diag *d)
+                                int last_resort, double deadline, int64_t work_left,
+                                solve_stats *st, hbl_diag *d)
 {
     if (P->nf == 0) return HBL_OK;
+    /* work_left (< 0: none) as evaluations of this problem, and its harmonic start's share */
+    int64_t per_eval = P->nh > 0 ? P->nh : 1;
+    int64_t max_evals = work_left < 0 ? 0 : work_left / per_eval + 1;
+    int64_t max_cg = work_left < 0 ? -1 : work_left / (P->nf / 8 + 1) / 4;
     int m = o->lbfgs_m > 0 ? o->lbfgs_m : 5;
     int64_t n = 3 * P->nf;
     double *x = hbli_malloc((size_t)n, sizeof(double));
@@ -1426,7 +1446,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
          * from the gradient g (written only after the CG) for every m */
         double *xh = work + nwork - (size_t)n;
         memcpy(xh, x, sizeof(double) * (size_t)n);
-        if (harmonic_start(M, P, xh, work, deadline) == 0) {
+        if (harmonic_start(M, P, xh, work, deadline, max_cg, &st->cg_harmonic) == 0) {
             double e_in = problem_energy(P, x, g), d_in = P->dmin;
             double e_h = problem_energy(P, xh, g), d_h = P->dmin;
             st->evals += 2;
@@ -1435,6 +1455,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
                       d_in, e_h, d_h);
             if (!last_resort && !o->no_grow_unsolved && d_h < -CAVITY_TOO_SMALL) {
                 st->too_small = 1;
+                st->work = problem_work(P, st);
                 free(x), free(x_start), free(work), free(hist);
                 return HBL_OK;
             }
@@ -1445,6 +1466,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
     if (deadline > 0 && hbli_now() > deadline) {
         /* the deadline passed during the harmonic start: the input stays as it was */
         st->budget_hit = 1;
+        st->work = problem_work(P, st);
         free(x), free(x_start), free(work), free(hist);
         return HBL_OK;
     }
@@ -1488,6 +1510,13 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
          * while tangled, inner_ftol (the eps schedule reads the energy's decrease) */
         lp.ftol = P->eps <= 1e-9 && o->polish_ftol > o->inner_ftol ? o->polish_ftol
                                                                     : o->inner_ftol;
+        if (max_evals > 0) {
+            if (st->evals >= max_evals) {
+                st->budget_hit = 1;
+                break;
+            }
+            lp.max_evals = max_evals - st->evals;
+        }
         int why = hbli_lbfgs_minimize(n, x, &E1, work, hist, &lp, problem_energy, P, &ls);
         st->outer++;
         st->inner += ls.iterations;
@@ -1559,6 +1588,7 @@ static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options 
         st->cg += C.cg_iterations;
         precond_free(&C);
     }
+    st->work = problem_work(P, st);
     free(x), free(x_start), free(work), free(hist);
     return HBL_OK;
 }
@@ -1600,6 +1630,9 @@ typedef struct comp_job {
     const hbl_untangle_options *o;
     int last_resort;
     double deadline;
+    int64_t work_left;  /* of the call when the round began (< 0: no work budget): each
+                           problem may spend it, whatever the others do, so that the
+                           outcome does not depend on the order they run in */
     const int64_t *off; /* [nc + 1]: component c is W->list[off[c] .. off[c + 1]) */
     solve_stats *ss;    /* [nc] */
     hbl_status *st;     /* [nc] */
@@ -1623,7 +1656,8 @@ static void solve_one(void *user, int64_t c)
     if (st == HBL_OK) st = problem_targets(M, &P, d);
     if (st == HBL_OK) st = problem_bounds(M, &P, d);
     if (st == HBL_OK)
-        st = problem_solve(M, &P, J->o, J->last_resort || n == M->nh, J->deadline, J->ss + c, d);
+        st = problem_solve(M, &P, J->o, J->last_resort || n == M->nh, J->deadline, J->work_left,
+                           J->ss + c, d);
     J->nf[c] = P.nf;
     J->st[c] = st;
     problem_free(&P);
@@ -1671,8 +1705,8 @@ static int64_t find_components(const mesh *M, scratch *W, int64_t **off)
 }
 
 static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_options *o,
-                                   int last_resort, double deadline, hbl_untangle_result *r,
-                                   hbl_diag *d)
+                                   int last_resort, double deadline, int64_t work_left,
+                                   hbl_untangle_result *r, hbl_diag *d)
 {
     int64_t *off = NULL;
     int64_t nc = find_components(M, W, &off);
@@ -1689,6 +1723,7 @@ static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_optio
     J.o = o;
     J.last_resort = last_resort;
     J.deadline = deadline;
+    J.work_left = work_left;
     J.off = off;
     J.parent = d;
     J.ss = hbli_calloc((size_t)nc, sizeof *J.ss);
@@ -1731,6 +1766,7 @@ static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_optio
             r->outer_iterations += ss->outer;
             r->inner_iterations += ss->inner;
             r->evaluations += ss->evals;
+            r->work += ss->work;
             r->budget_hit |= ss->budget_hit;
             r->cavities_grown += ss->too_small;
         }
@@ -1848,14 +1884,15 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
         r->whole_mesh |= nm == n_hexes;
         double tr = hbli_now();
         int64_t np0 = r->n_problems, grown0 = r->cavities_grown;
-        st = solve_components(&M, &W, &o, r->rounds + 1 == o.max_rounds, deadline, r, d);
+        int64_t work_left = o.max_work > 0 ? (o.max_work > r->work ? o.max_work - r->work : 0) : -1;
+        st = solve_components(&M, &W, &o, r->rounds + 1 == o.max_rounds, deadline, work_left, r, d);
         hbli_info(d, 2, "untangle round %d: %lld seeds, k %d, %lld hexes in %lld cavities "
                   "(%lld more too small), %.3f s", r->rounds + 1, (long long)n_seed, k,
                   (long long)nm, (long long)(r->n_problems - np0),
                   (long long)(r->cavities_grown - grown0), hbli_now() - tr);
         r->rounds++;
         if (st != HBL_OK) goto done;
-        if (deadline > 0 && hbli_now() > deadline) {
+        if ((deadline > 0 && hbli_now() > deadline) || (o.max_work > 0 && r->work >= o.max_work)) {
             r->budget_hit = 1;
             break;
         }

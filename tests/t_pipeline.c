@@ -27,6 +27,7 @@
 #include "testmesh.h"
 
 #include <math.h>
+#include <pthread.h>
 
 /* ---- independent computations -------------------------------------------------------- */
 
@@ -616,6 +617,9 @@ TEST(quality_rounds)
     if (s.n_faces == 0) return;
     hbl_mesh_options o;
     memset(&o, 0, sizeof o);
+    /* (its one sub-problem is not proved: pinned to the default's node budget of 12/2026,
+     * under which the solved layer has the poor corners this test needs) */
+    o.valences.cp.max_nodes = 100000;
     hbl_mesh_result a, b;
     CHECK(hbl_mesh_soup(&s, "lblock_tri", &o, &a, NULL) == HBL_OK);
     o.quality_rounds = 6;
@@ -744,11 +748,11 @@ TEST(threads_same_layer)
     hbl_soup_free(&s);
 }
 
-/* The shorter budget of a bad start (hbl_geometry_options short_fraction, short_budget),
+/* The shorter budget of a bad start (hbl_geometry_options short_fraction, short_share),
  * which the chord-free fallback uses: skijump's placement leaves inverted hexes, so a
- * threshold below their fraction cuts the stage at short_budget (0.01 s, reported as the
- * budget, within twice that plus the placement and its overlap check), and a threshold of
- * every hex leaves the default budget, under which the stage ends on its own. */
+ * threshold below their fraction cuts the default work budget to its share (1e-9 of it:
+ * one unit, so the stage ends after its first untangling call), and a threshold of every
+ * hex leaves the default budget, under which the stage ends on its own. */
 TEST(short_budget)
 {
     hbl_soup s;
@@ -759,23 +763,166 @@ TEST(short_budget)
         memset(&o, 0, sizeof o);
         o.no_chord_free_fallback = 1; /* the user's fields are used as given */
         o.geometry.short_fraction = k == 0 ? 1e-9 : 1.0;
-        o.geometry.short_budget = 0.01;
+        o.geometry.short_share = 1e-9;
         hbl_mesh_result r;
         hbl_diag d = {0};
         CHECKF(hbl_mesh_soup(&s, "skijump", &o, &r, &d) == HBL_OK, "%s", d.message);
         CHECK(r.geometry.inverted_placed > 0 && r.geometry.inverted_placed < r.layer.n_hexes);
         CHECK(r.geometry.shortened == (k == 0));
         CHECK(r.geometry.budget_hit == (k == 0));
-        CHECK(k == 0 ? r.geometry.time_budget == 0.01 : r.geometry.time_budget > 1);
-        if (k == 0) {
-            double fixed = r.geometry.t_place + r.geometry.t_overlap;
-            CHECKF(r.geometry.seconds <= 2 * 0.01 + fixed + 0.25,
-                   "geometry %.3f s with a 0.01 s short budget (placement + overlaps %.3f s)",
-                   r.geometry.seconds, fixed);
-        }
+        CHECKF(k == 0 ? r.geometry.work_budget == 1
+                      : r.geometry.work_budget == HBL_GEOMETRY_DEFAULT_WORK,
+               "work budget %lld", (long long)r.geometry.work_budget);
+        CHECK(r.geometry.time_budget == HBL_GEOMETRY_WALL_CAP && !r.geometry.wall_cap_hit);
+        CHECK(k == 0 ? r.geometry.rounds == 1 : r.geometry.work < r.geometry.work_budget);
         CHECK(!r.report.chord_free_ran);
         hbl_mesh_result_free(&r);
     }
+    hbl_soup_free(&s);
+}
+
+/* ---- budgets in work: the same result under load (issue 13) ------------------------------ */
+
+/* CPU-bound threads beside a run: the machine's load, which a wall budget would feel. */
+typedef struct burner {
+    volatile int stop;
+    volatile double sink;
+} burner;
+
+static void *burn(void *arg)
+{
+    burner *b = arg;
+    double x = 1;
+    while (!b->stop)
+        for (int i = 0; i < 100000; i++) x = x * 1.0000001 + 1e-9;
+    b->sink = x;
+    return NULL;
+}
+
+static int burners_start(burner *b, pthread_t *th, int n)
+{
+    b->stop = 0;
+    int k = 0;
+    while (k < n && pthread_create(&th[k], NULL, burn, b) == 0) k++;
+    return k;
+}
+
+static void burners_stop(burner *b, pthread_t *th, int k)
+{
+    b->stop = 1;
+    for (int i = 0; i < k; i++) pthread_join(th[i], NULL);
+}
+
+/* A work budget that cuts the geometry stage part way (a third of what skijump's stage
+ * spends unlimited) ends it at the same point of the work whatever the threads and the
+ * load: positions bit for bit, the work spent and the report's figures equal over one
+ * thread, three threads, and one thread beside three CPU-bound threads; the cut is real
+ * (budget_hit, work past the budget) and the run is reported reproducible. */
+TEST(work_budget_same_under_load)
+{
+    hbl_soup s;
+    CHECK(read_data("tests/data/own_skijump.msh", &s) == 0);
+    if (s.n_faces == 0) return;
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.no_chord_free_fallback = 1;
+    o.no_degrade = 1;
+    hbl_mesh_result full;
+    hbl_diag d0 = {0};
+    CHECKF(hbl_mesh_soup(&s, "skijump", &o, &full, &d0) == HBL_OK, "%s", d0.message);
+    CHECK(!full.geometry.budget_hit && full.report.reproducible == 1);
+    int64_t budget = full.geometry.work / 3;
+    CHECKF(budget > 0, "unlimited stage spent %lld units", (long long)full.geometry.work);
+    hbl_mesh_result ref;
+    int have_ref = 0;
+    for (int run = 0; run < 3; run++) {
+        hbl_mesh_options ob = o;
+        ob.geometry.max_work = budget;
+        ob.parallel.threads = run == 1 ? 3 : 1;
+        burner b;
+        pthread_t th[3];
+        int nb = run == 2 ? burners_start(&b, th, 3) : 0;
+        hbl_mesh_result r;
+        hbl_diag d = {0};
+        hbl_status st = hbl_mesh_soup(&s, "skijump", &ob, &r, &d);
+        if (run == 2) burners_stop(&b, th, nb);
+        CHECKF(st == HBL_OK, "%s", d.message);
+        if (st != HBL_OK) continue;
+        CHECK(r.geometry.budget_hit && !r.geometry.wall_cap_hit && r.report.reproducible == 1);
+        CHECKF(r.geometry.work >= budget && r.geometry.work < full.geometry.work,
+               "work %lld, budget %lld, unlimited %lld", (long long)r.geometry.work,
+               (long long)budget, (long long)full.geometry.work);
+        if (!have_ref) {
+            ref = r;
+            have_ref = 1;
+            continue;
+        }
+        CHECK(r.layer.n_nodes == ref.layer.n_nodes);
+        if (r.layer.n_nodes == ref.layer.n_nodes)
+            CHECKF(memcmp(r.layer.xyz, ref.layer.xyz,
+                          (size_t)r.layer.n_nodes * 3 * sizeof(double)) == 0,
+                   "run %d: positions differ from the first run's", run);
+        CHECK(r.geometry.work == ref.geometry.work && r.geometry.rounds == ref.geometry.rounds);
+        CHECK(r.report.quality.min_sicn == ref.report.quality.min_sicn);
+        CHECK(r.report.quality.n_inverted == ref.report.quality.n_inverted);
+        CHECK(r.report.overlaps == ref.report.overlaps);
+        hbl_mesh_result_free(&r);
+    }
+    if (have_ref) {
+        /* the cut changed the outcome: the positions are not the unlimited run's */
+        CHECK(memcmp(ref.layer.xyz, full.layer.xyz,
+                     (size_t)ref.layer.n_nodes * 3 * sizeof(double)) != 0);
+        hbl_mesh_result_free(&ref);
+    }
+    hbl_mesh_result_free(&full);
+    hbl_soup_free(&s);
+}
+
+/* A node budget small enough to stop the searches (the branch and bound and its
+ * neighbourhood search alone, no exact method) gives the same valences with and without
+ * three CPU-bound threads beside it: the budget stopped some search ("nodes"), no clock
+ * did (time_stops 0), and the report says reproducible. */
+TEST(node_budget_same_under_load)
+{
+    hbl_soup s;
+    CHECK(read_data("tests/data/own_skijump.msh", &s) == 0);
+    if (s.n_faces == 0) return;
+    hbl_mesh_result ref;
+    int have_ref = 0;
+    for (int run = 0; run < 2; run++) {
+        hbl_mesh_options o;
+        memset(&o, 0, sizeof o);
+        o.no_geometry = 1;
+        o.valences.no_exact = 1;
+        o.valences.cp.max_nodes = 60;
+        burner b;
+        pthread_t th[3];
+        int nb = run == 1 ? burners_start(&b, th, 3) : 0;
+        hbl_mesh_result r;
+        hbl_diag d = {0};
+        hbl_status st = hbl_mesh_soup(&s, "skijump", &o, &r, &d);
+        if (run == 1) burners_stop(&b, th, nb);
+        CHECKF(st == HBL_OK, "%s", d.message);
+        if (st != HBL_OK) continue;
+        int by_nodes = 0;
+        for (int32_t i = 0; i < r.valences.n_sub; i++)
+            by_nodes += r.valences.sub[i].stopped == HBL_STOP_NODES;
+        CHECKF(by_nodes > 0, "no search ended on its node budget (%d sub-problems)",
+               r.valences.n_sub);
+        CHECK(r.valences.n_time_stops == 0 && r.report.reproducible == 1);
+        CHECK(r.report.solver_max_nodes == 60);
+        if (!have_ref) {
+            ref = r;
+            have_ref = 1;
+            continue;
+        }
+        CHECK(r.surface.ne == ref.surface.ne);
+        if (r.surface.ne == ref.surface.ne)
+            CHECK(memcmp(r.valences.n, ref.valences.n, (size_t)r.surface.ne) == 0);
+        CHECK(r.valences.energy == ref.valences.energy);
+        hbl_mesh_result_free(&r);
+    }
+    if (have_ref) hbl_mesh_result_free(&ref);
     hbl_soup_free(&s);
 }
 
@@ -1043,6 +1190,8 @@ int main(int argc, char **argv)
     RUN(high_valence_vertex);
     RUN(threads_same_layer);
     RUN(short_budget);
+    RUN(work_budget_same_under_load);
+    RUN(node_budget_same_under_load);
     RUN(chord_free_fallback);
     RUN(refined_repair);
     RUN(wall_quad_blamed);
