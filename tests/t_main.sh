@@ -87,6 +87,29 @@ else
   skip "hexcheck.py or numpy not found: the budgeted layer's topology not checked independently"
 fi
 grep -q '"time_budget": 0.01' "$T/b.json" && ok || bad "budget not in the geometry object"
+grep -q '^    "reproducible": false,$' "$T/b.json" && ok || bad "a wall budget that fired: not reported as unreproducible"
+
+# ---- budgets in work (the defaults): a tiny --work-geometry cuts the stage like a wall
+# budget, but the run says it is reproducible, and two runs, one beside a CPU-bound job, with
+# 1 and 2 threads, give the same bytes; a tiny --nodes stops searches without a clock
+expect_rc 0 "tiny work budget" -- "$HEXBL" "$SK" -o "$T/w1.msh" --work-geometry 100000 --no-compare --threads 1 --report "$T/w1.json"
+grep -q '^Warning : .*work budget' "$T/err" && ok || bad "tiny work budget: no warning"
+grep -q '^    "geometry_budget_hit": true,$' "$T/w1.json" && ok || bad "tiny work budget: not in the summary"
+grep -q '^    "reproducible": true,$' "$T/w1.json" && ok || bad "tiny work budget: not reported reproducible"
+grep -q '"work_budget": 100000,' "$T/w1.json" && ok || bad "work budget not in the geometry object"
+( i=0; while [ $i -lt 3000000 ]; do i=$((i + 1)); done ) &
+burner=$!
+expect_rc 0 "tiny work budget, loaded, 2 threads" -- "$HEXBL" "$SK" -o "$T/w2.msh" --work-geometry 100000 --no-compare --threads 2 -q
+kill "$burner" 2>/dev/null; wait "$burner" 2>/dev/null
+cmp -s "$T/w1.msh" "$T/w2.msh" && ok || bad "a work budget gave other bytes under load / with 2 threads"
+expect_rc 0 "node budget" -- "$HEXBL" "$SK" -o "$T/n.msh" --nodes 60 --no-exact --no-geometry --report "$T/n.json"
+grep -q '"max_nodes": 60,' "$T/n.json" && ok || bad "--nodes not reported"
+grep -q '"time_stops": 0,' "$T/n.json" && ok || bad "--nodes: a clock stopped a search"
+grep -q '"stopped": "nodes"' "$T/n.json" && ok || bad "--nodes 60 stopped no search"
+expect_rc 1 "--nodes 0" -- "$HEXBL" "$SK" -o "$T/n0.msh" --nodes 0
+grep -q "^error: --nodes '0': out of range" "$T/err" && ok || bad "--nodes 0: $(head -n 1 "$T/err")"
+expect_rc 1 "--work-geometry nan" -- "$HEXBL" "$SK" -o "$T/n0.msh" --work-geometry nan
+grep -q "^error: --work-geometry 'nan'" "$T/err" && ok || bad "--work-geometry nan: $(head -n 1 "$T/err")"
 
 # ---- options
 expect_rc 0 "dump sub-problems" -- "$HEXBL" "$P" -o "$T/d.msh" --dump-subproblems "$T/dump" -q
