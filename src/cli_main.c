@@ -29,7 +29,7 @@ static void main_usage(FILE *f)
             "  --report FILE.json      write the JSON report ('-': to stdout)\n"
             "  --extrude               n_e = 2 everywhere (the plain inward extrusion), no solver\n"
             "  --dt N                  distance threshold of the decomposition (default 2)\n"
-            "  --nodes N               search nodes per sub-problem (default 100000): the\n"
+            "  --nodes N               search nodes per sub-problem (default 150000): the\n"
             "                          budget of the search, the same on any machine, load and\n"
             "                          thread count (wall-clock safety caps: 60 s to a first\n"
             "                          solution, 15 s after it, a warning if one fires)\n"

@@ -21,7 +21,7 @@ static void valences_usage(FILE *f)
                "                     [--allow-self-intersections]\n"
                "Ideal valences, decomposition into sub-problems (distance d_t, default 2) and\n"
                "branch and bound on each, then a large neighbourhood search on the incumbent\n"
-               "(--no-lns: branch and bound alone, the whole budget: 100000 nodes per\n"
+               "(--no-lns: branch and bound alone, the whole budget: 150000 nodes per\n"
                "sub-problem by default, wall seconds with --time-init / --time-improve); a sub-problem\n"
                "narrow enough is solved by the exact method instead (variable elimination,\n"
                "proved optimal; --no-exact: never). Writes one line\n"

@@ -569,7 +569,7 @@ typedef enum hbl_cp_bound {
  * (docs/SCALING.md has the calibration), under wall-clock safety caps of HBL_CP_CAP_INIT
  * s to the first solution and HBL_CP_CAP_IMPROVE s after it. A search that a cap stopped
  * says so (stopped "time-init" / "time-improve" with max_nodes set by default). */
-#define HBL_CP_DEFAULT_NODES 100000LL
+#define HBL_CP_DEFAULT_NODES 150000LL
 #define HBL_CP_CAP_INIT 60.0
 #define HBL_CP_CAP_IMPROVE 15.0
 

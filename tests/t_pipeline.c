@@ -619,7 +619,7 @@ TEST(quality_rounds)
     memset(&o, 0, sizeof o);
     /* (its one sub-problem is not proved: pinned to the default's node budget of 12/2026,
      * under which the solved layer has the poor corners this test needs) */
-    o.valences.cp.max_nodes = 100000;
+    o.valences.cp.max_nodes = 150000;
     hbl_mesh_result a, b;
     CHECK(hbl_mesh_soup(&s, "lblock_tri", &o, &a, NULL) == HBL_OK);
     o.quality_rounds = 6;
