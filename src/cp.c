@@ -1003,7 +1003,9 @@ static void run_search(solver *s)
      */
     mark mk = take_mark(s);
     double now = hbli_now() - s->t0;
-    s->phase_deadline = s->deadline_improve == HUGE_VAL
+    /* (under a node budget the phase ends by nodes only: a clock here made the values
+     * depend on the load, own_lblock_tri beside a CPU-bound job) */
+    s->phase_deadline = s->deadline_improve == HUGE_VAL || (s->o.caps && s->o.max_nodes > 0)
                             ? HUGE_VAL
                             : now + CP_SPLIT_SHARE * (s->deadline_improve - now);
     s->phase_nodes = s->o.max_nodes > 0
@@ -1392,6 +1394,7 @@ int hbli_cp_budgets(hbl_cp_options *o)
         else if (o->max_nodes < 0) o->max_nodes = 0;
         o->time_init = HBL_CP_CAP_INIT;
         o->time_improve = HBL_CP_CAP_IMPROVE;
+        o->caps = 1;
         return 1;
     }
     if (o->time_init == 0) o->time_init = 30.0;

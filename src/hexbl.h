@@ -587,6 +587,9 @@ typedef struct hbl_cp_options {
     hbl_cp_bound bound;
     int all_solutions;   /* no objective: visit and count every feasible assignment */
     const int8_t *incumbent; /* [n_vars] or NULL: a known feasible assignment to beat */
+    int caps;            /* 1: time_init / time_improve are only safety caps beside
+                            max_nodes: no choice of the search reads the clock (its phases
+                            end by nodes). Set by the defaults (time_init, time_improve 0) */
 } hbl_cp_options;
 
 typedef struct hbl_cp_result {

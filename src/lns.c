@@ -445,7 +445,8 @@ hbl_status hbli_lns_solve(const hbl_problem *P, const hbl_cp_options *opt,
         return s;
     }
     hbl_cp_options bb = o;
-    if (o.time_improve > 0) bb.time_improve = prm.bb_share * o.time_improve;
+    /* (a safety cap stays whole: a share of it would fire first under load) */
+    if (o.time_improve > 0 && !o.caps) bb.time_improve = prm.bb_share * o.time_improve;
     if (o.max_nodes > 0) bb.max_nodes = (int64_t)(prm.bb_share * (double)o.max_nodes) + 1;
     if (prm.bb_share == 0) bb.max_nodes = 1; /* straight from the given incumbent */
     double start = hbli_now();

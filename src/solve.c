@@ -489,14 +489,20 @@ static int run_round(gctx *g, int32_t nc, int final, hbl_valences *out)
         if (whole && g->user_constraints) {
             /* a decomposition that grew to the whole component is worth a word: its
              * search can take the whole budget */
-            double ti = g->o.cp.time_init == 0 ? 30.0 : g->o.cp.time_init;
-            char budget[96];
-            if (ti < 0) snprintf(budget, sizeof budget, "no time limit");
-            else snprintf(budget, sizeof budget, "%.3g s to a first solution", ti);
+            hbl_cp_options eff = g->o.cp;
+            int by_nodes = hbli_cp_budgets(&eff);
+            char budget[128];
+            if (by_nodes)
+                snprintf(budget, sizeof budget, "%lld nodes, a %.3g s safety cap to a first "
+                         "solution", (long long)eff.max_nodes, eff.time_init);
+            else if (eff.time_init < 0)
+                snprintf(budget, sizeof budget, "no time limit%s", eff.max_nodes > 0 ? ", node limit" : "");
+            else
+                snprintf(budget, sizeof budget, "%.3g s to a first solution%s", eff.time_init,
+                         eff.max_nodes > 0 ? ", node limit" : "");
             hbli_info(g->d, attempt > 0 ? 1 : 2,
                       "valences: sub-domains grown to a whole surface component (%d edges); "
-                      "searching it under the user constraints (%s%s)",
-                      n, budget, g->o.cp.max_nodes > 0 ? ", node limit" : "");
+                      "searching it under the user constraints (%s)", n, budget);
         }
         hbl_subproblem_stats st;
         int rc = solve_domain(g, c, E, n, radius, attempt, whole, &st);
