@@ -73,7 +73,7 @@ static void main_usage(FILE *f)
             "                          (default 2e8, about 120 s on one core of a 2026 x86\n"
             "                          machine): when they end, the best state reached is kept\n"
             "                          and a warning says so; the same layer on any machine,\n"
-            "                          load and thread count (a wall-clock safety cap of 160 s\n"
+            "                          load and thread count (a wall-clock safety cap of 250 s\n"
             "                          stays, a warning if it fires)\n"
             "  --time-geometry S       wall seconds for them instead (the layer then depends\n"
             "                          on the machine's speed and load)\n"

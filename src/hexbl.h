@@ -950,11 +950,12 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
  * (~10^6 hexes) need a small part of it, gmshbench_laufrad (185k hexes, thousands of
  * inverted after the placement) all of it. HBL_GEOMETRY_WALL_CAP s of wall time is the
  * safety cap beside it: when that fires first the result depends on the machine and the
- * run says so (a warning, geometry_wall_cap_hit in the report). The cap and half of it
- * for the extrusion comparison keep a default run inside 300 s with the solver. */
+ * run says so (a warning, geometry_wall_cap_hit in the report). The cap is twice what the
+ * default work costs here: at 160 s, gmshbench_laufrad hit it beside three other CPU-bound
+ * jobs on 2 cores (after 1.2e8 and 1.7e8 units). */
 #define HBL_GEOMETRY_DEFAULT_BUDGET 120.0
 #define HBL_GEOMETRY_DEFAULT_WORK 200000000LL
-#define HBL_GEOMETRY_WALL_CAP 160.0
+#define HBL_GEOMETRY_WALL_CAP 250.0
 
 /* Zero-initialise, then set what differs from the defaults. */
 typedef struct hbl_geometry_options {
