@@ -667,6 +667,9 @@ typedef struct hbl_valence_options {
     int no_exact;        /* 1: never the exact method; default 0: each sub-problem is
                             first given to hbl_problem_solve_exact, and to the search above
                             only if it is too wide for it */
+    hbl_parallel parallel; /* the sub-problems of a round in parallel (default: one after
+                            the other; the values are the same). on_subproblem is still
+                            called from the calling thread, in order */
 } hbl_valence_options;
 
 typedef struct hbl_subproblem_stats {

@@ -144,6 +144,7 @@ static hbl_status solve_valences(hbl_mesh_result *out, const hbl_mesh_options *o
                                  r->input, e + 1, vo.fixed_value[i], o->layers);
             }
     r->dt = vo.dt > 0 ? vo.dt : 2;
+    if (!vo.parallel.run && vo.parallel.threads <= 1) vo.parallel = o->parallel;
     hbl_cp_options eff = vo.cp;
     hbli_cp_budgets(&eff);
     r->time_init = eff.time_init > 0 ? eff.time_init : INFINITY;

@@ -15,8 +15,9 @@
  * for the surface component; a search stopped by its budget is a budget failure, never
  * "infeasible".
  *
- * Sub-problems are solved one after the other in the order of their smallest edge; each
- * solve only reads shared data, so they could run in threads.
+ * The sub-problems of a round run through hbl_valence_options.parallel (threads, or the
+ * host's runner): they are vertex-disjoint and each search reads only its own problem, so
+ * the values are the same for any thread count; hooks and log lines stay in domain order.
  */
 #include "hbl_internal.h"
 
@@ -301,80 +302,114 @@ static hbl_status solve_problem(gctx *g, const hbl_problem *P, const hbl_cp_opti
     return g->o.no_lns ? hbl_problem_solve(P, co, r, d) : hbli_lns_solve(P, co, &lp, r, ls, d);
 }
 
-/* Solve one sub-domain; 1 solved (values written to g->n), 0 not solved, <0 error. */
-static int solve_domain(gctx *g, int32_t comp, const int32_t *edges, int32_t ne_dom,
-                        int32_t radius, int32_t attempt, int whole, hbl_subproblem_stats *st)
-{
+/* One sub-domain's solve, in three steps: prepare (serial: build the sub-problem, call
+ * the user's hook), run (any thread: the search reads only the job and the options) and
+ * finish (serial, in domain order: values into g->n, figures, log lines). Domains are
+ * vertex-disjoint (decompose.c), so a sub-problem reads no edge another one of the same
+ * round writes: the sub-problems of a round run in parallel with the same result as one
+ * after the other. */
+typedef struct domain_job {
+    int32_t comp, radius, attempt, whole, ne_dom;
+    const int32_t *edges;
+    uint64_t hash;
     hbli_subproblem sp;
-    if (hbli_build_subproblem(g->s, g->id, g->n, edges, ne_dom, g->user_constraints ? g->group : NULL,
-                              g->user_constraints ? g->fixed : NULL, g->dist, &sp))
+    int8_t *two;          /* the all-2 incumbent of a whole component, or NULL */
+    hbl_cp_options co;
+    hbl_cp_result r;
+    hbli_lns_stats ls;
+    int exact;
+    hbl_status st;
+    hbl_diag d;
+} domain_job;
+
+static int prepare_domain(gctx *g, domain_job *j)
+{
+    if (hbli_build_subproblem(g->s, g->id, g->n, j->edges, j->ne_dom,
+                              g->user_constraints ? g->group : NULL,
+                              g->user_constraints ? g->fixed : NULL, g->dist, &j->sp))
         return -1;
-    if (g->o.on_subproblem) g->o.on_subproblem(g->o.user, comp, attempt, radius, &sp.p, sp.var_edge);
-    hbl_cp_options co = g->o.cp;
-    co.all_solutions = 0;
-    co.incumbent = NULL;
-    int8_t *two = NULL;
-    if (whole) {
-        two = hbli_malloc((size_t)sp.p.n_vars + 1, 1);
-        if (!two) {
-            hbli_subproblem_free(&sp);
+    if (g->o.on_subproblem)
+        g->o.on_subproblem(g->o.user, j->comp, j->attempt, j->radius, &j->sp.p, j->sp.var_edge);
+    j->co = g->o.cp;
+    j->co.all_solutions = 0;
+    j->co.incumbent = NULL;
+    if (j->whole) {
+        j->two = hbli_malloc((size_t)j->sp.p.n_vars + 1, 1);
+        if (!j->two) {
+            hbli_subproblem_free(&j->sp);
             return -1;
         }
-        for (int32_t v = 0; v < sp.p.n_vars; v++)
-            two[v] = (int8_t)(sp.p.lo[v] == sp.p.hi[v] ? sp.p.lo[v] : 2);
-        co.incumbent = two;
+        for (int32_t v = 0; v < j->sp.p.n_vars; v++)
+            j->two[v] = (int8_t)(j->sp.p.lo[v] == j->sp.p.hi[v] ? j->sp.p.lo[v] : 2);
+        j->co.incumbent = j->two;
     }
-    hbl_cp_result r;
-    hbl_diag d2 = {0};
-    hbli_lns_stats ls = {0};
-    int exact = 0;
-    hbl_status stt = solve_problem(g, &sp.p, &co, &r, &ls, &exact, &d2);
-    free(two);
+    return 0;
+}
+
+typedef struct round_jobs {
+    gctx *g;
+    domain_job *job;
+} round_jobs;
+
+static void run_domain(void *user, int64_t k)
+{
+    round_jobs *R = user;
+    domain_job *j = R->job + k;
+    j->st = solve_problem(R->g, &j->sp.p, &j->co, &j->r, &j->ls, &j->exact, &j->d);
+}
+
+/* 1 solved (values written to g->n), 0 not solved, <0 error. Frees the job's data. */
+static int finish_domain(gctx *g, domain_job *j, hbl_subproblem_stats *st)
+{
+    hbl_cp_result *r = &j->r;
+    free(j->two);
+    j->two = NULL;
     g->n_solved++;
-    if (stt != HBL_OK) {
-        hbli_fail(g->d, stt, d2.kind, 0, 0, "%s", d2.message);
-        hbli_subproblem_free(&sp);
+    if (j->st != HBL_OK) {
+        hbli_fail(g->d, j->st, j->d.kind, 0, 0, "%s", j->d.message);
+        hbli_subproblem_free(&j->sp);
         return -2;
     }
+    const hbli_subproblem *sp = &j->sp;
     memset(st, 0, sizeof *st);
-    st->n_unknowns = sp.n_unknowns;
-    st->n_vars = sp.p.n_vars;
-    st->n_polys = sp.p.n_polys;
-    st->radius = radius;
-    st->attempts = attempt;
-    st->whole_component = whole;
-    st->found = r.found;
-    st->proved = r.proved;
-    st->stopped = r.stopped;
-    g->n_time_stops += r.stopped == HBL_STOP_TIME_INIT || r.stopped == HBL_STOP_TIME_IMPROVE;
-    st->cost = r.cost;
-    st->t_first = r.t_first;
-    st->t_last = r.t_last;
-    st->t_total = r.t_total;
-    st->nodes = r.nodes;
-    st->fails = r.fails;
-    st->cost_bb = g->o.no_lns || exact ? r.cost : ls.cost_bb;
-    st->exact = exact;
-    st->bound = r.bound;
-    st->lns_neighbourhoods = ls.neighbourhoods;
-    st->lns_improvements = ls.improvements;
+    st->n_unknowns = sp->n_unknowns;
+    st->n_vars = sp->p.n_vars;
+    st->n_polys = sp->p.n_polys;
+    st->radius = j->radius;
+    st->attempts = j->attempt;
+    st->whole_component = j->whole;
+    st->found = r->found;
+    st->proved = r->proved;
+    st->stopped = r->stopped;
+    g->n_time_stops += r->stopped == HBL_STOP_TIME_INIT || r->stopped == HBL_STOP_TIME_IMPROVE;
+    st->cost = r->cost;
+    st->t_first = r->t_first;
+    st->t_last = r->t_last;
+    st->t_total = r->t_total;
+    st->nodes = r->nodes;
+    st->fails = r->fails;
+    st->cost_bb = g->o.no_lns || j->exact ? r->cost : j->ls.cost_bb;
+    st->exact = j->exact;
+    st->bound = r->bound;
+    st->lns_neighbourhoods = j->ls.neighbourhoods;
+    st->lns_improvements = j->ls.improvements;
     hbli_info(g->d, 2, "sub-problem %d: %d unknowns, %d polygons, radius %d%s: %s%s%s, %.1f ms, %lld nodes",
-              comp, sp.n_unknowns, sp.p.n_polys, radius, whole ? " (whole component)" : "",
-              r.found ? "found" : "not found", r.proved ? " proved" : "",
-              exact ? " (exact)" : "", r.t_total * 1e3, (long long)r.nodes);
-    if (r.found) {
+              j->comp, sp->n_unknowns, sp->p.n_polys, j->radius, j->whole ? " (whole component)" : "",
+              r->found ? "found" : "not found", r->proved ? " proved" : "",
+              j->exact ? " (exact)" : "", r->t_total * 1e3, (long long)r->nodes);
+    if (r->found) {
         /* every edge of the sub-domain is a variable or in a group that has one */
-        for (int32_t v = 0; v < sp.p.n_vars; v++) {
-            int32_t e = sp.var_edge[v];
-            if (g->e_comp[e] == comp) g->n[e] = r.values[v];
-            if (g->user_constraints && g->group[e] >= 0) g->gval[g->group[e]] = r.values[v];
+        for (int32_t v = 0; v < sp->p.n_vars; v++) {
+            int32_t e = sp->var_edge[v];
+            if (g->e_comp[e] == j->comp) g->n[e] = r->values[v];
+            if (g->user_constraints && g->group[e] >= 0) g->gval[g->group[e]] = r->values[v];
         }
         if (g->user_constraints)
-            for (int32_t i = 0; i < ne_dom; i++)
-                if (g->group[edges[i]] >= 0) g->n[edges[i]] = g->gval[g->group[edges[i]]];
+            for (int32_t i = 0; i < j->ne_dom; i++)
+                if (g->group[j->edges[i]] >= 0) g->n[j->edges[i]] = g->gval[g->group[j->edges[i]]];
     }
-    hbl_cp_result_free(&r);
-    hbli_subproblem_free(&sp);
+    hbl_cp_result_free(r);
+    hbli_subproblem_free(&j->sp);
     return st->found ? 1 : 0;
 }
 
@@ -467,7 +502,11 @@ static int run_round(gctx *g, int32_t nc, int final, hbl_valences *out)
         if (!out->sub) return -1;
         out->n_sub = nc;
     }
-    for (int32_t c = 0; c < nc; c++) {
+    /* the domains not solved before (same edges), prepared in order */
+    domain_job *job = hbli_calloc((size_t)nc + 1, sizeof *job);
+    if (!job) return -1;
+    int32_t nj = 0, rc = 0;
+    for (int32_t c = 0; c < nc && rc == 0; c++) {
         const int32_t *E = g->comp_edges + g->comp_off[c];
         int32_t n = g->comp_off[c + 1] - g->comp_off[c];
         uint64_t h = edges_hash(E, n);
@@ -476,7 +515,10 @@ static int run_round(gctx *g, int32_t nc, int final, hbl_valences *out)
             if (final) out->sub[c] = sd->st;
             continue;
         }
-        if (final) return -3; /* cannot happen: the final round only has solved domains */
+        if (final) { /* cannot happen: the final round only has solved domains */
+            rc = -3;
+            break;
+        }
         int32_t radius = 0, attempt = 0;
         for (int32_t i = 0; i < g->ns; i++) {
             int32_t v = g->seeds[i];
@@ -504,29 +546,63 @@ static int run_round(gctx *g, int32_t nc, int final, hbl_valences *out)
                       "valences: sub-domains grown to a whole surface component (%d edges); "
                       "searching it under the user constraints (%s)", n, budget);
         }
+        domain_job *j = job + nj;
+        j->comp = c;
+        j->radius = radius;
+        j->attempt = attempt;
+        j->whole = whole;
+        j->edges = E;
+        j->ne_dom = n;
+        j->hash = h;
+        if (prepare_domain(g, j)) rc = -1;
+        else nj++;
+    }
+    if (rc == 0) {
+        round_jobs R = {g, job};
+        hbli_parallel_for(nj > 1 ? &g->o.parallel : NULL, nj, run_domain, &R);
+    }
+    /* in domain order: values, figures, the first error or whole-component failure */
+    int32_t finished = 0;
+    for (int32_t k = 0; k < nj && rc == 0; k++) {
+        domain_job *j = job + k;
         hbl_subproblem_stats st;
-        int rc = solve_domain(g, c, E, n, radius, attempt, whole, &st);
-        if (rc < 0) return rc;
-        if (rc == 1) {
-            if (grow_done(g)) return -1;
+        int r1 = finish_domain(g, j, &st);
+        finished = k + 1;
+        if (r1 < 0) {
+            rc = r1;
+            break;
+        }
+        if (r1 == 1) {
+            if (grow_done(g)) {
+                rc = -1;
+                break;
+            }
             solved_dom *nd = &g->done[g->n_done++];
-            nd->first = E[0];
-            nd->count = n;
-            nd->hash = h;
+            nd->first = j->edges[0];
+            nd->count = j->ne_dom;
+            nd->hash = j->hash;
             nd->st = st;
             continue;
         }
         failed++;
-        if (whole) {
-            report_whole_failure(g, E, n, &st);
-            return -2;
+        if (j->whole) {
+            report_whole_failure(g, j->edges, j->ne_dom, &st);
+            rc = -2;
+            break;
         }
         for (int32_t i = 0; i < g->ns; i++) {
             int32_t v = g->seeds[i];
-            if (g->e_comp[s->star_edge[s->star_off[v]]] == c) g->radius[i]++;
+            if (g->e_comp[s->star_edge[s->star_off[v]]] == j->comp) g->radius[i]++;
         }
     }
-    return failed;
+    /* what an error left unfinished */
+    for (int32_t k = finished; k < nj; k++) {
+        free(job[k].two);
+        if (job[k].st == HBL_OK) hbl_cp_result_free(&job[k].r);
+        hbli_subproblem_free(&job[k].sp);
+    }
+    free(job);
+    return rc < 0 ? rc : failed;
 }
 
 static int32_t uf_root(int32_t *parent, int32_t x)

@@ -218,6 +218,13 @@ static void dump_sub(void *user, int32_t index, int32_t attempt, int32_t radius,
     if (hbl_problem_write(path, p, note, &d) != HBL_OK) printf("  dump: %s\n", d.message);
 }
 
+/* A host runner that runs the tasks in reverse order (and counts its calls). */
+static void backwards_runner(void *host, int64_t n, hbl_task_fn task, void *user)
+{
+    ++*(int *)host;
+    for (int64_t i = n - 1; i >= 0; i--) task(user, i);
+}
+
 static hbl_valence_options det_options(void)
 {
     hbl_valence_options o;
@@ -323,9 +330,28 @@ static void check_surface(const char *name, const hbl_surface *s, int *n_seeded)
         for (int32_t e = 0; e < s->ne; e++)
             if (a.dist[e] < 0 && a.n[e] != id.nstar[e] && a.n[e] != 2) far_ok = 0;
         CHECKF(far_ok, "%s: an edge no seed reaches changed", name);
-        st = hbl_valences_compute(s, &id, &o, &b, &d);
-        CHECKF(st == HBL_OK && !memcmp(a.n, b.n, (size_t)s->ne), "%s: not deterministic", name);
-        if (st == HBL_OK) hbl_valences_free(&b);
+        /* again with 3 threads, and with a host runner that runs the tasks backwards: the
+         * sub-problems of a round in parallel give the same values and figures */
+        for (int run = 0; run < 2; run++) {
+            hbl_valence_options ob = o;
+            int calls = 0;
+            if (run == 0) ob.parallel.threads = 3;
+            else {
+                ob.parallel.run = backwards_runner;
+                ob.parallel.host = &calls;
+            }
+            st = hbl_valences_compute(s, &id, &ob, &b, &d);
+            CHECKF(st == HBL_OK && !memcmp(a.n, b.n, (size_t)s->ne), "%s: not deterministic (%s)",
+                   name, run == 0 ? "3 threads" : "backwards runner");
+            if (st != HBL_OK) continue;
+            int same = b.n_sub == a.n_sub && b.n_solved == a.n_solved && b.energy == a.energy;
+            for (int32_t i = 0; same && i < a.n_sub; i++)
+                same = a.sub[i].nodes == b.sub[i].nodes && a.sub[i].cost == b.sub[i].cost &&
+                       a.sub[i].n_vars == b.sub[i].n_vars && a.sub[i].proved == b.sub[i].proved;
+            CHECKF(same, "%s: sub-problem figures differ (%s)", name,
+                   run == 0 ? "3 threads" : "backwards runner");
+            hbl_valences_free(&b);
+        }
         hbl_valences_free(&a);
     }
     hbl_ideal_free(&id);
