@@ -6,7 +6,7 @@
 # bytes and the two reports the same apart from times, CPU times and memory. One row per
 # mesh (tab-separated, on stdout): mesh, same_bytes, same_report, reproducible (the report's
 # own verdict: no wall clock decided anything), inverted, overlaps, outside nodes, min
-# SICN, geometry work spent / budget, wall seconds of each run, and hexcheck
+# SICN, Eq. 4 energy, geometry work spent / budget, wall seconds of each run, and hexcheck
 # --require-positive on the first output when HBL_CORPUS_HEXCHECK names it. Then a summary.
 #
 #   sh bench/repro_corpus.sh HEXBL [DIR]
@@ -30,7 +30,7 @@ stable() {
        { print }' "$1"
 }
 now() { awk 'BEGIN { srand(); print srand() }'; }
-printf 'mesh\tsame_bytes\tsame_report\treproducible\tinverted\toverlaps\toutside\tmin_sicn\twork\twork_budget\ts_threads1\ts_threads4\thexcheck\n'
+printf 'mesh\tsame_bytes\tsame_report\treproducible\tinverted\toverlaps\toutside\tmin_sicn\tenergy\twork\twork_budget\ts_threads1\ts_threads4\thexcheck\n'
 for f in $(ls "$DIR" | LC_ALL=C sort); do
   case "$f" in
     *.msh.gz|*.obj.gz|*.off.gz|*.mesh.gz|*.vtk.gz)
@@ -46,7 +46,7 @@ for f in $(ls "$DIR" | LC_ALL=C sort); do
   pb=$!
   wait "$pa" "$pb"
   if [ ! -s "$tmp/a.json" ] || [ ! -s "$tmp/b.json" ]; then
-    printf '%s\tfailed\t-\t-\t-\t-\t-\t-\t-\t-\t-\t-\t-\n' "$f"
+    printf '%s\tfailed\t-\t-\t-\t-\t-\t-\t-\t-\t-\t-\t-\t-\n' "$f"
     echo "repro: $f: a run failed: $(head -c 200 "$tmp/a.err") $(head -c 200 "$tmp/b.err")" >&2
     continue
   fi
@@ -57,10 +57,10 @@ for f in $(ls "$DIR" | LC_ALL=C sort); do
   if [ -n "${HBL_CORPUS_HEXCHECK:-}" ]; then
     if $HBL_CORPUS_HEXCHECK "$in" "$tmp/a.msh" --require-positive > "$tmp/hc" 2>&1; then hc=PASS; else hc=FAIL; fi
   fi
-  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$f" "$sb" "$sr" \
+  printf '%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\t%s\n' "$f" "$sb" "$sr" \
     "$(key "$tmp/a.json" reproducible)" "$(key "$tmp/a.json" inverted)" \
     "$(key "$tmp/a.json" overlaps)" "$(key "$tmp/a.json" outside_nodes)" \
-    "$(key "$tmp/a.json" min_sicn)" "$(key "$tmp/a.json" work)" \
+    "$(key "$tmp/a.json" min_sicn)" "$(key "$tmp/a.json" energy)" "$(key "$tmp/a.json" work)" \
     "$(key "$tmp/a.json" work_budget)" "$(( $(cat "$tmp/a.t") - t0 ))" \
     "$(( $(cat "$tmp/b.t") - t0 ))" "$hc"
   echo "repro: $f done" >&2
