@@ -361,6 +361,90 @@ int hbli_bvh_self_pairs(const hbli_bvh *b, int (*pair)(void *user, int32_t i, in
     return b->n_items > 0 ? self_pairs(b, 0, pair, user) : 0;
 }
 
+/* ---- the pair walk in pieces (for a parallel-for) ---------------------------------------
+ * hbli_bvh_self_pairs is self(root), and self(a) = self(left) + self(right) + cross(left,
+ * right), cross(a, c) = nothing when their boxes are apart, else the two crosses of the
+ * node it descends. Replacing each job by its pieces, in that order, level by level,
+ * keeps the concatenation of the jobs' pairs equal to the walk's, pair for pair. */
+
+static int expand_job(const hbli_bvh *b, const int32_t job[2], int32_t out[3][2])
+{
+    const hbli_bvh_node *A = &b->node[job[0]];
+    if (job[0] == job[1]) {
+        if (A->count) return -1; /* a leaf: kept */
+        int32_t l = A->first, r = A->first + 1;
+        out[0][0] = out[0][1] = l;
+        out[1][0] = out[1][1] = r;
+        out[2][0] = l;
+        out[2][1] = r;
+        return 3;
+    }
+    const hbli_bvh_node *C = &b->node[job[1]];
+    if (!boxes_meet(A->lo, A->hi, C->lo, C->hi)) return 0;
+    if (A->count && C->count) return -1;
+    int split_a = !A->count && (C->count || A->hi[0] - A->lo[0] + A->hi[1] - A->lo[1] +
+                                                    A->hi[2] - A->lo[2] >=
+                                                C->hi[0] - C->lo[0] + C->hi[1] - C->lo[1] +
+                                                    C->hi[2] - C->lo[2]);
+    for (int k = 0; k < 2; k++) {
+        out[k][0] = split_a ? A->first + k : job[0];
+        out[k][1] = split_a ? job[1] : C->first + k;
+    }
+    return 2;
+}
+
+int64_t hbli_bvh_pair_jobs(const hbli_bvh *b, int64_t target, int32_t **jobs)
+{
+    *jobs = NULL;
+    if (b->n_items == 0) return 0;
+    int64_t n = 1, cap = 0;
+    int32_t *v = NULL;
+    if (hbli_grow((void **)&v, &cap, 2, sizeof(int32_t))) return -1;
+    v[0] = v[1] = 0;
+    while (n < target) {
+        int32_t *w = NULL;
+        int64_t m = 0, wcap = 0, changed = 0;
+        for (int64_t k = 0; k < n; k++) {
+            int32_t out[3][2];
+            int c = expand_job(b, v + 2 * k, out);
+            if (hbli_grow((void **)&w, &wcap, 2 * (m + (c < 0 ? 1 : c)), sizeof(int32_t))) {
+                free(v);
+                free(w);
+                return -1;
+            }
+            if (c < 0) {
+                w[2 * m] = v[2 * k];
+                w[2 * m + 1] = v[2 * k + 1];
+                m++;
+                continue;
+            }
+            changed = 1;
+            for (int i = 0; i < c; i++, m++) {
+                w[2 * m] = out[i][0];
+                w[2 * m + 1] = out[i][1];
+            }
+        }
+        free(v);
+        v = w;
+        n = m;
+        if (!changed || n == 0) break;
+    }
+    if (n == 0) {
+        free(v);
+        v = NULL;
+    }
+    *jobs = v;
+    return n;
+}
+
+int hbli_bvh_job_pairs(const hbli_bvh *b, const int32_t job[2],
+                       int (*pair)(void *user, int32_t i, int32_t j), void *user)
+{
+    if (b->n_items == 0) return 0;
+    return job[0] == job[1] ? self_pairs(b, job[0], pair, user)
+                            : cross_pairs(b, job[0], job[1], pair, user);
+}
+
 int hbli_bvh_query_box(const hbli_bvh *b, const double lo[3], const double hi[3],
                        int (*visit)(void *user, int32_t item), void *user)
 {

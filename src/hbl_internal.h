@@ -41,6 +41,8 @@ hbl_status hbli_nomem(hbl_diag *d, const char *what);
  * to parent's log one at a time (a lock), or NULL when out of memory; freed by
  * hbli_diag_share_free. */
 void hbli_parallel_for(const hbl_parallel *p, int64_t n, hbl_task_fn fn, void *user);
+/* p would run tasks concurrently: a host runner, or more than one thread. */
+int hbli_parallel_active(const hbl_parallel *p);
 typedef struct hbli_diag_share hbli_diag_share;
 hbli_diag_share *hbli_diag_share_new(hbl_diag *parent);
 void hbli_diag_share_child(hbli_diag_share *sh, hbl_diag *child);
@@ -483,6 +485,14 @@ void hbli_bvh_free(hbli_bvh *b);
  * i, j) in a deterministic order; a non-zero return stops the walk and is returned. */
 int hbli_bvh_self_pairs(const hbli_bvh *b, int (*pair)(void *user, int32_t i, int32_t j),
                         void *user);
+/* The walk of hbli_bvh_self_pairs in independent pieces, for a parallel-for: *jobs gets
+ * [2 n] node pairs (n returned, -1 out of memory; about target of them, fewer on small
+ * trees; the split depends on the tree only), and hbli_bvh_job_pairs(b, jobs + 2 k, ...)
+ * reports job k's pairs; jobs 0, 1, ... one after the other report the pairs of
+ * hbli_bvh_self_pairs in its order. */
+int64_t hbli_bvh_pair_jobs(const hbli_bvh *b, int64_t target, int32_t **jobs);
+int hbli_bvh_job_pairs(const hbli_bvh *b, const int32_t job[2],
+                       int (*pair)(void *user, int32_t i, int32_t j), void *user);
 /* Every item whose closed box overlaps the box [lo, hi]; visit(user, item) as above. */
 int hbli_bvh_query_box(const hbli_bvh *b, const double lo[3], const double hi[3],
                        int (*visit)(void *user, int32_t item), void *user);

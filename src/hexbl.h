@@ -791,6 +791,13 @@ typedef struct hbl_mesh_quality {
 /* Statistics over hexes given by 8 0-based point indices each into xyz[3*n]. */
 void hbl_mesh_hex_quality(const double *xyz, int64_t n_hexes, const int32_t *hex_vtx,
                           hbl_mesh_quality *out);
+/* The same with the hexes in pieces through par's parallel-for (NULL or 1 thread: the
+ * caller's thread only; hbl_parallel): each piece writes its hexes' figures, the counts,
+ * minima and sums are then taken in hex order, so *out is hbl_mesh_hex_quality's bit for
+ * bit whatever the runner, the thread count or the order of the pieces. Uses 17 bytes
+ * per hex while it runs (without them, the plain loop). */
+void hbl_mesh_hex_quality_parallel(const double *xyz, int64_t n_hexes, const int32_t *hex_vtx,
+                                   const hbl_parallel *par, hbl_mesh_quality *out);
 
 /* ------------------------------------------------------------------------------------ */
 /* Untangling and smoothing (untangle.c, lbfgs.c; paper section 4.5, UNTANGLE.md)        */
@@ -1091,6 +1098,14 @@ int32_t hbl_inward_directions(const hbl_surface *s, double *dir, double *margin,
  * HBL_ERR_INPUT (non-finite coordinate, node index out of range), HBL_ERR_NOMEM.
  */
 hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, hbl_diag *d);
+/* The same with the searches in pieces through par's parallel-for (NULL or 1 thread: the
+ * caller's thread only; hbl_parallel): the Q_I self pairs in pieces of the tree walk, the
+ * Q_I - Q_s queries in chunks of Q_I quads, each piece with its own list, the lists then
+ * joined in piece order and sorted: the same *pairs bit for bit whatever the runner, the
+ * thread count or the order. (Layers with star centres, fans of 128 quads or more at a
+ * node, take the star rules of overlap.c on the caller's thread.) */
+hbl_status hbl_layer_overlaps_parallel(const hbl_layer *l, const hbl_parallel *par, int64_t *n,
+                                       int32_t **pairs, hbl_diag *d);
 
 /*
  * Layer nodes that should be inside the volume and are not: every node off the wall (id
@@ -1105,6 +1120,10 @@ hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, h
  */
 hbl_status hbl_layer_outside_nodes(const hbl_layer *l, int64_t *n, int32_t **nodes,
                                    hbl_diag *d);
+/* The same with the nodes in chunks through par's parallel-for (as above): each chunk
+ * flags its own nodes, the list is then made in node order; the same bit for bit. */
+hbl_status hbl_layer_outside_nodes_parallel(const hbl_layer *l, const hbl_parallel *par,
+                                            int64_t *n, int32_t **nodes, hbl_diag *d);
 
 /* ------------------------------------------------------------------------------------ */
 /* The whole pipeline (pipeline.c, report.c; paper 4.1-4.5, 5.1)                        */

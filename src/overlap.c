@@ -360,8 +360,119 @@ static int pair_cmp(const void *pa, const void *pb)
     return (a[1] > b[1]) - (a[1] < b[1]);
 }
 
+/* Fixed pieces of the parallel loops (hbl_parallel): their split depends on the input
+ * only, never on the thread count, and every piece writes its own buffer, concatenated
+ * in piece order afterwards. */
+#define PAIR_JOBS 1024     /* pieces of the Q_I self-pair walk (hbli_bvh_pair_jobs) */
+#define QUERY_CHUNK 2048   /* Q_I quads per piece of the wall queries */
+#define OUTSIDE_CHUNK 16384 /* nodes per piece of the outside test */
+
+/* The pieces of the reference pair search: out[k] for job k of the Q_I walk (k < n_jobs),
+ * out[n_jobs + i] for the wall queries of the Q_I quads of chunk i. */
+typedef struct pair_task {
+    const hbl_layer *l;
+    const hbli_bvh *ti, *tw;
+    const int32_t *jobs;
+    int64_t n_jobs;
+    pair_ctx *out;
+    uint8_t *failed;
+} pair_task;
+
+static void self_piece(void *user, int64_t k)
+{
+    pair_task *T = user;
+    pair_ctx *c = &T->out[k];
+    c->l = T->l;
+    if (hbli_bvh_job_pairs(T->ti, T->jobs + 2 * k, inner_pair, c)) T->failed[k] = 1;
+}
+
+static void wall_piece(void *user, int64_t i)
+{
+    pair_task *T = user;
+    int64_t k = T->n_jobs + i;
+    pair_ctx *c = &T->out[k];
+    c->l = T->l;
+    int64_t q0 = i * QUERY_CHUNK, q1 = q0 + QUERY_CHUNK;
+    if (q1 > T->l->n_inner) q1 = T->l->n_inner;
+    for (int64_t q = q0; q < q1; q++) {
+        double lo[3], hi[3];
+        corners_box(T->l->xyz, T->l->inner_vtx + 4 * q, 4, lo, hi);
+        c->inner = (int32_t)q;
+        if (hbli_bvh_query_box(T->tw, lo, hi, wall_pair, c)) {
+            T->failed[k] = 1;
+            return;
+        }
+    }
+}
+
+/* The pairs of the pieces [0, n) one after the other into one list (freeing theirs); -1
+ * out of memory (then everything is freed). */
+static int concat_pairs(pair_ctx *out, int64_t n, int32_t **v, int64_t *cnt)
+{
+    int64_t total = 0;
+    for (int64_t k = 0; k < n; k++) total += out[k].n;
+    int32_t *all = total ? hbli_malloc((size_t)total * 2, sizeof(int32_t)) : NULL;
+    int64_t at = 0;
+    for (int64_t k = 0; k < n; k++) {
+        if (all && out[k].n)
+            memcpy(all + 2 * at, out[k].v, (size_t)out[k].n * 2 * sizeof(int32_t));
+        at += out[k].n;
+        free(out[k].v);
+        out[k].v = NULL;
+    }
+    if (total && !all) return -1;
+    *v = all;
+    *cnt = total;
+    return 0;
+}
+
 /* The candidates of every pair of intersecting quad boxes, tested exactly: what
- * hbl_layer_overlaps computes, the slow way (for the tests). */
+ * hbl_layer_overlaps computes, the slow way (for the tests). The Q_I self pairs in
+ * PAIR_JOBS pieces of the tree walk, the wall queries in chunks of Q_I quads, through
+ * par's parallel-for (NULL: in order on this thread); the list is sorted at the end. */
+static hbl_status overlaps_by_boxes(const hbl_layer *l, const hbl_parallel *par, int64_t *n,
+                                    int32_t **pairs, hbl_diag *d)
+{
+    /* one tree at a time (the Q_I tree is done once its self pairs are): half the peak
+     * memory of the check on big layers */
+    hbli_bvh ti, tw;
+    memset(&tw, 0, sizeof tw);
+    hbl_status st = quad_tree(l->xyz, l->n_inner, l->inner_vtx, &ti, d);
+    int32_t *v = NULL, *jobs = NULL;
+    int64_t cnt = 0;
+    pair_ctx *out = NULL;
+    uint8_t *failed = NULL;
+    int64_t nj = st == HBL_OK ? hbli_bvh_pair_jobs(&ti, PAIR_JOBS, &jobs) : 0;
+    int64_t nc = (l->n_inner + QUERY_CHUNK - 1) / QUERY_CHUNK;
+    if (st == HBL_OK && nj < 0) st = hbli_nomem(d, "overlap pairs");
+    if (st == HBL_OK) {
+        out = hbli_calloc((size_t)(nj + nc), sizeof(pair_ctx));
+        failed = hbli_calloc((size_t)(nj + nc), 1);
+        if (!out || !failed) st = hbli_nomem(d, "overlap pairs");
+    }
+    pair_task T = {l, &ti, &tw, jobs, nj, out, failed};
+    if (st == HBL_OK) hbli_parallel_for(par, nj, self_piece, &T);
+    hbli_bvh_free(&ti);
+    if (st == HBL_OK) st = quad_tree(l->xyz, l->n_wall, l->wall_vtx, &tw, d);
+    if (st == HBL_OK && l->n_wall > 0) hbli_parallel_for(par, nc, wall_piece, &T);
+    hbli_bvh_free(&tw);
+    free(jobs);
+    int any_failed = 0;
+    for (int64_t k = 0; out && k < nj + nc; k++) any_failed |= failed[k];
+    if (out && concat_pairs(out, nj + nc, &v, &cnt)) any_failed = 1;
+    free(out);
+    free(failed);
+    if (st == HBL_OK && any_failed) st = hbli_nomem(d, "overlap pairs");
+    if (st != HBL_OK) {
+        free(v);
+        return st;
+    }
+    if (cnt) qsort(v, (size_t)cnt, 2 * sizeof(int32_t), pair_cmp);
+    *n = cnt;
+    *pairs = v;
+    return HBL_OK;
+}
+
 hbl_status hbli_layer_overlaps_reference(const hbl_layer *l, int64_t *n, int32_t **pairs,
                                          hbl_diag *d)
 {
@@ -369,31 +480,7 @@ hbl_status hbli_layer_overlaps_reference(const hbl_layer *l, int64_t *n, int32_t
     *pairs = NULL;
     hbl_status st = check_layer(l, "hbl_layer_overlaps", d);
     if (st != HBL_OK) return st;
-    /* one tree at a time (the Q_I tree is done once its self pairs are): half the peak
-     * memory of the check on big layers */
-    hbli_bvh ti, tw;
-    memset(&tw, 0, sizeof tw);
-    st = quad_tree(l->xyz, l->n_inner, l->inner_vtx, &ti, d);
-    pair_ctx c = {l, 0, NULL, 0, 0};
-    if (st == HBL_OK && hbli_bvh_self_pairs(&ti, inner_pair, &c)) st = hbli_nomem(d, "overlap pairs");
-    hbli_bvh_free(&ti);
-    if (st == HBL_OK) st = quad_tree(l->xyz, l->n_wall, l->wall_vtx, &tw, d);
-    for (int64_t q = 0; st == HBL_OK && q < l->n_inner; q++) {
-        double lo[3], hi[3];
-        corners_box(l->xyz, l->inner_vtx + 4 * q, 4, lo, hi);
-        c.inner = (int32_t)q;
-        if (hbli_bvh_query_box(&tw, lo, hi, wall_pair, &c)) st = hbli_nomem(d, "overlap pairs");
-    }
-    hbli_bvh_free(&ti);
-    hbli_bvh_free(&tw);
-    if (st != HBL_OK) {
-        free(c.v);
-        return st;
-    }
-    if (c.n) qsort(c.v, (size_t)c.n, 2 * sizeof(int32_t), pair_cmp);
-    *n = c.n;
-    *pairs = c.v;
-    return HBL_OK;
+    return overlaps_by_boxes(l, NULL, n, pairs, d);
 }
 
 /* ---- candidate pairs around high-valence nodes (stars) ---------------------------------
@@ -1318,12 +1405,18 @@ done:
 
 hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, hbl_diag *d)
 {
+    return hbl_layer_overlaps_parallel(l, NULL, n, pairs, d);
+}
+
+hbl_status hbl_layer_overlaps_parallel(const hbl_layer *l, const hbl_parallel *par, int64_t *n,
+                                       int32_t **pairs, hbl_diag *d)
+{
     *n = 0;
     *pairs = NULL;
     hbl_status st = check_layer(l, "hbl_layer_overlaps", d);
     if (st != HBL_OK) return st;
     /* without star centres the plain quad boxes are faster (half the items) */
-    if (!has_star(l)) return hbli_layer_overlaps_reference(l, n, pairs, d);
+    if (!has_star(l)) return overlaps_by_boxes(l, par, n, pairs, d);
     cand_set cs = {NULL, 0, 0, 0};
     st = overlap_candidates(l, &cs, d);
     if (st != HBL_OK) {
@@ -1555,8 +1648,71 @@ static int ray_piece(void *user, int32_t i)
     return c->on_wall; /* on the wall: no need to look further */
 }
 
+/* The pieces of the outside test: OUTSIDE_CHUNK nodes each, every piece with its own
+ * stamps (ray ids 1, 2, ... within the piece), writing its nodes' flags. */
+typedef struct outside_task {
+    const hbl_layer *l;
+    const piece_set *P;
+    double blo[3], bhi[3]; /* the wall's box */
+    int64_t first;         /* first node off the wall */
+    uint8_t *flag;         /* [n_nodes - first] 1: outside; 2: the piece ran out of memory */
+} outside_task;
+
+/* Node v outside (see hbl_layer_outside_nodes), its ray ray > 0 against stamps. */
+static int node_outside(const outside_task *T, int32_t *stamp, int32_t ray, int64_t v)
+{
+    const double *p = T->l->xyz + 3 * v;
+    ray_ctx c = {T->l, T->P, stamp, ray, 0, 1, {0, 0, 0}, 0, 0};
+    int inbox = T->P->n > 0;
+    double best = INFINITY;
+    for (int k = 0; k < 3; k++) {
+        if (!(p[k] >= T->blo[k] && p[k] <= T->bhi[k])) inbox = 0; /* outside the box */
+        if (T->bhi[k] - p[k] < best) {
+            best = T->bhi[k] - p[k];
+            c.axis = k;
+            c.sign = 1;
+        }
+        if (p[k] - T->blo[k] < best) {
+            best = p[k] - T->blo[k];
+            c.axis = k;
+            c.sign = -1;
+        }
+    }
+    if (inbox) {
+        double lo[3], hi[3];
+        for (int k = 0; k < 3; k++) lo[k] = hi[k] = p[k];
+        if (c.sign > 0) hi[c.axis] = T->bhi[c.axis];
+        else lo[c.axis] = T->blo[c.axis];
+        ray_frame(c.axis, c.sign, p, c.p);
+        hbli_bvh_query_box(&T->P->tree, lo, hi, ray_piece, &c);
+    }
+    return c.on_wall || c.crossings % 2 == 0;
+}
+
+static void outside_piece(void *user, int64_t i)
+{
+    outside_task *T = user;
+    int64_t v0 = T->first + i * OUTSIDE_CHUNK, v1 = v0 + OUTSIDE_CHUNK;
+    if (v1 > T->l->n_nodes) v1 = T->l->n_nodes;
+    int32_t *stamp = hbli_calloc((size_t)(2 * T->l->n_wall > 0 ? 2 * T->l->n_wall : 1),
+                                 sizeof(int32_t));
+    if (!stamp) {
+        T->flag[v0 - T->first] = 2;
+        return;
+    }
+    for (int64_t v = v0; v < v1; v++)
+        T->flag[v - T->first] = (uint8_t)node_outside(T, stamp, (int32_t)(v - v0 + 1), v);
+    free(stamp);
+}
+
 hbl_status hbl_layer_outside_nodes(const hbl_layer *l, int64_t *n, int32_t **nodes,
                                    hbl_diag *d)
+{
+    return hbl_layer_outside_nodes_parallel(l, NULL, n, nodes, d);
+}
+
+hbl_status hbl_layer_outside_nodes_parallel(const hbl_layer *l, const hbl_parallel *par,
+                                            int64_t *n, int32_t **nodes, hbl_diag *d)
 {
     *n = 0;
     *nodes = NULL;
@@ -1569,64 +1725,47 @@ hbl_status hbl_layer_outside_nodes(const hbl_layer *l, int64_t *n, int32_t **nod
                          (long long)first, (long long)l->n_nodes);
     piece_set P;
     st = piece_set_build(l, &P, d);
-    int32_t *stamp = hbli_calloc((size_t)(2 * l->n_wall > 0 ? 2 * l->n_wall : 1), sizeof(int32_t));
-    if (st == HBL_OK && !stamp) st = hbli_nomem(d, "outside nodes");
+    int64_t m = l->n_nodes - first;
+    outside_task T;
+    memset(&T, 0, sizeof T);
+    T.l = l;
+    T.P = &P;
+    T.first = first;
+    T.flag = hbli_calloc((size_t)(m > 0 ? m : 1), 1);
+    if (st == HBL_OK && !T.flag) st = hbli_nomem(d, "outside nodes");
     if (st != HBL_OK) {
         piece_set_free(&P);
-        free(stamp);
+        free(T.flag);
         return st;
     }
     /* the wall's box: each ray goes to its nearest face (short rays meet few pieces) */
-    double blo[3] = {INFINITY, INFINITY, INFINITY}, bhi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (int k = 0; k < 3; k++) {
+        T.blo[k] = INFINITY;
+        T.bhi[k] = -INFINITY;
+    }
     for (int64_t i = 0; i < 4 * l->n_wall; i++)
         for (int k = 0; k < 3; k++) {
             double x = l->xyz[3 * (int64_t)l->wall_vtx[i] + k];
-            blo[k] = x < blo[k] ? x : blo[k];
-            bhi[k] = x > bhi[k] ? x : bhi[k];
+            T.blo[k] = x < T.blo[k] ? x : T.blo[k];
+            T.bhi[k] = x > T.bhi[k] ? x : T.bhi[k];
         }
-    int32_t *out = NULL;
-    int64_t cnt = 0, cap = 0;
-    for (int64_t v = first; v < l->n_nodes; v++) {
-        const double *p = l->xyz + 3 * v;
-        /* (stamps: ray ids 1, 2, ...; wrapped back to 1 after INT32_MAX with a reset) */
-        int32_t ray = (int32_t)((v - first) % INT32_MAX) + 1;
-        if (ray == 1 && v > first) memset(stamp, 0, (size_t)(2 * l->n_wall) * sizeof(int32_t));
-        ray_ctx c = {l, &P, stamp, ray, 0, 1, {0, 0, 0}, 0, 0};
-        int inbox = P.n > 0;
-        double best = INFINITY;
-        for (int k = 0; k < 3; k++) {
-            if (!(p[k] >= blo[k] && p[k] <= bhi[k])) inbox = 0; /* outside the box */
-            if (bhi[k] - p[k] < best) {
-                best = bhi[k] - p[k];
-                c.axis = k;
-                c.sign = 1;
-            }
-            if (p[k] - blo[k] < best) {
-                best = p[k] - blo[k];
-                c.axis = k;
-                c.sign = -1;
-            }
-        }
-        if (inbox) {
-            double lo[3], hi[3];
-            for (int k = 0; k < 3; k++) lo[k] = hi[k] = p[k];
-            if (c.sign > 0) hi[c.axis] = bhi[c.axis];
-            else lo[c.axis] = blo[c.axis];
-            ray_frame(c.axis, c.sign, p, c.p);
-            hbli_bvh_query_box(&P.tree, lo, hi, ray_piece, &c);
-        }
-        if (c.on_wall || c.crossings % 2 == 0) {
-            if (hbli_grow((void **)&out, &cap, cnt + 1, sizeof(int32_t))) {
-                free(out);
-                piece_set_free(&P);
-                free(stamp);
-                return hbli_nomem(d, "outside nodes");
-            }
-            out[cnt++] = (int32_t)v;
-        }
-    }
+    hbli_parallel_for(par, (m + OUTSIDE_CHUNK - 1) / OUTSIDE_CHUNK, outside_piece, &T);
     piece_set_free(&P);
-    free(stamp);
+    int64_t cnt = 0;
+    int oom = 0;
+    for (int64_t i = 0; i < m; i++) {
+        cnt += T.flag[i] == 1;
+        oom |= T.flag[i] == 2;
+    }
+    int32_t *out = cnt > 0 && !oom ? hbli_malloc((size_t)cnt, sizeof(int32_t)) : NULL;
+    if (oom || (cnt > 0 && !out)) {
+        free(T.flag);
+        return hbli_nomem(d, "outside nodes");
+    }
+    cnt = 0;
+    for (int64_t i = 0; i < m; i++)
+        if (T.flag[i] == 1) out[cnt++] = (int32_t)(first + i);
+    free(T.flag);
     *n = cnt;
     *nodes = out;
     return HBL_OK;

@@ -34,6 +34,11 @@ static void *work(void *arg)
     return NULL;
 }
 
+int hbli_parallel_active(const hbl_parallel *par)
+{
+    return par && (par->run || par->threads > 1);
+}
+
 void hbli_parallel_for(const hbl_parallel *par, int64_t n, hbl_task_fn fn, void *user)
 {
     if (n <= 0) return;

@@ -211,3 +211,67 @@ void hbl_mesh_hex_quality(const double *xyz, int64_t n_hexes, const int32_t *hex
         out->mean_sicn = ssi / (double)n_hexes;
     }
 }
+
+/* ---- the same figures through a parallel-for ---------------------------------------------- */
+
+#define QUALITY_CHUNK 4096 /* hexes per task: a split of the input only */
+
+typedef struct quality_task {
+    const double *xyz;
+    const int32_t *hex_vtx;
+    int64_t n;
+    double *sj, *sicn; /* [n] per-hex minima */
+    uint8_t *inverted; /* [n] */
+} quality_task;
+
+static void quality_piece(void *user, int64_t i)
+{
+    quality_task *T = user;
+    int64_t h1 = (i + 1) * QUALITY_CHUNK < T->n ? (i + 1) * QUALITY_CHUNK : T->n;
+    for (int64_t h = i * QUALITY_CHUNK; h < h1; h++) {
+        double p[8][3];
+        hbl_hex_quality_info q;
+        hbli_hex_gather(T->xyz, T->hex_vtx + 8 * h, p);
+        hbl_hex_quality((const double(*)[3])p, &q);
+        T->inverted[h] = !(q.min_det > 0);
+        T->sj[h] = q.min_sj;
+        T->sicn[h] = q.min_sicn;
+    }
+}
+
+void hbl_mesh_hex_quality_parallel(const double *xyz, int64_t n_hexes, const int32_t *hex_vtx,
+                                   const hbl_parallel *par, hbl_mesh_quality *out)
+{
+    quality_task T = {xyz, hex_vtx, n_hexes, NULL, NULL, NULL};
+    if (hbli_parallel_active(par) && n_hexes > QUALITY_CHUNK) {
+        T.sj = hbli_malloc((size_t)n_hexes, sizeof(double));
+        T.sicn = hbli_malloc((size_t)n_hexes, sizeof(double));
+        T.inverted = hbli_malloc((size_t)n_hexes, 1);
+    }
+    if (!T.sj || !T.sicn || !T.inverted) { /* one thread, or no memory: the plain loop */
+        free(T.sj);
+        free(T.sicn);
+        free(T.inverted);
+        hbl_mesh_hex_quality(xyz, n_hexes, hex_vtx, out);
+        return;
+    }
+    hbli_parallel_for(par, (n_hexes + QUALITY_CHUNK - 1) / QUALITY_CHUNK, quality_piece, &T);
+    /* the reductions of hbl_mesh_hex_quality, in hex order */
+    out->n_hexes = n_hexes;
+    out->n_inverted = 0;
+    out->min_sj = 1.0;
+    out->min_sicn = 1.0;
+    double ssj = 0, ssi = 0;
+    for (int64_t h = 0; h < n_hexes; h++) {
+        out->n_inverted += T.inverted[h];
+        if (T.sj[h] < out->min_sj) out->min_sj = T.sj[h];
+        if (T.sicn[h] < out->min_sicn) out->min_sicn = T.sicn[h];
+        ssj += T.sj[h];
+        ssi += T.sicn[h];
+    }
+    out->mean_sj = ssj / (double)n_hexes;
+    out->mean_sicn = ssi / (double)n_hexes;
+    free(T.sj);
+    free(T.sicn);
+    free(T.inverted);
+}

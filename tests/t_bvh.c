@@ -50,7 +50,7 @@ static int on_pair(void *u, int32_t i, int32_t j)
 {
     pairs *P = u;
     if (!(i < j)) P->bad_order = 1;
-    else P->seen[(int64_t)i * P->n_items + j]++;
+    else if (P->seen) P->seen[(int64_t)i * P->n_items + j]++;
     if (P->n < P->cap) {
         P->log[2 * P->n] = i;
         P->log[2 * P->n + 1] = j;
@@ -93,6 +93,43 @@ TEST(self_pairs_match_brute_force)
         free(Q.seen);
         free(Q.log);
         free(P.seen);
+        free(P.log);
+        hbli_bvh_free(&b);
+        free(lo);
+        free(hi);
+    }
+}
+
+/* The walk in pieces (hbli_bvh_pair_jobs, for the parallel-for of the overlap checks):
+ * the jobs one after the other report the pairs of hbli_bvh_self_pairs in its order, for
+ * any target count, on trees of every size (a leaf root, 600 spread boxes, 20000). */
+TEST(pair_jobs_same_walk)
+{
+    const int32_t sizes[] = {0, 3, 600, 20000};
+    const int64_t targets[] = {1, 2, 7, 1024};
+    for (size_t s = 0; s < sizeof sizes / sizeof *sizes; s++) {
+        int32_t n = sizes[s];
+        double *lo = malloc(3 * (size_t)(n + 1) * sizeof(double));
+        double *hi = malloc(3 * (size_t)(n + 1) * sizeof(double));
+        random_boxes(n, lo, hi);
+        hbli_bvh b;
+        CHECK(hbli_bvh_build(&b, n, lo, hi, NULL) == HBL_OK);
+        pairs P = {0, 1 << 22, NULL, 0, 0, malloc(sizeof(int32_t) << 23)};
+        hbli_bvh_self_pairs(&b, on_pair, &P);
+        CHECK(P.n <= P.cap);
+        for (size_t t = 0; t < sizeof targets / sizeof *targets; t++) {
+            int32_t *jobs;
+            int64_t nj = hbli_bvh_pair_jobs(&b, targets[t], &jobs);
+            CHECK(nj >= 0 && (n == 0 || nj >= 1));
+            pairs Q = {0, 1 << 22, NULL, 0, 0, malloc(sizeof(int32_t) << 23)};
+            for (int64_t k = 0; k < nj; k++) hbli_bvh_job_pairs(&b, jobs + 2 * k, on_pair, &Q);
+            CHECKF(Q.n == P.n && memcmp(Q.log, P.log, 2 * sizeof(int32_t) * (size_t)P.n) == 0,
+                   "n=%d target %lld: %lld jobs, %d pairs, the walk %d", n, (long long)targets[t],
+                   (long long)nj, Q.n, P.n);
+            if (n > 1000 && targets[t] > 1) CHECK(nj > 1);
+            free(Q.log);
+            free(jobs);
+        }
         free(P.log);
         hbli_bvh_free(&b);
         free(lo);
@@ -272,6 +309,7 @@ int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
     RUN(self_pairs_match_brute_force);
+    RUN(pair_jobs_same_walk);
     RUN(equal_boxes_all_pair);
     RUN(bad_boxes_refused);
     RUN(box_query_matches_brute_force);

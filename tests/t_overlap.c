@@ -1098,6 +1098,92 @@ TEST(fan_cone_same_as_brute_force)
     hbl_mesh_result_free(&res);
 }
 
+/* ---- threads (hbl_parallel) ------------------------------------------------------------- */
+
+/* A host runner that runs the tasks backwards on its one thread: the order must not matter. */
+static void backwards(void *host, int64_t n, hbl_task_fn task, void *user)
+{
+    int *calls = host;
+    (*calls)++;
+    for (int64_t i = n - 1; i >= 0; i--) task(user, i);
+}
+
+/* The contacts of l with the plain call, 1 and 3 of hexbl's threads and the backwards
+ * runner: the same pairs and the same nodes bit for bit. Returns the pairs + nodes. */
+static int64_t same_contacts(const hbl_layer *l, const char *what, int *calls)
+{
+    hbl_diag d = {0};
+    int64_t n0, m0;
+    int32_t *p0, *o0;
+    CHECK(hbl_layer_overlaps(l, &n0, &p0, &d) == HBL_OK);
+    CHECK(hbl_layer_outside_nodes(l, &m0, &o0, &d) == HBL_OK);
+    for (int run = 0; run < 3; run++) {
+        hbl_parallel par = {run == 0 ? 1 : 3, NULL, NULL};
+        if (run == 2) {
+            par.threads = 0;
+            par.run = backwards;
+            par.host = calls;
+        }
+        int64_t n, m;
+        int32_t *p, *o;
+        CHECK(hbl_layer_overlaps_parallel(l, &par, &n, &p, &d) == HBL_OK);
+        CHECK(hbl_layer_outside_nodes_parallel(l, &par, &m, &o, &d) == HBL_OK);
+        CHECKF(n == n0 && (n == 0 || !memcmp(p, p0, (size_t)n * 2 * sizeof(int32_t))),
+               "%s, run %d: %lld pairs, not the same %lld", what, run, (long long)n,
+               (long long)n0);
+        CHECKF(m == m0 && (m == 0 || !memcmp(o, o0, (size_t)m * sizeof(int32_t))),
+               "%s, run %d: %lld nodes outside, not the same %lld", what, run, (long long)m,
+               (long long)m0);
+        free(p);
+        free(o);
+    }
+    free(p0);
+    free(o0);
+    return n0 + m0;
+}
+
+/* Overlaps and outside nodes (the parallel pieces: tree-walk jobs, chunks of Q_I quads
+ * and of nodes) do not depend on the runner: a thin slab whose layer is 25 times too
+ * thick (18424 Q_I quads, 18426 inner nodes: several chunks of each), as placed
+ * and jittered on a lattice (touching contacts everywhere), and a fan cone (the star
+ * rules, on the caller's thread) jittered into folds. */
+TEST(threads_same_contacts)
+{
+    int calls = 0;
+    hbl_soup soup;
+    int nb[3] = {48, 48, 2};
+    tm_box(&soup, 1, 1, 1.0 / 50, nb);
+    hbl_mesh_result res;
+    CHECK(placed_layer(&soup, 0.5, &res));
+    hbl_layer *l = &res.layer;
+    int64_t ns = (int64_t)l->nv + l->ne + l->nf;
+    CHECKF(l->n_inner > 4 * 2048 && l->n_nodes - ns > 16384, "%lld Q_I quads, %lld nodes",
+           (long long)l->n_inner, (long long)(l->n_nodes - ns));
+    CHECK(same_contacts(l, "slab", &calls) > 0);
+    uint64_t seed = 99;
+    for (int64_t v = ns; v < l->n_nodes; v++)
+        for (int c = 0; c < 3; c++)
+            l->xyz[3 * v + c] = round((l->xyz[3 * v + c] + 0.01 * (double)rnd_range(&seed, -100, 100) / 100) * 64) / 64;
+    CHECK(same_contacts(l, "slab on a lattice", &calls) > 0);
+    hbl_mesh_result_free(&res);
+    cone_soup(&soup, 300);
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.no_geometry = 1;
+    o.extrude = 1;
+    hbl_diag d = {0};
+    CHECK(hbl_mesh_soup(&soup, "cone", &o, &res, &d) == HBL_OK);
+    hbl_soup_free(&soup);
+    l = &res.layer;
+    ns = (int64_t)l->nv + l->ne + l->nf;
+    for (int64_t v = ns; v < l->n_nodes; v++)
+        for (int c = 0; c < 3; c++)
+            l->xyz[3 * v + c] += 0.16 * (double)rnd_range(&seed, -1000, 1000) / 1000;
+    CHECK(same_contacts(l, "cone", &calls) > 0);
+    hbl_mesh_result_free(&res);
+    CHECK(calls >= 3 * 2);
+}
+
 int main(int argc, char **argv)
 {
     (void)tm_flip; /* testmesh.h helpers this file does not need */
@@ -1108,6 +1194,7 @@ int main(int argc, char **argv)
     RUN(crafted_pairs);
     RUN(random_layers_brute_force);
     RUN(outside_nodes_lattice);
+    RUN(threads_same_contacts);
     RUN(thin_slab);
     RUN(nearly_touching_components);
     RUN(zero_determinant_is_inverted);

@@ -5,6 +5,8 @@
 #include "hexbl.h"
 
 #include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
 
 typedef double hexp[8][3];
 
@@ -140,6 +142,72 @@ TEST(mesh_statistics_count_inverted)
     CHECK_NEAR(mq.mean_sj, 0.0, 1e-15);
 }
 
+/* A host runner that runs the tasks backwards on its one thread: the order must not matter. */
+static void backwards(void *host, int64_t n, hbl_task_fn task, void *user)
+{
+    int *calls = host;
+    (*calls)++;
+    for (int64_t i = n - 1; i >= 0; i--) task(user, i);
+}
+
+/* hbl_mesh_hex_quality_parallel gives hbl_mesh_hex_quality's figures bit for bit with 1
+ * and 3 threads and the backwards runner: a 30 x 30 x 30 grid (27000 hexes, several
+ * pieces) with jittered nodes (many inverted hexes, sums of values of every sign),
+ * some hexes flat (zero determinants) and one node sent far off. */
+TEST(parallel_figures_same)
+{
+    enum { N = 30, NP = (N + 1) * (N + 1) * (N + 1), NH = N * N * N };
+    double *xyz = malloc(sizeof(double) * 3 * NP);
+    int32_t *hv = malloc(sizeof(int32_t) * 8 * NH);
+    uint64_t s = 12345;
+    for (int k = 0; k <= N; k++)
+        for (int j = 0; j <= N; j++)
+            for (int i = 0; i <= N; i++) {
+                int v = i + (N + 1) * (j + (N + 1) * k);
+                int idx[3] = {i, j, k};
+                for (int c = 0; c < 3; c++) {
+                    s = s * 6364136223846793005ULL + 1442695040888963407ULL;
+                    double r = (double)(s >> 11) / 9007199254740992.0 - 0.5;
+                    xyz[3 * v + c] = idx[c] + 0.9 * r;
+                }
+                if (k == 7) xyz[3 * v + 2] = 7; /* a flat plane of nodes */
+            }
+    xyz[3 * 1000] = 1e6;
+    static const int cube[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0},
+                                   {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+    for (int k = 0; k < N; k++)
+        for (int j = 0; j < N; j++)
+            for (int i = 0; i < N; i++) {
+                int h = i + N * (j + N * k);
+                for (int c = 0; c < 8; c++)
+                    hv[8 * h + c] = (i + cube[c][0]) + (N + 1) * ((j + cube[c][1]) + (N + 1) * (k + cube[c][2]));
+            }
+    /* hexes of the flat plane, collapsed onto it: every corner determinant 0 */
+    for (int h = 0; h < N * N; h++)
+        for (int c = 4; c < 8; c++) hv[8 * (6 * N * N + h) + c] = hv[8 * (6 * N * N + h) + c - 4];
+    hbl_mesh_quality q0;
+    hbl_mesh_hex_quality(xyz, NH, hv, &q0);
+    CHECK(q0.n_inverted > NH / 10 && q0.n_inverted < NH);
+    int calls = 0;
+    for (int run = 0; run < 3; run++) {
+        hbl_parallel par = {run == 0 ? 1 : 3, NULL, NULL};
+        if (run == 2) {
+            par.threads = 0;
+            par.run = backwards;
+            par.host = &calls;
+        }
+        hbl_mesh_quality q;
+        memset(&q, 0xab, sizeof q);
+        hbl_mesh_hex_quality_parallel(xyz, NH, hv, &par, &q);
+        CHECKF(!memcmp(&q, &q0, sizeof q), "run %d: inverted %lld / %lld, mean SICN %.17g / "
+               "%.17g, min SJ %.17g / %.17g", run, (long long)q.n_inverted,
+               (long long)q0.n_inverted, q.mean_sicn, q0.mean_sicn, q.min_sj, q0.min_sj);
+    }
+    CHECK(calls == 1);
+    free(xyz);
+    free(hv);
+}
+
 /* Quads: square 1, rectangle 1 x 0.2 gives 2*0.2/(1+0.04) at every corner, a 60 degree
  * rhombus 2 sin 60 / 2, a quad against the given normal is negative. */
 TEST(quad_sicn)
@@ -172,6 +240,7 @@ int main(int argc, char **argv)
     RUN(zero_length_edge_is_worst);
     RUN(affine_invariance);
     RUN(mesh_statistics_count_inverted);
+    RUN(parallel_figures_same);
     RUN(quad_sicn);
     TEST_MAIN_END();
 }
