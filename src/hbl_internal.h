@@ -413,10 +413,11 @@ int hbli_orient2d_axis(const double *a, const double *b, const double *c, int k)
  * crosses the triangle, sets *on_wall when p lies on it. Exact. The parity of the
  * crossings of a closed surface's triangles tells inside (odd) from outside (even). */
 /* untangle.c: some hex needs work for hbl_untangle (inverted and repairable, or below
- * sj_threshold with a free vertex at its worst corner; fan: hbl_untangle_options.fan_hexes) */
+ * sj_threshold with a free vertex at its worst corner; fan: hbl_untangle_options.fan_hexes);
+ * the hexes in pieces through par (NULL: this thread), the same answer either way */
 int hbli_untangle_has_work(int64_t n_points, const double *xyz, const uint8_t *fixed,
                            int64_t n_hexes, const int32_t *hex_vtx, const uint8_t *fan,
-                           double sj_threshold);
+                           double sj_threshold, const hbl_parallel *par);
 void hbli_ray_triangle(const double *p, const double *a, const double *b, const double *c,
                        int *crossings, int *on_wall);
 int hbli_triangles_overlap(const int32_t t[3], const double *const pt[3], const int32_t u[3],

@@ -1418,8 +1418,10 @@ static int untangle_work(const hbl_layer *l, const uint8_t *fixed, const uint8_t
     /* (phase one's threshold is 0: its seeds are among those of the threshold) */
     double thr = uo->sj_threshold;
     int w = n == 0 && !hv ? hbli_untangle_has_work(l->n_nodes, l->xyz, fixed, l->n_hexes,
-                                                    l->hex_vtx, uo->fan_hexes, thr)
-                          : hbli_untangle_has_work(l->n_nodes, l->xyz, fixed, n, hv, fm, thr);
+                                                    l->hex_vtx, uo->fan_hexes, thr,
+                                                    &uo->parallel)
+                          : hbli_untangle_has_work(l->n_nodes, l->xyz, fixed, n, hv, fm, thr,
+                                                   &uo->parallel);
     free(hv);
     free(fm);
     return w;

@@ -396,6 +396,7 @@ typedef struct mesh {
     const double *anchor, *radius; /* the bound of hbl_untangle_options, or NULL */
     const uint8_t *fan;            /* hbl_untangle_options.fan_hexes, or NULL */
     int ref_diag;                  /* hbl_untangle_options.ref_diagonal */
+    const hbl_parallel *par;       /* the per-hex sweeps' runner (sweep), or NULL */
 } mesh;
 
 static int is_fixed(const mesh *M, int32_t v) { return M->fixed && M->fixed[v]; }
@@ -531,14 +532,109 @@ static int needs_work(const mesh *M, int64_t h, double sj_threshold)
     return 0;
 }
 
+/* ---- sweeps over every hex, in pieces through M->par (issue 13) ------------------------
+ * Fixed pieces of SWEEP_CHUNK hexes (a split of the input only); each piece writes its
+ * hexes' marks and its own partial counts and minimum, which are then combined in piece
+ * order: integer sums do not depend on the order, and the first strict minimum of the
+ * pieces' first strict minima is the first strict minimum of the whole sweep, so every
+ * figure is the plain loop's bit for bit whatever the runner or the thread count. */
+
+#define SWEEP_CHUNK 4096
+#define SWEEP_BATCH 16 /* pieces per step of the search for any work (stops early) */
+
+enum { SWEEP_SEEDS, SWEEP_MEASURE, SWEEP_INVERTED, SWEEP_ANY };
+
+typedef struct sweep {
+    const mesh *M;
+    int kind;
+    double sj_threshold;
+    uint8_t *mark;                /* SWEEP_SEEDS: [nh] */
+    int64_t first;                /* first piece of this step (SWEEP_ANY) */
+    int64_t *count, *locked;      /* [pieces] */
+    double *min_sj;               /* [pieces] */
+} sweep;
+
+static void sweep_piece(void *user, int64_t i)
+{
+    sweep *S = user;
+    const mesh *M = S->M;
+    int64_t k = S->first + i, h0 = k * SWEEP_CHUNK;
+    int64_t h1 = h0 + SWEEP_CHUNK < M->nh ? h0 + SWEEP_CHUNK : M->nh;
+    int64_t n = 0, nl = 0;
+    double mn = 1.0;
+    for (int64_t h = h0; h < h1; h++) {
+        if (S->kind == SWEEP_SEEDS) {
+            S->mark[h] = (uint8_t)needs_work(M, h, S->sj_threshold);
+            n += S->mark[h];
+        } else if (S->kind == SWEEP_ANY) {
+            if (needs_work(M, h, S->sj_threshold)) {
+                n = 1;
+                break;
+            }
+        } else {
+            unsigned b = hex_inversion(M, h);
+            n += b != 0;
+            if (S->kind == SWEEP_INVERTED) continue;
+            nl += b && !repairable(b);
+            double q = hex_sj(M, h);
+            if (q < mn) mn = q;
+        }
+    }
+    S->count[k] = n;
+    S->locked[k] = nl;
+    S->min_sj[k] = mn;
+}
+
+/* One sweep of kind over M's hexes; its count (inverted, seeds, 1 when some hex needs
+ * work); *locked, *min_sj for SWEEP_MEASURE. -1 out of memory (then the caller's plain
+ * loop runs). */
+static int64_t sweep_run(const mesh *M, int kind, double sj_threshold, uint8_t *mark,
+                         int64_t *locked, double *min_sj)
+{
+    int64_t np = (M->nh + SWEEP_CHUNK - 1) / SWEEP_CHUNK;
+    if (!hbli_parallel_active(M->par) || np < 2) return -1;
+    sweep S = {M, kind, sj_threshold, mark, 0, NULL, NULL, NULL};
+    S.count = hbli_malloc((size_t)np, sizeof(int64_t));
+    S.locked = hbli_malloc((size_t)np, sizeof(int64_t));
+    S.min_sj = hbli_malloc((size_t)np, sizeof(double));
+    int64_t n = -1;
+    if (S.count && S.locked && S.min_sj) {
+        n = 0;
+        if (kind == SWEEP_ANY) {
+            for (S.first = 0; S.first < np && !n; S.first += SWEEP_BATCH) {
+                int64_t m = np - S.first < SWEEP_BATCH ? np - S.first : SWEEP_BATCH;
+                hbli_parallel_for(M->par, m, sweep_piece, &S);
+                for (int64_t k = S.first; k < S.first + m; k++) n |= S.count[k];
+            }
+        } else {
+            hbli_parallel_for(M->par, np, sweep_piece, &S);
+            int64_t nl = 0;
+            double mn = 1.0;
+            for (int64_t k = 0; k < np; k++) {
+                n += S.count[k];
+                nl += S.locked[k];
+                if (S.min_sj[k] < mn) mn = S.min_sj[k];
+            }
+            if (locked) *locked = nl;
+            if (min_sj) *min_sj = mn;
+        }
+    }
+    free(S.count);
+    free(S.locked);
+    free(S.min_sj);
+    return n;
+}
+
 /* Some hex of hv[8 nh] needs work (the seeds of hbl_untangle with these options, at the
  * given positions): without any, hbl_untangle moves nothing and never reads its targets. */
 int hbli_untangle_has_work(int64_t n_points, const double *xyz, const uint8_t *fixed,
                            int64_t n_hexes, const int32_t *hex_vtx, const uint8_t *fan,
-                           double sj_threshold)
+                           double sj_threshold, const hbl_parallel *par)
 {
     mesh M = {n_points, n_hexes, (double *)(uintptr_t)xyz, fixed, hex_vtx, NULL, NULL, NULL,
-              NULL, NULL, fan, 0};
+              NULL, NULL, fan, 0, par};
+    int64_t any = sweep_run(&M, SWEEP_ANY, sj_threshold, NULL, NULL, NULL);
+    if (any >= 0) return any > 0;
     for (int64_t h = 0; h < n_hexes; h++)
         if (needs_work(&M, h, sj_threshold)) return 1;
     return 0;
@@ -547,7 +643,9 @@ int hbli_untangle_has_work(int64_t n_points, const double *xyz, const uint8_t *f
 /* Mark the hexes that need work; returns how many. */
 static int64_t mark_seeds(const mesh *M, uint8_t *mark, double sj_threshold)
 {
-    int64_t n = 0;
+    int64_t n = sweep_run(M, SWEEP_SEEDS, sj_threshold, mark, NULL, NULL);
+    if (n >= 0) return n;
+    n = 0;
     for (int64_t h = 0; h < M->nh; h++) {
         mark[h] = (uint8_t)needs_work(M, h, sj_threshold);
         n += mark[h];
@@ -1747,6 +1845,8 @@ static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_optio
 
 static void measure(const mesh *M, int64_t *inverted, int64_t *locked, double *min_sj)
 {
+    *inverted = sweep_run(M, SWEEP_MEASURE, 0, NULL, locked, min_sj);
+    if (*inverted >= 0) return;
     *inverted = 0;
     *locked = 0;
     *min_sj = 1.0;
@@ -1763,7 +1863,9 @@ static void measure(const mesh *M, int64_t *inverted, int64_t *locked, double *m
 
 static int64_t count_all_inverted(const mesh *M)
 {
-    int64_t n = 0;
+    int64_t n = sweep_run(M, SWEEP_INVERTED, 0, NULL, NULL, NULL);
+    if (n >= 0) return n;
+    n = 0;
     for (int64_t h = 0; h < M->nh; h++) n += hex_inversion(M, h) != 0;
     return n;
 }
@@ -1808,7 +1910,7 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
     if (st != HBL_OK) return st;
 
     mesh M = {n_points, n_hexes, xyz, fixed, hex_vtx, ref, NULL, NULL, o.anchor, o.radius,
-              o.fan_hexes, o.ref_diagonal};
+              o.fan_hexes, o.ref_diagonal, &o.parallel};
     scratch W = {0};
     double deadline = o.time_limit > 0 ? t0 + o.time_limit : 0;
     W.mark = hbli_calloc((size_t)n_hexes, 1);
@@ -1906,7 +2008,7 @@ double hbli_untangle_energy(int64_t n_points, const double *xyz, const uint8_t *
                             double eps, double theta, double *grad)
 {
     mesh M = {n_points, n_hexes, (double *)(uintptr_t)xyz, fixed, hex_vtx, ref, NULL, NULL,
-              NULL, NULL, NULL, 0};
+              NULL, NULL, NULL, 0, NULL};
     scratch W = {0};
     problem P;
     double E = NAN;

@@ -1063,6 +1063,61 @@ TEST(threads_same_result)
     free(ref);
 }
 
+/* The sweeps over every hex (seeds, inverted counts, minima, hbli_untangle_has_work) in
+ * pieces: on a 24^3 grid (13824 hexes, four pieces) with eight tangles and the low-quality
+ * threshold of the smoothing, 1 and 3 threads and the backwards runner give the same
+ * figures and the same positions bit for bit. */
+TEST(threads_same_sweeps)
+{
+    double *ref = NULL;
+    hbl_untangle_result r0;
+    int calls = 0;
+    memset(&r0, 0, sizeof r0);
+    for (int run = 0; run < 3; run++) {
+        grid g;
+        grid_make(&g, 24);
+        for (int a = 0; a < 8; a++) {
+            int i = 6 + 12 * (a & 1), j = 6 + 12 * (a >> 1 & 1), k = 6 + 12 * (a >> 2 & 1);
+            double *p = g.xyz + 3 * gid(24, i, j, k);
+            p[0] += 2.0 / 24;
+            p[1] -= 1.5 / 24;
+            p[2] += 1.0 / 24;
+        }
+        hbl_untangle_options o;
+        hbl_untangle_default_options(&o);
+        o.sj_threshold = 0.5;
+        if (run < 2) o.parallel.threads = run == 0 ? 1 : 3;
+        else {
+            o.parallel.run = backwards_runner;
+            o.parallel.host = &calls;
+        }
+        CHECK(hbli_untangle_has_work(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, 0.5, &o.parallel));
+        hbl_untangle_result r;
+        hbl_diag d = {0};
+        CHECKF(hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, &o, &r, &d) == HBL_OK, "%s",
+               d.message);
+        CHECK(r.inverted_before > 0 && r.inverted_after == 0);
+        /* nothing below 0 is left: no work at threshold 0 (the whole sweep, every piece) */
+        CHECK(!hbli_untangle_has_work(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, 0, &o.parallel));
+        if (!ref) {
+            ref = malloc(sizeof(double) * 3 * (size_t)g.np);
+            memcpy(ref, g.xyz, sizeof(double) * 3 * (size_t)g.np);
+            r0 = r;
+        } else {
+            CHECKF(memcmp(ref, g.xyz, sizeof(double) * 3 * (size_t)g.np) == 0,
+                   "run %d moved the vertices differently", run);
+            CHECK(r.inverted_before == r0.inverted_before && r.inverted_after == r0.inverted_after);
+            CHECK(r.inverted_locked == r0.inverted_locked && r.rounds == r0.rounds);
+            CHECK(!memcmp(&r.min_sj_before, &r0.min_sj_before, sizeof(double)));
+            CHECK(!memcmp(&r.min_sj_after, &r0.min_sj_after, sizeof(double)));
+            CHECK(r.n_problems == r0.n_problems && r.evaluations == r0.evaluations);
+        }
+        grid_free(&g);
+    }
+    CHECK(calls >= 3);
+    free(ref);
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
@@ -1095,5 +1150,6 @@ int main(int argc, char **argv)
     RUN(shared_n22_collapse);
     RUN(shared_n22_twist120);
     RUN(threads_same_result);
+    RUN(threads_same_sweeps);
     TEST_MAIN_END();
 }
