@@ -71,11 +71,14 @@ const char *hbl_version(void);
 
 /* ---- parallelism (parallel.c, issue 13) ------------------------------------------------
  * Where hexbl has independent work (today: the cavities of one untangling round, which
- * share no vertex), it runs the pieces through a parallel-for: a host's own runner (an
- * OpenMP or TBB code keeps one thread pool), or hexbl's POSIX threads, or the caller's
- * thread alone. Each piece writes only its own data, so the result does not depend on the
- * runner, the thread count or the order, bit for bit (unless a time budget cuts the work,
- * which the report says). */
+ * share no vertex; the untangler's sweeps over every hex; the geometry stage's overlap
+ * checks, outside-node test and quality figures), it runs the pieces through a
+ * parallel-for: a host's own runner (an OpenMP or TBB code keeps one thread pool), or
+ * hexbl's POSIX threads, or the caller's thread alone. The pieces are fixed by the input
+ * (never by the thread count), each writes only its own data, and what is combined
+ * (counts, minima, sums, lists) is combined afterwards in piece order, so the result does
+ * not depend on the runner, the thread count or the order, bit for bit (unless a time
+ * budget cuts the work, which the report says). */
 typedef void (*hbl_task_fn)(void *task_user, int64_t i);
 /* Must call task(task_user, i) once for every i in [0, n), on any threads, in any order,
  * and return when all calls have returned. */
@@ -1013,7 +1016,9 @@ typedef struct hbl_geometry_options {
      * ends after short_budget seconds instead of time_geometry (hbl_mesh's chord-free
      * fallback keeps the rest for another configuration). */
     double short_fraction, short_budget;
-    hbl_parallel parallel; /* for the untangler (its options' own, when it has some) */
+    hbl_parallel parallel; /* for the stage's overlap checks, outside nodes and quality
+                              figures, and for the untangler (its options' own, when it
+                              has some) */
 } hbl_geometry_options;
 
 typedef struct hbl_geometry_result {
@@ -1320,8 +1325,9 @@ typedef struct hbl_mesh_options {
      * no time for the ladder (112 inverted, 928 overlapping pairs at 120 s), while with
      * n_e >= 2 the placement thins to 188 and the pass ends in 40 s with 1 inverted. */
     hbl_parallel parallel;    /* threads or the host's runner for every stage that has
-                                 independent work (today the untangler's cavities; see
-                                 hbl_parallel); geometry.parallel, when set, wins there */
+                                 independent work (today the geometry stage's checks and
+                                 the untangler; see hbl_parallel); geometry.parallel,
+                                 when set, wins there */
     int no_chord_free_fallback; /* -1: test and diagnosis hook, the fallback runs after
                                    the first pass whatever that pass's state */
     int32_t quality_rounds;   /* once nothing is inverted and nothing overlaps: up to this

@@ -1199,22 +1199,24 @@ void hbl_geometry_result_free(hbl_geometry_result *r)
 }
 
 /* Overlapping quad pairs and inner nodes outside the volume, into r (both exact, overlap.c). */
-static hbl_status layer_contacts(const hbl_layer *l, hbl_geometry_result *r, hbl_diag *d)
+static hbl_status layer_contacts(const hbl_layer *l, const hbl_parallel *par,
+                                 hbl_geometry_result *r, hbl_diag *d)
 {
     free(r->overlap);
     free(r->outside);
     r->overlap = NULL;
     r->outside = NULL;
     r->n_overlaps = r->n_outside = 0;
-    hbl_status st = hbl_layer_overlaps(l, &r->n_overlaps, &r->overlap, d);
-    if (st == HBL_OK) st = hbl_layer_outside_nodes(l, &r->n_outside, &r->outside, d);
+    hbl_status st = hbl_layer_overlaps_parallel(l, par, &r->n_overlaps, &r->overlap, d);
+    if (st == HBL_OK)
+        st = hbl_layer_outside_nodes_parallel(l, par, &r->n_outside, &r->outside, d);
     return st;
 }
 
-static int64_t count_inverted(const hbl_layer *l)
+static int64_t count_inverted(const hbl_layer *l, const hbl_parallel *par)
 {
     hbl_mesh_quality q;
-    hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &q);
+    hbl_mesh_hex_quality_parallel(l->xyz, l->n_hexes, l->hex_vtx, par, &q);
     return q.n_inverted;
 }
 
@@ -1373,7 +1375,7 @@ static hbl_status untangle_hexes(hbl_layer *l, const uint8_t *fixed, int64_t nh,
     a.no_grow_unsolved = b.no_grow_unsolved = 1; /* see hbl_untangle_options */
     if (!budget_limit(&a, deadline)) {
         r->budget_hit = 1;
-        r->inverted_before = r->inverted_after = count_inverted(l);
+        r->inverted_before = r->inverted_after = count_inverted(l, &uo->parallel);
         return HBL_ERR_BUDGET;
     }
     if (!two_phase)
@@ -1444,6 +1446,7 @@ typedef struct best_state {
     int32_t *outside;     /* the nodes outside the volume at these positions */
     int outside_known;    /* 0: not listed (a caller without the checks) */
     hbl_untangle_result untangle;
+    const hbl_parallel *par; /* the quality figures' runner */
 } best_state;
 
 static int best_consider(best_state *b, const hbl_layer *l, int64_t ns, const double *scale,
@@ -1452,7 +1455,7 @@ static int best_consider(best_state *b, const hbl_layer *l, int64_t ns, const do
                          const hbl_untangle_result *ur, int round)
 {
     hbl_mesh_quality q;
-    hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &q);
+    hbl_mesh_hex_quality_parallel(l->xyz, l->n_hexes, l->hex_vtx, b->par, &q);
     double ms = isfinite(q.min_sicn) ? q.min_sicn : -HUGE_VAL;
     if (b->round) {
         int64_t da = q.n_inverted + n_overlaps + n_outside;
@@ -1536,6 +1539,9 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     int64_t *inner_hex = hbli_malloc((size_t)l->n_inner, sizeof(int64_t));
     best_state best;
     memset(&best, 0, sizeof best);
+    /* the stage's own loops (contacts, quality figures) through the options' runner */
+    const hbl_parallel *gp = o ? &o->parallel : NULL;
+    best.par = gp;
     best.xyz = hbli_malloc(nin * 3, sizeof(double));
     best.scale = hbli_malloc(nvs, sizeof(double));
     const uint8_t *keep = o ? o->keep_nodes : NULL;
@@ -1593,7 +1599,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             for (int64_t i = ns; i < l->n_nodes; i++)
                 if (keep[i]) memcpy(l->xyz + 3 * i, kept + 3 * (i - ns), 3 * sizeof(double));
         if (round == 0) {
-            r->inverted_placed = count_inverted(l);
+            r->inverted_placed = count_inverted(l, gp);
             if (o && o->short_fraction > 0 && o->short_budget > 0 &&
                 (double)r->inverted_placed >= o->short_fraction * (double)l->n_hexes &&
                 (deadline == 0 || t_start + o->short_budget < deadline)) {
@@ -1612,10 +1618,11 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             /* overlaps and inverted hexes of the placement are thinned before any
              * untangling: an untangler asked to fit a layer that is too thick works hard
              * and may fail (inverted hexes are counted as pairs, so they weigh like them) */
-            if (do_overlaps) st = layer_contacts(l, r, d);
+            if (do_overlaps) st = layer_contacts(l, gp, r, d);
             r->t_overlap += hbli_now() - t1;
             if (st != HBL_OK) break;
-            int64_t bad = (thin_overlaps ? r->n_overlaps + r->n_outside : 0) + count_inverted(l);
+            int64_t bad =
+                (thin_overlaps ? r->n_overlaps + r->n_outside : 0) + count_inverted(l, gp);
             if (best_consider(&best, l, ns, scale, s->nv, r->n_overlaps, r->overlap,
                               r->n_outside, do_overlaps ? r->outside : NULL, NULL,
                               round + 1) < 0) {
@@ -1641,7 +1648,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                           "%lld nodes outside the volume and %lld inverted hexes, thickness "
                           "halved at %lld vertices",
                           round + 1, (long long)r->n_overlaps, (long long)r->n_outside,
-                          (long long)count_inverted(l), (long long)thinned);
+                          (long long)count_inverted(l, gp), (long long)thinned);
                 continue;
             }
         }
@@ -1699,12 +1706,12 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                 hbli_info(d, 1, "geometry round %d: %lld hexes left inverted (%s)", round + 1,
                           (long long)inverted, ud.message);
         } else {
-            inverted = count_inverted(l);
+            inverted = count_inverted(l, gp);
         }
         double t3 = hbli_now();
         r->t_untangle += t3 - t2;
         if (do_overlaps) {
-            st = layer_contacts(l, r, d);
+            st = layer_contacts(l, gp, r, d);
             r->t_overlap += hbli_now() - t3;
             if (st != HBL_OK) break;
         }
@@ -1756,7 +1763,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             r->n_outside = best.outside ? best.n_outside : 0;
             best.outside = NULL;
         } else if (do_overlaps) {
-            st = hbl_layer_outside_nodes(l, &r->n_outside, &r->outside, d);
+            st = hbl_layer_outside_nodes_parallel(l, gp, &r->n_outside, &r->outside, d);
         }
         if (best.untangle.seconds > 0 || best.untangle.n_problems > 0) r->untangle = best.untangle;
         r->best_round = best.round;
@@ -1769,7 +1776,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     if (st == HBL_OK) {
         for (int32_t v = 0; v < s->nv; v++) r->n_thinned += r->scale[v] < 1;
         r->frac_full_thickness = full_fraction(s->nv, asked, base, r->scale);
-        hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &r->quality);
+        hbl_mesh_hex_quality_parallel(l->xyz, l->n_hexes, l->hex_vtx, gp, &r->quality);
         if (r->budget_hit)
             hbli_warn(d, "layer geometry: the time budget of %.3g s ended the stage after %d "
                       "round%s; the best state seen is kept (round %d: %lld inverted hexes, "
