@@ -95,8 +95,37 @@ static void node_box(const builder *B, const int32_t *v, int32_t n, hbli_bvh_nod
     }
 }
 
-/* Node `at` over item[first .. first + n); its children are allocated as a pair. */
-static void build_node(builder *B, int32_t at, int32_t first, int32_t n)
+/* Nodes below a node of m items (its descendants), g(m), and g(m + 1): the median split
+ * halves m into m / 2 and m - m / 2, so g(2h) = 2 + 2 g(h), g(2h + 1) = 2 + g(h) + g(h + 1),
+ * g(2h + 2) = 2 + 2 g(h + 1); O(log m). */
+static void below_pair(int32_t m, int32_t *a, int32_t *b)
+{
+    if (m + 1 <= LEAF_MAX) {
+        *a = *b = 0;
+        return;
+    }
+    int32_t h = m / 2, x, y;
+    below_pair(h, &x, &y);
+    if (m % 2 == 0) {
+        *a = m <= LEAF_MAX ? 0 : 2 + 2 * x;
+        *b = 2 + x + y;
+    } else {
+        *a = m <= LEAF_MAX ? 0 : 2 + x + y;
+        *b = 2 + 2 * y;
+    }
+}
+
+static int32_t nodes_below(int32_t m)
+{
+    int32_t a, b;
+    below_pair(m, &a, &b);
+    return a;
+}
+
+/* Node `at` over item[first .. first + n), the ones below it from `start` on, in the
+ * order of a depth-first build: its children are the pair (start, start + 1), the left
+ * child's nodes follow them, then the right child's. Returns the split (0: a leaf). */
+static int32_t build_one(builder *B, int32_t at, int32_t first, int32_t n, int32_t start)
 {
     hbli_bvh_node *nd = &B->node[at];
     double clo[3], chi[3];
@@ -111,23 +140,98 @@ static void build_node(builder *B, int32_t at, int32_t first, int32_t n)
                 B->ibox[q + 3 + c] = B->hi[o + c];
             }
         }
-        return;
+        return 0;
     }
     int axis = 0;
     for (int c = 1; c < 3; c++)
         if (chi[c] - clo[c] > chi[axis] - clo[axis]) axis = c;
     int32_t half = n / 2;
     select_kth(B, B->item + first, n, half, axis);
-    int32_t left = B->n_nodes;
-    B->n_nodes += 2;
-    nd->first = left;
+    nd->first = start;
     nd->count = 0;
-    build_node(B, left, first, half);
-    build_node(B, left + 1, first + half, n - half);
+    return half;
+}
+
+static void build_node(builder *B, int32_t at, int32_t first, int32_t n, int32_t start)
+{
+    int32_t half = build_one(B, at, first, n, start);
+    if (!half) return;
+    build_node(B, start, first, half, start + 2);
+    build_node(B, start + 1, first + half, n - half, start + 2 + nodes_below(half));
+}
+
+/* The build through a parallel-for: the top levels one level at a time (the nodes of a
+ * level at once), then the subtrees below them as separate tasks. Every node lands where
+ * the depth-first build puts it, so the tree is the same bit for bit. */
+#define BUILD_PIECES 64      /* subtrees built as tasks */
+#define BUILD_PAR_MIN 32768  /* fewer items: the plain build */
+
+typedef struct build_job {
+    int32_t at, first, n, start;
+} build_job;
+
+typedef struct build_task {
+    builder *B;
+    const build_job *job;
+    build_job *next; /* [2 per job]: children (n = 0: none) */
+} build_task;
+
+static void build_level(void *user, int64_t k)
+{
+    build_task *T = user;
+    const build_job *j = &T->job[k];
+    int32_t half = build_one(T->B, j->at, j->first, j->n, j->start);
+    build_job *c = T->next + 2 * k;
+    if (!half) {
+        c[0].n = c[1].n = 0;
+        return;
+    }
+    c[0] = (build_job){j->start, j->first, half, j->start + 2};
+    c[1] = (build_job){j->start + 1, j->first + half, j->n - half,
+                       j->start + 2 + nodes_below(half)};
+}
+
+static void build_subtree(void *user, int64_t k)
+{
+    build_task *T = user;
+    const build_job *j = &T->job[k];
+    build_node(T->B, j->at, j->first, j->n, j->start);
+}
+
+/* 0, or -1 out of memory (then nothing was built). */
+static int build_parallel(builder *B, int32_t n, const hbl_parallel *par)
+{
+    build_job *job = hbli_malloc(2 * BUILD_PIECES, sizeof(build_job));
+    build_job *next = hbli_malloc(4 * BUILD_PIECES, sizeof(build_job));
+    if (!job || !next) {
+        free(job);
+        free(next);
+        return -1;
+    }
+    int64_t nj = 1;
+    job[0] = (build_job){0, 0, n, 1};
+    build_task T = {B, job, next};
+    while (nj > 0 && nj < BUILD_PIECES) {
+        hbli_parallel_for(par, nj, build_level, &T);
+        int64_t m = 0;
+        for (int64_t k = 0; k < 2 * nj; k++)
+            if (next[k].n > 0) job[m++] = next[k];
+        nj = m;
+    }
+    hbli_parallel_for(par, nj, build_subtree, &T);
+    free(job);
+    free(next);
+    return 0;
 }
 
 hbl_status hbli_bvh_build(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
                           hbl_diag *d)
+{
+    return hbli_bvh_build_parallel(b, n, lo, hi, NULL, d);
+}
+
+hbl_status hbli_bvh_build_parallel(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
+                                   const hbl_parallel *par, hbl_diag *d)
 {
     memset(b, 0, sizeof *b);
     if (n < 0 || (n > 0 && (!lo || !hi)))
@@ -148,8 +252,9 @@ hbl_status hbli_bvh_build(hbli_bvh *b, int32_t n, const double *lo, const double
     }
     for (int32_t i = 0; i < n; i++) b->item[i] = i;
     builder B = {lo, hi, NULL, b->item, b->node, b->ibox, 1};
-    build_node(&B, 0, 0, n);
-    b->n_nodes = B.n_nodes;
+    if (!hbli_parallel_active(par) || n < BUILD_PAR_MIN || build_parallel(&B, n, par))
+        build_node(&B, 0, 0, n, 1);
+    b->n_nodes = 1 + nodes_below(n);
     return HBL_OK;
 }
 

@@ -474,6 +474,10 @@ typedef struct hbli_bvh {
  * error, HBL_ERR_INPUT). Memory O(n). */
 hbl_status hbli_bvh_build(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
                           hbl_diag *d);
+/* The same tree, bit for bit, built through par's parallel-for (NULL: this thread): the
+ * top levels a level at a time, the subtrees below them as tasks. */
+hbl_status hbli_bvh_build_parallel(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
+                                   const hbl_parallel *par, hbl_diag *d);
 /* The same tree layout built faster, for one-shot queries (the self-intersection test):
  * items sorted along a Morton curve of their box centres (ties by id), split where the
  * highest differing bit of the codes changes (octree cell boundaries; by rank on ties),

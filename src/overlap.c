@@ -277,9 +277,9 @@ static hbl_status check_layer(const hbl_layer *l, const char *fn, hbl_diag *d)
     return HBL_OK;
 }
 
-/* Tree over n quads v[4 n]. */
-static hbl_status quad_tree(const double *xyz, int64_t n, const int32_t *v, hbli_bvh *t,
-                            hbl_diag *d)
+/* Tree over n quads v[4 n] (built through par). */
+static hbl_status quad_tree(const double *xyz, int64_t n, const int32_t *v,
+                            const hbl_parallel *par, hbli_bvh *t, hbl_diag *d)
 {
     memset(t, 0, sizeof *t);
     double *lo = hbli_malloc((size_t)n * 3, sizeof(double));
@@ -297,7 +297,7 @@ static hbl_status quad_tree(const double *xyz, int64_t n, const int32_t *v, hbli
             lo[3 * q + c] = a;
             hi[3 * q + c] = b;
         }
-    if (st == HBL_OK) st = hbli_bvh_build(t, (int32_t)n, lo, hi, d);
+    if (st == HBL_OK) st = hbli_bvh_build_parallel(t, (int32_t)n, lo, hi, par, d);
     free(lo);
     free(hi);
     return st;
@@ -437,7 +437,7 @@ static hbl_status overlaps_by_boxes(const hbl_layer *l, const hbl_parallel *par,
      * memory of the check on big layers */
     hbli_bvh ti, tw;
     memset(&tw, 0, sizeof tw);
-    hbl_status st = quad_tree(l->xyz, l->n_inner, l->inner_vtx, &ti, d);
+    hbl_status st = quad_tree(l->xyz, l->n_inner, l->inner_vtx, par, &ti, d);
     int32_t *v = NULL, *jobs = NULL;
     int64_t cnt = 0;
     pair_ctx *out = NULL;
@@ -453,7 +453,7 @@ static hbl_status overlaps_by_boxes(const hbl_layer *l, const hbl_parallel *par,
     pair_task T = {l, &ti, &tw, jobs, nj, out, failed};
     if (st == HBL_OK) hbli_parallel_for(par, nj, self_piece, &T);
     hbli_bvh_free(&ti);
-    if (st == HBL_OK) st = quad_tree(l->xyz, l->n_wall, l->wall_vtx, &tw, d);
+    if (st == HBL_OK) st = quad_tree(l->xyz, l->n_wall, l->wall_vtx, par, &tw, d);
     if (st == HBL_OK && l->n_wall > 0) hbli_parallel_for(par, nc, wall_piece, &T);
     hbli_bvh_free(&tw);
     free(jobs);

@@ -137,6 +137,55 @@ TEST(pair_jobs_same_walk)
     }
 }
 
+static void backwards(void *host, int64_t n, hbl_task_fn task, void *user)
+{
+    int *calls = host;
+    (*calls)++;
+    for (int64_t i = n - 1; i >= 0; i--) task(user, i);
+}
+
+/* The build through a parallel-for (3 threads, a host runner running the tasks backwards)
+ * gives the plain build's tree bit for bit: nodes, leaf order, boxes; sizes around the
+ * parallel threshold and odd ones (every split of the node count) and equal boxes. */
+TEST(parallel_build_same_tree)
+{
+    const int32_t sizes[] = {5, 32768, 32769, 100001};
+    int calls = 0;
+    for (size_t s = 0; s < sizeof sizes / sizeof *sizes; s++) {
+        int32_t n = sizes[s];
+        double *lo = malloc(3 * (size_t)n * sizeof(double));
+        double *hi = malloc(3 * (size_t)n * sizeof(double));
+        random_boxes(n, lo, hi);
+        if (s == 2)
+            for (int64_t i = 0; i < 3 * (int64_t)n; i++) lo[i] = hi[i] = 1; /* all equal */
+        hbli_bvh b0;
+        CHECK(hbli_bvh_build(&b0, n, lo, hi, NULL) == HBL_OK);
+        int32_t leaves = 0;
+        for (int32_t k = 0; k < b0.n_nodes; k++) leaves += b0.node[k].count > 0;
+        CHECK(b0.n_nodes == 2 * leaves - 1);
+        for (int run = 0; run < 2; run++) {
+            hbl_parallel par = {3, NULL, NULL};
+            if (run == 1) {
+                par.threads = 0;
+                par.run = backwards;
+                par.host = &calls;
+            }
+            hbli_bvh b;
+            CHECK(hbli_bvh_build_parallel(&b, n, lo, hi, &par, NULL) == HBL_OK);
+            CHECKF(b.n_nodes == b0.n_nodes &&
+                       !memcmp(b.node, b0.node, (size_t)b.n_nodes * sizeof *b.node) &&
+                       !memcmp(b.item, b0.item, (size_t)n * sizeof *b.item) &&
+                       !memcmp(b.ibox, b0.ibox, 6 * (size_t)n * sizeof *b.ibox),
+                   "n=%d run %d: another tree", n, run);
+            hbli_bvh_free(&b);
+        }
+        hbli_bvh_free(&b0);
+        free(lo);
+        free(hi);
+    }
+    CHECK(calls > 2);
+}
+
 TEST(equal_boxes_all_pair)
 {
     /* 50 identical boxes (the median split cannot separate them): every pair, once */
@@ -310,6 +359,7 @@ int main(int argc, char **argv)
     TEST_MAIN_BEGIN(argc, argv);
     RUN(self_pairs_match_brute_force);
     RUN(pair_jobs_same_walk);
+    RUN(parallel_build_same_tree);
     RUN(equal_boxes_all_pair);
     RUN(bad_boxes_refused);
     RUN(box_query_matches_brute_force);
