@@ -1567,37 +1567,75 @@ static void quad_piece(const hbl_layer *l, int64_t q, double *lo, double *hi)
 
 /* Pieces of every wall quad: the quad's box when neither triangle is cut (item -1 - q:
  * both triangles; half the items of a tree of triangles), else the strips of each
- * triangle (item 2 q + i). */
-static hbl_status piece_set_build(const hbl_layer *l, piece_set *P, hbl_diag *d)
+ * triangle (item 2 q + i). The quads in chunks through par: their piece counts, then
+ * (after the offsets, in quad order) their pieces at those offsets. */
+typedef struct piece_task {
+    const hbl_layer *l;
+    piece_set *P;
+    int64_t *off; /* [n_wall + 1]: pieces before quad q (counts first) */
+    double *lo, *hi;
+} piece_task;
+
+static void piece_counts(void *user, int64_t i)
 {
-    memset(P, 0, sizeof *P);
-    int64_t np = 0;
-    for (int64_t q = 0; q < l->n_wall; q++) {
-        int a = tri_pieces(l, 2 * q, NULL, NULL), b = tri_pieces(l, 2 * q + 1, NULL, NULL);
-        np += a == 1 && b == 1 ? 1 : a + b;
+    piece_task *T = user;
+    int64_t q1 = (i + 1) * QUERY_CHUNK < T->l->n_wall ? (i + 1) * QUERY_CHUNK : T->l->n_wall;
+    for (int64_t q = i * QUERY_CHUNK; q < q1; q++) {
+        int a = tri_pieces(T->l, 2 * q, NULL, NULL), b = tri_pieces(T->l, 2 * q + 1, NULL, NULL);
+        T->off[q + 1] = a == 1 && b == 1 ? 1 : a + b;
     }
-    if (np > INT32_MAX) return hbli_nomem(d, "wall pieces");
-    size_t nz = (size_t)(np > 0 ? np : 1);
-    double *lo = hbli_malloc(nz * 3, sizeof(double)), *hi = hbli_malloc(nz * 3, sizeof(double));
-    P->tri = hbli_malloc(nz, sizeof(int32_t));
-    hbl_status st = HBL_OK;
-    if (!lo || !hi || !P->tri) st = hbli_nomem(d, "wall pieces");
-    for (int64_t q = 0; st == HBL_OK && q < l->n_wall; q++) {
-        int a = tri_pieces(l, 2 * q, NULL, NULL), b = tri_pieces(l, 2 * q + 1, NULL, NULL);
-        if (a == 1 && b == 1) {
-            quad_piece(l, q, lo + 3 * P->n, hi + 3 * P->n);
-            P->tri[P->n++] = (int32_t)(-1 - q);
+}
+
+static void piece_fill(void *user, int64_t i)
+{
+    piece_task *T = user;
+    const hbl_layer *l = T->l;
+    int64_t q1 = (i + 1) * QUERY_CHUNK < l->n_wall ? (i + 1) * QUERY_CHUNK : l->n_wall;
+    for (int64_t q = i * QUERY_CHUNK; q < q1; q++) {
+        int64_t at = T->off[q];
+        if (T->off[q + 1] - at == 1) {
+            quad_piece(l, q, T->lo + 3 * at, T->hi + 3 * at);
+            T->P->tri[at] = (int32_t)(-1 - q);
             continue;
         }
-        for (int i = 0; i < 2; i++) {
-            int k = tri_pieces(l, 2 * q + i, lo + 3 * P->n, hi + 3 * P->n);
-            for (int j = 0; j < k; j++) P->tri[P->n + j] = (int32_t)(2 * q + i);
-            P->n += k;
+        for (int i2 = 0; i2 < 2; i2++) {
+            int k = tri_pieces(l, 2 * q + i2, T->lo + 3 * at, T->hi + 3 * at);
+            for (int j = 0; j < k; j++) T->P->tri[at + j] = (int32_t)(2 * q + i2);
+            at += k;
         }
     }
-    if (st == HBL_OK && P->n > 0) st = hbli_bvh_build_morton(&P->tree, (int32_t)P->n, lo, hi, d);
-    free(lo);
-    free(hi);
+}
+
+static hbl_status piece_set_build(const hbl_layer *l, const hbl_parallel *par, piece_set *P,
+                                  hbl_diag *d)
+{
+    memset(P, 0, sizeof *P);
+    int64_t nch = (l->n_wall + QUERY_CHUNK - 1) / QUERY_CHUNK;
+    piece_task T = {l, P, hbli_malloc((size_t)l->n_wall + 1, sizeof(int64_t)), NULL, NULL};
+    if (!T.off) return hbli_nomem(d, "wall pieces");
+    T.off[0] = 0;
+    hbli_parallel_for(par, nch, piece_counts, &T);
+    for (int64_t q = 0; q < l->n_wall; q++) T.off[q + 1] += T.off[q];
+    int64_t np = T.off[l->n_wall];
+    if (np > INT32_MAX) {
+        free(T.off);
+        return hbli_nomem(d, "wall pieces");
+    }
+    size_t nz = (size_t)(np > 0 ? np : 1);
+    T.lo = hbli_malloc(nz * 3, sizeof(double));
+    T.hi = hbli_malloc(nz * 3, sizeof(double));
+    P->tri = hbli_malloc(nz, sizeof(int32_t));
+    hbl_status st = HBL_OK;
+    if (!T.lo || !T.hi || !P->tri) st = hbli_nomem(d, "wall pieces");
+    if (st == HBL_OK) {
+        hbli_parallel_for(par, nch, piece_fill, &T);
+        P->n = np;
+    }
+    if (st == HBL_OK && P->n > 0)
+        st = hbli_bvh_build_morton(&P->tree, (int32_t)P->n, T.lo, T.hi, d);
+    free(T.lo);
+    free(T.hi);
+    free(T.off);
     return st;
 }
 
@@ -1724,7 +1762,7 @@ hbl_status hbl_layer_outside_nodes_parallel(const hbl_layer *l, const hbl_parall
                          "hbl_layer_outside_nodes: %lld surface nodes in a layer of %lld",
                          (long long)first, (long long)l->n_nodes);
     piece_set P;
-    st = piece_set_build(l, &P, d);
+    st = piece_set_build(l, par, &P, d);
     int64_t m = l->n_nodes - first;
     outside_task T;
     memset(&T, 0, sizeof T);
