@@ -520,6 +520,9 @@ double hbli_bvh_ray(const hbli_bvh *b, const double o[3], const double dir[3], d
  * the median-split tree over them (the root box bounds the whole surface). */
 void hbli_face_boxes(const hbl_surface *s, double *lo, double *hi);
 hbl_status hbli_face_tree(const hbl_surface *s, hbli_bvh *t, hbl_diag *d);
+/* The same tree built through par (hbli_bvh_build_parallel). */
+hbl_status hbli_face_tree_parallel(const hbl_surface *s, const hbl_parallel *par, hbli_bvh *t,
+                                   hbl_diag *d);
 
 /* ---- thickness field (thickness.c) ----------------------------------------------------
  * The layer's thickness per wall vertex before placement: capped by the distance to the
@@ -530,6 +533,7 @@ typedef struct hbli_thickness_params {
     double gradation; /* h_w <= max((1 + g) s_v asked_w, h_v + g |vw|) over every surface
                          edge, s = h / asked (asked NULL: s = h); < 0: none */
     const double *asked; /* [nv] the thickness asked, or NULL */
+    const hbl_parallel *par; /* the proximity queries' runner, or NULL */
 } hbli_thickness_params;
 typedef struct hbli_thickness_stats {
     int32_t n_proximity; /* vertices the proximity cap lowered */
@@ -544,6 +548,10 @@ hbl_status hbli_thickness_field(const hbl_surface *s, const double *fn,
  * radius[v] <= 0: not asked). */
 hbl_status hbli_wall_proximity(const hbl_surface *s, const double *fn, const double *radius,
                                double *dist, hbl_diag *d);
+/* The same, the vertices in chunks through par (each writes its own dist[v]). */
+hbl_status hbli_wall_proximity_parallel(const hbl_surface *s, const double *fn,
+                                        const double *radius, const hbl_parallel *par,
+                                        double *dist, hbl_diag *d);
 /* The largest field below h with h_w <= max((1 + g) s_v asked_w, h_v + g |vw|) on every
  * edge, s = h / asked (asked NULL: s = h); *n_lowered (may be NULL) counts the decreases.
  * g < 0: nothing. */

@@ -193,7 +193,7 @@ static hbl_status base_thickness(const hbl_surface *s, const hbl_geometry_option
     }
     face_normals(s, fn);
     memcpy(asked, h, (size_t)s->nv * sizeof(double));
-    hbli_thickness_params tp = {0.4, 0.25, asked};
+    hbli_thickness_params tp = {0.4, 0.25, asked, o ? &o->parallel : NULL};
     if (o && o->proximity_fraction > 0) tp.fraction = o->proximity_fraction;
     if (o && o->no_proximity) tp.fraction = 0;
     if (o && o->thickness_gradation != 0) tp.gradation = o->thickness_gradation;

@@ -844,6 +844,12 @@ void hbli_face_boxes(const hbl_surface *s, double *lo, double *hi)
 
 hbl_status hbli_face_tree(const hbl_surface *s, hbli_bvh *t, hbl_diag *d)
 {
+    return hbli_face_tree_parallel(s, NULL, t, d);
+}
+
+hbl_status hbli_face_tree_parallel(const hbl_surface *s, const hbl_parallel *par, hbli_bvh *t,
+                                   hbl_diag *d)
+{
     memset(t, 0, sizeof *t);
     double *lo = hbli_malloc((size_t)s->nf * 3, sizeof(double));
     double *hi = hbli_malloc((size_t)s->nf * 3, sizeof(double));
@@ -851,7 +857,7 @@ hbl_status hbli_face_tree(const hbl_surface *s, hbli_bvh *t, hbl_diag *d)
     if (!lo || !hi) st = hbli_nomem(d, "face boxes");
     if (st == HBL_OK) {
         hbli_face_boxes(s, lo, hi);
-        st = hbli_bvh_build(t, s->nf, lo, hi, d);
+        st = hbli_bvh_build_parallel(t, s->nf, lo, hi, par, d);
     }
     free(lo);
     free(hi);

@@ -153,13 +153,25 @@ static double opposite_dist2(void *user, int32_t f, const double p[3])
 }
 
 
-hbl_status hbli_wall_proximity(const hbl_surface *s, const double *fn, const double *radius,
-                               double *dist, hbl_diag *d)
+/* The proximity queries in chunks of PROXIMITY_CHUNK vertices (a split of the input
+ * only), each vertex's distance written by its own query. */
+#define PROXIMITY_CHUNK 2048
+
+typedef struct prox_task {
+    const hbl_surface *s;
+    const double *fn, *radius;
+    const hbli_bvh *bvh;
+    double *dist;
+} prox_task;
+
+static void prox_piece(void *user, int64_t i)
 {
-    hbli_bvh bvh;
-    hbl_status st = hbli_face_tree(s, &bvh, d);
-    if (st != HBL_OK) return st;
-    for (int32_t v = 0; v < s->nv; v++) {
+    const prox_task *T = user;
+    const hbl_surface *s = T->s;
+    const double *radius = T->radius;
+    double *dist = T->dist;
+    int32_t v1 = (int32_t)((i + 1) * PROXIMITY_CHUNK < s->nv ? (i + 1) * PROXIMITY_CHUNK : s->nv);
+    for (int32_t v = (int32_t)(i * PROXIMITY_CHUNK); v < v1; v++) {
         double R = radius[v];
         dist[v] = INFINITY;
         if (!(R > 0)) continue;
@@ -174,12 +186,30 @@ hbl_status hbli_wall_proximity(const hbl_surface *s, const double *fn, const dou
             len += sqrt(hbli_dot3(u, u));
         }
         len = 1e-3 * len / (double)(s->star_off[v + 1] - s->star_off[v]);
-        prox_ctx c = {s, fn, v, n, len * len};
+        prox_ctx c = {s, T->fn, v, n, len * len};
         int32_t near = -1;
-        double d2 = hbli_bvh_nearest(&bvh, s->xyz + 3 * (int64_t)v, R * R, opposite_dist2, &c,
+        double d2 = hbli_bvh_nearest(T->bvh, s->xyz + 3 * (int64_t)v, R * R, opposite_dist2, &c,
                                      &near);
         if (near >= 0) dist[v] = sqrt(d2);
     }
+}
+
+hbl_status hbli_wall_proximity(const hbl_surface *s, const double *fn, const double *radius,
+                               double *dist, hbl_diag *d)
+{
+    return hbli_wall_proximity_parallel(s, fn, radius, NULL, dist, d);
+}
+
+hbl_status hbli_wall_proximity_parallel(const hbl_surface *s, const double *fn,
+                                        const double *radius, const hbl_parallel *par,
+                                        double *dist, hbl_diag *d)
+{
+    hbli_bvh bvh;
+    hbl_status st = hbli_face_tree_parallel(s, par, &bvh, d);
+    if (st != HBL_OK) return st;
+    prox_task T = {s, fn, radius, &bvh, dist};
+    int64_t nch = ((int64_t)s->nv + PROXIMITY_CHUNK - 1) / PROXIMITY_CHUNK;
+    hbli_parallel_for(par, nch, prox_piece, &T);
     hbli_bvh_free(&bvh);
     return HBL_OK;
 }
@@ -286,7 +316,7 @@ hbl_status hbli_thickness_field(const hbl_surface *s, const double *fn,
         if (!buf) return hbli_nomem(d, "thickness field");
         double *radius = buf, *dist = buf + s->nv;
         for (int32_t v = 0; v < s->nv; v++) radius[v] = h[v] / p->fraction;
-        rc = hbli_wall_proximity(s, fn, radius, dist, d);
+        rc = hbli_wall_proximity_parallel(s, fn, radius, p->par, dist, d);
         for (int32_t v = 0; v < s->nv && rc == HBL_OK; v++) {
             /* never 0 (a surface that touches itself): gradation could not recover */
             double cap = fmax(p->fraction * dist[v], 1e-6 * h[v]);

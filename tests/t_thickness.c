@@ -572,6 +572,54 @@ TEST(deterministic)
     run_free(&r2);
 }
 
+static void backwards(void *host, int64_t n, hbl_task_fn task, void *user)
+{
+    int *calls = host;
+    (*calls)++;
+    for (int64_t i = n - 1; i >= 0; i--) task(user, i);
+}
+
+/* The proximity queries in chunks (hbli_wall_proximity_parallel) with 3 threads and a
+ * backwards host runner: every distance the same bit for bit as the plain call, on a
+ * thin shell of more than 4096 vertices (three chunks or more). */
+TEST(threads_same_proximity)
+{
+    hbl_soup soup;
+    tm_thin_shell(&soup, 0.05, 18);
+    hbl_surface s;
+    hbl_diag d = {0};
+    CHECK(hbl_surface_build(&soup, "shell", &s, &d) == HBL_OK);
+    hbl_soup_free(&soup);
+    CHECKF(s.nv > 2 * 2048, "%d vertices", s.nv);
+    double *fn = malloc((size_t)s.nf * 3 * sizeof(double));
+    double *rad = malloc((size_t)s.nv * sizeof(double));
+    double *d0 = malloc((size_t)s.nv * sizeof(double)), *d1 = malloc((size_t)s.nv * sizeof(double));
+    for (int32_t f = 0; f < s.nf; f++) tface_normal(&s, f, fn + 3 * (int64_t)f);
+    for (int32_t v = 0; v < s.nv; v++) rad[v] = v % 5 ? 10 : 0.02;
+    CHECK(hbli_wall_proximity(&s, fn, rad, d0, &d) == HBL_OK);
+    int32_t finite = 0;
+    for (int32_t v = 0; v < s.nv; v++) finite += isfinite(d0[v]) != 0;
+    CHECK(finite > 0 && finite < s.nv);
+    int calls = 0;
+    for (int k = 0; k < 2; k++) {
+        hbl_parallel par = {3, NULL, NULL};
+        if (k == 1) {
+            par.threads = 0;
+            par.run = backwards;
+            par.host = &calls;
+        }
+        memset(d1, 0, (size_t)s.nv * sizeof(double));
+        CHECK(hbli_wall_proximity_parallel(&s, fn, rad, &par, d1, &d) == HBL_OK);
+        CHECKF(!memcmp(d0, d1, (size_t)s.nv * sizeof(double)), "run %d: other distances", k);
+    }
+    CHECK(calls == 1);
+    free(fn);
+    free(rad);
+    free(d0);
+    free(d1);
+    hbl_surface_free(&s);
+}
+
 int main(int argc, char **argv)
 {
     verbose = getenv("HBL_VERBOSE") != NULL;
@@ -582,6 +630,7 @@ int main(int argc, char **argv)
     RUN(thin_slabs);
     RUN(slab_beside_far_component);
     RUN(proximity_rules);
+    RUN(threads_same_proximity);
     RUN(shapes);
     RUN(gradation_bound);
     RUN(knives);
