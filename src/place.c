@@ -1035,21 +1035,35 @@ static int edge_across(int a, int b) { return a - b == 4 || b - a == 4; }
  * gmshbench_submarine (0.014 -> 0.028), down on mambo_S1 (0.022 -> 0.004), S7 (0.018 ->
  * 0.012), S22 (0.032 -> 0.002), more hexes below 0.2 on S1, S7, M6; only at wall corners
  * with sin < 0.5, S1 stayed at 0.004. */
-static void hex_targets(const hbl_layer *l, const double *h_v, double *ref)
+#define TARGET_CHUNK 4096 /* hexes per task of hex_targets (a split of the input only) */
+
+typedef struct target_task {
+    const hbl_layer *l;
+    const double *h_v;
+    double *ref;
+    double mean;
+} target_task;
+
+/* Pass 1: each hex's longest edge, parked in its first ref slot (rewritten in pass 2). */
+static void target_edges(void *user, int64_t i)
 {
-    double mean = 0;
-    int64_t cnt = 0;
-    for (int64_t h = 0; h < l->n_hexes; h++) {
+    target_task *T = user;
+    int64_t h1 = (i + 1) * TARGET_CHUNK < T->l->n_hexes ? (i + 1) * TARGET_CHUNK : T->l->n_hexes;
+    for (int64_t h = i * TARGET_CHUNK; h < h1; h++) {
         double p[8][3];
-        hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
-        double m = hex_longest_edge((const double(*)[3])p);
-        if (m > 0 && isfinite(m)) {
-            mean += m;
-            cnt++;
-        }
+        hbli_hex_gather(T->l->xyz, T->l->hex_vtx + 8 * h, p);
+        T->ref[24 * h] = hex_longest_edge((const double(*)[3])p);
     }
-    mean = cnt ? mean / (double)cnt : 1.0;
-    for (int64_t h = 0; h < l->n_hexes; h++) {
+}
+
+static void target_corners(void *user, int64_t i)
+{
+    target_task *T = user;
+    const hbl_layer *l = T->l;
+    const double *h_v = T->h_v;
+    double *ref = T->ref, mean = T->mean;
+    int64_t h1 = (i + 1) * TARGET_CHUNK < l->n_hexes ? (i + 1) * TARGET_CHUNK : l->n_hexes;
+    for (int64_t h = i * TARGET_CHUNK; h < h1; h++) {
         double p[8][3];
         hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
         double hmx = hex_longest_edge((const double(*)[3])p);
@@ -1082,6 +1096,26 @@ static void hex_targets(const hbl_layer *l, const double *h_v, double *ref)
             }
         }
     }
+}
+
+/* The hexes in chunks through par; the mean edge summed in hex order between the passes. */
+static void hex_targets(const hbl_layer *l, const double *h_v, double *ref,
+                        const hbl_parallel *par)
+{
+    target_task T = {l, h_v, ref, 0};
+    int64_t nch = (l->n_hexes + TARGET_CHUNK - 1) / TARGET_CHUNK;
+    hbli_parallel_for(par, nch, target_edges, &T);
+    double mean = 0;
+    int64_t cnt = 0;
+    for (int64_t h = 0; h < l->n_hexes; h++) {
+        double m = ref[24 * h];
+        if (m > 0 && isfinite(m)) {
+            mean += m;
+            cnt++;
+        }
+    }
+    T.mean = cnt ? mean / (double)cnt : 1.0;
+    hbli_parallel_for(par, nch, target_corners, &T);
 }
 
 /* Untangler bounds (issue 11: untangling and smoothing keep every inner node within the
@@ -1677,7 +1711,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                 st = hbli_nomem(d, "layer geometry");
                 break;
             }
-            if (work) hex_targets(l, h, ref);
+            if (work) hex_targets(l, h, ref, gp);
             if (work && bound_f > 0) {
                 node_bounds(s, l, h, asked, bound_f,
                             o && o->node_bound_free > 0 ? o->node_bound_free : 1,
