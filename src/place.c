@@ -866,37 +866,46 @@ static void propose(const double *x, const int32_t *S, int ns, int32_t m, double
     for (int c = 0; c < 3; c++) q[c] = x[c] + tang[c] + step[c];
 }
 
-/* Inner node positions for thickness h[v] at every vertex. */
-static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *h,
-                              int layout, uint8_t *ruled, hbl_diag *d)
+/* The vertices' proposals (issue 13): batches of PLACE_BATCH vertices, each batch's
+ * vertices in chunks of PLACE_CHUNK through the parallel-for, every proposal into its own
+ * slot (hex t, corner c), then added to the node sums in vertex, hex, corner order, the
+ * order of the plain loop: the same sums bit for bit. */
+#define PLACE_BATCH 8192
+#define PLACE_CHUNK 256
+
+static const int8_t place_role[8][3] = {{-1, -1, -1}, {0, -1, -1}, {0, 1, -1}, {1, -1, -1},
+                                        {2, -1, -1},  {2, 0, -1},  {0, 1, 2},  {1, 2, -1}};
+
+typedef struct place_task {
+    const hbl_surface *s;
+    const hbl_layer *l;
+    const double *fn, *hn;
+    int layout;
+    uint8_t *ruled;
+    int32_t v0;      /* the batch's first vertex */
+    int64_t t0;      /* its first hex */
+    double *q;       /* [24 (hexes of the batch)]: proposal of corner c of hex t */
+    uint8_t *failed; /* [chunks of the batch] */
+} place_task;
+
+static void place_piece(void *user, int64_t i)
 {
+    place_task *T = user;
+    const hbl_surface *s = T->s;
+    const hbl_layer *l = T->l;
     int64_t ns = (int64_t)s->nv + s->ne + s->nf;
-    int64_t ni = l->n_nodes - ns;
-    double *sum = hbli_calloc((size_t)(ni > 0 ? ni : 1) * 3, sizeof(double));
-    int32_t *cnt = hbli_calloc((size_t)(ni > 0 ? ni : 1), sizeof(int32_t));
-    double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
-    pscratch p = {.fn = fn, .layout = layout};
-    hbl_status st = HBL_OK;
-    if (!sum || !cnt || !fn) st = hbli_nomem(d, "placement");
-    else face_normals(s, fn);
-    static const int8_t role[8][3] = {{-1, -1, -1}, {0, -1, -1}, {0, 1, -1}, {1, -1, -1},
-                                      {2, -1, -1},  {2, 0, -1},  {0, 1, 2},  {1, 2, -1}};
-    /* a node takes the smallest thickness of the vertices that place it, so that a small
-     * element next to a large one is not overrun by its neighbour's thicker layer */
-    double *hn = hbli_malloc((size_t)(ni > 0 ? ni : 1), sizeof(double));
-    if (!hn && st == HBL_OK) st = hbli_nomem(d, "placement");
-    for (int64_t i = 0; i < ni && st == HBL_OK; i++) hn[i] = HUGE_VAL;
-    for (int32_t v = 0; v < s->nv && st == HBL_OK; v++)
-        for (int64_t t = 8 * l->disk_off[v]; t < 8 * l->disk_off[v + 1]; t++)
-            if (l->hex_vtx[t] >= ns && h[v] < hn[l->hex_vtx[t] - ns]) hn[l->hex_vtx[t] - ns] = h[v];
-    for (int32_t v = 0; v < s->nv && st == HBL_OK; v++) {
+    int32_t v0 = T->v0 + (int32_t)(i * PLACE_CHUNK);
+    int32_t v1 = v0 + PLACE_CHUNK < s->nv ? v0 + PLACE_CHUNK : s->nv;
+    if (v1 > T->v0 + PLACE_BATCH) v1 = T->v0 + PLACE_BATCH;
+    pscratch p = {.fn = T->fn, .layout = T->layout};
+    for (int32_t v = v0; v < v1; v++) {
         if (scratch_fit(&p, l->disk_nv[v])) {
-            st = hbli_nomem(d, "placement scratch");
+            T->failed[i] = 1;
             break;
         }
         vertex_directions(s, l, v, &p);
         /* the paper's rules cover the extrusion, the ridge fans and the ideal features */
-        if (ruled) ruled[v] = p.fan || p.ridge || l->v_class[v] != HBL_CLASS_IRREGULAR;
+        if (T->ruled) T->ruled[v] = p.fan || p.ridge || l->v_class[v] != HBL_CLASS_IRREGULAR;
         int32_t m = (int32_t)(s->star_off[v + 1] - s->star_off[v]);
         const double *x = s->xyz + 3 * (int64_t)v;
         for (int64_t t = l->disk_off[v]; t < l->disk_off[v + 1]; t++) {
@@ -906,11 +915,65 @@ static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *
                 if (hx[c] < ns) continue;
                 int32_t S[3];
                 int k = 0;
-                for (int r = 0; r < 3 && role[c][r] >= 0; r++) S[k++] = dd[role[c][r]];
-                double q[3];
+                for (int r = 0; r < 3 && place_role[c][r] >= 0; r++) S[k++] = dd[place_role[c][r]];
+                propose(x, S, k, m, T->hn[hx[c] - ns], &p, T->q + 24 * (t - T->t0) + 3 * c);
+            }
+        }
+    }
+    free(p.off);
+    free(p.dir);
+    free(p.bval);
+    free(p.chain);
+    free(p.hp);
+}
+
+/* Inner node positions for thickness h[v] at every vertex (the proposals through par). */
+static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *h,
+                              int layout, uint8_t *ruled, const hbl_parallel *par,
+                              hbl_diag *d)
+{
+    int64_t ns = (int64_t)s->nv + s->ne + s->nf;
+    int64_t ni = l->n_nodes - ns;
+    double *sum = hbli_calloc((size_t)(ni > 0 ? ni : 1) * 3, sizeof(double));
+    int32_t *cnt = hbli_calloc((size_t)(ni > 0 ? ni : 1), sizeof(int32_t));
+    double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
+    uint8_t *failed = hbli_malloc(PLACE_BATCH / PLACE_CHUNK, 1);
+    double *q = NULL;
+    int64_t qcap = 0;
+    hbl_status st = HBL_OK;
+    if (!sum || !cnt || !fn || !failed) st = hbli_nomem(d, "placement");
+    else face_normals(s, fn);
+    /* a node takes the smallest thickness of the vertices that place it, so that a small
+     * element next to a large one is not overrun by its neighbour's thicker layer */
+    double *hn = hbli_malloc((size_t)(ni > 0 ? ni : 1), sizeof(double));
+    if (!hn && st == HBL_OK) st = hbli_nomem(d, "placement");
+    for (int64_t i = 0; i < ni && st == HBL_OK; i++) hn[i] = HUGE_VAL;
+    for (int32_t v = 0; v < s->nv && st == HBL_OK; v++)
+        for (int64_t t = 8 * l->disk_off[v]; t < 8 * l->disk_off[v + 1]; t++)
+            if (l->hex_vtx[t] >= ns && h[v] < hn[l->hex_vtx[t] - ns]) hn[l->hex_vtx[t] - ns] = h[v];
+    place_task T = {s, l, fn, hn, layout, ruled, 0, 0, NULL, failed};
+    for (int32_t v0 = 0; v0 < s->nv && st == HBL_OK; v0 += PLACE_BATCH) {
+        int32_t v1 = s->nv - v0 > PLACE_BATCH ? v0 + PLACE_BATCH : s->nv;
+        int64_t t0 = l->disk_off[v0], nt = l->disk_off[v1] - t0;
+        if (hbli_grow((void **)&q, &qcap, 24 * (nt > 0 ? nt : 1), sizeof(double))) {
+            st = hbli_nomem(d, "placement");
+            break;
+        }
+        int64_t nch = (v1 - v0 + PLACE_CHUNK - 1) / PLACE_CHUNK;
+        memset(failed, 0, (size_t)nch);
+        T.v0 = v0;
+        T.t0 = t0;
+        T.q = q;
+        hbli_parallel_for(par, nch, place_piece, &T);
+        for (int64_t k = 0; k < nch; k++)
+            if (failed[k]) st = hbli_nomem(d, "placement scratch");
+        if (st != HBL_OK) break;
+        for (int64_t t = t0; t < t0 + nt; t++) {
+            const int32_t *hx = l->hex_vtx + 8 * t;
+            for (int c = 1; c < 8; c++) {
+                if (hx[c] < ns) continue;
                 int64_t i = hx[c] - ns;
-                propose(x, S, k, m, hn[i], &p, q);
-                for (int j = 0; j < 3; j++) sum[3 * i + j] += q[j];
+                for (int j = 0; j < 3; j++) sum[3 * i + j] += q[24 * (t - t0) + 3 * c + j];
                 cnt[i]++;
             }
         }
@@ -922,11 +985,8 @@ static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *
     free(cnt);
     free(hn);
     free(fn);
-    free(p.off);
-    free(p.dir);
-    free(p.bval);
-    free(p.chain);
-    free(p.hp);
+    free(failed);
+    free(q);
     return st;
 }
 
@@ -1626,7 +1686,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         }
         double t0 = hbli_now();
         for (int32_t v = 0; v < s->nv; v++) h[v] = base[v] * scale[v];
-        st = place_nodes(s, l, h, o && o->sphere_layout, ruled, d);
+        st = place_nodes(s, l, h, o && o->sphere_layout, ruled, gp, d);
         if (st == HBL_OK && o && o->laplace_irregular) st = smooth_irregular(s, l, ruled, d);
         if (st != HBL_OK) break;
         if (kept) /* the caller's positions of the nodes it keeps */
