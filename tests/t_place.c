@@ -553,6 +553,76 @@ TEST(deterministic)
     hbl_surface_free(&s);
 }
 
+static void backwards(void *host, int64_t n, hbl_task_fn task, void *user)
+{
+    int *calls = host;
+    (*calls)++;
+    for (int64_t i = n - 1; i >= 0; i--) task(user, i);
+}
+
+/* The geometry stage through hbl_geometry_options.parallel (placement proposals,
+ * proximity, contact checks, quality figures, targets, the untangler's sweeps and
+ * cavities) with 1 and 3 threads and a backwards host runner: the same positions bit for
+ * bit, the same figures, on a voxel torus (solved valences, a thickness that makes the
+ * placement invert and overlap, so the rounds thin and untangle) with enough vertices
+ * and hexes for several pieces of every loop. */
+TEST(threads_same_geometry)
+{
+    hbl_soup soup;
+    tm_torus(&soup, 9);
+    hbl_surface s;
+    hbl_diag d = {0};
+    CHECK(hbl_surface_build(&soup, "torus", &s, &d) == HBL_OK);
+    hbl_soup_free(&soup);
+    int8_t *n = valences(&s, 1);
+    CHECK(n != NULL);
+    if (!n) return;
+    double *ref = NULL;
+    hbl_geometry_result r0;
+    memset(&r0, 0, sizeof r0);
+    int calls = 0;
+    for (int run = 0; run < 3; run++) {
+        hbl_layer l;
+        CHECK(hbl_layer_build(&s, n, NULL, NULL, &l, &d) == HBL_OK);
+        hbl_geometry_options o;
+        memset(&o, 0, sizeof o);
+        o.thickness = 0.2;
+        o.time_geometry = -1; /* no budget: the same work whatever the speed */
+        if (run < 2) o.parallel.threads = run == 0 ? 1 : 3;
+        else {
+            o.parallel.run = backwards;
+            o.parallel.host = &calls;
+        }
+        hbl_geometry_result r;
+        CHECKF(hbl_layer_geometry(&s, &l, &o, &r, &d) == HBL_OK, "%s", d.message);
+        if (run == 0) {
+            CHECKF(s.nv > 4 * 256 && l.n_hexes > 2 * 4096, "%d vertices, %lld hexes", s.nv,
+                   (long long)l.n_hexes);
+            CHECKF(r.inverted_placed > 0 || r.rounds > 1, "placed: %lld inverted, %d rounds",
+                   (long long)r.inverted_placed, r.rounds);
+            ref = malloc((size_t)l.n_nodes * 3 * sizeof(double));
+            memcpy(ref, l.xyz, (size_t)l.n_nodes * 3 * sizeof(double));
+            r0 = r;
+            r0.overlap = NULL;
+            r0.outside = NULL;
+            r0.scale = NULL;
+        } else {
+            CHECKF(!memcmp(ref, l.xyz, (size_t)l.n_nodes * 3 * sizeof(double)),
+                   "run %d: other positions", run);
+            CHECK(!memcmp(&r.quality, &r0.quality, sizeof r.quality));
+            CHECK(r.inverted_placed == r0.inverted_placed && r.rounds == r0.rounds);
+            CHECK(r.n_overlaps == r0.n_overlaps && r.n_outside == r0.n_outside);
+            CHECK(r.n_thinned == r0.n_thinned && r.n_proximity == r0.n_proximity);
+        }
+        hbl_geometry_result_free(&r);
+        hbl_layer_free(&l);
+    }
+    CHECK(calls > 5);
+    free(ref);
+    free(n);
+    hbl_surface_free(&s);
+}
+
 TEST(bad_arguments)
 {
     hbl_diag d = {0};
@@ -576,6 +646,7 @@ int main(int argc, char **argv)
     RUN(ridge_regular_angles);
     RUN(acute_wedge_caps);
     RUN(deterministic);
+    RUN(threads_same_geometry);
     RUN(bad_arguments);
     TEST_MAIN_END();
 }
