@@ -41,6 +41,8 @@ hbl_status hbli_nomem(hbl_diag *d, const char *what);
  * to parent's log one at a time (a lock), or NULL when out of memory; freed by
  * hbli_diag_share_free. */
 void hbli_parallel_for(const hbl_parallel *p, int64_t n, hbl_task_fn fn, void *user);
+/* p would run tasks concurrently: a host runner, or more than one thread. */
+int hbli_parallel_active(const hbl_parallel *p);
 typedef struct hbli_diag_share hbli_diag_share;
 hbli_diag_share *hbli_diag_share_new(hbl_diag *parent);
 void hbli_diag_share_child(hbli_diag_share *sh, hbl_diag *child);
@@ -439,10 +441,11 @@ int hbli_orient2d_axis(const double *a, const double *b, const double *c, int k)
  * crosses the triangle, sets *on_wall when p lies on it. Exact. The parity of the
  * crossings of a closed surface's triangles tells inside (odd) from outside (even). */
 /* untangle.c: some hex needs work for hbl_untangle (inverted and repairable, or below
- * sj_threshold with a free vertex at its worst corner; fan: hbl_untangle_options.fan_hexes) */
+ * sj_threshold with a free vertex at its worst corner; fan: hbl_untangle_options.fan_hexes);
+ * the hexes in pieces through par (NULL: this thread), the same answer either way */
 int hbli_untangle_has_work(int64_t n_points, const double *xyz, const uint8_t *fixed,
                            int64_t n_hexes, const int32_t *hex_vtx, const uint8_t *fan,
-                           double sj_threshold);
+                           double sj_threshold, const hbl_parallel *par);
 void hbli_ray_triangle(const double *p, const double *a, const double *b, const double *c,
                        int *crossings, int *on_wall);
 int hbli_triangles_overlap(const int32_t t[3], const double *const pt[3], const int32_t u[3],
@@ -499,6 +502,10 @@ typedef struct hbli_bvh {
  * error, HBL_ERR_INPUT). Memory O(n). */
 hbl_status hbli_bvh_build(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
                           hbl_diag *d);
+/* The same tree, bit for bit, built through par's parallel-for (NULL: this thread): the
+ * top levels a level at a time, the subtrees below them as tasks. */
+hbl_status hbli_bvh_build_parallel(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
+                                   const hbl_parallel *par, hbl_diag *d);
 /* The same tree layout built faster, for one-shot queries (the self-intersection test):
  * items sorted along a Morton curve of their box centres (ties by id), split where the
  * highest differing bit of the codes changes (octree cell boundaries; by rank on ties),
@@ -511,6 +518,14 @@ void hbli_bvh_free(hbli_bvh *b);
  * i, j) in a deterministic order; a non-zero return stops the walk and is returned. */
 int hbli_bvh_self_pairs(const hbli_bvh *b, int (*pair)(void *user, int32_t i, int32_t j),
                         void *user);
+/* The walk of hbli_bvh_self_pairs in independent pieces, for a parallel-for: *jobs gets
+ * [2 n] node pairs (n returned, -1 out of memory; about target of them, fewer on small
+ * trees; the split depends on the tree only), and hbli_bvh_job_pairs(b, jobs + 2 k, ...)
+ * reports job k's pairs; jobs 0, 1, ... one after the other report the pairs of
+ * hbli_bvh_self_pairs in its order. */
+int64_t hbli_bvh_pair_jobs(const hbli_bvh *b, int64_t target, int32_t **jobs);
+int hbli_bvh_job_pairs(const hbli_bvh *b, const int32_t job[2],
+                       int (*pair)(void *user, int32_t i, int32_t j), void *user);
 /* Every item whose closed box overlaps the box [lo, hi]; visit(user, item) as above. */
 int hbli_bvh_query_box(const hbli_bvh *b, const double lo[3], const double hi[3],
                        int (*visit)(void *user, int32_t item), void *user);
@@ -533,6 +548,9 @@ double hbli_bvh_ray(const hbli_bvh *b, const double o[3], const double dir[3], d
  * the median-split tree over them (the root box bounds the whole surface). */
 void hbli_face_boxes(const hbl_surface *s, double *lo, double *hi);
 hbl_status hbli_face_tree(const hbl_surface *s, hbli_bvh *t, hbl_diag *d);
+/* The same tree built through par (hbli_bvh_build_parallel). */
+hbl_status hbli_face_tree_parallel(const hbl_surface *s, const hbl_parallel *par, hbli_bvh *t,
+                                   hbl_diag *d);
 
 /* ---- thickness field (thickness.c) ----------------------------------------------------
  * The layer's thickness per wall vertex before placement: capped by the distance to the
@@ -543,6 +561,7 @@ typedef struct hbli_thickness_params {
     double gradation; /* h_w <= max((1 + g) s_v asked_w, h_v + g |vw|) over every surface
                          edge, s = h / asked (asked NULL: s = h); < 0: none */
     const double *asked; /* [nv] the thickness asked, or NULL */
+    const hbl_parallel *par; /* the proximity queries' runner, or NULL */
 } hbli_thickness_params;
 typedef struct hbli_thickness_stats {
     int32_t n_proximity; /* vertices the proximity cap lowered */
@@ -557,6 +576,10 @@ hbl_status hbli_thickness_field(const hbl_surface *s, const double *fn,
  * radius[v] <= 0: not asked). */
 hbl_status hbli_wall_proximity(const hbl_surface *s, const double *fn, const double *radius,
                                double *dist, hbl_diag *d);
+/* The same, the vertices in chunks through par (each writes its own dist[v]). */
+hbl_status hbli_wall_proximity_parallel(const hbl_surface *s, const double *fn,
+                                        const double *radius, const hbl_parallel *par,
+                                        double *dist, hbl_diag *d);
 /* The largest field below h with h_w <= max((1 + g) s_v asked_w, h_v + g |vw|) on every
  * edge, s = h / asked (asked NULL: s = h); *n_lowered (may be NULL) counts the decreases.
  * g < 0: nothing. */

@@ -71,11 +71,14 @@ const char *hbl_version(void);
 
 /* ---- parallelism (parallel.c, issue 13) ------------------------------------------------
  * Where hexbl has independent work (today: the cavities of one untangling round, which
- * share no vertex), it runs the pieces through a parallel-for: a host's own runner (an
- * OpenMP or TBB code keeps one thread pool), or hexbl's POSIX threads, or the caller's
- * thread alone. Each piece writes only its own data, so the result does not depend on the
- * runner, the thread count or the order, bit for bit (unless a time budget cuts the work,
- * which the report says). */
+ * share no vertex; the untangler's sweeps over every hex; the geometry stage's overlap
+ * checks, outside-node test and quality figures), it runs the pieces through a
+ * parallel-for: a host's own runner (an OpenMP or TBB code keeps one thread pool), or
+ * hexbl's POSIX threads, or the caller's thread alone. The pieces are fixed by the input
+ * (never by the thread count), each writes only its own data, and what is combined
+ * (counts, minima, sums, lists) is combined afterwards in piece order, so the result does
+ * not depend on the runner, the thread count or the order, bit for bit (unless a time
+ * budget cuts the work, which the report says). */
 typedef void (*hbl_task_fn)(void *task_user, int64_t i);
 /* Must call task(task_user, i) once for every i in [0, n), on any threads, in any order,
  * and return when all calls have returned. */
@@ -815,6 +818,13 @@ typedef struct hbl_mesh_quality {
 /* Statistics over hexes given by 8 0-based point indices each into xyz[3*n]. */
 void hbl_mesh_hex_quality(const double *xyz, int64_t n_hexes, const int32_t *hex_vtx,
                           hbl_mesh_quality *out);
+/* The same with the hexes in pieces through par's parallel-for (NULL or 1 thread: the
+ * caller's thread only; hbl_parallel): each piece writes its hexes' figures, the counts,
+ * minima and sums are then taken in hex order, so *out is hbl_mesh_hex_quality's bit for
+ * bit whatever the runner, the thread count or the order of the pieces. Uses 17 bytes
+ * per hex while it runs (without them, the plain loop). */
+void hbl_mesh_hex_quality_parallel(const double *xyz, int64_t n_hexes, const int32_t *hex_vtx,
+                                   const hbl_parallel *par, hbl_mesh_quality *out);
 
 /* ------------------------------------------------------------------------------------ */
 /* Untangling and smoothing (untangle.c, lbfgs.c; paper section 4.5, UNTANGLE.md)        */
@@ -1056,7 +1066,9 @@ typedef struct hbl_geometry_options {
      * work budget; a safety cap stays whole): hbl_mesh's chord-free fallback keeps the
      * rest for another configuration. */
     double short_fraction, short_share;
-    hbl_parallel parallel; /* for the untangler (its options' own, when it has some) */
+    hbl_parallel parallel; /* for the stage's overlap checks, outside nodes and quality
+                              figures, and for the untangler (its options' own, when it
+                              has some) */
 } hbl_geometry_options;
 
 typedef struct hbl_geometry_result {
@@ -1145,6 +1157,14 @@ int32_t hbl_inward_directions(const hbl_surface *s, double *dir, double *margin,
  * HBL_ERR_INPUT (non-finite coordinate, node index out of range), HBL_ERR_NOMEM.
  */
 hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, hbl_diag *d);
+/* The same with the searches in pieces through par's parallel-for (NULL or 1 thread: the
+ * caller's thread only; hbl_parallel): the Q_I self pairs in pieces of the tree walk, the
+ * Q_I - Q_s queries in chunks of Q_I quads, each piece with its own list, the lists then
+ * joined in piece order and sorted: the same *pairs bit for bit whatever the runner, the
+ * thread count or the order. (Layers with star centres, fans of 128 quads or more at a
+ * node, take the star rules of overlap.c on the caller's thread.) */
+hbl_status hbl_layer_overlaps_parallel(const hbl_layer *l, const hbl_parallel *par, int64_t *n,
+                                       int32_t **pairs, hbl_diag *d);
 
 /*
  * Layer nodes that should be inside the volume and are not: every node off the wall (id
@@ -1159,6 +1179,10 @@ hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, h
  */
 hbl_status hbl_layer_outside_nodes(const hbl_layer *l, int64_t *n, int32_t **nodes,
                                    hbl_diag *d);
+/* The same with the nodes in chunks through par's parallel-for (as above): each chunk
+ * flags its own nodes, the list is then made in node order; the same bit for bit. */
+hbl_status hbl_layer_outside_nodes_parallel(const hbl_layer *l, const hbl_parallel *par,
+                                            int64_t *n, int32_t **nodes, hbl_diag *d);
 
 /* ------------------------------------------------------------------------------------ */
 /* The whole pipeline (pipeline.c, report.c; paper 4.1-4.5, 5.1)                        */
@@ -1361,8 +1385,9 @@ typedef struct hbl_mesh_options {
      * no time for the ladder (112 inverted, 928 overlapping pairs at 120 s), while with
      * n_e >= 2 the placement thins to 188 and the pass ends in 40 s with 1 inverted. */
     hbl_parallel parallel;    /* threads or the host's runner for every stage that has
-                                 independent work (today the untangler's cavities; see
-                                 hbl_parallel); geometry.parallel, when set, wins there */
+                                 independent work (today the geometry stage's checks and
+                                 the untangler; see hbl_parallel); geometry.parallel,
+                                 when set, wins there */
     int no_chord_free_fallback; /* -1: test and diagnosis hook, the fallback runs after
                                    the first pass whatever that pass's state */
     int32_t quality_rounds;   /* once nothing is inverted and nothing overlaps: up to this

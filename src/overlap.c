@@ -277,9 +277,9 @@ static hbl_status check_layer(const hbl_layer *l, const char *fn, hbl_diag *d)
     return HBL_OK;
 }
 
-/* Tree over n quads v[4 n]. */
-static hbl_status quad_tree(const double *xyz, int64_t n, const int32_t *v, hbli_bvh *t,
-                            hbl_diag *d)
+/* Tree over n quads v[4 n] (built through par). */
+static hbl_status quad_tree(const double *xyz, int64_t n, const int32_t *v,
+                            const hbl_parallel *par, hbli_bvh *t, hbl_diag *d)
 {
     memset(t, 0, sizeof *t);
     double *lo = hbli_malloc((size_t)n * 3, sizeof(double));
@@ -297,7 +297,7 @@ static hbl_status quad_tree(const double *xyz, int64_t n, const int32_t *v, hbli
             lo[3 * q + c] = a;
             hi[3 * q + c] = b;
         }
-    if (st == HBL_OK) st = hbli_bvh_build(t, (int32_t)n, lo, hi, d);
+    if (st == HBL_OK) st = hbli_bvh_build_parallel(t, (int32_t)n, lo, hi, par, d);
     free(lo);
     free(hi);
     return st;
@@ -360,8 +360,119 @@ static int pair_cmp(const void *pa, const void *pb)
     return (a[1] > b[1]) - (a[1] < b[1]);
 }
 
+/* Fixed pieces of the parallel loops (hbl_parallel): their split depends on the input
+ * only, never on the thread count, and every piece writes its own buffer, concatenated
+ * in piece order afterwards. */
+#define PAIR_JOBS 1024     /* pieces of the Q_I self-pair walk (hbli_bvh_pair_jobs) */
+#define QUERY_CHUNK 2048   /* Q_I quads per piece of the wall queries */
+#define OUTSIDE_CHUNK 16384 /* nodes per piece of the outside test */
+
+/* The pieces of the reference pair search: out[k] for job k of the Q_I walk (k < n_jobs),
+ * out[n_jobs + i] for the wall queries of the Q_I quads of chunk i. */
+typedef struct pair_task {
+    const hbl_layer *l;
+    const hbli_bvh *ti, *tw;
+    const int32_t *jobs;
+    int64_t n_jobs;
+    pair_ctx *out;
+    uint8_t *failed;
+} pair_task;
+
+static void self_piece(void *user, int64_t k)
+{
+    pair_task *T = user;
+    pair_ctx *c = &T->out[k];
+    c->l = T->l;
+    if (hbli_bvh_job_pairs(T->ti, T->jobs + 2 * k, inner_pair, c)) T->failed[k] = 1;
+}
+
+static void wall_piece(void *user, int64_t i)
+{
+    pair_task *T = user;
+    int64_t k = T->n_jobs + i;
+    pair_ctx *c = &T->out[k];
+    c->l = T->l;
+    int64_t q0 = i * QUERY_CHUNK, q1 = q0 + QUERY_CHUNK;
+    if (q1 > T->l->n_inner) q1 = T->l->n_inner;
+    for (int64_t q = q0; q < q1; q++) {
+        double lo[3], hi[3];
+        corners_box(T->l->xyz, T->l->inner_vtx + 4 * q, 4, lo, hi);
+        c->inner = (int32_t)q;
+        if (hbli_bvh_query_box(T->tw, lo, hi, wall_pair, c)) {
+            T->failed[k] = 1;
+            return;
+        }
+    }
+}
+
+/* The pairs of the pieces [0, n) one after the other into one list (freeing theirs); -1
+ * out of memory (then everything is freed). */
+static int concat_pairs(pair_ctx *out, int64_t n, int32_t **v, int64_t *cnt)
+{
+    int64_t total = 0;
+    for (int64_t k = 0; k < n; k++) total += out[k].n;
+    int32_t *all = total ? hbli_malloc((size_t)total * 2, sizeof(int32_t)) : NULL;
+    int64_t at = 0;
+    for (int64_t k = 0; k < n; k++) {
+        if (all && out[k].n)
+            memcpy(all + 2 * at, out[k].v, (size_t)out[k].n * 2 * sizeof(int32_t));
+        at += out[k].n;
+        free(out[k].v);
+        out[k].v = NULL;
+    }
+    if (total && !all) return -1;
+    *v = all;
+    *cnt = total;
+    return 0;
+}
+
 /* The candidates of every pair of intersecting quad boxes, tested exactly: what
- * hbl_layer_overlaps computes, the slow way (for the tests). */
+ * hbl_layer_overlaps computes, the slow way (for the tests). The Q_I self pairs in
+ * PAIR_JOBS pieces of the tree walk, the wall queries in chunks of Q_I quads, through
+ * par's parallel-for (NULL: in order on this thread); the list is sorted at the end. */
+static hbl_status overlaps_by_boxes(const hbl_layer *l, const hbl_parallel *par, int64_t *n,
+                                    int32_t **pairs, hbl_diag *d)
+{
+    /* one tree at a time (the Q_I tree is done once its self pairs are): half the peak
+     * memory of the check on big layers */
+    hbli_bvh ti, tw;
+    memset(&tw, 0, sizeof tw);
+    hbl_status st = quad_tree(l->xyz, l->n_inner, l->inner_vtx, par, &ti, d);
+    int32_t *v = NULL, *jobs = NULL;
+    int64_t cnt = 0;
+    pair_ctx *out = NULL;
+    uint8_t *failed = NULL;
+    int64_t nj = st == HBL_OK ? hbli_bvh_pair_jobs(&ti, PAIR_JOBS, &jobs) : 0;
+    int64_t nc = (l->n_inner + QUERY_CHUNK - 1) / QUERY_CHUNK;
+    if (st == HBL_OK && nj < 0) st = hbli_nomem(d, "overlap pairs");
+    if (st == HBL_OK) {
+        out = hbli_calloc((size_t)(nj + nc), sizeof(pair_ctx));
+        failed = hbli_calloc((size_t)(nj + nc), 1);
+        if (!out || !failed) st = hbli_nomem(d, "overlap pairs");
+    }
+    pair_task T = {l, &ti, &tw, jobs, nj, out, failed};
+    if (st == HBL_OK) hbli_parallel_for(par, nj, self_piece, &T);
+    hbli_bvh_free(&ti);
+    if (st == HBL_OK) st = quad_tree(l->xyz, l->n_wall, l->wall_vtx, par, &tw, d);
+    if (st == HBL_OK && l->n_wall > 0) hbli_parallel_for(par, nc, wall_piece, &T);
+    hbli_bvh_free(&tw);
+    free(jobs);
+    int any_failed = 0;
+    for (int64_t k = 0; out && k < nj + nc; k++) any_failed |= failed[k];
+    if (out && concat_pairs(out, nj + nc, &v, &cnt)) any_failed = 1;
+    free(out);
+    free(failed);
+    if (st == HBL_OK && any_failed) st = hbli_nomem(d, "overlap pairs");
+    if (st != HBL_OK) {
+        free(v);
+        return st;
+    }
+    if (cnt) qsort(v, (size_t)cnt, 2 * sizeof(int32_t), pair_cmp);
+    *n = cnt;
+    *pairs = v;
+    return HBL_OK;
+}
+
 hbl_status hbli_layer_overlaps_reference(const hbl_layer *l, int64_t *n, int32_t **pairs,
                                          hbl_diag *d)
 {
@@ -369,31 +480,7 @@ hbl_status hbli_layer_overlaps_reference(const hbl_layer *l, int64_t *n, int32_t
     *pairs = NULL;
     hbl_status st = check_layer(l, "hbl_layer_overlaps", d);
     if (st != HBL_OK) return st;
-    /* one tree at a time (the Q_I tree is done once its self pairs are): half the peak
-     * memory of the check on big layers */
-    hbli_bvh ti, tw;
-    memset(&tw, 0, sizeof tw);
-    st = quad_tree(l->xyz, l->n_inner, l->inner_vtx, &ti, d);
-    pair_ctx c = {l, 0, NULL, 0, 0};
-    if (st == HBL_OK && hbli_bvh_self_pairs(&ti, inner_pair, &c)) st = hbli_nomem(d, "overlap pairs");
-    hbli_bvh_free(&ti);
-    if (st == HBL_OK) st = quad_tree(l->xyz, l->n_wall, l->wall_vtx, &tw, d);
-    for (int64_t q = 0; st == HBL_OK && q < l->n_inner; q++) {
-        double lo[3], hi[3];
-        corners_box(l->xyz, l->inner_vtx + 4 * q, 4, lo, hi);
-        c.inner = (int32_t)q;
-        if (hbli_bvh_query_box(&tw, lo, hi, wall_pair, &c)) st = hbli_nomem(d, "overlap pairs");
-    }
-    hbli_bvh_free(&ti);
-    hbli_bvh_free(&tw);
-    if (st != HBL_OK) {
-        free(c.v);
-        return st;
-    }
-    if (c.n) qsort(c.v, (size_t)c.n, 2 * sizeof(int32_t), pair_cmp);
-    *n = c.n;
-    *pairs = c.v;
-    return HBL_OK;
+    return overlaps_by_boxes(l, NULL, n, pairs, d);
 }
 
 /* ---- candidate pairs around high-valence nodes (stars) ---------------------------------
@@ -1318,12 +1405,18 @@ done:
 
 hbl_status hbl_layer_overlaps(const hbl_layer *l, int64_t *n, int32_t **pairs, hbl_diag *d)
 {
+    return hbl_layer_overlaps_parallel(l, NULL, n, pairs, d);
+}
+
+hbl_status hbl_layer_overlaps_parallel(const hbl_layer *l, const hbl_parallel *par, int64_t *n,
+                                       int32_t **pairs, hbl_diag *d)
+{
     *n = 0;
     *pairs = NULL;
     hbl_status st = check_layer(l, "hbl_layer_overlaps", d);
     if (st != HBL_OK) return st;
     /* without star centres the plain quad boxes are faster (half the items) */
-    if (!has_star(l)) return hbli_layer_overlaps_reference(l, n, pairs, d);
+    if (!has_star(l)) return overlaps_by_boxes(l, par, n, pairs, d);
     cand_set cs = {NULL, 0, 0, 0};
     st = overlap_candidates(l, &cs, d);
     if (st != HBL_OK) {
@@ -1474,37 +1567,75 @@ static void quad_piece(const hbl_layer *l, int64_t q, double *lo, double *hi)
 
 /* Pieces of every wall quad: the quad's box when neither triangle is cut (item -1 - q:
  * both triangles; half the items of a tree of triangles), else the strips of each
- * triangle (item 2 q + i). */
-static hbl_status piece_set_build(const hbl_layer *l, piece_set *P, hbl_diag *d)
+ * triangle (item 2 q + i). The quads in chunks through par: their piece counts, then
+ * (after the offsets, in quad order) their pieces at those offsets. */
+typedef struct piece_task {
+    const hbl_layer *l;
+    piece_set *P;
+    int64_t *off; /* [n_wall + 1]: pieces before quad q (counts first) */
+    double *lo, *hi;
+} piece_task;
+
+static void piece_counts(void *user, int64_t i)
 {
-    memset(P, 0, sizeof *P);
-    int64_t np = 0;
-    for (int64_t q = 0; q < l->n_wall; q++) {
-        int a = tri_pieces(l, 2 * q, NULL, NULL), b = tri_pieces(l, 2 * q + 1, NULL, NULL);
-        np += a == 1 && b == 1 ? 1 : a + b;
+    piece_task *T = user;
+    int64_t q1 = (i + 1) * QUERY_CHUNK < T->l->n_wall ? (i + 1) * QUERY_CHUNK : T->l->n_wall;
+    for (int64_t q = i * QUERY_CHUNK; q < q1; q++) {
+        int a = tri_pieces(T->l, 2 * q, NULL, NULL), b = tri_pieces(T->l, 2 * q + 1, NULL, NULL);
+        T->off[q + 1] = a == 1 && b == 1 ? 1 : a + b;
     }
-    if (np > INT32_MAX) return hbli_nomem(d, "wall pieces");
-    size_t nz = (size_t)(np > 0 ? np : 1);
-    double *lo = hbli_malloc(nz * 3, sizeof(double)), *hi = hbli_malloc(nz * 3, sizeof(double));
-    P->tri = hbli_malloc(nz, sizeof(int32_t));
-    hbl_status st = HBL_OK;
-    if (!lo || !hi || !P->tri) st = hbli_nomem(d, "wall pieces");
-    for (int64_t q = 0; st == HBL_OK && q < l->n_wall; q++) {
-        int a = tri_pieces(l, 2 * q, NULL, NULL), b = tri_pieces(l, 2 * q + 1, NULL, NULL);
-        if (a == 1 && b == 1) {
-            quad_piece(l, q, lo + 3 * P->n, hi + 3 * P->n);
-            P->tri[P->n++] = (int32_t)(-1 - q);
+}
+
+static void piece_fill(void *user, int64_t i)
+{
+    piece_task *T = user;
+    const hbl_layer *l = T->l;
+    int64_t q1 = (i + 1) * QUERY_CHUNK < l->n_wall ? (i + 1) * QUERY_CHUNK : l->n_wall;
+    for (int64_t q = i * QUERY_CHUNK; q < q1; q++) {
+        int64_t at = T->off[q];
+        if (T->off[q + 1] - at == 1) {
+            quad_piece(l, q, T->lo + 3 * at, T->hi + 3 * at);
+            T->P->tri[at] = (int32_t)(-1 - q);
             continue;
         }
-        for (int i = 0; i < 2; i++) {
-            int k = tri_pieces(l, 2 * q + i, lo + 3 * P->n, hi + 3 * P->n);
-            for (int j = 0; j < k; j++) P->tri[P->n + j] = (int32_t)(2 * q + i);
-            P->n += k;
+        for (int i2 = 0; i2 < 2; i2++) {
+            int k = tri_pieces(l, 2 * q + i2, T->lo + 3 * at, T->hi + 3 * at);
+            for (int j = 0; j < k; j++) T->P->tri[at + j] = (int32_t)(2 * q + i2);
+            at += k;
         }
     }
-    if (st == HBL_OK && P->n > 0) st = hbli_bvh_build_morton(&P->tree, (int32_t)P->n, lo, hi, d);
-    free(lo);
-    free(hi);
+}
+
+static hbl_status piece_set_build(const hbl_layer *l, const hbl_parallel *par, piece_set *P,
+                                  hbl_diag *d)
+{
+    memset(P, 0, sizeof *P);
+    int64_t nch = (l->n_wall + QUERY_CHUNK - 1) / QUERY_CHUNK;
+    piece_task T = {l, P, hbli_malloc((size_t)l->n_wall + 1, sizeof(int64_t)), NULL, NULL};
+    if (!T.off) return hbli_nomem(d, "wall pieces");
+    T.off[0] = 0;
+    hbli_parallel_for(par, nch, piece_counts, &T);
+    for (int64_t q = 0; q < l->n_wall; q++) T.off[q + 1] += T.off[q];
+    int64_t np = T.off[l->n_wall];
+    if (np > INT32_MAX) {
+        free(T.off);
+        return hbli_nomem(d, "wall pieces");
+    }
+    size_t nz = (size_t)(np > 0 ? np : 1);
+    T.lo = hbli_malloc(nz * 3, sizeof(double));
+    T.hi = hbli_malloc(nz * 3, sizeof(double));
+    P->tri = hbli_malloc(nz, sizeof(int32_t));
+    hbl_status st = HBL_OK;
+    if (!T.lo || !T.hi || !P->tri) st = hbli_nomem(d, "wall pieces");
+    if (st == HBL_OK) {
+        hbli_parallel_for(par, nch, piece_fill, &T);
+        P->n = np;
+    }
+    if (st == HBL_OK && P->n > 0)
+        st = hbli_bvh_build_morton(&P->tree, (int32_t)P->n, T.lo, T.hi, d);
+    free(T.lo);
+    free(T.hi);
+    free(T.off);
     return st;
 }
 
@@ -1555,8 +1686,71 @@ static int ray_piece(void *user, int32_t i)
     return c->on_wall; /* on the wall: no need to look further */
 }
 
+/* The pieces of the outside test: OUTSIDE_CHUNK nodes each, every piece with its own
+ * stamps (ray ids 1, 2, ... within the piece), writing its nodes' flags. */
+typedef struct outside_task {
+    const hbl_layer *l;
+    const piece_set *P;
+    double blo[3], bhi[3]; /* the wall's box */
+    int64_t first;         /* first node off the wall */
+    uint8_t *flag;         /* [n_nodes - first] 1: outside; 2: the piece ran out of memory */
+} outside_task;
+
+/* Node v outside (see hbl_layer_outside_nodes), its ray ray > 0 against stamps. */
+static int node_outside(const outside_task *T, int32_t *stamp, int32_t ray, int64_t v)
+{
+    const double *p = T->l->xyz + 3 * v;
+    ray_ctx c = {T->l, T->P, stamp, ray, 0, 1, {0, 0, 0}, 0, 0};
+    int inbox = T->P->n > 0;
+    double best = INFINITY;
+    for (int k = 0; k < 3; k++) {
+        if (!(p[k] >= T->blo[k] && p[k] <= T->bhi[k])) inbox = 0; /* outside the box */
+        if (T->bhi[k] - p[k] < best) {
+            best = T->bhi[k] - p[k];
+            c.axis = k;
+            c.sign = 1;
+        }
+        if (p[k] - T->blo[k] < best) {
+            best = p[k] - T->blo[k];
+            c.axis = k;
+            c.sign = -1;
+        }
+    }
+    if (inbox) {
+        double lo[3], hi[3];
+        for (int k = 0; k < 3; k++) lo[k] = hi[k] = p[k];
+        if (c.sign > 0) hi[c.axis] = T->bhi[c.axis];
+        else lo[c.axis] = T->blo[c.axis];
+        ray_frame(c.axis, c.sign, p, c.p);
+        hbli_bvh_query_box(&T->P->tree, lo, hi, ray_piece, &c);
+    }
+    return c.on_wall || c.crossings % 2 == 0;
+}
+
+static void outside_piece(void *user, int64_t i)
+{
+    outside_task *T = user;
+    int64_t v0 = T->first + i * OUTSIDE_CHUNK, v1 = v0 + OUTSIDE_CHUNK;
+    if (v1 > T->l->n_nodes) v1 = T->l->n_nodes;
+    int32_t *stamp = hbli_calloc((size_t)(2 * T->l->n_wall > 0 ? 2 * T->l->n_wall : 1),
+                                 sizeof(int32_t));
+    if (!stamp) {
+        T->flag[v0 - T->first] = 2;
+        return;
+    }
+    for (int64_t v = v0; v < v1; v++)
+        T->flag[v - T->first] = (uint8_t)node_outside(T, stamp, (int32_t)(v - v0 + 1), v);
+    free(stamp);
+}
+
 hbl_status hbl_layer_outside_nodes(const hbl_layer *l, int64_t *n, int32_t **nodes,
                                    hbl_diag *d)
+{
+    return hbl_layer_outside_nodes_parallel(l, NULL, n, nodes, d);
+}
+
+hbl_status hbl_layer_outside_nodes_parallel(const hbl_layer *l, const hbl_parallel *par,
+                                            int64_t *n, int32_t **nodes, hbl_diag *d)
 {
     *n = 0;
     *nodes = NULL;
@@ -1568,65 +1762,48 @@ hbl_status hbl_layer_outside_nodes(const hbl_layer *l, int64_t *n, int32_t **nod
                          "hbl_layer_outside_nodes: %lld surface nodes in a layer of %lld",
                          (long long)first, (long long)l->n_nodes);
     piece_set P;
-    st = piece_set_build(l, &P, d);
-    int32_t *stamp = hbli_calloc((size_t)(2 * l->n_wall > 0 ? 2 * l->n_wall : 1), sizeof(int32_t));
-    if (st == HBL_OK && !stamp) st = hbli_nomem(d, "outside nodes");
+    st = piece_set_build(l, par, &P, d);
+    int64_t m = l->n_nodes - first;
+    outside_task T;
+    memset(&T, 0, sizeof T);
+    T.l = l;
+    T.P = &P;
+    T.first = first;
+    T.flag = hbli_calloc((size_t)(m > 0 ? m : 1), 1);
+    if (st == HBL_OK && !T.flag) st = hbli_nomem(d, "outside nodes");
     if (st != HBL_OK) {
         piece_set_free(&P);
-        free(stamp);
+        free(T.flag);
         return st;
     }
     /* the wall's box: each ray goes to its nearest face (short rays meet few pieces) */
-    double blo[3] = {INFINITY, INFINITY, INFINITY}, bhi[3] = {-INFINITY, -INFINITY, -INFINITY};
+    for (int k = 0; k < 3; k++) {
+        T.blo[k] = INFINITY;
+        T.bhi[k] = -INFINITY;
+    }
     for (int64_t i = 0; i < 4 * l->n_wall; i++)
         for (int k = 0; k < 3; k++) {
             double x = l->xyz[3 * (int64_t)l->wall_vtx[i] + k];
-            blo[k] = x < blo[k] ? x : blo[k];
-            bhi[k] = x > bhi[k] ? x : bhi[k];
+            T.blo[k] = x < T.blo[k] ? x : T.blo[k];
+            T.bhi[k] = x > T.bhi[k] ? x : T.bhi[k];
         }
-    int32_t *out = NULL;
-    int64_t cnt = 0, cap = 0;
-    for (int64_t v = first; v < l->n_nodes; v++) {
-        const double *p = l->xyz + 3 * v;
-        /* (stamps: ray ids 1, 2, ...; wrapped back to 1 after INT32_MAX with a reset) */
-        int32_t ray = (int32_t)((v - first) % INT32_MAX) + 1;
-        if (ray == 1 && v > first) memset(stamp, 0, (size_t)(2 * l->n_wall) * sizeof(int32_t));
-        ray_ctx c = {l, &P, stamp, ray, 0, 1, {0, 0, 0}, 0, 0};
-        int inbox = P.n > 0;
-        double best = INFINITY;
-        for (int k = 0; k < 3; k++) {
-            if (!(p[k] >= blo[k] && p[k] <= bhi[k])) inbox = 0; /* outside the box */
-            if (bhi[k] - p[k] < best) {
-                best = bhi[k] - p[k];
-                c.axis = k;
-                c.sign = 1;
-            }
-            if (p[k] - blo[k] < best) {
-                best = p[k] - blo[k];
-                c.axis = k;
-                c.sign = -1;
-            }
-        }
-        if (inbox) {
-            double lo[3], hi[3];
-            for (int k = 0; k < 3; k++) lo[k] = hi[k] = p[k];
-            if (c.sign > 0) hi[c.axis] = bhi[c.axis];
-            else lo[c.axis] = blo[c.axis];
-            ray_frame(c.axis, c.sign, p, c.p);
-            hbli_bvh_query_box(&P.tree, lo, hi, ray_piece, &c);
-        }
-        if (c.on_wall || c.crossings % 2 == 0) {
-            if (hbli_grow((void **)&out, &cap, cnt + 1, sizeof(int32_t))) {
-                free(out);
-                piece_set_free(&P);
-                free(stamp);
-                return hbli_nomem(d, "outside nodes");
-            }
-            out[cnt++] = (int32_t)v;
-        }
-    }
+    hbli_parallel_for(par, (m + OUTSIDE_CHUNK - 1) / OUTSIDE_CHUNK, outside_piece, &T);
     piece_set_free(&P);
-    free(stamp);
+    int64_t cnt = 0;
+    int oom = 0;
+    for (int64_t i = 0; i < m; i++) {
+        cnt += T.flag[i] == 1;
+        oom |= T.flag[i] == 2;
+    }
+    int32_t *out = cnt > 0 && !oom ? hbli_malloc((size_t)cnt, sizeof(int32_t)) : NULL;
+    if (oom || (cnt > 0 && !out)) {
+        free(T.flag);
+        return hbli_nomem(d, "outside nodes");
+    }
+    cnt = 0;
+    for (int64_t i = 0; i < m; i++)
+        if (T.flag[i] == 1) out[cnt++] = (int32_t)(first + i);
+    free(T.flag);
     *n = cnt;
     *nodes = out;
     return HBL_OK;

@@ -193,7 +193,7 @@ static hbl_status base_thickness(const hbl_surface *s, const hbl_geometry_option
     }
     face_normals(s, fn);
     memcpy(asked, h, (size_t)s->nv * sizeof(double));
-    hbli_thickness_params tp = {0.4, 0.25, asked};
+    hbli_thickness_params tp = {0.4, 0.25, asked, o ? &o->parallel : NULL};
     if (o && o->proximity_fraction > 0) tp.fraction = o->proximity_fraction;
     if (o && o->no_proximity) tp.fraction = 0;
     if (o && o->thickness_gradation != 0) tp.gradation = o->thickness_gradation;
@@ -866,37 +866,46 @@ static void propose(const double *x, const int32_t *S, int ns, int32_t m, double
     for (int c = 0; c < 3; c++) q[c] = x[c] + tang[c] + step[c];
 }
 
-/* Inner node positions for thickness h[v] at every vertex. */
-static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *h,
-                              int layout, uint8_t *ruled, hbl_diag *d)
+/* The vertices' proposals (issue 13): batches of PLACE_BATCH vertices, each batch's
+ * vertices in chunks of PLACE_CHUNK through the parallel-for, every proposal into its own
+ * slot (hex t, corner c), then added to the node sums in vertex, hex, corner order, the
+ * order of the plain loop: the same sums bit for bit. */
+#define PLACE_BATCH 8192
+#define PLACE_CHUNK 256
+
+static const int8_t place_role[8][3] = {{-1, -1, -1}, {0, -1, -1}, {0, 1, -1}, {1, -1, -1},
+                                        {2, -1, -1},  {2, 0, -1},  {0, 1, 2},  {1, 2, -1}};
+
+typedef struct place_task {
+    const hbl_surface *s;
+    const hbl_layer *l;
+    const double *fn, *hn;
+    int layout;
+    uint8_t *ruled;
+    int32_t v0;      /* the batch's first vertex */
+    int64_t t0;      /* its first hex */
+    double *q;       /* [24 (hexes of the batch)]: proposal of corner c of hex t */
+    uint8_t *failed; /* [chunks of the batch] */
+} place_task;
+
+static void place_piece(void *user, int64_t i)
 {
+    place_task *T = user;
+    const hbl_surface *s = T->s;
+    const hbl_layer *l = T->l;
     int64_t ns = (int64_t)s->nv + s->ne + s->nf;
-    int64_t ni = l->n_nodes - ns;
-    double *sum = hbli_calloc((size_t)(ni > 0 ? ni : 1) * 3, sizeof(double));
-    int32_t *cnt = hbli_calloc((size_t)(ni > 0 ? ni : 1), sizeof(int32_t));
-    double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
-    pscratch p = {.fn = fn, .layout = layout};
-    hbl_status st = HBL_OK;
-    if (!sum || !cnt || !fn) st = hbli_nomem(d, "placement");
-    else face_normals(s, fn);
-    static const int8_t role[8][3] = {{-1, -1, -1}, {0, -1, -1}, {0, 1, -1}, {1, -1, -1},
-                                      {2, -1, -1},  {2, 0, -1},  {0, 1, 2},  {1, 2, -1}};
-    /* a node takes the smallest thickness of the vertices that place it, so that a small
-     * element next to a large one is not overrun by its neighbour's thicker layer */
-    double *hn = hbli_malloc((size_t)(ni > 0 ? ni : 1), sizeof(double));
-    if (!hn && st == HBL_OK) st = hbli_nomem(d, "placement");
-    for (int64_t i = 0; i < ni && st == HBL_OK; i++) hn[i] = HUGE_VAL;
-    for (int32_t v = 0; v < s->nv && st == HBL_OK; v++)
-        for (int64_t t = 8 * l->disk_off[v]; t < 8 * l->disk_off[v + 1]; t++)
-            if (l->hex_vtx[t] >= ns && h[v] < hn[l->hex_vtx[t] - ns]) hn[l->hex_vtx[t] - ns] = h[v];
-    for (int32_t v = 0; v < s->nv && st == HBL_OK; v++) {
+    int32_t v0 = T->v0 + (int32_t)(i * PLACE_CHUNK);
+    int32_t v1 = v0 + PLACE_CHUNK < s->nv ? v0 + PLACE_CHUNK : s->nv;
+    if (v1 > T->v0 + PLACE_BATCH) v1 = T->v0 + PLACE_BATCH;
+    pscratch p = {.fn = T->fn, .layout = T->layout};
+    for (int32_t v = v0; v < v1; v++) {
         if (scratch_fit(&p, l->disk_nv[v])) {
-            st = hbli_nomem(d, "placement scratch");
+            T->failed[i] = 1;
             break;
         }
         vertex_directions(s, l, v, &p);
         /* the paper's rules cover the extrusion, the ridge fans and the ideal features */
-        if (ruled) ruled[v] = p.fan || p.ridge || l->v_class[v] != HBL_CLASS_IRREGULAR;
+        if (T->ruled) T->ruled[v] = p.fan || p.ridge || l->v_class[v] != HBL_CLASS_IRREGULAR;
         int32_t m = (int32_t)(s->star_off[v + 1] - s->star_off[v]);
         const double *x = s->xyz + 3 * (int64_t)v;
         for (int64_t t = l->disk_off[v]; t < l->disk_off[v + 1]; t++) {
@@ -906,11 +915,65 @@ static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *
                 if (hx[c] < ns) continue;
                 int32_t S[3];
                 int k = 0;
-                for (int r = 0; r < 3 && role[c][r] >= 0; r++) S[k++] = dd[role[c][r]];
-                double q[3];
+                for (int r = 0; r < 3 && place_role[c][r] >= 0; r++) S[k++] = dd[place_role[c][r]];
+                propose(x, S, k, m, T->hn[hx[c] - ns], &p, T->q + 24 * (t - T->t0) + 3 * c);
+            }
+        }
+    }
+    free(p.off);
+    free(p.dir);
+    free(p.bval);
+    free(p.chain);
+    free(p.hp);
+}
+
+/* Inner node positions for thickness h[v] at every vertex (the proposals through par). */
+static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *h,
+                              int layout, uint8_t *ruled, const hbl_parallel *par,
+                              hbl_diag *d)
+{
+    int64_t ns = (int64_t)s->nv + s->ne + s->nf;
+    int64_t ni = l->n_nodes - ns;
+    double *sum = hbli_calloc((size_t)(ni > 0 ? ni : 1) * 3, sizeof(double));
+    int32_t *cnt = hbli_calloc((size_t)(ni > 0 ? ni : 1), sizeof(int32_t));
+    double *fn = hbli_malloc((size_t)s->nf * 3, sizeof(double));
+    uint8_t *failed = hbli_malloc(PLACE_BATCH / PLACE_CHUNK, 1);
+    double *q = NULL;
+    int64_t qcap = 0;
+    hbl_status st = HBL_OK;
+    if (!sum || !cnt || !fn || !failed) st = hbli_nomem(d, "placement");
+    else face_normals(s, fn);
+    /* a node takes the smallest thickness of the vertices that place it, so that a small
+     * element next to a large one is not overrun by its neighbour's thicker layer */
+    double *hn = hbli_malloc((size_t)(ni > 0 ? ni : 1), sizeof(double));
+    if (!hn && st == HBL_OK) st = hbli_nomem(d, "placement");
+    for (int64_t i = 0; i < ni && st == HBL_OK; i++) hn[i] = HUGE_VAL;
+    for (int32_t v = 0; v < s->nv && st == HBL_OK; v++)
+        for (int64_t t = 8 * l->disk_off[v]; t < 8 * l->disk_off[v + 1]; t++)
+            if (l->hex_vtx[t] >= ns && h[v] < hn[l->hex_vtx[t] - ns]) hn[l->hex_vtx[t] - ns] = h[v];
+    place_task T = {s, l, fn, hn, layout, ruled, 0, 0, NULL, failed};
+    for (int32_t v0 = 0; v0 < s->nv && st == HBL_OK; v0 += PLACE_BATCH) {
+        int32_t v1 = s->nv - v0 > PLACE_BATCH ? v0 + PLACE_BATCH : s->nv;
+        int64_t t0 = l->disk_off[v0], nt = l->disk_off[v1] - t0;
+        if (hbli_grow((void **)&q, &qcap, 24 * (nt > 0 ? nt : 1), sizeof(double))) {
+            st = hbli_nomem(d, "placement");
+            break;
+        }
+        int64_t nch = (v1 - v0 + PLACE_CHUNK - 1) / PLACE_CHUNK;
+        memset(failed, 0, (size_t)nch);
+        T.v0 = v0;
+        T.t0 = t0;
+        T.q = q;
+        hbli_parallel_for(par, nch, place_piece, &T);
+        for (int64_t k = 0; k < nch; k++)
+            if (failed[k]) st = hbli_nomem(d, "placement scratch");
+        if (st != HBL_OK) break;
+        for (int64_t t = t0; t < t0 + nt; t++) {
+            const int32_t *hx = l->hex_vtx + 8 * t;
+            for (int c = 1; c < 8; c++) {
+                if (hx[c] < ns) continue;
                 int64_t i = hx[c] - ns;
-                propose(x, S, k, m, hn[i], &p, q);
-                for (int j = 0; j < 3; j++) sum[3 * i + j] += q[j];
+                for (int j = 0; j < 3; j++) sum[3 * i + j] += q[24 * (t - t0) + 3 * c + j];
                 cnt[i]++;
             }
         }
@@ -922,11 +985,8 @@ static hbl_status place_nodes(const hbl_surface *s, hbl_layer *l, const double *
     free(cnt);
     free(hn);
     free(fn);
-    free(p.off);
-    free(p.dir);
-    free(p.bval);
-    free(p.chain);
-    free(p.hp);
+    free(failed);
+    free(q);
     return st;
 }
 
@@ -1035,21 +1095,35 @@ static int edge_across(int a, int b) { return a - b == 4 || b - a == 4; }
  * gmshbench_submarine (0.014 -> 0.028), down on mambo_S1 (0.022 -> 0.004), S7 (0.018 ->
  * 0.012), S22 (0.032 -> 0.002), more hexes below 0.2 on S1, S7, M6; only at wall corners
  * with sin < 0.5, S1 stayed at 0.004. */
-static void hex_targets(const hbl_layer *l, const double *h_v, double *ref)
+#define TARGET_CHUNK 4096 /* hexes per task of hex_targets (a split of the input only) */
+
+typedef struct target_task {
+    const hbl_layer *l;
+    const double *h_v;
+    double *ref;
+    double mean;
+} target_task;
+
+/* Pass 1: each hex's longest edge, parked in its first ref slot (rewritten in pass 2). */
+static void target_edges(void *user, int64_t i)
 {
-    double mean = 0;
-    int64_t cnt = 0;
-    for (int64_t h = 0; h < l->n_hexes; h++) {
+    target_task *T = user;
+    int64_t h1 = (i + 1) * TARGET_CHUNK < T->l->n_hexes ? (i + 1) * TARGET_CHUNK : T->l->n_hexes;
+    for (int64_t h = i * TARGET_CHUNK; h < h1; h++) {
         double p[8][3];
-        hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
-        double m = hex_longest_edge((const double(*)[3])p);
-        if (m > 0 && isfinite(m)) {
-            mean += m;
-            cnt++;
-        }
+        hbli_hex_gather(T->l->xyz, T->l->hex_vtx + 8 * h, p);
+        T->ref[24 * h] = hex_longest_edge((const double(*)[3])p);
     }
-    mean = cnt ? mean / (double)cnt : 1.0;
-    for (int64_t h = 0; h < l->n_hexes; h++) {
+}
+
+static void target_corners(void *user, int64_t i)
+{
+    target_task *T = user;
+    const hbl_layer *l = T->l;
+    const double *h_v = T->h_v;
+    double *ref = T->ref, mean = T->mean;
+    int64_t h1 = (i + 1) * TARGET_CHUNK < l->n_hexes ? (i + 1) * TARGET_CHUNK : l->n_hexes;
+    for (int64_t h = i * TARGET_CHUNK; h < h1; h++) {
         double p[8][3];
         hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
         double hmx = hex_longest_edge((const double(*)[3])p);
@@ -1082,6 +1156,26 @@ static void hex_targets(const hbl_layer *l, const double *h_v, double *ref)
             }
         }
     }
+}
+
+/* The hexes in chunks through par; the mean edge summed in hex order between the passes. */
+static void hex_targets(const hbl_layer *l, const double *h_v, double *ref,
+                        const hbl_parallel *par)
+{
+    target_task T = {l, h_v, ref, 0};
+    int64_t nch = (l->n_hexes + TARGET_CHUNK - 1) / TARGET_CHUNK;
+    hbli_parallel_for(par, nch, target_edges, &T);
+    double mean = 0;
+    int64_t cnt = 0;
+    for (int64_t h = 0; h < l->n_hexes; h++) {
+        double m = ref[24 * h];
+        if (m > 0 && isfinite(m)) {
+            mean += m;
+            cnt++;
+        }
+    }
+    T.mean = cnt ? mean / (double)cnt : 1.0;
+    hbli_parallel_for(par, nch, target_corners, &T);
 }
 
 /* Untangler bounds (issue 11: untangling and smoothing keep every inner node within the
@@ -1205,8 +1299,8 @@ void hbl_geometry_result_free(hbl_geometry_result *r)
 #define PLACE_WORK_PER_HEX 1
 #define CONTACT_WORK_PER_HEX 5
 
-static hbl_status layer_contacts(const hbl_layer *l, hbl_geometry_result *r, hbli_budget *b,
-                                 hbl_diag *d)
+static hbl_status layer_contacts(const hbl_layer *l, const hbl_parallel *par,
+                                 hbl_geometry_result *r, hbli_budget *b, hbl_diag *d)
 {
     b->work += CONTACT_WORK_PER_HEX * l->n_hexes;
     free(r->overlap);
@@ -1214,15 +1308,16 @@ static hbl_status layer_contacts(const hbl_layer *l, hbl_geometry_result *r, hbl
     r->overlap = NULL;
     r->outside = NULL;
     r->n_overlaps = r->n_outside = 0;
-    hbl_status st = hbl_layer_overlaps(l, &r->n_overlaps, &r->overlap, d);
-    if (st == HBL_OK) st = hbl_layer_outside_nodes(l, &r->n_outside, &r->outside, d);
+    hbl_status st = hbl_layer_overlaps_parallel(l, par, &r->n_overlaps, &r->overlap, d);
+    if (st == HBL_OK)
+        st = hbl_layer_outside_nodes_parallel(l, par, &r->n_outside, &r->outside, d);
     return st;
 }
 
-static int64_t count_inverted(const hbl_layer *l)
+static int64_t count_inverted(const hbl_layer *l, const hbl_parallel *par)
 {
     hbl_mesh_quality q;
-    hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &q);
+    hbl_mesh_hex_quality_parallel(l->xyz, l->n_hexes, l->hex_vtx, par, &q);
     return q.n_inverted;
 }
 
@@ -1384,7 +1479,7 @@ static hbl_status untangle_hexes(hbl_layer *l, const uint8_t *fixed, int64_t nh,
     a.no_grow_unsolved = b.no_grow_unsolved = 1; /* see hbl_untangle_options */
     if (!budget_limit(&a, bg)) {
         r->budget_hit = 1;
-        r->inverted_before = r->inverted_after = count_inverted(l);
+        r->inverted_before = r->inverted_after = count_inverted(l, &uo->parallel);
         return HBL_ERR_BUDGET;
     }
     if (!two_phase) {
@@ -1435,8 +1530,10 @@ static int untangle_work(const hbl_layer *l, const uint8_t *fixed, const uint8_t
     /* (phase one's threshold is 0: its seeds are among those of the threshold) */
     double thr = uo->sj_threshold;
     int w = n == 0 && !hv ? hbli_untangle_has_work(l->n_nodes, l->xyz, fixed, l->n_hexes,
-                                                    l->hex_vtx, uo->fan_hexes, thr)
-                          : hbli_untangle_has_work(l->n_nodes, l->xyz, fixed, n, hv, fm, thr);
+                                                    l->hex_vtx, uo->fan_hexes, thr,
+                                                    &uo->parallel)
+                          : hbli_untangle_has_work(l->n_nodes, l->xyz, fixed, n, hv, fm, thr,
+                                                   &uo->parallel);
     free(hv);
     free(fm);
     return w;
@@ -1459,6 +1556,7 @@ typedef struct best_state {
     int32_t *outside;     /* the nodes outside the volume at these positions */
     int outside_known;    /* 0: not listed (a caller without the checks) */
     hbl_untangle_result untangle;
+    const hbl_parallel *par; /* the quality figures' runner */
 } best_state;
 
 static int best_consider(best_state *b, const hbl_layer *l, int64_t ns, const double *scale,
@@ -1467,7 +1565,7 @@ static int best_consider(best_state *b, const hbl_layer *l, int64_t ns, const do
                          const hbl_untangle_result *ur, int round)
 {
     hbl_mesh_quality q;
-    hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &q);
+    hbl_mesh_hex_quality_parallel(l->xyz, l->n_hexes, l->hex_vtx, b->par, &q);
     double ms = isfinite(q.min_sicn) ? q.min_sicn : -HUGE_VAL;
     if (b->round) {
         int64_t da = q.n_inverted + n_overlaps + n_outside;
@@ -1558,6 +1656,9 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     int64_t *inner_hex = hbli_malloc((size_t)l->n_inner, sizeof(int64_t));
     best_state best;
     memset(&best, 0, sizeof best);
+    /* the stage's own loops (contacts, quality figures) through the options' runner */
+    const hbl_parallel *gp = o ? &o->parallel : NULL;
+    best.par = gp;
     best.xyz = hbli_malloc(nin * 3, sizeof(double));
     best.scale = hbli_malloc(nvs, sizeof(double));
     const uint8_t *keep = o ? o->keep_nodes : NULL;
@@ -1609,7 +1710,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         }
         double t0 = hbli_now();
         for (int32_t v = 0; v < s->nv; v++) h[v] = base[v] * scale[v];
-        st = place_nodes(s, l, h, o && o->sphere_layout, ruled, d);
+        st = place_nodes(s, l, h, o && o->sphere_layout, ruled, gp, d);
         bud.work += PLACE_WORK_PER_HEX * l->n_hexes;
         if (st == HBL_OK && o && o->laplace_irregular) st = smooth_irregular(s, l, ruled, d);
         if (st != HBL_OK) break;
@@ -1617,7 +1718,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             for (int64_t i = ns; i < l->n_nodes; i++)
                 if (keep[i]) memcpy(l->xyz + 3 * i, kept + 3 * (i - ns), 3 * sizeof(double));
         if (round == 0) {
-            r->inverted_placed = count_inverted(l);
+            r->inverted_placed = count_inverted(l, gp);
             if (o && o->short_fraction > 0 && o->short_share > 0 && o->short_share < 1 &&
                 (double)r->inverted_placed >= o->short_fraction * (double)l->n_hexes &&
                 (bud.deadline > 0 || bud.work_end > 0)) {
@@ -1642,10 +1743,11 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             /* overlaps and inverted hexes of the placement are thinned before any
              * untangling: an untangler asked to fit a layer that is too thick works hard
              * and may fail (inverted hexes are counted as pairs, so they weigh like them) */
-            if (do_overlaps) st = layer_contacts(l, r, &bud, d);
+            if (do_overlaps) st = layer_contacts(l, gp, r, &bud, d);
             r->t_overlap += hbli_now() - t1;
             if (st != HBL_OK) break;
-            int64_t bad = (thin_overlaps ? r->n_overlaps + r->n_outside : 0) + count_inverted(l);
+            int64_t bad =
+                (thin_overlaps ? r->n_overlaps + r->n_outside : 0) + count_inverted(l, gp);
             if (best_consider(&best, l, ns, scale, s->nv, r->n_overlaps, r->overlap,
                               r->n_outside, do_overlaps ? r->outside : NULL, NULL,
                               round + 1) < 0) {
@@ -1671,7 +1773,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                           "%lld nodes outside the volume and %lld inverted hexes, thickness "
                           "halved at %lld vertices",
                           round + 1, (long long)r->n_overlaps, (long long)r->n_outside,
-                          (long long)count_inverted(l), (long long)thinned);
+                          (long long)count_inverted(l, gp), (long long)thinned);
                 continue;
             }
         }
@@ -1700,7 +1802,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                 st = hbli_nomem(d, "layer geometry");
                 break;
             }
-            if (work) hex_targets(l, h, ref);
+            if (work) hex_targets(l, h, ref, gp);
             if (work && bound_f > 0) {
                 node_bounds(s, l, h, asked, bound_f,
                             o && o->node_bound_free > 0 ? o->node_bound_free : 1,
@@ -1732,12 +1834,12 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                 hbli_info(d, 1, "geometry round %d: %lld hexes left inverted (%s)", round + 1,
                           (long long)inverted, ud.message);
         } else {
-            inverted = count_inverted(l);
+            inverted = count_inverted(l, gp);
         }
         double t3 = hbli_now();
         r->t_untangle += t3 - t2;
         if (do_overlaps) {
-            st = layer_contacts(l, r, &bud, d);
+            st = layer_contacts(l, gp, r, &bud, d);
             r->t_overlap += hbli_now() - t3;
             if (st != HBL_OK) break;
         }
@@ -1789,7 +1891,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             r->n_outside = best.outside ? best.n_outside : 0;
             best.outside = NULL;
         } else if (do_overlaps) {
-            st = hbl_layer_outside_nodes(l, &r->n_outside, &r->outside, d);
+            st = hbl_layer_outside_nodes_parallel(l, gp, &r->n_outside, &r->outside, d);
         }
         if (best.untangle.seconds > 0 || best.untangle.n_problems > 0) r->untangle = best.untangle;
         r->best_round = best.round;
@@ -1802,7 +1904,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     if (st == HBL_OK) {
         for (int32_t v = 0; v < s->nv; v++) r->n_thinned += r->scale[v] < 1;
         r->frac_full_thickness = full_fraction(s->nv, asked, base, r->scale);
-        hbl_mesh_hex_quality(l->xyz, l->n_hexes, l->hex_vtx, &r->quality);
+        hbl_mesh_hex_quality_parallel(l->xyz, l->n_hexes, l->hex_vtx, gp, &r->quality);
         if (r->budget_hit && bud.wall_hit)
             hbli_warn(d, "layer geometry: the wall-clock safety cap of %.3g s ended the stage "
                       "after %d round%s, before its work budget: this layer depends on the "

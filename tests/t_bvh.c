@@ -50,7 +50,7 @@ static int on_pair(void *u, int32_t i, int32_t j)
 {
     pairs *P = u;
     if (!(i < j)) P->bad_order = 1;
-    else P->seen[(int64_t)i * P->n_items + j]++;
+    else if (P->seen) P->seen[(int64_t)i * P->n_items + j]++;
     if (P->n < P->cap) {
         P->log[2 * P->n] = i;
         P->log[2 * P->n + 1] = j;
@@ -98,6 +98,92 @@ TEST(self_pairs_match_brute_force)
         free(lo);
         free(hi);
     }
+}
+
+/* The walk in pieces (hbli_bvh_pair_jobs, for the parallel-for of the overlap checks):
+ * the jobs one after the other report the pairs of hbli_bvh_self_pairs in its order, for
+ * any target count, on trees of every size (a leaf root, 600 spread boxes, 20000). */
+TEST(pair_jobs_same_walk)
+{
+    const int32_t sizes[] = {0, 3, 600, 20000};
+    const int64_t targets[] = {1, 2, 7, 1024};
+    for (size_t s = 0; s < sizeof sizes / sizeof *sizes; s++) {
+        int32_t n = sizes[s];
+        double *lo = malloc(3 * (size_t)(n + 1) * sizeof(double));
+        double *hi = malloc(3 * (size_t)(n + 1) * sizeof(double));
+        random_boxes(n, lo, hi);
+        hbli_bvh b;
+        CHECK(hbli_bvh_build(&b, n, lo, hi, NULL) == HBL_OK);
+        pairs P = {0, 1 << 22, NULL, 0, 0, malloc(sizeof(int32_t) << 23)};
+        hbli_bvh_self_pairs(&b, on_pair, &P);
+        CHECK(P.n <= P.cap);
+        for (size_t t = 0; t < sizeof targets / sizeof *targets; t++) {
+            int32_t *jobs;
+            int64_t nj = hbli_bvh_pair_jobs(&b, targets[t], &jobs);
+            CHECK(nj >= 0 && (n == 0 || nj >= 1));
+            pairs Q = {0, 1 << 22, NULL, 0, 0, malloc(sizeof(int32_t) << 23)};
+            for (int64_t k = 0; k < nj; k++) hbli_bvh_job_pairs(&b, jobs + 2 * k, on_pair, &Q);
+            CHECKF(Q.n == P.n && memcmp(Q.log, P.log, 2 * sizeof(int32_t) * (size_t)P.n) == 0,
+                   "n=%d target %lld: %lld jobs, %d pairs, the walk %d", n, (long long)targets[t],
+                   (long long)nj, Q.n, P.n);
+            if (n > 1000 && targets[t] > 1) CHECK(nj > 1);
+            free(Q.log);
+            free(jobs);
+        }
+        free(P.log);
+        hbli_bvh_free(&b);
+        free(lo);
+        free(hi);
+    }
+}
+
+static void backwards(void *host, int64_t n, hbl_task_fn task, void *user)
+{
+    int *calls = host;
+    (*calls)++;
+    for (int64_t i = n - 1; i >= 0; i--) task(user, i);
+}
+
+/* The build through a parallel-for (3 threads, a host runner running the tasks backwards)
+ * gives the plain build's tree bit for bit: nodes, leaf order, boxes; sizes around the
+ * parallel threshold and odd ones (every split of the node count) and equal boxes. */
+TEST(parallel_build_same_tree)
+{
+    const int32_t sizes[] = {5, 32768, 32769, 100001};
+    int calls = 0;
+    for (size_t s = 0; s < sizeof sizes / sizeof *sizes; s++) {
+        int32_t n = sizes[s];
+        double *lo = malloc(3 * (size_t)n * sizeof(double));
+        double *hi = malloc(3 * (size_t)n * sizeof(double));
+        random_boxes(n, lo, hi);
+        if (s == 2)
+            for (int64_t i = 0; i < 3 * (int64_t)n; i++) lo[i] = hi[i] = 1; /* all equal */
+        hbli_bvh b0;
+        CHECK(hbli_bvh_build(&b0, n, lo, hi, NULL) == HBL_OK);
+        int32_t leaves = 0;
+        for (int32_t k = 0; k < b0.n_nodes; k++) leaves += b0.node[k].count > 0;
+        CHECK(b0.n_nodes == 2 * leaves - 1);
+        for (int run = 0; run < 2; run++) {
+            hbl_parallel par = {3, NULL, NULL};
+            if (run == 1) {
+                par.threads = 0;
+                par.run = backwards;
+                par.host = &calls;
+            }
+            hbli_bvh b;
+            CHECK(hbli_bvh_build_parallel(&b, n, lo, hi, &par, NULL) == HBL_OK);
+            CHECKF(b.n_nodes == b0.n_nodes &&
+                       !memcmp(b.node, b0.node, (size_t)b.n_nodes * sizeof *b.node) &&
+                       !memcmp(b.item, b0.item, (size_t)n * sizeof *b.item) &&
+                       !memcmp(b.ibox, b0.ibox, 6 * (size_t)n * sizeof *b.ibox),
+                   "n=%d run %d: another tree", n, run);
+            hbli_bvh_free(&b);
+        }
+        hbli_bvh_free(&b0);
+        free(lo);
+        free(hi);
+    }
+    CHECK(calls > 2);
 }
 
 TEST(equal_boxes_all_pair)
@@ -272,6 +358,8 @@ int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
     RUN(self_pairs_match_brute_force);
+    RUN(pair_jobs_same_walk);
+    RUN(parallel_build_same_tree);
     RUN(equal_boxes_all_pair);
     RUN(bad_boxes_refused);
     RUN(box_query_matches_brute_force);
