@@ -81,10 +81,11 @@ static void main_usage(FILE *f)
             "                          (default: simpler configurations there, down to the\n"
             "                          extrusion)\n");
     fprintf(f,
-            "  --threads N             threads for the independent parts of the work (today\n"
-            "                          the untangler's cavities), 1..256 (default: the\n"
-            "                          online processors); the output is the same for any N\n"
-            "                          unless a time budget cuts the work\n"
+            "  --threads N             threads for the independent parts of the work (the\n"
+            "                          sub-problems, the geometry's checks, placement and\n"
+            "                          untangling cavities), 1..256 (default: the online\n"
+            "                          processors); the output is the same for any N unless\n"
+            "                          a wall clock cuts the work (the report's reproducible)\n"
             "  --no-fallback           where valence-1 edges exist and the first placement\n"
             "                          leaves >= 0.5%% of the hexes inverted, the first\n"
             "                          geometry pass gets 60%% of the budget; if that ends\n"
