@@ -861,9 +861,8 @@ typedef struct hbl_untangle_options {
     int64_t max_work;    /* work units for the whole call, 0 = none: an energy evaluation
                             costs the hexes of its problem (its setup 8 evaluations), a
                             conjugate-gradient iteration an eighth of its free vertices. Unlike time_limit, the same on any
-                            machine, load and thread count (each cavity of a round may
-                            spend what was left when the round began, so a call can pass
-                            it by a round's cavities) */
+                            machine, load and thread count (each cavity of a round gets a
+                            share of what was left when the round began, by its hexes) */
     int precondition;    /* 1: L-BFGS with a weighted-Laplacian model of the Hessian as its
                             initial inverse Hessian (default); 0: the scaled identity */
     /* Optional bound (both NULL by default: none): a non-fixed vertex v with radius[v] > 0

@@ -1729,8 +1729,12 @@ typedef struct comp_job {
     int last_resort;
     double deadline;
     int64_t work_left;  /* of the call when the round began (< 0: no work budget): each
-                           problem may spend it, whatever the others do, so that the
-                           outcome does not depend on the order they run in */
+                           problem gets its share by its hexes (the same evaluations per
+                           hex for all), whatever the others spend, so that the outcome
+                           does not depend on the order they run in. (A share of all of it
+                           each let gmshbench_laufrad's 74 cavities spend 1.7 times the
+                           first pass's budget in one round.) */
+    int64_t total_hexes; /* of the round's problems */
     const int64_t *off; /* [nc + 1]: component c is W->list[off[c] .. off[c + 1]) */
     solve_stats *ss;    /* [nc] */
     hbl_status *st;     /* [nc] */
@@ -1754,7 +1758,9 @@ static void solve_one(void *user, int64_t c)
     if (st == HBL_OK) st = problem_targets(M, &P, d);
     if (st == HBL_OK) st = problem_bounds(M, &P, d);
     if (st == HBL_OK)
-        st = problem_solve(M, &P, J->o, J->last_resort || n == M->nh, J->deadline, J->work_left,
+        st = problem_solve(M, &P, J->o, J->last_resort || n == M->nh, J->deadline,
+                           J->work_left < 0 ? -1 : J->work_left / J->total_hexes * n +
+                                                       J->work_left % J->total_hexes * n / J->total_hexes,
                            J->ss + c, d);
     J->nf[c] = P.nf;
     J->st[c] = st;
@@ -1822,6 +1828,7 @@ static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_optio
     J.last_resort = last_resort;
     J.deadline = deadline;
     J.work_left = work_left;
+    J.total_hexes = off[nc] > 0 ? off[nc] : 1;
     J.off = off;
     J.parent = d;
     J.ss = hbli_calloc((size_t)nc, sizeof *J.ss);
