@@ -653,17 +653,14 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         go.keep_nodes = keep;
         go.thickness_scale = curp->g.scale;
         go.no_overlap_thinning = 1; /* the first run thinned for them already */
-        if (in->budget) {
-            double left = hbli_budget_time_left(in->budget);
-            int64_t w = hbli_budget_work_left(in->budget);
-            go.time_geometry = left == HUGE_VAL ? -1 : left > 1e-6 ? left : 1e-6;
-            go.max_work = w < 0 ? -1 : w > 0 ? w : 1;
+        /* (an ended budget still gives the pass its minimum: the stage's own first
+         * placement and check always run) */
+        if (in->budget && !hbli_geometry_give(&go, in->budget)) {
+            go.time_geometry = hbli_budget_time_left(in->budget) == HUGE_VAL ? -1 : 1e-6;
+            go.max_work = in->budget->work_end > 0 ? 1 : -1;
         }
         st = hbl_layer_geometry(s, &nx.l, &go, &nx.g, &qd);
-        if (in->budget) {
-            in->budget->work += nx.g.work;
-            in->budget->wall_hit |= nx.g.wall_cap_hit;
-        }
+        if (in->budget) hbli_geometry_charge(in->budget, &nx.g);
         free(keep);
         if (st != HBL_OK) {
             hbli_pass_error(d, &qd);

@@ -624,6 +624,15 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
 /* The geometry stage's rule between two states of one layer (degrade.c): fewest defects
  * (inverted hexes + overlapping quad pairs + outside nodes), then fewest inverted hexes,
  * then the higher min SICN. 1 when a is strictly better than b. */
+/* The geometry stage's budget (place.c), one rule for every caller: options o (NULL: the
+ * defaults) give b its work end and deadline from t_start; returns the wall seconds (the
+ * budget or the safety cap; HUGE_VAL: none). */
+double hbli_geometry_budget(const hbl_geometry_options *o, double t_start, hbli_budget *b);
+/* Options of a geometry call that may spend what is left of b (its time and its work);
+ * 0 when nothing is. */
+int hbli_geometry_give(hbl_geometry_options *go, hbli_budget *b);
+/* Charge b with what a geometry call spent. */
+void hbli_geometry_charge(hbli_budget *b, const hbl_geometry_result *g);
 /* Defects of a state: inverted hexes + overlapping quad pairs + nodes outside. */
 int64_t hbli_geometry_defects(const hbl_geometry_result *g);
 int hbli_geometry_better(const hbl_geometry_result *a, const hbl_geometry_result *b);

@@ -21,6 +21,12 @@ static double cpu_now(void)
     return c == (clock_t)-1 ? NAN : (double)c / CLOCKS_PER_SEC;
 }
 
+/* The run's parallel-for for a stage, unless the stage's options name their own. */
+static void inherit_parallel(hbl_parallel *stage, const hbl_parallel *run)
+{
+    if (!stage->run && stage->threads <= 1) *stage = *run;
+}
+
 static void report_init(hbl_report *r, const char *name)
 {
     memset(r, 0, sizeof *r);
@@ -144,7 +150,7 @@ static hbl_status solve_valences(hbl_mesh_result *out, const hbl_mesh_options *o
                                  r->input, e + 1, vo.fixed_value[i], o->layers);
             }
     r->dt = vo.dt > 0 ? vo.dt : 2;
-    if (!vo.parallel.run && vo.parallel.threads <= 1) vo.parallel = o->parallel;
+    inherit_parallel(&vo.parallel, &o->parallel);
     hbl_cp_options eff = vo.cp;
     hbli_cp_budgets(&eff);
     r->time_init = eff.time_init > 0 ? eff.time_init : INFINITY;
@@ -192,11 +198,6 @@ static void log_quality(hbl_diag *d, const char *what, const hbl_geometry_result
 /* Place and untangle the all-2 layer too: the baseline the solver's choices are judged
  * against (paper 5.1 compares with the extrusion). Its own diag: its troubles are not
  * the run's. */
-/* The run's parallel-for for the geometry, unless its options name their own. */
-static void geometry_parallel(hbl_geometry_options *go, const hbl_mesh_options *o)
-{
-    if (!go->parallel.run && go->parallel.threads <= 1) go->parallel = o->parallel;
-}
 
 static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options *o,
                                     hbl_diag *d)
@@ -215,7 +216,7 @@ static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options
     /* a reference figure, not the product: half the geometry budget, so that a default
      * run of the largest corpus models stays within 300 s */
     hbl_geometry_options go = o->geometry;
-    geometry_parallel(&go, o);
+    inherit_parallel(&go.parallel, &o->parallel);
     double tg = go.time_geometry;
     int64_t mw = go.max_work;
     if (tg == 0 && mw == 0) {
@@ -306,18 +307,6 @@ static void stage_log(void *user, int level, const char *line)
 #define LOOSE_PASS_FREE_FACTOR 3.0
 #define LOOSE_PASS_MAX_HEXES 500000 /* larger layers keep the first pass */
 
-/* The options of a geometry call that may spend what is left of b: its time (a wall
- * budget, or the safety cap of a work budget) and its work. Returns 0 when nothing is. */
-static int call_budget(hbl_geometry_options *go, hbli_budget *b)
-{
-    if (hbli_budget_over(b)) return 0;
-    double left = hbli_budget_time_left(b);
-    int64_t w = hbli_budget_work_left(b);
-    go->time_geometry = left == HUGE_VAL ? -1 : left > 1e-6 ? left : 1e-6;
-    go->max_work = w < 0 ? -1 : w > 0 ? w : 1;
-    return 1;
-}
-
 static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
                                     hbl_geometry_options *go, hbli_budget *b,
                                     hbl_geometry_result *g, hbl_diag *d)
@@ -335,7 +324,7 @@ static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
      * run) */
     if (l->n_hexes > LOOSE_PASS_MAX_HEXES) return HBL_OK;
     if (b->work_end <= 0 && !(hbli_budget_time_left(b) > 1.0)) return HBL_OK;
-    if (!call_budget(&loose, b)) return HBL_OK;
+    if (!hbli_geometry_give(&loose, b)) return HBL_OK;
     size_t bytes = (size_t)l->n_nodes * 3 * sizeof(double);
     double *first = hbli_malloc(bytes, 1);
     if (!first) return hbli_nomem(d, "layer geometry");
@@ -346,8 +335,7 @@ static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
         free(first);
         return st;
     }
-    b->work += g2.work;
-    b->wall_hit |= g2.wall_cap_hit;
+    hbli_geometry_charge(b, &g2);
     int better = hbli_geometry_better(&g2, g);
     hbli_info(d, 1, "geometry: second pass with looser node bounds: %lld inverted, %lld "
               "overlaps, SICN min %.3f (first pass %lld, %lld, %.3f): %s",
@@ -472,11 +460,10 @@ static hbl_status chord_free_state(hbl_mesh_result *out, const hbl_mesh_options 
     if (st != HBL_OK) return st;
     hbl_geometry_options cg = *go;
     if (b->work_end <= 0 && !(hbli_budget_time_left(b) > 0.5)) return HBL_OK;
-    if (!call_budget(&cg, b)) return HBL_OK;
+    if (!hbli_geometry_give(&cg, b)) return HBL_OK;
     st = hbl_layer_geometry(s, l, &cg, g, d);
     if (st == HBL_OK) {
-        b->work += g->work;
-        b->wall_hit |= g->wall_cap_hit;
+        hbli_geometry_charge(b, g);
         *ok = 1;
     }
     return st;
@@ -564,13 +551,8 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     double t = hbli_now(), c = cpu_now();
     /* the stage's budget (hbl_layer_geometry's rule): in work by default, a wall-clock
      * safety cap beside it; every pass below spends from it */
-    double tg = o->geometry.time_geometry;
-    int64_t mw = o->geometry.max_work;
-    double budget = tg == 0 ? HBL_GEOMETRY_WALL_CAP : tg < 0 || !isfinite(tg) ? INFINITY : tg;
     hbli_budget B;
-    memset(&B, 0, sizeof B);
-    B.deadline = isfinite(budget) ? t + budget : 0;
-    B.work_end = mw > 0 ? mw : mw < 0 || tg != 0 ? 0 : HBL_GEOMETRY_DEFAULT_WORK;
+    double budget = hbli_geometry_budget(&o->geometry, t, &B);
     r->time_geometry_budget = budget;
     r->geometry_work_budget = B.work_end;
     hbl_diag gd = {0};
@@ -578,7 +560,7 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     gd.log_user = d;
     hbl_geometry_options go = o->geometry;
     if (!go.edge_alpha) go.edge_alpha = out->ideal.alpha;
-    geometry_parallel(&go, o);
+    inherit_parallel(&go.parallel, &o->parallel);
     /* with a fallback possible, the first pass (and its looser second pass) get a share */
     int fallback = fallback_possible(out, o, &B);
     hbl_geometry_options first = go;
@@ -588,8 +570,7 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     }
     hbl_status st = hbl_layer_geometry(s, &out->layer, &first, &out->geometry, &gd);
     if (st == HBL_OK) {
-        B.work += out->geometry.work;
-        B.wall_hit |= out->geometry.wall_cap_hit;
+        hbli_geometry_charge(&B, &out->geometry);
     }
     int shortened = out->geometry.shortened;
     /* the looser pass shares the first pass's part of the budget */

@@ -1610,6 +1610,33 @@ static int best_consider(best_state *b, const hbl_layer *l, int64_t ns, const do
     return 1;
 }
 
+double hbli_geometry_budget(const hbl_geometry_options *o, double t_start, hbli_budget *b)
+{
+    double tg = o ? o->time_geometry : 0;
+    int64_t mw = o ? o->max_work : 0;
+    double budget = tg == 0 ? HBL_GEOMETRY_WALL_CAP : tg < 0 || !isfinite(tg) ? HUGE_VAL : tg;
+    memset(b, 0, sizeof *b);
+    b->deadline = isfinite(budget) ? t_start + budget : 0;
+    b->work_end = mw > 0 ? mw : mw < 0 || tg != 0 ? 0 : HBL_GEOMETRY_DEFAULT_WORK;
+    return budget;
+}
+
+int hbli_geometry_give(hbl_geometry_options *go, hbli_budget *b)
+{
+    if (hbli_budget_over(b)) return 0;
+    double left = hbli_budget_time_left(b);
+    int64_t w = hbli_budget_work_left(b);
+    go->time_geometry = left == HUGE_VAL ? -1 : left > 1e-6 ? left : 1e-6;
+    go->max_work = w < 0 ? -1 : w > 0 ? w : 1;
+    return 1;
+}
+
+void hbli_geometry_charge(hbli_budget *b, const hbl_geometry_result *g)
+{
+    b->work += g->work;
+    b->wall_hit |= g->wall_cap_hit;
+}
+
 hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                               const hbl_geometry_options *o, hbl_geometry_result *r,
                               hbl_diag *d)
@@ -1626,16 +1653,10 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     int thin_overlaps = !o || !o->no_overlap_thinning;
     /* by default a budget in work (the same layer on any machine, load and thread count)
      * under a wall-clock safety cap; a time_geometry of the caller's is a wall budget */
-    double tg = o ? o->time_geometry : 0;
-    int64_t mw = o ? o->max_work : 0;
-    double budget = tg == 0 ? HBL_GEOMETRY_WALL_CAP : tg < 0 || !isfinite(tg) ? HUGE_VAL : tg;
-    int64_t work_budget = mw > 0 ? mw : mw < 0 || tg != 0 ? 0 : HBL_GEOMETRY_DEFAULT_WORK;
     hbli_budget bud;
-    memset(&bud, 0, sizeof bud);
-    bud.deadline = isfinite(budget) ? t_start + budget : 0;
-    bud.work_end = work_budget;
+    double budget = hbli_geometry_budget(o, t_start, &bud);
     r->time_budget = budget;
-    r->work_budget = work_budget;
+    r->work_budget = bud.work_end;
     hbl_untangle_options uo;
     if (o && o->untangle) uo = *o->untangle;
     else hbl_untangle_default_options(&uo);
