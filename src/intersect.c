@@ -25,11 +25,15 @@
  * such crossing is counted and one warning gives the totals):
  *   - crossings of neighbouring faces, a vertex of one within NEAR_RINGS = 2 vertex rings
  *     of the other: a local defect of the mesh (mambo_S24 has 14 such pairs, faces 8087
- *     and 8092 with 8409), not a surface without an inside;
- *   - folds: two faces crossing with normals within 45 degrees of opposite, a sheet
- *     folded flat onto itself (own_pinched_ridge has 115 such pairs, faces 524 and 1901
- *     among them, up to 6 rings apart, the steepest at 33 degrees). The shapes of the
- *     issue cross at 55 degrees (a face poking through) or more.
+ *     and 8092 with 8409), not a surface without an inside. Those whose normals are within
+ *     45 degrees of opposite are counted apart as folds, a sheet folded flat onto itself
+ *     (mambo_S24's 2 and mambo_M5's 1 are adjacent faces lying on each other).
+ *   Crossings farther apart count, at any angle. own_pinched_ridge used to be accepted by
+ *   a rule that tolerated folds at any distance: its 115 flat crossings are 1 to more
+ *   than 30 rings apart, a curve along which the lofted arc passes through the two ridge
+ *   sides (its cross-sections are figure eights for 1.76 < x < 2.7 and turned inside out
+ *   beyond, signed volume 0.015); more than half of any layer's inner nodes then lay
+ *   outside the volume (9751 of 17228 by ../shared/tools/layercheck.py).
  *
  * Candidates: the self pairs of a bounding-volume hierarchy (bvh.c) over the faces' boxes.
  * Time O(n log n + pairs), memory linear; the first crossing pair in the tree's
@@ -257,13 +261,9 @@ static int test_pair(void *user, int32_t f, int32_t g)
     for (int cf = 0; cf < nchoice_f; cf++)
         for (int cg = 0; cg < nchoice_g; cg++)
             if ((cf || cg) && !faces_meet(T, f, cf, g, cg)) return 0;
-    if (cross_cos(T) < -FOLD_COS) {
-        T->folds++;
-        if (T->face_mark) T->face_mark[f] = T->face_mark[g] = 1;
-        return 0;
-    }
     if (near_faces(T, f, g)) {
-        T->local++;
+        if (cross_cos(T) < -FOLD_COS) T->folds++;
+        else T->local++;
         if (T->face_mark) T->face_mark[f] = T->face_mark[g] = 1;
         return 0;
     }

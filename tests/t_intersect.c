@@ -204,6 +204,91 @@ TEST(local_defect_marked_and_blamed)
     hbl_surface_free(&s);
 }
 
+/* The loft of tests' pinched ridge (after ../shared/corpus/pinched_ridge.geo): at station x
+ * in [0, 4] a ridge apex (x, 0, 0), two sides of length 1 at opening angle 30 + 150 x / 4
+ * degrees down to p1, p2, closed by an arc from p1 to p2 around a centre 0.8 below (down)
+ * or above (up) them. down: the arc bulges up into the sides; from x = 1.76 it passes
+ * through them (figure-eight sections, the crossing faces at most about 25 degrees from
+ * lying on each other, far apart on the surface) and beyond x = 2.7 the sections are
+ * turned inside out. up: a plain solid. Sides of k segments, arc of m, ns stations. */
+static hbl_status loft(int up, hbl_diag *d)
+{
+    enum { ns = 41, k = 6, m = 16, n = 2 * k + m }; /* n points per section */
+    const double pi = 3.14159265358979323846;
+    double *xyz = malloc((size_t)ns * n * 3 * sizeof(double));
+    int64_t *off = malloc(((size_t)(ns - 1) * n + 3) * sizeof(int64_t));
+    int32_t *vtx = malloc(((size_t)(ns - 1) * n * 4 + 2 * n) * sizeof(int32_t));
+    for (int i = 0; i < ns; i++) {
+        double x = 4.0 * i / (ns - 1), a = (30 + 150 * x / 4) * pi / 360;
+        double yb = sin(a), zb = -cos(a), cz = zb + (up ? 0.8 : -0.8);
+        double r = sqrt(yb * yb + 0.64), f1 = atan2(zb - cz, -yb), f2 = atan2(zb - cz, yb);
+        if (up && f2 > 0) f2 -= 2 * pi; /* the short way below, from -yb to +yb */
+        double *p = xyz + (size_t)i * n * 3;
+        for (int j = 0; j < n; j++, p += 3) {
+            p[0] = x;
+            if (j <= k) { /* apex to p1 */
+                p[1] = -yb * j / k;
+                p[2] = zb * j / k;
+            } else if (j < k + m) { /* the arc, p1 excluded, p2 excluded */
+                double f = f1 + (f2 - f1) * (j - k) / m;
+                p[1] = r * cos(f);
+                p[2] = cz + r * sin(f);
+            } else { /* p2 to the apex */
+                p[1] = yb * (n - j) / k;
+                p[2] = zb * (n - j) / k;
+            }
+        }
+    }
+    int64_t o = 0;
+    int f = 0;
+    for (int i = 0; i + 1 < ns; i++)
+        for (int j = 0; j < n; j++) {
+            off[f++] = o;
+            vtx[o++] = i * n + j;
+            vtx[o++] = i * n + (j + 1) % n;
+            vtx[o++] = (i + 1) * n + (j + 1) % n;
+            vtx[o++] = (i + 1) * n + j;
+        }
+    off[f++] = o;
+    for (int j = n - 1; j >= 0; j--) vtx[o++] = j;
+    off[f++] = o;
+    for (int j = 0; j < n; j++) vtx[o++] = (ns - 1) * n + j;
+    off[f] = o;
+    hbl_soup soup;
+    memset(&soup, 0, sizeof soup);
+    soup.n_points = ns * n;
+    soup.xyz = xyz;
+    soup.n_faces = f;
+    soup.face_off = off;
+    soup.face_vtx = vtx;
+    memset(d, 0, sizeof *d);
+    hbl_surface s;
+    hbl_status st = hbl_surface_build(&soup, "loft", &s, d);
+    if (st == HBL_OK) st = hbl_surface_check_self_intersections(&s, "loft", d);
+    hbl_surface_free(&s);
+    free(xyz);
+    free(off);
+    free(vtx);
+    return st;
+}
+
+/* A surface that crosses itself at a shallow angle along a long curve is refused, like
+ * one crossing steeply: only crossings of neighbouring faces are local defects (the
+ * former rule let shallow crossings pass at any distance, and own_pinched_ridge was
+ * meshed with more than half of its inner nodes outside). The crossing point lies where
+ * the arc meets the sides, x in (1.76, 2.7). */
+TEST(shallow_crossing_far_apart)
+{
+    hbl_diag d;
+    CHECKF(loft(1, &d) == HBL_OK, "%s", d.message);
+    CHECK(d.n_warnings == 0);
+    CHECK(loft(0, &d) == HBL_ERR_INPUT);
+    CHECKF(!strcmp(d.kind, "self-intersection"), "kind %s: %s", d.kind, d.message);
+    const char *at = strstr(d.message, "cross at (");
+    double x = at ? strtod(at + strlen("cross at ("), NULL) : -1;
+    CHECKF(x > 1.6 && x < 2.8, "%s", d.message);
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
@@ -211,5 +296,6 @@ int main(int argc, char **argv)
     RUN(single_cube_and_bad_argument);
     RUN(fans);
     RUN(local_defect_marked_and_blamed);
+    RUN(shallow_crossing_far_apart);
     TEST_MAIN_END();
 }

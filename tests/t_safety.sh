@@ -118,7 +118,9 @@ for f in near_cubes touch_cubes dent; do
   [ -s "$T/x.msh" ] && ok || bad "not crossing: $f: no layer"
   rm -f "$T/x.msh"
 done
-# every model of the shared corpus is still accepted
+# every model of the shared corpus is still accepted, but own_pinched_ridge: its lofted
+# arc passes through the ridge sides (figure-eight sections for 1.76 < x < 2.7, inside out
+# beyond, signed volume 0.015), so it has no inside and must be refused, at such a place
 C=../shared/corpus
 if [ -d "$C" ]; then
   n=0
@@ -129,7 +131,12 @@ if [ -d "$C" ]; then
       *) g=$f ;;
     esac
     "$HEXBL" info "$g" >/dev/null 2>"$T/err"; rc=$?
-    [ "$rc" -eq 0 ] && n=$((n + 1)) || bad "corpus $f refused: exit $rc $(head -c 300 "$T/err")"
+    case $f in
+      */own_pinched_ridge.msh)
+        [ "$rc" -eq 2 ] && grep -q "^error: self-intersection: .* cross at ([12]\.[0-9]*, " "$T/err" && ok ||
+          bad "corpus $f not refused as self-intersecting near 1.76 < x < 2.7: exit $rc $(head -c 300 "$T/err")" ;;
+      *) [ "$rc" -eq 0 ] && n=$((n + 1)) || bad "corpus $f refused: exit $rc $(head -c 300 "$T/err")" ;;
+    esac
     case $f in *.gz) rm -f "$g" ;; esac
   done
   [ "$n" -gt 0 ] && ok || bad "no corpus model read"
