@@ -45,6 +45,20 @@
 /* Work cap of the exact method on one neighbourhood (some tens of ms): it reads no clock,
  * so this bounds how far a neighbourhood can overrun the budget. */
 #define LNS_EXACT_WORK ((int64_t)1 << 27)
+/* Under a node budget (max_nodes) the LNS counts what it does in estimated microseconds of
+ * this machine (node_us, exact_us) and charges LNS_NODE_US per node of the budget: the
+ * searches of the neighbourhoods and of the whole problem differ a hundredfold in the
+ * cost of a node, and a neighbourhood solved exactly costs no node at all. Charging raw
+ * nodes (and a neighbourhood its unknowns) stopped the LNS of the widest sub-problems
+ * (2637 unknowns on mambo_S5) after 1.2 to 1.9 s and half the neighbourhoods that 3 s of
+ * wall budget allow, 12 to 40 % above that run's cost. Measured on the 9 sub-problems of
+ * the corpus that end unproved (mambo_S5, M5, M7, three of M9, own_lblock_tri, two of
+ * gmshbench_laufrad), one at a time on an idle machine: a node of the first branch and
+ * bound costs 8 to 38 us, growing with the unknowns; an exact neighbourhood 80 us at 24
+ * free unknowns, 1 ms at 81, 16 to 29 ms at 406, more with a large planned work. With
+ * these estimates and the default 150000 nodes all 9 reach the cost of the 3 s wall
+ * budget exactly, in 2.4 to 3.5 s. */
+#define LNS_NODE_US 20.0
 typedef struct lns {
     const hbl_problem *P;
     hbli_lns_params prm;
@@ -294,12 +308,35 @@ static void clear_neighbourhood(lns *L)
 /* Budgets of the whole LNS phase. */
 typedef struct lns_budget {
     double deadline;     /* hbli_now() time, HUGE_VAL: none */
-    int64_t nodes_left;  /* < 0: no node limit */
+    double left;         /* node budget left, in nodes (LNS_NODE_US each); < 0: none */
 } lns_budget;
 
 static int budget_spent(const lns_budget *b)
 {
-    return b->nodes_left == 0 || hbli_now() >= b->deadline;
+    return b->left == 0 || hbli_now() >= b->deadline;
+}
+
+static void charge(lns_budget *b, double us)
+{
+    if (b->left > 0) b->left = us / LNS_NODE_US >= b->left ? 0 : b->left - us / LNS_NODE_US;
+}
+
+/* Estimated cost of one search node over nfree free unknowns (its propagation and bound
+ * visit every unknown of its component), and of a neighbourhood solved exactly (the
+ * elimination order grows like the square of its unknowns, the tables with its planned
+ * work); fitted on the unproved corpus sub-problems, see LNS_NODE_US. */
+static double node_us(int32_t nfree) { return 6 + nfree / 50.0; }
+static double exact_us(int32_t nfree, int64_t work)
+{
+    return 20 + 0.14 * (double)nfree * nfree + 0.0007 * (double)work;
+}
+
+static int32_t count_free(const hbl_problem *P)
+{
+    int32_t n = 0;
+    if (P && P->lo && P->hi)
+        for (int32_t v = 0; v < P->n_vars; v++) n += P->lo[v] < P->hi[v];
+    return n;
 }
 
 /* Solve the current neighbourhood. Returns 1 improved, 0 not, -1 error; *proved: the
@@ -310,7 +347,10 @@ static int solve_neighbourhood(lns *L, lns_budget *b, int64_t nodes, hbl_cp_resu
     build_reduced(L);
     hbl_cp_options co = L->o;
     co.incumbent = L->sub_inc;
-    co.max_nodes = b->nodes_left > 0 && b->nodes_left < nodes ? b->nodes_left : nodes;
+    int32_t nfree = count_free(&L->sub);
+    double per_node = node_us(nfree) / LNS_NODE_US;
+    int64_t affordable = b->left > 0 ? (int64_t)(b->left / per_node) + 1 : 0;
+    co.max_nodes = affordable > 0 && (nodes <= 0 || affordable < nodes) ? affordable : nodes;
     if (b->deadline != HUGE_VAL) {
         double left = b->deadline - hbli_now();
         if (left <= 0) return 0;
@@ -326,12 +366,12 @@ static int solve_neighbourhood(lns *L, lns_budget *b, int64_t nodes, hbl_cp_resu
         hbl_exact_options eo;
         memset(&eo, 0, sizeof eo);
         eo.max_work = LNS_EXACT_WORK;
-        s = hbl_problem_solve_exact(&L->sub, &eo, &r, NULL, d);
+        hbl_exact_stats es;
+        s = hbl_problem_solve_exact(&L->sub, &eo, &r, &es, d);
         if (s != HBL_OK) return -1;
         if (r.stopped != HBL_STOP_WIDTH) {
             st->neighbourhoods++;
-            if (b->nodes_left > 0)
-                b->nodes_left = L->sub.n_vars >= b->nodes_left ? 0 : b->nodes_left - L->sub.n_vars;
+            charge(b, exact_us(nfree, es.work));
             *proved = 1;
             int better = r.found && r.cost < full_cost(&L->sub, L->sub_inc) - 1e-9 &&
                          accept(L, r.values);
@@ -348,10 +388,9 @@ static int solve_neighbourhood(lns *L, lns_budget *b, int64_t nodes, hbl_cp_resu
     tot->fails += r.fails;
     tot->n_solutions += r.n_solutions;
     if (r.peak_bytes > tot->peak_bytes) tot->peak_bytes = r.peak_bytes;
-    /* each small problem is charged its setup too (one node per variable), so that a node
-     * budget also bounds the number of small problems and the time spent building them */
-    int64_t charge = r.nodes + L->sub.n_vars;
-    if (b->nodes_left > 0) b->nodes_left = charge >= b->nodes_left ? 0 : b->nodes_left - charge;
+    /* each small problem is charged its setup too, so that a node budget also bounds the
+     * number of small problems and the time spent building them */
+    charge(b, exact_us(nfree, 0) + (double)r.nodes * node_us(nfree));
     *proved = r.proved;
     int better = r.found && r.n_solutions > 0 && accept(L, r.values);
     hbl_cp_result_free(&r);
@@ -366,7 +405,7 @@ static int solve_whole(lns *L, lns_budget *b, hbl_cp_result *tot, hbli_lns_stats
                        double t0, int *proved, hbl_diag *d)
 {
     for (int32_t i = 0; i < L->nf; i++) L->in_nb[L->free_var[i]] = 1;
-    int rc = solve_neighbourhood(L, b, b->nodes_left > 0 ? b->nodes_left : 0, tot, st, proved, d);
+    int rc = solve_neighbourhood(L, b, 0, tot, st, proved, d);
     clear_neighbourhood(L);
     if (rc == 1) tot->t_last = hbli_now() - t0;
     return rc;
@@ -435,9 +474,7 @@ hbl_status hbli_lns_solve(const hbl_problem *P, const hbl_cp_options *opt,
     memset(&o, 0, sizeof o);
     if (opt) o = *opt;
     hbli_cp_budgets(&o);
-    int32_t nfree = 0;
-    if (P && P->lo && P->hi)
-        for (int32_t v = 0; v < P->n_vars; v++) nfree += P->lo[v] < P->hi[v];
+    int32_t nfree = count_free(P);
     /* nothing to share: no budget to split, no objective, or too small to need it */
     if (o.all_solutions || (o.time_improve < 0 && o.max_nodes <= 0) || nfree <= prm.min_free) {
         hbl_status s = hbl_problem_solve(P, &o, res, d);
@@ -447,7 +484,8 @@ hbl_status hbli_lns_solve(const hbl_problem *P, const hbl_cp_options *opt,
     hbl_cp_options bb = o;
     /* (a safety cap stays whole: a share of it would fire first under load) */
     if (o.time_improve > 0 && !o.caps) bb.time_improve = prm.bb_share * o.time_improve;
-    if (o.max_nodes > 0) bb.max_nodes = (int64_t)(prm.bb_share * (double)o.max_nodes) + 1;
+    double per_node = node_us(nfree) / LNS_NODE_US;
+    if (o.max_nodes > 0) bb.max_nodes = (int64_t)(prm.bb_share * (double)o.max_nodes / per_node) + 1;
     if (prm.bb_share == 0) bb.max_nodes = 1; /* straight from the given incumbent */
     double start = hbli_now();
     hbl_status s = hbl_problem_solve(P, &bb, res, d);
@@ -468,7 +506,8 @@ hbl_status hbli_lns_solve(const hbl_problem *P, const hbl_cp_options *opt,
     lns_budget b;
     /* the paper's budget: time_improve from the first solution */
     b.deadline = o.time_improve < 0 ? HUGE_VAL : t0 + res->t_first + o.time_improve;
-    b.nodes_left = o.max_nodes > 0 ? (o.max_nodes > res->nodes ? o.max_nodes - res->nodes : 0) : -1;
+    b.left = o.max_nodes > 0 ? (double)o.max_nodes : -1;
+    charge(&b, (double)res->nodes * node_us(nfree));
     int proved = 0;
     hbl_diag d2 = {0};
     int rc = lns_loop(&L, &b, res, st, t0, &proved, &d2);
@@ -484,7 +523,7 @@ hbl_status hbli_lns_solve(const hbl_problem *P, const hbl_cp_options *opt,
     /* the first search's root bound stays valid; a completed search closes the gap */
     if (proved || res->bound > res->cost) res->bound = res->cost;
     res->stopped = proved ? HBL_STOP_NONE
-                   : b.nodes_left == 0 ? HBL_STOP_NODES
+                   : b.left == 0 ? HBL_STOP_NODES
                                        : HBL_STOP_TIME_IMPROVE;
     res->t_total = hbli_now() - t0;
     lns_free(&L);
