@@ -1742,14 +1742,18 @@ typedef struct comp_job {
     uint8_t *ran;       /* [nc] 0: skipped, the deadline had passed */
     hbl_diag *d;        /* [nc] one per problem, or NULL: the caller's (one at a time) */
     hbl_diag *parent;
+    const int64_t *order; /* [nc] or NULL: the problems by decreasing size, so that threads
+                             start the largest first (a round lasts at least as long as its
+                             largest problem; taken last it was often alone at the end) */
 } comp_job;
 
-static void solve_one(void *user, int64_t c)
+static void solve_one(void *user, int64_t i)
 {
     comp_job *J = user;
     mesh *M = J->M;
+    int64_t c = J->order ? J->order[i] : i;
     /* the first always runs, as the rounds did one after the other */
-    if (c > 0 && J->deadline > 0 && hbli_now() > J->deadline) return;
+    if (i > 0 && J->deadline > 0 && hbli_now() > J->deadline) return;
     J->ran[c] = 1;
     hbl_diag *d = J->d ? J->d + c : J->parent;
     int64_t a = J->off[c], n = J->off[c + 1] - a;
@@ -1808,6 +1812,40 @@ static int64_t find_components(const mesh *M, scratch *W, int64_t **off)
     return nc;
 }
 
+/* The components 0..nc-1 by decreasing size (off[c + 1] - off[c]), ties by index; NULL
+ * if out of memory (then they run in index order: the same results, a little later).
+ * A bottom-up merge sort: qsort would need the sizes in a global. */
+static int64_t *largest_first(const int64_t *off, int64_t nc)
+{
+    int64_t *a = hbli_malloc((size_t)nc, sizeof(int64_t));
+    int64_t *b = hbli_malloc((size_t)nc, sizeof(int64_t));
+    if (!a || !b) {
+        free(a);
+        free(b);
+        return NULL;
+    }
+    for (int64_t c = 0; c < nc; c++) a[c] = c;
+    for (int64_t w = 1; w < nc; w *= 2) {
+        for (int64_t lo = 0; lo < nc; lo += 2 * w) {
+            int64_t mid = lo + w < nc ? lo + w : nc, hi = lo + 2 * w < nc ? lo + 2 * w : nc;
+            int64_t i = lo, j = mid, k = lo;
+            while (i < mid || j < hi) {
+                int take_i = j >= hi;
+                if (!take_i && i < mid) {
+                    int64_t si = off[a[i] + 1] - off[a[i]], sj = off[a[j] + 1] - off[a[j]];
+                    take_i = si > sj || (si == sj && a[i] < a[j]);
+                }
+                b[k++] = take_i ? a[i++] : a[j++];
+            }
+        }
+        int64_t *t = a;
+        a = b;
+        b = t;
+    }
+    free(b);
+    return a;
+}
+
 static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_options *o,
                                    int last_resort, double deadline, int64_t work_left,
                                    hbl_untangle_result *r, hbl_diag *d)
@@ -1842,7 +1880,10 @@ static hbl_status solve_components(mesh *M, scratch *W, const hbl_untangle_optio
         st = hbli_nomem(d, "untangling components");
     } else {
         for (int64_t c = 0; par && c < nc; c++) hbli_diag_share_child(sh, J.d + c);
+        int64_t *order = par ? largest_first(off, nc) : NULL;
+        J.order = order;
         hbli_parallel_for(par ? &o->parallel : NULL, nc, solve_one, &J);
+        free(order);
         /* in component order: the first error, and the figures of the problems that ran */
         for (int64_t c = 0; c < nc; c++) {
             if (!J.ran[c]) {
