@@ -103,6 +103,13 @@ typedef struct problem {
     int64_t nb;          /* free vertices with a bound (hbl_untangle_options anchor/radius) */
     int32_t *bvtx;       /* [nb] their local ids */
     double *bnd;         /* [5 nb] anchor x y z, radius r, stiffness k: k (d - r)^2 */
+    /* the evaluation in pieces (eval_setup), for large problems when the run has threads */
+    const hbl_parallel *par; /* NULL: the plain loop */
+    double *hex_e;       /* [nh] each hex's energy at the evaluation */
+    double *hex_g;       /* [24 nh] its gradient, by corner vertex */
+    double *piece_dmin;  /* [pieces] */
+    int64_t *fv_off;     /* [nf + 1] */
+    int64_t *fv_ref;     /* offsets into hex_g of each free vertex's terms, by increasing hex */
 } problem;
 
 static void problem_free(problem *P)
@@ -115,6 +122,11 @@ static void problem_free(problem *P)
     free(P->w);
     free(P->bvtx);
     free(P->bnd);
+    free(P->hex_e);
+    free(P->hex_g);
+    free(P->piece_dmin);
+    free(P->fv_off);
+    free(P->fv_ref);
     memset(P, 0, sizeof *P);
 }
 
@@ -260,79 +272,161 @@ static double bound_energy(const problem *P, const double *x, double *grad)
     return E;
 }
 
+/* One hex's energy at x and its gradient gl by corner; *dmin lowered to its smallest
+ * active corner determinant. */
+static inline double hex_energy(const problem *P, const double *x, int64_t h, double gl[8][3],
+                                double *dmin)
+{
+    /* locals: the gradient stores could otherwise alias them */
+    const double eps = P->eps, theta = P->theta, sc = P->sinv_scalar;
+    const double *sinv = P->sinv, *wt = P->w, *xyz = P->xyz;
+    const double gs = sinv ? 1.0 : sc * sc, ks = sinv ? 1.0 : sc * sc * sc;
+    const int32_t *v = P->hv + 8 * h;
+    hex_terms T;
+    double G[8][3][3], p[8][3];
+    for (int i = 0; i < 8; i++) {
+        const double *s = v[i] >= 0 ? x + 3 * (int64_t)v[i] : xyz + 3 * (int64_t)~v[i];
+        p[i][0] = s[0];
+        p[i][1] = s[1];
+        p[i][2] = s[2];
+        gl[i][0] = gl[i][1] = gl[i][2] = 0;
+    }
+    unsigned act = P->active[h];
+    const double *Sh = sinv ? sinv + 72 * h : NULL;
+#define EDGES(c, a, b, d) corner_edges3((const double(*)[3])p, c, a, b, d, T.J[c]);
+    HEX_CORNERS(EDGES)
+#undef EDGES
+    if (Sh) {
+        /* J = Em S^-1 */
+        for (int c = 0; c < 8; c++) {
+            const double *Si = Sh + 9 * c;
+            double Em[3][3];
+            memcpy(Em, T.J[c], sizeof Em);
+            for (int i = 0; i < 3; i++)
+                for (int j = 0; j < 3; j++)
+                    T.J[c][i][j] = Em[i][0] * Si[j] + Em[i][1] * Si[3 + j] + Em[i][2] * Si[6 + j];
+        }
+    }
+    for (int c = 0; c < 8; c++) corner_cofactors(&T, c);
+    if (!Sh) {
+        const double s2 = sc * sc, s3 = s2 * sc;
+        for (int c = 0; c < 8; c++) {
+            T.D[c] *= s3;
+            T.fro[c] *= s2;
+        }
+    }
+    double e = hex_corner_energy(&T, act, eps, theta, wt ? wt + 8 * h : NULL, gs, ks, G, dmin);
+    if (Sh) {
+        /* dE/dEm = G S^-T, in place */
+        for (int c = 0; c < 8; c++) {
+            if (!(act & (1u << c))) continue;
+            const double *Si = Sh + 9 * c;
+            double Gc[3][3];
+            memcpy(Gc, G[c], sizeof Gc);
+            for (int k = 0; k < 3; k++)
+                for (int i = 0; i < 3; i++)
+                    G[c][i][k] = Gc[i][0] * Si[3 * k] + Gc[i][1] * Si[3 * k + 1] +
+                                 Gc[i][2] * Si[3 * k + 2];
+        }
+    }
+#define SCATTER(c, a, b, d) \
+    if (act & (1u << c)) corner_scatter(gl, c, a, b, d, (const double(*)[3])G[c]);
+    HEX_CORNERS(SCATTER)
+#undef SCATTER
+    return e;
+}
+
+/* Problems with at least EVAL_PAR_HEXES hexes evaluate in pieces of EVAL_PIECE hexes on
+ * the run's threads when it has some: one cavity of gmshbench_crankshaft's first pass
+ * (5689 of its 17789 hexes) took 3.7 of its 4.3 s round alone. Each piece writes its
+ * hexes' energies and gradients apart; the sums are then made in hex order, the very
+ * additions of the plain loop, so E and its gradient are the same bits for any thread
+ * count. */
+#define EVAL_PAR_HEXES 2048
+#define EVAL_PIECE 256
+
+typedef struct eval_job {
+    problem *P;
+    const double *x;
+} eval_job;
+
+static void eval_piece(void *user, int64_t k)
+{
+    eval_job *J = user;
+    problem *P = J->P;
+    int64_t a = k * EVAL_PIECE, b = a + EVAL_PIECE < P->nh ? a + EVAL_PIECE : P->nh;
+    double dmin = DBL_MAX;
+    for (int64_t h = a; h < b; h++)
+        P->hex_e[h] = hex_energy(P, J->x, h, (double(*)[3])(P->hex_g + 24 * h), &dmin);
+    P->piece_dmin[k] = dmin;
+}
+
+/* The pieces' arrays and each free vertex's terms (by increasing hex, as the plain loop
+ * adds them); P->par stays NULL (the plain loop) when small, single-threaded or out of
+ * memory. */
+static void eval_setup(problem *P, const hbl_parallel *par)
+{
+    if (!hbli_parallel_active(par) || P->nh < EVAL_PAR_HEXES) return;
+    int64_t np = (P->nh + EVAL_PIECE - 1) / EVAL_PIECE;
+    P->hex_e = hbli_malloc((size_t)P->nh, sizeof(double));
+    P->hex_g = hbli_malloc((size_t)P->nh * 24, sizeof(double));
+    P->piece_dmin = hbli_malloc((size_t)np, sizeof(double));
+    P->fv_off = hbli_calloc((size_t)P->nf + 1, sizeof(int64_t));
+    if (!P->hex_e || !P->hex_g || !P->piece_dmin || !P->fv_off) return;
+    for (int64_t j = 0; j < 8 * P->nh; j++)
+        if (P->hv[j] >= 0) P->fv_off[P->hv[j] + 1]++;
+    for (int64_t i = 0; i < P->nf; i++) P->fv_off[i + 1] += P->fv_off[i];
+    P->fv_ref = hbli_malloc((size_t)P->fv_off[P->nf] + 1, sizeof(int64_t));
+    int64_t *at = hbli_malloc((size_t)P->nf + 1, sizeof(int64_t));
+    if (P->fv_ref && at) {
+        memcpy(at, P->fv_off, sizeof(int64_t) * (size_t)P->nf);
+        for (int64_t j = 0; j < 8 * P->nh; j++)
+            if (P->hv[j] >= 0) P->fv_ref[at[P->hv[j]]++] = 3 * j;
+        P->par = par;
+    }
+    free(at);
+}
+
 /* E(x) and its gradient over the free coordinates x [3 nf] (hbli_fg_fn). */
 static double problem_energy(void *user, const double *x, double *grad)
 {
     problem *P = user;
-    /* locals: the gradient stores below could otherwise alias them */
-    const double eps = P->eps, theta = P->theta, sc = P->sinv_scalar;
-    const double *sinv = P->sinv, *wt = P->w, *xyz = P->xyz;
-    const int32_t *hv = P->hv;
-    const uint8_t *active = P->active;
-    memset(grad, 0, sizeof(double) * 3 * (size_t)P->nf);
     double E = 0, dmin = DBL_MAX;
-    const double gs = sinv ? 1.0 : sc * sc, ks = sinv ? 1.0 : sc * sc * sc;
-    hex_terms T;
-    double G[8][3][3];
-    for (int64_t h = 0; h < P->nh; h++) {
-        const int32_t *v = hv + 8 * h;
-        double p[8][3], gl[8][3];
-        for (int i = 0; i < 8; i++) {
-            const double *s = v[i] >= 0 ? x + 3 * (int64_t)v[i] : xyz + 3 * (int64_t)~v[i];
-            p[i][0] = s[0];
-            p[i][1] = s[1];
-            p[i][2] = s[2];
-            gl[i][0] = gl[i][1] = gl[i][2] = 0;
-        }
-        unsigned act = active[h];
-        const double *Sh = sinv ? sinv + 72 * h : NULL;
-#define EDGES(c, a, b, d) corner_edges3((const double(*)[3])p, c, a, b, d, T.J[c]);
-        HEX_CORNERS(EDGES)
-#undef EDGES
-        if (Sh) {
-            /* J = Em S^-1 */
-            for (int c = 0; c < 8; c++) {
-                const double *Si = Sh + 9 * c;
-                double Em[3][3];
-                memcpy(Em, T.J[c], sizeof Em);
-                for (int i = 0; i < 3; i++)
-                    for (int j = 0; j < 3; j++)
-                        T.J[c][i][j] = Em[i][0] * Si[j] + Em[i][1] * Si[3 + j] + Em[i][2] * Si[6 + j];
+    if (P->par) {
+        eval_job J = {P, x};
+        int64_t np = (P->nh + EVAL_PIECE - 1) / EVAL_PIECE;
+        hbli_parallel_for(P->par, np, eval_piece, &J);
+        for (int64_t h = 0; h < P->nh; h++) E += P->hex_e[h];
+        for (int64_t k = 0; k < np; k++)
+            if (P->piece_dmin[k] < dmin) dmin = P->piece_dmin[k];
+        const double *hg = P->hex_g;
+        for (int64_t i = 0; i < P->nf; i++) {
+            double g0 = 0, g1 = 0, g2 = 0;
+            for (int64_t r = P->fv_off[i]; r < P->fv_off[i + 1]; r++) {
+                const double *t = hg + P->fv_ref[r];
+                g0 += t[0];
+                g1 += t[1];
+                g2 += t[2];
             }
+            grad[3 * i] = g0;
+            grad[3 * i + 1] = g1;
+            grad[3 * i + 2] = g2;
         }
-        for (int c = 0; c < 8; c++) corner_cofactors(&T, c);
-        if (!Sh) {
-            const double s2 = sc * sc, s3 = s2 * sc;
-            for (int c = 0; c < 8; c++) {
-                T.D[c] *= s3;
-                T.fro[c] *= s2;
-            }
+    } else {
+        memset(grad, 0, sizeof(double) * 3 * (size_t)P->nf);
+        const int32_t *hv = P->hv;
+        for (int64_t h = 0; h < P->nh; h++) {
+            const int32_t *v = hv + 8 * h;
+            double gl[8][3];
+            E += hex_energy(P, x, h, gl, &dmin);
+            for (int i = 0; i < 8; i++)
+                if (v[i] >= 0) {
+                    double *gd = grad + 3 * (int64_t)v[i];
+                    gd[0] += gl[i][0];
+                    gd[1] += gl[i][1];
+                    gd[2] += gl[i][2];
+                }
         }
-        E += hex_corner_energy(&T, act, eps, theta, wt ? wt + 8 * h : NULL, gs, ks, G, &dmin);
-        if (Sh) {
-            /* dE/dEm = G S^-T, in place */
-            for (int c = 0; c < 8; c++) {
-                if (!(act & (1u << c))) continue;
-                const double *Si = Sh + 9 * c;
-                double Gc[3][3];
-                memcpy(Gc, G[c], sizeof Gc);
-                for (int k = 0; k < 3; k++)
-                    for (int i = 0; i < 3; i++)
-                        G[c][i][k] = Gc[i][0] * Si[3 * k] + Gc[i][1] * Si[3 * k + 1] +
-                                     Gc[i][2] * Si[3 * k + 2];
-            }
-        }
-#define SCATTER(c, a, b, d) \
-        if (act & (1u << c)) corner_scatter(gl, c, a, b, d, (const double(*)[3])G[c]);
-        HEX_CORNERS(SCATTER)
-#undef SCATTER
-        for (int i = 0; i < 8; i++)
-            if (v[i] >= 0) {
-                double *gd = grad + 3 * (int64_t)v[i];
-                gd[0] += gl[i][0];
-                gd[1] += gl[i][1];
-                gd[2] += gl[i][2];
-            }
     }
     P->dmin = dmin;
     return E + bound_energy(P, x, grad);
@@ -1510,10 +1604,11 @@ static int64_t problem_work(const problem *P, const solve_stats *st)
 }
 
 static hbl_status problem_solve(mesh *M, problem *P, const hbl_untangle_options *o,
-                                int last_resort, double deadline, int64_t work_left,
-                                solve_stats *st, hbl_diag *d)
+                                int last_resort, int threaded_eval, double deadline,
+                                int64_t work_left, solve_stats *st, hbl_diag *d)
 {
     if (P->nf == 0) return HBL_OK;
+    if (threaded_eval) eval_setup(P, M->par);
     /* work_left (< 0: none) as evaluations of this problem, and its harmonic start's share */
     int64_t per_eval = P->nh > 0 ? P->nh : 1;
     int64_t max_evals = work_left < 0 ? 0 : work_left / per_eval + 1;
@@ -1762,7 +1857,10 @@ static void solve_one(void *user, int64_t i)
     if (st == HBL_OK) st = problem_targets(M, &P, d);
     if (st == HBL_OK) st = problem_bounds(M, &P, d);
     if (st == HBL_OK)
-        st = problem_solve(M, &P, J->o, J->last_resort || n == M->nh, J->deadline,
+        /* only the round's largest problem evaluates on threads of its own: the others
+         * share the round's threads (nested threads for all slowed big_mambo_M8_200k's
+         * geometry from 15.0 to 16.7 s) */
+        st = problem_solve(M, &P, J->o, J->last_resort || n == M->nh, i == 0, J->deadline,
                            J->work_left < 0 ? -1 : J->work_left / J->total_hexes * n +
                                                        J->work_left % J->total_hexes * n / J->total_hexes,
                            J->ss + c, d);

@@ -1118,6 +1118,46 @@ TEST(threads_same_sweeps)
     free(ref);
 }
 
+/* One problem large enough (the twisted 16^3 grid: its cavities hold 76 % of its 4096
+ * hexes, above the 2048 from which a problem's energy is evaluated in pieces on the
+ * run's threads) untangled with 1 and 3 threads and with the backwards host runner: the
+ * positions are the same bit for bit (the pieces' sums are made in hex order), and the
+ * runner was called for the evaluations, not only for the sweeps. */
+TEST(threads_same_large_problem)
+{
+    double *ref = NULL;
+    for (int run = 0; run < 3; run++) {
+        grid g;
+        grid_twist_shared(&g, 16);
+        hbl_untangle_options o;
+        hbl_untangle_default_options(&o);
+        o.whole_fraction = 0.9;
+        int calls = 0;
+        if (run == 1) o.parallel.threads = 3;
+        if (run == 2) {
+            o.parallel.run = backwards_runner;
+            o.parallel.host = &calls;
+        }
+        hbl_untangle_result r;
+        hbl_diag d = {0};
+        CHECKF(hbl_untangle(g.np, g.xyz, g.fixed, g.nh, g.hv, NULL, &o, &r, &d) == HBL_OK, "%s",
+               d.message);
+        CHECK(r.inverted_after == 0);
+        if (run == 2)
+            CHECKF(calls > r.evaluations / 2, "%d runner calls for %lld evaluations: the large "
+                   "problem was not evaluated in pieces", calls, (long long)r.evaluations);
+        if (!ref) {
+            ref = malloc(sizeof(double) * 3 * (size_t)g.np);
+            memcpy(ref, g.xyz, sizeof(double) * 3 * (size_t)g.np);
+        } else {
+            CHECKF(memcmp(ref, g.xyz, sizeof(double) * 3 * (size_t)g.np) == 0,
+                   "run %d moved the vertices differently", run);
+        }
+        grid_free(&g);
+    }
+    free(ref);
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
@@ -1151,5 +1191,6 @@ int main(int argc, char **argv)
     RUN(shared_n22_twist120);
     RUN(threads_same_result);
     RUN(threads_same_sweeps);
+    RUN(threads_same_large_problem);
     TEST_MAIN_END();
 }
