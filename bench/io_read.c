@@ -244,7 +244,9 @@ int main(int argc, char **argv)
         for (int i = 0; i < 3; i++) {
             char out[700];
             snprintf(out, sizeof out, "%s/%s", dir, w[i].file);
-            hbl_write_options o = {w[i].binary, NULL};
+            hbl_write_options o;
+            memset(&o, 0, sizeof o);
+            o.binary = w[i].binary;
             double t0 = now();
             hbl_status st = hbl_write(out, w[i].fmt, &s, &o, NULL);
             double t1 = now();

@@ -82,7 +82,10 @@ int hbl_cli_convert(int argc, char **argv)
         quad += k == 4;
         poly += k > 4;
     }
-    hbl_write_options o = {binary, cell};
+    hbl_write_options o;
+    memset(&o, 0, sizeof o);
+    o.binary = binary;
+    o.cell_data_name = cell;
     if (hbl_write(out, ofmt, &s, &o, &d) != HBL_OK) {
         hbl_soup_free(&s);
         return hbl_cli_report(&d);

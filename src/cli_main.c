@@ -311,14 +311,17 @@ static int stage_outputs(const main_args *a, hbl_format out_fmt, const hbl_mesh_
     const hbl_layer *l = res->refined.n_hexes ? &res->refined : &res->layer;
     if (hbl_layer_to_soup(l, &o, d) != HBL_OK) return hbl_cli_report(d);
     int rc = 0;
-    if (hbl_write_staged(a->out, out_fmt, &o, NULL, &staged[0], d) != HBL_OK)
+    hbl_write_options wo;
+    memset(&wo, 0, sizeof wo);
+    wo.parallel = a->opt.parallel;
+    if (hbl_write_staged(a->out, out_fmt, &o, &wo, &staged[0], d) != HBL_OK)
         rc = hbl_cli_report(d);
     hbl_soup_free(&o);
     if (rc || !a->inner) return rc;
     if (hbl_layer_inner_soup(l, &o, d) != HBL_OK) return hbl_cli_report(d);
     hbl_format inner_fmt = a->ofmt ? out_fmt : hbl_format_from_path(a->inner);
     if (inner_fmt == HBL_FMT_AUTO) inner_fmt = out_fmt;
-    if (hbl_write_staged(a->inner, inner_fmt, &o, NULL, &staged[1], d) != HBL_OK)
+    if (hbl_write_staged(a->inner, inner_fmt, &o, &wo, &staged[1], d) != HBL_OK)
         rc = hbl_cli_report(d);
     hbl_soup_free(&o);
     return rc;

@@ -175,6 +175,8 @@ hbl_status hbl_read_buffer(const char *data, size_t size, hbl_format fmt, const 
 typedef struct hbl_write_options {
     int binary;            /* MSH 4.1 only: write binary */
     const char *cell_data_name; /* VTK cell array name for tags, default "class" */
+    hbl_parallel parallel; /* MSH 4.1 ASCII: the node coordinates formatted in pieces on
+                              these threads (the same bytes); zero: the caller's thread */
 } hbl_write_options;
 
 /* Write a soup. Written to a temporary file in the target folder, renamed at the end:

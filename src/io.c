@@ -247,7 +247,8 @@ static hbl_status stage_end(hbl_output *o, FILE *f, hbl_status st, hbl_diag *d)
 hbl_status hbl_write_staged(const char *path, hbl_format fmt, const hbl_soup *s,
                             const hbl_write_options *opts, hbl_output *o, hbl_diag *d)
 {
-    static const hbl_write_options defaults = {0, NULL};
+    hbl_write_options defaults;
+    memset(&defaults, 0, sizeof defaults);
     memset(o, 0, sizeof *o);
     if (!opts) opts = &defaults;
     if (fmt == HBL_FMT_AUTO) fmt = hbl_format_from_path(path);

@@ -1140,7 +1140,57 @@ static hbl_status collect_tags(const hbl_soup *s, const msh_tagmap *m, tag_list 
 typedef struct msh_out {
     FILE *f;
     int binary;
+    const hbl_parallel *par; /* ASCII coordinates in pieces on these threads, or NULL */
 } msh_out;
+
+/* The ASCII node coordinates ("%.17g %.17g %.17g\n" per node) formatted in pieces of
+ * COORD_PIECE nodes on the threads, COORD_BATCH pieces at a time, and written in order: the
+ * bytes of the one-thread loop. %.17g was most of the 4 s that writing big_mambo_M8_200k's
+ * layer took. */
+enum { COORD_PIECE = 4096, COORD_BATCH = 16, COORD_BYTES = 3 * 26 };
+
+typedef struct coord_job {
+    const double *xyz;
+    uint64_t n, first; /* nodes, first piece of the batch */
+    char *buf[COORD_BATCH];
+    size_t len[COORD_BATCH];
+} coord_job;
+
+static void coord_piece(void *user, int64_t k)
+{
+    coord_job *J = user;
+    uint64_t a = (J->first + (uint64_t)k) * COORD_PIECE, b = a + COORD_PIECE;
+    if (b > J->n) b = J->n;
+    char *p = J->buf[k];
+    size_t len = 0;
+    for (uint64_t i = a; i < b; i++) {
+        int w = snprintf(p + len, COORD_BYTES + 1, "%.17g %.17g %.17g\n", J->xyz[3 * i],
+                         J->xyz[3 * i + 1], J->xyz[3 * i + 2]);
+        len += w > 0 ? (size_t)w : 0;
+    }
+    J->len[k] = len;
+}
+
+/* 0, or -1 out of memory before anything was written (the caller's loop then runs). */
+static int write_coords_pieces(FILE *f, const hbl_soup *s, const hbl_parallel *par)
+{
+    coord_job J;
+    memset(&J, 0, sizeof J);
+    J.xyz = s->xyz;
+    J.n = (uint64_t)s->n_points;
+    uint64_t np = (J.n + COORD_PIECE - 1) / COORD_PIECE;
+    int ok = 1;
+    for (int k = 0; k < COORD_BATCH && ok; k++)
+        ok = (J.buf[k] = hbli_malloc((size_t)COORD_PIECE * COORD_BYTES + 1, 1)) != NULL;
+    if (ok)
+        for (J.first = 0; J.first < np; J.first += COORD_BATCH) {
+            uint64_t m = np - J.first < COORD_BATCH ? np - J.first : COORD_BATCH;
+            hbli_parallel_for(par, (int64_t)m, coord_piece, &J);
+            for (uint64_t k = 0; k < m; k++) fwrite(J.buf[k], 1, J.len[k], f);
+        }
+    for (int k = 0; k < COORD_BATCH; k++) free(J.buf[k]);
+    return ok ? 0 : -1;
+}
 
 static void put_size(msh_out *o, uint64_t v, char sep)
 {
@@ -1235,11 +1285,12 @@ static void write_nodes41(msh_out *o, const hbl_soup *s, const tag_list *ft, con
     put_int(o, 0, ' ');
     put_size(o, n, '\n');
     for (uint64_t i = 0; i < n; i++) put_size(o, i + 1, '\n');
-    for (uint64_t i = 0; i < n; i++) {
-        put_real(o, s->xyz[3 * i], ' ');
-        put_real(o, s->xyz[3 * i + 1], ' ');
-        put_real(o, s->xyz[3 * i + 2], '\n');
-    }
+    if (o->binary || !hbli_parallel_active(o->par) || write_coords_pieces(f, s, o->par) != 0)
+        for (uint64_t i = 0; i < n; i++) {
+            put_real(o, s->xyz[3 * i], ' ');
+            put_real(o, s->xyz[3 * i + 1], ' ');
+            put_real(o, s->xyz[3 * i + 2], '\n');
+        }
     if (o->binary) fputc('\n', f);
     fputs("$EndNodes\n", f);
 }
@@ -1319,7 +1370,7 @@ hbl_status hbli_write_msh41(FILE *f, const hbl_soup *s, const hbl_write_options 
     tag_list ft = {0}, ht = {0};
     hbl_status st = prepare(s, &m, &ft, &ht, d);
     if (st == HBL_OK) {
-        msh_out o = {f, opt && opt->binary};
+        msh_out o = {f, opt && opt->binary, opt ? &opt->parallel : NULL};
         fprintf(f, "$MeshFormat\n4.1 %d 8\n", o.binary);
         if (o.binary) {
             int32_t one = 1;

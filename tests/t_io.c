@@ -500,7 +500,9 @@ static void round_trip(const char *dir, const char *file, hbl_format fmt, int bi
 {
     char path[4096];
     snprintf(path, sizeof path, "%s/%s", dir, file);
-    hbl_write_options o = {binary, NULL};
+    hbl_write_options o;
+    memset(&o, 0, sizeof o);
+    o.binary = binary;
     hbl_diag d = {0};
     hbl_status st = hbl_write(path, fmt, s, &o, &d);
     CHECKF(st == HBL_OK, "write %s: %s", file, d.message);
@@ -589,6 +591,69 @@ TEST(write_is_deterministic)
     test_rmdir_rf(dir);
 }
 
+static void io_backwards_runner(void *host, int64_t n, hbl_task_fn task, void *user)
+{
+    int *calls = host;
+    (*calls)++;
+    for (int64_t i = n - 1; i >= 0; i--) task(user, i);
+}
+
+/* The MSH 4.1 ASCII coordinates formatted in pieces on threads (more than one batch of
+ * pieces: 70,001 points; values of every size and sign, -0, a denormal) give the bytes of
+ * the one-thread writer, with hexbl's threads and with a host runner, and read back to the
+ * same bits. */
+TEST(msh41_threads_same_bytes)
+{
+    char *dir = test_tmpdir();
+    if (!dir) SKIP("no temporary directory");
+    enum { N = 70001 };
+    hbl_soup s;
+    memset(&s, 0, sizeof s);
+    s.n_points = N;
+    s.xyz = malloc(sizeof(double) * 3 * N);
+    uint64_t r = 12345;
+    for (int64_t i = 0; i < 3 * N; i++) {
+        r = r * 6364136223846793005ull + 1442695040888963407ull;
+        double m = (double)(r >> 11) / 9007199254740992.0 - 0.5;
+        int e = (int)((r >> 3) % 41) - 20;
+        s.xyz[i] = ldexp(m, 3 * e);
+    }
+    s.xyz[0] = -0.0;
+    s.xyz[1] = 4.9406564584124654e-324;
+    s.xyz[2] = -1.7976931348623157e308;
+    int64_t off[2] = {0, 3};
+    int32_t vtx[3] = {0, 1, 2};
+    s.n_faces = 1;
+    s.face_off = off;
+    s.face_vtx = vtx;
+    char path[3][4096], cmd[8300];
+    int calls = 0;
+    for (int k = 0; k < 3; k++) {
+        snprintf(path[k], sizeof path[k], "%s/t%d.msh", dir, k);
+        hbl_write_options o;
+        memset(&o, 0, sizeof o);
+        if (k == 1) o.parallel.threads = 3;
+        if (k == 2) {
+            o.parallel.run = io_backwards_runner;
+            o.parallel.host = &calls;
+        }
+        hbl_diag d = {0};
+        CHECKF(hbl_write(path[k], HBL_FMT_MSH41, &s, &o, &d) == HBL_OK, "%s", d.message);
+    }
+    CHECKF(calls >= 2, "the host runner was called %d times (2 batches of pieces)", calls);
+    for (int k = 1; k < 3; k++) {
+        snprintf(cmd, sizeof cmd, "cmp -s '%s' '%s'", path[0], path[k]);
+        CHECKF(system(cmd) == 0, "writer %d: other bytes than the one-thread writer", k);
+    }
+    hbl_soup back;
+    hbl_diag d = {0};
+    CHECKF(hbl_read(path[1], HBL_FMT_AUTO, &back, &d) == HBL_OK, "%s", d.message);
+    CHECK(back.n_points == N && !memcmp(back.xyz, s.xyz, sizeof(double) * 3 * N));
+    hbl_soup_free(&back);
+    free(s.xyz);
+    test_rmdir_rf(dir);
+}
+
 /* Every proper prefix of an MSH file lacks its last $End line: each must fail cleanly. */
 TEST(msh_prefixes_fail)
 {
@@ -599,7 +664,9 @@ TEST(msh_prefixes_fail)
     for (int binary = 0; binary < 2; binary++) {
         char path[4096];
         snprintf(path, sizeof path, "%s/x.msh", dir);
-        hbl_write_options o = {binary, NULL};
+        hbl_write_options o;
+        memset(&o, 0, sizeof o);
+        o.binary = binary;
         CHECK(hbl_write(path, HBL_FMT_MSH41, &s, &o, NULL) == HBL_OK);
         FILE *f = fopen(path, "rb");
         char buf[1 << 16];
@@ -759,6 +826,7 @@ int main(int argc, char **argv)
     RUN(round_trips);
     RUN(round_trips_empty_and_hex_only);
     RUN(write_is_deterministic);
+    RUN(msh41_threads_same_bytes);
     RUN(msh_prefixes_fail);
     RUN(msh41_fixed_closure);
     RUN(untangle_inputs_fixed_vertices);
