@@ -34,7 +34,7 @@ static void main_usage(FILE *f)
             "                          cost, a node of a wide search counting more): the\n"
             "                          budget of the search, the same on any machine, load and\n"
             "                          thread count (wall-clock safety caps: 60 s to a first\n"
-            "                          solution, 15 s after it, a warning if one fires)\n"
+            "                          solution, 30 s after it, a warning if one fires)\n"
             "  --time-init S           wall seconds to a first solution per sub-problem, and\n"
             "  --time-improve S        seconds of improvement after it, instead of the node\n"
             "                          budget (with neither: nodes; with one, the other is 30\n"

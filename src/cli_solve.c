@@ -27,7 +27,7 @@ static void solve_usage(FILE *f)
                "bound= is a lower bound of the optimum (= cost when proved, inf when proved\n"
                "infeasible), so cost - bound is the gap of an unproved result.\n"
                "Defaults: 150000 search nodes (the same result on any machine and load)\n"
-               "under wall-clock safety caps of 60 s to a first solution and 15 s after it;\n"
+               "under wall-clock safety caps of 60 s to a first solution and 30 s after it;\n"
                "--time-init / --time-improve: wall budgets instead (with one given, the other\n"
                "is 30 or 3 s; no node limit unless --nodes), table propagation.\n"
                "A negative time means no limit.\n");

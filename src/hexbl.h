@@ -568,15 +568,18 @@ typedef enum hbl_cp_bound {
 } hbl_cp_bound;
 
 /* The default budget of a search (issue 13: the same result on any machine, load and
- * thread count): HBL_CP_DEFAULT_NODES search nodes (a neighbourhood search charges each
- * small problem its nodes and one per variable), about what the paper's 30 s / 3 s bought
+ * thread count): HBL_CP_DEFAULT_NODES search nodes (a neighbourhood search charges what
+ * it does by its estimated cost, see lns.c), about what the paper's 30 s / 3 s bought
  * on the reference machine on the corpus sub-problems that use their whole budget
  * (docs/SCALING.md has the calibration), under wall-clock safety caps of HBL_CP_CAP_INIT
  * s to the first solution and HBL_CP_CAP_IMPROVE s after it. A search that a cap stopped
- * says so (stopped "time-init" / "time-improve" with max_nodes set by default). */
+ * says so (stopped "time-init" / "time-improve" with max_nodes set by default). The
+ * improvement cap is about 10 times what the widest corpus sub-problems take under the
+ * default budget (2.4 to 3.5 s here): own_lblock_tri's took 9.9 s in the sanitizer build
+ * on a loaded machine, too close to the former 15 s for a cap that must not fire. */
 #define HBL_CP_DEFAULT_NODES 150000LL
 #define HBL_CP_CAP_INIT 60.0
-#define HBL_CP_CAP_IMPROVE 15.0
+#define HBL_CP_CAP_IMPROVE 30.0
 
 /* Zero-initialise, then set what differs from the defaults. */
 typedef struct hbl_cp_options {
