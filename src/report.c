@@ -141,6 +141,18 @@ static double per_10k(double t, int64_t hexes)
     return hexes > 0 ? t * 1e4 / (double)hexes : NAN;
 }
 
+/* The peak over every reading (see json_memory below), -1 if none. */
+static int64_t peak_rss_seen(const hbl_report *r)
+{
+    const int64_t v[] = {r->peak_rss, r->rss_read, r->rss_surface, r->rss_ideal, r->rss_solve,
+                         r->rss_layer, r->rss_validate, r->rss_geometry, r->rss_extrusion,
+                         r->rss_write};
+    int64_t peak = -1;
+    for (int k = 0; k < 10; k++)
+        if (v[k] > peak) peak = v[k];
+    return peak;
+}
+
 static void json_summary(jw *w, const hbl_report *r)
 {
     jw_open(w, "summary", '{');
@@ -183,14 +195,18 @@ static void json_summary(jw *w, const hbl_report *r)
     jw_int(w, "stuck_vertices", r->n_stuck);
     /* (omitted where the system does not tell; like the times, it varies between runs;
      * before "layers", which scripts expect last) */
-    if (r->peak_rss >= 0) jw_int(w, "peak_rss_bytes", r->peak_rss);
-    if (r->peak_rss >= 0 && r->hexes > 0)
-        jw_num(w, "peak_rss_bytes_per_hex", (double)r->peak_rss / (double)r->hexes);
+    int64_t peak = peak_rss_seen(r);
+    if (peak >= 0) jw_int(w, "peak_rss_bytes", peak);
+    if (peak >= 0 && r->hexes > 0)
+        jw_num(w, "peak_rss_bytes_per_hex", (double)peak / (double)r->hexes);
     jw_int(w, "layers", r->layers);
     jw_close(w, '}');
 }
 
-/* Peak RSS when each stage ended (bytes; stages not measured are left out). */
+/* Peak RSS when each stage ended (bytes; stages not measured are left out), as a running
+ * maximum: Linux folds each thread's page counts into the process's lazily, so a later
+ * VmHWM can read some pages lower than an earlier one (24 KB once, after the threaded
+ * writer), and a peak cannot decrease. */
 static void json_memory(jw *w, const hbl_report *r)
 {
     const char *name[] = {"read", "surface", "ideal", "solve", "layer", "validate",
@@ -199,10 +215,16 @@ static void json_memory(jw *w, const hbl_report *r)
                          r->rss_layer, r->rss_validate, r->rss_geometry, r->rss_extrusion,
                          r->rss_write};
     jw_open(w, "peak_rss_after", '{');
-    for (int k = 0; k < 9; k++)
-        if (v[k] >= 0) jw_int(w, name[k], v[k]);
+    int64_t peak = -1;
+    for (int k = 0; k < 9; k++) {
+        if (v[k] < 0) continue;
+        if (v[k] > peak) peak = v[k];
+        jw_int(w, name[k], peak);
+    }
     jw_close(w, '}');
 }
+
+
 
 static void json_stuck(jw *w, const hbl_report *r)
 {

@@ -341,8 +341,10 @@ static inline double hex_energy(const problem *P, const double *x, int64_t h, do
  * (5689 of its 17789 hexes) took 3.7 of its 4.3 s round alone. Each piece writes its
  * hexes' energies and gradients apart; the sums are then made in hex order, the very
  * additions of the plain loop, so E and its gradient are the same bits for any thread
- * count. */
-#define EVAL_PAR_HEXES 2048
+ * count. From 512 hexes (a thread start per evaluation is then under a tenth of it):
+ * mambo_S24's rounds often hold a single cavity of 600 to 1200 hexes (2 threads: 37.1 ->
+ * 34.9 s against 2048). */
+#define EVAL_PAR_HEXES 512
 #define EVAL_PIECE 256
 
 typedef struct eval_job {

@@ -1119,7 +1119,7 @@ TEST(threads_same_sweeps)
 }
 
 /* One problem large enough (the twisted 16^3 grid: its cavities hold 76 % of its 4096
- * hexes, above the 2048 from which a problem's energy is evaluated in pieces on the
+ * hexes, above the 512 from which a problem's energy is evaluated in pieces on the
  * run's threads) untangled with 1 and 3 threads and with the backwards host runner: the
  * positions are the same bit for bit (the pieces' sums are made in hex order), and the
  * runner was called for the evaluations, not only for the sweeps. */
