@@ -7,6 +7,26 @@
 #include "hexbl.h"
 #include "testmesh.h"
 
+/* The arrays as a soup (faces off[0..nf], corners vtx), built into a surface and checked
+ * for self-intersections; the status, and the diag in *d. */
+static hbl_status build_and_check(int64_t np, double *xyz, int64_t nf, int64_t *off,
+                                  int32_t *vtx, const char *name, hbl_diag *d)
+{
+    hbl_soup soup;
+    memset(&soup, 0, sizeof soup);
+    soup.n_points = np;
+    soup.xyz = xyz;
+    soup.n_faces = nf;
+    soup.face_off = off;
+    soup.face_vtx = vtx;
+    memset(d, 0, sizeof *d);
+    hbl_surface s;
+    hbl_status st = hbl_surface_build(&soup, name, &s, d);
+    if (st == HBL_OK) st = hbl_surface_check_self_intersections(&s, name, d);
+    hbl_surface_free(&s);
+    return st;
+}
+
 /* Two axis-aligned cubes [0,1]^3 and [dx, dx+1] x [0.3, 1.3] x [0.2, 1.2] (6 quads each,
  * outward), built and checked; the status, and the diag in *d. */
 static hbl_status two_cubes(double dx, hbl_diag *d)
@@ -27,19 +47,7 @@ static hbl_status two_cubes(double dx, hbl_diag *d)
             for (int k = 0; k < 4; k++) vtx[4 * (6 * c + f) + k] = 8 * c + quads[f][k];
     }
     for (int f = 0; f <= 12; f++) off[f] = 4 * f;
-    hbl_soup soup;
-    memset(&soup, 0, sizeof soup);
-    soup.n_points = 16;
-    soup.xyz = xyz;
-    soup.n_faces = 12;
-    soup.face_off = off;
-    soup.face_vtx = vtx;
-    memset(d, 0, sizeof *d);
-    hbl_surface s;
-    hbl_status st = hbl_surface_build(&soup, "cubes", &s, d);
-    if (st == HBL_OK) st = hbl_surface_check_self_intersections(&s, "cubes", d);
-    hbl_surface_free(&s);
-    return st;
+    return build_and_check(16, xyz, 12, off, vtx, "cubes", d);
 }
 
 TEST(cubes_apart_touching_crossing)
@@ -112,18 +120,7 @@ static hbl_status fan(int m, int cube, const double c[3], double h, hbl_diag *d)
         }
     }
     off[f] = o;
-    hbl_soup soup;
-    memset(&soup, 0, sizeof soup);
-    soup.n_points = np;
-    soup.xyz = xyz;
-    soup.n_faces = nf;
-    soup.face_off = off;
-    soup.face_vtx = vtx;
-    memset(d, 0, sizeof *d);
-    hbl_surface s;
-    hbl_status st = hbl_surface_build(&soup, "fan", &s, d);
-    if (st == HBL_OK) st = hbl_surface_check_self_intersections(&s, "fan", d);
-    hbl_surface_free(&s);
+    hbl_status st = build_and_check(np, xyz, nf, off, vtx, "fan", d);
     free(xyz);
     free(off);
     free(vtx);
@@ -254,18 +251,7 @@ static hbl_status loft(int up, hbl_diag *d)
     off[f++] = o;
     for (int j = 0; j < n; j++) vtx[o++] = (ns - 1) * n + j;
     off[f] = o;
-    hbl_soup soup;
-    memset(&soup, 0, sizeof soup);
-    soup.n_points = ns * n;
-    soup.xyz = xyz;
-    soup.n_faces = f;
-    soup.face_off = off;
-    soup.face_vtx = vtx;
-    memset(d, 0, sizeof *d);
-    hbl_surface s;
-    hbl_status st = hbl_surface_build(&soup, "loft", &s, d);
-    if (st == HBL_OK) st = hbl_surface_check_self_intersections(&s, "loft", d);
-    hbl_surface_free(&s);
+    hbl_status st = build_and_check(ns * n, xyz, f, off, vtx, "loft", d);
     free(xyz);
     free(off);
     free(vtx);
