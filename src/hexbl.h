@@ -902,6 +902,14 @@ typedef struct hbl_untangle_options {
                             than 64 edges) below sj_threshold is no cavity seed when a
                             corner between two fixed edges bounds its scaled Jacobian
                             below 0.01: no motion makes it usable */
+    /* Targets on demand (NULL: none): with ref NULL, target(target_user, h, diag) writes
+     * the diagonal targets of hex h (as ref_diagonal: diag[3 c + k] for edge e_k at corner
+     * c) when a cavity takes the hex in, so that no [24 n_hexes] array is held:
+     * hbl_layer_geometry computes them from the placed positions, 192 bytes per hex off
+     * the peak of its untangling. Called from the cavities' threads (parallel): it may
+     * only read what it shares. */
+    void (*target)(void *user, int64_t hex, double diag[24]);
+    void *target_user;
 } hbl_untangle_options;
 
 void hbl_untangle_default_options(hbl_untangle_options *o);
@@ -938,7 +946,7 @@ typedef struct hbl_untangle_result {
  *       i of the target of edge e_k at corner c (corner edges as in hbl_hex_corner_dets),
  *       each corner's target positively oriented. NULL: a cube of the mean size of the
  *       hexes of each cavity (from their total volume, which the cavity's fixed boundary
- *       determines).
+ *       determines); or hbl_untangle_options.target.
  *  o may be NULL (defaults); r receives what was reached (always filled).
  *
  * Returns HBL_OK only if no hex is left inverted; HBL_ERR_BUDGET if the time limit ended

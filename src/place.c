@@ -1095,87 +1095,92 @@ static int edge_across(int a, int b) { return a - b == 4 || b - a == 4; }
  * gmshbench_submarine (0.014 -> 0.028), down on mambo_S1 (0.022 -> 0.004), S7 (0.018 ->
  * 0.012), S22 (0.032 -> 0.002), more hexes below 0.2 on S1, S7, M6; only at wall corners
  * with sin < 0.5, S1 stayed at 0.004. */
-#define TARGET_CHUNK 4096 /* hexes per task of hex_targets (a split of the input only) */
+#define TARGET_CHUNK 4096 /* hexes per task of target_mean (a split of the input only) */
 
-typedef struct target_task {
+typedef struct edge_task {
     const hbl_layer *l;
-    const double *h_v;
-    double *ref;
-    double mean;
-} target_task;
+    double *longest; /* [n_hexes] */
+} edge_task;
 
-/* Pass 1: each hex's longest edge, parked in its first ref slot (rewritten in pass 2). */
-static void target_edges(void *user, int64_t i)
+static void longest_edges(void *user, int64_t i)
 {
-    target_task *T = user;
+    edge_task *T = user;
     int64_t h1 = (i + 1) * TARGET_CHUNK < T->l->n_hexes ? (i + 1) * TARGET_CHUNK : T->l->n_hexes;
     for (int64_t h = i * TARGET_CHUNK; h < h1; h++) {
         double p[8][3];
         hbli_hex_gather(T->l->xyz, T->l->hex_vtx + 8 * h, p);
-        T->ref[24 * h] = hex_longest_edge((const double(*)[3])p);
+        T->longest[h] = hex_longest_edge((const double(*)[3])p);
     }
 }
 
-static void target_corners(void *user, int64_t i)
+/* The mean longest edge of the hexes at the layer's positions (the size of a collapsed
+ * hex's target), summed in hex order whatever the runner; -1 when out of memory. */
+static double target_mean(const hbl_layer *l, const hbl_parallel *par)
 {
-    target_task *T = user;
-    const hbl_layer *l = T->l;
-    const double *h_v = T->h_v;
-    double *ref = T->ref, mean = T->mean;
-    int64_t h1 = (i + 1) * TARGET_CHUNK < l->n_hexes ? (i + 1) * TARGET_CHUNK : l->n_hexes;
-    for (int64_t h = i * TARGET_CHUNK; h < h1; h++) {
-        double p[8][3];
-        hbli_hex_gather(l->xyz, l->hex_vtx + 8 * h, p);
-        double hmx = hex_longest_edge((const double(*)[3])p);
-        if (!(hmx > 0) || !isfinite(hmx)) hmx = mean;
-        double across = 0; /* longest edge across the layer */
-        for (int c = 0; c < 4; c++) {
-            double e[3];
-            hbli_sub3(p[c + 4], p[c], e);
-            double n = norm3(e);
-            if (n > across && isfinite(n)) across = n;
-        }
-        for (int c = 0; c < 8; c++) {
-            double len[3], mx = 0;
-            for (int k = 0; k < 3; k++) {
-                double e[3];
-                hbli_sub3(p[hbli_hex_corner[c][k + 1]], p[c], e);
-                len[k] = norm3(e);
-                if (len[k] > mx) mx = len[k];
-            }
-            if (!(mx > 0) || !isfinite(mx)) mx = hmx;
-            double *r = ref + 24 * h + 3 * c; /* the diagonal (ref_diagonal) */
-            for (int k = 0; k < 3; k++) {
-                double floor = 0.1 * mx;
-                if (h_v && edge_across(c, hbli_hex_corner[c][k + 1])) {
-                    /* (0 at a fold, where a wedge cap gives h = 0: the corner's floor) */
-                    double thin = fmax(0.1 * across, 0.5 * h_v[l->hex_vtx[8 * h]]);
-                    if (thin > 0 && thin < floor) floor = thin;
-                }
-                r[k] = len[k] > floor ? len[k] : floor;
-            }
-        }
-    }
-}
-
-/* The hexes in chunks through par; the mean edge summed in hex order between the passes. */
-static void hex_targets(const hbl_layer *l, const double *h_v, double *ref,
-                        const hbl_parallel *par)
-{
-    target_task T = {l, h_v, ref, 0};
-    int64_t nch = (l->n_hexes + TARGET_CHUNK - 1) / TARGET_CHUNK;
-    hbli_parallel_for(par, nch, target_edges, &T);
+    double *longest = hbli_malloc((size_t)(l->n_hexes > 0 ? l->n_hexes : 1), sizeof(double));
+    if (!longest) return -1;
+    edge_task T = {l, longest};
+    hbli_parallel_for(par, (l->n_hexes + TARGET_CHUNK - 1) / TARGET_CHUNK, longest_edges, &T);
     double mean = 0;
     int64_t cnt = 0;
-    for (int64_t h = 0; h < l->n_hexes; h++) {
-        double m = ref[24 * h];
-        if (m > 0 && isfinite(m)) {
-            mean += m;
+    for (int64_t h = 0; h < l->n_hexes; h++)
+        if (longest[h] > 0 && isfinite(longest[h])) {
+            mean += longest[h];
             cnt++;
         }
+    free(longest);
+    return cnt ? mean / (double)cnt : 1.0;
+}
+
+/* Where the untangler's targets come from (hbl_untangle_options.target): the positions
+ * when the round's placement ended, kept aside because the untangler moves l->xyz.
+ * Computed for each hex a cavity takes in rather than held for all (192 bytes per hex,
+ * the largest array of the stage's peak; big_mambo_M8_200k: 190 MB). */
+typedef struct target_src {
+    const hbl_layer *l;
+    const double *xyz;     /* placed positions [3 n_nodes] */
+    const double *h_v;     /* thickness per surface vertex, or NULL */
+    double mean;           /* target_mean at those positions */
+    const int64_t *hex_of; /* the untangler's hex k is the layer's hex_of[k]; NULL: k */
+} target_src;
+
+static void hex_target(void *user, int64_t k, double diag[24])
+{
+    const target_src *T = user;
+    const hbl_layer *l = T->l;
+    const double *h_v = T->h_v;
+    int64_t h = T->hex_of ? T->hex_of[k] : k;
+    double p[8][3];
+    hbli_hex_gather(T->xyz, l->hex_vtx + 8 * h, p);
+    double hmx = hex_longest_edge((const double(*)[3])p);
+    if (!(hmx > 0) || !isfinite(hmx)) hmx = T->mean;
+    double across = 0; /* longest edge across the layer */
+    for (int c = 0; c < 4; c++) {
+        double e[3];
+        hbli_sub3(p[c + 4], p[c], e);
+        double n = norm3(e);
+        if (n > across && isfinite(n)) across = n;
     }
-    T.mean = cnt ? mean / (double)cnt : 1.0;
-    hbli_parallel_for(par, nch, target_corners, &T);
+    for (int c = 0; c < 8; c++) {
+        double len[3], mx = 0;
+        for (int k2 = 0; k2 < 3; k2++) {
+            double e[3];
+            hbli_sub3(p[hbli_hex_corner[c][k2 + 1]], p[c], e);
+            len[k2] = norm3(e);
+            if (len[k2] > mx) mx = len[k2];
+        }
+        if (!(mx > 0) || !isfinite(mx)) mx = hmx;
+        double *r = diag + 3 * c;
+        for (int k2 = 0; k2 < 3; k2++) {
+            double floor = 0.1 * mx;
+            if (h_v && edge_across(c, hbli_hex_corner[c][k2 + 1])) {
+                /* (0 at a fold, where a wedge cap gives h = 0: the corner's floor) */
+                double thin = fmax(0.1 * across, 0.5 * h_v[l->hex_vtx[8 * h]]);
+                if (thin > 0 && thin < floor) floor = thin;
+            }
+            r[k2] = len[k2] > floor ? len[k2] : floor;
+        }
+    }
 }
 
 /* Untangler bounds (issue 11: untangling and smoothing keep every inner node within the
@@ -1195,8 +1200,7 @@ static void hex_targets(const hbl_layer *l, const double *h_v, double *ref,
  * Hence hbl_mesh's second pass with 3 only where the first one is poor, keeping the
  * better state. */
 static void node_bounds(const hbl_surface *s, const hbl_layer *l, const double *h,
-                        const double *asked, double f, double f_free, double *anchor,
-                        double *radius)
+                        const double *asked, double f, double f_free, double *radius)
 {
     int64_t ns = (int64_t)s->nv + s->ne + s->nf;
     for (int64_t i = 0; i < l->n_nodes; i++) radius[i] = i < ns ? 0 : HUGE_VAL;
@@ -1207,7 +1211,6 @@ static void node_bounds(const hbl_surface *s, const hbl_layer *l, const double *
             if (node >= ns && rv < radius[node]) radius[node] = rv;
         }
     }
-    memcpy(anchor, l->xyz, (size_t)l->n_nodes * 3 * sizeof(double));
 }
 
 /* ---- overlaps: thinning ---------------------------------------------------------------- */
@@ -1367,28 +1370,28 @@ uint8_t *hbli_flat_fold_vertices(const hbl_surface *s, const double *alpha, int 
 }
 
 /* The layer without the hexes of the vertices in skip (their corner 0), for the untangler:
- * hex corners, targets and fan marks (fan: NULL or [n_hexes]) copied into *hv, *rf and
- * *fm (owned); 0 when none is skipped (the layer's own arrays are used), -1 when out of
- * memory. */
-static int64_t hexes_without(const hbl_layer *l, const double *ref, const uint8_t *skip,
-                             const uint8_t *fan, int32_t **hv, double **rf, uint8_t **fm)
+ * hex corners, layer hex ids and fan marks (fan: NULL or [n_hexes]) copied into *hv, *of
+ * and *fm (owned); 0 when none is skipped (the layer's own arrays are used), -1 when out
+ * of memory. */
+static int64_t hexes_without(const hbl_layer *l, const uint8_t *skip, const uint8_t *fan,
+                             int32_t **hv, int64_t **of, uint8_t **fm)
 {
     *hv = NULL;
-    *rf = NULL;
+    *of = NULL;
     *fm = NULL;
     if (!skip) return 0;
     int64_t n = 0;
     for (int64_t h = 0; h < l->n_hexes; h++) n += !skip[l->hex_vtx[8 * h]];
     if (n == l->n_hexes) return 0;
     *hv = hbli_malloc((size_t)(n > 0 ? n : 1) * 8, sizeof(int32_t));
-    *rf = ref ? hbli_malloc((size_t)(n > 0 ? n : 1) * 24, sizeof(double)) : NULL;
+    *of = hbli_malloc((size_t)(n > 0 ? n : 1), sizeof(int64_t));
     *fm = fan ? hbli_malloc((size_t)(n > 0 ? n : 1), 1) : NULL;
-    if (!*hv || (ref && !*rf) || (fan && !*fm)) {
+    if (!*hv || !*of || (fan && !*fm)) {
         free(*hv);
-        free(*rf);
+        free(*of);
         free(*fm);
         *hv = NULL;
-        *rf = NULL;
+        *of = NULL;
         *fm = NULL;
         return -1;
     }
@@ -1396,7 +1399,7 @@ static int64_t hexes_without(const hbl_layer *l, const double *ref, const uint8_
     for (int64_t h = 0; h < l->n_hexes; h++) {
         if (skip[l->hex_vtx[8 * h]]) continue;
         memcpy(*hv + 8 * k, l->hex_vtx + 8 * h, 8 * sizeof(int32_t));
-        if (ref) memcpy(*rf + 24 * k, ref + 24 * h, 24 * sizeof(double));
+        (*of)[k] = h;
         if (fan) (*fm)[k] = fan[h];
         k++;
     }
@@ -1442,37 +1445,42 @@ static uint8_t *fan_hexes(const hbl_surface *s, const hbl_layer *l, int *oom)
 }
 
 static hbl_status untangle_hexes(hbl_layer *l, const uint8_t *fixed, int64_t nh,
-                                 const int32_t *hv, const double *ref,
-                                 const hbl_untangle_options *uo, int two_phase, hbli_budget *b,
-                                 hbl_untangle_result *r, hbl_diag *d);
-
-/* The untangler on the layer, without the hexes of the vertices in skip (NULL: all). */
-static hbl_status untangle_layer(hbl_layer *l, const uint8_t *fixed, const double *ref,
-                                 const uint8_t *skip, const hbl_untangle_options *uo,
+                                 const int32_t *hv, const hbl_untangle_options *uo,
                                  int two_phase, hbli_budget *b, hbl_untangle_result *r,
-                                 hbl_diag *d)
+                                 hbl_diag *d);
+
+/* The untangler on the layer, without the hexes of the vertices in skip (NULL: all);
+ * uo's targets, if any, are a target_src over the layer's hexes. */
+static hbl_status untangle_layer(hbl_layer *l, const uint8_t *fixed, const uint8_t *skip,
+                                 const hbl_untangle_options *uo, int two_phase,
+                                 hbli_budget *b, hbl_untangle_result *r, hbl_diag *d)
 {
     int32_t *hv;
-    double *rf;
+    int64_t *of;
     uint8_t *fm;
-    int64_t n = hexes_without(l, ref, skip, uo->fan_hexes, &hv, &rf, &fm);
+    int64_t n = hexes_without(l, skip, uo->fan_hexes, &hv, &of, &fm);
     if (n < 0) return hbli_nomem(d, "layer geometry");
     hbl_untangle_options o = *uo;
+    target_src sub;
     if (fm) o.fan_hexes = fm;
-    hbl_status st = n == 0 && !hv ? untangle_hexes(l, fixed, l->n_hexes, l->hex_vtx, ref, &o,
-                                                   two_phase, b, r, d)
-                                  : untangle_hexes(l, fixed, n, hv, rf, &o, two_phase, b, r,
-                                                   d);
+    if (of && o.target) {
+        sub = *(const target_src *)o.target_user;
+        sub.hex_of = of;
+        o.target_user = &sub;
+    }
+    hbl_status st = n == 0 && !hv
+                        ? untangle_hexes(l, fixed, l->n_hexes, l->hex_vtx, &o, two_phase, b, r, d)
+                        : untangle_hexes(l, fixed, n, hv, &o, two_phase, b, r, d);
     free(hv);
-    free(rf);
+    free(of);
     free(fm);
     return st;
 }
 
 static hbl_status untangle_hexes(hbl_layer *l, const uint8_t *fixed, int64_t nh,
-                                 const int32_t *hv, const double *ref,
-                                 const hbl_untangle_options *uo, int two_phase, hbli_budget *bg,
-                                 hbl_untangle_result *r, hbl_diag *d)
+                                 const int32_t *hv, const hbl_untangle_options *uo,
+                                 int two_phase, hbli_budget *bg, hbl_untangle_result *r,
+                                 hbl_diag *d)
 {
     memset(r, 0, sizeof *r);
     hbl_untangle_options a = *uo, b = *uo;
@@ -1483,14 +1491,14 @@ static hbl_status untangle_hexes(hbl_layer *l, const uint8_t *fixed, int64_t nh,
         return HBL_ERR_BUDGET;
     }
     if (!two_phase) {
-        hbl_status s1 = hbl_untangle(l->n_nodes, l->xyz, fixed, nh, hv, ref, &a, r, d);
+        hbl_status s1 = hbl_untangle(l->n_nodes, l->xyz, fixed, nh, hv, NULL, &a, r, d);
         if (bg) bg->work += r->work;
         return s1;
     }
     a.sj_threshold = 0;
     b.max_rounds = 2;
     b.whole_fraction = 1;
-    hbl_status st = hbl_untangle(l->n_nodes, l->xyz, fixed, nh, hv, ref, &a, r, d);
+    hbl_status st = hbl_untangle(l->n_nodes, l->xyz, fixed, nh, hv, NULL, &a, r, d);
     if (bg) bg->work += r->work;
     if (st != HBL_OK) return st;
     if (!budget_limit(&b, bg)) {
@@ -1498,7 +1506,7 @@ static hbl_status untangle_hexes(hbl_layer *l, const uint8_t *fixed, int64_t nh,
         return HBL_OK; /* nothing inverted is left: only the smoothing pass is skipped */
     }
     hbl_untangle_result rb;
-    st = hbl_untangle(l->n_nodes, l->xyz, fixed, nh, hv, ref, &b, &rb, d);
+    st = hbl_untangle(l->n_nodes, l->xyz, fixed, nh, hv, NULL, &b, &rb, d);
     if (bg) bg->work += rb.work;
     r->work += rb.work;
     r->inverted_after = rb.inverted_after;
@@ -1523,9 +1531,9 @@ static int untangle_work(const hbl_layer *l, const uint8_t *fixed, const uint8_t
                          const hbl_untangle_options *uo)
 {
     int32_t *hv;
-    double *rf;
+    int64_t *of;
     uint8_t *fm;
-    int64_t n = hexes_without(l, NULL, skip, uo->fan_hexes, &hv, &rf, &fm);
+    int64_t n = hexes_without(l, skip, uo->fan_hexes, &hv, &of, &fm);
     if (n < 0) return -1;
     /* (phase one's threshold is 0: its seeds are among those of the threshold) */
     double thr = uo->sj_threshold;
@@ -1535,6 +1543,7 @@ static int untangle_work(const hbl_layer *l, const uint8_t *fixed, const uint8_t
                           : hbli_untangle_has_work(l->n_nodes, l->xyz, fixed, n, hv, fm, thr,
                                                    &uo->parallel);
     free(hv);
+    free(of);
     free(fm);
     return w;
 }
@@ -1810,37 +1819,43 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                 st = hbli_nomem(d, "layer geometry");
                 break;
             }
-            double *ref = work ? hbli_malloc((size_t)l->n_hexes * 24, sizeof(double)) : NULL;
-            double *bound_anchor = work && bound_f > 0
-                                       ? hbli_malloc((size_t)l->n_nodes * 3, sizeof(double))
-                                       : NULL;
+            /* the targets from the placed positions, computed per hex when a cavity
+             * takes it in; the same positions anchor the bounds */
+            double *placed =
+                work ? hbli_malloc((size_t)l->n_nodes * 3, sizeof(double)) : NULL;
             double *bound_radius =
                 work && bound_f > 0 ? hbli_malloc((size_t)l->n_nodes, sizeof(double)) : NULL;
-            if (work && (!ref || (bound_f > 0 && (!bound_anchor || !bound_radius)))) {
-                free(ref);
-                free(bound_anchor);
+            double mean = work ? target_mean(l, gp) : 0;
+            if (work && (!placed || mean < 0 || (bound_f > 0 && !bound_radius))) {
+                free(placed);
                 free(bound_radius);
                 st = hbli_nomem(d, "layer geometry");
                 break;
             }
-            if (work) hex_targets(l, h, ref, gp);
+            target_src ts = {l, placed, h, mean, NULL};
+            if (work) {
+                memcpy(placed, l->xyz, (size_t)l->n_nodes * 3 * sizeof(double));
+                uo.target = hex_target;
+                uo.target_user = &ts;
+            }
             if (work && bound_f > 0) {
                 node_bounds(s, l, h, asked, bound_f,
                             o && o->node_bound_free > 0 ? o->node_bound_free : 1,
-                            bound_anchor, bound_radius);
-                uo.anchor = bound_anchor;
+                            bound_radius);
+                uo.anchor = placed;
                 uo.radius = bound_radius;
             }
             hbl_diag ud = {0};
             ud.log = d ? d->log : NULL;
             ud.log_user = d ? d->log_user : NULL;
             int64_t w0 = bud.work;
-            hbl_status us = untangle_layer(l, fixed, ref, folded, &uo, two_phase, &bud,
+            hbl_status us = untangle_layer(l, fixed, folded, &uo, two_phase, &bud,
                                            &r->untangle, &ud);
             w_untangle += bud.work - w0;
-            free(ref);
-            free(bound_anchor);
+            free(placed);
             free(bound_radius);
+            uo.target = NULL;
+            uo.target_user = NULL;
             if (bound_f > 0) uo.anchor = uo.radius = NULL; /* (freed) */
             if (us == HBL_ERR_NOMEM || us == HBL_ERR_USAGE || us == HBL_ERR_INPUT) {
                 if (d && d->status == HBL_OK) *d = ud;

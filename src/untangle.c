@@ -62,6 +62,8 @@ void hbl_untangle_default_options(hbl_untangle_options *o)
     memset(&o->parallel, 0, sizeof o->parallel);
     o->fan_hexes = NULL;
     o->ref_diagonal = 0;
+    o->target = NULL;
+    o->target_user = NULL;
     /* 1e-6: ten times finer than the outer test (outer_ftol); at inner_ftol's 1e-7 the
      * last 11 of 27 L-BFGS iterations on the 262k-hex twisted grid (valid from the
      * harmonic start) gained 5e-6 of E and no min SJ */
@@ -494,6 +496,8 @@ typedef struct mesh {
     const uint8_t *fan;            /* hbl_untangle_options.fan_hexes, or NULL */
     int ref_diag;                  /* hbl_untangle_options.ref_diagonal */
     const hbl_parallel *par;       /* the per-hex sweeps' runner (sweep), or NULL */
+    void (*target)(void *user, int64_t hex, double diag[24]); /* the options' on demand */
+    void *target_user;
 } mesh;
 
 static int is_fixed(const mesh *M, int32_t v) { return M->fixed && M->fixed[v]; }
@@ -729,7 +733,7 @@ int hbli_untangle_has_work(int64_t n_points, const double *xyz, const uint8_t *f
                            double sj_threshold, const hbl_parallel *par)
 {
     mesh M = {n_points, n_hexes, (double *)(uintptr_t)xyz, fixed, hex_vtx, NULL, NULL, NULL,
-              NULL, NULL, fan, 0, par};
+              NULL, NULL, fan, 0, par, NULL, NULL};
     int64_t any = sweep_run(&M, SWEEP_ANY, sj_threshold, NULL, NULL, NULL);
     if (any >= 0) return any > 0;
     for (int64_t h = 0; h < n_hexes; h++)
@@ -821,7 +825,7 @@ nomem:
 static hbl_status problem_targets(const mesh *M, problem *P, hbl_diag *d)
 {
     if (P->nh == 0) return HBL_OK;
-    if (!M->ref) {
+    if (!M->ref && !M->target) {
         double o[3] = {0, 0, 0}, vol = 0, len = 0;
         if (P->nh > 0) memcpy(o, M->xyz + 3 * (int64_t)M->hv[8 * (int64_t)P->hex[0]], sizeof o);
         for (int64_t t = 0; t < P->nh; t++) {
@@ -849,12 +853,15 @@ static hbl_status problem_targets(const mesh *M, problem *P, hbl_diag *d)
     if (!P->sinv || !P->w) return hbli_nomem(d, "untangling targets");
     double vsum = 0;
     int64_t na = 0;
-    for (int64_t t = 0; t < P->nh; t++)
+    for (int64_t t = 0; t < P->nh; t++) {
+        double diag[24];
+        if (M->target) M->target(M->target_user, P->hex[t], diag);
         for (int c = 0; c < 8; c++) {
             double det, full[9];
             const double *rt = full;
-            if (M->ref_diag) { /* the same matrix, zeros off the diagonal */
-                const double *dg = M->ref + 24 * (int64_t)P->hex[t] + 3 * c;
+            if (M->target || M->ref_diag) { /* the same matrix, zeros off the diagonal */
+                const double *dg =
+                    M->target ? diag + 3 * c : M->ref + 24 * (int64_t)P->hex[t] + 3 * c;
                 memset(full, 0, sizeof full);
                 for (int k = 0; k < 3; k++) full[4 * k] = dg[k];
             } else {
@@ -870,6 +877,7 @@ static hbl_status problem_targets(const mesh *M, problem *P, hbl_diag *d)
                 na++;
             }
         }
+    }
     double mean = na ? vsum / (double)na : 1.0;
     for (int64_t i = 0; i < 8 * P->nh; i++) P->w[i] /= mean;
     P->h = cbrt(mean);
@@ -2094,7 +2102,7 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
     if (st != HBL_OK) return st;
 
     mesh M = {n_points, n_hexes, xyz, fixed, hex_vtx, ref, NULL, NULL, o.anchor, o.radius,
-              o.fan_hexes, o.ref_diagonal, &o.parallel};
+              o.fan_hexes, o.ref_diagonal, &o.parallel, ref ? NULL : o.target, o.target_user};
     scratch W = {0};
     double deadline = o.time_limit > 0 ? t0 + o.time_limit : 0;
     W.mark = hbli_calloc((size_t)n_hexes, 1);
@@ -2193,7 +2201,7 @@ double hbli_untangle_energy(int64_t n_points, const double *xyz, const uint8_t *
                             double eps, double theta, double *grad)
 {
     mesh M = {n_points, n_hexes, (double *)(uintptr_t)xyz, fixed, hex_vtx, ref, NULL, NULL,
-              NULL, NULL, NULL, 0, NULL};
+              NULL, NULL, NULL, 0, NULL, NULL, NULL};
     scratch W = {0};
     problem P;
     double E = NAN;

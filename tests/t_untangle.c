@@ -1063,6 +1063,65 @@ TEST(threads_same_result)
     free(ref);
 }
 
+/* Targets on demand (hbl_untangle_options.target, what hbl_layer_geometry uses so that no
+ * [24 n_hexes] array is held) give the positions and figures of the same diagonal targets
+ * given as ref with ref_diagonal, bit for bit, with 1 and 2 threads (the callback is then
+ * called from the cavities' threads); each hex's targets are asked for at least once per
+ * problem that holds it, never for a hex out of range. */
+typedef struct diag_src {
+    const double *diag; /* [24 n_hexes] */
+    int64_t nh;
+    int bad;            /* a hex id out of range was asked for */
+} diag_src;
+
+static void diag_target(void *user, int64_t h, double out[24])
+{
+    diag_src *S = user;
+    if (h < 0 || h >= S->nh) {
+        S->bad = 1; /* (a data race on a flag that must stay 0) */
+        memset(out, 0, 24 * sizeof(double));
+        return;
+    }
+    memcpy(out, S->diag + 24 * h, 24 * sizeof(double));
+}
+
+TEST(target_callback_same_as_array)
+{
+    for (int threads = 1; threads <= 2; threads++) {
+        grid a, b;
+        grid_make(&a, 12);
+        grid_make(&b, 12);
+        grid_perturb(&a, 0.45, 7);
+        grid_perturb(&b, 0.45, 7);
+        CHECK(count_inverted(&a) > 0);
+        double *diag = malloc(sizeof(double) * 24 * (size_t)a.nh);
+        uint64_t seed = 11;
+        for (int64_t i = 0; i < 24 * a.nh; i++) diag[i] = (1 + 0.3 * rng_uniform(&seed)) / 12;
+        hbl_untangle_options o;
+        hbl_untangle_default_options(&o);
+        o.parallel.threads = threads;
+        o.ref_diagonal = 1;
+        hbl_untangle_result ra, rb;
+        hbl_diag d = {0};
+        CHECKF(hbl_untangle(a.np, a.xyz, a.fixed, a.nh, a.hv, diag, &o, &ra, &d) == HBL_OK, "%s",
+               d.message);
+        diag_src S = {diag, b.nh, 0};
+        o.ref_diagonal = 0;
+        o.target = diag_target;
+        o.target_user = &S;
+        CHECKF(hbl_untangle(b.np, b.xyz, b.fixed, b.nh, b.hv, NULL, &o, &rb, &d) == HBL_OK, "%s",
+               d.message);
+        CHECK(!S.bad);
+        CHECKF(memcmp(a.xyz, b.xyz, sizeof(double) * 3 * (size_t)a.np) == 0,
+               "threads %d: the callback's targets moved the vertices differently", threads);
+        CHECK(ra.n_problems == rb.n_problems && ra.evaluations == rb.evaluations &&
+              ra.min_sj_after == rb.min_sj_after && ra.inverted_after == 0);
+        free(diag);
+        grid_free(&a);
+        grid_free(&b);
+    }
+}
+
 /* The sweeps over every hex (seeds, inverted counts, minima, hbli_untangle_has_work) in
  * pieces: on a 24^3 grid (13824 hexes, four pieces) with eight tangles and the low-quality
  * threshold of the smoothing, 1 and 3 threads and the backwards runner give the same
@@ -1190,6 +1249,7 @@ int main(int argc, char **argv)
     RUN(shared_n22_collapse);
     RUN(shared_n22_twist120);
     RUN(threads_same_result);
+    RUN(target_callback_same_as_array);
     RUN(threads_same_sweeps);
     RUN(threads_same_large_problem);
     TEST_MAIN_END();
