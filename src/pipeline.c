@@ -999,6 +999,16 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
     hbli_info(d, 1, "energy (Eq. 4) %.6g, extrusion %.6g (%.1f%% lower), %d edges off n*",
               r->energy, r->energy_extrusion, r->energy_reduction_pct, r->changed_from_nstar);
 
+    /* The comparison needs neither the layer nor the valences (beyond knowing that they
+     * are not the extrusion's own): before the layer exists, its peak is not added on top
+     * of the layer's (big_mambo_M8_200k: 125 MB, the layer itself) */
+    int compare = o->compare_extrusion && !o->no_geometry;
+    int self_compare = compare && all_two(&out->valences);
+    if (compare && !self_compare) {
+        st = compare_extrusion(out, o, d);
+        if (st != HBL_OK) return st;
+    }
+
     t = hbli_now();
     st = hbl_layer_build(s, out->valences.n, &out->ideal, &o->layer, &out->layer, d);
     if (st != HBL_OK) return st;
@@ -1034,19 +1044,14 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
     r->wall_min_sicn = hbli_wall_min_sicn(s, &out->layer);
     r->poor_hexes = hbli_count_poor_hexes(&out->layer, HBL_POOR_SICN);
 
-    if (o->compare_extrusion && !o->no_geometry) {
-        if (all_two(&out->valences)) {
-            /* the layer is the extrusion: its run is this one, no need to redo it */
-            r->compared = 1;
-            r->extrusion_quality = r->quality;
-            r->extrusion_overlaps = r->overlaps;
-            r->extrusion_hexes = r->hexes;
-            r->extrusion_poor_hexes = r->poor_hexes;
-            r->t_extrusion = 0;
-        } else {
-            st = compare_extrusion(out, o, d);
-            if (st != HBL_OK) return st;
-        }
+    if (self_compare) {
+        /* the solved valences are the extrusion's: its run is this one */
+        r->compared = 1;
+        r->extrusion_quality = r->quality;
+        r->extrusion_overlaps = r->overlaps;
+        r->extrusion_hexes = r->hexes;
+        r->extrusion_poor_hexes = r->poor_hexes;
+        r->t_extrusion = 0;
     }
     if (o->layers > 1) {
         st = refine_stage(out, o, d);

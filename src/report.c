@@ -209,10 +209,10 @@ static void json_summary(jw *w, const hbl_report *r)
  * writer), and a peak cannot decrease. */
 static void json_memory(jw *w, const hbl_report *r)
 {
-    const char *name[] = {"read", "surface", "ideal", "solve", "layer", "validate",
-                          "geometry", "extrusion_comparison", "write"};
+    const char *name[] = {"read", "surface", "ideal", "solve", "extrusion_comparison",
+                          "layer", "validate", "geometry", "write"};
     const int64_t v[] = {r->rss_read, r->rss_surface, r->rss_ideal, r->rss_solve,
-                         r->rss_layer, r->rss_validate, r->rss_geometry, r->rss_extrusion,
+                         r->rss_extrusion, r->rss_layer, r->rss_validate, r->rss_geometry,
                          r->rss_write};
     jw_open(w, "peak_rss_after", '{');
     int64_t peak = -1;
