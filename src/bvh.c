@@ -24,17 +24,46 @@
 /* ---- build ---------------------------------------------------------------------------- */
 
 typedef struct builder {
-    const double *lo, *hi; /* the caller's boxes, by item id */
+    const double *lo, *hi; /* the caller's boxes, by item id: lo + stride i, hi + stride i */
     const uint32_t *key;   /* Morton codes by item id (hbli_bvh_build_morton only) */
     int32_t *item;
     hbli_bvh_node *node;
     double *ibox; /* [6 n] boxes in leaf order */
     int32_t n_nodes;
+    int in_place; /* the *_boxes builds: ibox is the caller's box array, put into leaf
+                     order in place (permute_to_slots), not filled at the leaves */
+    int64_t stride;
 } builder;
+
+/* The boxes by item id, box[6 i .. 6 i + 5], into leaf order where they are (slot j takes
+ * the box of item[j]), cycle by cycle: the *_boxes builds hold the boxes once. 0, or -1
+ * out of memory (box unchanged). */
+static int permute_to_slots(double *box, const int32_t *item, int32_t n)
+{
+    uint8_t *done = hbli_calloc((size_t)(n > 0 ? n : 1), 1);
+    if (!done) return -1;
+    for (int32_t s0 = 0; s0 < n; s0++) {
+        if (done[s0]) continue;
+        double first[6];
+        memcpy(first, box + 6 * (int64_t)s0, sizeof first);
+        for (int32_t j = s0;;) {
+            done[j] = 1;
+            int32_t k = item[j];
+            if (k == s0) {
+                memcpy(box + 6 * (int64_t)j, first, sizeof first);
+                break;
+            }
+            memcpy(box + 6 * (int64_t)j, box + 6 * (int64_t)k, sizeof first);
+            j = k;
+        }
+    }
+    free(done);
+    return 0;
+}
 
 static double centre(const builder *B, int32_t it, int axis)
 {
-    return B->lo[3 * (int64_t)it + axis] + B->hi[3 * (int64_t)it + axis];
+    return B->lo[B->stride * it + axis] + B->hi[B->stride * it + axis];
 }
 
 /* Order of items a, b along axis: by box centre, then by id (a strict total order). */
@@ -82,7 +111,7 @@ static void node_box(const builder *B, const int32_t *v, int32_t n, hbli_bvh_nod
         nd->hi[c] = chi[c] = -HUGE_VAL;
     }
     for (int32_t i = 0; i < n; i++) {
-        int64_t o = 3 * (int64_t)v[i];
+        int64_t o = B->stride * v[i];
         /* plain comparisons, not fmin/fmax: the boxes are finite (checked), and the
          * library calls were half of the build time */
         for (int c = 0; c < 3; c++) {
@@ -133,7 +162,7 @@ static int32_t build_one(builder *B, int32_t at, int32_t first, int32_t n, int32
     if (n <= LEAF_MAX) {
         nd->first = first;
         nd->count = n;
-        for (int32_t i = 0; i < n; i++) {
+        for (int32_t i = 0; i < n && !B->in_place; i++) {
             int64_t o = 3 * (int64_t)B->item[first + i], q = 6 * ((int64_t)first + i);
             for (int c = 0; c < 3; c++) {
                 B->ibox[q + c] = B->lo[o + c];
@@ -230,32 +259,62 @@ hbl_status hbli_bvh_build(hbli_bvh *b, int32_t n, const double *lo, const double
     return hbli_bvh_build_parallel(b, n, lo, hi, NULL, d);
 }
 
-hbl_status hbli_bvh_build_parallel(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
-                                   const hbl_parallel *par, hbl_diag *d)
+/* Boxes lo + stride i, hi + stride i; box: NULL, or the caller's [6 n] interleaved
+ * boxes (lo = box, hi = box + 3, stride 6), which become the tree's ibox (freed on
+ * failure). */
+static hbl_status median_build(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
+                               int64_t stride, double *box, const hbl_parallel *par,
+                               hbl_diag *d)
 {
     memset(b, 0, sizeof *b);
-    if (n < 0 || (n > 0 && (!lo || !hi)))
+    if (n < 0 || (n > 0 && (!lo || !hi))) {
+        free(box);
         return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0, "hbli_bvh_build: bad boxes");
-    for (int64_t i = 0; i < 3 * (int64_t)n; i++)
-        if (!isfinite(lo[i]) || !isfinite(hi[i]) || lo[i] > hi[i])
-            return hbli_fail(d, HBL_ERR_INPUT, "non-finite", 0, i / 3 + 1,
-                             "element %lld has a non-finite or empty bounding box",
-                             (long long)(i / 3 + 1));
+    }
+    for (int64_t i = 0; i < n; i++)
+        for (int c = 0; c < 3; c++) {
+            double l = lo[stride * i + c], h = hi[stride * i + c];
+            if (!isfinite(l) || !isfinite(h) || l > h) {
+                free(box);
+                return hbli_fail(d, HBL_ERR_INPUT, "non-finite", 0, i + 1,
+                                 "element %lld has a non-finite or empty bounding box",
+                                 (long long)(i + 1));
+            }
+        }
     b->n_items = n;
-    if (n == 0) return HBL_OK;
+    if (n == 0) {
+        free(box);
+        return HBL_OK;
+    }
     b->item = hbli_malloc((size_t)n, sizeof(int32_t));
     b->node = hbli_malloc(2 * (size_t)n, sizeof(hbli_bvh_node));
-    b->ibox = hbli_malloc(6 * (size_t)n, sizeof(double));
+    b->ibox = box ? box : hbli_malloc(6 * (size_t)n, sizeof(double));
     if (!b->item || !b->node || !b->ibox) {
         hbli_bvh_free(b);
         return hbli_nomem(d, "bounding-volume hierarchy");
     }
     for (int32_t i = 0; i < n; i++) b->item[i] = i;
-    builder B = {lo, hi, NULL, b->item, b->node, b->ibox, 1};
+    builder B = {lo, hi, NULL, b->item, b->node, b->ibox, 1, box != NULL, stride};
     if (!hbli_parallel_active(par) || n < BUILD_PAR_MIN || build_parallel(&B, n, par))
         build_node(&B, 0, 0, n, 1);
     b->n_nodes = 1 + nodes_below(n);
+    if (box && permute_to_slots(box, b->item, n)) {
+        hbli_bvh_free(b);
+        return hbli_nomem(d, "bounding-volume hierarchy");
+    }
     return HBL_OK;
+}
+
+hbl_status hbli_bvh_build_parallel(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
+                                   const hbl_parallel *par, hbl_diag *d)
+{
+    return median_build(b, n, lo, hi, 3, NULL, par, d);
+}
+
+hbl_status hbli_bvh_build_boxes(hbli_bvh *b, int32_t n, double *box, const hbl_parallel *par,
+                                hbl_diag *d)
+{
+    return median_build(b, n, box, box ? box + 3 : NULL, 6, box, par, d);
 }
 
 /* ---- build along a space-filling curve --------------------------------------------------- */
@@ -285,7 +344,8 @@ static void morton_node(builder *B, int32_t at, int32_t first, int32_t n)
         for (int32_t i = 0; i < n; i++) {
             int64_t o = 3 * (int64_t)B->item[first + i], q = 6 * ((int64_t)first + i);
             for (int c = 0; c < 3; c++) {
-                double l = B->lo[o + c], h = B->hi[o + c];
+                double l = B->in_place ? B->ibox[q + c] : B->lo[o + c];
+                double h = B->in_place ? B->ibox[q + 3 + c] : B->hi[o + c];
                 B->ibox[q + c] = l;
                 B->ibox[q + 3 + c] = h;
                 if (l < nd->lo[c]) nd->lo[c] = l;
@@ -322,28 +382,38 @@ static void morton_node(builder *B, int32_t at, int32_t first, int32_t n)
     }
 }
 
-hbl_status hbli_bvh_build_morton(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
-                                 hbl_diag *d)
+/* Boxes lo + stride i, hi + stride i; box: NULL, or the caller's [6 n] interleaved
+ * boxes (lo = box, hi = box + 3, stride 6), which become the tree's ibox. */
+static hbl_status morton_build(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
+                               int64_t stride, double *box, hbl_diag *d)
 {
     memset(b, 0, sizeof *b);
-    if (n < 0 || (n > 0 && (!lo || !hi)))
+    if (n < 0 || (n > 0 && (!lo || !hi))) {
+        free(box);
         return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0, "hbli_bvh_build: bad boxes");
-    double glo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, ghi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
-    for (int64_t i = 0; i < 3 * (int64_t)n; i++) {
-        if (!isfinite(lo[i]) || !isfinite(hi[i]) || lo[i] > hi[i])
-            return hbli_fail(d, HBL_ERR_INPUT, "non-finite", 0, i / 3 + 1,
-                             "element %lld has a non-finite or empty bounding box",
-                             (long long)(i / 3 + 1));
-        int c = (int)(i % 3);
-        double x = 0.5 * lo[i] + 0.5 * hi[i];
-        if (x < glo[c]) glo[c] = x;
-        if (x > ghi[c]) ghi[c] = x;
     }
+    double glo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, ghi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    for (int64_t i = 0; i < n; i++)
+        for (int c = 0; c < 3; c++) {
+            double l = lo[stride * i + c], h = hi[stride * i + c];
+            if (!isfinite(l) || !isfinite(h) || l > h) {
+                free(box);
+                return hbli_fail(d, HBL_ERR_INPUT, "non-finite", 0, i + 1,
+                                 "element %lld has a non-finite or empty bounding box",
+                                 (long long)(i + 1));
+            }
+            double x = 0.5 * l + 0.5 * h;
+            if (x < glo[c]) glo[c] = x;
+            if (x > ghi[c]) ghi[c] = x;
+        }
     b->n_items = n;
-    if (n == 0) return HBL_OK;
+    if (n == 0) {
+        free(box);
+        return HBL_OK;
+    }
     b->item = hbli_malloc((size_t)n, sizeof(int32_t));
     b->node = hbli_malloc(2 * (size_t)n, sizeof(hbli_bvh_node));
-    b->ibox = hbli_malloc(6 * (size_t)n, sizeof(double));
+    b->ibox = box ? box : hbli_malloc(6 * (size_t)n, sizeof(double));
     uint32_t *key = hbli_malloc((size_t)n, sizeof(uint32_t));
     int32_t *tmp = hbli_malloc((size_t)n, sizeof(int32_t));
     if (!b->item || !b->node || !b->ibox || !key || !tmp) {
@@ -358,7 +428,7 @@ hbl_status hbli_bvh_build_morton(hbli_bvh *b, int32_t n, const double *lo, const
     for (int32_t i = 0; i < n; i++) {
         uint32_t code = 0;
         for (int c = 0; c < 3; c++) {
-            double x = (0.5 * lo[3 * (int64_t)i + c] + 0.5 * hi[3 * (int64_t)i + c] - glo[c]) *
+            double x = (0.5 * lo[stride * i + c] + 0.5 * hi[stride * i + c] - glo[c]) *
                        scale[c];
             uint32_t q = x <= 0 ? 0 : x >= 1023 ? 1023 : (uint32_t)x;
             code |= spread3(q) << c;
@@ -377,11 +447,28 @@ hbl_status hbli_bvh_build_morton(hbli_bvh *b, int32_t n, const double *lo, const
         memcpy(b->item, tmp, (size_t)n * sizeof(int32_t));
     }
     free(tmp);
-    builder B = {lo, hi, key, b->item, b->node, b->ibox, 1};
+    if (box && permute_to_slots(box, b->item, n)) {
+        free(key);
+        hbli_bvh_free(b);
+        return hbli_nomem(d, "bounding-volume hierarchy");
+    }
+    builder B = {box ? NULL : lo, box ? NULL : hi, key, b->item, b->node, b->ibox, 1,
+                 box != NULL, 3};
     morton_node(&B, 0, 0, n);
     free(key);
     b->n_nodes = B.n_nodes;
     return HBL_OK;
+}
+
+hbl_status hbli_bvh_build_morton(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
+                                 hbl_diag *d)
+{
+    return morton_build(b, n, lo, hi, 3, NULL, d);
+}
+
+hbl_status hbli_bvh_build_morton_boxes(hbli_bvh *b, int32_t n, double *box, hbl_diag *d)
+{
+    return morton_build(b, n, box, box ? box + 3 : NULL, 6, box, d);
 }
 
 void hbli_bvh_free(hbli_bvh *b)

@@ -506,6 +506,11 @@ hbl_status hbli_bvh_build(hbli_bvh *b, int32_t n, const double *lo, const double
  * top levels a level at a time, the subtrees below them as tasks. */
 hbl_status hbli_bvh_build_parallel(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
                                    const hbl_parallel *par, hbl_diag *d);
+/* The same tree over the interleaved boxes box[6 i .. 6 i + 5] (lo then hi), which the
+ * tree takes (in every case: freed on failure, by hbli_bvh_free after) and puts into leaf
+ * order in place, so that the boxes are not held twice while it is built. */
+hbl_status hbli_bvh_build_boxes(hbli_bvh *b, int32_t n, double *box, const hbl_parallel *par,
+                                hbl_diag *d);
 /* The same tree layout built faster, for one-shot queries (the self-intersection test):
  * items sorted along a Morton curve of their box centres (ties by id), split where the
  * highest differing bit of the codes changes (octree cell boundaries; by rank on ties),
@@ -513,6 +518,8 @@ hbl_status hbli_bvh_build_parallel(hbli_bvh *b, int32_t n, const double *lo, con
  * median splits, and another (still deterministic) traversal order. */
 hbl_status hbli_bvh_build_morton(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
                                  hbl_diag *d);
+/* The same tree over interleaved boxes taken by the tree, as hbli_bvh_build_boxes. */
+hbl_status hbli_bvh_build_morton_boxes(hbli_bvh *b, int32_t n, double *box, hbl_diag *d);
 void hbli_bvh_free(hbli_bvh *b);
 /* Every pair i < j of items whose closed boxes overlap, each reported once to pair(user,
  * i, j) in a deterministic order; a non-zero return stops the walk and is returned. */

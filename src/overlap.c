@@ -282,11 +282,9 @@ static hbl_status quad_tree(const double *xyz, int64_t n, const int32_t *v,
                             const hbl_parallel *par, hbli_bvh *t, hbl_diag *d)
 {
     memset(t, 0, sizeof *t);
-    double *lo = hbli_malloc((size_t)n * 3, sizeof(double));
-    double *hi = hbli_malloc((size_t)n * 3, sizeof(double));
-    hbl_status st = HBL_OK;
-    if (!lo || !hi) st = hbli_nomem(d, "quad boxes");
-    for (int64_t q = 0; st == HBL_OK && q < n; q++)
+    double *box = hbli_malloc((size_t)(n > 0 ? n : 1) * 6, sizeof(double));
+    if (!box) return hbli_nomem(d, "quad boxes");
+    for (int64_t q = 0; q < n; q++)
         for (int c = 0; c < 3; c++) {
             double a = INFINITY, b = -INFINITY;
             for (int k = 0; k < 4; k++) {
@@ -294,13 +292,10 @@ static hbl_status quad_tree(const double *xyz, int64_t n, const int32_t *v,
                 a = x < a ? x : a;
                 b = x > b ? x : b;
             }
-            lo[3 * q + c] = a;
-            hi[3 * q + c] = b;
+            box[6 * q + c] = a;
+            box[6 * q + 3 + c] = b;
         }
-    if (st == HBL_OK) st = hbli_bvh_build_parallel(t, (int32_t)n, lo, hi, par, d);
-    free(lo);
-    free(hi);
-    return st;
+    return hbli_bvh_build_boxes(t, (int32_t)n, box, par, d); /* (takes box) */
 }
 
 /* Bounding box of the n corners v[0..n-1] (node ids into xyz). */
@@ -1573,8 +1568,17 @@ typedef struct piece_task {
     const hbl_layer *l;
     piece_set *P;
     int64_t *off; /* [n_wall + 1]: pieces before quad q (counts first) */
-    double *lo, *hi;
+    double *box;  /* [6 pieces]: lo then hi of each (the tree takes it) */
 } piece_task;
+
+/* k boxes lo[3 j], hi[3 j] to box[6 j], box[6 j + 3]. */
+static void interleave_boxes(int k, const double *lo, const double *hi, double *box)
+{
+    for (int j = 0; j < k; j++) {
+        memcpy(box + 6 * j, lo + 3 * j, 3 * sizeof(double));
+        memcpy(box + 6 * j + 3, hi + 3 * j, 3 * sizeof(double));
+    }
+}
 
 static void piece_counts(void *user, int64_t i)
 {
@@ -1593,13 +1597,16 @@ static void piece_fill(void *user, int64_t i)
     int64_t q1 = (i + 1) * QUERY_CHUNK < l->n_wall ? (i + 1) * QUERY_CHUNK : l->n_wall;
     for (int64_t q = i * QUERY_CHUNK; q < q1; q++) {
         int64_t at = T->off[q];
+        double lo[3 * PIECES_MAX], hi[3 * PIECES_MAX];
         if (T->off[q + 1] - at == 1) {
-            quad_piece(l, q, T->lo + 3 * at, T->hi + 3 * at);
+            quad_piece(l, q, lo, hi);
+            interleave_boxes(1, lo, hi, T->box + 6 * at);
             T->P->tri[at] = (int32_t)(-1 - q);
             continue;
         }
         for (int i2 = 0; i2 < 2; i2++) {
-            int k = tri_pieces(l, 2 * q + i2, T->lo + 3 * at, T->hi + 3 * at);
+            int k = tri_pieces(l, 2 * q + i2, lo, hi);
+            interleave_boxes(k, lo, hi, T->box + 6 * at);
             for (int j = 0; j < k; j++) T->P->tri[at + j] = (int32_t)(2 * q + i2);
             at += k;
         }
@@ -1611,7 +1618,7 @@ static hbl_status piece_set_build(const hbl_layer *l, const hbl_parallel *par, p
 {
     memset(P, 0, sizeof *P);
     int64_t nch = (l->n_wall + QUERY_CHUNK - 1) / QUERY_CHUNK;
-    piece_task T = {l, P, hbli_malloc((size_t)l->n_wall + 1, sizeof(int64_t)), NULL, NULL};
+    piece_task T = {l, P, hbli_malloc((size_t)l->n_wall + 1, sizeof(int64_t)), NULL};
     if (!T.off) return hbli_nomem(d, "wall pieces");
     T.off[0] = 0;
     hbli_parallel_for(par, nch, piece_counts, &T);
@@ -1622,20 +1629,17 @@ static hbl_status piece_set_build(const hbl_layer *l, const hbl_parallel *par, p
         return hbli_nomem(d, "wall pieces");
     }
     size_t nz = (size_t)(np > 0 ? np : 1);
-    T.lo = hbli_malloc(nz * 3, sizeof(double));
-    T.hi = hbli_malloc(nz * 3, sizeof(double));
+    T.box = hbli_malloc(nz * 6, sizeof(double));
     P->tri = hbli_malloc(nz, sizeof(int32_t));
     hbl_status st = HBL_OK;
-    if (!T.lo || !T.hi || !P->tri) st = hbli_nomem(d, "wall pieces");
+    if (!T.box || !P->tri) st = hbli_nomem(d, "wall pieces");
     if (st == HBL_OK) {
         hbli_parallel_for(par, nch, piece_fill, &T);
         P->n = np;
     }
-    if (st == HBL_OK && P->n > 0)
-        st = hbli_bvh_build_morton(&P->tree, (int32_t)P->n, T.lo, T.hi, d);
-    free(T.lo);
-    free(T.hi);
-    free(T.off);
+    free(T.off); /* (before the tree: it is not needed there) */
+    if (st == HBL_OK && P->n > 0) st = hbli_bvh_build_morton_boxes(&P->tree, (int32_t)P->n, T.box, d);
+    else free(T.box);
     return st;
 }
 

@@ -186,6 +186,56 @@ TEST(parallel_build_same_tree)
     CHECK(calls > 2);
 }
 
+/* The builds that take interleaved boxes and put them into leaf order in place give the
+ * trees of the builds from lo, hi bit for bit (nodes, leaf order, boxes), median split
+ * (plain and through a parallel runner) and Morton alike; a bad box is refused the same
+ * way (and the taken array freed: the sanitizer build would report a leak). */
+TEST(boxes_build_same_tree)
+{
+    const int32_t sizes[] = {1, 5, 4097, 40000};
+    for (size_t s = 0; s < sizeof sizes / sizeof *sizes; s++) {
+        int32_t n = sizes[s];
+        double *lo = malloc(3 * (size_t)n * sizeof(double));
+        double *hi = malloc(3 * (size_t)n * sizeof(double));
+        random_boxes(n, lo, hi);
+        for (int morton = 0; morton < 2; morton++)
+            for (int threads = 1; threads <= 2; threads++) {
+                if (morton && threads == 2) continue;
+                hbl_parallel par = {threads, NULL, NULL};
+                double *box = malloc(6 * (size_t)n * sizeof(double));
+                for (int64_t i = 0; i < n; i++) {
+                    memcpy(box + 6 * i, lo + 3 * i, 3 * sizeof(double));
+                    memcpy(box + 6 * i + 3, hi + 3 * i, 3 * sizeof(double));
+                }
+                hbli_bvh b0, b;
+                CHECK((morton ? hbli_bvh_build_morton(&b0, n, lo, hi, NULL)
+                              : hbli_bvh_build(&b0, n, lo, hi, NULL)) == HBL_OK);
+                CHECK((morton ? hbli_bvh_build_morton_boxes(&b, n, box, NULL)
+                              : hbli_bvh_build_boxes(&b, n, box, &par, NULL)) == HBL_OK);
+                CHECKF(b.n_nodes == b0.n_nodes &&
+                           !memcmp(b.node, b0.node, (size_t)b.n_nodes * sizeof *b.node) &&
+                           !memcmp(b.item, b0.item, (size_t)n * sizeof *b.item) &&
+                           !memcmp(b.ibox, b0.ibox, 6 * (size_t)n * sizeof *b.ibox),
+                       "n=%d morton %d threads %d: another tree", n, morton, threads);
+                hbli_bvh_free(&b);
+                hbli_bvh_free(&b0);
+            }
+        free(lo);
+        free(hi);
+    }
+    for (int morton = 0; morton < 2; morton++) {
+        double *box = calloc(12, sizeof(double));
+        box[6 + 1] = NAN;
+        hbli_bvh b;
+        hbl_diag d;
+        memset(&d, 0, sizeof d);
+        CHECK((morton ? hbli_bvh_build_morton_boxes(&b, 2, box, &d)
+                      : hbli_bvh_build_boxes(&b, 2, box, NULL, &d)) == HBL_ERR_INPUT);
+        CHECKF(strstr(d.message, "element 2") != NULL, "message: %s", d.message);
+        hbli_bvh_free(&b);
+    }
+}
+
 TEST(equal_boxes_all_pair)
 {
     /* 50 identical boxes (the median split cannot separate them): every pair, once */
@@ -360,6 +410,7 @@ int main(int argc, char **argv)
     RUN(self_pairs_match_brute_force);
     RUN(pair_jobs_same_walk);
     RUN(parallel_build_same_tree);
+    RUN(boxes_build_same_tree);
     RUN(equal_boxes_all_pair);
     RUN(bad_boxes_refused);
     RUN(box_query_matches_brute_force);
