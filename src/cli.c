@@ -13,6 +13,9 @@
 #include <stdio.h>
 #include <string.h>
 #include <sys/stat.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 typedef struct subcommand {
     const char *name;
@@ -48,8 +51,23 @@ static void usage(FILE *f)
                "inverted hexes, overlaps or inner nodes outside the volume left\n");
 }
 
+/* glibc serves an allocation below its mmap threshold from the heap, where freed memory
+ * mostly stays with the process, and raises that threshold up to 32 MB after each large
+ * free: the stages allocate and free arrays of a few MB per round, so the resident set
+ * grew past what was live (big_mambo_M8_200k: 387 MB peak, 362 MB with this). A fixed
+ * 4 MB threshold gives such arrays back when they are freed; 1 MB did as well on memory
+ * but cost gmshbench_crankshaft's geometry 8 % in page faults, 4 MB nothing measurable.
+ * The command's choice: the library leaves the allocator alone. */
+static void tune_allocator(void)
+{
+#if defined(__GLIBC__) && defined(M_MMAP_THRESHOLD)
+    mallopt(M_MMAP_THRESHOLD, 4 << 20);
+#endif
+}
+
 int main(int argc, char **argv)
 {
+    tune_allocator();
     if (argc < 2) {
         usage(stderr);
         return HBL_EXIT_USAGE;

@@ -375,8 +375,7 @@ static int run_main(main_args *a)
         fprintf(stderr, "Info    : read %s: %lld points, %lld faces, %.3f s\n", a->in,
                 (long long)soup.n_points, (long long)soup.n_faces, t_read);
     hbl_mesh_result res;
-    hbl_status st = hbl_mesh_soup(&soup, a->in, &a->opt, &res, &d);
-    hbl_soup_free(&soup);
+    hbl_status st = hbl_mesh_soup_take(&soup, a->in, &a->opt, &res, &d);
     if (st != HBL_OK) {
         rc = hbl_cli_report(&d);
         hbl_mesh_result_free(&res);

@@ -1464,6 +1464,11 @@ typedef struct hbl_mesh_result {
  */
 hbl_status hbl_mesh_soup(const hbl_soup *soup, const char *name, const hbl_mesh_options *opts,
                          hbl_mesh_result *out, hbl_diag *d);
+/* The same, taking the soup: it is freed (hbl_soup_free) as soon as the surface is built,
+ * so that the input is not held through the run (the hexbl command: 16 MB of
+ * big_mambo_M8_200k's 400 MB peak), and in every case before this returns. */
+hbl_status hbl_mesh_soup_take(hbl_soup *soup, const char *name, const hbl_mesh_options *opts,
+                              hbl_mesh_result *out, hbl_diag *d);
 /* The same on the caller's arrays (not copied, not kept): n_points points xyz[3 n_points],
  * n_faces faces of any size, corners of face f at face_vtx[face_off[f] .. face_off[f+1])
  * (0-based), face_tag [n_faces] CAD surface ids or NULL (all 0). */

@@ -1062,8 +1062,9 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
     return HBL_OK;
 }
 
-hbl_status hbl_mesh_soup(const hbl_soup *soup, const char *name, const hbl_mesh_options *opts,
-                         hbl_mesh_result *out, hbl_diag *d)
+/* take: NULL, or soup itself, freed once the surface is built (hbl_mesh_soup_take) */
+static hbl_status mesh_soup(const hbl_soup *soup, hbl_soup *take, const char *name,
+                            const hbl_mesh_options *opts, hbl_mesh_result *out, hbl_diag *d)
 {
     if (!out) return hbli_fail(d, HBL_ERR_USAGE, "usage", 0, 0, "hbl_mesh_soup: out is NULL");
     memset(out, 0, sizeof *out);
@@ -1111,6 +1112,7 @@ hbl_status hbl_mesh_soup(const hbl_soup *soup, const char *name, const hbl_mesh_
     int64_t warnings0 = d ? d->n_warnings : 0;
     double t0 = hbli_now(), c0 = cpu_now();
     hbl_status st = hbl_surface_build(soup, name, &out->surface, d);
+    hbl_soup_free(take); /* the surface has what the rest needs */
     if (st == HBL_OK && !o->allow_self_intersections) {
         out->crossing_face = hbli_calloc((size_t)out->surface.nf + 1, 1);
         st = out->crossing_face
@@ -1139,6 +1141,20 @@ hbl_status hbl_mesh_soup(const hbl_soup *soup, const char *name, const hbl_mesh_
     r->t_total = hbli_now() - t0;
     r->cpu_total = cpu_now() - c0;
     r->warnings = (d ? d->n_warnings : 0) - warnings0;
+    return st;
+}
+
+hbl_status hbl_mesh_soup(const hbl_soup *soup, const char *name, const hbl_mesh_options *opts,
+                         hbl_mesh_result *out, hbl_diag *d)
+{
+    return mesh_soup(soup, NULL, name, opts, out, d);
+}
+
+hbl_status hbl_mesh_soup_take(hbl_soup *soup, const char *name, const hbl_mesh_options *opts,
+                              hbl_mesh_result *out, hbl_diag *d)
+{
+    hbl_status st = mesh_soup(soup, soup, name, opts, out, d);
+    hbl_soup_free(soup); /* (already done unless the options were refused) */
     return st;
 }
 

@@ -348,6 +348,36 @@ TEST(corpus_cylinder)
     hbl_soup_free(&s);
 }
 
+/* hbl_mesh_soup_take gives the layer and figures of hbl_mesh_soup and frees the soup
+ * (every field NULL after: the sanitizer build reports a leak or a double free), also
+ * when the options are refused before the surface is built. */
+TEST(soup_take_same_layer)
+{
+    hbl_soup s, t;
+    tm_lblock(&s, 2);
+    tm_lblock(&t, 2);
+    hbl_mesh_result a, b;
+    hbl_diag d;
+    memset(&d, 0, sizeof d);
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.compare_extrusion = 1;
+    CHECKF(hbl_mesh_soup(&s, "lblock", &o, &a, &d) == HBL_OK, "%s", d.message);
+    CHECKF(hbl_mesh_soup_take(&t, "lblock", &o, &b, &d) == HBL_OK, "%s", d.message);
+    CHECK(!t.xyz && !t.face_off && !t.face_vtx && !t.face_tag && t.n_points == 0);
+    CHECK(a.layer.n_nodes == b.layer.n_nodes && a.layer.n_hexes == b.layer.n_hexes);
+    CHECK(!memcmp(a.layer.xyz, b.layer.xyz, (size_t)a.layer.n_nodes * 3 * sizeof(double)));
+    CHECK(!memcmp(a.layer.hex_vtx, b.layer.hex_vtx, (size_t)a.layer.n_hexes * 8 * sizeof(int32_t)));
+    CHECK(a.report.energy == b.report.energy && a.report.compared && b.report.compared &&
+          a.report.extrusion_quality.min_sicn == b.report.extrusion_quality.min_sicn);
+    hbl_mesh_result_free(&a);
+    hbl_mesh_result_free(&b);
+    o.layers = -1; /* refused before the surface */
+    CHECK(hbl_mesh_soup_take(&s, "lblock", &o, &b, NULL) == HBL_ERR_USAGE);
+    CHECK(!s.xyz && !s.face_off);
+    hbl_mesh_result_free(&b);
+}
+
 TEST(extrude_and_determinism)
 {
     hbl_soup c;
@@ -1180,6 +1210,7 @@ int main(int argc, char **argv)
     RUN(pyramid_fig10);
     RUN(lblock);
     RUN(corpus_cylinder);
+    RUN(soup_take_same_layer);
     RUN(extrude_and_determinism);
     RUN(repaired_and_small_inputs);
     RUN(subproblem_hook_and_budgets);
