@@ -1112,6 +1112,9 @@ typedef struct hbl_geometry_result {
                                    depends on the machine) */
     int shortened;              /* 1: short_share cut the budget (options short_fraction) */
     int best_round;             /* round (1-based) whose positions are returned */
+    int untangled_rounds;       /* rounds in which some hex needed the untangler (0: it
+                                   moved nothing, and its options, bounds included, did
+                                   not matter) */
     double *scale;              /* [nv] owned: the factor on H_v of the returned positions
                                    (1 = as asked, halved by each thinning) */
 } hbl_geometry_result;

@@ -314,6 +314,11 @@ static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
     if (g->budget_hit || go->no_untangle || go->node_bound < 0 || go->node_bound_free > 0 ||
         !(g->quality.min_sicn < LOOSE_PASS_BELOW_SICN))
         return HBL_OK;
+    /* an untangler that had nothing to do in any round never met its bounds: the pass
+     * would repeat the first one step for step (a cone whose apex has valence 2000: every
+     * poor hex is a fan hex no motion can improve, and the pass doubled the geometry's
+     * 0.7 s) */
+    if (g->untangled_rounds == 0) return HBL_OK;
     hbl_geometry_options loose = *go;
     loose.node_bound_free = LOOSE_PASS_FREE_FACTOR;
     /* not on the largest layers: on big_mambo_M8_200k (10^6 hexes, 45 s a pass on a

@@ -1819,6 +1819,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                 st = hbli_nomem(d, "layer geometry");
                 break;
             }
+            r->untangled_rounds += work;
             /* the targets from the placed positions, computed per hex when a cavity
              * takes it in; the same positions anchor the bounds */
             double *placed =

@@ -378,6 +378,75 @@ TEST(soup_take_same_layer)
     hbl_mesh_result_free(&b);
 }
 
+/* A cone whose apex has valence n (tests/gen_cone.sh poly in C): rim on the unit circle,
+ * n side triangles, one n-gon base. */
+static void cone_soup(int n, hbl_soup *c)
+{
+    memset(c, 0, sizeof *c);
+    c->n_points = n + 1;
+    c->xyz = calloc(3 * (size_t)(n + 1), sizeof(double));
+    c->n_faces = n + 1;
+    c->face_off = malloc((size_t)(n + 2) * sizeof(int64_t));
+    c->face_vtx = malloc((size_t)(4 * n) * sizeof(int32_t));
+    c->face_tag = calloc((size_t)(n + 1), sizeof(int32_t));
+    c->xyz[2] = 1;
+    for (int i = 0; i < n; i++) {
+        c->xyz[3 * (1 + i)] = cos(2 * 3.14159265358979323846 * i / n);
+        c->xyz[3 * (1 + i) + 1] = sin(2 * 3.14159265358979323846 * i / n);
+    }
+    int64_t k = 0;
+    for (int i = 0; i < n; i++) {
+        c->face_off[i] = k;
+        c->face_vtx[k++] = 0;
+        c->face_vtx[k++] = 1 + i;
+        c->face_vtx[k++] = 1 + (i + 1) % n;
+    }
+    c->face_off[n] = k;
+    for (int i = n - 1; i >= 0; i--) c->face_vtx[k++] = 1 + i;
+    c->face_off[n + 1] = k;
+}
+
+/* The second geometry pass with looser node bounds is skipped when the untangler had
+ * nothing to do in any round of the first (hbl_geometry_result.untangled_rounds), because
+ * it would repeat the first one: on a cone of apex valence 2000 (issue 15's), whose poor
+ * hexes are fan hexes no motion improves, hbl_layer_geometry gives the same positions bit for bit with
+ * the default bounds and with the pass's looser ones, and the pipeline's layer is that
+ * first pass's. */
+TEST(loose_pass_skipped_when_nothing_untangled)
+{
+    hbl_soup c;
+    cone_soup(2000, &c);
+    hbl_mesh_result a;
+    hbl_diag d;
+    memset(&d, 0, sizeof d);
+    CHECKF(hbl_mesh_soup(&c, "cone", NULL, &a, &d) == HBL_OK, "%s", d.message);
+    CHECKF(a.geometry.quality.min_sicn < 0.1, "min SICN %g: the pass would not be tried",
+           a.geometry.quality.min_sicn);
+    CHECK(a.geometry.untangled_rounds == 0);
+    CHECK(a.geometry.quality.n_inverted == 0 && a.geometry.n_overlaps == 0);
+    hbl_layer l[2];
+    for (int k = 0; k < 2; k++) {
+        CHECKF(hbl_layer_build(&a.surface, a.valences.n, &a.ideal, NULL, &l[k], &d) == HBL_OK,
+               "%s", d.message);
+        hbl_geometry_options go;
+        memset(&go, 0, sizeof go);
+        go.edge_alpha = a.ideal.alpha;
+        go.node_bound_free = k ? 3 : 0;
+        hbl_geometry_result g;
+        CHECKF(hbl_layer_geometry(&a.surface, &l[k], &go, &g, &d) == HBL_OK, "%s", d.message);
+        CHECK(g.untangled_rounds == 0);
+        hbl_geometry_result_free(&g);
+    }
+    size_t bytes = (size_t)a.layer.n_nodes * 3 * sizeof(double);
+    CHECK(l[0].n_nodes == a.layer.n_nodes && l[1].n_nodes == a.layer.n_nodes);
+    CHECK(!memcmp(l[0].xyz, l[1].xyz, bytes));
+    CHECK(!memcmp(l[0].xyz, a.layer.xyz, bytes));
+    hbl_layer_free(&l[0]);
+    hbl_layer_free(&l[1]);
+    hbl_mesh_result_free(&a);
+    hbl_soup_free(&c);
+}
+
 TEST(extrude_and_determinism)
 {
     hbl_soup c;
@@ -1211,6 +1280,7 @@ int main(int argc, char **argv)
     RUN(lblock);
     RUN(corpus_cylinder);
     RUN(soup_take_same_layer);
+    RUN(loose_pass_skipped_when_nothing_untangled);
     RUN(extrude_and_determinism);
     RUN(repaired_and_small_inputs);
     RUN(subproblem_hook_and_budgets);
