@@ -28,6 +28,7 @@
 
 #include <math.h>
 #include <pthread.h>
+#include <stdatomic.h>
 
 /* ---- independent computations -------------------------------------------------------- */
 
@@ -588,7 +589,17 @@ TEST(geometry_budget)
     CHECK(rp->geometry_budget_hit == 1 && r.geometry.budget_hit == 1);
     CHECK(rp->time_geometry_budget == 0.01);
     double fixed = r.geometry.t_place + r.geometry.t_overlap;
-    CHECKF(rp->t_geometry <= 2 * 0.01 + fixed + 0.25,
+    /* 0.25 s for the unbudgeted rest of the stage (thickness field, quality figures),
+     * ten times that under ThreadSanitizer, which slows everything about tenfold */
+    double rest = 0.25;
+#if defined(__SANITIZE_THREAD__)
+    rest *= 10;
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+    rest *= 10;
+#endif
+#endif
+    CHECKF(rp->t_geometry <= 2 * 0.01 + fixed + rest,
            "geometry %.3f s with a 0.01 s budget (placement + overlaps %.3f s)", rp->t_geometry,
            fixed);
     CHECK(w.budget_warnings >= 1);
@@ -882,25 +893,27 @@ TEST(short_budget)
 
 /* ---- budgets in work: the same result under load (issue 13) ------------------------------ */
 
-/* CPU-bound threads beside a run: the machine's load, which a wall budget would feel. */
+/* CPU-bound threads beside a run: the machine's load, which a wall budget would feel.
+ * The stop flag and the sink are atomics (make check TSAN=1 reported the plain volatile
+ * ones as races, which they were). */
 typedef struct burner {
-    volatile int stop;
-    volatile double sink;
+    atomic_int stop;
+    _Atomic double sink;
 } burner;
 
 static void *burn(void *arg)
 {
     burner *b = arg;
     double x = 1;
-    while (!b->stop)
+    while (!atomic_load_explicit(&b->stop, memory_order_relaxed))
         for (int i = 0; i < 100000; i++) x = x * 1.0000001 + 1e-9;
-    b->sink = x;
+    atomic_store(&b->sink, x);
     return NULL;
 }
 
 static int burners_start(burner *b, pthread_t *th, int n)
 {
-    b->stop = 0;
+    atomic_store(&b->stop, 0);
     int k = 0;
     while (k < n && pthread_create(&th[k], NULL, burn, b) == 0) k++;
     return k;
@@ -908,7 +921,7 @@ static int burners_start(burner *b, pthread_t *th, int n)
 
 static void burners_stop(burner *b, pthread_t *th, int k)
 {
-    b->stop = 1;
+    atomic_store(&b->stop, 1);
     for (int i = 0; i < k; i++) pthread_join(th[i], NULL);
 }
 
