@@ -259,17 +259,19 @@ hbl_status hbli_bvh_build(hbli_bvh *b, int32_t n, const double *lo, const double
     return hbli_bvh_build_parallel(b, n, lo, hi, NULL, d);
 }
 
-/* Boxes lo + stride i, hi + stride i; box: NULL, or the caller's [6 n] interleaved
- * boxes (lo = box, hi = box + 3, stride 6), which become the tree's ibox (freed on
- * failure). */
-static hbl_status median_build(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
-                               int64_t stride, double *box, const hbl_parallel *par,
-                               hbl_diag *d)
+/* The arguments and every box lo + stride i, hi + stride i checked (finite, lo <= hi), and
+ * the extent of the box centres into clo, chi (NULL: not wanted); on failure box (the
+ * caller's array a *_boxes build takes, or NULL) is freed. */
+static hbl_status check_boxes(int32_t n, const double *lo, const double *hi, int64_t stride,
+                              double *box, double clo[3], double chi[3], hbl_diag *d)
 {
-    memset(b, 0, sizeof *b);
     if (n < 0 || (n > 0 && (!lo || !hi))) {
         free(box);
         return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0, "hbli_bvh_build: bad boxes");
+    }
+    for (int c = 0; clo && c < 3; c++) {
+        clo[c] = HUGE_VAL;
+        chi[c] = -HUGE_VAL;
     }
     for (int64_t i = 0; i < n; i++)
         for (int c = 0; c < 3; c++) {
@@ -280,7 +282,24 @@ static hbl_status median_build(hbli_bvh *b, int32_t n, const double *lo, const d
                                  "element %lld has a non-finite or empty bounding box",
                                  (long long)(i + 1));
             }
+            if (!clo) continue;
+            double x = 0.5 * l + 0.5 * h;
+            if (x < clo[c]) clo[c] = x;
+            if (x > chi[c]) chi[c] = x;
         }
+    return HBL_OK;
+}
+
+/* Boxes lo + stride i, hi + stride i; box: NULL, or the caller's [6 n] interleaved
+ * boxes (lo = box, hi = box + 3, stride 6), which become the tree's ibox (freed on
+ * failure). */
+static hbl_status median_build(hbli_bvh *b, int32_t n, const double *lo, const double *hi,
+                               int64_t stride, double *box, const hbl_parallel *par,
+                               hbl_diag *d)
+{
+    memset(b, 0, sizeof *b);
+    hbl_status st = check_boxes(n, lo, hi, stride, box, NULL, NULL, d);
+    if (st != HBL_OK) return st;
     b->n_items = n;
     if (n == 0) {
         free(box);
@@ -388,24 +407,9 @@ static hbl_status morton_build(hbli_bvh *b, int32_t n, const double *lo, const d
                                int64_t stride, double *box, hbl_diag *d)
 {
     memset(b, 0, sizeof *b);
-    if (n < 0 || (n > 0 && (!lo || !hi))) {
-        free(box);
-        return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0, "hbli_bvh_build: bad boxes");
-    }
-    double glo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, ghi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
-    for (int64_t i = 0; i < n; i++)
-        for (int c = 0; c < 3; c++) {
-            double l = lo[stride * i + c], h = hi[stride * i + c];
-            if (!isfinite(l) || !isfinite(h) || l > h) {
-                free(box);
-                return hbli_fail(d, HBL_ERR_INPUT, "non-finite", 0, i + 1,
-                                 "element %lld has a non-finite or empty bounding box",
-                                 (long long)(i + 1));
-            }
-            double x = 0.5 * l + 0.5 * h;
-            if (x < glo[c]) glo[c] = x;
-            if (x > ghi[c]) ghi[c] = x;
-        }
+    double glo[3], ghi[3];
+    hbl_status st = check_boxes(n, lo, hi, stride, box, glo, ghi, d);
+    if (st != HBL_OK) return st;
     b->n_items = n;
     if (n == 0) {
         free(box);
