@@ -25,7 +25,7 @@
 
 typedef struct builder {
     const double *lo, *hi; /* the caller's boxes, by item id: lo + stride i, hi + stride i */
-    const uint32_t *key;   /* Morton codes by item id (hbli_bvh_build_morton only) */
+    const uint32_t *key;   /* Morton codes by slot, sorted (hbli_bvh_build_morton only) */
     int32_t *item;
     hbli_bvh_node *node;
     double *ibox; /* [6 n] boxes in leaf order */
@@ -376,14 +376,14 @@ static void morton_node(builder *B, int32_t at, int32_t first, int32_t n)
     /* split where the highest bit in which the codes of the range differ turns to 1
      * (an octree cell boundary: compact halves), by rank when the codes are all equal */
     int32_t half = n / 2, left = B->n_nodes;
-    uint32_t ka = B->key[B->item[first]], kb = B->key[B->item[first + n - 1]];
+    uint32_t ka = B->key[first], kb = B->key[first + n - 1];
     if (ka != kb) {
         uint32_t x = ka ^ kb, bit = 1u << 31;
         while (!(x & bit)) bit >>= 1;
         int32_t lo = 0, hi = n - 1; /* first rank whose code has the bit set */
         while (lo < hi) {
             int32_t mid = lo + (hi - lo) / 2;
-            if (B->key[B->item[first + mid]] & bit) hi = mid;
+            if (B->key[first + mid] & bit) hi = mid;
             else lo = mid + 1;
         }
         half = lo;
@@ -419,9 +419,11 @@ static hbl_status morton_build(hbli_bvh *b, int32_t n, const double *lo, const d
     b->node = hbli_malloc(2 * (size_t)n, sizeof(hbli_bvh_node));
     b->ibox = box ? box : hbli_malloc(6 * (size_t)n, sizeof(double));
     uint32_t *key = hbli_malloc((size_t)n, sizeof(uint32_t));
-    int32_t *tmp = hbli_malloc((size_t)n, sizeof(int32_t));
-    if (!b->item || !b->node || !b->ibox || !key || !tmp) {
+    uint64_t *pk = hbli_malloc((size_t)n, sizeof(uint64_t));
+    uint64_t *tmp = hbli_malloc((size_t)n, sizeof(uint64_t));
+    if (!b->item || !b->node || !b->ibox || !key || !pk || !tmp) {
         free(key);
+        free(pk);
         free(tmp);
         hbli_bvh_free(b);
         return hbli_nomem(d, "bounding-volume hierarchy");
@@ -440,16 +442,25 @@ static hbl_status morton_build(hbli_bvh *b, int32_t n, const double *lo, const d
         key[i] = code;
         b->item[i] = i;
     }
-    /* stable radix sort by code, 4 passes of 8 bits: ties keep the id order */
+    /* stable radix sort by code, 4 passes of 8 bits on (code, id) packed in 64 bits, read
+     * in sequence (not through the ids): ties keep the id order */
+    for (int32_t i = 0; i < n; i++) pk[i] = (uint64_t)key[i] << 32 | (uint32_t)i;
     for (int pass = 0; pass < 4; pass++) {
         int32_t count[257];
         memset(count, 0, sizeof count);
-        int sh = 8 * pass;
-        for (int32_t i = 0; i < n; i++) count[((key[b->item[i]] >> sh) & 0xff) + 1]++;
+        int sh = 32 + 8 * pass;
+        for (int32_t i = 0; i < n; i++) count[((pk[i] >> sh) & 0xff) + 1]++;
         for (int k = 0; k < 256; k++) count[k + 1] += count[k];
-        for (int32_t i = 0; i < n; i++) tmp[count[(key[b->item[i]] >> sh) & 0xff]++] = b->item[i];
-        memcpy(b->item, tmp, (size_t)n * sizeof(int32_t));
+        for (int32_t i = 0; i < n; i++) tmp[count[(pk[i] >> sh) & 0xff]++] = pk[i];
+        uint64_t *x = pk;
+        pk = tmp;
+        tmp = x;
     }
+    for (int32_t i = 0; i < n; i++) {
+        b->item[i] = (int32_t)(uint32_t)pk[i];
+        key[i] = (uint32_t)(pk[i] >> 32); /* from here on by slot */
+    }
+    free(pk);
     free(tmp);
     if (box && permute_to_slots(box, b->item, n)) {
         free(key);

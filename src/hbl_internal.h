@@ -475,9 +475,12 @@ void hbli_pass_error(hbl_diag *d, const hbl_diag *q);
 
 /* hbl_surface_check_self_intersections, and face_mark [nf] (or NULL): 1 on both faces of
  * every crossing it does not count, the local defects (neighbouring faces that cross,
- * faces folded flat onto each other; intersect.c), which no layer can make valid. */
+ * faces folded flat onto each other; intersect.c), which no layer can make valid. The
+ * pair walk runs in fixed pieces through par (NULL: this thread); the outcome does not
+ * depend on it. */
 hbl_status hbli_surface_self_intersections(const hbl_surface *s, const char *name,
-                                           uint8_t *face_mark, hbl_diag *d);
+                                           uint8_t *face_mark, const hbl_parallel *par,
+                                           hbl_diag *d);
 
 /* ---- bounding-volume hierarchy over boxes (bvh.c) -------------------------------------
  * A static binary tree of axis-aligned boxes (one per item: a wall quad, a Q_I quad, a
@@ -554,6 +557,9 @@ double hbli_bvh_ray(const hbli_bvh *b, const double o[3], const double dir[3], d
 /* Boxes of the surface's faces (surface.c): lo, hi [3 nf] (corner-wise min and max), and
  * the median-split tree over them (the root box bounds the whole surface). */
 void hbli_face_boxes(const hbl_surface *s, double *lo, double *hi);
+/* The same through par's parallel-for, in fixed chunks of faces. */
+void hbli_face_boxes_parallel(const hbl_surface *s, const hbl_parallel *par, double *lo,
+                              double *hi);
 hbl_status hbli_face_tree(const hbl_surface *s, hbli_bvh *t, hbl_diag *d);
 /* The same tree built through par (hbli_bvh_build_parallel). */
 hbl_status hbli_face_tree_parallel(const hbl_surface *s, const hbl_parallel *par, hbli_bvh *t,

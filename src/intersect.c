@@ -56,9 +56,13 @@ typedef struct tri_set {
     int32_t hit_f, hit_g;       /* and its faces */
     int64_t local;              /* crossings of neighbouring faces, not counted */
     int64_t folds;              /* crossings of faces folded flat onto each other, idem */
-    int32_t *mark, *queue, epoch; /* near_faces: [nv] stamps, [nv] breadth-first queue */
+    int32_t *mark, *queue, epoch; /* near_faces: [nv] stamps, [nv] breadth-first queue,
+                                     allocated when first needed (NULL until then) */
     int32_t skip;                 /* face_d2: faces with this vertex are skipped */
-    uint8_t *face_mark;           /* [nf] or NULL: 1 on both faces of a local defect */
+    int want_marks;               /* collect the faces of local defects: */
+    int32_t *marked;              /* [n_marked] faces, to be marked by the caller */
+    int64_t n_marked, cap_marked;
+    int nomem;                    /* the walk stopped out of memory */
 } tri_set;
 
 static void sub3(const double *a, const double *b, double *r)
@@ -132,6 +136,17 @@ static int seg_crosses(const double *p, const double *q, const double *const *pt
 static int tris_cross(const tri_set *T, const int32_t *t, const int *int_t, const int32_t *u,
                       const int *int_u, int32_t f, int32_t g)
 {
+    /* A triangle strictly on one side of the other's plane meets neither it nor its
+     * plane: no edge of either crosses the other (6 signs where the edge tests below take
+     * 12; nearly every candidate pair of a thin part, two sides of a blade, ends here). */
+    for (int side = 0; side < 2; side++) {
+        const int32_t *x = side ? u : t, *y = side ? t : u;
+        const double *a = P(T, y[0]), *b = P(T, y[1]), *c = P(T, y[2]);
+        int o0 = hbli_orient3d(a, b, c, P(T, x[0]));
+        if (o0 && hbli_orient3d(a, b, c, P(T, x[1])) == o0 &&
+            hbli_orient3d(a, b, c, P(T, x[2])) == o0)
+            return 0;
+    }
     for (int side = 0; side < 2; side++) {
         const int32_t *x = side ? u : t, *y = side ? t : u;
         const int *int_y = side ? int_t : int_u;
@@ -261,10 +276,24 @@ static int test_pair(void *user, int32_t f, int32_t g)
     for (int cf = 0; cf < nchoice_f; cf++)
         for (int cg = 0; cg < nchoice_g; cg++)
             if ((cf || cg) && !faces_meet(T, f, cf, g, cg)) return 0;
+    if (!T->mark) {
+        size_t nv = (size_t)T->s->nv;
+        T->mark = hbli_calloc(nv, sizeof(int32_t));
+        T->queue = hbli_malloc(nv, sizeof(int32_t));
+    }
+    if (!T->mark || !T->queue ||
+        (T->want_marks && hbli_grow((void **)&T->marked, &T->cap_marked, T->n_marked + 2,
+                                    sizeof(int32_t)))) {
+        T->nomem = 1;
+        return 1;
+    }
     if (near_faces(T, f, g)) {
         if (cross_cos(T) < -FOLD_COS) T->folds++;
         else T->local++;
-        if (T->face_mark) T->face_mark[f] = T->face_mark[g] = 1;
+        if (T->want_marks) {
+            T->marked[T->n_marked++] = f;
+            T->marked[T->n_marked++] = g;
+        }
         return 0;
     }
     memcpy(T->hit_t, keep_t, sizeof keep_t);
@@ -355,11 +384,82 @@ static void witness(const tri_set *T, double *out)
 hbl_status hbl_surface_check_self_intersections(const hbl_surface *s, const char *name,
                                                 hbl_diag *d)
 {
-    return hbli_surface_self_intersections(s, name, NULL, d);
+    return hbli_surface_self_intersections(s, name, NULL, NULL, d);
+}
+
+/* The pair walk in PAIR_JOBS fixed pieces (hbli_bvh_pair_jobs) through a parallel-for:
+ * each piece has its own state, and the pieces are read in order afterwards, so the first
+ * crossing, the counts and the marks are those of the walk in one piece. */
+#define PAIR_JOBS 256
+
+typedef struct walk_task {
+    const hbli_bvh *tree;
+    const int32_t *jobs;
+    tri_set *piece; /* [n_jobs] */
+    int *hit;       /* [n_jobs] */
+} walk_task;
+
+static void walk_piece(void *user, int64_t k)
+{
+    walk_task *W = user;
+    tri_set *T = &W->piece[k];
+    W->hit[k] = hbli_bvh_job_pairs(W->tree, W->jobs + 2 * k, test_pair_top, T) != 0;
+    free(T->mark);
+    free(T->queue);
+    T->mark = T->queue = NULL;
+}
+
+/* The walk over the tree; *hit: a crossing was found (its faces and triangles in *T).
+ * Local defects add to T's counts and, with face_mark, mark their faces. */
+static hbl_status walk_pairs(tri_set *T, const hbli_bvh *tree, const hbl_parallel *par,
+                             uint8_t *face_mark, int *hit, hbl_diag *d)
+{
+    *hit = 0;
+    int32_t *jobs = NULL;
+    int64_t nj = hbli_bvh_pair_jobs(tree, PAIR_JOBS, &jobs);
+    tri_set *piece = nj > 0 ? hbli_calloc((size_t)nj, sizeof(tri_set)) : NULL;
+    int *hits = nj > 0 ? hbli_calloc((size_t)nj, sizeof(int)) : NULL;
+    if (nj < 0 || (nj > 0 && (!piece || !hits))) {
+        free(jobs);
+        free(piece);
+        free(hits);
+        return hbli_nomem(d, "self-intersection test");
+    }
+    for (int64_t k = 0; k < nj; k++) {
+        piece[k] = *T;
+        piece[k].want_marks = face_mark != NULL;
+    }
+    walk_task W = {tree, jobs, piece, hits};
+    hbli_parallel_for(par, nj, walk_piece, &W);
+    int nomem = 0;
+    for (int64_t k = 0; k < nj && !*hit; k++) {
+        const tri_set *p = &piece[k];
+        nomem |= p->nomem;
+        T->pairs += p->pairs;
+        T->local += p->local;
+        T->folds += p->folds;
+        for (int64_t i = 0; face_mark && i < p->n_marked; i++) face_mark[p->marked[i]] = 1;
+        if (hits[k] && !p->nomem) {
+            *hit = 1;
+            T->hit_f = p->hit_f;
+            T->hit_g = p->hit_g;
+            memcpy(T->hit_t, p->hit_t, sizeof T->hit_t);
+            memcpy(T->hit_u, p->hit_u, sizeof T->hit_u);
+        }
+    }
+    for (int64_t k = 0; k < nj; k++) {
+        nomem |= piece[k].nomem;
+        free(piece[k].marked);
+    }
+    free(jobs);
+    free(piece);
+    free(hits);
+    return nomem ? hbli_nomem(d, "self-intersection test") : HBL_OK;
 }
 
 hbl_status hbli_surface_self_intersections(const hbl_surface *s, const char *name,
-                                           uint8_t *face_mark, hbl_diag *d)
+                                           uint8_t *face_mark, const hbl_parallel *par,
+                                           hbl_diag *d)
 {
     if (!s || (s->nf > 0 && (!s->f_off || !s->f_vtx || !s->xyz)))
         return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0,
@@ -369,16 +469,11 @@ hbl_status hbli_surface_self_intersections(const hbl_surface *s, const char *nam
     tri_set T;
     memset(&T, 0, sizeof T);
     T.s = s;
-    T.face_mark = face_mark;
     double *lo = hbli_malloc((size_t)s->nf * 3, sizeof(double));
     double *hi = hbli_malloc((size_t)s->nf * 3, sizeof(double));
     hbl_status st = HBL_OK;
-    T.mark = hbli_malloc((size_t)s->nv, sizeof(int32_t));
-    T.queue = hbli_malloc((size_t)s->nv, sizeof(int32_t));
-    if (s->nf > 0 && (!lo || !hi || !T.mark || !T.queue))
-        st = hbli_nomem(d, "self-intersection test");
-    for (int32_t v = 0; st == HBL_OK && v < s->nv; v++) T.mark[v] = 0;
-    if (st == HBL_OK) hbli_face_boxes(s, lo, hi);
+    if (s->nf > 0 && (!lo || !hi)) st = hbli_nomem(d, "self-intersection test");
+    if (st == HBL_OK) hbli_face_boxes_parallel(s, par, lo, hi);
     hbli_bvh tree;
     memset(&tree, 0, sizeof tree);
     if (st == HBL_OK && s->nf > 0) st = hbli_bvh_build_morton(&tree, s->nf, lo, hi, d);
@@ -427,7 +522,9 @@ hbl_status hbli_surface_self_intersections(const hbl_surface *s, const char *nam
     free(lo);
     free(hi);
     T.hit_f = T.hit_g = -1;
-    if (st == HBL_OK && s->nf > 0 && hbli_bvh_self_pairs(&tree, test_pair_top, &T)) {
+    int hit = 0;
+    if (st == HBL_OK && s->nf > 0) st = walk_pairs(&T, &tree, par, face_mark, &hit, d);
+    if (st == HBL_OK && hit) {
         int32_t fa = T.hit_f, fb = T.hit_g;
         if (fa > fb) {
             int32_t x = fa;
@@ -445,8 +542,6 @@ hbl_status hbli_surface_self_intersections(const hbl_surface *s, const char *nam
                        name, ia, ib, p[0], p[1], p[2]);
     }
     hbli_bvh_free(&tree);
-    free(T.mark);
-    free(T.queue);
     if (st == HBL_OK && (T.local || T.folds))
         hbli_warn(d, "%s: %lld crossings of neighbouring faces and %lld of faces folded flat "
                   "onto each other are local defects, not counted as self-intersections",

@@ -1121,7 +1121,8 @@ static hbl_status mesh_soup(const hbl_soup *soup, hbl_soup *take, const char *na
     if (st == HBL_OK && !o->allow_self_intersections) {
         out->crossing_face = hbli_calloc((size_t)out->surface.nf + 1, 1);
         st = out->crossing_face
-                 ? hbli_surface_self_intersections(&out->surface, name, out->crossing_face, d)
+                 ? hbli_surface_self_intersections(&out->surface, name, out->crossing_face,
+                                                   &o->parallel, d)
                  : hbli_nomem(d, "self-intersection test");
     }
     r->t_surface = hbli_now() - t0;

@@ -825,9 +825,10 @@ void hbl_surface_free(hbl_surface *s)
     memset(s, 0, sizeof *s);
 }
 
-void hbli_face_boxes(const hbl_surface *s, double *lo, double *hi)
+static void face_boxes_range(const hbl_surface *s, int32_t f0, int32_t f1, double *lo,
+                             double *hi)
 {
-    for (int32_t f = 0; f < s->nf; f++) {
+    for (int32_t f = f0; f < f1; f++) {
         double *l = lo + 3 * (int64_t)f, *h = hi + 3 * (int64_t)f;
         for (int j = 0; j < 3; j++) {
             l[j] = INFINITY;
@@ -840,6 +841,32 @@ void hbli_face_boxes(const hbl_surface *s, double *lo, double *hi)
                 if (c > h[j]) h[j] = c;
             }
     }
+}
+
+void hbli_face_boxes(const hbl_surface *s, double *lo, double *hi)
+{
+    face_boxes_range(s, 0, s->nf, lo, hi);
+}
+
+#define BOX_CHUNK 16384 /* faces per piece of hbli_face_boxes_parallel */
+
+typedef struct box_task {
+    const hbl_surface *s;
+    double *lo, *hi;
+} box_task;
+
+static void box_piece(void *user, int64_t k)
+{
+    const box_task *B = user;
+    int64_t f0 = k * BOX_CHUNK, f1 = f0 + BOX_CHUNK;
+    face_boxes_range(B->s, (int32_t)f0, (int32_t)(f1 < B->s->nf ? f1 : B->s->nf), B->lo, B->hi);
+}
+
+void hbli_face_boxes_parallel(const hbl_surface *s, const hbl_parallel *par, double *lo,
+                              double *hi)
+{
+    box_task B = {s, lo, hi};
+    hbli_parallel_for(par, ((int64_t)s->nf + BOX_CHUNK - 1) / BOX_CHUNK, box_piece, &B);
 }
 
 hbl_status hbli_face_tree(const hbl_surface *s, hbli_bvh *t, hbl_diag *d)
@@ -856,7 +883,7 @@ hbl_status hbli_face_tree_parallel(const hbl_surface *s, const hbl_parallel *par
     hbl_status st = HBL_OK;
     if (!lo || !hi) st = hbli_nomem(d, "face boxes");
     if (st == HBL_OK) {
-        hbli_face_boxes(s, lo, hi);
+        hbli_face_boxes_parallel(s, par, lo, hi);
         st = hbli_bvh_build_parallel(t, s->nf, lo, hi, par, d);
     }
     free(lo);

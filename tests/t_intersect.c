@@ -164,7 +164,7 @@ TEST(local_defect_marked_and_blamed)
     s.xyz[3 * v + 2] = 0.95;
     uint8_t *m = calloc((size_t)s.nf, 1);
     hbl_diag e = {0};
-    CHECK(hbli_surface_self_intersections(&s, "pushed", m, &e) == HBL_OK);
+    CHECK(hbli_surface_self_intersections(&s, "pushed", m, NULL, &e) == HBL_OK);
     int32_t marked = 0, at_v = 0;
     for (int32_t f = 0; f < s.nf; f++) {
         marked += m[f];
@@ -275,6 +275,97 @@ TEST(shallow_crossing_far_apart)
     CHECKF(x > 1.6 && x < 2.8, "%s", d.message);
 }
 
+static void backwards(void *host, int64_t n, hbl_task_fn task, void *user)
+{
+    int *calls = host;
+    (*calls)++;
+    for (int64_t i = n - 1; i >= 0; i--) task(user, i);
+}
+
+static void keep_log(void *user, int level, const char *line)
+{
+    (void)level;
+    char *buf = user;
+    size_t n = strlen(buf);
+    if (strstr(line, "self-intersection test:")) return; /* has the time */
+    snprintf(buf + n, 4096 - n, "%s\n", line);
+}
+
+/* The pair walk in pieces (a parallel-for of 2 and 4 threads, a host runner running the
+ * pieces backwards) gives the walk on one thread: on a 24 x 24 cube with three pushed
+ * vertices (local defects: the same faces marked, the same warning) and with a vertex
+ * pushed through the opposite face (the same refusal, naming the same faces and point). */
+TEST(pieces_same_walk)
+{
+    for (int shape = 0; shape < 2; shape++) {
+        hbl_soup soup;
+        tm_cube(&soup, 24);
+        hbl_surface s;
+        hbl_diag d = {0};
+        CHECK(hbl_surface_build(&soup, "cube", &s, &d) == HBL_OK);
+        hbl_soup_free(&soup);
+        /* shape 0: two vertices of the top face two rings from a side, pushed past it and
+         * a little down (local_defect_marked_and_blamed's defect, twice); shape 1: a vertex
+         * of the top face pushed down through the bottom (off the grid lines) */
+        const double h = 1.0 / 24;
+        int pushed = 0;
+        for (int32_t i = 0; i < s.nv; i++) {
+            double *p = s.xyz + 3 * (int64_t)i;
+            if (p[2] != 1) continue;
+            if (shape == 0 && fabs(p[0] - (1 - 2 * h)) < 1e-12 && fabs(p[1] - 0.5) < 1e-12) {
+                p[0] = 1 + 0.4 * h;
+                p[2] = 1 - 0.2 * h;
+                pushed++;
+            } else if (shape == 0 && fabs(p[0] - 0.25) < 1e-12 && fabs(p[1] - 2 * h) < 1e-12) {
+                p[1] = -0.4 * h;
+                p[2] = 1 - 0.2 * h;
+                pushed++;
+            } else if (shape == 1 && fabs(p[0] - 0.5) < 1e-12 && fabs(p[1] - 0.5) < 1e-12) {
+                p[0] = 0.5 + 0.3 * h;
+                p[1] = 0.5 + 0.4 * h;
+                p[2] = -0.5;
+                pushed++;
+            }
+        }
+        CHECK(pushed == (shape == 0 ? 2 : 1));
+        uint8_t *m0 = calloc((size_t)s.nf, 1), *m = calloc((size_t)s.nf, 1);
+        char log0[4096] = "", log[4096];
+        hbl_diag e0 = {0};
+        e0.log = keep_log;
+        e0.log_user = log0;
+        hbl_status st0 = hbli_surface_self_intersections(&s, "pushed", m0, NULL, &e0);
+        CHECKF(shape == 0 ? st0 == HBL_OK && e0.n_warnings == 1 : st0 == HBL_ERR_INPUT,
+               "shape %d: status %d, %lld warnings", shape, (int)st0, (long long)e0.n_warnings);
+        int marked = 0;
+        for (int32_t f = 0; f < s.nf; f++) marked += m0[f];
+        CHECKF(shape == 1 || marked > 0, "shape %d: no face marked", shape);
+        int calls = 0;
+        for (int run = 0; run < 3; run++) {
+            hbl_parallel par = {run == 0 ? 2 : 4, NULL, NULL};
+            if (run == 2) {
+                par.threads = 0;
+                par.run = backwards;
+                par.host = &calls;
+            }
+            memset(m, 0, (size_t)s.nf);
+            log[0] = 0;
+            hbl_diag e = {0};
+            e.log = keep_log;
+            e.log_user = log;
+            hbl_status st = hbli_surface_self_intersections(&s, "pushed", m, &par, &e);
+            CHECKF(st == st0 && !strcmp(e.message, e0.message) &&
+                       e.n_warnings == e0.n_warnings && !memcmp(m, m0, (size_t)s.nf),
+                   "shape %d run %d: %s against %s", shape, run, e.message, e0.message);
+            CHECKF(!strcmp(log, log0), "shape %d run %d: log %s against %s", shape, run, log,
+                   log0);
+        }
+        CHECKF(calls == 2, "host runner called %d times (the face boxes, the walk)", calls);
+        free(m0);
+        free(m);
+        hbl_surface_free(&s);
+    }
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
@@ -283,5 +374,6 @@ int main(int argc, char **argv)
     RUN(fans);
     RUN(local_defect_marked_and_blamed);
     RUN(shallow_crossing_far_apart);
+    RUN(pieces_same_walk);
     TEST_MAIN_END();
 }

@@ -612,7 +612,7 @@ TEST(threads_same_proximity)
         CHECK(hbli_wall_proximity_parallel(&s, fn, rad, &par, d1, &d) == HBL_OK);
         CHECKF(!memcmp(d0, d1, (size_t)s.nv * sizeof(double)), "run %d: other distances", k);
     }
-    CHECK(calls == 1);
+    CHECKF(calls == 2, "host runner called %d times (the face boxes, the queries)", calls);
     free(fn);
     free(rad);
     free(d0);
