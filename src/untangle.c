@@ -96,7 +96,10 @@ typedef struct problem {
     int32_t *hex;        /* [nh] global hex ids */
     int32_t *hv;         /* [8 nh] local free id >= 0, or ~global id of a locked vertex */
     uint8_t *active;     /* [nh] bit c: corner tet c has a free vertex */
-    double *sinv;        /* [72 nh] S^-1 per corner (row-major), or NULL: sinv_scalar I */
+    double *sinv;        /* [72 nh] S^-1 per corner (row-major), or NULL: */
+    double *sdiag;       /* [24 nh] its diagonal when every other entry is +0 (diagonal
+                            targets: a third of the memory, the same arithmetic through
+                            corner_sinv), or NULL: sinv_scalar I when sinv is NULL too */
     double *w;           /* [8 nh] weights, or NULL: 1 */
     double sinv_scalar;
     double h;            /* length scale of the targets */
@@ -121,6 +124,7 @@ static void problem_free(problem *P)
     free(P->hv);
     free(P->active);
     free(P->sinv);
+    free(P->sdiag);
     free(P->w);
     free(P->bvtx);
     free(P->bnd);
@@ -274,6 +278,25 @@ static double bound_energy(const problem *P, const double *x, double *grad)
     return E;
 }
 
+/* The problem has targets (S^-1 per corner, full or diagonal), not the scaled identity. */
+static int has_targets(const problem *P)
+{
+    return P->sinv != NULL || P->sdiag != NULL;
+}
+
+/* S^-1 of hex h's corner c (has_targets): the full matrix, or the diagonal one written out
+ * into buf with the +0 entries its full inverse has, so that every product and sum is the
+ * one of the full storage, bit for bit. */
+static inline const double *corner_sinv(const problem *P, int64_t h, int c, double buf[9])
+{
+    if (P->sinv) return P->sinv + 72 * h + 9 * c;
+    const double *g = P->sdiag + 24 * h + 3 * c;
+    buf[0] = g[0], buf[1] = 0, buf[2] = 0;
+    buf[3] = 0, buf[4] = g[1], buf[5] = 0;
+    buf[6] = 0, buf[7] = 0, buf[8] = g[2];
+    return buf;
+}
+
 /* One hex's energy at x and its gradient gl by corner; *dmin lowered to its smallest
  * active corner determinant. */
 static inline double hex_energy(const problem *P, const double *x, int64_t h, double gl[8][3],
@@ -281,8 +304,9 @@ static inline double hex_energy(const problem *P, const double *x, int64_t h, do
 {
     /* locals: the gradient stores could otherwise alias them */
     const double eps = P->eps, theta = P->theta, sc = P->sinv_scalar;
-    const double *sinv = P->sinv, *wt = P->w, *xyz = P->xyz;
-    const double gs = sinv ? 1.0 : sc * sc, ks = sinv ? 1.0 : sc * sc * sc;
+    const double *wt = P->w, *xyz = P->xyz;
+    const int general = has_targets(P);
+    const double gs = general ? 1.0 : sc * sc, ks = general ? 1.0 : sc * sc * sc;
     const int32_t *v = P->hv + 8 * h;
     hex_terms T;
     double G[8][3][3], p[8][3];
@@ -294,14 +318,14 @@ static inline double hex_energy(const problem *P, const double *x, int64_t h, do
         gl[i][0] = gl[i][1] = gl[i][2] = 0;
     }
     unsigned act = P->active[h];
-    const double *Sh = sinv ? sinv + 72 * h : NULL;
 #define EDGES(c, a, b, d) corner_edges3((const double(*)[3])p, c, a, b, d, T.J[c]);
     HEX_CORNERS(EDGES)
 #undef EDGES
-    if (Sh) {
+    double buf[9];
+    if (general) {
         /* J = Em S^-1 */
         for (int c = 0; c < 8; c++) {
-            const double *Si = Sh + 9 * c;
+            const double *Si = corner_sinv(P, h, c, buf);
             double Em[3][3];
             memcpy(Em, T.J[c], sizeof Em);
             for (int i = 0; i < 3; i++)
@@ -310,7 +334,7 @@ static inline double hex_energy(const problem *P, const double *x, int64_t h, do
         }
     }
     for (int c = 0; c < 8; c++) corner_cofactors(&T, c);
-    if (!Sh) {
+    if (!general) {
         const double s2 = sc * sc, s3 = s2 * sc;
         for (int c = 0; c < 8; c++) {
             T.D[c] *= s3;
@@ -318,11 +342,11 @@ static inline double hex_energy(const problem *P, const double *x, int64_t h, do
         }
     }
     double e = hex_corner_energy(&T, act, eps, theta, wt ? wt + 8 * h : NULL, gs, ks, G, dmin);
-    if (Sh) {
+    if (general) {
         /* dE/dEm = G S^-T, in place */
         for (int c = 0; c < 8; c++) {
             if (!(act & (1u << c))) continue;
-            const double *Si = Sh + 9 * c;
+            const double *Si = corner_sinv(P, h, c, buf);
             double Gc[3][3];
             memcpy(Gc, G[c], sizeof Gc);
             for (int k = 0; k < 3; k++)
@@ -458,6 +482,30 @@ static double hex_volume(const double p[8][3], const double o[3])
 }
 
 /* Target: inverse of the corner's target edge matrix and its volume. */
+/* Every off-diagonal entry of Si is +0 (a positive diagonal target's inverse has them). */
+static int plain_diagonal(const double Si[9])
+{
+    for (int k = 0; k < 9; k++)
+        if (k % 4 && (Si[k] != 0 || signbit(Si[k]))) return 0;
+    return 1;
+}
+
+/* From diagonal to full storage, the first n corners (by 8 hex + corner) written. 0, or
+ * -1 out of memory. */
+static int widen_targets(problem *P, int64_t n)
+{
+    P->sinv = hbli_malloc((size_t)(72 * P->nh), sizeof(double));
+    if (!P->sinv) return -1;
+    for (int64_t i = 0; i < n; i++) {
+        double *S = P->sinv + 9 * i;
+        const double *g = P->sdiag + 3 * i;
+        for (int k = 0; k < 9; k++) S[k] = k % 4 ? 0 : g[k / 4];
+    }
+    free(P->sdiag);
+    P->sdiag = NULL;
+    return 0;
+}
+
 static int target_inverse(const double *t, double Si[9], double *det)
 {
     /* S[i][k] = t[3k + i]: columns are the target edges */
@@ -848,29 +896,38 @@ static hbl_status problem_targets(const mesh *M, problem *P, hbl_diag *d)
         P->sinv_scalar = 1.0 / h;
         return HBL_OK;
     }
-    P->sinv = hbli_malloc((size_t)(72 * P->nh), sizeof(double));
+    int diag = M->target || M->ref_diag; /* diagonal storage unless an inverse is not */
+    if (diag) P->sdiag = hbli_malloc((size_t)(24 * P->nh), sizeof(double));
+    else P->sinv = hbli_malloc((size_t)(72 * P->nh), sizeof(double));
     P->w = hbli_malloc((size_t)(8 * P->nh), sizeof(double));
-    if (!P->sinv || !P->w) return hbli_nomem(d, "untangling targets");
+    if (!has_targets(P) || !P->w) return hbli_nomem(d, "untangling targets");
     double vsum = 0;
     int64_t na = 0;
     for (int64_t t = 0; t < P->nh; t++) {
-        double diag[24];
-        if (M->target) M->target(M->target_user, P->hex[t], diag);
+        double dg24[24];
+        if (M->target) M->target(M->target_user, P->hex[t], dg24);
         for (int c = 0; c < 8; c++) {
-            double det, full[9];
+            double det, full[9], Si[9];
             const double *rt = full;
             if (M->target || M->ref_diag) { /* the same matrix, zeros off the diagonal */
                 const double *dg =
-                    M->target ? diag + 3 * c : M->ref + 24 * (int64_t)P->hex[t] + 3 * c;
+                    M->target ? dg24 + 3 * c : M->ref + 24 * (int64_t)P->hex[t] + 3 * c;
                 memset(full, 0, sizeof full);
                 for (int k = 0; k < 3; k++) full[4 * k] = dg[k];
             } else {
                 rt = M->ref + 72 * (int64_t)P->hex[t] + 9 * c;
             }
-            if (target_inverse(rt, P->sinv + 72 * t + 9 * c, &det) != 0)
+            if (target_inverse(rt, Si, &det) != 0)
                 return hbli_fail(d, HBL_ERR_USAGE, "bad-target", 0, P->hex[t] + 1,
                                  "target of hex %d corner %d is not positively oriented",
                                  P->hex[t] + 1, c);
+            if (P->sdiag && !plain_diagonal(Si) && widen_targets(P, 8 * t + c))
+                return hbli_nomem(d, "untangling targets");
+            if (P->sdiag) {
+                for (int k = 0; k < 3; k++) P->sdiag[24 * t + 3 * c + k] = Si[4 * k];
+            } else {
+                memcpy(P->sinv + 72 * t + 9 * c, Si, sizeof Si);
+            }
             P->w[8 * t + c] = det;
             if (P->active[t] & (1u << c)) {
                 vsum += det;
@@ -1251,7 +1308,7 @@ static int precond_build(precond *C, const problem *P)
     C->dinv = hbli_malloc(9 * (size_t)nf, sizeof *C->dinv);
     C->cg = hbli_malloc(9 * (size_t)nf, sizeof *C->cg);
     if (!C->off || !C->diag || !C->dinv || !C->cg) goto nomem;
-    C->col = vertex_neighbours(P, P->sinv != NULL, 0, C->off, &C->dirichlet);
+    C->col = vertex_neighbours(P, has_targets(P), 0, C->off, &C->dirichlet);
     if (!C->col) goto nomem;
     int64_t w = C->off[nf];
     if (!C->dirichlet) {
@@ -1414,7 +1471,7 @@ static void precond_assemble_cube(precond *C, const double *x)
 static void precond_assemble(precond *C, const double *x)
 {
     const problem *P = C->P;
-    int general = P->sinv != NULL;
+    int general = has_targets(P);
     int8_t pr[6][2];
     int npair = corner_pairs(general, pr);
     memset(C->val, 0, sizeof *C->val * (size_t)C->off[P->nf]);
@@ -1438,7 +1495,8 @@ static void precond_assemble(precond *C, const double *x)
             const int8_t *cn = hbli_hex_corner[c];
             double g[4][3], J[3][3], wt = 1.0;
             if (general) {
-                const double *Si = P->sinv + 72 * t + 9 * c;
+                double buf[9];
+                const double *Si = corner_sinv(P, t, c, buf);
                 for (int k = 0; k < 3; k++)
                     for (int j = 0; j < 3; j++) g[k + 1][j] = Si[3 * k + j];
                 wt = P->w[8 * t + c];
