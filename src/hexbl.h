@@ -1338,8 +1338,11 @@ typedef struct hbl_report {
                                    nodes fixed (-1: not run) */
     double t_refine, t_refine_check; /* s */
     double refine_hexes_per_s;   /* output hexes / t_refine */
-    double energy_single_layer;  /* Eq. 4 of the unconstrained (n_e >= 1) solution: not
-                                    computed (NAN), a second solve is not cheap */
+    double energy_single_layer;  /* with layers > 1 (not extruded): Eq. 4 of the single
+                                    layer's solution (its domains, n_e >= 1), from a second
+                                    solve with the same options; NAN when not run */
+    int32_t single_layer_subproblems, single_layer_proved; /* of that solve */
+    double t_single_layer_solve; /* s */
 } hbl_report;
 
 /* The report as pretty-printed JSON (one "key": value per line), starting with a flat

@@ -51,6 +51,7 @@ static void report_init(hbl_report *r, const char *name)
             r->first_height_max = r->first_height_within_10pct = NAN;
     r->thickness_min = r->thickness_median = r->thickness_max = r->coverage = NAN;
     r->t_refine = r->t_refine_check = r->refine_hexes_per_s = r->energy_single_layer = NAN;
+    r->t_single_layer_solve = NAN;
     r->single_quality.min_sicn = r->single_quality.mean_sicn = r->single_quality.min_sj =
         r->single_quality.mean_sj = NAN;
     r->single_poor_hexes = -1;
@@ -960,6 +961,54 @@ static hbl_status refine_stage(hbl_mesh_result *out, const hbl_mesh_options *o, 
     return HBL_OK;
 }
 
+/* The energy the single layer's solve reaches (the domains before --layers raised them,
+ * keep[3 ne] from raise_domains), beside the n_e >= 2 one the layers are built from: the
+ * price of the graded layers' chord-free disks. A second solve with the same options and
+ * budgets; its valences are dropped. */
+static hbl_status single_layer_energy(hbl_mesh_result *out, const hbl_valence_options *vo,
+                                      const int8_t *keep, hbl_diag *d)
+{
+    hbl_report *r = &out->report;
+    int32_t ne = out->surface.ne;
+    hbl_ideal id = out->ideal;
+    int8_t *dom = hbli_malloc(3 * (size_t)ne + 1, 1);
+    if (!dom) return hbli_nomem(d, "graded layers");
+    id.lo = dom;
+    id.hi = dom + ne;
+    id.nstar = dom + 2 * (int64_t)ne;
+    for (int32_t e = 0; e < ne; e++) {
+        id.lo[e] = keep[3 * e];
+        id.hi[e] = keep[3 * e + 1];
+        id.nstar[e] = keep[3 * e + 2];
+    }
+    hbl_valence_options so = *vo;
+    hbl_valences v;
+    memset(&v, 0, sizeof v);
+    hbl_diag dd;
+    memset(&dd, 0, sizeof dd);
+    double t = hbli_now();
+    hbl_status st = hbl_valences_compute(&out->surface, &id, &so, &v, &dd);
+    r->t_single_layer_solve = hbli_now() - t;
+    if (st == HBL_OK) {
+        r->energy_single_layer = v.energy;
+        r->single_layer_subproblems = v.n_sub;
+        for (int32_t i = 0; i < v.n_sub; i++) r->single_layer_proved += v.sub[i].proved != 0;
+        if (v.n_time_stops > 0) r->reproducible = 0;
+        hbli_info(d, 1, "layers: the single layer's solve reaches energy %.6g (%d of %d "
+                  "sub-problems proved), the n_e >= 2 one %.6g, %.3f s",
+                  v.energy, r->single_layer_proved, v.n_sub, out->valences.energy,
+                  r->t_single_layer_solve);
+    } else if (st == HBL_ERR_NOMEM) {
+        hbli_pass_error(d, &dd);
+    } else {
+        hbli_warn(d, "layers: the single layer's solve failed: %s", dd.message);
+        st = HBL_OK;
+    }
+    hbl_valences_free(&v);
+    free(dom);
+    return st;
+}
+
 /* ---- the pipeline ------------------------------------------------------------------------- */
 
 static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
@@ -972,9 +1021,12 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
     if (st != HBL_OK) return st;
     r->t_ideal = hbli_now() - t;
     r->rss_ideal = r->peak_rss = hbl_peak_rss_bytes();
+    int8_t *keep = NULL; /* the domains before they are raised */
     if (o->layers > 1) {
         /* graded layers: no valence-1 edge (its hexes would have a chord in D_v) */
-        int32_t raised = raise_domains(&out->ideal, s->ne, NULL);
+        keep = o->extrude ? NULL : hbli_malloc((size_t)s->ne * 3 + 1, 1);
+        if (!o->extrude && !keep) return hbli_nomem(d, "graded layers");
+        int32_t raised = raise_domains(&out->ideal, s->ne, keep);
         hbli_info(d, 1, "layers: %d graded layers, n_e >= 2 on every edge (%d edge domain%s "
                   "raised from 1)", o->layers, raised, raised == 1 ? "" : "s");
     }
@@ -996,7 +1048,9 @@ static hbl_status run_stages(hbl_mesh_result *out, const hbl_mesh_options *o,
         hbli_info(d, 1, "valences: extrusion, n_e = 2 on all %d edges", s->ne);
     } else {
         st = solve_valences(out, o, vo, uc, d);
+        if (st == HBL_OK && keep) st = single_layer_energy(out, vo, keep, d);
     }
+    free(keep);
     if (st != HBL_OK) return st;
     report_energy(r, out);
     r->energy_solved = r->energy;

@@ -420,8 +420,9 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
         jw_num(&w, "refine_hexes_per_s", r->refine_hexes_per_s);
         jw_num(&w, "energy_ne_ge_2", r->energy);
         jw_num(&w, "energy_single_layer", r->energy_single_layer);
-        jw_str(&w, "energy_single_layer_note",
-               "not computed: it needs a second solve without the n_e >= 2 domains");
+        jw_int(&w, "single_layer_subproblems", r->single_layer_subproblems);
+        jw_int(&w, "single_layer_proved", r->single_layer_proved);
+        jw_num(&w, "time_single_layer_solve", r->t_single_layer_solve);
         jw_int(&w, "single_layer_hexes", r->single_hexes);
         jw_int(&w, "single_layer_nodes", r->single_nodes);
         jw_int(&w, "single_layer_poor_hexes", r->single_poor_hexes);

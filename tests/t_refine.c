@@ -425,6 +425,42 @@ TEST(one_layer_is_todays_layer)
     hbl_soup_free(&s);
 }
 
+/* The report's single-layer energy (a second solve with the domains before --layers
+ * raised them) is the energy of the run with one layer, computed apart, and it is below
+ * the n_e >= 2 energy on the L-block and the cube, whose convex ridges take n_e = 1 in a
+ * single layer; not above it on a pyramid (whose apex is a sub-problem). */
+TEST(single_layer_energy_beside)
+{
+    int subproblems = 0;
+    for (int shape = 0; shape < 3; shape++) {
+        hbl_soup s;
+        if (shape == 0) tm_lblock(&s, 2);
+        else if (shape == 1) tm_cube(&s, 3);
+        else tm_pyramid(&s, 1, 0.6);
+        hbl_mesh_result one, many;
+        CHECK(run_layers(&s, 1, 0, 0, &one) == HBL_OK);
+        CHECK(run_layers(&s, 4, 1.2, 0, &many) == HBL_OK);
+        const hbl_report *a = &one.report, *b = &many.report;
+        subproblems += b->single_layer_subproblems;
+        CHECKF(b->single_layer_proved == b->single_layer_subproblems &&
+                   b->single_layer_subproblems == a->n_sub &&
+                   a->n_proved == a->n_sub,
+               "shape %d: %d of %d proved (one layer: %d of %d)", shape, b->single_layer_proved,
+               b->single_layer_subproblems, a->n_proved, a->n_sub);
+        CHECKF(fabs(b->energy_single_layer - a->energy) <= 1e-9 * (1 + a->energy) &&
+                   (shape == 2 ? b->energy_single_layer <= b->energy
+                               : b->energy_single_layer < b->energy - 1e-9) &&
+                   isfinite(b->t_single_layer_solve),
+               "shape %d: single layer %.17g, one-layer run %.17g, n_e >= 2 %.17g", shape,
+               b->energy_single_layer, a->energy, b->energy);
+        CHECK(isnan(a->energy_single_layer));
+        hbl_mesh_result_free(&one);
+        hbl_mesh_result_free(&many);
+        hbl_soup_free(&s);
+    }
+    CHECKF(subproblems > 0, "no sub-problem solved in %d shapes", 3);
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
@@ -436,5 +472,6 @@ int main(int argc, char **argv)
     RUN(chords_are_refused);
     RUN(validator_rejects_broken_refinements);
     RUN(one_layer_is_todays_layer);
+    RUN(single_layer_energy_beside);
     TEST_MAIN_END();
 }
