@@ -90,10 +90,11 @@ static void main_usage(FILE *f)
             "                          a wall clock cuts the work (the report's reproducible)\n"
             "  --no-fallback           where valence-1 edges exist and the first placement\n"
             "                          leaves >= 0.5%% of the hexes inverted, the first\n"
-            "                          geometry pass gets 60%% of the budget; if that ends\n"
+            "                          geometry pass gets %.0f%% of the budget; if that ends\n"
             "                          it with defects left, the valences are solved again\n"
-            "                          with n_e >= 2 everywhere and the better layer is\n"
-            "                          kept (default);\n"
+            "                          with n_e >= 2 everywhere, placed with the rest but\n"
+            "                          %.0f%% (kept for the degradation), and the better\n"
+            "                          layer is kept (default);\n"
             "                          this option keeps the solved valences and gives the\n"
             "                          first pass the whole budget\n"
             "  --quality-rounds N      then up to N rounds that simplify the configuration at\n"
@@ -102,7 +103,8 @@ static void main_usage(FILE *f)
             "  --no-untangle           placement only\n"
             "  --no-geometry           topology only: the provisional node positions\n"
             "  --no-compare            skip the extrusion comparison (its quality in the report;\n"
-            "                          it gets half the geometry budget)\n");
+            "                          it gets half the geometry budget)\n",
+            100 * HBL_FALLBACK_FIRST_SHARE, 100 * HBL_DEGRADE_RESERVE);
     fprintf(f,
             "  --strict                exit 4 if hexes are left inverted, quads overlap or\n"
             "                          inner nodes lie outside the volume\n"

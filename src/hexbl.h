@@ -982,6 +982,15 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
 #define HBL_GEOMETRY_DEFAULT_WORK 200000000LL
 #define HBL_GEOMETRY_WALL_CAP 250.0
 
+/* The chord-free fallback's shares of the geometry budget (hbl_mesh_options
+ * no_chord_free_fallback): the first pass that started badly gets
+ * HBL_FALLBACK_FIRST_SHARE of it, the fallback's pass what is left but
+ * HBL_DEGRADE_RESERVE, kept for the degradation of the places it leaves inverted
+ * (gmshbench_laufrad: its last 3 inverted hexes, which a fallback given all the rest
+ * left to a degradation with nothing left). */
+#define HBL_FALLBACK_FIRST_SHARE 0.45
+#define HBL_DEGRADE_RESERVE 0.2
+
 /* Zero-initialise, then set what differs from the defaults. */
 typedef struct hbl_geometry_options {
     double thickness;       /* absolute layer thickness H; 0: from thickness_ratio */

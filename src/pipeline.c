@@ -377,9 +377,10 @@ static hbl_status looser_bound_pass(const hbl_surface *s, hbl_layer *l,
 
 /* ---- the chord-free fallback (hbl_mesh_options.no_chord_free_fallback) --------------- */
 
-#define FALLBACK_FIRST_SHARE 0.6 /* of the geometry budget, for a first pass that... */
+#define FALLBACK_FIRST_SHARE HBL_FALLBACK_FIRST_SHARE /* for a first pass that... */
 #define FALLBACK_PLACED_INVERTED 0.005 /* ... starts with this fraction of hexes inverted */
 #define FALLBACK_MIN_LEFT 0.2 /* of the budget, left for the fallback or it is skipped */
+#define DEGRADE_RESERVE HBL_DEGRADE_RESERVE
 
 static int has_ear(const hbl_surface *s, const int8_t *n)
 {
@@ -466,7 +467,12 @@ static hbl_status chord_free_state(hbl_mesh_result *out, const hbl_mesh_options 
     if (st != HBL_OK) return st;
     hbl_geometry_options cg = *go;
     if (b->work_end <= 0 && !(hbli_budget_time_left(b) > 0.5)) return HBL_OK;
-    if (!hbli_geometry_give(&cg, b)) return HBL_OK;
+    /* the degradation after it keeps its share of the stage's budget: the places the
+     * fallback leaves inverted are its work */
+    hbli_budget give = *b;
+    if (give.work_end > 0) give.work_end -= (int64_t)(DEGRADE_RESERVE * (double)b->work_end);
+    if (give.deadline > 0) give.deadline -= DEGRADE_RESERVE * out->report.time_geometry_budget;
+    if (!hbli_geometry_give(&cg, &give)) return HBL_OK;
     st = hbl_layer_geometry(s, l, &cg, g, d);
     if (st == HBL_OK) {
         hbli_geometry_charge(b, g);

@@ -493,8 +493,8 @@ hbl_status hbl_report_summary(const hbl_report *r, char **text, hbl_diag *d)
     if (r->chord_free_ran)
         sb_printf(&b,
                   "  fallback  chord-free valences (n_e >= 2) after a first pass that started "
-                  "badly hit 60%% of the budget: %lld inverted, %lld overlaps, energy %.6g, %.1f s: %s\n",
-                  (long long)r->chord_free_inverted, (long long)r->chord_free_overlaps,
+                  "badly hit %.0f%% of the budget: %lld inverted, %lld overlaps, energy %.6g, %.1f s: %s\n",
+                  100 * HBL_FALLBACK_FIRST_SHARE, (long long)r->chord_free_inverted, (long long)r->chord_free_overlaps,
                   r->chord_free_energy, r->t_chord_free, r->chord_free_kept ? "kept" : "not kept");
     if (r->layers > 1)
         sb_printf(&b,
