@@ -10,7 +10,11 @@ CC=${CC:-cc}
 B=$(dirname "$HEXBL")
 WARN="-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Werror"
 SAN=""
-case "$B" in *sanitize*) SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" ;; esac
+# the embedding programs link against $B's library: built with the same sanitizer as it
+case "$B" in
+  *sanitize*) SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" ;;
+  *tsan*) SAN="-fsanitize=thread -fno-omit-frame-pointer" ;;
+esac
 A="$T_TMP/a"
 
 # -- generation, reproducible byte for byte, header verbatim
