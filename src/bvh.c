@@ -439,12 +439,10 @@ static hbl_status morton_build(hbli_bvh *b, int32_t n, const double *lo, const d
             uint32_t q = x <= 0 ? 0 : x >= 1023 ? 1023 : (uint32_t)x;
             code |= spread3(q) << c;
         }
-        key[i] = code;
-        b->item[i] = i;
+        pk[i] = (uint64_t)code << 32 | (uint32_t)i;
     }
     /* stable radix sort by code, 4 passes of 8 bits on (code, id) packed in 64 bits, read
      * in sequence (not through the ids): ties keep the id order */
-    for (int32_t i = 0; i < n; i++) pk[i] = (uint64_t)key[i] << 32 | (uint32_t)i;
     for (int pass = 0; pass < 4; pass++) {
         int32_t count[257];
         memset(count, 0, sizeof count);

@@ -434,7 +434,6 @@ static hbl_status walk_pairs(tri_set *T, const hbli_bvh *tree, const hbl_paralle
     int nomem = 0;
     for (int64_t k = 0; k < nj && !*hit; k++) {
         const tri_set *p = &piece[k];
-        nomem |= p->nomem;
         T->pairs += p->pairs;
         T->local += p->local;
         T->folds += p->folds;
