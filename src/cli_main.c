@@ -100,6 +100,10 @@ static void main_usage(FILE *f)
             "  --quality-rounds N      then up to N rounds that simplify the configuration at\n"
             "                          the worst hexes while the min SICN rises (default 0;\n"
             "                          each round is a geometry pass)\n"
+            "  --no-polish             keep the untangler's positions: no last pass moving\n"
+            "                          the inner nodes of the worst hexes to raise their\n"
+            "                          lowest SICN (default: that pass, on the layer and on\n"
+            "                          the extrusion comparison)\n"
             "  --no-untangle           placement only\n"
             "  --no-geometry           topology only: the provisional node positions\n"
             "  --no-compare            skip the extrusion comparison (its quality in the report;\n"
@@ -182,6 +186,7 @@ static int parse_main_args(int argc, char **argv, main_args *a)
         else if (!strcmp(arg, "--no-proximity")) o->geometry.no_proximity = 1;
         else if (!strcmp(arg, "--no-compare")) o->compare_extrusion = 0;
         else if (!strcmp(arg, "--no-degrade")) o->no_degrade = 1;
+        else if (!strcmp(arg, "--no-polish")) o->no_polish = 1;
         else if (!strcmp(arg, "--no-fallback")) o->no_chord_free_fallback = 1;
         else if (!strcmp(arg, "--no-exact")) o->valences.no_exact = 1;
         else if (!strcmp(arg, "--no-geometry")) o->no_geometry = 1;

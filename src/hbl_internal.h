@@ -354,6 +354,8 @@ hbl_status hbli_lns_solve(const hbl_problem *p, const hbl_cp_options *opt,
 
 /* Corner c of a hex as (c, n1, n2, n3): edges e_k = P[n_k] - P[c], right-handed (B.8). */
 extern const int8_t hbli_hex_corner[8][4];
+/* SICN of corner c of hex p (hbl_hex_sicn is the minimum over c; the sign is exact). */
+double hbli_hex_corner_sicn(const double p[8][3], int c);
 /* Copy the 8 points of hex v8 (0-based indices into xyz) into p. */
 void hbli_hex_gather(const double *xyz, const int32_t *v8, double p[8][3]);
 /* Corner k of v's star (between star edges k and k + 1): (a - v) x (b - v), a and b the
@@ -646,6 +648,21 @@ double hbli_geometry_budget(const hbl_geometry_options *o, double t_start, hbli_
 int hbli_geometry_give(hbl_geometry_options *go, hbli_budget *b);
 /* Charge b with what a geometry call spent. */
 void hbli_geometry_charge(hbli_budget *b, const hbl_geometry_result *g);
+/* polish.c: after the geometry, the free nodes of the worst hexes moved one at a time to
+ * raise the lowest SICN among their corners (see the file's header); g's quality and
+ * contact lists follow the kept positions. Never leaves more inverted hexes, contacts or a
+ * lower min SICN than it found. */
+typedef struct hbli_polish_result {
+    int64_t moved;       /* nodes moved (kept) */
+    int sweeps, attempts;
+    int undone;          /* 1: a first attempt made contacts and was undone */
+    int budget_hit;      /* its work share or the stage's budget ended it */
+    double min_before, min_after; /* min SICN */
+    int64_t work;
+    double seconds;
+} hbli_polish_result;
+hbl_status hbli_polish(hbl_layer *l, const hbl_parallel *par, hbli_budget *b,
+                       hbl_geometry_result *g, hbli_polish_result *pr, hbl_diag *d);
 /* Defects of a state: inverted hexes + overlapping quad pairs + nodes outside. */
 int64_t hbli_geometry_defects(const hbl_geometry_result *g);
 int hbli_geometry_better(const hbl_geometry_result *a, const hbl_geometry_result *b);

@@ -1302,6 +1302,13 @@ typedef struct hbl_report {
                                    least 0.9 x the thickness asked */
     int32_t simplified_vertices; /* vertices whose star valences are no longer the solver's */
     int32_t degrade_rounds;    /* re-solve, rebuild, place and untangle rounds run */
+    /* The quality polish (polish.c), the geometry's last step: inner nodes moved and kept,
+     * the min SICN before it, whether a first attempt made contacts and was undone, its
+     * time (NAN: did not run). */
+    int64_t polish_moved;
+    double polish_min_sicn_before, t_polish;
+    int polish_undone;
+    int64_t extrusion_polish_moved;
     /* The chord-free fallback (hbl_mesh_options.chord_free_fallback): ran, kept, and the
      * state it reached (before the degradation), with its Eq. 4 energy and time. */
     int chord_free_ran, chord_free_kept;
@@ -1417,6 +1424,9 @@ typedef struct hbl_mesh_options {
                                  when set, wins there */
     int no_chord_free_fallback; /* -1: test and diagnosis hook, the fallback runs after
                                    the first pass whatever that pass's state */
+    int no_polish;            /* 1: no quality polish (polish.c) after the geometry, neither of
+                                 the layer nor of the extrusion comparison: the untangler's
+                                 positions are final */
     int32_t quality_rounds;   /* once nothing is inverted and nothing overlaps: up to this
                                  many rounds in which the vertices of the worst hexes (SICN
                                  within 0.1 of the minimum, below 0.5) take one step towards

@@ -42,6 +42,7 @@ static void report_init(hbl_report *r, const char *name)
     r->extrusion_quality = r->quality;
     r->energy_solved = r->degrade_energy = r->time_geometry_budget = NAN;
     r->t_geometry_place = r->t_geometry_untangle = r->t_geometry_overlaps = r->t_degrade = NAN;
+    r->t_polish = r->polish_min_sicn_before = NAN;
     r->full_thickness_fraction = r->wall_min_sicn = NAN;
     r->extrusion_poor_hexes = -1;
     r->reproducible = 1; /* until a wall clock decides something */
@@ -230,6 +231,15 @@ static hbl_status compare_extrusion(hbl_mesh_result *out, const hbl_mesh_options
     if (!go.edge_alpha) go.edge_alpha = out->ideal.alpha;
     hbl_status st = hbl_layer_build(&out->surface, two, &out->ideal, &o->layer, &l, &dd);
     if (st == HBL_OK) st = hbl_layer_geometry(&out->surface, &l, &go, &g, &dd);
+    if (st == HBL_OK && !o->no_polish && !go.no_untangle) {
+        /* the same geometry as the layer's, polish included (paper 5.1) */
+        hbli_budget B;
+        hbli_geometry_budget(&go, t, &B);
+        B.work = g.work;
+        hbli_polish_result pr;
+        st = hbli_polish(&l, &go.parallel, &B, &g, &pr, &dd);
+        r->extrusion_polish_moved = pr.moved;
+    }
     r->t_extrusion = hbli_now() - t;
     r->rss_extrusion = r->peak_rss = hbl_peak_rss_bytes();
     r->cpu_extrusion = cpu_now() - c;
@@ -638,6 +648,24 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
         return st;
     }
     r->t_degrade = hbli_now() - t_first;
+    if (!o->no_polish && !o->geometry.no_untangle) {
+        hbli_polish_result pr;
+        st = hbli_polish(&out->layer, &go.parallel, &B, &out->geometry, &pr, d);
+        if (st != HBL_OK) {
+            free(dout.stuck);
+            return st;
+        }
+        r->polish_moved = pr.moved;
+        r->polish_min_sicn_before = pr.min_before;
+        r->polish_undone = pr.undone;
+        r->t_polish = pr.seconds;
+        dout.budget_hit |= pr.budget_hit && hbli_budget_over(&B);
+        if (pr.moved > 0)
+            hbli_info(d, 1, "quality polish: %lld inner nodes moved in %d sweeps, min SICN "
+                      "%.4f -> %.4f%s (%.3f s)", (long long)pr.moved, pr.sweeps, pr.min_before,
+                      pr.min_after, pr.undone ? ", a first attempt made contacts and was undone" : "",
+                      pr.seconds);
+    }
     r->n_stuck = dout.n_stuck;
     r->stuck = dout.stuck;
     r->simplified_vertices = dout.simplified;

@@ -102,6 +102,13 @@ static double corner_sicn(double e[3][3], double det)
     return q > 1 ? 1 : (q < -1 ? -1 : q);
 }
 
+double hbli_hex_corner_sicn(const double p[8][3], int c)
+{
+    double e[3][3];
+    corner_edges(p, c, e);
+    return corner_sicn(e, corner_det(p, c, e));
+}
+
 double hbl_hex_sicn(const double p[8][3])
 {
     double q = 1.0;

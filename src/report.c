@@ -376,6 +376,14 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
     jw_num(&w, "time_overlap_checks", r->t_geometry_overlaps);
     jw_num(&w, "time_degradation", r->t_degrade);
     jw_int(&w, "degrade_rounds", r->degrade_rounds);
+    jw_open(&w, "polish", '{');
+    jw_int(&w, "moved_nodes", r->polish_moved);
+    jw_num(&w, "min_sicn_before", r->polish_min_sicn_before);
+    jw_bool(&w, "undone_once", r->polish_undone);
+    jw_num(&w, "time", r->t_polish);
+    if (r->compared) jw_int(&w, "extrusion_moved_nodes", r->extrusion_polish_moved);
+    else jw_null(&w, "extrusion_moved_nodes");
+    jw_close(&w, '}');
     jw_num(&w, "energy_solved", r->energy_solved);
     jw_open(&w, "chord_free_fallback", '{');
     jw_bool(&w, "ran", r->chord_free_ran);

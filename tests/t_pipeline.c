@@ -420,7 +420,10 @@ TEST(loose_pass_skipped_when_nothing_untangled)
     hbl_mesh_result a;
     hbl_diag d;
     memset(&d, 0, sizeof d);
-    CHECKF(hbl_mesh_soup(&c, "cone", NULL, &a, &d) == HBL_OK, "%s", d.message);
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.no_polish = 1; /* the positions compared are the geometry passes' own */
+    CHECKF(hbl_mesh_soup(&c, "cone", &o, &a, &d) == HBL_OK, "%s", d.message);
     CHECKF(a.geometry.quality.min_sicn < 0.1, "min SICN %g: the pass would not be tried",
            a.geometry.quality.min_sicn);
     CHECK(a.geometry.untangled_rounds == 0);
@@ -774,6 +777,7 @@ TEST(looser_bound_pass)
     for (int b = 0; b < 2; b++) {
         hbl_mesh_options o;
         memset(&o, 0, sizeof o);
+        o.no_polish = 1; /* the states compared are the geometry passes' own */
         o.geometry.node_bound = bounds[b];
         hbl_mesh_result tight, loose, def;
         o.geometry.node_bound_free = 1;
@@ -1054,6 +1058,7 @@ TEST(chord_free_fallback)
         if (s.n_faces == 0) continue;
         hbl_mesh_options o;
         memset(&o, 0, sizeof o);
+        o.no_polish = 1; /* the states compared are the geometry passes' own */
         hbl_mesh_result off, fb;
         o.no_chord_free_fallback = 1;
         CHECK(hbl_mesh_soup(&s, "fallback off", &o, &off, NULL) == HBL_OK);
