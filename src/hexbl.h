@@ -1242,6 +1242,8 @@ typedef struct hbl_stuck_vertex {
  * /proc/self/status); -1 where the system does not tell (not Linux). */
 int64_t hbl_peak_rss_bytes(void);
 
+#define HBL_PLACES_LISTED 20
+
 typedef struct hbl_report {
     char input[256];          /* name given to the pipeline */
     int extrude;              /* 1: all-2 valences (no solver) */
@@ -1284,6 +1286,19 @@ typedef struct hbl_report {
     hbl_mesh_quality quality, extrusion_quality;
     int64_t overlaps, extrusion_overlaps;
     int64_t outside_nodes;     /* layer nodes off the wall not strictly inside it */
+    /* Where they are, the first HBL_PLACES_LISTED of each in the layer's order: the two
+     * quads of an overlapping pair (kind 0 a wall quad Q_s, 1 an inner quad Q_I; id within
+     * its kind, 0-based; its centroid) and the outside nodes (id, position). */
+    int32_t n_overlap_places, n_outside_places;
+    struct {
+        int8_t kind[2];
+        int64_t quad[2];
+        double centroid[2][3];
+    } overlap_places[HBL_PLACES_LISTED];
+    struct {
+        int64_t node;
+        double xyz[3];
+    } outside_places[HBL_PLACES_LISTED];
     int64_t inverted_placed;   /* right after the placement, before untangling */
     int geometry_rounds;
     int64_t thinned_vertices;

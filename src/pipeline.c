@@ -563,6 +563,40 @@ static hbl_status chord_free_fallback(hbl_mesh_result *out, const hbl_mesh_optio
     return st;
 }
 
+/* The first overlapping pairs and outside nodes of the final state, with positions, for
+ * the report and the warnings: a user fixing the input or the thickness needs the place. */
+static void quad_centroid(const hbl_layer *l, int kind, int64_t q, double c[3])
+{
+    const int32_t *v = kind ? l->inner_vtx + 4 * q : l->wall_vtx + 4 * q;
+    for (int k = 0; k < 3; k++) {
+        c[k] = 0;
+        for (int t = 0; t < 4; t++) c[k] += 0.25 * l->xyz[3 * (int64_t)v[t] + k];
+    }
+}
+
+static void list_places(hbl_report *r, const hbl_layer *l, const hbl_geometry_result *g)
+{
+    r->n_overlap_places = 0;
+    for (int64_t i = 0; i < g->n_overlaps && i < HBL_PLACES_LISTED && g->overlap; i++) {
+        for (int s = 0; s < 2; s++) {
+            int64_t id = g->overlap[2 * i + s];
+            int kind = id >= l->n_wall;
+            int64_t q = kind ? id - l->n_wall : id;
+            r->overlap_places[i].kind[s] = (int8_t)kind;
+            r->overlap_places[i].quad[s] = q;
+            quad_centroid(l, kind, q, r->overlap_places[i].centroid[s]);
+        }
+        r->n_overlap_places++;
+    }
+    r->n_outside_places = 0;
+    for (int64_t i = 0; i < g->n_outside && i < HBL_PLACES_LISTED && g->outside; i++) {
+        int64_t v = g->outside[i];
+        r->outside_places[i].node = v;
+        memcpy(r->outside_places[i].xyz, l->xyz + 3 * v, 3 * sizeof(double));
+        r->n_outside_places++;
+    }
+}
+
 /* Placement and untangling within the budget, then the degradation of what stays
  * inverted (degrade.c) with the time left, then the report's geometry figures. */
 static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o,
@@ -711,9 +745,30 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
         hbli_warn(d, "layer geometry: the time budget (%.3g s) ended the stage; the best state "
                   "seen is kept (%lld inverted hexes, %lld overlapping quad pairs)",
                   budget, (long long)r->quality.n_inverted, (long long)r->overlaps);
-    if (r->overlaps)
+    list_places(r, &out->layer, &out->geometry);
+    if (r->overlaps) {
         hbli_warn(d, "layer geometry: %lld overlapping quad pairs remain",
                   (long long)r->overlaps);
+        for (int32_t i = 0; i < r->n_overlap_places && i < 5; i++) {
+            const double *a = r->overlap_places[i].centroid[0], *b = r->overlap_places[i].centroid[1];
+            hbli_warn(d, "  %s quad %lld at (%.6g, %.6g, %.6g) with %s quad %lld at (%.6g, "
+                      "%.6g, %.6g)", r->overlap_places[i].kind[0] ? "inner" : "wall",
+                      (long long)r->overlap_places[i].quad[0], a[0], a[1], a[2],
+                      r->overlap_places[i].kind[1] ? "inner" : "wall",
+                      (long long)r->overlap_places[i].quad[1], b[0], b[1], b[2]);
+        }
+        if (r->overlaps > 5)
+            hbli_warn(d, "  ... and %lld more pairs (the first %d in the report)",
+                      (long long)(r->overlaps - 5), HBL_PLACES_LISTED);
+    }
+    if (r->outside_nodes) {
+        hbli_warn(d, "layer geometry: %lld inner nodes lie outside the volume",
+                  (long long)r->outside_nodes);
+        for (int32_t i = 0; i < r->n_outside_places && i < 5; i++)
+            hbli_warn(d, "  node %lld at (%.6g, %.6g, %.6g)",
+                      (long long)r->outside_places[i].node + 1, r->outside_places[i].xyz[0],
+                      r->outside_places[i].xyz[1], r->outside_places[i].xyz[2]);
+    }
     if (r->quality.n_inverted) {
         hbli_warn(d, "layer geometry: %lld hexes remain inverted at %lld surface vertices",
                   (long long)r->quality.n_inverted, (long long)r->n_stuck);

@@ -245,6 +245,33 @@ static void json_stuck(jw *w, const hbl_report *r)
     jw_close(w, ']');
 }
 
+static void json_places(jw *w, const hbl_report *r)
+{
+    jw_open(w, "overlap_places", '[');
+    for (int32_t i = 0; i < r->n_overlap_places; i++) {
+        jw_open(w, NULL, '{');
+        for (int s = 0; s < 2; s++) {
+            jw_str(w, s ? "b_kind" : "a_kind", r->overlap_places[i].kind[s] ? "inner" : "wall");
+            jw_int(w, s ? "b_quad" : "a_quad", r->overlap_places[i].quad[s]);
+            jw_open(w, s ? "b_centroid" : "a_centroid", '[');
+            for (int k = 0; k < 3; k++) jw_num(w, NULL, r->overlap_places[i].centroid[s][k]);
+            jw_close(w, ']');
+        }
+        jw_close(w, '}');
+    }
+    jw_close(w, ']');
+    jw_open(w, "outside_places", '[');
+    for (int32_t i = 0; i < r->n_outside_places; i++) {
+        jw_open(w, NULL, '{');
+        jw_int(w, "node", r->outside_places[i].node + 1);
+        jw_open(w, "position", '[');
+        for (int k = 0; k < 3; k++) jw_num(w, NULL, r->outside_places[i].xyz[k]);
+        jw_close(w, ']');
+        jw_close(w, '}');
+    }
+    jw_close(w, ']');
+}
+
 static void json_quality(jw *w, const char *key, const hbl_mesh_quality *q, int64_t overlaps)
 {
     jw_open(w, key, '{');
@@ -394,6 +421,7 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
     jw_num(&w, "fallback_time", r->t_chord_free);
     jw_close(&w, '}');
     json_stuck(&w, r);
+    json_places(&w, r);
     jw_close(&w, '}');
     json_quality(&w, "layer_quality", &r->quality, r->overlaps);
     if (r->compared) json_quality(&w, "extrusion_quality", &r->extrusion_quality,

@@ -1290,6 +1290,62 @@ TEST(open_surface_refused)
     hbl_soup_free(&c);
 }
 
+/* The places of the overlaps and outside nodes a run leaves: a 1 x 1 x 0.05 slab with a
+ * layer of 0.3 and no thinning at all (no proximity cap, no rounds) must overlap; the
+ * report lists the first pairs in the stage's order, each quad's kind and id as the pair
+ * names it, its centroid as the mean of its four nodes, and the JSON carries them. */
+TEST(overlap_places_listed)
+{
+    hbl_soup s;
+    const int n[3] = {8, 8, 2};
+    tm_box(&s, 1, 1, 0.05, n);
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.geometry.thickness = 0.3;
+    o.geometry.max_retries = -1;
+    o.geometry.no_proximity = 1;
+    o.no_degrade = 1;
+    hbl_mesh_result r;
+    hbl_diag d = {0};
+    CHECKF(hbl_mesh_soup(&s, "slab", &o, &r, &d) == HBL_OK, "%s", d.message);
+    const hbl_report *rp = &r.report;
+    const hbl_layer *l = &r.layer;
+    CHECKF(rp->overlaps > 0, "the slab's layer does not overlap (%lld)", (long long)rp->overlaps);
+    int64_t want = rp->overlaps < HBL_PLACES_LISTED ? rp->overlaps : HBL_PLACES_LISTED;
+    CHECK(rp->n_overlap_places == want);
+    for (int32_t i = 0; i < rp->n_overlap_places && r.geometry.overlap; i++)
+        for (int k = 0; k < 2; k++) {
+            int64_t id = r.geometry.overlap[2 * i + k];
+            int inner = id >= l->n_wall;
+            int64_t q = inner ? id - l->n_wall : id;
+            CHECK(rp->overlap_places[i].kind[k] == inner && rp->overlap_places[i].quad[k] == q);
+            const int32_t *v = inner ? l->inner_vtx + 4 * q : l->wall_vtx + 4 * q;
+            for (int c = 0; c < 3; c++) {
+                double m = (l->xyz[3 * v[0] + c] + l->xyz[3 * v[1] + c] + l->xyz[3 * v[2] + c] +
+                            l->xyz[3 * v[3] + c]) / 4;
+                CHECK(fabs(m - rp->overlap_places[i].centroid[k][c]) < 1e-12);
+            }
+        }
+    int64_t wo = rp->outside_nodes < HBL_PLACES_LISTED ? rp->outside_nodes : HBL_PLACES_LISTED;
+    CHECK(rp->n_outside_places == wo);
+    for (int32_t i = 0; i < rp->n_outside_places && r.geometry.outside; i++) {
+        int64_t v = r.geometry.outside[i];
+        CHECK(rp->outside_places[i].node == v);
+        CHECK(memcmp(rp->outside_places[i].xyz, l->xyz + 3 * v, 3 * sizeof(double)) == 0);
+    }
+    char *js = NULL;
+    CHECK(hbl_report_json(rp, &js, NULL) == HBL_OK && js);
+    if (js) {
+        char key[64];
+        snprintf(key, sizeof key, "\"a_quad\": %lld", (long long)rp->overlap_places[0].quad[0]);
+        CHECK(strstr(js, "\"overlap_places\": [") != NULL);
+        CHECKF(strstr(js, key) != NULL, "no %s in the JSON", key);
+        free(js);
+    }
+    hbl_mesh_result_free(&r);
+    hbl_soup_free(&s);
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
@@ -1315,5 +1371,6 @@ int main(int argc, char **argv)
     RUN(refined_repair);
     RUN(wall_quad_blamed);
     RUN(open_surface_refused);
+    RUN(overlap_places_listed);
     TEST_MAIN_END();
 }
