@@ -1324,6 +1324,9 @@ typedef struct hbl_report {
     double polish_min_sicn_before, t_polish;
     int polish_undone;
     int64_t extrusion_polish_moved;
+    /* 1: the degradation left hexes inverted where the extrusion comparison had none, and
+     * the all-2 layer placed again had none either: it is the output (valences all 2) */
+    int extrusion_adopted;
     /* The chord-free fallback (hbl_mesh_options.chord_free_fallback): ran, kept, and the
      * state it reached (before the degradation), with its Eq. 4 energy and time. */
     int chord_free_ran, chord_free_kept;

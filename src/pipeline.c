@@ -597,6 +597,84 @@ static void list_places(hbl_report *r, const hbl_layer *l, const hbl_geometry_re
     }
 }
 
+/* Degrade, never fail, last step: where the ladder leaves hexes inverted and the
+ * extrusion comparison placed the all-2 layer with none (and no more overlaps), or did not
+ * run, the all-2 layer is placed with what is left of the budget and, if it has no
+ * inverted hex and no more overlaps and outside nodes than the ladder's, it is the output (measured 12/2026 on hexme_n02 with its
+ * vertices moved by 5 % of their shortest edge: 2 hexes stayed inverted after the ladder
+ * reached the 2-ring extrusion at both places, where the whole extrusion has none).
+ * *adopted: 1 when it is. */
+static hbl_status adopt_extrusion(hbl_mesh_result *out, const hbl_mesh_options *o,
+                                  const hbl_geometry_options *go, hbli_budget *B,
+                                  hbl_diag *gd, int *adopted)
+{
+    *adopted = 0;
+    const hbl_report *r = &out->report;
+    const hbl_geometry_result *g = &out->geometry;
+    if (o->extrude || o->no_degrade || go->no_untangle || g->quality.n_inverted == 0)
+        return HBL_OK;
+    /* the comparison, when it ran, says whether the extrusion can do better (a surface
+     * whose own quads are folded fails both); without it the extrusion is tried */
+    if (r->compared &&
+        (r->extrusion_quality.n_inverted != 0 || r->extrusion_overlaps > g->n_overlaps))
+        return HBL_OK;
+    hbl_geometry_options eg = *go;
+    if (!hbli_geometry_give(&eg, B)) return HBL_OK;
+    eg.thickness_scale = NULL;
+    eg.keep_nodes = NULL;
+    eg.short_fraction = eg.short_share = 0;
+    const hbl_surface *s = &out->surface;
+    int8_t *two = hbli_malloc((size_t)s->ne + 1, 1);
+    if (!two) return hbli_nomem(gd, "extrusion");
+    memset(two, 2, (size_t)s->ne);
+    hbl_layer l;
+    hbl_geometry_result g2;
+    memset(&l, 0, sizeof l);
+    memset(&g2, 0, sizeof g2);
+    hbl_status st = hbl_layer_build(s, two, &out->ideal, &o->layer, &l, gd);
+    if (st == HBL_OK) st = hbl_layer_geometry(s, &l, &eg, &g2, gd);
+    if (st == HBL_OK) hbli_geometry_charge(B, &g2);
+    int take = st == HBL_OK && g2.quality.n_inverted == 0 &&
+               g2.n_overlaps + g2.n_outside <= g->n_overlaps + g->n_outside;
+    if (st == HBL_OK)
+        hbli_info(gd, 1, "degradation: %lld hexes stay inverted; the all-2 layer placed again "
+                  "has %lld inverted, %lld overlapping pairs, %lld nodes outside: %s",
+                  (long long)g->quality.n_inverted, (long long)g2.quality.n_inverted,
+                  (long long)g2.n_overlaps, (long long)g2.n_outside,
+                  take ? "it is the output" : "not taken");
+    if (take) {
+        /* the positions and what describes them are the extrusion's; the account of the
+         * stage's first pass (its budget, rounds, times) stays */
+        const hbl_geometry_result *f = &out->geometry;
+        g2.inverted_placed = f->inverted_placed;
+        g2.rounds = f->rounds;
+        g2.best_round = f->best_round;
+        g2.untangled_rounds = f->untangled_rounds;
+        g2.untangle = f->untangle;
+        g2.t_place = f->t_place;
+        g2.t_untangle = f->t_untangle;
+        g2.t_overlap = f->t_overlap;
+        g2.t_thickness = f->t_thickness;
+        g2.budget_hit = f->budget_hit;
+        g2.time_budget = f->time_budget;
+        g2.work_budget = f->work_budget;
+        g2.work = f->work;
+        g2.wall_cap_hit = f->wall_cap_hit;
+        g2.shortened = f->shortened;
+        hbl_layer_free(&out->layer);
+        hbl_geometry_result_free(&out->geometry);
+        out->layer = l;
+        out->geometry = g2;
+        memcpy(out->valences.n, two, (size_t)s->ne);
+        *adopted = 1;
+    } else {
+        hbl_layer_free(&l);
+        if (st == HBL_OK) hbl_geometry_result_free(&g2);
+    }
+    free(two);
+    return st;
+}
+
 /* Placement and untangling within the budget, then the degradation of what stays
  * inverted (degrade.c) with the time left, then the report's geometry figures. */
 static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o,
@@ -676,8 +754,31 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     din.n_force = o->force_simplify ? o->n_force_simplify : 0;
     din.budget = &B;
     hbli_degrade_out dout;
+    int8_t *solved = hbli_malloc((size_t)s->ne + 1, 1);
+    if (!solved) return hbli_nomem(d, "degradation");
+    memcpy(solved, out->valences.n, (size_t)s->ne);
     st = hbli_degrade(&din, out->valences.n, &out->layer, &out->geometry, &dout, d);
+    int adopted = 0;
+    if (st == HBL_OK) st = adopt_extrusion(out, o, &go, &B, &gd, &adopted);
+    if (st == HBL_OK && adopted) {
+        /* nothing is stuck any more; every vertex with a non-2 edge was simplified */
+        free(dout.stuck);
+        dout.stuck = NULL;
+        dout.n_stuck = 0;
+        dout.simplified = 0;
+        for (int32_t v = 0; v < s->nv; v++) {
+            int non2 = 0;
+            for (int64_t k = s->star_off[v]; k < s->star_off[v + 1]; k++)
+                non2 |= solved[s->star_edge[k]] != 2;
+            dout.simplified += non2;
+        }
+        r->extrusion_adopted = 1;
+        hbli_warn(d, "layer geometry: the solved configuration kept hexes inverted where the "
+                  "all-2 extrusion has none: the extrusion is the output");
+    }
+    free(solved);
     if (st != HBL_OK) {
+        hbli_pass_error(d, &gd);
         free(dout.stuck);
         return st;
     }

@@ -403,6 +403,7 @@ hbl_status hbl_report_json(const hbl_report *r, char **text, hbl_diag *d)
     jw_num(&w, "time_overlap_checks", r->t_geometry_overlaps);
     jw_num(&w, "time_degradation", r->t_degrade);
     jw_int(&w, "degrade_rounds", r->degrade_rounds);
+    jw_bool(&w, "extrusion_adopted", r->extrusion_adopted);
     jw_open(&w, "polish", '{');
     jw_int(&w, "moved_nodes", r->polish_moved);
     jw_num(&w, "min_sicn_before", r->polish_min_sicn_before);

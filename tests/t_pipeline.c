@@ -1346,6 +1346,50 @@ TEST(overlap_places_listed)
     hbl_soup_free(&s);
 }
 
+/* Degrade, never fail, last step: on a rough surface where the ladder leaves hexes
+ * inverted and the extrusion comparison has none, the output must be a layer without
+ * inverted hexes (corner determinants recomputed here); when it is the adopted extrusion,
+ * every valence is 2, nothing is listed as stuck, the energy is the extrusion's and the
+ * validator passes on it. Without the comparison the extrusion is tried all the same and
+ * gives the same positions (the stage's budget, not the comparison's, pays for it). */
+TEST(extrusion_adopted_where_the_ladder_fails)
+{
+    hbl_soup s;
+    CHECK(read_data("tests/data/rough/skijump_anti_rough.obj", &s) == 0);
+    if (s.n_faces == 0) return;
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.compare_extrusion = 1;
+    hbl_mesh_result r;
+    hbl_diag d = {0};
+    CHECKF(hbl_mesh_soup(&s, "rough skijump", &o, &r, &d) == HBL_OK, "%s", d.message);
+    int64_t inv = 0;
+    for (int64_t h = 0; h < r.layer.n_hexes; h++)
+        inv += tm_hex_inverted(r.layer.xyz, r.layer.hex_vtx + 8 * h);
+    CHECKF(inv == 0 && r.report.quality.n_inverted == 0, "%lld inverted hexes", (long long)inv);
+    CHECK(r.report.compared && r.report.extrusion_quality.n_inverted == 0);
+    CHECKF(r.report.extrusion_adopted, "the ladder alone fixed it: this input no longer "
+           "exercises the adoption");
+    if (r.report.extrusion_adopted) {
+        int all2 = 1;
+        for (int32_t e = 0; e < r.surface.ne; e++) all2 &= r.valences.n[e] == 2;
+        CHECK(all2);
+        CHECK(r.report.n_stuck == 0);
+        CHECK(fabs(r.report.energy - r.report.energy_extrusion) < 1e-9);
+        CHECK(hbl_layer_validate(&r.surface, r.valences.n, &r.layer, NULL) == HBL_OK);
+    }
+    /* without the comparison the all-2 layer is tried all the same: the same output */
+    hbl_mesh_result r2;
+    o.compare_extrusion = 0;
+    CHECK(hbl_mesh_soup(&s, "rough skijump, no comparison", &o, &r2, &d) == HBL_OK);
+    CHECK(r2.report.extrusion_adopted && r2.report.quality.n_inverted == 0);
+    CHECK(r2.layer.n_nodes == r.layer.n_nodes &&
+          memcmp(r2.layer.xyz, r.layer.xyz, (size_t)r.layer.n_nodes * 3 * sizeof(double)) == 0);
+    hbl_mesh_result_free(&r2);
+    hbl_mesh_result_free(&r);
+    hbl_soup_free(&s);
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
@@ -1372,5 +1416,6 @@ int main(int argc, char **argv)
     RUN(wall_quad_blamed);
     RUN(open_surface_refused);
     RUN(overlap_places_listed);
+    RUN(extrusion_adopted_where_the_ladder_fails);
     TEST_MAIN_END();
 }
