@@ -1,7 +1,8 @@
 /*
  * degrade.c -- degrade, never fail (paper 5.4): where hexes stay inverted after the
- * geometry stage's thinning rounds, the configuration is made simpler where they are, in
- * order of cost, until they are not:
+ * geometry stage's thinning rounds (or, with none inverted, inner quads Q_I still overlap:
+ * the vertices whose hexes carry them), the configuration is made simpler where they are,
+ * in order of cost, until they are not:
  *
  *   level 1  the non-2 valences of the vertex move one step towards 2 (3 -> at most 2..
  *            the rest of the domain below 3, 4 -> at most 3, 1 -> at least 2): the
@@ -138,6 +139,42 @@ static int64_t inverted_per_vertex(const hbl_layer *l, int64_t *cnt)
             cnt[v] += bad;
             n += bad;
         }
+    return n;
+}
+
+/* The surface vertices whose hexes carry the Q_I quads of the overlapping pairs of g
+ * (counts per vertex into cnt[nv]; returns the quads counted). Q_I quad q is the q-th
+ * inner face in hex order (corners 1, 3, 4 of a hex name its three faces off the wall, as
+ * in place.c), and hex h belongs to the vertex whose disk_off range holds it. */
+static int64_t overlaps_per_vertex(const hbl_layer *l, const hbl_geometry_result *g,
+                                   int64_t *cnt, int *oom)
+{
+    memset(cnt, 0, (size_t)l->nv * sizeof *cnt);
+    if (!g->n_overlaps || !g->overlap || l->n_inner == 0) return 0;
+    int64_t *qh = hbli_malloc((size_t)l->n_inner, sizeof(int64_t));
+    if (!qh) {
+        *oom = 1;
+        return 0;
+    }
+    int64_t ns = (int64_t)l->nv + l->ne + l->nf, q = 0, n = 0;
+    static const int off_wall[3] = {1, 3, 4};
+    for (int64_t h = 0; h < l->n_hexes; h++)
+        for (int j = 0; j < 3; j++)
+            if (l->hex_vtx[8 * h + off_wall[j]] >= ns && q < l->n_inner) qh[q++] = h;
+    for (int64_t i = 0; i < 2 * g->n_overlaps; i++) {
+        int64_t id = (int64_t)g->overlap[i] - l->n_wall;
+        if (id < 0 || id >= q) continue;
+        int64_t h = qh[id];
+        int32_t lo = 0, hi = l->nv - 1;
+        while (lo < hi) {
+            int32_t m = lo + (hi - lo + 1) / 2;
+            if (l->disk_off[m] <= h) lo = m;
+            else hi = m - 1;
+        }
+        cnt[lo]++;
+        n++;
+    }
+    free(qh);
     return n;
 }
 
@@ -549,8 +586,20 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
     for (int round = 1; round <= in->max_rounds + in->quality_rounds; round++) {
         int64_t inv = inverted_per_vertex(&curp->l, cnt);
         if (inv > 0 && round > in->max_rounds) break;
-        int quality = 0;
-        if (inv == 0 && !(round == 1 && any_force)) {
+        int quality = 0, overlaps = 0;
+        /* nothing inverted but quads overlapping: the thinning rounds could not separate
+         * them, so the configurations under them are made simpler, as for inverted hexes
+         * (hexme_n13 with its vertices moved by 5 % of their shortest edge: 15 pairs of
+         * inner quads folded near the acute line's tip, 0 after 3 rounds) */
+        if (inv == 0 && round <= in->max_rounds && !(round == 1 && any_force)) {
+            int oom = 0;
+            overlaps = overlaps_per_vertex(&curp->l, &curp->g, cnt, &oom) > 0;
+            if (oom) {
+                st = hbli_nomem(d, "degradation");
+                break;
+            }
+        }
+        if (!overlaps && inv == 0 && !(round == 1 && any_force)) {
             if (qdone >= in->quality_rounds || curp->g.n_overlaps + curp->g.n_outside > 0) break;
             int32_t np = poor_per_vertex(s, curp->n, &curp->l, c.level, c.folded, cnt);
             if (np < 0) {
@@ -565,7 +614,8 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
             out->budget_hit = 1;
             break;
         }
-        /* targets: the vertices of the inverted hexes (and the forced ones at first) */
+        /* targets: the vertices of the inverted hexes or of the overlapping inner quads
+         * (and the forced ones at first) */
         int32_t nt = 0;
         for (int32_t v = 0; v < nv; v++) {
             if (!(cnt[v] > 0 || (round == 1 && force[v]))) continue;
@@ -673,7 +723,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
                   "degrade round %d: %s at %d vertices simplified (up to level "
                   "%d), %d edges re-solved (%d unknowns), %d vertices changed: %lld inverted, "
                   "%lld overlaps, SICN min %.3f",
-                  round, quality ? "the worst hexes" : "inverted hexes", nt, maxlev, nvars, nunk, changed,
+                  round, quality ? "the worst hexes" : overlaps ? "overlapping inner quads" : "inverted hexes", nt, maxlev, nvars, nunk, changed,
                   (long long)nx.g.quality.n_inverted, (long long)nx.g.n_overlaps,
                   nx.g.quality.min_sicn);
         /* a forced simplification replaces the state it was forced on (which counts as

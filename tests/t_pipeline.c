@@ -1198,6 +1198,10 @@ TEST(refined_repair)
     memset(&o, 0, sizeof o);
     o.layers = 8;
     o.allow_self_intersections = 1;
+    /* the solved configuration as placed: the ladder's rounds for overlapping inner quads
+     * (its crossing input keeps about 730 pairs) simplify it until the split inverts
+     * nothing, and the repair would not be exercised */
+    o.no_degrade = 1;
     hbl_mesh_result r;
     hbl_diag d = {0};
     CHECKF(hbl_mesh_soup(&s, "pinched_ridge x8", &o, &r, &d) == HBL_OK, "%s", d.message);
@@ -1390,6 +1394,41 @@ TEST(extrusion_adopted_where_the_ladder_fails)
     hbl_soup_free(&s);
 }
 
+/* The ladder for overlaps: on a rough acute line (hexme_n13 with its vertices moved by 5 %
+ * of their shortest edge) the first pass and the ladder's first round leave nothing
+ * inverted but inner quads folded over each other near the line's tip, which the thinning
+ * rounds do not separate. With its later rounds simplifying the vertices under those quads
+ * the layer has no overlap and nothing inverted (corner determinants recomputed here);
+ * stopped after that first round it keeps them, so the rounds for overlaps did it. */
+TEST(overlaps_degraded_away)
+{
+    hbl_soup s;
+    CHECK(read_data("tests/data/rough/acute_line_rough.obj", &s) == 0);
+    if (s.n_faces == 0) return;
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    hbl_mesh_result r;
+    hbl_diag d = {0};
+    CHECKF(hbl_mesh_soup(&s, "rough acute line", &o, &r, &d) == HBL_OK, "%s", d.message);
+    int64_t inv = 0;
+    for (int64_t h = 0; h < r.layer.n_hexes; h++)
+        inv += tm_hex_inverted(r.layer.xyz, r.layer.hex_vtx + 8 * h);
+    CHECKF(inv == 0 && r.report.overlaps == 0 && r.report.outside_nodes == 0,
+           "%lld inverted, %lld overlapping pairs, %lld outside", (long long)inv,
+           (long long)r.report.overlaps, (long long)r.report.outside_nodes);
+    CHECK(r.report.degrade_rounds >= 2 && !r.report.extrusion_adopted);
+    CHECK(tm_all_vertices_realizable(&r.surface, r.valences.n));
+    hbl_mesh_result_free(&r);
+    o.max_degrade_rounds = 1;
+    CHECK(hbl_mesh_soup(&s, "rough acute line, one round", &o, &r, &d) == HBL_OK);
+    CHECKF(r.report.quality.n_inverted == 0 && r.report.overlaps > 0,
+           "one round: %lld inverted, %lld overlapping pairs: the input no longer needs the "
+           "rounds for overlaps", (long long)r.report.quality.n_inverted,
+           (long long)r.report.overlaps);
+    hbl_mesh_result_free(&r);
+    hbl_soup_free(&s);
+}
+
 int main(int argc, char **argv)
 {
     TEST_MAIN_BEGIN(argc, argv);
@@ -1417,5 +1456,6 @@ int main(int argc, char **argv)
     RUN(open_surface_refused);
     RUN(overlap_places_listed);
     RUN(extrusion_adopted_where_the_ladder_fails);
+    RUN(overlaps_degraded_away);
     TEST_MAIN_END();
 }
