@@ -143,27 +143,22 @@ static int64_t inverted_per_vertex(const hbl_layer *l, int64_t *cnt)
 }
 
 /* The surface vertices whose hexes carry the Q_I quads of the overlapping pairs of g
- * (counts per vertex into cnt[nv]; returns the quads counted). Q_I quad q is the q-th
- * inner face in hex order (corners 1, 3, 4 of a hex name its three faces off the wall, as
- * in place.c), and hex h belongs to the vertex whose disk_off range holds it. */
+ * (counts per vertex into cnt[nv]; returns the quads counted, -1 out of memory). Hex h
+ * belongs to the vertex whose disk_off range holds it. */
 static int64_t overlaps_per_vertex(const hbl_layer *l, const hbl_geometry_result *g,
-                                   int64_t *cnt, int *oom)
+                                   int64_t *cnt)
 {
     memset(cnt, 0, (size_t)l->nv * sizeof *cnt);
     if (!g->n_overlaps || !g->overlap || l->n_inner == 0) return 0;
     int64_t *qh = hbli_malloc((size_t)l->n_inner, sizeof(int64_t));
-    if (!qh) {
-        *oom = 1;
-        return 0;
+    if (!qh || hbli_inner_quad_hexes(l, qh, NULL) != HBL_OK) {
+        free(qh);
+        return -1;
     }
-    int64_t ns = (int64_t)l->nv + l->ne + l->nf, q = 0, n = 0;
-    static const int off_wall[3] = {1, 3, 4};
-    for (int64_t h = 0; h < l->n_hexes; h++)
-        for (int j = 0; j < 3; j++)
-            if (l->hex_vtx[8 * h + off_wall[j]] >= ns && q < l->n_inner) qh[q++] = h;
+    int64_t n = 0;
     for (int64_t i = 0; i < 2 * g->n_overlaps; i++) {
         int64_t id = (int64_t)g->overlap[i] - l->n_wall;
-        if (id < 0 || id >= q) continue;
+        if (id < 0 || id >= l->n_inner) continue;
         int64_t h = qh[id];
         int32_t lo = 0, hi = l->nv - 1;
         while (lo < hi) {
@@ -592,12 +587,12 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
          * (hexme_n13 with its vertices moved by 5 % of their shortest edge: 15 pairs of
          * inner quads folded near the acute line's tip, 0 after 3 rounds) */
         if (inv == 0 && round <= in->max_rounds && !(round == 1 && any_force)) {
-            int oom = 0;
-            overlaps = overlaps_per_vertex(&curp->l, &curp->g, cnt, &oom) > 0;
-            if (oom) {
+            int64_t nq = overlaps_per_vertex(&curp->l, &curp->g, cnt);
+            if (nq < 0) {
                 st = hbli_nomem(d, "degradation");
                 break;
             }
+            overlaps = nq > 0;
         }
         if (!overlaps && inv == 0 && !(round == 1 && any_force)) {
             if (qdone >= in->quality_rounds || curp->g.n_overlaps + curp->g.n_outside > 0) break;

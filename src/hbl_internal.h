@@ -648,6 +648,13 @@ double hbli_geometry_budget(const hbl_geometry_options *o, double t_start, hbli_
 int hbli_geometry_give(hbl_geometry_options *go, hbli_budget *b);
 /* Charge b with what a geometry call spent. */
 void hbli_geometry_charge(hbli_budget *b, const hbl_geometry_result *g);
+/* place.c: hex of each Q_I quad (quad q is the q-th face off the wall in hex order). */
+hbl_status hbli_inner_quad_hexes(const hbl_layer *l, int64_t *inner_hex, hbl_diag *d);
+/* place.c: the contact checks of a layer (overlapping quad pairs, inner nodes outside the
+ * volume; lists malloc'ed), their work charged to b. */
+hbl_status hbli_layer_contacts(const hbl_layer *l, const hbl_parallel *par, int64_t *n_ov,
+                               int32_t **ov, int64_t *n_out, int32_t **out, hbli_budget *b,
+                               hbl_diag *d);
 /* polish.c: after the geometry, the free nodes of the worst hexes moved one at a time to
  * raise the lowest SICN among their corners (see the file's header); g's quality and
  * contact lists follow the kept positions. Never leaves more inverted hexes, contacts or a

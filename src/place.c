@@ -1224,7 +1224,7 @@ static int32_t quad_vertex(const hbl_layer *l, const int64_t *inner_hex, int32_t
 
 /* The hex of every Q_I quad, in the order of layer.c's inner_quads (hexes in order, faces
  * at d1, d2, d3, i.e. at corners 1, 3, 4, when that corner is not a wall node). */
-static hbl_status inner_quad_hexes(const hbl_layer *l, int64_t *inner_hex, hbl_diag *d)
+hbl_status hbli_inner_quad_hexes(const hbl_layer *l, int64_t *inner_hex, hbl_diag *d)
 {
     int64_t ns = (int64_t)l->nv + l->ne + l->nf, q = 0;
     static const int corner[3] = {1, 3, 4};
@@ -1302,19 +1302,25 @@ void hbl_geometry_result_free(hbl_geometry_result *r)
 #define PLACE_WORK_PER_HEX 1
 #define CONTACT_WORK_PER_HEX 5
 
+hbl_status hbli_layer_contacts(const hbl_layer *l, const hbl_parallel *par, int64_t *n_ov,
+                               int32_t **ov, int64_t *n_out, int32_t **out, hbli_budget *b,
+                               hbl_diag *d)
+{
+    b->work += CONTACT_WORK_PER_HEX * l->n_hexes;
+    *ov = *out = NULL;
+    *n_ov = *n_out = 0;
+    hbl_status st = hbl_layer_overlaps_parallel(l, par, n_ov, ov, d);
+    if (st == HBL_OK) st = hbl_layer_outside_nodes_parallel(l, par, n_out, out, d);
+    return st;
+}
+
 static hbl_status layer_contacts(const hbl_layer *l, const hbl_parallel *par,
                                  hbl_geometry_result *r, hbli_budget *b, hbl_diag *d)
 {
-    b->work += CONTACT_WORK_PER_HEX * l->n_hexes;
     free(r->overlap);
     free(r->outside);
-    r->overlap = NULL;
-    r->outside = NULL;
-    r->n_overlaps = r->n_outside = 0;
-    hbl_status st = hbl_layer_overlaps_parallel(l, par, &r->n_overlaps, &r->overlap, d);
-    if (st == HBL_OK)
-        st = hbl_layer_outside_nodes_parallel(l, par, &r->n_outside, &r->outside, d);
-    return st;
+    return hbli_layer_contacts(l, par, &r->n_overlaps, &r->overlap, &r->n_outside, &r->outside,
+                               b, d);
 }
 
 static int64_t count_inverted(const hbl_layer *l, const hbl_parallel *par)
@@ -1719,7 +1725,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     uo.ref_diagonal = 1;
     if (st == HBL_OK && kept)
         memcpy(kept, l->xyz + 3 * ns, (size_t)(l->n_nodes - ns) * 3 * sizeof(double));
-    if (st == HBL_OK) st = inner_quad_hexes(l, inner_hex, d);
+    if (st == HBL_OK) st = hbli_inner_quad_hexes(l, inner_hex, d);
     if (st == HBL_OK) st = base_thickness(s, o, H, ratio, base, r, d);
     if (st == HBL_OK) {
         hbli_asked_thickness(s, H, ratio, asked);

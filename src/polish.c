@@ -496,9 +496,9 @@ hbl_status hbli_polish(hbl_layer *l, const hbl_parallel *par, hbli_budget *b,
         pr->attempts = attempt + 1;
         st = run_sweeps(&P, pr, d);
         if (st != HBL_OK || P.n_moved == 0) break;
-        P.work += 5 * l->n_hexes; /* the contact checks (place.c CONTACT_WORK_PER_HEX) */
-        st = hbl_layer_overlaps_parallel(l, par, &n_ov, &ov, d);
-        if (st == HBL_OK) st = hbl_layer_outside_nodes_parallel(l, par, &n_out, &out, d);
+        hbli_budget cb = {0};
+        st = hbli_layer_contacts(l, par, &n_ov, &ov, &n_out, &out, &cb, d);
+        P.work += cb.work;
         if (st != HBL_OK) break;
         if (n_ov + n_out <= before) break; /* kept */
         /* the moves made contacts: from the start again, away from them */
