@@ -98,8 +98,8 @@ static void main_usage(FILE *f)
             "                          this option keeps the solved valences and gives the\n"
             "                          first pass the whole budget\n"
             "  --quality-rounds N      then up to N rounds that simplify the configuration at\n"
-            "                          the worst hexes while the min SICN rises (default 0;\n"
-            "                          each round is a geometry pass)\n"
+            "                          the worst hexes while the polished min SICN rises\n"
+            "                          (default 4, 0: none; each round is a geometry pass)\n"
             "  --no-polish             keep the untangler's positions: no last pass moving\n"
             "                          the inner nodes of the worst hexes to raise their\n"
             "                          lowest SICN (default: that pass, on the layer and on\n"
@@ -245,7 +245,7 @@ static int parse_main_args(int argc, char **argv, main_args *a)
         } else if (!strcmp(arg, "--quality-rounds")) {
             long n;
             if (hbl_cli_int(arg, val, 0, 1000, &n)) return 1;
-            o->quality_rounds = (int32_t)n;
+            o->quality_rounds = n == 0 ? -1 : (int32_t)n; /* 0 is the library's default */
         } else if (!strcmp(arg, "--node-bound")) {
             double f;
             if (hbl_cli_num(arg, val, "a number (<= 0: no bound)", -HUGE_VAL, 1, 100, 0, &f))

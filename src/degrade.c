@@ -85,6 +85,8 @@ typedef struct dstate {
     int8_t *n;
     hbl_layer l;
     hbl_geometry_result g;
+    int polished; /* pr is the polish of these positions */
+    hbli_polish_result pr;
 } dstate;
 
 static void dstate_free(dstate *x)
@@ -115,16 +117,49 @@ static int dstate_better(const dstate *a, const dstate *b)
     return hbli_geometry_better(&a->g, &b->g);
 }
 
+/* The quality rounds compare states as the pipeline outputs them, polished (polish.c): the
+ * untangler's minimum is a poor guide to the polished one (own_box_minus_pyramid: a round
+ * at 0.25 before the polish beat the solved layer's 0.21, which the polish takes to 0.48
+ * and the round's state only to 0.43). */
+static hbl_status dstate_polish(const hbli_degrade_in *in, dstate *x, hbl_diag *d)
+{
+    if (x->polished || !in->polish || !in->budget || hbli_geometry_defects(&x->g) > 0)
+        return HBL_OK;
+    hbl_status st = hbli_polish(&x->l, &in->gopt->parallel, in->budget, &x->g, &x->pr, d);
+    x->polished = st == HBL_OK;
+    return st;
+}
+
 /* Quality rounds (once nothing is inverted): the vertices of the worst hexes, those with
  * SICN <= the layer's minimum + POOR_MARGIN and below POOR_GOAL, whose configuration is
- * not already the extrusion, take one step towards 2 (levels 1 and 2 only: the rings
- * around them stay), so the worst element is not one that a simpler configuration would
- * avoid; the state is kept only if the rule above finds it better (no more defects, a
- * higher minimum SICN). Up to in->quality_rounds of them (off by default: each costs a
- * geometry pass over the whole layer). Counts per vertex into cnt[nv]; returns how many
- * vertices. */
-#define POOR_MARGIN 0.1
+ * not already the extrusion and whose wall quads leave room (wall_face_bound), take one
+ * step towards 2 (levels 1 and 2 only: the rings around them stay), so the worst element
+ * is not one that a simpler configuration would avoid. Every state is polished first
+ * (dstate_polish), and one replaces the best only with no more defects and a minimum SICN
+ * higher by QUALITY_MIN_GAIN: each costs Eq. 4 energy (mambo_M6: the fourth round raised
+ * it from 0.238 to 0.239 and changed 273 vertices). Up to in->quality_rounds of them, two
+ * stale ones in a row end them (each costs a geometry pass). Counts per vertex into
+ * cnt[nv]; returns how many vertices. The margin is that of polished states, whose worst
+ * hexes are close together (with 0.1, mambo_S8's first round took 71 vertices, changed
+ * 778 and gained nothing). */
+#define POOR_MARGIN 0.05
 #define POOR_GOAL 0.5
+#define QUALITY_MIN_GAIN 0.005
+#define QUALITY_MIN_GAIN_REL 0.1 /* of the minimum, if less (hexme_n02: 0.012 -> 0.015) */
+#define QUALITY_STALE_ROUNDS 2
+
+/* Does state a replace b as the best? The stage's rule; in the quality rounds, a gain
+ * worth its energy. */
+static int dstate_keeps(const dstate *a, const dstate *b, int quality)
+{
+    if (!quality) return dstate_better(a, b);
+    int64_t da = hbli_geometry_defects(&a->g), db = hbli_geometry_defects(&b->g);
+    if (da != db) return da < db;
+    if (a->g.quality.n_inverted != b->g.quality.n_inverted)
+        return a->g.quality.n_inverted < b->g.quality.n_inverted;
+    double gain = fmin(QUALITY_MIN_GAIN, QUALITY_MIN_GAIN_REL * fabs(b->g.quality.min_sicn));
+    return a->g.quality.min_sicn > b->g.quality.min_sicn + gain;
+}
 static int32_t poor_per_vertex(const hbl_surface *s, const int8_t *n, const hbl_layer *l,
                                const uint8_t *level, const uint8_t *folded, int64_t *cnt);
 
@@ -432,6 +467,43 @@ static int star_changed(const hbl_surface *s, const int8_t *a, const int8_t *b, 
     return 0;
 }
 
+/* The best SICN a hex can have on its wall faces, 2 when no face lies on the wall. A corner
+ * of a face made of wall nodes only has two edges u, w fixed; over every third edge its
+ * SICN, 3 det J / (|J|_F |adj J|_F), is largest for the edge normal to both with squared
+ * length P = |u x w|, where it is 3 P / (|u|^2 + |w|^2 + P) (1 for a square corner). */
+static double wall_face_bound(const hbl_layer *l, int64_t h)
+{
+    static const int8_t face[6][4] = {{0, 1, 2, 3}, {4, 5, 6, 7}, {0, 1, 5, 4},
+                                      {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
+    int64_t ns = (int64_t)l->nv + l->ne + l->nf;
+    const int32_t *hv = l->hex_vtx + 8 * h;
+    double bound = 2;
+    for (int f = 0; f < 6; f++) {
+        int wall = 1;
+        for (int k = 0; k < 4; k++) wall &= hv[face[f][k]] < ns;
+        if (!wall) continue;
+        for (int k = 0; k < 4; k++) {
+            const double *p = l->xyz + 3 * (int64_t)hv[face[f][k]];
+            const double *a = l->xyz + 3 * (int64_t)hv[face[f][(k + 1) % 4]];
+            const double *b = l->xyz + 3 * (int64_t)hv[face[f][(k + 3) % 4]];
+            double u[3], w[3], x[3];
+            hbli_sub3(a, p, u);
+            hbli_sub3(b, p, w);
+            hbli_cross3(u, w, x);
+            double P = sqrt(hbli_dot3(x, x)), A = hbli_dot3(u, u) + hbli_dot3(w, w);
+            double sn = A + P > 0 ? 3 * P / (A + P) : 0;
+            if (sn < bound) bound = sn;
+        }
+    }
+    return bound;
+}
+
+/* A hex within this of its wall_face_bound is as good as its wall quad lets it be: no
+ * configuration changes it (each Q_s quad carries exactly one hex), so it is no target
+ * (gmshbench_crankshaft: 4 quality rounds simplified 485 vertices, energy 471 -> 832,
+ * for the same min SICN, set by its wall quads) */
+#define WALL_BOUND_MARGIN 0.02
+
 static int32_t poor_per_vertex(const hbl_surface *s, const int8_t *n, const hbl_layer *l,
                                const uint8_t *level, const uint8_t *folded, int64_t *cnt)
 {
@@ -451,6 +523,7 @@ static int32_t poor_per_vertex(const hbl_surface *s, const int8_t *n, const hbl_
         int32_t v = l->hex_vtx[8 * h];
         if (!(q[h] <= thr) || level[v] >= 2 || (folded && folded[v]) || star_all_two(s, n, v))
             continue;
+        if (q[h] >= wall_face_bound(l, h) - WALL_BOUND_MARGIN) continue;
         nt += cnt[v] == 0;
         cnt[v]++;
     }
@@ -578,7 +651,9 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
     memset(g, 0, sizeof *g);
     int tried = 0;
     int32_t qdone = 0;
+    int qstarted = 0, qstale = 0, qrounds = 0; /* rounds since the quality ones began */
     for (int round = 1; round <= in->max_rounds + in->quality_rounds; round++) {
+        if (qstale >= QUALITY_STALE_ROUNDS || qrounds > 2 * in->quality_rounds) break;
         int64_t inv = inverted_per_vertex(&curp->l, cnt);
         if (inv > 0 && round > in->max_rounds) break;
         int quality = 0, overlaps = 0;
@@ -596,6 +671,22 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         }
         if (!overlaps && inv == 0 && !(round == 1 && any_force)) {
             if (qdone >= in->quality_rounds || curp->g.n_overlaps + curp->g.n_outside > 0) break;
+            if (!qstarted) {
+                /* from the best state so far, polished as it would be output */
+                qstarted = 1;
+                if (curp != &best) {
+                    if (dstate_better(&cur, &best)) {
+                        dstate_free(&best);
+                        best = cur;
+                    } else {
+                        dstate_free(&cur);
+                    }
+                    memset(&cur, 0, sizeof cur);
+                    curp = &best;
+                }
+                st = dstate_polish(in, &best, d);
+                if (st != HBL_OK) break;
+            }
             int32_t np = poor_per_vertex(s, curp->n, &curp->l, c.level, c.folded, cnt);
             if (np < 0) {
                 st = hbli_nomem(d, "degradation");
@@ -714,6 +805,17 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         }
         out->rounds = round;
         if (nx.g.budget_hit) out->budget_hit = 1;
+        if (qstarted) {
+            qrounds++;
+            st = dstate_polish(in, &nx, d);
+            if (st != HBL_OK) {
+                dstate_free(&nx);
+                goto done;
+            }
+            const dstate *top = curp != &best && dstate_keeps(curp, &best, 1) ? curp : &best;
+            /* (a state with defects is the ladder's business: it goes on from there) */
+            if (hbli_geometry_defects(&nx.g) == 0) qstale = dstate_keeps(&nx, top, 1) ? 0 : qstale + 1;
+        }
         hbli_info(d, 1,
                   "degrade round %d: %s at %d vertices simplified (up to level "
                   "%d), %d edges re-solved (%d unknowns), %d vertices changed: %lld inverted, "
@@ -729,7 +831,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
             continue;
         }
         if (curp != &best) {
-            if (dstate_better(curp, &best)) {
+            if (dstate_keeps(curp, &best, qstarted)) {
                 dstate_free(&best);
                 best = cur;
             } else {
@@ -740,7 +842,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         curp = &cur;
     }
     if (curp != &best) {
-        if (st == HBL_OK && dstate_better(&cur, &best)) {
+        if (st == HBL_OK && dstate_keeps(&cur, &best, qstarted)) {
             dstate_free(&best);
             best = cur;
         } else {
@@ -749,6 +851,8 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         memset(&cur, 0, sizeof cur);
     }
     if (st == HBL_OK) {
+        out->polished = best.polished;
+        out->polish = best.pr;
         inverted_per_vertex(&best.l, cnt);
         st = stuck_list(&c, &best, cnt, out->budget_hit, tried, out);
         for (int32_t v = 0; v < nv; v++) out->simplified += star_changed(s, best.n, solved, v);

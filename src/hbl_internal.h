@@ -600,6 +600,22 @@ hbl_status hbli_wall_proximity_parallel(const hbl_surface *s, const double *fn,
  * g < 0: nothing. */
 hbl_status hbli_thickness_grade(const hbl_surface *s, double g, const double *asked, double *h,
                                 int32_t *n_lowered, hbl_diag *d);
+/* polish.c: after the geometry, the free nodes of the worst hexes moved one at a time to
+ * raise the lowest SICN among their corners (see the file's header); g's quality and
+ * contact lists follow the kept positions. Never leaves more inverted hexes, contacts or a
+ * lower min SICN than it found. */
+typedef struct hbli_polish_result {
+    int64_t moved;       /* nodes moved (kept) */
+    int sweeps, attempts;
+    int undone;          /* 1: a first attempt made contacts and was undone */
+    int budget_hit;      /* its work share or the stage's budget ended it */
+    double min_before, min_after; /* min SICN */
+    int64_t work;
+    double seconds;
+} hbli_polish_result;
+hbl_status hbli_polish(hbl_layer *l, const hbl_parallel *par, hbli_budget *b,
+                       hbl_geometry_result *g, hbli_polish_result *pr, hbl_diag *d);
+
 /* ---- degradation (degrade.c, paper 5.4) ----------------------------------------------- */
 
 /* What hbli_degrade needs: the surface, its ideal valences, the options the layer and its
@@ -616,7 +632,8 @@ typedef struct hbli_degrade_in {
     const int64_t *group_off;
     const int32_t *group_edge;
     int32_t max_rounds;      /* 0: none (only the list of what stays inverted) */
-    int32_t quality_rounds;  /* hbl_mesh_options.quality_rounds */
+    int32_t quality_rounds;  /* rounds for the worst hexes (hbl_mesh_options.quality_rounds) */
+    int polish;              /* 1: the quality rounds compare polished states (polish.c) */
     const uint8_t *crossing_face; /* [nf] or NULL: hbl_mesh_result.crossing_face */
     const int32_t *force;    /* vertices simplified in the first round whatever happens */
     int32_t n_force;
@@ -627,6 +644,8 @@ typedef struct hbli_degrade_out {
     int rounds;              /* rebuild + geometry rounds run */
     int budget_hit;
     int32_t simplified;      /* vertices whose star differs from the valences given */
+    int polished;            /* 1: the state given back is polished already; polish is how */
+    hbli_polish_result polish;
     int64_t n_stuck;
     hbl_stuck_vertex *stuck; /* malloc'ed */
 } hbli_degrade_out;
@@ -655,21 +674,6 @@ hbl_status hbli_inner_quad_hexes(const hbl_layer *l, int64_t *inner_hex, hbl_dia
 hbl_status hbli_layer_contacts(const hbl_layer *l, const hbl_parallel *par, int64_t *n_ov,
                                int32_t **ov, int64_t *n_out, int32_t **out, hbli_budget *b,
                                hbl_diag *d);
-/* polish.c: after the geometry, the free nodes of the worst hexes moved one at a time to
- * raise the lowest SICN among their corners (see the file's header); g's quality and
- * contact lists follow the kept positions. Never leaves more inverted hexes, contacts or a
- * lower min SICN than it found. */
-typedef struct hbli_polish_result {
-    int64_t moved;       /* nodes moved (kept) */
-    int sweeps, attempts;
-    int undone;          /* 1: a first attempt made contacts and was undone */
-    int budget_hit;      /* its work share or the stage's budget ended it */
-    double min_before, min_after; /* min SICN */
-    int64_t work;
-    double seconds;
-} hbli_polish_result;
-hbl_status hbli_polish(hbl_layer *l, const hbl_parallel *par, hbli_budget *b,
-                       hbl_geometry_result *g, hbli_polish_result *pr, hbl_diag *d);
 /* Defects of a state: inverted hexes + overlapping quad pairs + nodes outside. */
 int64_t hbli_geometry_defects(const hbl_geometry_result *g);
 int hbli_geometry_better(const hbl_geometry_result *a, const hbl_geometry_result *b);

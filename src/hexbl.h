@@ -990,6 +990,8 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
  * left to a degradation with nothing left). */
 #define HBL_FALLBACK_FIRST_SHARE 0.45
 #define HBL_DEGRADE_RESERVE 0.2
+/* hbl_mesh_options.quality_rounds by default */
+#define HBL_QUALITY_ROUNDS 4
 
 /* Zero-initialise, then set what differs from the defaults. */
 typedef struct hbl_geometry_options {
@@ -1447,12 +1449,12 @@ typedef struct hbl_mesh_options {
                                  positions are final */
     int32_t quality_rounds;   /* once nothing is inverted and nothing overlaps: up to this
                                  many rounds in which the vertices of the worst hexes (SICN
-                                 within 0.1 of the minimum, below 0.5) take one step towards
-                                 the extrusion, kept when the minimum SICN rises (0: none,
-                                 the default; each round costs a geometry pass: measured
-                                 12/2026 with 16 rounds, hexme_n01 0.30 -> 0.41, n07 0.21 ->
-                                 0.40, n11 0.16 -> 0.35, s10 0.24 -> 0.43, at 6 to 25 times
-                                 the run time and a higher Eq. 4 energy) */
+                                 within 0.1 of the minimum, below 0.5, and below what their
+                                 wall quads allow) take one step towards the extrusion; each
+                                 state is polished and kept when the minimum SICN rises; two
+                                 rounds in a row without a better state end them (0: the
+                                 default, HBL_QUALITY_ROUNDS; negative: none). Each round
+                                 costs a geometry pass. */
     /* Test and diagnosis hook: surface vertices (0-based) simplified in the first
      * degradation round as if a hex of theirs stayed inverted (NULL: none); the state
      * reached replaces the solver's even if it is not better. */

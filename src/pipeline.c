@@ -748,7 +748,10 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     din.max_rounds = o->no_degrade || o->geometry.no_untangle ? 0
                      : o->max_degrade_rounds > 0             ? o->max_degrade_rounds
                                                              : 8;
-    din.quality_rounds = din.max_rounds > 0 && o->quality_rounds > 0 ? o->quality_rounds : 0;
+    din.quality_rounds = din.max_rounds == 0 || o->quality_rounds < 0 ? 0
+                         : o->quality_rounds > 0                     ? o->quality_rounds
+                                                                     : HBL_QUALITY_ROUNDS;
+    din.polish = !o->no_polish && !o->geometry.no_untangle;
     din.crossing_face = out->crossing_face;
     din.force = o->force_simplify;
     din.n_force = o->force_simplify ? o->n_force_simplify : 0;
@@ -784,8 +787,10 @@ static hbl_status geometry_stage(hbl_mesh_result *out, const hbl_mesh_options *o
     }
     r->t_degrade = hbli_now() - t_first;
     if (!o->no_polish && !o->geometry.no_untangle) {
-        hbli_polish_result pr;
-        st = hbli_polish(&out->layer, &go.parallel, &B, &out->geometry, &pr, d);
+        /* (the quality rounds polished the state they give back) */
+        hbli_polish_result pr = dout.polish;
+        if (adopted || !dout.polished)
+            st = hbli_polish(&out->layer, &go.parallel, &B, &out->geometry, &pr, d);
         if (st != HBL_OK) {
             free(dout.stuck);
             return st;

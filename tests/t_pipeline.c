@@ -734,6 +734,7 @@ TEST(quality_rounds)
      * under which the solved layer has the poor corners this test needs) */
     o.valences.cp.max_nodes = 150000;
     hbl_mesh_result a, b;
+    o.quality_rounds = -1; /* none */
     CHECK(hbl_mesh_soup(&s, "lblock_tri", &o, &a, NULL) == HBL_OK);
     o.quality_rounds = 6;
     hbl_diag d = {0};
@@ -747,6 +748,41 @@ TEST(quality_rounds)
     check_changed_layer("lblock_tri quality", &b);
     hbl_mesh_result_free(&b);
     hbl_mesh_result_free(&a);
+    hbl_soup_free(&s);
+}
+
+/* The quality rounds by default (hbl_mesh_options.quality_rounds 0): on own_lblock_tri they
+ * must give a valid layer, conformal and realizable, whose minimum SICN is not below the
+ * one without them (each candidate state is polished, and replaces the best only with a
+ * higher minimum), here higher by more than the gain they ask of a round; the state given
+ * back was polished by the rounds, and the report's polish figures are those of that
+ * state (min SICN after it = the layer's). */
+TEST(quality_rounds_default)
+{
+    hbl_soup s;
+    CHECK(read_data("tests/data/own_lblock_tri.msh", &s) == 0);
+    if (s.n_faces == 0) return;
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.valences.cp.max_nodes = 150000; /* as in quality_rounds */
+    hbl_mesh_result none, def;
+    o.quality_rounds = -1;
+    CHECK(hbl_mesh_soup(&s, "lblock_tri no rounds", &o, &none, NULL) == HBL_OK);
+    o.quality_rounds = 0;
+    hbl_diag d = {0};
+    CHECKF(hbl_mesh_soup(&s, "lblock_tri default", &o, &def, &d) == HBL_OK, "%s", d.message);
+    CHECK(none.report.simplified_vertices == 0);
+    CHECK(def.report.quality.n_inverted == 0 && def.report.overlaps == 0 &&
+          def.report.outside_nodes == 0);
+    CHECKF(def.report.quality.min_sicn > none.report.quality.min_sicn + 0.005,
+           "min SICN %.4f by default, %.4f without rounds", def.report.quality.min_sicn,
+           none.report.quality.min_sicn);
+    CHECK(def.report.simplified_vertices >= 1);
+    CHECK(def.report.energy >= none.report.energy - 1e-9);
+    CHECK(def.report.polish_min_sicn_before <= def.report.quality.min_sicn);
+    check_changed_layer("lblock_tri default rounds", &def);
+    hbl_mesh_result_free(&def);
+    hbl_mesh_result_free(&none);
     hbl_soup_free(&s);
 }
 
@@ -778,6 +814,7 @@ TEST(looser_bound_pass)
         hbl_mesh_options o;
         memset(&o, 0, sizeof o);
         o.no_polish = 1; /* the states compared are the geometry passes' own */
+        o.quality_rounds = -1;
         o.geometry.node_bound = bounds[b];
         hbl_mesh_result tight, loose, def;
         o.geometry.node_bound_free = 1;
@@ -1444,6 +1481,7 @@ int main(int argc, char **argv)
     RUN(geometry_budget);
     RUN(forced_simplification);
     RUN(quality_rounds);
+    RUN(quality_rounds_default);
     RUN(looser_bound_pass);
     RUN(high_valence_vertex);
     RUN(threads_same_layer);

@@ -99,6 +99,7 @@ static void lblock_options(hbl_mesh_options *o)
     memset(o, 0, sizeof *o);
     o->valences.cp.max_nodes = 150000; /* the default's, pinned (as in t_pipeline) */
     o->parallel.threads = 1;
+    o->quality_rounds = -1; /* the polish alone (the rounds polish their states) */
 }
 
 TEST(raises_min_keeps_wall_and_topology)
