@@ -137,8 +137,12 @@ static hbl_status dstate_polish(const hbli_degrade_in *in, dstate *x, hbl_diag *
  * is not one that a simpler configuration would avoid. Every state is polished first
  * (dstate_polish), and one replaces the best only with no more defects and a minimum SICN
  * higher by QUALITY_MIN_GAIN: each costs Eq. 4 energy (mambo_M6: the fourth round raised
- * it from 0.238 to 0.239 and changed 273 vertices). Up to in->quality_rounds of them, two
- * stale ones in a row end them (each costs a geometry pass). Counts per vertex into
+ * it from 0.238 to 0.239 and changed 273 vertices). A round goes on from the state the
+ * last one reached, kept or not (tried and not kept, 12/2026: going on from the best with
+ * the failed round's restrictions undone and the margin doubled, min SICN lower on hexme_n01
+ * 0.50 -> 0.45, own_lblock_tri 0.47 -> 0.41, own_corner_notch 0.54 -> 0.46). Up to
+ * in->quality_rounds of them; QUALITY_STALE_ROUNDS defect-free states in a row that are not
+ * the best end them (each costs a geometry pass). Counts per vertex into
  * cnt[nv]; returns how many vertices. The margin is that of polished states, whose worst
  * hexes are close together (with 0.1, mambo_S8's first round took 71 vertices, changed
  * 778 and gained nothing). */
@@ -147,6 +151,12 @@ static hbl_status dstate_polish(const hbli_degrade_in *in, dstate *x, hbl_diag *
 #define QUALITY_MIN_GAIN 0.005
 #define QUALITY_MIN_GAIN_REL 0.1 /* of the minimum, if less (hexme_n02: 0.012 -> 0.015) */
 #define QUALITY_STALE_ROUNDS 2
+/* The quality rounds' cost: each re-places, untangles and checks the whole layer, so
+ * they may spend at most QUALITY_WORK_SHARE times the work the stage spent before them,
+ * and none run on layers of more than QUALITY_MAX_HEXES hexes (big_mambo_M8_200k, 10^6
+ * hexes: 4 rounds took the run from 60 to 249 s, for a min SICN of 0.091 against 0.071) */
+#define QUALITY_WORK_SHARE 3.0
+#define QUALITY_MAX_HEXES 500000
 
 /* Does state a replace b as the best? The stage's rule; in the quality rounds, a gain
  * worth its energy. */
@@ -161,7 +171,8 @@ static int dstate_keeps(const dstate *a, const dstate *b, int quality)
     return a->g.quality.min_sicn > b->g.quality.min_sicn + gain;
 }
 static int32_t poor_per_vertex(const hbl_surface *s, const int8_t *n, const hbl_layer *l,
-                               const uint8_t *level, const uint8_t *folded, int64_t *cnt);
+                               const uint8_t *level, const uint8_t *folded, double margin,
+                               int64_t *cnt);
 
 /* Inverted hexes per surface vertex (corner 0) into cnt[nv]; returns the total. */
 static int64_t inverted_per_vertex(const hbl_layer *l, int64_t *cnt)
@@ -505,7 +516,8 @@ static double wall_face_bound(const hbl_layer *l, int64_t h)
 #define WALL_BOUND_MARGIN 0.02
 
 static int32_t poor_per_vertex(const hbl_surface *s, const int8_t *n, const hbl_layer *l,
-                               const uint8_t *level, const uint8_t *folded, int64_t *cnt)
+                               const uint8_t *level, const uint8_t *folded, double margin,
+                               int64_t *cnt)
 {
     double mn = HUGE_VAL;
     for (int32_t v = 0; v < s->nv; v++) cnt[v] = 0;
@@ -518,7 +530,7 @@ static int32_t poor_per_vertex(const hbl_surface *s, const int8_t *n, const hbl_
         if (q[h] < mn) mn = q[h];
     }
     int32_t nt = 0;
-    double thr = fmin(mn + POOR_MARGIN, POOR_GOAL);
+    double thr = fmin(mn + margin, POOR_GOAL);
     for (int64_t h = 0; h < l->n_hexes; h++) {
         int32_t v = l->hex_vtx[8 * h];
         if (!(q[h] <= thr) || level[v] >= 2 || (folded && folded[v]) || star_all_two(s, n, v))
@@ -617,6 +629,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
     hbl_status st = HBL_OK;
     if (!c.ufix || !c.ugroup || !c.dlo || !c.dhi || !c.level || !c.blocked || !c.depth ||
         !c.queue || !c.edist || !c.edges || !c.emark || !cnt || !targets || !solved || !force ||
+
         fold_oom) {
         st = hbli_nomem(d, "degradation");
         goto done;
@@ -652,8 +665,10 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
     int tried = 0;
     int32_t qdone = 0;
     int qstarted = 0, qstale = 0, qrounds = 0; /* rounds since the quality ones began */
+    int64_t qwork_end = INT64_MAX;
     for (int round = 1; round <= in->max_rounds + in->quality_rounds; round++) {
         if (qstale >= QUALITY_STALE_ROUNDS || qrounds > 2 * in->quality_rounds) break;
+        if (qstarted && in->budget && in->budget->work >= qwork_end) break;
         int64_t inv = inverted_per_vertex(&curp->l, cnt);
         if (inv > 0 && round > in->max_rounds) break;
         int quality = 0, overlaps = 0;
@@ -671,7 +686,11 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         }
         if (!overlaps && inv == 0 && !(round == 1 && any_force)) {
             if (qdone >= in->quality_rounds || curp->g.n_overlaps + curp->g.n_outside > 0) break;
+            if (curp->l.n_hexes > QUALITY_MAX_HEXES) break;
             if (!qstarted) {
+                if (in->budget)
+                    qwork_end = in->budget->work +
+                                (int64_t)(QUALITY_WORK_SHARE * (double)in->budget->work);
                 /* from the best state so far, polished as it would be output */
                 qstarted = 1;
                 if (curp != &best) {
@@ -687,7 +706,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
                 st = dstate_polish(in, &best, d);
                 if (st != HBL_OK) break;
             }
-            int32_t np = poor_per_vertex(s, curp->n, &curp->l, c.level, c.folded, cnt);
+            int32_t np = poor_per_vertex(s, curp->n, &curp->l, c.level, c.folded, POOR_MARGIN, cnt);
             if (np < 0) {
                 st = hbli_nomem(d, "degradation");
                 break;
@@ -812,9 +831,6 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
                 dstate_free(&nx);
                 goto done;
             }
-            const dstate *top = curp != &best && dstate_keeps(curp, &best, 1) ? curp : &best;
-            /* (a state with defects is the ladder's business: it goes on from there) */
-            if (hbli_geometry_defects(&nx.g) == 0) qstale = dstate_keeps(&nx, top, 1) ? 0 : qstale + 1;
         }
         hbli_info(d, 1,
                   "degrade round %d: %s at %d vertices simplified (up to level "
@@ -830,6 +846,12 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
             best = nx;
             continue;
         }
+        if (qstarted && hbli_geometry_defects(&nx.g) == 0)
+            qstale = dstate_keeps(&nx, curp != &best && dstate_keeps(curp, &best, 1) ? curp
+                                                                                   : &best,
+                                  1)
+                         ? 0
+                         : qstale + 1;
         if (curp != &best) {
             if (dstate_keeps(curp, &best, qstarted)) {
                 dstate_free(&best);
