@@ -37,6 +37,7 @@
 #include <math.h>
 
 enum { LEVEL_MAX = 4 };
+#define POOR_SICN 0.2 /* a poor hex (the report's count) */
 
 /* SICN of the Q_s quad of star slot q (vertex v, face f), signed against f's normal
  * (Newell's, from the face's corners): <= 0 when the surface is inverted or flat there. */
@@ -87,6 +88,7 @@ typedef struct dstate {
     hbl_geometry_result g;
     int polished; /* pr is the polish of these positions */
     hbli_polish_result pr;
+    int64_t poor; /* hexes with SICN < POOR_SICN once polished (-1 before) */
 } dstate;
 
 static void dstate_free(dstate *x)
@@ -127,6 +129,7 @@ static hbl_status dstate_polish(const hbli_degrade_in *in, dstate *x, hbl_diag *
         return HBL_OK;
     hbl_status st = hbli_polish(&x->l, &in->gopt->parallel, in->budget, &x->g, &x->pr, d);
     x->polished = st == HBL_OK;
+    if (x->polished) x->poor = hbli_count_poor_hexes(&x->l, POOR_SICN);
     return st;
 }
 
@@ -148,6 +151,7 @@ static hbl_status dstate_polish(const hbli_degrade_in *in, dstate *x, hbl_diag *
  * 778 and gained nothing). */
 #define POOR_MARGIN 0.05
 #define POOR_GOAL 0.5
+#define POOR_FLOOR POOR_SICN /* every hex below it is a target */
 #define QUALITY_MIN_GAIN 0.005
 #define QUALITY_MIN_GAIN_REL 0.1 /* of the minimum, if less (hexme_n02: 0.012 -> 0.015) */
 #define QUALITY_STALE_ROUNDS 2
@@ -168,11 +172,12 @@ static int dstate_keeps(const dstate *a, const dstate *b, int quality)
     if (a->g.quality.n_inverted != b->g.quality.n_inverted)
         return a->g.quality.n_inverted < b->g.quality.n_inverted;
     double gain = fmin(QUALITY_MIN_GAIN, QUALITY_MIN_GAIN_REL * fabs(b->g.quality.min_sicn));
+    /* and no more poor hexes: hexme_n02's min 0.012 -> 0.017 came with 22 -> 139 of them */
+    if (a->poor >= 0 && b->poor >= 0 && a->poor > b->poor) return 0;
     return a->g.quality.min_sicn > b->g.quality.min_sicn + gain;
 }
 static int32_t poor_per_vertex(const hbl_surface *s, const int8_t *n, const hbl_layer *l,
-                               const uint8_t *level, const uint8_t *folded, double margin,
-                               int64_t *cnt);
+                               const uint8_t *level, const uint8_t *folded, int64_t *cnt);
 
 /* Inverted hexes per surface vertex (corner 0) into cnt[nv]; returns the total. */
 static int64_t inverted_per_vertex(const hbl_layer *l, int64_t *cnt)
@@ -516,8 +521,7 @@ static double wall_face_bound(const hbl_layer *l, int64_t h)
 #define WALL_BOUND_MARGIN 0.02
 
 static int32_t poor_per_vertex(const hbl_surface *s, const int8_t *n, const hbl_layer *l,
-                               const uint8_t *level, const uint8_t *folded, double margin,
-                               int64_t *cnt)
+                               const uint8_t *level, const uint8_t *folded, int64_t *cnt)
 {
     double mn = HUGE_VAL;
     for (int32_t v = 0; v < s->nv; v++) cnt[v] = 0;
@@ -530,7 +534,7 @@ static int32_t poor_per_vertex(const hbl_surface *s, const int8_t *n, const hbl_
         if (q[h] < mn) mn = q[h];
     }
     int32_t nt = 0;
-    double thr = fmin(mn + margin, POOR_GOAL);
+    double thr = fmin(fmax(mn + POOR_MARGIN, POOR_FLOOR), POOR_GOAL);
     for (int64_t h = 0; h < l->n_hexes; h++) {
         int32_t v = l->hex_vtx[8 * h];
         if (!(q[h] <= thr) || level[v] >= 2 || (folded && folded[v]) || star_all_two(s, n, v))
@@ -629,7 +633,6 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
     hbl_status st = HBL_OK;
     if (!c.ufix || !c.ugroup || !c.dlo || !c.dhi || !c.level || !c.blocked || !c.depth ||
         !c.queue || !c.edist || !c.edges || !c.emark || !cnt || !targets || !solved || !force ||
-
         fold_oom) {
         st = hbli_nomem(d, "degradation");
         goto done;
@@ -652,6 +655,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
 
     /* the caller's state is the first one; the best one goes back to the caller */
     if (g->budget_hit) out->budget_hit = 1;
+    best.poor = -1;
     best.n = hbli_malloc((size_t)ne + 1, 1);
     if (!best.n) {
         st = hbli_nomem(d, "degradation");
@@ -706,7 +710,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
                 st = dstate_polish(in, &best, d);
                 if (st != HBL_OK) break;
             }
-            int32_t np = poor_per_vertex(s, curp->n, &curp->l, c.level, c.folded, POOR_MARGIN, cnt);
+            int32_t np = poor_per_vertex(s, curp->n, &curp->l, c.level, c.folded, cnt);
             if (np < 0) {
                 st = hbli_nomem(d, "degradation");
                 break;
@@ -786,6 +790,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         /* rebuild, validate, place and untangle from the thicknesses reached */
         dstate nx;
         memset(&nx, 0, sizeof nx);
+        nx.poor = -1;
         nx.n = nn;
         hbl_diag qd = {0};
         qd.log = quiet_log;
@@ -846,12 +851,10 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
             best = nx;
             continue;
         }
-        if (qstarted && hbli_geometry_defects(&nx.g) == 0)
-            qstale = dstate_keeps(&nx, curp != &best && dstate_keeps(curp, &best, 1) ? curp
-                                                                                   : &best,
-                                  1)
-                         ? 0
-                         : qstale + 1;
+        if (qstarted && hbli_geometry_defects(&nx.g) == 0) {
+            const dstate *top = curp != &best && dstate_keeps(curp, &best, 1) ? curp : &best;
+            qstale = dstate_keeps(&nx, top, 1) ? 0 : qstale + 1;
+        }
         if (curp != &best) {
             if (dstate_keeps(curp, &best, qstarted)) {
                 dstate_free(&best);
