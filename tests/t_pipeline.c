@@ -786,6 +786,40 @@ TEST(quality_rounds_default)
     hbl_soup_free(&s);
 }
 
+/* A model outside the corpus (tests/data/README.md, cad/elbow.obj): without the quality
+ * rounds the worst hexes, at the irregular vertices of the end caps' rims, are far below
+ * the extrusion's (the case is real: checked first); with the default rounds the minimum
+ * SICN is within 0.01 of the extrusion's or above, the layer has no more hexes below 0.2
+ * than the extrusion, nothing is inverted, nothing overlaps, and the layer is conformal. */
+TEST(quality_rounds_end_cap_rims)
+{
+    hbl_soup s;
+    CHECK(read_data("tests/data/cad/elbow.obj", &s) == 0);
+    if (s.n_faces == 0) return;
+    hbl_mesh_options o;
+    memset(&o, 0, sizeof o);
+    o.compare_extrusion = 1;
+    hbl_mesh_result none, def;
+    o.quality_rounds = -1;
+    CHECK(hbl_mesh_soup(&s, "elbow no rounds", &o, &none, NULL) == HBL_OK);
+    o.quality_rounds = 0;
+    hbl_diag d = {0};
+    CHECKF(hbl_mesh_soup(&s, "elbow", &o, &def, &d) == HBL_OK, "%s", d.message);
+    const hbl_report *a = &none.report, *b = &def.report;
+    CHECK(a->compared && b->compared);
+    CHECKF(a->quality.min_sicn < a->extrusion_quality.min_sicn - 0.1,
+           "without rounds min SICN %.4f, extrusion %.4f: the case is gone",
+           a->quality.min_sicn, a->extrusion_quality.min_sicn);
+    CHECKF(b->quality.min_sicn >= b->extrusion_quality.min_sicn - 0.01,
+           "min SICN %.4f, extrusion %.4f", b->quality.min_sicn, b->extrusion_quality.min_sicn);
+    CHECK(b->poor_hexes <= b->extrusion_poor_hexes);
+    CHECK(b->quality.n_inverted == 0 && b->overlaps == 0 && b->outside_nodes == 0);
+    check_changed_layer("elbow", &def);
+    hbl_mesh_result_free(&def);
+    hbl_mesh_result_free(&none);
+    hbl_soup_free(&s);
+}
+
 /* The looser-bound pass: on own_skijump the first geometry pass leaves the min SICN below
  * 0.1, so hbl_mesh runs a second one with node_bound_free 3 and keeps the better state by
  * the stage's rule (fewest inverted + overlaps + outside nodes, then fewest inverted, then
@@ -1482,6 +1516,7 @@ int main(int argc, char **argv)
     RUN(forced_simplification);
     RUN(quality_rounds);
     RUN(quality_rounds_default);
+    RUN(quality_rounds_end_cap_rims);
     RUN(looser_bound_pass);
     RUN(high_valence_vertex);
     RUN(threads_same_layer);

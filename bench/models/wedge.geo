@@ -1,0 +1,2 @@
+SetFactory("OpenCASCADE");
+Wedge(1) = {0,0,0, 2,1,1, 0.2};
