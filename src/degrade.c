@@ -158,8 +158,10 @@ static hbl_status dstate_polish(const hbli_degrade_in *in, dstate *x, hbl_diag *
 /* The quality rounds' cost: each re-places, untangles and checks the whole layer, so
  * they may spend at most QUALITY_WORK_SHARE times the work the stage spent before them,
  * and none run on layers of more than QUALITY_MAX_HEXES hexes (big_mambo_M8_200k, 10^6
- * hexes: 4 rounds took the run from 60 to 249 s, for a min SICN of 0.091 against 0.071) */
-#define QUALITY_WORK_SHARE 3.0
+ * hexes: 4 rounds took the run from 60 to 249 s, for a min SICN of 0.091 against 0.071;
+ * with 3 times the work, mambo_M7's run went from 86 to 206 s on a loaded machine and
+ * kept none of its rounds) */
+#define QUALITY_WORK_SHARE 1.0
 #define QUALITY_MAX_HEXES 500000
 
 /* Does state a replace b as the best? The stage's rule; in the quality rounds, a gain
