@@ -162,6 +162,8 @@ static hbl_status dstate_polish(const hbli_degrade_in *in, dstate *x, hbl_diag *
  * with 3 times the work, mambo_M7's run went from 86 to 206 s on a loaded machine and
  * kept none of its rounds) */
 #define QUALITY_WORK_SHARE 1.0
+#define QUALITY_WORK_MIN 10000000 /* work units, if more (about 6 s; a small layer's rounds:
+                                     own_lblock_tri 0.39 with 1x, 0.47 with 3x) */
 #define QUALITY_MAX_HEXES 500000
 
 /* Does state a replace b as the best? The stage's rule; in the quality rounds, a gain
@@ -696,7 +698,8 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
             if (!qstarted) {
                 if (in->budget)
                     qwork_end = in->budget->work +
-                                (int64_t)(QUALITY_WORK_SHARE * (double)in->budget->work);
+                                (int64_t)fmax(QUALITY_WORK_SHARE * (double)in->budget->work,
+                                              QUALITY_WORK_MIN);
                 /* from the best state so far, polished as it would be output */
                 qstarted = 1;
                 if (curp != &best) {
