@@ -628,6 +628,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
     int32_t *targets = hbli_malloc((size_t)nv + 1, sizeof(int32_t));
     int8_t *solved = hbli_malloc((size_t)ne + 1, 1);
     uint8_t *force = hbli_calloc((size_t)nv + 1, 1);
+    int8_t *qdlo = hbli_malloc((size_t)ne + 1, 1), *qdhi = hbli_malloc((size_t)ne + 1, 1);
     int fold_oom = 0;
     c.folded = hbli_flat_fold_vertices(s, in->id->alpha, &fold_oom);
     dstate best, cur;
@@ -637,7 +638,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
     hbl_status st = HBL_OK;
     if (!c.ufix || !c.ugroup || !c.dlo || !c.dhi || !c.level || !c.blocked || !c.depth ||
         !c.queue || !c.edist || !c.edges || !c.emark || !cnt || !targets || !solved || !force ||
-        fold_oom) {
+        !qdlo || !qdhi || fold_oom) {
         st = hbli_nomem(d, "degradation");
         goto done;
     }
@@ -740,6 +741,10 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         }
         if (nt == 0) break;
         tried = 1;
+        if (quality) { /* to undo a round that inverts or overlaps */
+            memcpy(qdlo, c.dlo, (size_t)ne);
+            memcpy(qdhi, c.dhi, (size_t)ne);
+        }
         for (int32_t i = 0; i < nt; i++) apply_level(&c, curp->n, targets[i]);
         int8_t *nn = hbli_malloc((size_t)ne, 1);
         if (!nn) {
@@ -856,6 +861,16 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
             best = nx;
             continue;
         }
+        if (qstarted && quality && hbli_geometry_defects(&nx.g) > 0) {
+            /* a quality round that inverts or overlaps is dropped with the restrictions
+             * that made it, not chased by the ladder: mambo_S27's first round inverted 7
+             * hexes, the ladder's next 8, and the two cost 10 s for nothing */
+            dstate_free(&nx);
+            memcpy(c.dlo, qdlo, (size_t)ne);
+            memcpy(c.dhi, qdhi, (size_t)ne);
+            qstale++;
+            continue;
+        }
         if (qstarted && hbli_geometry_defects(&nx.g) == 0) {
             const dstate *top = curp != &best && dstate_keeps(curp, &best, 1) ? curp : &best;
             qstale = dstate_keeps(&nx, top, 1) ? 0 : qstale + 1;
@@ -913,5 +928,7 @@ done:
     free(targets);
     free(solved);
     free(force);
+    free(qdlo);
+    free(qdhi);
     return st;
 }
