@@ -1449,12 +1449,16 @@ typedef struct hbl_mesh_options {
                                  positions are final */
     int32_t quality_rounds;   /* once nothing is inverted and nothing overlaps: up to this
                                  many rounds in which the vertices of the worst hexes (SICN
-                                 within 0.1 of the minimum, below 0.5, and below what their
-                                 wall quads allow) take one step towards the extrusion; each
-                                 state is polished and kept when the minimum SICN rises; two
-                                 rounds in a row without a better state end them (0: the
-                                 default, HBL_QUALITY_ROUNDS; negative: none). Each round
-                                 costs a geometry pass. */
+                                 within 0.05 of the minimum or below 0.2; below 0.5; and
+                                 below what their wall quads allow) take one step towards
+                                 the extrusion; each state is polished, and kept when its
+                                 minimum SICN rises by 0.005 (or a tenth of it) with no
+                                 more hexes below 0.2; a round that inverts or overlaps is
+                                 dropped; two rounds in a row not kept end them, and they
+                                 spend at most the work the stage spent before them (at
+                                 least 1e7 units), none above 500k hexes (0: the default,
+                                 HBL_QUALITY_ROUNDS; negative: none). Each round costs a
+                                 geometry pass. */
     /* Test and diagnosis hook: surface vertices (0-based) simplified in the first
      * degradation round as if a hex of theirs stayed inverted (NULL: none); the state
      * reached replaces the solver's even if it is not better. */
