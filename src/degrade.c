@@ -170,11 +170,9 @@ static hbl_status dstate_polish(const hbli_degrade_in *in, dstate *x, hbl_diag *
  * worth its energy. */
 static int dstate_keeps(const dstate *a, const dstate *b, int quality)
 {
-    if (!quality) return dstate_better(a, b);
-    int64_t da = hbli_geometry_defects(&a->g), db = hbli_geometry_defects(&b->g);
-    if (da != db) return da < db;
-    if (a->g.quality.n_inverted != b->g.quality.n_inverted)
-        return a->g.quality.n_inverted < b->g.quality.n_inverted;
+    if (!quality || hbli_geometry_defects(&a->g) != hbli_geometry_defects(&b->g) ||
+        a->g.quality.n_inverted != b->g.quality.n_inverted)
+        return dstate_better(a, b);
     double gain = fmin(QUALITY_MIN_GAIN, QUALITY_MIN_GAIN_REL * fabs(b->g.quality.min_sicn));
     /* and no more poor hexes: hexme_n02's min 0.012 -> 0.017 came with 22 -> 139 of them */
     if (a->poor >= 0 && b->poor >= 0 && a->poor > b->poor) return 0;
@@ -673,10 +671,10 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
     memset(g, 0, sizeof *g);
     int tried = 0;
     int32_t qdone = 0;
-    int qstarted = 0, qstale = 0, qrounds = 0; /* rounds since the quality ones began */
+    int qstarted = 0, qstale = 0;
     int64_t qwork_end = INT64_MAX;
     for (int round = 1; round <= in->max_rounds + in->quality_rounds; round++) {
-        if (qstale >= QUALITY_STALE_ROUNDS || qrounds > 2 * in->quality_rounds) break;
+        if (qstale >= QUALITY_STALE_ROUNDS) break;
         if (qstarted && in->budget && in->budget->work >= qwork_end) break;
         int64_t inv = inverted_per_vertex(&curp->l, cnt);
         if (inv > 0 && round > in->max_rounds) break;
@@ -840,7 +838,6 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         out->rounds = round;
         if (nx.g.budget_hit) out->budget_hit = 1;
         if (qstarted) {
-            qrounds++;
             st = dstate_polish(in, &nx, d);
             if (st != HBL_OK) {
                 dstate_free(&nx);
@@ -861,7 +858,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
             best = nx;
             continue;
         }
-        if (qstarted && quality && hbli_geometry_defects(&nx.g) > 0) {
+        if (qstarted && hbli_geometry_defects(&nx.g) > 0) {
             /* a quality round that inverts or overlaps is dropped with the restrictions
              * that made it, not chased by the ladder: mambo_S27's first round inverted 7
              * hexes, the ladder's next 8, and the two cost 10 s for nothing */
@@ -871,7 +868,7 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
             qstale++;
             continue;
         }
-        if (qstarted && hbli_geometry_defects(&nx.g) == 0) {
+        if (qstarted) { /* (defect-free here) */
             const dstate *top = curp != &best && dstate_keeps(curp, &best, 1) ? curp : &best;
             qstale = dstate_keeps(&nx, top, 1) ? 0 : qstale + 1;
         }
