@@ -819,6 +819,9 @@ hbl_status hbli_degrade(const hbli_degrade_in *in, int8_t *n, hbl_layer *l,
         }
         hbl_geometry_options go = *in->gopt;
         go.keep_nodes = keep;
+        /* from a state without contacts only what moves needs the contact checks */
+        go.keep_clean = !in->gopt->no_overlaps && curp->g.n_overlaps + curp->g.n_outside == 0;
+        go.trial = quality;
         go.thickness_scale = curp->g.scale;
         go.no_overlap_thinning = 1; /* the first run thinned for them already */
         /* (an ended budget still gives the pass its minimum: the stage's own first

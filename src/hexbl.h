@@ -1076,6 +1076,15 @@ typedef struct hbl_geometry_options {
     const uint8_t *keep_nodes; /* [n_nodes of the layer] or NULL: 1 = the node keeps the
                                position it has in l->xyz (e.g. from an earlier run) instead
                                of being placed; the untangler may still move it */
+    int keep_clean;         /* 1: the kept positions are those of a state of the same quads
+                               with no overlapping quad pair and no node outside the volume
+                               (an earlier run's, checked): the contact checks then test
+                               only the quads and nodes that moved from it, with the full
+                               check's answer */
+    int trial;              /* 1: the call ends at the first untangling that leaves hexes
+                               inverted, without thinning rounds after it (a trial whose
+                               failure costs nothing: the degradation's quality rounds,
+                               which drop such a state anyway) */
     const double *edge_alpha; /* [ne] or NULL (computed, as hbl_ideal_compute does): the
                                interior dihedral angles (hbl_ideal.alpha).
                                Where the wall folds flat onto itself (an edge of angle 0: a

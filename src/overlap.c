@@ -1697,7 +1697,9 @@ typedef struct outside_task {
     const piece_set *P;
     double blo[3], bhi[3]; /* the wall's box */
     int64_t first;         /* first node off the wall */
-    uint8_t *flag;         /* [n_nodes - first] 1: outside; 2: the piece ran out of memory */
+    const int32_t *list;   /* the nodes tested (ascending), NULL: every node from first */
+    int64_t m;             /* their count */
+    uint8_t *flag;         /* [m] 1: outside; 2: the piece ran out of memory */
 } outside_task;
 
 /* Node v outside (see hbl_layer_outside_nodes), its ray ray > 0 against stamps. */
@@ -1734,16 +1736,18 @@ static int node_outside(const outside_task *T, int32_t *stamp, int32_t ray, int6
 static void outside_piece(void *user, int64_t i)
 {
     outside_task *T = user;
-    int64_t v0 = T->first + i * OUTSIDE_CHUNK, v1 = v0 + OUTSIDE_CHUNK;
-    if (v1 > T->l->n_nodes) v1 = T->l->n_nodes;
+    int64_t k0 = i * OUTSIDE_CHUNK, k1 = k0 + OUTSIDE_CHUNK;
+    if (k1 > T->m) k1 = T->m;
     int32_t *stamp = hbli_calloc((size_t)(2 * T->l->n_wall > 0 ? 2 * T->l->n_wall : 1),
                                  sizeof(int32_t));
     if (!stamp) {
-        T->flag[v0 - T->first] = 2;
+        T->flag[k0] = 2;
         return;
     }
-    for (int64_t v = v0; v < v1; v++)
-        T->flag[v - T->first] = (uint8_t)node_outside(T, stamp, (int32_t)(v - v0 + 1), v);
+    for (int64_t k = k0; k < k1; k++) {
+        int64_t v = T->list ? T->list[k] : T->first + k;
+        T->flag[k] = (uint8_t)node_outside(T, stamp, (int32_t)(k - k0 + 1), v);
+    }
     free(stamp);
 }
 
@@ -1753,26 +1757,21 @@ hbl_status hbl_layer_outside_nodes(const hbl_layer *l, int64_t *n, int32_t **nod
     return hbl_layer_outside_nodes_parallel(l, NULL, n, nodes, d);
 }
 
-hbl_status hbl_layer_outside_nodes_parallel(const hbl_layer *l, const hbl_parallel *par,
-                                            int64_t *n, int32_t **nodes, hbl_diag *d)
+/* The outside flags of the m nodes list[] (NULL: every node off the wall), ascending. */
+static hbl_status outside_nodes(const hbl_layer *l, const hbl_parallel *par,
+                                const int32_t *list, int64_t m, int64_t *n, int32_t **nodes,
+                                hbl_diag *d)
 {
-    *n = 0;
-    *nodes = NULL;
-    hbl_status st = check_layer(l, "hbl_layer_outside_nodes", d);
-    if (st != HBL_OK) return st;
     int64_t first = (int64_t)l->nv + l->ne + l->nf;
-    if (first < 0 || first > l->n_nodes)
-        return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0,
-                         "hbl_layer_outside_nodes: %lld surface nodes in a layer of %lld",
-                         (long long)first, (long long)l->n_nodes);
     piece_set P;
-    st = piece_set_build(l, par, &P, d);
-    int64_t m = l->n_nodes - first;
+    hbl_status st = piece_set_build(l, par, &P, d);
     outside_task T;
     memset(&T, 0, sizeof T);
     T.l = l;
     T.P = &P;
     T.first = first;
+    T.list = list;
+    T.m = m;
     T.flag = hbli_calloc((size_t)(m > 0 ? m : 1), 1);
     if (st == HBL_OK && !T.flag) st = hbli_nomem(d, "outside nodes");
     if (st != HBL_OK) {
@@ -1806,9 +1805,164 @@ hbl_status hbl_layer_outside_nodes_parallel(const hbl_layer *l, const hbl_parall
     }
     cnt = 0;
     for (int64_t i = 0; i < m; i++)
-        if (T.flag[i] == 1) out[cnt++] = (int32_t)(first + i);
+        if (T.flag[i] == 1) out[cnt++] = list ? list[i] : (int32_t)(first + i);
     free(T.flag);
     *n = cnt;
     *nodes = out;
+    return HBL_OK;
+}
+
+hbl_status hbl_layer_outside_nodes_parallel(const hbl_layer *l, const hbl_parallel *par,
+                                            int64_t *n, int32_t **nodes, hbl_diag *d)
+{
+    *n = 0;
+    *nodes = NULL;
+    hbl_status st = check_layer(l, "hbl_layer_outside_nodes", d);
+    if (st != HBL_OK) return st;
+    int64_t first = (int64_t)l->nv + l->ne + l->nf;
+    if (first < 0 || first > l->n_nodes)
+        return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0,
+                         "hbl_layer_outside_nodes: %lld surface nodes in a layer of %lld",
+                         (long long)first, (long long)l->n_nodes);
+    return outside_nodes(l, par, NULL, l->n_nodes - first, n, nodes, d);
+}
+
+/* ---- contacts of what moved ---------------------------------------------------------------- */
+
+/* The Q_I quads with a moved node in a tree; every Q_I quad (then every wall quad) queries
+ * it with the box the full check gives it, so the pairs tested are the full check's pairs
+ * that have a moved quad in them, each once (two moved quads from the lower id). */
+typedef struct moved_task {
+    const hbl_layer *l;
+    const uint8_t *qm; /* [n_inner] 1: the quad has a moved node */
+    const int32_t *cq; /* tree item -> Q_I quad */
+    hbli_bvh tree;
+    int64_t n_ichunks; /* the pieces over Q_I, before those over the wall */
+    pair_ctx *out;     /* one per piece */
+    uint8_t *failed;
+} moved_task;
+
+typedef struct moved_visit {
+    const moved_task *T;
+    pair_ctx *c;
+    int64_t q;
+    int wall; /* q is a wall quad */
+} moved_visit;
+
+static int moved_hit(void *user, int32_t item)
+{
+    moved_visit *m = user;
+    const hbl_layer *l = m->T->l;
+    int64_t j = m->T->cq[item], i = m->q;
+    if (m->wall) {
+        if (!quads_overlap(l->xyz, l->inner_vtx + 4 * j, l->wall_vtx + 4 * i)) return 0;
+        return add_pair(m->c, i, l->n_wall + j);
+    }
+    if (i == j || (m->T->qm[i] && j < i)) return 0;
+    int64_t a = i < j ? i : j, b = i < j ? j : i; /* (the full walk's order) */
+    if (!quads_overlap(l->xyz, l->inner_vtx + 4 * a, l->inner_vtx + 4 * b)) return 0;
+    return add_pair(m->c, l->n_wall + a, l->n_wall + b);
+}
+
+static void moved_piece(void *user, int64_t k)
+{
+    moved_task *T = user;
+    const hbl_layer *l = T->l;
+    moved_visit m = {T, &T->out[k], 0, k >= T->n_ichunks};
+    m.c->l = l;
+    int64_t n = m.wall ? l->n_wall : l->n_inner;
+    int64_t q0 = (m.wall ? k - T->n_ichunks : k) * QUERY_CHUNK, q1 = q0 + QUERY_CHUNK;
+    if (q1 > n) q1 = n;
+    const int32_t *v = m.wall ? l->wall_vtx : l->inner_vtx;
+    for (int64_t q = q0; q < q1; q++) {
+        double lo[3], hi[3];
+        corners_box(l->xyz, v + 4 * q, 4, lo, hi);
+        m.q = q;
+        if (hbli_bvh_query_box(&T->tree, lo, hi, moved_hit, &m)) {
+            T->failed[k] = 1;
+            return;
+        }
+    }
+}
+
+#define MOVED_SHARE_MAX 0.25 /* beyond this share of moved Q_I quads, the full check */
+
+hbl_status hbli_layer_contacts_moved(const hbl_layer *l, const hbl_parallel *par,
+                                     const uint8_t *moved, int64_t *n_ov, int32_t **ov,
+                                     int64_t *n_out, int32_t **out, int64_t *n_tested,
+                                     int *done, hbl_diag *d)
+{
+    *n_ov = *n_out = *n_tested = 0;
+    *ov = *out = NULL;
+    *done = 0;
+    hbl_status st = check_layer(l, "hbli_layer_contacts_moved", d);
+    if (st != HBL_OK || has_star(l)) return st;
+    int64_t first = (int64_t)l->nv + l->ne + l->nf, nc = 0, nm = 0;
+    for (int64_t v = first; v < l->n_nodes; v++) nm += moved[v] != 0;
+    uint8_t *qm = hbli_calloc((size_t)(l->n_inner > 0 ? l->n_inner : 1), 1);
+    if (!qm) return hbli_nomem(d, "overlap pairs");
+    for (int64_t q = 0; q < l->n_inner; q++) {
+        const int32_t *v = l->inner_vtx + 4 * q;
+        qm[q] = moved[v[0]] || moved[v[1]] || moved[v[2]] || moved[v[3]];
+        nc += qm[q];
+    }
+    if ((double)nc > MOVED_SHARE_MAX * (double)l->n_inner) {
+        free(qm);
+        return HBL_OK;
+    }
+    moved_task T;
+    memset(&T, 0, sizeof T);
+    T.l = l;
+    T.qm = qm;
+    int32_t *cq = hbli_malloc((size_t)(nc > 0 ? nc : 1), sizeof(int32_t));
+    int32_t *list = hbli_malloc((size_t)(nm > 0 ? nm : 1), sizeof(int32_t));
+    double *box = hbli_malloc((size_t)(nc > 0 ? nc : 1) * 6, sizeof(double));
+    if (!cq || !list || !box) {
+        free(qm);
+        free(cq);
+        free(list);
+        free(box);
+        return hbli_nomem(d, "overlap pairs");
+    }
+    T.cq = cq;
+    for (int64_t q = 0, k = 0; q < l->n_inner; q++)
+        if (qm[q]) {
+            corners_box(l->xyz, l->inner_vtx + 4 * q, 4, box + 6 * k, box + 6 * k + 3);
+            cq[k++] = (int32_t)q;
+        }
+    for (int64_t v = first, k = 0; v < l->n_nodes; v++)
+        if (moved[v]) list[k++] = (int32_t)v;
+    if (nc > 0) st = hbli_bvh_build_boxes(&T.tree, (int32_t)nc, box, par, d); /* (takes box) */
+    else free(box);
+    T.n_ichunks = (l->n_inner + QUERY_CHUNK - 1) / QUERY_CHUNK;
+    int64_t np = T.n_ichunks + (l->n_wall + QUERY_CHUNK - 1) / QUERY_CHUNK;
+    if (st == HBL_OK) {
+        T.out = hbli_calloc((size_t)(np > 0 ? np : 1), sizeof(pair_ctx));
+        T.failed = hbli_calloc((size_t)(np > 0 ? np : 1), 1);
+        if (!T.out || !T.failed) st = hbli_nomem(d, "overlap pairs");
+    }
+    if (st == HBL_OK && nc > 0) hbli_parallel_for(par, np, moved_piece, &T);
+    hbli_bvh_free(&T.tree);
+    int32_t *v = NULL;
+    int64_t cnt = 0;
+    int any_failed = 0;
+    for (int64_t k = 0; T.out && k < np; k++) any_failed |= T.failed[k];
+    if (T.out && concat_pairs(T.out, np, &v, &cnt)) any_failed = 1;
+    free(T.out);
+    free(T.failed);
+    free(qm);
+    free(cq);
+    if (st == HBL_OK && any_failed) st = hbli_nomem(d, "overlap pairs");
+    if (st == HBL_OK && cnt) qsort(v, (size_t)cnt, 2 * sizeof(int32_t), pair_cmp);
+    if (st == HBL_OK) st = outside_nodes(l, par, list, nm, n_out, out, d);
+    free(list);
+    if (st != HBL_OK) {
+        free(v);
+        return st;
+    }
+    *n_ov = cnt;
+    *ov = v;
+    *n_tested = nc + nm;
+    *done = 1;
     return HBL_OK;
 }

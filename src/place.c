@@ -1301,6 +1301,7 @@ void hbl_geometry_result_free(hbl_geometry_result *r)
  * untangler's time per hex evaluation (docs/SCALING.md, calibration). */
 #define PLACE_WORK_PER_HEX 1
 #define CONTACT_WORK_PER_HEX 5
+#define CONTACT_SCAN_PER_UNIT 4 /* quads whose boxes a local check scans per work unit */
 
 hbl_status hbli_layer_contacts(const hbl_layer *l, const hbl_parallel *par, int64_t *n_ov,
                                int32_t **ov, int64_t *n_out, int32_t **out, hbli_budget *b,
@@ -1314,11 +1315,75 @@ hbl_status hbli_layer_contacts(const hbl_layer *l, const hbl_parallel *par, int6
     return st;
 }
 
+#ifdef HBL_CHECK_LOCAL_CONTACTS
+#include <stdio.h>
+static void check_local_contacts(const hbl_layer *l, const hbl_parallel *par, int64_t n_ov,
+                                 const int32_t *ov, int64_t n_out, const int32_t *out)
+{
+    int64_t m_ov = 0, m_out = 0;
+    int32_t *fov = NULL, *fout = NULL;
+    hbli_budget b = {0};
+    if (hbli_layer_contacts(l, par, &m_ov, &fov, &m_out, &fout, &b, NULL) != HBL_OK) abort();
+    if (m_ov != n_ov || m_out != n_out ||
+        (n_ov && memcmp(ov, fov, (size_t)n_ov * 2 * sizeof(int32_t))) ||
+        (n_out && memcmp(out, fout, (size_t)n_out * sizeof(int32_t)))) {
+        fprintf(stderr, "local contacts differ: %lld/%lld pairs, %lld/%lld outside\n",
+                (long long)n_ov, (long long)m_ov, (long long)n_out, (long long)m_out);
+        abort();
+    }
+    fprintf(stderr, "local contacts checked: %lld pairs, %lld outside\n", (long long)n_ov,
+            (long long)n_out);
+    free(fov);
+    free(fout);
+}
+#endif
+
+/* The contacts of l against a clean state it moved from: only the quads and nodes that
+ * moved (moved[node] != 0) are tested (hbli_layer_contacts_moved), charged by what was
+ * tested plus a scan of the boxes; the full check where that does not apply. */
+hbl_status hbli_layer_contacts_since(const hbl_layer *l, const hbl_parallel *par,
+                                     const uint8_t *moved, int64_t *n_ov, int32_t **ov,
+                                     int64_t *n_out, int32_t **out, hbli_budget *b,
+                                     hbl_diag *d)
+{
+    int done = 0;
+    int64_t tested = 0;
+    hbl_status st = hbli_layer_contacts_moved(l, par, moved, n_ov, ov, n_out, out, &tested,
+                                              &done, d);
+    if (st != HBL_OK || done) {
+        b->work += (l->n_inner + l->n_wall) / CONTACT_SCAN_PER_UNIT + CONTACT_WORK_PER_HEX * tested;
+#ifdef HBL_CHECK_LOCAL_CONTACTS
+        /* a build for checking the claim on real runs (never the default): the full check
+         * must give the same lists */
+        if (st == HBL_OK) check_local_contacts(l, par, *n_ov, *ov, *n_out, *out);
+#endif
+        return st;
+    }
+    return hbli_layer_contacts(l, par, n_ov, ov, n_out, out, b, d);
+}
+
+/* The stage's contact check. With the caller's kept nodes from a clean state
+ * (keep_clean), what moved is every node placed anew and every kept node off its kept
+ * position, and only that is tested. */
 static hbl_status layer_contacts(const hbl_layer *l, const hbl_parallel *par,
-                                 hbl_geometry_result *r, hbli_budget *b, hbl_diag *d)
+                                 hbl_geometry_result *r, hbli_budget *b, const uint8_t *keep,
+                                 const double *kept, int keep_clean, hbl_diag *d)
 {
     free(r->overlap);
     free(r->outside);
+    r->overlap = NULL;
+    r->outside = NULL;
+    int64_t ns = (int64_t)l->nv + l->ne + l->nf;
+    uint8_t *moved = keep && kept && keep_clean ? hbli_calloc((size_t)l->n_nodes + 1, 1) : NULL;
+    if (moved) {
+        for (int64_t i = ns; i < l->n_nodes; i++)
+            moved[i] = !keep[i] ||
+                       memcmp(l->xyz + 3 * i, kept + 3 * (i - ns), 3 * sizeof(double)) != 0;
+        hbl_status st = hbli_layer_contacts_since(l, par, moved, &r->n_overlaps, &r->overlap,
+                                                  &r->n_outside, &r->outside, b, d);
+        free(moved);
+        return st;
+    }
     return hbli_layer_contacts(l, par, &r->n_overlaps, &r->overlap, &r->n_outside, &r->outside,
                                b, d);
 }
@@ -1779,7 +1844,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             /* overlaps and inverted hexes of the placement are thinned before any
              * untangling: an untangler asked to fit a layer that is too thick works hard
              * and may fail (inverted hexes are counted as pairs, so they weigh like them) */
-            if (do_overlaps) st = layer_contacts(l, gp, r, &bud, d);
+            if (do_overlaps) st = layer_contacts(l, gp, r, &bud, keep, kept, o && o->keep_clean, d);
             r->t_overlap += hbli_now() - t1;
             if (st != HBL_OK) break;
             int64_t bad =
@@ -1882,7 +1947,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         double t3 = hbli_now();
         r->t_untangle += t3 - t2;
         if (do_overlaps) {
-            st = layer_contacts(l, gp, r, &bud, d);
+            st = layer_contacts(l, gp, r, &bud, keep, kept, o && o->keep_clean, d);
             r->t_overlap += hbli_now() - t3;
             if (st != HBL_OK) break;
         }
@@ -1909,7 +1974,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         }
         prev_defects = defects;
         if (((r->n_overlaps + r->n_outside == 0 || !thin_overlaps) && inverted == 0) ||
-            round == retries || !do_untangle)
+            round == retries || !do_untangle || (inverted > 0 && o && o->trial))
             break;
         int64_t thinned = thin_around(s, l, inner_hex, thin_overlaps ? r->n_overlaps : 0,
                                       r->overlap, thin_overlaps ? r->n_outside : 0, r->outside,

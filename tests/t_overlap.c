@@ -14,7 +14,8 @@
  * overlaps and nodes outside (the check before this one found none); two nearly touching
  * components with a proper thin layer have none; a cavity close to the wall with a thick
  * layer has both; random layers with nodes on a coarse lattice (contacts everywhere) give
- * exactly the pairs of the brute force over all quad pairs.
+ * exactly the pairs of the brute force over all quad pairs; the check of what moved from a
+ * layer without contacts gives the full checks' lists.
  */
 #include "test.h"
 #include "testmesh.h"
@@ -1184,6 +1185,109 @@ TEST(threads_same_contacts)
     CHECK(calls >= 3 * 2);
 }
 
+/* ---- contacts of what moved (hbli_layer_contacts_moved) ------------------------------------ */
+
+/* The moved check against the full ones on l: the same pairs and nodes, bit for bit, for
+ * one and three threads. Returns the pairs + nodes found. */
+static int64_t moved_same_as_full(const hbl_layer *l, const uint8_t *moved, const char *what,
+                                  int trial)
+{
+    hbl_diag d = {0};
+    int64_t n0, m0;
+    int32_t *p0, *o0;
+    CHECK(hbl_layer_overlaps(l, &n0, &p0, &d) == HBL_OK);
+    CHECK(hbl_layer_outside_nodes(l, &m0, &o0, &d) == HBL_OK);
+    for (int run = 0; run < 2; run++) {
+        hbl_parallel par = {run == 0 ? 1 : 3, NULL, NULL};
+        int64_t n, m, tested;
+        int32_t *p, *o;
+        int done = 0;
+        CHECK(hbli_layer_contacts_moved(l, &par, moved, &n, &p, &m, &o, &tested, &done, &d) ==
+              HBL_OK);
+        CHECKF(done, "%s, trial %d: the moved check did not apply", what, trial);
+        CHECKF(n == n0 && (n == 0 || !memcmp(p, p0, (size_t)n * 2 * sizeof(int32_t))),
+               "%s, trial %d, run %d: %lld pairs, the full check %lld", what, trial, run,
+               (long long)n, (long long)n0);
+        CHECKF(m == m0 && (m == 0 || !memcmp(o, o0, (size_t)m * sizeof(int32_t))),
+               "%s, trial %d, run %d: %lld nodes outside, the full check %lld", what, trial,
+               run, (long long)m, (long long)m0);
+        free(p);
+        free(o);
+    }
+    free(p0);
+    free(o0);
+    return n0 + m0;
+}
+
+/* From a layer with no contact, the nodes of a few random hexes moved (far: through the
+ * wall and through other quads; or snapped onto a lattice the whole layer sits on, so that
+ * faces touch, edges cross edges and nodes lie on the wall): the moved check finds what
+ * the full checks find. A quarter of Q_I moved is the full check's (done = 0). */
+TEST(moved_contacts_same_as_full)
+{
+    hbl_soup soup;
+    int nb[3] = {12, 12, 6};
+    tm_box(&soup, 1, 1, 0.5, nb);
+    hbl_mesh_result res;
+    CHECK(placed_layer(&soup, 0.0625, &res));
+    hbl_layer *l = &res.layer;
+    int64_t ns = (int64_t)l->nv + l->ne + l->nf, nn = l->n_nodes;
+    /* the inner nodes onto the 1/128 lattice (the wall's nodes are on it already) */
+    for (int64_t v = ns; v < nn; v++)
+        for (int c = 0; c < 3; c++) l->xyz[3 * v + c] = round(l->xyz[3 * v + c] * 128) / 128;
+    hbl_diag d = {0};
+    int64_t n0, m0;
+    int32_t *p0, *o0;
+    CHECK(hbl_layer_overlaps(l, &n0, &p0, &d) == HBL_OK);
+    CHECK(hbl_layer_outside_nodes(l, &m0, &o0, &d) == HBL_OK);
+    CHECKF(n0 == 0 && m0 == 0, "the start has %lld pairs, %lld nodes outside", (long long)n0,
+           (long long)m0);
+    free(p0);
+    free(o0);
+    double *start = malloc((size_t)nn * 3 * sizeof(double));
+    uint8_t *moved = calloc((size_t)nn, 1);
+    CHECK(start && moved);
+    memcpy(start, l->xyz, (size_t)nn * 3 * sizeof(double));
+    uint64_t seed = 7;
+    int64_t found = 0, nonzero = 0;
+    for (int trial = 0; trial < 60; trial++) {
+        int lattice = trial % 2, hexes = 1 + trial % 5;
+        double reach = lattice ? 4.0 / 128 : trial % 3 == 0 ? 0.3 : 0.05;
+        for (int k = 0; k < hexes; k++) {
+            int64_t h = rnd_range(&seed, 0, l->n_hexes - 1);
+            for (int c = 0; c < 8; c++) {
+                int64_t v = l->hex_vtx[8 * h + c];
+                if (v < ns) continue;
+                moved[v] = 1;
+                for (int x = 0; x < 3; x++) {
+                    double t = reach * (double)rnd_range(&seed, -1000, 1000) / 1000;
+                    l->xyz[3 * v + x] += lattice ? round(t * 128) / 128 : t;
+                }
+            }
+        }
+        int64_t f = moved_same_as_full(l, moved, "box", trial);
+        found += f;
+        nonzero += f > 0;
+        memcpy(l->xyz, start, (size_t)nn * 3 * sizeof(double));
+        memset(moved, 0, (size_t)nn);
+    }
+    CHECKF(nonzero >= 20, "only %lld of 60 trials made contacts (%lld)", (long long)nonzero,
+           (long long)found);
+    /* a quarter of Q_I: left to the full check */
+    for (int64_t q = 0; q < l->n_inner / 3; q++)
+        for (int k = 0; k < 4; k++)
+            if (l->inner_vtx[4 * q + k] >= ns) moved[l->inner_vtx[4 * q + k]] = 1;
+    int64_t n, m, tested;
+    int32_t *p, *o;
+    int done = 1;
+    CHECK(hbli_layer_contacts_moved(l, NULL, moved, &n, &p, &m, &o, &tested, &done, &d) ==
+          HBL_OK);
+    CHECK(!done && n == 0 && m == 0 && !p && !o);
+    free(start);
+    free(moved);
+    hbl_mesh_result_free(&res);
+}
+
 int main(int argc, char **argv)
 {
     (void)tm_flip; /* testmesh.h helpers this file does not need */
@@ -1195,6 +1299,7 @@ int main(int argc, char **argv)
     RUN(random_layers_brute_force);
     RUN(outside_nodes_lattice);
     RUN(threads_same_contacts);
+    RUN(moved_contacts_same_as_full);
     RUN(thin_slab);
     RUN(nearly_touching_components);
     RUN(zero_determinant_is_inverted);
