@@ -5,7 +5,7 @@
 #   check     build, then run every test (tests/t_*.c programs and tests/t_*.sh scripts)
 #   check-long  check plus the long cases (HBL_LONG=1: 10k-hex untangling grids)
 #   demo      run build/hexbl on a mesh shipped in tests/data and show what it did
-#   bench     build -O2 -DNDEBUG and run the benchmarks of bench/ (reports, not tests)
+#   bench     build -O3 -DNDEBUG and run the benchmarks of bench/ (reports, not tests)
 #   bench-corpus  the paper's 5.1 experiment: hexbl and hexbl --extrude on every mesh of
 #             DIR (default ../shared/corpus), a table row per mesh and the summary;
 #             ARGS=... passes options to both runs
@@ -27,7 +27,7 @@
 CC       ?= cc
 PREFIX   ?= /usr/local
 WARN     := -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Werror
-OPT      ?= -O2 -g
+OPT      ?= -O3 -g
 CFLAGS   ?=
 ALLCFLAGS = -std=c11 $(OPT) $(WARN) -ffp-contract=off -Isrc -Itables $(CFLAGS)
 LDLIBS   := -lm -pthread
@@ -92,7 +92,7 @@ demo: all
 # Benchmarks always use an optimised, assertion-free build of their own.
 build/bench/obj/%.o: %.c
 	@mkdir -p $(dir $@)
-	$(CC) -std=c11 -O2 -DNDEBUG $(WARN) -ffp-contract=off -Isrc -Itables $(CFLAGS) -MMD -MP -c $< -o $@
+	$(CC) -std=c11 -O3 -DNDEBUG $(WARN) -ffp-contract=off -Isrc -Itables $(CFLAGS) -MMD -MP -c $< -o $@
 
 BENCH_LIB_OBJ := $(patsubst %.c,build/bench/obj/%.o,$(LIB_SRC))
 BENCH_CLI_OBJ := $(patsubst %.c,build/bench/obj/%.o,$(CLI_SRC))
@@ -102,7 +102,7 @@ build/bench/libhexbl.a: $(BENCH_LIB_OBJ)
 build/bench/hexbl: $(BENCH_CLI_OBJ) build/bench/libhexbl.a
 	$(CC) -o $@ $(BENCH_CLI_OBJ) build/bench/libhexbl.a $(LDLIBS)
 build/bench/%: bench/%.c $(wildcard bench/*.h) build/bench/libhexbl.a
-	$(CC) -std=c11 -O2 -DNDEBUG $(WARN) -ffp-contract=off -D_POSIX_C_SOURCE=200809L -Isrc -Itables $(CFLAGS) -o $@ $< build/bench/libhexbl.a $(LDLIBS)
+	$(CC) -std=c11 -O3 -DNDEBUG $(WARN) -ffp-contract=off -D_POSIX_C_SOURCE=200809L -Isrc -Itables $(CFLAGS) -o $@ $< build/bench/libhexbl.a $(LDLIBS)
 
 bench: build/bench/hexbl $(BENCH_BIN)
 	@sh bench/run.sh build/bench

@@ -300,7 +300,7 @@ static hbl_status read_physical_names(msh_reader *r)
         return bad_count(r, "number of physical names", n);
     }
     for (int64_t i = 0; i < n && st == HBL_OK; i++) {
-        int32_t dim, tag;
+        int32_t dim = 0, tag = 0; /* (set by rd_int32 on success; -O3 cannot see it) */
         if ((st = rd_int32(r, &dim, "physical dimension")) != HBL_OK) break;
         if ((st = rd_int32(r, &tag, "physical tag")) != HBL_OK) break;
         if (!hbli_scan_skip_inline(&r->sc) || *r->sc.p != '"') {
@@ -366,7 +366,7 @@ static hbl_status read_entities(msh_reader *r)
             e->n_bnd = 0;
             e->fixed = 0;
             for (int64_t k = 0; k < np; k++) {
-                int32_t ph;
+                int32_t ph = 0;
                 if ((st = rd_int32(r, &ph, "physical tag")) != HBL_OK) return st;
                 r->phys[r->n_phys++] = ph < 0 && ph != INT32_MIN ? -ph : ph; /* sign = orientation */
             }
