@@ -366,6 +366,10 @@ void hbli_star_corner_cross(const hbl_surface *s, int32_t v, int64_t k, double *
 void hbli_vertex_inward_normal(const hbl_surface *s, int32_t v, double *n);
 /* Does the hex v8 (indices into xyz) have a corner determinant <= 0 (quality.c)? */
 int hbli_hex_inverted(const double *xyz, const int32_t *v8);
+/* quality.c: the hexes hbli_hex_inverted finds inverted: the n_inverted of
+ * hbl_mesh_hex_quality_parallel without the other figures (through par, in fixed pieces). */
+int64_t hbli_count_inverted(const double *xyz, int64_t n_hexes, const int32_t *hex_vtx,
+                            const hbl_parallel *par);
 
 /* L-BFGS with a More-Thuente line search (lbfgs.c). fg returns f(x) and writes the
  * gradient into g; a non-finite value counts as +inf. */

@@ -1390,9 +1390,7 @@ static hbl_status layer_contacts(const hbl_layer *l, const hbl_parallel *par,
 
 static int64_t count_inverted(const hbl_layer *l, const hbl_parallel *par)
 {
-    hbl_mesh_quality q;
-    hbl_mesh_hex_quality_parallel(l->xyz, l->n_hexes, l->hex_vtx, par, &q);
-    return q.n_inverted;
+    return hbli_count_inverted(l->xyz, l->n_hexes, l->hex_vtx, par);
 }
 
 /* The untangler's own limits capped by what is left of the stage's budget (NULL: none):

@@ -282,3 +282,35 @@ void hbl_mesh_hex_quality_parallel(const double *xyz, int64_t n_hexes, const int
     free(T.sicn);
     free(T.inverted);
 }
+
+/* ---- inverted hexes alone ------------------------------------------------------------------ */
+
+typedef struct inverted_task {
+    const double *xyz;
+    const int32_t *hex_vtx;
+    int64_t n;
+    int64_t *count; /* [pieces] */
+} inverted_task;
+
+static void inverted_piece(void *user, int64_t i)
+{
+    inverted_task *T = user;
+    int64_t h1 = (i + 1) * QUALITY_CHUNK < T->n ? (i + 1) * QUALITY_CHUNK : T->n, c = 0;
+    for (int64_t h = i * QUALITY_CHUNK; h < h1; h++) c += hbli_hex_inverted(T->xyz, T->hex_vtx + 8 * h);
+    T->count[i] = c;
+}
+
+int64_t hbli_count_inverted(const double *xyz, int64_t n_hexes, const int32_t *hex_vtx,
+                            const hbl_parallel *par)
+{
+    int64_t np = (n_hexes + QUALITY_CHUNK - 1) / QUALITY_CHUNK, total = 0;
+    inverted_task T = {xyz, hex_vtx, n_hexes, hbli_calloc((size_t)(np > 0 ? np : 1), sizeof(int64_t))};
+    if (!T.count) { /* no memory for the counts: one piece at a time here */
+        for (int64_t h = 0; h < n_hexes; h++) total += hbli_hex_inverted(xyz, hex_vtx + 8 * h);
+        return total;
+    }
+    hbli_parallel_for(par, np, inverted_piece, &T);
+    for (int64_t i = 0; i < np; i++) total += T.count[i];
+    free(T.count);
+    return total;
+}
