@@ -3,6 +3,7 @@
 #include "test.h"
 
 #include "hexbl.h"
+#include "hbl_internal.h"
 
 #include <stdint.h>
 #include <stdlib.h>
@@ -150,8 +151,9 @@ static void backwards(void *host, int64_t n, hbl_task_fn task, void *user)
     for (int64_t i = n - 1; i >= 0; i--) task(user, i);
 }
 
-/* hbl_mesh_hex_quality_parallel gives hbl_mesh_hex_quality's figures bit for bit with 1
- * and 3 threads and the backwards runner: a 30 x 30 x 30 grid (27000 hexes, several
+/* hbl_mesh_hex_quality_parallel gives hbl_mesh_hex_quality's figures bit for bit, and
+ * hbli_count_inverted its count of inverted hexes, with 1 and 3 threads and the backwards
+ * runner: a 30 x 30 x 30 grid (27000 hexes, several
  * pieces) with jittered nodes (many inverted hexes, sums of values of every sign),
  * some hexes flat (zero determinants) and one node sent far off. */
 TEST(parallel_figures_same)
@@ -202,8 +204,12 @@ TEST(parallel_figures_same)
         CHECKF(!memcmp(&q, &q0, sizeof q), "run %d: inverted %lld / %lld, mean SICN %.17g / "
                "%.17g, min SJ %.17g / %.17g", run, (long long)q.n_inverted,
                (long long)q0.n_inverted, q.mean_sicn, q0.mean_sicn, q.min_sj, q0.min_sj);
+        /* the count of inverted hexes alone is the same count */
+        int64_t ni = hbli_count_inverted(xyz, NH, hv, &par);
+        CHECKF(ni == q0.n_inverted, "run %d: hbli_count_inverted %lld, n_inverted %lld", run,
+               (long long)ni, (long long)q0.n_inverted);
     }
-    CHECK(calls == 1);
+    CHECK(calls == 2);
     free(xyz);
     free(hv);
 }
