@@ -461,14 +461,13 @@ int hbli_triangles_overlap(const int32_t t[3], const double *const pt[3], const 
  * For the tests. */
 hbl_status hbli_layer_overlaps_reference(const hbl_layer *l, int64_t *n, int32_t **pairs,
                                          hbl_diag *d);
-/* overlap.c: the contacts of l as hbl_layer_overlaps_parallel and
- * hbl_layer_outside_nodes_parallel find them, when l's quads are those of a state with no
- * overlapping pair and no node outside, and only the nodes with moved[v] != 0 (wall nodes
- * never) are off their positions in that state. Only the pairs with a Q_I quad that has a
- * moved node, and the moved nodes, are tested; the lists come out as the full checks'
- * (sorted). *n_tested: the quads and nodes tested. *done = 0 (nothing computed, HBL_OK)
+/* overlap.c: of the contacts hbl_layer_overlaps_parallel and
+ * hbl_layer_outside_nodes_parallel find, those with a Q_I quad that has a node with
+ * moved[v] != 0 and the moved nodes outside (wall nodes never move), the same entries in
+ * the same order (sorted). Where l moved from a state with no contact, that is the full
+ * answer; hbli_layer_contacts_since adds what did not move from another state's lists. *n_tested: the quads and nodes tested. *done = 0 (nothing computed, HBL_OK)
  * where it does not apply (star centres, which have their own candidate rules) or does
- * not pay (a quarter of Q_I moved): the caller then runs the full check. */
+ * not pay (half of Q_I moved): the caller then runs the full check. */
 hbl_status hbli_layer_contacts_moved(const hbl_layer *l, const hbl_parallel *par,
                                      const uint8_t *moved, int64_t *n_ov, int32_t **ov,
                                      int64_t *n_out, int32_t **out, int64_t *n_tested,
@@ -690,13 +689,20 @@ hbl_status hbli_inner_quad_hexes(const hbl_layer *l, int64_t *inner_hex, hbl_dia
 hbl_status hbli_layer_contacts(const hbl_layer *l, const hbl_parallel *par, int64_t *n_ov,
                                int32_t **ov, int64_t *n_out, int32_t **out, hbli_budget *b,
                                hbl_diag *d);
-/* place.c: the same, when l moved from a state of its quads with no contact and only the
- * nodes with moved[node] != 0 moved: only they and their quads are tested (the same
- * answer, hbli_layer_contacts_moved), or the full check where that does not apply. */
+/* Contact lists of a layer state: overlapping quad pairs (sorted) and nodes outside
+ * (ascending), as hbli_layer_contacts gives them. */
+typedef struct hbli_contacts {
+    int32_t *ov, *out;
+    int64_t n_ov, n_out;
+} hbli_contacts;
+/* place.c: the same, when only the nodes with moved[node] != 0 moved since a state of l's
+ * quads whose lists are before: the moved quads and nodes are tested
+ * (hbli_layer_contacts_moved) and before's other entries kept, the same answer; or the
+ * full check (*full = 1) where that does not apply. */
 hbl_status hbli_layer_contacts_since(const hbl_layer *l, const hbl_parallel *par,
-                                     const uint8_t *moved, int64_t *n_ov, int32_t **ov,
-                                     int64_t *n_out, int32_t **out, hbli_budget *b,
-                                     hbl_diag *d);
+                                     const uint8_t *moved, const hbli_contacts *before,
+                                     int64_t *n_ov, int32_t **ov, int64_t *n_out, int32_t **out,
+                                     int *full, hbli_budget *b, hbl_diag *d);
 /* Defects of a state: inverted hexes + overlapping quad pairs + nodes outside. */
 int64_t hbli_geometry_defects(const hbl_geometry_result *g);
 int hbli_geometry_better(const hbl_geometry_result *a, const hbl_geometry_result *b);

@@ -1885,7 +1885,8 @@ static void moved_piece(void *user, int64_t k)
     }
 }
 
-#define MOVED_SHARE_MAX 0.25 /* beyond this share of moved Q_I quads, the full check */
+#define MOVED_SHARE_MAX 0.5 /* beyond this share of moved Q_I quads, the full check (mambo_M6:
+                              * the untangler moves about a quarter of the nodes) */
 
 hbl_status hbli_layer_contacts_moved(const hbl_layer *l, const hbl_parallel *par,
                                      const uint8_t *moved, int64_t *n_ov, int32_t **ov,

@@ -1338,54 +1338,169 @@ static void check_local_contacts(const hbl_layer *l, const hbl_parallel *par, in
 }
 #endif
 
-/* The contacts of l against a clean state it moved from: only the quads and nodes that
- * moved (moved[node] != 0) are tested (hbli_layer_contacts_moved), charged by what was
- * tested plus a scan of the boxes; the full check where that does not apply. */
+/* The stage's last contact check: the inner nodes' positions then and its lists. The
+ * next check tests only the quads and nodes that moved since (hbli_layer_contacts_moved);
+ * the pairs and nodes of the last lists that did not move keep their answer. At the start
+ * of a call that keeps a caller's clean state (keep_clean) the reference is that state:
+ * the kept positions, no contact, and every node placed anew counted as moved. */
+typedef struct contact_ref {
+    double *xyz;         /* [3 (n_nodes - ns)], NULL: none (the full check runs) */
+    const uint8_t *keep; /* while the reference is the caller's state: its keep map */
+    int owned;           /* xyz is ours (else the caller's kept positions) */
+    hbli_contacts last;  /* the last lists (owned) */
+} contact_ref;
+
+static void contact_ref_free(contact_ref *c)
+{
+    if (c->owned) free(c->xyz);
+    free(c->last.ov);
+    free(c->last.out);
+    memset(c, 0, sizeof *c);
+}
+
+static int pair_order(const void *pa, const void *pb)
+{
+    const int32_t *a = pa, *b = pb;
+    if (a[0] != b[0]) return a[0] < b[0] ? -1 : 1;
+    return (a[1] > b[1]) - (a[1] < b[1]);
+}
+
+static int int32_order(const void *pa, const void *pb)
+{
+    int32_t a = *(const int32_t *)pa, b = *(const int32_t *)pb;
+    return (a > b) - (a < b);
+}
+
+/* Quad k of the pair lists (wall quads first, then Q_I) has a moved node. */
+static int pair_quad_moved(const hbl_layer *l, const uint8_t *moved, int32_t k)
+{
+    if (k < l->n_wall) return 0; /* the wall never moves */
+    const int32_t *v = l->inner_vtx + 4 * (int64_t)(k - l->n_wall);
+    return moved[v[0]] || moved[v[1]] || moved[v[2]] || moved[v[3]];
+}
+
+/* To the lists of what moved (*ov, *out, sorted), the reference's entries that did not
+ * move; sorted again. -1 out of memory. */
+static int merge_unmoved(const hbl_layer *l, const uint8_t *moved, const hbli_contacts *c,
+                         int64_t *n_ov, int32_t **ov, int64_t *n_out, int32_t **out)
+{
+    int64_t kp = 0, ko = 0;
+    for (int64_t k = 0; k < c->n_ov; k++)
+        kp += !pair_quad_moved(l, moved, c->ov[2 * k]) &&
+              !pair_quad_moved(l, moved, c->ov[2 * k + 1]);
+    for (int64_t k = 0; k < c->n_out; k++) ko += !moved[c->out[k]];
+    if (kp > 0) {
+        int32_t *v = realloc(*ov, (size_t)(*n_ov + kp) * 2 * sizeof(int32_t));
+        if (!v) return -1;
+        *ov = v;
+        for (int64_t k = 0; k < c->n_ov; k++)
+            if (!pair_quad_moved(l, moved, c->ov[2 * k]) &&
+                !pair_quad_moved(l, moved, c->ov[2 * k + 1])) {
+                v[2 * *n_ov] = c->ov[2 * k];
+                v[2 * *n_ov + 1] = c->ov[2 * k + 1];
+                (*n_ov)++;
+            }
+        qsort(v, (size_t)*n_ov, 2 * sizeof(int32_t), pair_order);
+    }
+    if (ko > 0) {
+        int32_t *v = realloc(*out, (size_t)(*n_out + ko) * sizeof(int32_t));
+        if (!v) return -1;
+        *out = v;
+        for (int64_t k = 0; k < c->n_out; k++)
+            if (!moved[c->out[k]]) v[(*n_out)++] = c->out[k];
+        qsort(v, (size_t)*n_out, sizeof(int32_t), int32_order);
+    }
+    return 0;
+}
+
 hbl_status hbli_layer_contacts_since(const hbl_layer *l, const hbl_parallel *par,
-                                     const uint8_t *moved, int64_t *n_ov, int32_t **ov,
-                                     int64_t *n_out, int32_t **out, hbli_budget *b,
-                                     hbl_diag *d)
+                                     const uint8_t *moved, const hbli_contacts *before,
+                                     int64_t *n_ov, int32_t **ov, int64_t *n_out, int32_t **out,
+                                     int *full, hbli_budget *b, hbl_diag *d)
 {
     int done = 0;
     int64_t tested = 0;
-    hbl_status st = hbli_layer_contacts_moved(l, par, moved, n_ov, ov, n_out, out, &tested,
-                                              &done, d);
-    if (st != HBL_OK || done) {
-        b->work += (l->n_inner + l->n_wall) / CONTACT_SCAN_PER_UNIT + CONTACT_WORK_PER_HEX * tested;
-#ifdef HBL_CHECK_LOCAL_CONTACTS
-        /* a build for checking the claim on real runs (never the default): the full check
-         * must give the same lists */
-        if (st == HBL_OK) check_local_contacts(l, par, *n_ov, *ov, *n_out, *out);
-#endif
-        return st;
+    *full = 0;
+    hbl_status st =
+        hbli_layer_contacts_moved(l, par, moved, n_ov, ov, n_out, out, &tested, &done, d);
+    if (st != HBL_OK) return st;
+    if (!done) {
+        *full = 1;
+        return hbli_layer_contacts(l, par, n_ov, ov, n_out, out, b, d);
     }
-    return hbli_layer_contacts(l, par, n_ov, ov, n_out, out, b, d);
+    b->work += (l->n_inner + l->n_wall) / CONTACT_SCAN_PER_UNIT + CONTACT_WORK_PER_HEX * tested;
+    if (merge_unmoved(l, moved, before, n_ov, ov, n_out, out)) {
+        free(*ov);
+        free(*out);
+        *ov = *out = NULL;
+        *n_ov = *n_out = 0;
+        return hbli_nomem(d, "layer contacts");
+    }
+#ifdef HBL_CHECK_LOCAL_CONTACTS
+    check_local_contacts(l, par, *n_ov, *ov, *n_out, *out);
+#endif
+    return HBL_OK;
 }
 
-/* The stage's contact check. With the caller's kept nodes from a clean state
- * (keep_clean), what moved is every node placed anew and every kept node off its kept
- * position, and only that is tested. */
+/* The reference becomes the state just checked (r's lists); -1 out of memory, which only
+ * drops the reference. */
+static void contact_ref_set(contact_ref *c, const hbl_layer *l, const hbl_geometry_result *r)
+{
+    int64_t ns = (int64_t)l->nv + l->ne + l->nf, m = l->n_nodes - ns;
+    if (!c->owned) c->xyz = NULL;
+    c->keep = NULL;
+    if (!c->xyz) {
+        c->xyz = hbli_malloc((size_t)(m > 0 ? m : 1) * 3, sizeof(double));
+        c->owned = 1;
+    }
+    free(c->last.ov);
+    free(c->last.out);
+    hbli_contacts *t = &c->last;
+    t->ov = r->n_overlaps ? hbli_malloc((size_t)r->n_overlaps * 2, sizeof(int32_t)) : NULL;
+    t->out = r->n_outside ? hbli_malloc((size_t)r->n_outside, sizeof(int32_t)) : NULL;
+    if (!c->xyz || (r->n_overlaps && !t->ov) || (r->n_outside && !t->out)) {
+        contact_ref_free(c);
+        return;
+    }
+    memcpy(c->xyz, l->xyz + 3 * ns, (size_t)m * 3 * sizeof(double));
+    if (t->ov) memcpy(t->ov, r->overlap, (size_t)r->n_overlaps * 2 * sizeof(int32_t));
+    if (t->out) memcpy(t->out, r->outside, (size_t)r->n_outside * sizeof(int32_t));
+    t->n_ov = r->n_overlaps;
+    t->n_out = r->n_outside;
+}
+
+/* The stage's contact check: of what moved since the reference when there is one, else
+ * the full check; the reference is then this state. */
 static hbl_status layer_contacts(const hbl_layer *l, const hbl_parallel *par,
-                                 hbl_geometry_result *r, hbli_budget *b, const uint8_t *keep,
-                                 const double *kept, int keep_clean, hbl_diag *d)
+                                 hbl_geometry_result *r, hbli_budget *b, contact_ref *c,
+                                 hbl_diag *d)
 {
     free(r->overlap);
     free(r->outside);
     r->overlap = NULL;
     r->outside = NULL;
+    r->n_overlaps = r->n_outside = 0;
     int64_t ns = (int64_t)l->nv + l->ne + l->nf;
-    uint8_t *moved = keep && kept && keep_clean ? hbli_calloc((size_t)l->n_nodes + 1, 1) : NULL;
+    hbl_status st = HBL_OK;
+    uint8_t *moved = c->xyz ? hbli_calloc((size_t)l->n_nodes + 1, 1) : NULL;
     if (moved) {
         for (int64_t i = ns; i < l->n_nodes; i++)
-            moved[i] = !keep[i] ||
-                       memcmp(l->xyz + 3 * i, kept + 3 * (i - ns), 3 * sizeof(double)) != 0;
-        hbl_status st = hbli_layer_contacts_since(l, par, moved, &r->n_overlaps, &r->overlap,
-                                                  &r->n_outside, &r->outside, b, d);
+            moved[i] = (c->keep && !c->keep[i]) ||
+                       memcmp(l->xyz + 3 * i, c->xyz + 3 * (i - ns), 3 * sizeof(double)) != 0;
+        int full = 0;
+        int64_t nm = 0;
+        for (int64_t i = ns; i < l->n_nodes; i++) nm += moved[i];
+        st = hbli_layer_contacts_since(l, par, moved, &c->last, &r->n_overlaps, &r->overlap,
+                                       &r->n_outside, &r->outside, &full, b, d);
         free(moved);
-        return st;
+        hbli_info(d, 3, "contact check: %lld of %lld inner nodes moved since the last one: %s",
+                  (long long)nm, (long long)(l->n_nodes - ns), full ? "full" : "what moved");
+    } else {
+        st = hbli_layer_contacts(l, par, &r->n_overlaps, &r->overlap, &r->n_outside,
+                                 &r->outside, b, d);
     }
-    return hbli_layer_contacts(l, par, &r->n_overlaps, &r->overlap, &r->n_outside, &r->outside,
-                               b, d);
+    if (st == HBL_OK) contact_ref_set(c, l, r);
+    return st;
 }
 
 static int64_t count_inverted(const hbl_layer *l, const hbl_parallel *par)
@@ -1788,6 +1903,12 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     uo.ref_diagonal = 1;
     if (st == HBL_OK && kept)
         memcpy(kept, l->xyz + 3 * ns, (size_t)(l->n_nodes - ns) * 3 * sizeof(double));
+    contact_ref cref;
+    memset(&cref, 0, sizeof cref);
+    if (kept && o->keep_clean) { /* the caller's clean state: no contact, kept positions */
+        cref.xyz = kept;
+        cref.keep = keep;
+    }
     if (st == HBL_OK) st = hbli_inner_quad_hexes(l, inner_hex, d);
     if (st == HBL_OK) st = base_thickness(s, o, H, ratio, base, r, d);
     if (st == HBL_OK) {
@@ -1842,7 +1963,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             /* overlaps and inverted hexes of the placement are thinned before any
              * untangling: an untangler asked to fit a layer that is too thick works hard
              * and may fail (inverted hexes are counted as pairs, so they weigh like them) */
-            if (do_overlaps) st = layer_contacts(l, gp, r, &bud, keep, kept, o && o->keep_clean, d);
+            if (do_overlaps) st = layer_contacts(l, gp, r, &bud, &cref, d);
             r->t_overlap += hbli_now() - t1;
             if (st != HBL_OK) break;
             int64_t bad =
@@ -1945,7 +2066,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
         double t3 = hbli_now();
         r->t_untangle += t3 - t2;
         if (do_overlaps) {
-            st = layer_contacts(l, gp, r, &bud, keep, kept, o && o->keep_clean, d);
+            st = layer_contacts(l, gp, r, &bud, &cref, d);
             r->t_overlap += hbli_now() - t3;
             if (st != HBL_OK) break;
         }
@@ -2055,6 +2176,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     free(node_mark);
     free(ruled);
     free(fixed);
+    contact_ref_free(&cref);
     free(inner_hex);
     free(folded);
     free(fans);

@@ -460,17 +460,20 @@ static hbl_status run_sweeps(polish *P, hbli_polish_result *pr, hbl_diag *d)
     return HBL_OK;
 }
 
-/* The contacts after the moves: from a clean state only the moved nodes and their quads
- * can have any (the same answer as the full check, which runs otherwise). */
-static hbl_status polish_contacts(const polish *P, int64_t before, int64_t *n_ov, int32_t **ov,
-                                  int64_t *n_out, int32_t **out, hbli_budget *cb, hbl_diag *d)
+/* The contacts after the moves: only the moved nodes and their quads are tested against
+ * the state's lists g (the same answer as the full check). */
+static hbl_status polish_contacts(const polish *P, const hbl_geometry_result *g, int64_t *n_ov,
+                                  int32_t **ov, int64_t *n_out, int32_t **out, hbli_budget *cb,
+                                  hbl_diag *d)
 {
     const hbl_layer *l = P->l;
-    if (before > 0) return hbli_layer_contacts(l, P->par, n_ov, ov, n_out, out, cb, d);
     uint8_t *moved = hbli_malloc((size_t)l->n_nodes + 1, 1);
     if (!moved) return hbli_nomem(d, "quality polish");
     for (int64_t v = 0; v < l->n_nodes; v++) moved[v] = P->slot[v] >= 0;
-    hbl_status st = hbli_layer_contacts_since(l, P->par, moved, n_ov, ov, n_out, out, cb, d);
+    hbli_contacts before = {g->overlap, g->outside, g->n_overlaps, g->n_outside};
+    int full = 0;
+    hbl_status st =
+        hbli_layer_contacts_since(l, P->par, moved, &before, n_ov, ov, n_out, out, &full, cb, d);
     free(moved);
     return st;
 }
@@ -512,7 +515,7 @@ hbl_status hbli_polish(hbl_layer *l, const hbl_parallel *par, hbli_budget *b,
         st = run_sweeps(&P, pr, d);
         if (st != HBL_OK || P.n_moved == 0) break;
         hbli_budget cb = {0};
-        st = polish_contacts(&P, before, &n_ov, &ov, &n_out, &out, &cb, d);
+        st = polish_contacts(&P, g, &n_ov, &ov, &n_out, &out, &cb, d);
         P.work += cb.work;
         if (st != HBL_OK) break;
         if (n_ov + n_out <= before) break; /* kept */

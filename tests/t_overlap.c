@@ -1222,7 +1222,9 @@ static int64_t moved_same_as_full(const hbl_layer *l, const uint8_t *moved, cons
 /* From a layer with no contact, the nodes of a few random hexes moved (far: through the
  * wall and through other quads; or snapped onto a lattice the whole layer sits on, so that
  * faces touch, edges cross edges and nodes lie on the wall): the moved check finds what
- * the full checks find. A quarter of Q_I moved is the full check's (done = 0). */
+ * the full checks find; from a state with contacts, hbli_layer_contacts_since adds its
+ * unmoved entries to give the full checks' lists. Two thirds of Q_I moved are the full
+ * check's (done = 0). */
 TEST(moved_contacts_same_as_full)
 {
     hbl_soup soup;
@@ -1273,8 +1275,67 @@ TEST(moved_contacts_same_as_full)
     }
     CHECKF(nonzero >= 20, "only %lld of 60 trials made contacts (%lld)", (long long)nonzero,
            (long long)found);
-    /* a quarter of Q_I: left to the full check */
-    for (int64_t q = 0; q < l->n_inner / 3; q++)
+    /* from a state with contacts: its lists, then other nodes moved (some of them back
+     * home, some of those of the contacts): what did not move keeps its entries */
+    for (int trial = 0; trial < 20; trial++) {
+        for (int k = 0; k < 4; k++) {
+            int64_t h = rnd_range(&seed, 0, l->n_hexes - 1);
+            for (int c = 0; c < 8; c++) {
+                int64_t v = l->hex_vtx[8 * h + c];
+                for (int x = 0; v >= ns && x < 3; x++)
+                    l->xyz[3 * v + x] += 0.3 * (double)rnd_range(&seed, -1000, 1000) / 1000;
+            }
+        }
+        hbli_contacts before;
+        CHECK(hbl_layer_overlaps(l, &before.n_ov, &before.ov, &d) == HBL_OK);
+        CHECK(hbl_layer_outside_nodes(l, &before.n_out, &before.out, &d) == HBL_OK);
+        CHECK(before.n_ov + before.n_out > 0);
+        for (int k = 0; k < 3; k++) {
+            int64_t h = rnd_range(&seed, 0, l->n_hexes - 1);
+            for (int c = 0; c < 8; c++) {
+                int64_t v = l->hex_vtx[8 * h + c];
+                if (v < ns) continue;
+                moved[v] = 1;
+                for (int x = 0; x < 3; x++)
+                    l->xyz[3 * v + x] = k == 0 ? start[3 * v + x]
+                                               : l->xyz[3 * v + x] + 0.3 * (double)rnd_range(&seed, -1000, 1000) / 1000;
+            }
+        }
+        if (before.n_ov) { /* the nodes of a quad of a contact pair moved back */
+            int32_t q = before.ov[2 * rnd_range(&seed, 0, before.n_ov - 1) + 1] - (int32_t)l->n_wall;
+            for (int k = 0; k < 4; k++) {
+                int64_t v = l->inner_vtx[4 * (int64_t)q + k];
+                if (v < ns) continue;
+                moved[v] = 1;
+                memcpy(l->xyz + 3 * v, start + 3 * v, 3 * sizeof(double));
+            }
+        }
+        int64_t n1, m1, n2, m2;
+        int32_t *p1, *o1, *p2, *o2;
+        int full = 1;
+        hbli_budget b = {0};
+        CHECK(hbli_layer_contacts_since(l, NULL, moved, &before, &n1, &p1, &m1, &o1, &full, &b,
+                                        &d) == HBL_OK);
+        CHECK(!full);
+        CHECK(hbl_layer_overlaps(l, &n2, &p2, &d) == HBL_OK);
+        CHECK(hbl_layer_outside_nodes(l, &m2, &o2, &d) == HBL_OK);
+        CHECKF(n1 == n2 && (n1 == 0 || !memcmp(p1, p2, (size_t)n1 * 2 * sizeof(int32_t))),
+               "since a state with contacts, trial %d: %lld pairs, the full check %lld", trial,
+               (long long)n1, (long long)n2);
+        CHECKF(m1 == m2 && (m1 == 0 || !memcmp(o1, o2, (size_t)m1 * sizeof(int32_t))),
+               "since a state with contacts, trial %d: %lld nodes outside, the full check %lld",
+               trial, (long long)m1, (long long)m2);
+        free(p1);
+        free(o1);
+        free(p2);
+        free(o2);
+        free(before.ov);
+        free(before.out);
+        memcpy(l->xyz, start, (size_t)nn * 3 * sizeof(double));
+        memset(moved, 0, (size_t)nn);
+    }
+    /* two thirds of Q_I: left to the full check */
+    for (int64_t q = 0; q < 2 * l->n_inner / 3; q++)
         for (int k = 0; k < 4; k++)
             if (l->inner_vtx[4 * q + k] >= ns) moved[l->inner_vtx[4 * q + k]] = 1;
     int64_t n, m, tested;
