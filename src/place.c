@@ -1935,7 +1935,7 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
     }
     int pre_thinning = 1;
     int64_t w_untangle = 0; /* of bud.work (for the log) */
-    int64_t last_placed_bad = INT64_MAX, prev_defects = -1;
+    int64_t last_placed_bad = INT64_MAX, prev_defects = -1, untangled_defects = -1;
     int extra_rounds = 0;
     for (int round = 0; st == HBL_OK && round <= retries; round++) {
         if (round > 0 && hbli_budget_over(&bud)) {
@@ -2106,8 +2106,15 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             extra_rounds++;
         }
         prev_defects = defects;
+        /* two untangled rounds in a row, the second after thinning, with no fewer defects:
+         * more thinning does not help there, the configuration is at fault (the
+         * degradation's work). hexme_n13's passes repeated the same 6 inverted hexes
+         * through 5 rounds, each of them degradation rounds too. */
+        int stalled = do_untangle && defects > 0 && untangled_defects >= 0 &&
+                      defects >= untangled_defects;
+        untangled_defects = defects;
         if (((r->n_overlaps + r->n_outside == 0 || !thin_overlaps) && inverted == 0) ||
-            round == retries || !do_untangle || (inverted > 0 && o && o->trial))
+            round == retries || !do_untangle || (inverted > 0 && o && o->trial) || stalled)
             break;
         int64_t thinned = thin_around(s, l, inner_hex, thin_overlaps ? r->n_overlaps : 0,
                                       r->overlap, thin_overlaps ? r->n_outside : 0, r->outside,
