@@ -968,8 +968,9 @@ hbl_status hbl_untangle(int64_t n_points, double *xyz, const uint8_t *fixed, int
 /* The geometry stage's default budget is counted in work, not seconds (issue 13: the same
  * layer on any machine, load and thread count). Work units: an untangler energy
  * evaluation costs the hexes of its problem (hbl_untangle_options.max_work); a placement
- * round and a contact check cost a fixed number of units per hex of the layer, set so
- * that a unit takes about as long as one hex evaluation. HBL_GEOMETRY_DEFAULT_WORK is
+ * round and a contact check cost a fixed number of units per hex of the layer (a check
+ * of only what moved since the last one: per moved quad and node, and a little per quad
+ * scanned), set so that a unit takes about as long as one hex evaluation. HBL_GEOMETRY_DEFAULT_WORK is
  * about what HBL_GEOMETRY_DEFAULT_BUDGET seconds bought on the reference machine (2
  * cores, one used; the calibration is in docs/SCALING.md): the corpus's largest layers
  * (~10^6 hexes) need a small part of it, gmshbench_laufrad (185k hexes, thousands of
