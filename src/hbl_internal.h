@@ -461,7 +461,6 @@ int hbli_triangles_overlap(const int32_t t[3], const double *const pt[3], const 
  * For the tests. */
 hbl_status hbli_layer_overlaps_reference(const hbl_layer *l, int64_t *n, int32_t **pairs,
                                          hbl_diag *d);
-typedef struct hbli_wall_pieces hbli_wall_pieces; /* overlap.c: the wall's ray pieces */
 /* overlap.c: of the contacts hbl_layer_overlaps_parallel and
  * hbl_layer_outside_nodes_parallel find, those with a Q_I quad that has a node with
  * moved[v] != 0 and the moved nodes outside (wall nodes never move), the same entries in
@@ -472,14 +471,7 @@ typedef struct hbli_wall_pieces hbli_wall_pieces; /* overlap.c: the wall's ray p
 hbl_status hbli_layer_contacts_moved(const hbl_layer *l, const hbl_parallel *par,
                                      const uint8_t *moved, int64_t *n_ov, int32_t **ov,
                                      int64_t *n_out, int32_t **out, int64_t *n_tested,
-                                     int *done, hbli_wall_pieces **wall, hbl_diag *d);
-/* overlap.c: hbl_layer_outside_nodes_parallel with the wall's pieces (the tree its rays
- * query) from *wall, built there at the first call (wall NULL: built and freed here). The
- * pieces depend on the wall nodes alone, which no stage moves. */
-hbl_status hbli_layer_outside_nodes_cached(const hbl_layer *l, const hbl_parallel *par,
-                                           hbli_wall_pieces **wall, int64_t *n,
-                                           int32_t **nodes, hbl_diag *d);
-void hbli_wall_pieces_free(hbli_wall_pieces *w);
+                                     int *done, hbl_diag *d);
 /* overlap.c: squared distance from p to the triangle abc (floating point). */
 double hbli_point_triangle_d2(const double *p, const double *a, const double *b,
                               const double *c);
@@ -706,13 +698,11 @@ typedef struct hbli_contacts {
 /* place.c: the same, when only the nodes with moved[node] != 0 moved since a state of l's
  * quads whose lists are before: the moved quads and nodes are tested
  * (hbli_layer_contacts_moved) and before's other entries kept, the same answer; or the
- * full check (*full = 1) where that does not apply. wall: the wall's ray pieces, as in
- * hbli_layer_outside_nodes_cached (NULL: built here). */
+ * full check (*full = 1) where that does not apply. */
 hbl_status hbli_layer_contacts_since(const hbl_layer *l, const hbl_parallel *par,
                                      const uint8_t *moved, const hbli_contacts *before,
                                      int64_t *n_ov, int32_t **ov, int64_t *n_out, int32_t **out,
-                                     int *full, hbli_wall_pieces **wall, hbli_budget *b,
-                                     hbl_diag *d);
+                                     int *full, hbli_budget *b, hbl_diag *d);
 /* Defects of a state: inverted hexes + overlapping quad pairs + nodes outside. */
 int64_t hbli_geometry_defects(const hbl_geometry_result *g);
 int hbli_geometry_better(const hbl_geometry_result *a, const hbl_geometry_result *b);

@@ -1484,7 +1484,7 @@ void hbli_ray_triangle(const double *p, const double *a, const double *b, const 
 
 #define PIECES_MAX 16
 
-typedef struct hbli_wall_pieces {
+typedef struct piece_set {
     int32_t *tri;     /* [n] wall triangle (2 q + i) of each piece, or -1 - q: quad q */
     int64_t n;
     hbli_bvh tree;
@@ -1759,21 +1759,12 @@ hbl_status hbl_layer_outside_nodes(const hbl_layer *l, int64_t *n, int32_t **nod
 
 /* The outside flags of the m nodes list[] (NULL: every node off the wall), ascending. */
 static hbl_status outside_nodes(const hbl_layer *l, const hbl_parallel *par,
-                                const int32_t *list, int64_t m, hbli_wall_pieces **wall,
-                                int64_t *n, int32_t **nodes, hbl_diag *d)
+                                const int32_t *list, int64_t m, int64_t *n, int32_t **nodes,
+                                hbl_diag *d)
 {
     int64_t first = (int64_t)l->nv + l->ne + l->nf;
-    piece_set own, *Pp = wall && *wall ? *wall : &own;
-    hbl_status st = HBL_OK;
-    if (Pp == &own) {
-        st = piece_set_build(l, par, &own, d);
-        if (st == HBL_OK && wall && (*wall = hbli_malloc(1, sizeof own))) {
-            **wall = own; /* kept for the caller's next checks */
-            Pp = *wall;
-        }
-    }
-    piece_set P = *Pp;
-    int owned = Pp == &own;
+    piece_set P;
+    hbl_status st = piece_set_build(l, par, &P, d);
     outside_task T;
     memset(&T, 0, sizeof T);
     T.l = l;
@@ -1784,7 +1775,7 @@ static hbl_status outside_nodes(const hbl_layer *l, const hbl_parallel *par,
     T.flag = hbli_calloc((size_t)(m > 0 ? m : 1), 1);
     if (st == HBL_OK && !T.flag) st = hbli_nomem(d, "outside nodes");
     if (st != HBL_OK) {
-        if (owned) piece_set_free(&P);
+        piece_set_free(&P);
         free(T.flag);
         return st;
     }
@@ -1800,7 +1791,7 @@ static hbl_status outside_nodes(const hbl_layer *l, const hbl_parallel *par,
             T.bhi[k] = x > T.bhi[k] ? x : T.bhi[k];
         }
     hbli_parallel_for(par, (m + OUTSIDE_CHUNK - 1) / OUTSIDE_CHUNK, outside_piece, &T);
-    if (owned) piece_set_free(&P);
+    piece_set_free(&P);
     int64_t cnt = 0;
     int oom = 0;
     for (int64_t i = 0; i < m; i++) {
@@ -1833,26 +1824,7 @@ hbl_status hbl_layer_outside_nodes_parallel(const hbl_layer *l, const hbl_parall
         return hbli_fail(d, HBL_ERR_USAGE, "bad-argument", 0, 0,
                          "hbl_layer_outside_nodes: %lld surface nodes in a layer of %lld",
                          (long long)first, (long long)l->n_nodes);
-    return outside_nodes(l, par, NULL, l->n_nodes - first, NULL, n, nodes, d);
-}
-
-hbl_status hbli_layer_outside_nodes_cached(const hbl_layer *l, const hbl_parallel *par,
-                                           hbli_wall_pieces **wall, int64_t *n,
-                                           int32_t **nodes, hbl_diag *d)
-{
-    *n = 0;
-    *nodes = NULL;
-    hbl_status st = check_layer(l, "hbl_layer_outside_nodes", d);
-    if (st != HBL_OK) return st;
-    int64_t first = (int64_t)l->nv + l->ne + l->nf;
-    return outside_nodes(l, par, NULL, l->n_nodes - first, wall, n, nodes, d);
-}
-
-void hbli_wall_pieces_free(hbli_wall_pieces *w)
-{
-    if (!w) return;
-    piece_set_free(w);
-    free(w);
+    return outside_nodes(l, par, NULL, l->n_nodes - first, n, nodes, d);
 }
 
 /* ---- contacts of what moved ---------------------------------------------------------------- */
@@ -1919,7 +1891,7 @@ static void moved_piece(void *user, int64_t k)
 hbl_status hbli_layer_contacts_moved(const hbl_layer *l, const hbl_parallel *par,
                                      const uint8_t *moved, int64_t *n_ov, int32_t **ov,
                                      int64_t *n_out, int32_t **out, int64_t *n_tested,
-                                     int *done, hbli_wall_pieces **wall, hbl_diag *d)
+                                     int *done, hbl_diag *d)
 {
     *n_ov = *n_out = *n_tested = 0;
     *ov = *out = NULL;
@@ -1983,7 +1955,7 @@ hbl_status hbli_layer_contacts_moved(const hbl_layer *l, const hbl_parallel *par
     free(cq);
     if (st == HBL_OK && any_failed) st = hbli_nomem(d, "overlap pairs");
     if (st == HBL_OK && cnt) qsort(v, (size_t)cnt, 2 * sizeof(int32_t), pair_cmp);
-    if (st == HBL_OK) st = outside_nodes(l, par, list, nm, wall, n_out, out, d);
+    if (st == HBL_OK) st = outside_nodes(l, par, list, nm, n_out, out, d);
     free(list);
     if (st != HBL_OK) {
         free(v);

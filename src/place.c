@@ -1303,24 +1303,16 @@ void hbl_geometry_result_free(hbl_geometry_result *r)
 #define CONTACT_WORK_PER_HEX 5
 #define CONTACT_SCAN_PER_UNIT 4 /* quads whose boxes a local check scans per work unit */
 
-/* The full check, with the wall's ray pieces from *wall (NULL: its own). */
-static hbl_status contacts_full(const hbl_layer *l, const hbl_parallel *par, int64_t *n_ov,
-                                int32_t **ov, int64_t *n_out, int32_t **out,
-                                hbli_wall_pieces **wall, hbli_budget *b, hbl_diag *d)
+hbl_status hbli_layer_contacts(const hbl_layer *l, const hbl_parallel *par, int64_t *n_ov,
+                               int32_t **ov, int64_t *n_out, int32_t **out, hbli_budget *b,
+                               hbl_diag *d)
 {
     b->work += CONTACT_WORK_PER_HEX * l->n_hexes;
     *ov = *out = NULL;
     *n_ov = *n_out = 0;
     hbl_status st = hbl_layer_overlaps_parallel(l, par, n_ov, ov, d);
-    if (st == HBL_OK) st = hbli_layer_outside_nodes_cached(l, par, wall, n_out, out, d);
+    if (st == HBL_OK) st = hbl_layer_outside_nodes_parallel(l, par, n_out, out, d);
     return st;
-}
-
-hbl_status hbli_layer_contacts(const hbl_layer *l, const hbl_parallel *par, int64_t *n_ov,
-                               int32_t **ov, int64_t *n_out, int32_t **out, hbli_budget *b,
-                               hbl_diag *d)
-{
-    return contacts_full(l, par, n_ov, ov, n_out, out, NULL, b, d);
 }
 
 #ifdef HBL_CHECK_LOCAL_CONTACTS
@@ -1356,7 +1348,6 @@ typedef struct contact_ref {
     const uint8_t *keep; /* while the reference is the caller's state: its keep map */
     int owned;           /* xyz is ours (else the caller's kept positions) */
     hbli_contacts last;  /* the last lists (owned) */
-    hbli_wall_pieces *wall; /* the wall's ray pieces, built at the first check */
 } contact_ref;
 
 static void contact_ref_free(contact_ref *c)
@@ -1364,7 +1355,6 @@ static void contact_ref_free(contact_ref *c)
     if (c->owned) free(c->xyz);
     free(c->last.ov);
     free(c->last.out);
-    hbli_wall_pieces_free(c->wall);
     memset(c, 0, sizeof *c);
 }
 
@@ -1426,18 +1416,17 @@ static int merge_unmoved(const hbl_layer *l, const uint8_t *moved, const hbli_co
 hbl_status hbli_layer_contacts_since(const hbl_layer *l, const hbl_parallel *par,
                                      const uint8_t *moved, const hbli_contacts *before,
                                      int64_t *n_ov, int32_t **ov, int64_t *n_out, int32_t **out,
-                                     int *full, hbli_wall_pieces **wall, hbli_budget *b,
-                                     hbl_diag *d)
+                                     int *full, hbli_budget *b, hbl_diag *d)
 {
     int done = 0;
     int64_t tested = 0;
     *full = 0;
-    hbl_status st = hbli_layer_contacts_moved(l, par, moved, n_ov, ov, n_out, out, &tested,
-                                              &done, wall, d);
+    hbl_status st =
+        hbli_layer_contacts_moved(l, par, moved, n_ov, ov, n_out, out, &tested, &done, d);
     if (st != HBL_OK) return st;
     if (!done) {
         *full = 1;
-        return contacts_full(l, par, n_ov, ov, n_out, out, wall, b, d);
+        return hbli_layer_contacts(l, par, n_ov, ov, n_out, out, b, d);
     }
     b->work += (l->n_inner + l->n_wall) / CONTACT_SCAN_PER_UNIT + CONTACT_WORK_PER_HEX * tested;
     if (merge_unmoved(l, moved, before, n_ov, ov, n_out, out)) {
@@ -1470,10 +1459,7 @@ static void contact_ref_set(contact_ref *c, const hbl_layer *l, const hbl_geomet
     t->ov = r->n_overlaps ? hbli_malloc((size_t)r->n_overlaps * 2, sizeof(int32_t)) : NULL;
     t->out = r->n_outside ? hbli_malloc((size_t)r->n_outside, sizeof(int32_t)) : NULL;
     if (!c->xyz || (r->n_overlaps && !t->ov) || (r->n_outside && !t->out)) {
-        hbli_wall_pieces *w = c->wall; /* (the pieces stay good) */
-        c->wall = NULL;
         contact_ref_free(c);
-        c->wall = w;
         return;
     }
     memcpy(c->xyz, l->xyz + 3 * ns, (size_t)m * 3 * sizeof(double));
@@ -1505,13 +1491,13 @@ static hbl_status layer_contacts(const hbl_layer *l, const hbl_parallel *par,
         int64_t nm = 0;
         for (int64_t i = ns; i < l->n_nodes; i++) nm += moved[i];
         st = hbli_layer_contacts_since(l, par, moved, &c->last, &r->n_overlaps, &r->overlap,
-                                       &r->n_outside, &r->outside, &full, &c->wall, b, d);
+                                       &r->n_outside, &r->outside, &full, b, d);
         free(moved);
         hbli_info(d, 3, "contact check: %lld of %lld inner nodes moved since the last one: %s",
                   (long long)nm, (long long)(l->n_nodes - ns), full ? "full" : "what moved");
     } else {
-        st = contacts_full(l, par, &r->n_overlaps, &r->overlap, &r->n_outside, &r->outside,
-                           &c->wall, b, d);
+        st = hbli_layer_contacts(l, par, &r->n_overlaps, &r->overlap, &r->n_outside,
+                                 &r->outside, b, d);
     }
     if (st == HBL_OK) contact_ref_set(c, l, r);
     return st;

@@ -472,8 +472,8 @@ static hbl_status polish_contacts(const polish *P, const hbl_geometry_result *g,
     for (int64_t v = 0; v < l->n_nodes; v++) moved[v] = P->slot[v] >= 0;
     hbli_contacts before = {g->overlap, g->outside, g->n_overlaps, g->n_outside};
     int full = 0;
-    hbl_status st = hbli_layer_contacts_since(l, P->par, moved, &before, n_ov, ov, n_out, out,
-                                              &full, NULL, cb, d);
+    hbl_status st =
+        hbli_layer_contacts_since(l, P->par, moved, &before, n_ov, ov, n_out, out, &full, cb, d);
     free(moved);
     return st;
 }

@@ -1202,17 +1202,8 @@ static int64_t moved_same_as_full(const hbl_layer *l, const uint8_t *moved, cons
         int64_t n, m, tested;
         int32_t *p, *o;
         int done = 0;
-        hbli_wall_pieces *wall = NULL; /* built by the first call, used by the second */
-        for (int again = 0; again < 2; again++) {
-            CHECK(hbli_layer_contacts_moved(l, &par, moved, &n, &p, &m, &o, &tested, &done,
-                                            &wall, &d) == HBL_OK);
-            if (again == 0) {
-                free(p);
-                free(o);
-            }
-        }
-        CHECK(wall != NULL);
-        hbli_wall_pieces_free(wall);
+        CHECK(hbli_layer_contacts_moved(l, &par, moved, &n, &p, &m, &o, &tested, &done, &d) ==
+              HBL_OK);
         CHECKF(done, "%s, trial %d: the moved check did not apply", what, trial);
         CHECKF(n == n0 && (n == 0 || !memcmp(p, p0, (size_t)n * 2 * sizeof(int32_t))),
                "%s, trial %d, run %d: %lld pairs, the full check %lld", what, trial, run,
@@ -1323,8 +1314,8 @@ TEST(moved_contacts_same_as_full)
         int32_t *p1, *o1, *p2, *o2;
         int full = 1;
         hbli_budget b = {0};
-        CHECK(hbli_layer_contacts_since(l, NULL, moved, &before, &n1, &p1, &m1, &o1, &full,
-                                        NULL, &b, &d) == HBL_OK);
+        CHECK(hbli_layer_contacts_since(l, NULL, moved, &before, &n1, &p1, &m1, &o1, &full, &b,
+                                        &d) == HBL_OK);
         CHECK(!full);
         CHECK(hbl_layer_overlaps(l, &n2, &p2, &d) == HBL_OK);
         CHECK(hbl_layer_outside_nodes(l, &m2, &o2, &d) == HBL_OK);
@@ -1350,7 +1341,7 @@ TEST(moved_contacts_same_as_full)
     int64_t n, m, tested;
     int32_t *p, *o;
     int done = 1;
-    CHECK(hbli_layer_contacts_moved(l, NULL, moved, &n, &p, &m, &o, &tested, &done, NULL, &d) ==
+    CHECK(hbli_layer_contacts_moved(l, NULL, moved, &n, &p, &m, &o, &tested, &done, &d) ==
           HBL_OK);
     CHECK(!done && n == 0 && m == 0 && !p && !o);
     free(start);
