@@ -421,8 +421,7 @@ TEST(tables_match_brute_force_small_m)
         B->m = B->nv = m;
         B->cap = caps[m];
         for (int i = 0; i < m; i++) B->adj[i][(i + 1) % m] = B->adj[(i + 1) % m][i] = 1;
-        unsigned char hv[8];
-        for (int i = 0; i < m; i++) hv[i] = (unsigned char)i;
+        unsigned char hv[8] = {0, 1, 2, 3, 4, 5, 6, 7}; /* (hv[i] = i for the m used) */
         int hs[2] = {0, m};
         bf_fill(B, hv, hs, 1);
         int agree = 0, beyond = 0;
