@@ -465,13 +465,16 @@ hbl_status hbli_layer_overlaps_reference(const hbl_layer *l, int64_t *n, int32_t
  * hbl_layer_outside_nodes_parallel find, those with a Q_I quad that has a node with
  * moved[v] != 0 and the moved nodes outside (wall nodes never move), the same entries in
  * the same order (sorted). Where l moved from a state with no contact, that is the full
- * answer; hbli_layer_contacts_since adds what did not move from another state's lists. *n_tested: the quads and nodes tested. *done = 0 (nothing computed, HBL_OK)
+ * answer; hbli_layer_contacts_since adds what did not move from another state's lists.
+ * *n_tested: the quads and nodes tested. *done = 0 (nothing computed, HBL_OK)
  * where it does not apply (star centres, which have their own candidate rules) or does
  * not pay (half of Q_I moved): the caller then runs the full check. */
 hbl_status hbli_layer_contacts_moved(const hbl_layer *l, const hbl_parallel *par,
                                      const uint8_t *moved, int64_t *n_ov, int32_t **ov,
                                      int64_t *n_out, int32_t **out, int64_t *n_tested,
                                      int *done, hbl_diag *d);
+/* overlap.c: hbli_layer_contacts_moved would apply (done = 1) to l with these moves. */
+int hbli_contacts_moved_applies(const hbl_layer *l, const uint8_t *moved);
 /* overlap.c: squared distance from p to the triangle abc (floating point). */
 double hbli_point_triangle_d2(const double *p, const double *a, const double *b,
                               const double *c);

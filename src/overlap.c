@@ -1888,6 +1888,17 @@ static void moved_piece(void *user, int64_t k)
 #define MOVED_SHARE_MAX 0.5 /* beyond this share of moved Q_I quads, the full check (mambo_M6:
                               * the untangler moves about a quarter of the nodes) */
 
+int hbli_contacts_moved_applies(const hbl_layer *l, const uint8_t *moved)
+{
+    if (has_star(l)) return 0;
+    int64_t nc = 0;
+    for (int64_t q = 0; q < l->n_inner; q++) {
+        const int32_t *v = l->inner_vtx + 4 * q;
+        nc += moved[v[0]] || moved[v[1]] || moved[v[2]] || moved[v[3]];
+    }
+    return !((double)nc > MOVED_SHARE_MAX * (double)l->n_inner);
+}
+
 hbl_status hbli_layer_contacts_moved(const hbl_layer *l, const hbl_parallel *par,
                                      const uint8_t *moved, int64_t *n_ov, int32_t **ov,
                                      int64_t *n_out, int32_t **out, int64_t *n_tested,

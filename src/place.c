@@ -1346,13 +1346,14 @@ static void check_local_contacts(const hbl_layer *l, const hbl_parallel *par, in
 typedef struct contact_ref {
     double *xyz;         /* [3 (n_nodes - ns)], NULL: none (the full check runs) */
     const uint8_t *keep; /* while the reference is the caller's state: its keep map */
-    int owned;           /* xyz is ours (else the caller's kept positions) */
+    int owned;           /* xyz is ours, in block (else the caller's kept positions) */
+    double *block;       /* the allocation xyz lies in */
     hbli_contacts last;  /* the last lists (owned) */
 } contact_ref;
 
 static void contact_ref_free(contact_ref *c)
 {
-    if (c->owned) free(c->xyz);
+    if (c->owned) free(c->block);
     free(c->last.ov);
     free(c->last.out);
     memset(c, 0, sizeof *c);
@@ -1450,7 +1451,7 @@ static void contact_ref_set(contact_ref *c, const hbl_layer *l, const hbl_geomet
     if (!c->owned) c->xyz = NULL;
     c->keep = NULL;
     if (!c->xyz) {
-        c->xyz = hbli_malloc((size_t)(m > 0 ? m : 1) * 3, sizeof(double));
+        c->xyz = c->block = hbli_malloc((size_t)(m > 0 ? m : 1) * 3, sizeof(double));
         c->owned = 1;
     }
     free(c->last.ov);
@@ -1482,20 +1483,34 @@ static hbl_status layer_contacts(const hbl_layer *l, const hbl_parallel *par,
     r->n_overlaps = r->n_outside = 0;
     int64_t ns = (int64_t)l->nv + l->ne + l->nf;
     hbl_status st = HBL_OK;
+    int done = 0;
     uint8_t *moved = c->xyz ? hbli_calloc((size_t)l->n_nodes + 1, 1) : NULL;
     if (moved) {
-        for (int64_t i = ns; i < l->n_nodes; i++)
+        int64_t nm = 0;
+        for (int64_t i = ns; i < l->n_nodes; i++) {
             moved[i] = (c->keep && !c->keep[i]) ||
                        memcmp(l->xyz + 3 * i, c->xyz + 3 * (i - ns), 3 * sizeof(double)) != 0;
-        int full = 0;
-        int64_t nm = 0;
-        for (int64_t i = ns; i < l->n_nodes; i++) nm += moved[i];
-        st = hbli_layer_contacts_since(l, par, moved, &c->last, &r->n_overlaps, &r->overlap,
-                                       &r->n_outside, &r->outside, &full, b, d);
+            nm += moved[i];
+        }
+        /* the positions are not needed past the mask: not held through the check (its
+         * peak is the stage's on big layers), a new copy is made after it */
+        if (c->owned) free(c->block);
+        c->xyz = c->block = NULL;
+        c->owned = 0;
+        int full = !hbli_contacts_moved_applies(l, moved);
+        if (!full)
+            st = hbli_layer_contacts_since(l, par, moved, &c->last, &r->n_overlaps,
+                                           &r->overlap, &r->n_outside, &r->outside, &full, b,
+                                           d);
+        done = !full;
         free(moved);
         hbli_info(d, 3, "contact check: %lld of %lld inner nodes moved since the last one: %s",
                   (long long)nm, (long long)(l->n_nodes - ns), full ? "full" : "what moved");
-    } else {
+    }
+    if (st == HBL_OK && !done) {
+        if (c->owned) free(c->block);
+        c->xyz = c->block = NULL;
+        c->owned = 0;
         st = hbli_layer_contacts(l, par, &r->n_overlaps, &r->overlap, &r->n_outside,
                                  &r->outside, b, d);
     }
@@ -2009,6 +2024,17 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                 st = hbli_nomem(d, "layer geometry");
                 break;
             }
+            /* a placement the last check did not see (back to the previous thicknesses)
+             * is checked first, for what moved: the reference is then these positions, so
+             * the placed copy below can stand for it through the untangler */
+            if (work && do_overlaps && cref.owned && cref.xyz &&
+                memcmp(l->xyz + 3 * ns, cref.xyz,
+                       (size_t)(l->n_nodes - ns) * 3 * sizeof(double)) != 0) {
+                double tc = hbli_now();
+                st = layer_contacts(l, gp, r, &bud, &cref, d);
+                r->t_overlap += hbli_now() - tc;
+                if (st != HBL_OK) break;
+            }
             r->untangled_rounds += work;
             /* the targets from the placed positions, computed per hex when a cavity
              * takes it in; the same positions anchor the bounds */
@@ -2024,10 +2050,21 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                 break;
             }
             target_src ts = {l, placed, h, mean, NULL};
+            int adopted = 0;
             if (work) {
                 memcpy(placed, l->xyz, (size_t)l->n_nodes * 3 * sizeof(double));
                 uo.target = hex_target;
                 uo.target_user = &ts;
+                /* the contact reference is not held beside the untangler either: where it
+                 * is these very positions (the last check was of this placement), the
+                 * placed copy serves as the reference afterwards */
+                if (cref.owned && cref.xyz) {
+                    adopted = !memcmp(placed + 3 * ns, cref.xyz,
+                                      (size_t)(l->n_nodes - ns) * 3 * sizeof(double));
+                    free(cref.block);
+                    cref.xyz = cref.block = NULL;
+                    if (!adopted) contact_ref_free(&cref);
+                }
             }
             if (work && bound_f > 0) {
                 node_bounds(s, l, h, asked, bound_f,
@@ -2043,7 +2080,12 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
             hbl_status us = untangle_layer(l, fixed, folded, &uo, two_phase, &bud,
                                            &r->untangle, &ud);
             w_untangle += bud.work - w0;
-            free(placed);
+            if (adopted) {
+                cref.block = placed;
+                cref.xyz = placed + 3 * ns;
+            } else {
+                free(placed);
+            }
             free(bound_radius);
             uo.target = NULL;
             uo.target_user = NULL;
