@@ -461,20 +461,24 @@ int hbli_triangles_overlap(const int32_t t[3], const double *const pt[3], const 
  * For the tests. */
 hbl_status hbli_layer_overlaps_reference(const hbl_layer *l, int64_t *n, int32_t **pairs,
                                          hbl_diag *d);
-/* overlap.c: of the contacts hbl_layer_overlaps_parallel and
- * hbl_layer_outside_nodes_parallel find, those with a Q_I quad that has a node with
- * moved[v] != 0 and the moved nodes outside (wall nodes never move), the same entries in
- * the same order (sorted). Where l moved from a state with no contact, that is the full
- * answer; hbli_layer_contacts_since adds what did not move from another state's lists.
- * *n_tested: the quads and nodes tested. *done = 0 (nothing computed, HBL_OK)
+/* Contact lists of a layer state: overlapping quad pairs (sorted) and nodes outside
+ * (ascending), as hbli_layer_contacts gives them. */
+typedef struct hbli_contacts {
+    int32_t *ov, *out;
+    int64_t n_ov, n_out;
+} hbli_contacts;
+/* overlap.c: the contacts hbl_layer_overlaps_parallel and hbl_layer_outside_nodes_parallel
+ * find, when only the nodes with moved[v] != 0 (wall nodes never) moved since a state of
+ * l's quads whose lists are before (NULL: a state with no contact). The pairs with a Q_I
+ * quad that has a moved node, and the moved nodes, are tested; before's entries without
+ * a moved quad or node are kept. The same entries in the same order (sorted) as the full
+ * checks. *n_tested: the quads and nodes tested. *done = 0 (nothing computed, HBL_OK)
  * where it does not apply (star centres, which have their own candidate rules) or does
  * not pay (half of Q_I moved): the caller then runs the full check. */
 hbl_status hbli_layer_contacts_moved(const hbl_layer *l, const hbl_parallel *par,
-                                     const uint8_t *moved, int64_t *n_ov, int32_t **ov,
-                                     int64_t *n_out, int32_t **out, int64_t *n_tested,
-                                     int *done, hbl_diag *d);
-/* overlap.c: hbli_layer_contacts_moved would apply (done = 1) to l with these moves. */
-int hbli_contacts_moved_applies(const hbl_layer *l, const uint8_t *moved);
+                                     const uint8_t *moved, const hbli_contacts *before,
+                                     int64_t *n_ov, int32_t **ov, int64_t *n_out, int32_t **out,
+                                     int64_t *n_tested, int *done, hbl_diag *d);
 /* overlap.c: squared distance from p to the triangle abc (floating point). */
 double hbli_point_triangle_d2(const double *p, const double *a, const double *b,
                               const double *c);
@@ -692,16 +696,9 @@ hbl_status hbli_inner_quad_hexes(const hbl_layer *l, int64_t *inner_hex, hbl_dia
 hbl_status hbli_layer_contacts(const hbl_layer *l, const hbl_parallel *par, int64_t *n_ov,
                                int32_t **ov, int64_t *n_out, int32_t **out, hbli_budget *b,
                                hbl_diag *d);
-/* Contact lists of a layer state: overlapping quad pairs (sorted) and nodes outside
- * (ascending), as hbli_layer_contacts gives them. */
-typedef struct hbli_contacts {
-    int32_t *ov, *out;
-    int64_t n_ov, n_out;
-} hbli_contacts;
 /* place.c: the same, when only the nodes with moved[node] != 0 moved since a state of l's
- * quads whose lists are before: the moved quads and nodes are tested
- * (hbli_layer_contacts_moved) and before's other entries kept, the same answer; or the
- * full check (*full = 1) where that does not apply. */
+ * quads whose lists are before: hbli_layer_contacts_moved, charged by what it tested, or
+ * the full check (*full = 1) where that does not apply. */
 hbl_status hbli_layer_contacts_since(const hbl_layer *l, const hbl_parallel *par,
                                      const uint8_t *moved, const hbli_contacts *before,
                                      int64_t *n_ov, int32_t **ov, int64_t *n_out, int32_t **out,

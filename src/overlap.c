@@ -1888,21 +1888,36 @@ static void moved_piece(void *user, int64_t k)
 #define MOVED_SHARE_MAX 0.5 /* beyond this share of moved Q_I quads, the full check (mambo_M6:
                               * the untangler moves about a quarter of the nodes) */
 
-int hbli_contacts_moved_applies(const hbl_layer *l, const uint8_t *moved)
+/* a[na] and the entries of b[nb] with keep[k] (both sorted by pair_cmp on their first w
+ * ints, w = 1 or 2, no entry in both) as one sorted list into *out (NULL when empty); -1
+ * out of memory. */
+static int merge_kept(const int32_t *a, int64_t na, const int32_t *b, int64_t nb,
+                      const uint8_t *keep, int w, int32_t **out, int64_t *n)
 {
-    if (has_star(l)) return 0;
-    int64_t nc = 0;
-    for (int64_t q = 0; q < l->n_inner; q++) {
-        const int32_t *v = l->inner_vtx + 4 * q;
-        nc += moved[v[0]] || moved[v[1]] || moved[v[2]] || moved[v[3]];
+    int64_t nk = 0;
+    for (int64_t k = 0; k < nb; k++) nk += keep[k];
+    *out = NULL;
+    *n = na + nk;
+    if (*n == 0) return 0;
+    int32_t *v = hbli_malloc((size_t)*n * (size_t)w, sizeof(int32_t));
+    if (!v) return -1;
+    int64_t i = 0, j = 0, m = 0;
+    for (;;) {
+        while (j < nb && !keep[j]) j++;
+        if (i == na && j == nb) break;
+        int from_a = j == nb || (i < na && (a[w * i] < b[w * j] ||
+                                            (a[w * i] == b[w * j] && w == 2 &&
+                                             a[w * i + 1] < b[w * j + 1])));
+        memcpy(v + w * m++, from_a ? a + w * i++ : b + w * j++, (size_t)w * sizeof(int32_t));
     }
-    return !((double)nc > MOVED_SHARE_MAX * (double)l->n_inner);
+    *out = v;
+    return 0;
 }
 
 hbl_status hbli_layer_contacts_moved(const hbl_layer *l, const hbl_parallel *par,
-                                     const uint8_t *moved, int64_t *n_ov, int32_t **ov,
-                                     int64_t *n_out, int32_t **out, int64_t *n_tested,
-                                     int *done, hbl_diag *d)
+                                     const uint8_t *moved, const hbli_contacts *before,
+                                     int64_t *n_ov, int32_t **ov, int64_t *n_out, int32_t **out,
+                                     int64_t *n_tested, int *done, hbl_diag *d)
 {
     *n_ov = *n_out = *n_tested = 0;
     *ov = *out = NULL;
@@ -1962,18 +1977,49 @@ hbl_status hbli_layer_contacts_moved(const hbl_layer *l, const hbl_parallel *par
     if (T.out && concat_pairs(T.out, np, &v, &cnt)) any_failed = 1;
     free(T.out);
     free(T.failed);
-    free(qm);
     free(cq);
     if (st == HBL_OK && any_failed) st = hbli_nomem(d, "overlap pairs");
     if (st == HBL_OK && cnt) qsort(v, (size_t)cnt, 2 * sizeof(int32_t), pair_cmp);
-    if (st == HBL_OK) st = outside_nodes(l, par, list, nm, n_out, out, d);
+    int64_t no = 0;
+    int32_t *o = NULL;
+    if (st == HBL_OK) st = outside_nodes(l, par, list, nm, &no, &o, d);
     free(list);
+    if (st == HBL_OK && before && before->n_ov + before->n_out > 0) {
+        /* what did not move keeps its answer: before's pairs of unmoved quads (wall quads
+         * never move) and its unmoved nodes */
+        int64_t nb = before->n_ov > before->n_out ? before->n_ov : before->n_out;
+        uint8_t *keep = hbli_malloc((size_t)(nb > 0 ? nb : 1), 1);
+        int32_t *mv = NULL, *mo = NULL;
+        int64_t nmv = 0, nmo = 0;
+        if (!keep) st = hbli_nomem(d, "overlap pairs");
+        for (int64_t k = 0; keep && k < before->n_ov; k++) {
+            int32_t a = before->ov[2 * k] - (int32_t)l->n_wall;
+            int32_t b = before->ov[2 * k + 1] - (int32_t)l->n_wall;
+            keep[k] = !(a >= 0 && qm[a]) && !(b >= 0 && qm[b]);
+        }
+        if (keep && merge_kept(v, cnt, before->ov, before->n_ov, keep, 2, &mv, &nmv))
+            st = hbli_nomem(d, "overlap pairs");
+        for (int64_t k = 0; st == HBL_OK && k < before->n_out; k++) keep[k] = !moved[before->out[k]];
+        if (st == HBL_OK && merge_kept(o, no, before->out, before->n_out, keep, 1, &mo, &nmo))
+            st = hbli_nomem(d, "outside nodes");
+        free(keep);
+        free(v);
+        free(o);
+        v = mv;
+        o = mo;
+        cnt = nmv;
+        no = nmo;
+    }
+    free(qm);
     if (st != HBL_OK) {
         free(v);
+        free(o);
         return st;
     }
     *n_ov = cnt;
     *ov = v;
+    *n_out = no;
+    *out = o;
     *n_tested = nc + nm;
     *done = 1;
     return HBL_OK;

@@ -1359,61 +1359,6 @@ static void contact_ref_free(contact_ref *c)
     memset(c, 0, sizeof *c);
 }
 
-static int pair_order(const void *pa, const void *pb)
-{
-    const int32_t *a = pa, *b = pb;
-    if (a[0] != b[0]) return a[0] < b[0] ? -1 : 1;
-    return (a[1] > b[1]) - (a[1] < b[1]);
-}
-
-static int int32_order(const void *pa, const void *pb)
-{
-    int32_t a = *(const int32_t *)pa, b = *(const int32_t *)pb;
-    return (a > b) - (a < b);
-}
-
-/* Quad k of the pair lists (wall quads first, then Q_I) has a moved node. */
-static int pair_quad_moved(const hbl_layer *l, const uint8_t *moved, int32_t k)
-{
-    if (k < l->n_wall) return 0; /* the wall never moves */
-    const int32_t *v = l->inner_vtx + 4 * (int64_t)(k - l->n_wall);
-    return moved[v[0]] || moved[v[1]] || moved[v[2]] || moved[v[3]];
-}
-
-/* To the lists of what moved (*ov, *out, sorted), the reference's entries that did not
- * move; sorted again. -1 out of memory. */
-static int merge_unmoved(const hbl_layer *l, const uint8_t *moved, const hbli_contacts *c,
-                         int64_t *n_ov, int32_t **ov, int64_t *n_out, int32_t **out)
-{
-    int64_t kp = 0, ko = 0;
-    for (int64_t k = 0; k < c->n_ov; k++)
-        kp += !pair_quad_moved(l, moved, c->ov[2 * k]) &&
-              !pair_quad_moved(l, moved, c->ov[2 * k + 1]);
-    for (int64_t k = 0; k < c->n_out; k++) ko += !moved[c->out[k]];
-    if (kp > 0) {
-        int32_t *v = realloc(*ov, (size_t)(*n_ov + kp) * 2 * sizeof(int32_t));
-        if (!v) return -1;
-        *ov = v;
-        for (int64_t k = 0; k < c->n_ov; k++)
-            if (!pair_quad_moved(l, moved, c->ov[2 * k]) &&
-                !pair_quad_moved(l, moved, c->ov[2 * k + 1])) {
-                v[2 * *n_ov] = c->ov[2 * k];
-                v[2 * *n_ov + 1] = c->ov[2 * k + 1];
-                (*n_ov)++;
-            }
-        qsort(v, (size_t)*n_ov, 2 * sizeof(int32_t), pair_order);
-    }
-    if (ko > 0) {
-        int32_t *v = realloc(*out, (size_t)(*n_out + ko) * sizeof(int32_t));
-        if (!v) return -1;
-        *out = v;
-        for (int64_t k = 0; k < c->n_out; k++)
-            if (!moved[c->out[k]]) v[(*n_out)++] = c->out[k];
-        qsort(v, (size_t)*n_out, sizeof(int32_t), int32_order);
-    }
-    return 0;
-}
-
 hbl_status hbli_layer_contacts_since(const hbl_layer *l, const hbl_parallel *par,
                                      const uint8_t *moved, const hbli_contacts *before,
                                      int64_t *n_ov, int32_t **ov, int64_t *n_out, int32_t **out,
@@ -1421,22 +1366,12 @@ hbl_status hbli_layer_contacts_since(const hbl_layer *l, const hbl_parallel *par
 {
     int done = 0;
     int64_t tested = 0;
-    *full = 0;
-    hbl_status st =
-        hbli_layer_contacts_moved(l, par, moved, n_ov, ov, n_out, out, &tested, &done, d);
+    hbl_status st = hbli_layer_contacts_moved(l, par, moved, before, n_ov, ov, n_out, out,
+                                              &tested, &done, d);
+    *full = !done;
     if (st != HBL_OK) return st;
-    if (!done) {
-        *full = 1;
-        return hbli_layer_contacts(l, par, n_ov, ov, n_out, out, b, d);
-    }
+    if (!done) return hbli_layer_contacts(l, par, n_ov, ov, n_out, out, b, d);
     b->work += (l->n_inner + l->n_wall) / CONTACT_SCAN_PER_UNIT + CONTACT_WORK_PER_HEX * tested;
-    if (merge_unmoved(l, moved, before, n_ov, ov, n_out, out)) {
-        free(*ov);
-        free(*out);
-        *ov = *out = NULL;
-        *n_ov = *n_out = 0;
-        return hbli_nomem(d, "layer contacts");
-    }
 #ifdef HBL_CHECK_LOCAL_CONTACTS
     check_local_contacts(l, par, *n_ov, *ov, *n_out, *out);
 #endif
@@ -1482,8 +1417,7 @@ static hbl_status layer_contacts(const hbl_layer *l, const hbl_parallel *par,
     r->outside = NULL;
     r->n_overlaps = r->n_outside = 0;
     int64_t ns = (int64_t)l->nv + l->ne + l->nf;
-    hbl_status st = HBL_OK;
-    int done = 0;
+    hbl_status st;
     uint8_t *moved = c->xyz ? hbli_calloc((size_t)l->n_nodes + 1, 1) : NULL;
     if (moved) {
         int64_t nm = 0;
@@ -1497,20 +1431,13 @@ static hbl_status layer_contacts(const hbl_layer *l, const hbl_parallel *par,
         if (c->owned) free(c->block);
         c->xyz = c->block = NULL;
         c->owned = 0;
-        int full = !hbli_contacts_moved_applies(l, moved);
-        if (!full)
-            st = hbli_layer_contacts_since(l, par, moved, &c->last, &r->n_overlaps,
-                                           &r->overlap, &r->n_outside, &r->outside, &full, b,
-                                           d);
-        done = !full;
+        int full = 0;
+        st = hbli_layer_contacts_since(l, par, moved, &c->last, &r->n_overlaps, &r->overlap,
+                                       &r->n_outside, &r->outside, &full, b, d);
         free(moved);
         hbli_info(d, 3, "contact check: %lld of %lld inner nodes moved since the last one: %s",
                   (long long)nm, (long long)(l->n_nodes - ns), full ? "full" : "what moved");
-    }
-    if (st == HBL_OK && !done) {
-        if (c->owned) free(c->block);
-        c->xyz = c->block = NULL;
-        c->owned = 0;
+    } else {
         st = hbli_layer_contacts(l, par, &r->n_overlaps, &r->overlap, &r->n_outside,
                                  &r->outside, b, d);
     }
@@ -2055,15 +1982,13 @@ hbl_status hbl_layer_geometry(const hbl_surface *s, hbl_layer *l,
                 memcpy(placed, l->xyz, (size_t)l->n_nodes * 3 * sizeof(double));
                 uo.target = hex_target;
                 uo.target_user = &ts;
-                /* the contact reference is not held beside the untangler either: where it
-                 * is these very positions (the last check was of this placement), the
-                 * placed copy serves as the reference afterwards */
+                /* the contact reference is not held beside the untangler either: it is
+                 * these very positions (the check above), so the placed copy serves as
+                 * the reference afterwards */
                 if (cref.owned && cref.xyz) {
-                    adopted = !memcmp(placed + 3 * ns, cref.xyz,
-                                      (size_t)(l->n_nodes - ns) * 3 * sizeof(double));
                     free(cref.block);
                     cref.xyz = cref.block = NULL;
-                    if (!adopted) contact_ref_free(&cref);
+                    adopted = 1;
                 }
             }
             if (work && bound_f > 0) {

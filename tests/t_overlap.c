@@ -1202,7 +1202,7 @@ static int64_t moved_same_as_full(const hbl_layer *l, const uint8_t *moved, cons
         int64_t n, m, tested;
         int32_t *p, *o;
         int done = 0;
-        CHECK(hbli_layer_contacts_moved(l, &par, moved, &n, &p, &m, &o, &tested, &done, &d) ==
+        CHECK(hbli_layer_contacts_moved(l, &par, moved, NULL, &n, &p, &m, &o, &tested, &done, &d) ==
               HBL_OK);
         CHECKF(done, "%s, trial %d: the moved check did not apply", what, trial);
         CHECKF(n == n0 && (n == 0 || !memcmp(p, p0, (size_t)n * 2 * sizeof(int32_t))),
@@ -1341,7 +1341,7 @@ TEST(moved_contacts_same_as_full)
     int64_t n, m, tested;
     int32_t *p, *o;
     int done = 1;
-    CHECK(hbli_layer_contacts_moved(l, NULL, moved, &n, &p, &m, &o, &tested, &done, &d) ==
+    CHECK(hbli_layer_contacts_moved(l, NULL, moved, NULL, &n, &p, &m, &o, &tested, &done, &d) ==
           HBL_OK);
     CHECK(!done && n == 0 && m == 0 && !p && !o);
     free(start);
